@@ -1,0 +1,56 @@
+"""The exception and warning hierarchy of recopt.
+
+Every error recopt raises on purpose is a :class:`RecoptError`. Each subclass also inherits
+the builtin exception a caller would naturally catch (``ValueError``, ``ImportError``), so
+``except ValueError`` keeps working for code that does not know recopt.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "BackendUnavailableError",
+    "ConfigurationError",
+    "ExtrapolationWarning",
+    "ModelError",
+    "ModelFileError",
+    "OutOfRangeError",
+    "RecoptError",
+    "RecoptWarning",
+    "TorqueMapError",
+]
+
+
+class RecoptError(Exception):
+    """Base class of every error raised by recopt."""
+
+
+class TorqueMapError(RecoptError, ValueError):
+    """A torque map (CSV file or arrays) is malformed or unfit for the requested use."""
+
+
+class ModelError(RecoptError, ValueError):
+    """A model cannot be built or evaluated as asked."""
+
+
+class ModelFileError(ModelError):
+    """A model file is missing, of another format version, or has malformed fields."""
+
+
+class OutOfRangeError(ModelError):
+    """A model was evaluated outside its valid angle range with ``extrapolation="raise"``."""
+
+
+class ConfigurationError(RecoptError, ValueError):
+    """A setting (allocator bounds, weights, rig protocol, ...) is invalid."""
+
+
+class BackendUnavailableError(RecoptError, ImportError):
+    """An optional solver backend is not installed; the message names the pip extra."""
+
+
+class RecoptWarning(UserWarning):
+    """Base class of every warning issued by recopt."""
+
+
+class ExtrapolationWarning(RecoptWarning):
+    """A model was evaluated outside its valid angle range with ``extrapolation="warn"``."""

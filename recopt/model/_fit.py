@@ -1,0 +1,222 @@
+"""Per-chamber least-squares fit of the polynomial torque model (seed §3.3, Eqs. 4–7)."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from ..data import TorqueMap
+from ..errors import ModelError, TorqueMapError
+from ._model import PASSIVE_MODES, RECModel
+
+__all__ = ["ChamberFit", "FitReport", "fit"]
+
+
+@dataclass(frozen=True)
+class ChamberFit:
+    """How well one chamber's polynomial fits its (sweep-averaged) map.
+
+    Attributes
+    ----------
+    chamber : int
+        1 or 2.
+    n_points : int
+        Number of averaged captures fitted.
+    rmse : float
+        Root-mean-square residual, N·m.
+    max_error : float
+        Largest absolute residual, N·m.
+    r2 : float
+        Coefficient of determination.
+    alpha_stderr, beta_stderr : ndarray
+        Standard errors of the α and β coefficients (scaled angle), N·m/bar and N·m.
+    covariance : ndarray
+        Covariance of all coefficients, ordered α then β (scaled angle).
+    theta, pressure, residual : ndarray
+        Angle (rad), pressure (bar) and residual measured − fitted (N·m) of each point.
+    condition_scaled, condition_rad, condition_deg : float
+        2-norm condition number of the design matrix with the scaled angle x ∈ [−1, 1], with
+        θ in rad, and with θ in degrees.
+    """
+
+    chamber: int
+    n_points: int
+    rmse: float
+    max_error: float
+    r2: float
+    alpha_stderr: np.ndarray
+    beta_stderr: np.ndarray
+    covariance: np.ndarray
+    theta: np.ndarray
+    pressure: np.ndarray
+    residual: np.ndarray
+    condition_scaled: float
+    condition_rad: float
+    condition_deg: float
+
+
+@dataclass(frozen=True)
+class FitReport:
+    """Fit quality of both chambers; ``chambers[0]`` is chamber 1."""
+
+    chambers: tuple[ChamberFit, ChamberFit]
+    alpha_degree: int
+    beta_degree: int
+
+    def summary(self) -> dict[str, dict[str, float]]:
+        """Per chamber RMSE, max error (N·m), R² and condition numbers, as plain floats."""
+        return {
+            f"chamber{c.chamber}": {
+                "n_points": c.n_points,
+                "rmse_nm": c.rmse,
+                "max_error_nm": c.max_error,
+                "r2": c.r2,
+                "condition_scaled": c.condition_scaled,
+                "condition_rad": c.condition_rad,
+                "condition_deg": c.condition_deg,
+            }
+            for c in self.chambers
+        }
+
+
+def design_matrix(x: np.ndarray, p: np.ndarray, alpha_degree: int, beta_degree: int) -> np.ndarray:
+    """Columns ``x^j p`` (j ≤ alpha_degree) then ``x^k`` (k ≤ beta_degree), seed Eq. 7."""
+    va = np.vander(x, alpha_degree + 1, increasing=True)
+    vb = np.vander(x, beta_degree + 1, increasing=True)
+    return np.hstack([va * p[:, None], vb])
+
+
+def fit(
+    torque_map: TorqueMap,
+    alpha_degree: int = 4,
+    beta_degree: int = 5,
+    passive: str = "once",
+    *,
+    extrapolation: str = "raise",
+    source_name: str | None = None,
+) -> RECModel:
+    r"""Fit ``τᵢ = αᵢ(θ) pᵢ + βᵢ(θ)`` to each chamber's map by linear least squares.
+
+    Up and down sweeps are averaged first (seed §2.1: the average cancels friction). Each
+    chamber is fitted on its own (seed Eq. 7) with ``scipy.linalg.lstsq``, in the scaled
+    angle ``x = (θ − θ_mid)/θ_half`` that maps the measured range onto [−1, 1].
+
+    Why scaled: with θ in degrees the column θ⁵ reaches 45⁵ ≈ 1.8·10⁸ while the constant
+    column is 1. On the default virtual-rig map (0–45°, 0–6 bar) the design matrix has a
+    2-norm condition number of 4.7·10⁸ with θ in degrees, 2.6·10⁴ in rad (θ < 1 makes the
+    high powers tiny instead) and 1.5·10² in the scaled angle. Each report keeps all three
+    (:class:`ChamberFit`), measured on the data at hand.
+
+    Parameters
+    ----------
+    torque_map : TorqueMap
+        Measured single-chamber maps of both chambers.
+    alpha_degree : int
+        Degree of αᵢ (seed: 4).
+    beta_degree : int
+        Degree of βᵢ (seed: 5).
+    passive : {"once", "paper"}
+        How the passive torque enters the joint torque; see :class:`RECModel`.
+    extrapolation : {"raise", "warn", "clamp"}
+        The model's behaviour outside the measured angle range.
+    source_name : str, optional
+        Name of the data source recorded in the model's metadata (default: the map's
+        ``source``).
+
+    Returns
+    -------
+    RECModel
+        The model, valid over the measured angle range, with ``fit_report`` set and a fit
+        summary in ``metadata``.
+
+    Raises
+    ------
+    TorqueMapError
+        If a chamber has fewer distinct angles or pressures than the degrees need, or its
+        design matrix is rank-deficient.
+    ModelError
+        For invalid degrees or passive mode.
+    """
+    for name, d in (("alpha_degree", alpha_degree), ("beta_degree", beta_degree)):
+        if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or d < 0:
+            raise ModelError(f"{name} must be a non-negative integer, got {d!r}")
+    if passive not in PASSIVE_MODES:
+        raise ModelError(f"passive must be one of {PASSIVE_MODES}, got {passive!r}")
+    avg = torque_map.averaged()
+    name = torque_map.source or "torque map"
+    lo, hi = torque_map.theta_range
+    if not hi > lo:
+        raise TorqueMapError(f"{name}: all captures are at one angle; a fit needs a range")
+    center, scale = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    coefs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    reports = []
+    need_angles = max(alpha_degree, beta_degree) + 1
+    for c in (1, 2):
+        idx = avg.rows(c)
+        thetas, pressures = avg.distinct(c)
+        if thetas.size < need_angles:
+            raise TorqueMapError(
+                f"{name}: chamber {c} has {thetas.size} distinct angle(s); alpha_degree="
+                f"{alpha_degree} and beta_degree={beta_degree} need at least {need_angles}"
+            )
+        if pressures.size < 2:
+            raise TorqueMapError(
+                f"{name}: chamber {c} has {pressures.size} distinct pressure(s); separating "
+                "alpha (slope in pressure) from beta needs at least 2"
+            )
+        theta, p, y = avg.theta[idx], avg.pressure[idx], avg.torque[idx]
+        x = (theta - center) / scale
+        A = design_matrix(x, p, alpha_degree, beta_degree)
+        n, k = A.shape
+        sol, _, rank, sv = scipy.linalg.lstsq(A, y, lapack_driver="gelsd")
+        if rank < k:
+            raise TorqueMapError(
+                f"{name}: chamber {c}: the captures do not determine all {k} coefficients "
+                f"(design matrix rank {rank}); measure more angles at two or more pressures"
+            )
+        coefs[c] = (sol[: alpha_degree + 1], sol[alpha_degree + 1:])
+        resid = y - A @ sol
+        dof = n - k
+        sigma2 = float(resid @ resid) / dof if dof > 0 else math.nan
+        cov = sigma2 * np.linalg.inv(A.T @ A)
+        stderr = np.sqrt(np.diag(cov))
+        ss_tot = float(np.sum((y - y.mean()) ** 2))
+        reports.append(ChamberFit(
+            chamber=c,
+            n_points=n,
+            rmse=float(np.sqrt(np.mean(resid**2))),
+            max_error=float(np.max(np.abs(resid))),
+            r2=1.0 - float(resid @ resid) / ss_tot if ss_tot > 0 else math.nan,
+            alpha_stderr=stderr[: alpha_degree + 1],
+            beta_stderr=stderr[alpha_degree + 1:],
+            covariance=cov,
+            theta=theta,
+            pressure=p,
+            residual=resid,
+            condition_scaled=float(sv[0] / sv[-1]),
+            condition_rad=float(np.linalg.cond(design_matrix(theta, p, alpha_degree,
+                                                             beta_degree))),
+            condition_deg=float(np.linalg.cond(design_matrix(np.rad2deg(theta), p,
+                                                             alpha_degree, beta_degree))),
+        ))
+    report = FitReport((reports[0], reports[1]), alpha_degree, beta_degree)
+    from .. import __version__
+
+    model = RECModel(
+        coefs[1][0], coefs[2][0], coefs[1][1], coefs[2][1], (lo, hi),
+        center=center, scale=scale, passive=passive, extrapolation=extrapolation,
+        metadata={
+            "source": source_name or name,
+            "fit_date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "recopt_version": __version__,
+            "alpha_degree": alpha_degree,
+            "beta_degree": beta_degree,
+            "fit": report.summary(),
+        },
+    )
+    model.fit_report = report
+    return model

@@ -1,0 +1,395 @@
+"""RECModel: the fitted polynomial torque model, its CasADi expressions and fast evaluators."""
+
+from __future__ import annotations
+
+import math
+import os
+import warnings
+from collections.abc import Mapping, Sequence
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import ExtrapolationWarning, ModelError, OutOfRangeError
+
+__all__ = ["EXTRAPOLATION_MODES", "PASSIVE_MODES", "RECModel"]
+
+#: How the passive material torque enters the joint torque (see :class:`RECModel`).
+PASSIVE_MODES: tuple[str, ...] = ("once", "paper")
+#: What evaluation outside the valid angle range does.
+EXTRAPOLATION_MODES: tuple[str, ...] = ("raise", "warn", "clamp")
+#: Angles this close (rad) outside the valid range count as inside (float round-off).
+_RANGE_SLACK = 1e-9
+
+
+class RECModel:
+    r"""Polynomial torque and stiffness model of an REC actuator (seed Eqs. 4–13).
+
+    Each chamber's rig torque is ``τᵢ = αᵢ(θ) pᵢ + βᵢ(θ)`` with polynomials αᵢ, βᵢ of a
+    scaled angle ``x = (θ − center)/scale``. The joint torque is
+
+    * ``passive="once"`` (default): ``τ = α₂p₂ − α₁p₁ + (β₂ − β₁)/2``. Each chamber's map
+      was measured with the other chamber vented, so each βᵢ holds the passive torque of
+      the whole actuator's material (with the chamber's sign); their mean counts it once.
+    * ``passive="paper"``: ``τ = τ₂ − τ₁`` literally (seed Eq. 8), which counts the passive
+      torque twice.
+
+    The joint stiffness is ``K = −∂τ/∂θ`` (N·m/rad, positive for a joint that springs
+    back), derived symbolically by CasADi, never written by hand. At a fixed angle the model
+    is affine in the pressures: ``[τ, K] = E(θ)·[p₁, p₂] + r(θ)`` (seed Eqs. 11–12).
+
+    CasADi expressions are the source of truth (:attr:`expressions`, :attr:`functions`).
+    The NumPy evaluators (:meth:`torque`, :meth:`stiffness`, :meth:`matrices`) use the
+    polynomial coefficients of E and r that CasADi extracts from those expressions, in
+    Horner form; they agree with the CasADi functions to round-off.
+
+    Parameters
+    ----------
+    alpha1, alpha2 : sequence of float
+        Coefficients of α₁, α₂ in ascending powers of x, N·m/bar.
+    beta1, beta2 : sequence of float
+        Coefficients of β₁, β₂ in ascending powers of x, N·m.
+    theta_range : (float, float)
+        Valid angle range (low, high) in rad, usually the measured range.
+    center, scale : float
+        Angle scaling ``x = (θ − center)/scale``, rad. ``center=0, scale=1`` means the
+        coefficients are in powers of θ in rad (see :meth:`from_polynomials`).
+    passive : {"once", "paper"}
+        How the passive torque enters the joint torque (see above).
+    extrapolation : {"raise", "warn", "clamp"}
+        What evaluating outside ``theta_range`` does: raise :class:`OutOfRangeError`,
+        evaluate the polynomials with an :class:`ExtrapolationWarning`, or evaluate at the
+        nearest range end. Polynomials of degree 5 extrapolate badly, so the default raises.
+    metadata : mapping, optional
+        Free-form JSON-serialisable information (source file, fit date, fit summary).
+    """
+
+    def __init__(
+        self,
+        alpha1: Sequence[float],
+        alpha2: Sequence[float],
+        beta1: Sequence[float],
+        beta2: Sequence[float],
+        theta_range: tuple[float, float],
+        *,
+        center: float = 0.0,
+        scale: float = 1.0,
+        passive: str = "once",
+        extrapolation: str = "raise",
+        metadata: Mapping[str, Any] | None = None,
+    ) -> None:
+        self.alpha = (_coefficients(alpha1, "alpha1"), _coefficients(alpha2, "alpha2"))
+        self.beta = (_coefficients(beta1, "beta1"), _coefficients(beta2, "beta2"))
+        try:
+            lo, hi = (float(v) for v in theta_range)
+        except (TypeError, ValueError):
+            raise ModelError(
+                f"theta_range must be two angles in rad, got {theta_range!r}"
+            ) from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo):
+            raise ModelError(f"theta_range must be finite with high > low, got {(lo, hi)!r} rad")
+        self.theta_range = (lo, hi)
+        if not (math.isfinite(center) and math.isfinite(scale) and scale > 0):
+            raise ModelError(
+                f"angle scaling needs finite center and positive scale, got {center!r}, {scale!r}"
+            )
+        self.center = float(center)
+        self.scale = float(scale)
+        if passive not in PASSIVE_MODES:
+            raise ModelError(f"passive must be one of {PASSIVE_MODES}, got {passive!r}")
+        self.passive = passive
+        self.extrapolation = extrapolation  # validated by the setter
+        self.metadata: dict[str, Any] = dict(metadata or {})
+        self.fit_report: Any = None  # set by recopt.fit
+
+    @classmethod
+    def from_polynomials(
+        cls,
+        alpha1: Sequence[float],
+        alpha2: Sequence[float],
+        beta1: Sequence[float],
+        beta2: Sequence[float],
+        theta_range: tuple[float, float],
+        **kwargs: Any,
+    ) -> RECModel:
+        """Build a model from coefficients someone already has (seed Eqs. 5–6).
+
+        Parameters
+        ----------
+        alpha1, alpha2 : sequence of float
+            ``a_i0 … a_i4``: ascending powers of θ in rad, N·m/bar per rad^j.
+        beta1, beta2 : sequence of float
+            ``b_i0 … b_i5``: ascending powers of θ in rad, N·m per rad^j.
+        theta_range : (float, float)
+            Valid angle range in rad.
+        **kwargs
+            ``passive``, ``extrapolation``, ``metadata`` as for :class:`RECModel`.
+        """
+        for k in ("center", "scale"):
+            if k in kwargs:
+                raise ModelError(
+                    f"from_polynomials takes coefficients in rad; {k!r} is not allowed"
+                )
+        return cls(alpha1, alpha2, beta1, beta2, theta_range, **kwargs)
+
+    # -- settings ----------------------------------------------------------------------------
+    @property
+    def extrapolation(self) -> str:
+        """What evaluation outside ``theta_range`` does: "raise", "warn" or "clamp"."""
+        return self._extrapolation
+
+    @extrapolation.setter
+    def extrapolation(self, mode: str) -> None:
+        if mode not in EXTRAPOLATION_MODES:
+            raise ModelError(f"extrapolation must be one of {EXTRAPOLATION_MODES}, got {mode!r}")
+        self._extrapolation = mode
+
+    def with_passive(self, passive: str) -> RECModel:
+        """The same fitted chambers with the passive torque counted another way."""
+        m = RECModel(*self.alpha, *self.beta, self.theta_range, center=self.center,
+                     scale=self.scale, passive=passive, extrapolation=self.extrapolation,
+                     metadata=self.metadata)
+        m.fit_report = self.fit_report
+        return m
+
+    @property
+    def alpha_degree(self) -> int:
+        """Polynomial degree of α (the larger of the two chambers')."""
+        return max(a.size for a in self.alpha) - 1
+
+    @property
+    def beta_degree(self) -> int:
+        """Polynomial degree of β (the larger of the two chambers')."""
+        return max(b.size for b in self.beta) - 1
+
+    def __repr__(self) -> str:
+        lo, hi = (math.degrees(v) for v in self.theta_range)
+        return (
+            f"RECModel(alpha_degree={self.alpha_degree}, beta_degree={self.beta_degree}, "
+            f"passive={self.passive!r}, theta_range=({lo:g}..{hi:g} deg))"
+        )
+
+    # -- CasADi: the symbolic source of truth ------------------------------------------------
+    @cached_property
+    def expressions(self) -> dict[str, ca.SX]:
+        """CasADi SX expressions of the model.
+
+        Keys: ``theta``, ``p1``, ``p2`` (symbols, rad and bar); ``chamber_torque1``,
+        ``chamber_torque2`` (N·m); ``torque`` τ (N·m); ``stiffness`` K = −∂τ/∂θ (N·m/rad);
+        ``E`` (2×2) and ``r`` (2×1) with [τ, K] = E·[p₁, p₂] + r.
+        """
+        theta = ca.SX.sym("theta")
+        p1 = ca.SX.sym("p1")
+        p2 = ca.SX.sym("p2")
+        x = (theta - self.center) / self.scale
+        a1, a2 = (_horner(c, x) for c in self.alpha)
+        b1, b2 = (_horner(c, x) for c in self.beta)
+        tau1 = a1 * p1 + b1
+        tau2 = a2 * p2 + b2
+        if self.passive == "paper":
+            tau = tau2 - tau1
+        else:
+            tau = a2 * p2 - a1 * p1 + 0.5 * (b2 - b1)
+        stiffness = -ca.jacobian(tau, theta)
+        y = ca.vertcat(tau, stiffness)
+        p = ca.vertcat(p1, p2)
+        E = ca.jacobian(y, p)
+        r = ca.substitute(y, p, ca.SX.zeros(2))
+        return {"theta": theta, "p1": p1, "p2": p2, "chamber_torque1": tau1,
+                "chamber_torque2": tau2, "torque": tau, "stiffness": stiffness, "E": E, "r": r}
+
+    @cached_property
+    def functions(self) -> dict[str, ca.Function]:
+        """CasADi Functions: ``torque(θ, p1, p2)``, ``stiffness(θ, p1, p2)``,
+        ``matrices(θ) -> (E, r)``, ``chamber_torques(θ, p1, p2) -> (τ₁, τ₂)``."""
+        ex = self.expressions
+        args = [ex["theta"], ex["p1"], ex["p2"]]
+        names = ["theta", "p1", "p2"]
+        return {
+            "torque": ca.Function("torque", args, [ex["torque"]], names, ["torque"]),
+            "stiffness": ca.Function("stiffness", args, [ex["stiffness"]], names, ["stiffness"]),
+            "matrices": ca.Function("matrices", [ex["theta"]], [ex["E"], ex["r"]],
+                                    ["theta"], ["E", "r"]),
+            "chamber_torques": ca.Function(
+                "chamber_torques", args, [ex["chamber_torque1"], ex["chamber_torque2"]],
+                names, ["chamber_torque1", "chamber_torque2"]),
+        }
+
+    @cached_property
+    def matrix_coefficients(self) -> np.ndarray:
+        """Polynomial coefficients of E₁₁, E₁₂, E₂₁, E₂₂, r₁, r₂ in the scaled angle x.
+
+        Shape (6, n), ascending powers of ``x = (θ − center)/scale``; extracted by CasADi
+        (``poly_coeff``) from the symbolic E and r, so the fast path inherits the
+        derivative and its sign from the symbolic model. Read-only.
+        """
+        ex = self.expressions
+        xs = ca.SX.sym("x")
+        sub = lambda e: ca.substitute(e, ex["theta"], self.center + self.scale * xs)  # noqa: E731
+        entries = [ex["E"][0, 0], ex["E"][0, 1], ex["E"][1, 0], ex["E"][1, 1], ex["r"][0],
+                   ex["r"][1]]
+        polys = [np.asarray(ca.evalf(ca.poly_coeff(sub(e), xs)), float).ravel()[::-1]
+                 for e in entries]
+        n = max(p.size for p in polys)
+        out = np.zeros((6, n))
+        for i, p in enumerate(polys):
+            out[i, : p.size] = p
+        out.setflags(write=False)
+        return out
+
+    # -- range handling ----------------------------------------------------------------------
+    def _angle(self, theta: ArrayLike) -> np.ndarray:
+        """Check θ against the valid range by the extrapolation setting; return x."""
+        t = np.asarray(theta, dtype=float)
+        lo, hi = self.theta_range
+        outside = (t < lo - _RANGE_SLACK) | (t > hi + _RANGE_SLACK)
+        if np.any(outside):
+            bad = float(t[outside].flat[0]) if t.ndim else float(t)
+            msg = (f"theta = {bad!r} rad ({math.degrees(bad):.4g} deg) is outside the model's "
+                   f"valid range {lo:.6g}..{hi:.6g} rad ({math.degrees(lo):.4g}.."
+                   f"{math.degrees(hi):.4g} deg)")
+            if self._extrapolation == "raise":
+                raise OutOfRangeError(msg + "; set extrapolation='clamp' or 'warn' to evaluate")
+            if self._extrapolation == "warn":
+                warnings.warn(msg + "; the polynomials are extrapolated", ExtrapolationWarning,
+                              stacklevel=3)
+            else:
+                t = np.clip(t, lo, hi)
+        if np.any(np.isnan(t)):
+            raise ModelError("theta contains NaN")
+        return (t - self.center) / self.scale
+
+    # -- fast NumPy evaluators ---------------------------------------------------------------
+    def _entries(self, theta: ArrayLike) -> np.ndarray:
+        x = self._angle(theta)
+        c = self.matrix_coefficients
+        acc = np.multiply.outer(c[:, -1], np.ones_like(x))
+        for k in range(c.shape[1] - 2, -1, -1):
+            acc = acc * x + c[:, k].reshape((6,) + (1,) * x.ndim)
+        return acc
+
+    def matrices(self, theta: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """E(θ) and r(θ) with [τ, K] = E·[p₁, p₂] + r (seed Eqs. 11–12).
+
+        Parameters
+        ----------
+        theta : float or array_like
+            Joint angle in rad.
+
+        Returns
+        -------
+        E : ndarray, shape (..., 2, 2)
+            Row 0: ∂τ/∂p (N·m/bar); row 1: ∂K/∂p (N·m/(rad·bar)).
+        r : ndarray, shape (..., 2)
+            Torque (N·m) and stiffness (N·m/rad) with both chambers at 0 bar.
+        """
+        e = self._entries(theta)
+        E = np.moveaxis(e[:4], 0, -1).reshape((*e.shape[1:], 2, 2))
+        r = np.moveaxis(e[4:], 0, -1)
+        return E, r
+
+    def torque(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray | float:
+        """Joint torque τ in N·m for θ in rad and pressures in bar; broadcasting."""
+        e = self._entries(theta)
+        return _out(e[0] * np.asarray(p1, float) + e[1] * np.asarray(p2, float) + e[4])
+
+    def stiffness(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray | float:
+        """Joint stiffness K = −∂τ/∂θ in N·m/rad for θ in rad and pressures in bar."""
+        e = self._entries(theta)
+        return _out(e[2] * np.asarray(p1, float) + e[3] * np.asarray(p2, float) + e[5])
+
+    def passive_torque(self, theta: ArrayLike) -> np.ndarray | float:
+        """Joint torque with both chambers vented (0 bar), N·m."""
+        return self.torque(theta, 0.0, 0.0)
+
+    def chamber_torque(
+        self, chamber: int, theta: ArrayLike, pressure: ArrayLike
+    ) -> np.ndarray | float:
+        """Fitted rig torque of one chamber, ``αᵢ(θ) p + βᵢ(θ)`` in N·m (seed Eq. 4)."""
+        if chamber not in (1, 2):
+            raise ModelError(f"chamber must be 1 or 2, got {chamber!r}")
+        x = self._angle(theta)
+        a = np.polynomial.polynomial.polyval(x, self.alpha[chamber - 1])
+        b = np.polynomial.polynomial.polyval(x, self.beta[chamber - 1])
+        return _out(a * np.asarray(pressure, float) + b)
+
+    def coefficients_rad(self) -> dict[str, np.ndarray]:
+        """Coefficients of α₁, α₂, β₁, β₂ in ascending powers of θ in rad (seed Eqs. 5–6).
+
+        Expanding the scaled polynomials in θ is exact algebra but loses digits when θ⁵ is
+        large; the scaled coefficients stored in the model are the accurate ones.
+        """
+        P = np.polynomial.Polynomial
+        out = {}
+        for name, c in (("alpha1", self.alpha[0]), ("alpha2", self.alpha[1]),
+                        ("beta1", self.beta[0]), ("beta2", self.beta[1])):
+            x_of_theta = P([-self.center / self.scale, 1.0 / self.scale])
+            poly = sum((ck * x_of_theta**k for k, ck in enumerate(c)), P([0.0]))
+            coef = np.zeros(c.size)
+            coef[: poly.coef.size] = poly.coef
+            out[name] = coef
+        return out
+
+    # -- files -------------------------------------------------------------------------------
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the model as versioned JSON (no pickle). Returns the path."""
+        from ._schema import dump_model
+
+        return dump_model(self, Path(path))
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> RECModel:
+        """Read a model written by :meth:`save`.
+
+        Raises
+        ------
+        ModelFileError
+            If the file is missing, not JSON, of another format version, or has missing or
+            malformed fields; the message names the file and the field.
+        """
+        from ._schema import load_model
+
+        return load_model(Path(path))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, RECModel):
+            return NotImplemented
+        return (
+            all(np.array_equal(a, b) for a, b in zip(self.alpha + self.beta,
+                                                     other.alpha + other.beta))
+            and self.theta_range == other.theta_range
+            and (self.center, self.scale, self.passive, self.extrapolation)
+            == (other.center, other.scale, other.passive, other.extrapolation)
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+def _coefficients(values: Sequence[float], name: str) -> np.ndarray:
+    try:
+        arr = np.array(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ModelError(f"{name} must be a sequence of numbers, got {values!r}") from None
+    if arr.ndim != 1 or arr.size == 0:
+        raise ModelError(f"{name} must be a non-empty 1-D sequence, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ModelError(f"{name} has a non-finite coefficient: {arr.tolist()}")
+    arr.setflags(write=False)
+    return arr
+
+
+def _horner(coefficients: np.ndarray, x: ca.SX) -> ca.SX:
+    acc = ca.SX(float(coefficients[-1]))
+    for c in coefficients[-2::-1]:
+        acc = acc * x + float(c)
+    return acc
+
+
+def _out(value: np.ndarray) -> np.ndarray | float:
+    return float(value) if np.ndim(value) == 0 else value
+
+

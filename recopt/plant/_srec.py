@@ -1,0 +1,262 @@
+"""The virtual sREC: a ground-truth pneumatic REC actuator built from physical parts."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import ConfigurationError
+
+__all__ = ["Plant", "VirtualSREC", "virtual_srec"]
+
+
+@runtime_checkable
+class Plant(Protocol):
+    """What recopt needs of an actuator, real or simulated.
+
+    Angles in rad, angular velocity in rad/s, pressures in bar (gauge), torque in N·m.
+    """
+
+    @property
+    def theta_range(self) -> tuple[float, float]:
+        """Working range (low, high) of the joint angle in rad."""
+        ...
+
+    def joint_torque(
+        self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike, theta_dot: ArrayLike = 0.0
+    ) -> np.ndarray:
+        """Joint torque τ = τ₂ − τ₁ (+ passive, + friction) in N·m; broadcasting."""
+        ...
+
+    def chamber_torque(
+        self, chamber: int, theta: ArrayLike, pressure: ArrayLike, theta_dot: ArrayLike = 0.0
+    ) -> np.ndarray:
+        """What a rig reads with only ``chamber`` pressurised, in that chamber's direction."""
+        ...
+
+
+@dataclass(frozen=True)
+class VirtualSREC:
+    r"""A virtual skewed-chamber REC actuator (sREC), the embedded ground truth of recopt.
+
+    It is deliberately **not** of the fitted polynomial form (seed Eqs. 4–7), so that a fit
+    to its torque maps has a real, explainable residual. Joint torque, in N·m::
+
+        T(θ, p₁, p₂, θ̇) = τ₂ᵃ(θ, p₂) − τ₁ᵃ(θ, p₁) + τₚ(θ) + τ_f(θ̇, p₁, p₂)
+
+    **Chamber torque** ``τᵢᵃ = gᵢ(θ) · pᵢ · (1 − νᵢ pᵢ)``. The pressure acts on the vane
+    with an effective area × lever arm ``gᵢ`` (N·m/bar) that is largest while the chamber's
+    membrane is still folded and decays toward the free-membrane value as the chamber
+    unfolds, over an expansion angle ``λᵢ``; ``eᵢ`` is the chamber's expansion angle (rad)::
+
+        gᵢ(θ) = G∞ᵢ + Aᵢ exp(−eᵢ/λᵢ),   e₂ = θ − θ_lo + e₀,   e₁ = θ_hi − θ + e₀
+
+    Chamber 2 drives θ up and expands as θ grows, chamber 1 the other way. Because each
+    chamber weakens as it expands, each adds its own restoring stiffness ``−∂T/∂θ > 0``
+    proportional to its pressure: raising both pressures stiffens the joint. ``νᵢ``
+    (1/bar) is the membrane's pressure nonlinearity, about 3 % below linear at 6 bar.
+
+    **Passive material torque** (the elastic chambers' own spring, seed §2.1, Fig. 11)::
+
+        τₚ(θ) = −k₀ (θ − θₙ) − kₑ tan(π/2 · (θ − θₙ)/h)
+
+    a linear spring about the natural equilibrium ``θₙ`` plus a term that stiffens steeply
+    toward both range ends (``h`` is a little larger than the half range, so the tangent
+    stays finite inside it).
+
+    **Friction** (Coulomb plus a part growing with the pressure on the seals)::
+
+        τ_f = −tanh(θ̇/ω_ε) · (F_c + F_p (p₁ + p₂))
+
+    The rig approaches each capture from the sweep direction and holds it with a brake, so
+    the friction of that direction stays in the reading; up and down sweeps differ by
+    ``2 (F_c + F_p p)``, about 1–2 N·m (seed §4.3).
+
+    Parameters
+    ----------
+    theta_lo, theta_hi : float
+        Working range in rad (default 0–45°).
+    lever_free1, lever_free2 : float
+        ``G∞₁, G∞₂``: torque per bar of the unfolded chamber, N·m/bar.
+    lever_fold1, lever_fold2 : float
+        ``A₁, A₂``: extra torque per bar of the folded chamber, N·m/bar.
+    lambda1, lambda2 : float
+        ``λ₁, λ₂``: unfolding angle in rad; smaller is a steeper angle dependence near the
+        chamber's contracted end and so a stiffer chamber there.
+    expansion0 : float
+        ``e₀``: expansion angle of a chamber at its own end of the range, rad.
+    nonlinearity1, nonlinearity2 : float
+        ``ν₁, ν₂``: pressure nonlinearity in 1/bar.
+    theta_natural : float
+        ``θₙ``: natural equilibrium of the passive material, rad.
+    k_linear : float
+        ``k₀``: linear passive stiffness, N·m/rad.
+    k_edge : float
+        ``kₑ``: amplitude of the stiffening tangent term, N·m.
+    edge_width : float
+        ``h``: half-width at which the tangent term would diverge, rad.
+    friction_coulomb : float
+        ``F_c``: Coulomb friction, N·m.
+    friction_pressure : float
+        ``F_p``: pressure-proportional friction, N·m/bar.
+    friction_velocity : float
+        ``ω_ε``: velocity scale of the smoothed sign, rad/s.
+    """
+
+    theta_lo: float = 0.0
+    theta_hi: float = math.radians(45.0)
+    lever_free1: float = 3.6
+    lever_free2: float = 3.8
+    lever_fold1: float = 3.0
+    lever_fold2: float = 3.0
+    lambda1: float = 0.36
+    lambda2: float = 0.32
+    expansion0: float = 0.05
+    nonlinearity1: float = 0.0055
+    nonlinearity2: float = 0.0050
+    theta_natural: float = math.radians(22.0)
+    k_linear: float = 1.3
+    k_edge: float = 0.55
+    edge_width: float = 0.48
+    friction_coulomb: float = 0.45
+    friction_pressure: float = 0.08
+    friction_velocity: float = 1e-3
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not math.isfinite(value):
+                raise ConfigurationError(f"VirtualSREC.{f.name} must be finite, got {value!r}")
+        if not self.theta_hi > self.theta_lo:
+            raise ConfigurationError(
+                f"VirtualSREC needs theta_hi > theta_lo, got {self.theta_lo!r}..{self.theta_hi!r}"
+            )
+        half = max(self.theta_hi - self.theta_natural, self.theta_natural - self.theta_lo)
+        if not self.edge_width > half:
+            raise ConfigurationError(
+                f"VirtualSREC.edge_width ({self.edge_width!r} rad) must exceed the largest "
+                f"distance from theta_natural to a range end ({half!r} rad)"
+            )
+
+    @property
+    def theta_range(self) -> tuple[float, float]:
+        """Working range (low, high) in rad."""
+        return (self.theta_lo, self.theta_hi)
+
+    # -- parts ---------------------------------------------------------------------------
+    def _lever(self, chamber: int, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Lever factor gᵢ(θ) in N·m/bar and its angle derivative in N·m/(bar·rad)."""
+        if chamber == 2:
+            free, fold, lam = self.lever_free2, self.lever_fold2, self.lambda2
+            e, de = theta - self.theta_lo, 1.0
+        else:
+            free, fold, lam = self.lever_free1, self.lever_fold1, self.lambda1
+            e, de = self.theta_hi - theta, -1.0
+        folded = fold * np.exp(-(e + self.expansion0) / lam)
+        return free + folded, -de * folded / lam
+
+    def _pressure_factor(self, chamber: int, p: np.ndarray) -> np.ndarray:
+        nu = self.nonlinearity2 if chamber == 2 else self.nonlinearity1
+        return p * (1.0 - nu * p)
+
+    def active_torque(self, chamber: int, theta: ArrayLike, pressure: ArrayLike) -> np.ndarray:
+        """Pneumatic torque τᵢᵃ of one chamber in its working direction, N·m.
+
+        Parameters
+        ----------
+        chamber : {1, 2}
+            Chamber number.
+        theta : array_like
+            Joint angle in rad.
+        pressure : array_like
+            Chamber pressure in bar (gauge).
+        """
+        _check_chamber(chamber)
+        g, _ = self._lever(chamber, np.asarray(theta, dtype=float))
+        return g * self._pressure_factor(chamber, np.asarray(pressure, dtype=float))
+
+    def passive_torque(self, theta: ArrayLike) -> np.ndarray:
+        """Passive material torque τₚ(θ) of the whole actuator in N·m (θ in rad)."""
+        x = (np.asarray(theta, dtype=float) - self.theta_natural) / self.edge_width
+        return -self.k_linear * x * self.edge_width - self.k_edge * np.tan(0.5 * np.pi * x)
+
+    def passive_stiffness(self, theta: ArrayLike) -> np.ndarray:
+        """Passive stiffness −dτₚ/dθ in N·m/rad (θ in rad)."""
+        x = (np.asarray(theta, dtype=float) - self.theta_natural) / self.edge_width
+        c = 0.5 * np.pi / self.edge_width
+        return self.k_linear + self.k_edge * c / np.cos(0.5 * np.pi * x) ** 2
+
+    def friction_torque(
+        self, theta_dot: ArrayLike, p1: ArrayLike = 0.0, p2: ArrayLike = 0.0
+    ) -> np.ndarray:
+        """Friction torque in N·m for angular velocity θ̇ in rad/s and pressures in bar."""
+        load = self.friction_coulomb + self.friction_pressure * (
+            np.asarray(p1, dtype=float) + np.asarray(p2, dtype=float)
+        )
+        return -np.tanh(np.asarray(theta_dot, dtype=float) / self.friction_velocity) * load
+
+    # -- the plant interface -------------------------------------------------------------
+    def joint_torque(
+        self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike, theta_dot: ArrayLike = 0.0
+    ) -> np.ndarray:
+        """Joint torque T(θ, p₁, p₂, θ̇) in N·m (rad, bar, rad/s); broadcasting."""
+        return (
+            self.active_torque(2, theta, p2)
+            - self.active_torque(1, theta, p1)
+            + self.passive_torque(theta)
+            + self.friction_torque(theta_dot, p1, p2)
+        )
+
+    def chamber_torque(
+        self, chamber: int, theta: ArrayLike, pressure: ArrayLike, theta_dot: ArrayLike = 0.0
+    ) -> np.ndarray:
+        """The rig's reading with only ``chamber`` pressurised and the other vented, N·m.
+
+        In the chamber's working direction, as in the CSV schema: chamber 2 reads the joint
+        torque, chamber 1 the negated joint torque. Both therefore contain the passive
+        torque of the whole actuator (with opposite signs).
+        """
+        _check_chamber(chamber)
+        if chamber == 2:
+            return self.joint_torque(theta, 0.0, pressure, theta_dot)
+        return -self.joint_torque(theta, pressure, 0.0, theta_dot)
+
+    def joint_stiffness(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray:
+        """True static joint stiffness K = −∂T/∂θ in N·m/rad (friction-free); broadcasting."""
+        theta = np.asarray(theta, dtype=float)
+        _, dg1 = self._lever(1, theta)
+        _, dg2 = self._lever(2, theta)
+        f1 = self._pressure_factor(1, np.asarray(p1, dtype=float))
+        f2 = self._pressure_factor(2, np.asarray(p2, dtype=float))
+        return -(dg2 * f2 - dg1 * f1) + self.passive_stiffness(theta)
+
+
+def virtual_srec(**overrides: float) -> VirtualSREC:
+    """Return the embedded default plant, the virtual sREC (0–45°, 0–6 bar).
+
+    Parameters
+    ----------
+    **overrides : float
+        Any :class:`VirtualSREC` parameter to change (SI units, bar).
+
+    Returns
+    -------
+    VirtualSREC
+        The ground-truth plant.
+    """
+    names = {f.name for f in fields(VirtualSREC)}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        raise ConfigurationError(
+            f"virtual_srec() got unknown parameter(s) {unknown}; known: {sorted(names)}"
+        )
+    return VirtualSREC(**overrides)
+
+
+def _check_chamber(chamber: int) -> None:
+    if chamber not in (1, 2):
+        raise ConfigurationError(f"chamber must be 1 or 2, got {chamber!r}")

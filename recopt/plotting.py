@@ -1,0 +1,207 @@
+"""Figures: torque maps, fits, residuals, stiffness maps, validation.
+
+Every function returns a :class:`matplotlib.figure.Figure` built without pyplot (no global
+state, no display needed); save it with ``fig.savefig(path)``. Axes show degrees and
+N·m/deg, the units the seed's figures use; the data stay SI.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from .data import TorqueMap
+    from .model import FitReport, RECModel, Validation
+    from .plant import VirtualSREC
+
+__all__ = [
+    "plot_fit",
+    "plot_hysteresis",
+    "plot_residuals",
+    "plot_stiffness",
+    "plot_torque_map",
+    "plot_validation",
+]
+
+_DEG_PER_RAD = 180.0 / math.pi
+
+
+def _figure(ncols: int = 2, width: float = 11.0, height: float = 4.2) -> tuple[Figure, list]:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height), layout="constrained")
+    axes = [fig.add_subplot(1, ncols, i + 1) for i in range(ncols)]
+    return fig, axes
+
+
+def _pressure_colors(pressures: Sequence[float]) -> dict[float, tuple]:
+    from matplotlib import colormaps
+
+    cmap = colormaps["viridis"]
+    n = max(len(pressures) - 1, 1)
+    return {p: cmap(0.9 * i / n) for i, p in enumerate(sorted(pressures))}
+
+
+def plot_torque_map(torque_map: TorqueMap, title: str | None = None) -> Figure:
+    """Measured torque over angle per chamber and pressure (seed Fig. 6).
+
+    Up and down sweeps are drawn thin (▲ / ▼), their average thick: the gap is the
+    friction hysteresis the average cancels.
+    """
+    fig, axes = _figure()
+    avg = torque_map.averaged()
+    for ax, c in zip(axes, (1, 2)):
+        pressures = np.unique(avg.pressure[avg.rows(c)])
+        colors = _pressure_colors(pressures)
+        for p in pressures:
+            col = colors[p]
+            if torque_map.sweep is not None:
+                for s, marker in (("up", "^"), ("down", "v")):
+                    sel = (torque_map.chamber == c) & (torque_map.pressure == p) & (
+                        torque_map.sweep == s)
+                    order = np.argsort(torque_map.theta[sel])
+                    ax.plot(torque_map.theta[sel][order] * _DEG_PER_RAD,
+                            torque_map.torque[sel][order], marker=marker, ms=3, lw=0.6,
+                            color=col, alpha=0.6)
+            sel = (avg.chamber == c) & (avg.pressure == p)
+            order = np.argsort(avg.theta[sel])
+            ax.plot(avg.theta[sel][order] * _DEG_PER_RAD, avg.torque[sel][order], lw=2,
+                    color=col, label=f"{p:g} bar")
+        ax.set_title(f"chamber {c}" + (" (drives θ up)" if c == 2 else " (drives θ down)"))
+        ax.set_xlabel("joint angle θ [deg]")
+        ax.set_ylabel(f"torque τ{c} [N·m]")
+        ax.grid(alpha=0.3)
+    axes[1].legend(title="pressure", fontsize=8, ncols=2)
+    fig.suptitle(title or "Measured torque maps: up ▲ / down ▼ sweeps and their average")
+    return fig
+
+
+def plot_fit(model: RECModel, torque_map: TorqueMap) -> Figure:
+    """Fitted chamber polynomials over the averaged measurements (seed Fig. 9)."""
+    fig, axes = _figure()
+    avg = torque_map.averaged()
+    lo, hi = model.theta_range
+    th = np.linspace(lo, hi, 200)
+    for ax, c in zip(axes, (1, 2)):
+        pressures = np.unique(avg.pressure[avg.rows(c)])
+        colors = _pressure_colors(pressures)
+        for p in pressures:
+            sel = (avg.chamber == c) & (avg.pressure == p)
+            ax.plot(avg.theta[sel] * _DEG_PER_RAD, avg.torque[sel], "o", ms=3.5,
+                    color=colors[p])
+            ax.plot(th * _DEG_PER_RAD, model.chamber_torque(c, th, p), lw=1.6,
+                    color=colors[p], label=f"{p:g} bar")
+        ax.set_title(f"chamber {c}: α{c}(θ)·p + β{c}(θ), "
+                     f"degrees {model.alpha[c - 1].size - 1}/{model.beta[c - 1].size - 1}")
+        ax.set_xlabel("joint angle θ [deg]")
+        ax.set_ylabel(f"torque τ{c} [N·m]")
+        ax.grid(alpha=0.3)
+    axes[1].legend(title="pressure", fontsize=8, ncols=2)
+    fig.suptitle("Polynomial fit (lines) of the sweep-averaged maps (dots)")
+    return fig
+
+
+def plot_residuals(report: FitReport) -> Figure:
+    """Fit residuals (measured − fitted) over angle, coloured by pressure."""
+    fig, axes = _figure()
+    for ax, ch in zip(axes, report.chambers):
+        pressures = np.unique(ch.pressure)
+        colors = _pressure_colors(pressures)
+        for p in pressures:
+            sel = ch.pressure == p
+            order = np.argsort(ch.theta[sel])
+            ax.plot(ch.theta[sel][order] * _DEG_PER_RAD, ch.residual[sel][order], "o-",
+                    ms=3, lw=0.8, color=colors[p], label=f"{p:g} bar")
+        ax.axhline(0, color="k", lw=0.8)
+        ax.set_title(f"chamber {ch.chamber}: RMSE {ch.rmse:.3f} N·m, max {ch.max_error:.3f} "
+                     f"N·m, R² {ch.r2:.5f}")
+        ax.set_xlabel("joint angle θ [deg]")
+        ax.set_ylabel("residual [N·m]")
+        ax.grid(alpha=0.3)
+    axes[1].legend(title="pressure", fontsize=8, ncols=2)
+    fig.suptitle("Fit residuals: what the polynomial form does not capture")
+    return fig
+
+
+def plot_stiffness(
+    model: RECModel,
+    pressure_pairs: Sequence[tuple[float, float]] = ((0.4, 0.4), (2, 2), (4, 4), (6, 6),
+                                                     (1, 5), (5, 1)),
+    plant: VirtualSREC | None = None,
+) -> Figure:
+    """Joint stiffness over angle at several pressure pairs (seed Fig. 11).
+
+    With ``plant``, the plant's true stiffness is drawn dashed beside the model's.
+    """
+    fig, axes = _figure(ncols=1, width=7.5, height=4.6)
+    ax = axes[0]
+    lo, hi = model.theta_range
+    th = np.linspace(lo, hi, 200)
+    from matplotlib import colormaps
+
+    cmap = colormaps["tab10"]
+    for i, (p1, p2) in enumerate(pressure_pairs):
+        k = np.asarray(model.stiffness(th, p1, p2)) / _DEG_PER_RAD
+        ax.plot(th * _DEG_PER_RAD, k, color=cmap(i), lw=1.8, label=f"p₁={p1:g}, p₂={p2:g} bar")
+        if plant is not None:
+            ax.plot(th * _DEG_PER_RAD, plant.joint_stiffness(th, p1, p2) / _DEG_PER_RAD,
+                    color=cmap(i), lw=1, ls="--")
+    ax.set_xlabel("joint angle θ [deg]")
+    ax.set_ylabel("joint stiffness K = −∂τ/∂θ [N·m/deg]")
+    ax.set_title(f"Model stiffness (passive={model.passive!r})"
+                 + (", plant truth dashed" if plant is not None else ""))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def plot_hysteresis(torque_map: TorqueMap) -> Figure:
+    """Friction hysteresis half-width (down − up)/2 over angle per chamber."""
+    est = torque_map.hysteresis()
+    fig, axes = _figure(ncols=1, width=7.0, height=4.0)
+    ax = axes[0]
+    for c in (1, 2):
+        th, hw = est.by_angle(c)
+        ax.plot(th * _DEG_PER_RAD, hw, "o-", ms=3, label=f"chamber {c}")
+    ax.set_xlabel("joint angle θ [deg]")
+    ax.set_ylabel("hysteresis half-width [N·m]")
+    ax.set_title("Friction estimate from the up/down sweep gap (mean over pressure)")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return fig
+
+
+def plot_validation(validations: Sequence[Validation]) -> Figure:
+    """Joint torque and stiffness errors over angle for several model variants."""
+    fig, axes = _figure()
+    for v in validations:
+        th = np.unique(v.theta)
+        idx = np.searchsorted(th, v.theta)
+
+        def worst(e: np.ndarray, th: np.ndarray = th, idx: np.ndarray = idx) -> np.ndarray:
+            out = np.zeros(th.size)
+            np.maximum.at(out, idx, np.abs(e))
+            return out
+
+        axes[0].plot(th * _DEG_PER_RAD, worst(v.torque_error), "o-", ms=3,
+                     label=f"passive={v.passive!r}: RMSE {v.torque_rmse:.2f} N·m")
+        if np.all(np.isfinite(v.stiffness_error)):
+            axes[1].plot(th * _DEG_PER_RAD, worst(v.stiffness_error) / _DEG_PER_RAD, "o-",
+                         ms=3, label=f"passive={v.passive!r}: RMSE "
+                         f"{v.stiffness_rmse / _DEG_PER_RAD:.3f} N·m/deg")
+    axes[0].set_ylabel("max |torque error| over pressures [N·m]")
+    axes[1].set_ylabel("max |stiffness error| over pressures [N·m/deg]")
+    for ax in axes:
+        ax.set_xlabel("joint angle θ [deg]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        ax.set_yscale("log")
+    fig.suptitle("Model vs. both-chambers measurement on the virtual rig")
+    return fig
