@@ -12,11 +12,21 @@ except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
 from . import units
+from .allocation import (
+    DEFAULT_WEIGHTS,
+    Allocation,
+    AllocationBatch,
+    Allocator,
+    Bound,
+    Status,
+    weights_for_deflection,
+)
 from .data import HysteresisEstimate, TorqueLookup, TorqueMap
 from .errors import (
     BackendUnavailableError,
     ConfigurationError,
     ExtrapolationWarning,
+    InvalidDemandError,
     ModelError,
     ModelFileError,
     OutOfRangeError,
@@ -35,12 +45,18 @@ from .plant import (
 )
 
 __all__ = [
+    "DEFAULT_WEIGHTS",
+    "Allocation",
+    "AllocationBatch",
+    "Allocator",
     "BackendUnavailableError",
+    "Bound",
     "ChamberFit",
     "ConfigurationError",
     "ExtrapolationWarning",
     "FitReport",
     "HysteresisEstimate",
+    "InvalidDemandError",
     "JointMeasurement",
     "ModelError",
     "ModelFileError",
@@ -50,6 +66,7 @@ __all__ = [
     "RecoptWarning",
     "RigMeasurement",
     "RigProtocol",
+    "Status",
     "TorqueLookup",
     "TorqueMap",
     "TorqueMapError",
@@ -59,4 +76,5 @@ __all__ = [
     "fit",
     "units",
     "virtual_srec",
+    "weights_for_deflection",
 ]

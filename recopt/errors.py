@@ -11,6 +11,7 @@ __all__ = [
     "BackendUnavailableError",
     "ConfigurationError",
     "ExtrapolationWarning",
+    "InvalidDemandError",
     "ModelError",
     "ModelFileError",
     "OutOfRangeError",
@@ -54,3 +55,7 @@ class RecoptWarning(UserWarning):
 
 class ExtrapolationWarning(RecoptWarning):
     """A model was evaluated outside its valid angle range with ``extrapolation="warn"``."""
+
+
+class InvalidDemandError(RecoptError, ValueError):
+    """An allocation input is NaN, infinite or absurd and ``on_invalid="raise"`` was set."""

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.interpolate import RegularGridInterpolator
 
 from ..errors import TorqueMapError
 from ._torque_map import TorqueMap
@@ -34,9 +35,11 @@ class TorqueLookup:
     """
 
     def __init__(self, torque_map: TorqueMap) -> None:
+        from scipy.interpolate import RegularGridInterpolator
+
         avg = torque_map.averaged()
         self._grids: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        self._interp: dict[int, RegularGridInterpolator] = {}
+        self._interp: dict[int, Any] = {}
         name = torque_map.source or "torque map"
         for c in (1, 2):
             idx = avg.rows(c)

@@ -1,0 +1,363 @@
+"""Allocator: chamber pressures for a desired joint torque and stiffness."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import ConfigurationError, InvalidDemandError
+from . import _kernel
+from ._method import MethodImpl
+from ._registry import load_method
+from ._types import Allocation, AllocationBatch, Bound, Status
+
+__all__ = ["DEFAULT_DEFLECTION", "DEFAULT_WEIGHTS", "Allocator", "AllocatorSettings",
+           "weights_for_deflection"]
+
+#: Deflection (rad) at which a stiffness error is weighed as the torque error it causes.
+DEFAULT_DEFLECTION = math.radians(5.0)
+
+
+def weights_for_deflection(deflection: float) -> tuple[float, float]:
+    """Weights that price a stiffness error as the torque error it causes at a deflection.
+
+    A stiffness error ΔK (N·m/rad) is felt as a torque error ΔK·δ when the joint is
+    deflected by δ (rad) from its set point. Weighing the squared torque error by 1/(N·m)²
+    and the squared stiffness error by δ² gives both the same currency: N·m at δ.
+
+    Parameters
+    ----------
+    deflection : float
+        δ in rad, > 0.
+
+    Returns
+    -------
+    (w_tau, w_K) : tuple of float
+        In 1/(N·m)² and 1/(N·m/rad)².
+    """
+    if not (math.isfinite(deflection) and deflection > 0):
+        raise ConfigurationError(f"deflection must be a positive angle in rad, got {deflection!r}")
+    return (1.0, deflection * deflection)
+
+
+#: Default weights: a stiffness error is worth the torque error it causes at a 5° deflection,
+#: a typical excursion of a rehabilitation joint from its reference under a person's push:
+#: 1 N·m/rad of stiffness error counts like 0.087 N·m of torque error.
+DEFAULT_WEIGHTS: tuple[float, float] = weights_for_deflection(DEFAULT_DEFLECTION)
+
+_ON_INVALID = ("floor", "hold", "raise")
+_PRIORITIES = (None, "torque", "stiffness")
+_STATUS = tuple(Status)
+_BOUND = tuple(Bound)
+
+
+@dataclass(frozen=True)
+class AllocatorSettings:
+    """The validated settings of an :class:`Allocator`.
+
+    Attributes
+    ----------
+    method : str
+        Allocation method (see ``recopt.allocation.METHODS``).
+    p_min : float
+        Lower pressure bound, bar (the passive floor, seed §3.5: 0.4 bar).
+    p_max : float
+        Upper pressure bound, bar (the supply pressure).
+    weights : (float, float)
+        ``(w_τ, w_K)`` in 1/(N·m)² and 1/(N·m/rad)²; ≥ 0, not both zero.
+    priority : {None, "torque", "stiffness"}
+        Lexicographic priority, or None for the weighted QP.
+    rate_limit : float
+        Largest pressure change per call, bar (``inf`` for none).
+    on_invalid : {"floor", "hold", "raise"}
+        Fallback for invalid input.
+    options : dict
+        Method-specific options.
+    """
+
+    method: str
+    p_min: float
+    p_max: float
+    weights: tuple[float, float]
+    priority: str | None
+    rate_limit: float
+    on_invalid: str
+    options: Mapping[str, Any]
+
+
+class Allocator:
+    """Chamber pressures (p₁, p₂) for a desired joint torque and stiffness, within limits.
+
+    Solves, at the current angle θ,
+
+        minimise  w_τ (τ(p) − τ_d)² + w_K (K(p) − K_d)²   over  p_min ≤ p₁, p₂ ≤ p_max
+
+    (intersected with ``p_prev ± rate_limit`` when a previous pressure is given). Where the
+    demand is reachable the answer is exactly the seed's E⁻¹ inversion (Eq. 13); where it is
+    not, the weights (or the priority) decide the compromise.
+
+    :meth:`allocate` is the real-time path: it never raises on numeric input (unless
+    ``on_invalid="raise"``), never returns NaN pressures or pressures outside the box (the
+    ``inverse`` baseline alone returns its unclipped answer, flagged in ``violation``),
+    and allocates no arrays.
+
+    Parameters
+    ----------
+    model : RECModel
+        The fitted model; only ``matrix_coefficients``, ``center``, ``scale`` and
+        ``theta_range`` are used.
+    method : str
+        ``"exact"`` (default), ``"osqp"``, ``"cvxpy"``, ``"casadi"`` or a baseline:
+        ``"inverse"``, ``"inverse_clip"``, ``"delta_pressure"``, ``"lookup"``.
+    p_min, p_max : float
+        Pressure bounds in bar (defaults: 0.4 bar floor, 6 bar supply).
+    weights : (float, float)
+        ``(w_τ, w_K)`` in 1/(N·m)² and 1/(N·m/rad)²; default :data:`DEFAULT_WEIGHTS`.
+    priority : {None, "torque", "stiffness"}
+        Lexicographic allocation (``exact`` only): the prioritised error is minimised first,
+        the other one among those minimisers.
+    rate_limit : float, optional
+        Largest pressure change per call in bar, or per second if ``dt`` is given.
+    dt : float, optional
+        Control period in s; makes ``rate_limit`` a rate in bar/s.
+    on_invalid : {"floor", "hold", "raise"}
+        For NaN/inf or absurd (|x| > 1e9) input: both chambers at ``p_min`` (default: the
+        most compliant state for a person attached to the joint), ``p_prev`` clipped to the
+        box, or raise :class:`InvalidDemandError`.
+    options : mapping, optional
+        Method-specific options (e.g. ``{"torque_map": tm}`` for ``lookup``); unknown keys
+        are rejected.
+
+    Raises
+    ------
+    ConfigurationError
+        For invalid settings; BackendUnavailableError for a missing backend.
+    """
+
+    def __init__(
+        self,
+        model: Any,
+        method: str = "exact",
+        p_min: float = 0.4,
+        p_max: float = 6.0,
+        weights: tuple[float, float] = DEFAULT_WEIGHTS,
+        priority: str | None = None,
+        rate_limit: float | None = None,
+        dt: float | None = None,
+        on_invalid: str = "floor",
+        options: Mapping[str, Any] | None = None,
+    ) -> None:
+        for attr in ("matrix_coefficients", "center", "scale", "theta_range"):
+            if not hasattr(model, attr):
+                raise ConfigurationError(
+                    f"Allocator needs a model with matrices (an RECModel); {type(model).__name__}"
+                    f" has no {attr!r}")
+        self.settings = _validate(method, p_min, p_max, weights, priority, rate_limit, dt,
+                                  on_invalid, options)
+        self.model = model
+        module = load_method(method)
+        unknown = sorted(set(self.settings.options) - set(module.OPTIONS))
+        if unknown:
+            raise ConfigurationError(
+                f"method {method!r} has no option(s) {unknown}; its options: "
+                f"{list(module.OPTIONS) or 'none'}")
+        impl: MethodImpl = module.build(self.settings, dict(self.settings.options), model)
+        self._impl = impl
+        coef = np.ascontiguousarray(model.matrix_coefficients, dtype=float)
+        lo, hi = model.theta_range
+        s = self.settings
+        hold = s.on_invalid == "hold"
+        if impl.compiled_from is not None:
+            from ._jit import compile_pipeline
+
+            one, batch = compile_pipeline(impl.compiled_from, impl.solve_name,
+                                          impl.clip_output)
+            params = np.ascontiguousarray(impl.params, dtype=float)
+        else:
+            one = _kernel.make_allocate_one(impl.solve, impl.clip_output)
+            batch = _kernel.make_allocate_batch(one)
+            coef = tuple(tuple(float(v) for v in row) for row in coef)  # fast in Python
+            params = tuple(float(v) for v in impl.params)
+        self._one = one
+        self._batch = batch
+        # the arguments every call passes, in the kernel's order
+        self._head = (coef, params, float(model.center), float(model.scale), float(lo),
+                      float(hi))
+        self._tail = (s.p_min, s.p_max, s.rate_limit, hold)
+        self._raise = s.on_invalid == "raise"
+        # compile now, so that no call on the real-time path pays for it
+        self._one(*self._head, 0.5 * (lo + hi), 0.0, 0.0, False, 0.0, 0.0, *self._tail)
+        self.allocate_batch(np.array([0.5 * (lo + hi)]), 0.0, 0.0)
+
+    @property
+    def backend(self) -> Any:
+        """The solver object of a QP backend (OSQP, cvxpy, CasADi), else None."""
+        return self._impl.backend
+
+    @property
+    def method(self) -> str:
+        """The allocation method's name."""
+        return self.settings.method
+
+    def __repr__(self) -> str:
+        s = self.settings
+        return (f"Allocator(method={s.method!r}, p_min={s.p_min:g}, p_max={s.p_max:g}, "
+                f"weights={s.weights}, priority={s.priority!r}, rate_limit={s.rate_limit:g}, "
+                f"on_invalid={s.on_invalid!r})")
+
+    def allocate(self, theta: float, tau_d: float, K_d: float,
+                 p_prev: tuple[float, float] | None = None) -> Allocation:
+        """Pressures for torque ``tau_d`` (N·m) and stiffness ``K_d`` (N·m/rad) at ``theta``.
+
+        Parameters
+        ----------
+        theta : float
+            Joint angle in rad; outside the model's range it is clamped (status
+            OUT_OF_RANGE).
+        tau_d : float
+            Desired joint torque in N·m.
+        K_d : float
+            Desired joint stiffness in N·m/rad.
+        p_prev : (float, float), optional
+            Previous pressures in bar; with ``rate_limit`` the box is intersected with
+            ``p_prev ± rate_limit``; with ``on_invalid="hold"`` it is the fallback.
+
+        Returns
+        -------
+        Allocation
+        """
+        t0 = time.perf_counter()
+        try:
+            th, tq, k = float(theta), float(tau_d), float(K_d)
+        except (TypeError, ValueError):
+            th = tq = k = math.nan
+        if p_prev is None:
+            has_prev, a, b = False, 0.0, 0.0
+        else:
+            has_prev = True
+            try:
+                a, b = float(p_prev[0]), float(p_prev[1])
+            except (TypeError, ValueError, IndexError):
+                a = b = math.nan
+        r = self._one(*self._head, th, tq, k, has_prev, a, b, *self._tail)
+        elapsed = time.perf_counter() - t0
+        if r[5] == _kernel.INVALID and self._raise:
+            raise InvalidDemandError(
+                f"invalid allocation input: theta={theta!r}, tau_d={tau_d!r}, K_d={K_d!r}, "
+                f"p_prev={p_prev!r} (each must be a finite number with |x| <= 1e9)")
+        return Allocation(r[0], r[1], r[2], r[3], r[2] - tq, r[3] - k, _STATUS[r[5]],
+                          _BOUND[r[6]], _BOUND[r[7]], r[8], r[4], self.settings.method,
+                          elapsed)
+
+    def allocate_batch(self, theta: ArrayLike, tau_d: ArrayLike, K_d: ArrayLike,
+                       p_prev: ArrayLike | None = None) -> AllocationBatch:
+        """Allocate many demands at once; identical to :meth:`allocate` element by element.
+
+        Parameters
+        ----------
+        theta, tau_d, K_d : array_like
+            Angles (rad), torques (N·m) and stiffnesses (N·m/rad), broadcast to one shape
+            and flattened.
+        p_prev : array_like, optional
+            Previous pressures, shape (2,) or (n, 2), bar.
+
+        Returns
+        -------
+        AllocationBatch
+        """
+        t0 = time.perf_counter()
+        th, tq, k = _columns(theta, tau_d, K_d)
+        n = th.size
+        if p_prev is None:
+            has_prev = False
+            prev = np.zeros((2, n))
+        else:
+            has_prev = True
+            pp = np.asarray(p_prev, dtype=float)
+            try:
+                prev = np.ascontiguousarray(np.broadcast_to(pp, (n, 2)).T)
+            except ValueError:
+                raise ConfigurationError(
+                    f"p_prev must have shape (2,) or ({n}, 2), got {pp.shape}") from None
+        out_f = np.empty((8, n))
+        out_i = np.empty((3, n), dtype=np.int64)
+        self._batch(*self._head, th, tq, k, has_prev, prev[0], prev[1], *self._tail,
+                    out_f, out_i)
+        elapsed = time.perf_counter() - t0
+        if self._raise:
+            bad = np.flatnonzero(out_i[0] == _kernel.INVALID)
+            if bad.size:
+                i = int(bad[0])
+                raise InvalidDemandError(
+                    f"invalid allocation input at index {i}: theta={float(th[i])!r}, "
+                    f"tau_d={float(tq[i])!r}, K_d={float(k[i])!r} ({bad.size} invalid of {n})")
+        return AllocationBatch(
+            p1=out_f[0], p2=out_f[1], torque=out_f[2], stiffness=out_f[3],
+            torque_error=out_f[6], stiffness_error=out_f[7], status=out_i[0],
+            bound1=out_i[1], bound2=out_i[2], violation=out_f[5], theta=out_f[4],
+            method=self.settings.method, solve_time=elapsed)
+
+
+def _columns(*values: ArrayLike) -> list[np.ndarray]:
+    """Broadcast to one shape and flatten to contiguous float arrays (copies only if needed)."""
+    arrays = [np.asarray(v, dtype=float) for v in values]
+    shape = np.broadcast_shapes(*(a.shape for a in arrays))
+    return [np.ascontiguousarray(a).ravel() if a.shape == shape
+            else np.broadcast_to(a, shape).ravel() for a in arrays]
+
+
+def _validate(method: str, p_min: float, p_max: float, weights: Any, priority: Any,
+              rate_limit: float | None, dt: float | None, on_invalid: str,
+              options: Mapping[str, Any] | None) -> AllocatorSettings:
+    if not isinstance(method, str):
+        raise ConfigurationError(f"method must be a string, got {method!r}")
+    try:
+        lo, hi = float(p_min), float(p_max)
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"p_min and p_max must be numbers in bar, got {p_min!r}, "
+                                 f"{p_max!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ConfigurationError(f"p_min and p_max must be finite, got {lo!r}, {hi!r}")
+    if lo < 0:
+        raise ConfigurationError(f"p_min must be >= 0 bar (gauge), got {lo!r}")
+    if not lo < hi:
+        raise ConfigurationError(f"p_min must be below p_max, got p_min={lo!r} >= "
+                                 f"p_max={hi!r} bar")
+    try:
+        wt, wk = (float(w) for w in weights)
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"weights must be two numbers (w_tau, w_K), got "
+                                 f"{weights!r}") from None
+    if not (math.isfinite(wt) and math.isfinite(wk)) or wt < 0 or wk < 0:
+        raise ConfigurationError(f"weights must be finite and >= 0, got ({wt!r}, {wk!r})")
+    if wt == 0 and wk == 0:
+        raise ConfigurationError("weights must not both be zero")
+    if priority not in _PRIORITIES:
+        raise ConfigurationError(f"priority must be None, 'torque' or 'stiffness', got "
+                                 f"{priority!r}")
+    if priority is not None and method != "exact":
+        raise ConfigurationError(f"priority={priority!r} is solved by method 'exact' only; "
+                                 f"{method!r} solves the weighted QP")
+    if rate_limit is None:
+        if dt is not None:
+            raise ConfigurationError("dt only makes sense with a rate_limit")
+        rate = math.inf
+    else:
+        rate = float(rate_limit)
+        if not (math.isfinite(rate) and rate > 0):
+            raise ConfigurationError(f"rate_limit must be a positive number, got {rate_limit!r}")
+        if dt is not None:
+            step = float(dt)
+            if not (math.isfinite(step) and step > 0):
+                raise ConfigurationError(f"dt must be a positive time in s, got {dt!r}")
+            rate *= step
+    if on_invalid not in _ON_INVALID:
+        raise ConfigurationError(f"on_invalid must be one of {_ON_INVALID}, got {on_invalid!r}")
+    return AllocatorSettings(method, lo, hi, (wt, wk), priority, rate, on_invalid,
+                             dict(options or {}))

@@ -1,0 +1,178 @@
+"""The allocation pipeline shared by every method, in plain floats.
+
+``make_allocate_one(solve)`` returns the function that turns one demand into one
+allocation: input checks and fallback, angle clamping, model evaluation (Horner on the
+E/r polynomials the model's CasADi expressions yield), the pressure box with its rate
+limit, the method's ``solve``, the safety clip, achieved torque and stiffness, status and
+bound flags. Every method runs through it, so every method is judged the same way.
+numba compiles the same source for the fast methods (see ``_jit``); the others run it as
+Python.
+
+A method's ``solve(params, theta, e11, e12, e21, e22, r1, r2, tau_d, k_d, lo1, hi1, lo2,
+hi2)`` returns ``(p1, p2, code)`` with code 0 (demand met), 1 (saturated) or 2 (optimum not
+unique); ``params`` is the method's own float array (weights, priority, law constants), so
+one compiled pipeline serves every allocator of that method.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+# status codes (the values of recopt.Status and of the generated C code)
+FEASIBLE, SATURATED, SINGULAR, OUT_OF_RANGE, INVALID = 0, 1, 2, 3, 4
+# bound codes per chamber (the values of recopt.Bound)
+FREE, LOWER, UPPER, RATE_LOWER, RATE_UPPER = 0, 1, 2, 3, 4
+
+#: Inputs larger than this (in SI units) are treated as invalid, not as demands.
+ABSURD = 1e9
+#: A pressure within this distance (bar) of a bound sits at it.
+BOUND_TOL = 1e-9
+#: Angles this close (rad) outside the model's range count as inside (round-off).
+RANGE_SLACK = 1e-9
+
+
+def _valid(x: float) -> bool:
+    return -ABSURD <= x <= ABSURD  # False for NaN and ±inf
+
+
+def _bound(p: float, lo: float, hi: float, rate_lo: bool, rate_hi: bool) -> int:
+    if p <= lo + BOUND_TOL:
+        return RATE_LOWER if rate_lo else LOWER
+    if p >= hi - BOUND_TOL:
+        return RATE_UPPER if rate_hi else UPPER
+    return FREE
+
+
+def _rate_box(p_min: float, p_max: float, prev: float, rate: float
+              ) -> tuple[float, float, bool, bool]:
+    """[p_min, p_max] ∩ [prev − rate, prev + rate]; the position box wins if they miss."""
+    lo = max(p_min, prev - rate)
+    hi = min(p_max, prev + rate)
+    if lo > hi:  # prev is farther outside the box than one step: go to the nearest bound
+        lo = hi = p_min if prev < p_min else p_max
+        return lo, hi, True, True
+    return lo, hi, lo > p_min, hi < p_max
+
+
+def make_allocate_one(solve: Callable, clip_output: bool = True) -> Callable:
+    """Build the one-demand pipeline around a method's ``solve``.
+
+    With ``clip_output=False`` (the ``inverse`` baseline only) the method's pressures are
+    returned as they are, so that users see how far they leave the box.
+    """
+
+    def allocate_one(coef, params, center, scale, theta_lo, theta_hi, theta, tau_d, k_d,
+                     has_prev, prev1, prev2, p_min, p_max, rate, hold):
+        """One allocation. Returns (p1, p2, torque, stiffness, theta_used, status,
+        bound1, bound2, violation)."""
+        ok = _valid(theta) and _valid(tau_d) and _valid(k_d)
+        if has_prev and not (_valid(prev1) and _valid(prev2)):
+            ok = False
+        if not ok:
+            # fallback: both chambers at the floor (most compliant), or hold p_prev
+            if hold and has_prev and _valid(prev1) and _valid(prev2):
+                p1 = min(max(prev1, p_min), p_max)
+                p2 = min(max(prev2, p_min), p_max)
+            else:
+                p1 = p2 = p_min
+            if _valid(theta):
+                th = min(max(theta, theta_lo), theta_hi)
+            else:
+                th = math.nan
+            tau = k = math.nan
+            if th == th:
+                x = (th - center) / scale
+                e = _horner6(coef, x)
+                tau = e[0] * p1 + e[1] * p2 + e[4]
+                k = e[2] * p1 + e[3] * p2 + e[5]
+            b1 = _bound(p1, p_min, p_max, False, False)
+            b2 = _bound(p2, p_min, p_max, False, False)
+            return p1, p2, tau, k, th, INVALID, b1, b2, 0.0
+        th = theta
+        out_of_range = False
+        if th < theta_lo - RANGE_SLACK:
+            th = theta_lo
+            out_of_range = True
+        elif th > theta_hi + RANGE_SLACK:
+            th = theta_hi
+            out_of_range = True
+        x = (th - center) / scale
+        e = _horner6(coef, x)
+        lo1 = lo2 = p_min
+        hi1 = hi2 = p_max
+        rl1 = rh1 = rl2 = rh2 = False
+        if has_prev and rate < math.inf:
+            lo1, hi1, rl1, rh1 = _rate_box(p_min, p_max, prev1, rate)
+            lo2, hi2, rl2, rh2 = _rate_box(p_min, p_max, prev2, rate)
+        p1, p2, code = solve(params, th, e[0], e[1], e[2], e[3], e[4], e[5], tau_d, k_d,
+                             lo1, hi1, lo2, hi2)
+        if not (_valid(p1) and _valid(p2)):
+            # a backend failed: never pass NaN on
+            p1, p2, code = p_min, p_min, SATURATED
+        if clip_output:
+            p1 = min(max(p1, lo1), hi1)
+            p2 = min(max(p2, lo2), hi2)
+        violation = max(lo1 - p1, p1 - hi1, lo2 - p2, p2 - hi2, 0.0)
+        tau = e[0] * p1 + e[1] * p2 + e[4]
+        k = e[2] * p1 + e[3] * p2 + e[5]
+        if out_of_range:
+            status = OUT_OF_RANGE
+        elif code == 2:
+            status = SINGULAR
+        elif code == 1:
+            status = SATURATED
+        else:
+            status = FEASIBLE
+        b1 = _bound(p1, lo1, hi1, rl1, rh1)
+        b2 = _bound(p2, lo2, hi2, rl2, rh2)
+        return p1, p2, tau, k, th, status, b1, b2, violation
+
+    return allocate_one
+
+
+def make_allocate_batch(allocate_one: Callable) -> Callable:
+    """Build the batch loop over ``allocate_one`` writing into preallocated outputs.
+
+    ``out_f`` rows: p1, p2, torque, stiffness, theta_used, violation, torque_error,
+    stiffness_error; ``out_i`` rows: status, bound1, bound2.
+    """
+
+    def allocate_batch(coef, params, center, scale, theta_lo, theta_hi, theta, tau_d, k_d,
+                       has_prev, prev1, prev2, p_min, p_max, rate, hold,
+                       out_f, out_i):
+        for n in range(theta.shape[0]):
+            r = allocate_one(coef, params, center, scale, theta_lo, theta_hi, theta[n], tau_d[n],
+                             k_d[n], has_prev, prev1[n], prev2[n], p_min, p_max, rate, hold)
+            out_f[0, n] = r[0]
+            out_f[1, n] = r[1]
+            out_f[2, n] = r[2]
+            out_f[3, n] = r[3]
+            out_f[4, n] = r[4]
+            out_f[5, n] = r[8]
+            out_f[6, n] = r[2] - tau_d[n]
+            out_f[7, n] = r[3] - k_d[n]
+            out_i[0, n] = r[5]
+            out_i[1, n] = r[6]
+            out_i[2, n] = r[7]
+
+    return allocate_batch
+
+
+def _horner6(c, x: float) -> tuple[float, float, float, float, float, float]:
+    """E₁₁, E₁₂, E₂₁, E₂₂, r₁, r₂ at scaled angle x; ``c[i][k]`` is the x^k coefficient."""
+    n = len(c[0])
+    a0 = c[0][n - 1]
+    a1 = c[1][n - 1]
+    a2 = c[2][n - 1]
+    a3 = c[3][n - 1]
+    a4 = c[4][n - 1]
+    a5 = c[5][n - 1]
+    for k in range(n - 2, -1, -1):
+        a0 = a0 * x + c[0][k]
+        a1 = a1 * x + c[1][k]
+        a2 = a2 * x + c[2][k]
+        a3 = a3 * x + c[3][k]
+        a4 = a4 * x + c[4][k]
+        a5 = a5 * x + c[5][k]
+    return a0, a1, a2, a3, a4, a5

@@ -1,0 +1,72 @@
+"""Method ``osqp``: one OSQP problem, set up once, updated and warm-started per call.
+
+Tolerances: OSQP's defaults (eps_abs = eps_rel = 1e-3, no polishing) leave errors near
+1e-2 bar and bound violations near 1e-3 bar on this problem. Here eps_abs = eps_rel =
+1e-12 and polishing is on. Polishing solves the KKT system of the detected active set
+exactly; an interior optimum (no active set, no polishing) rests on the ADMM tolerance,
+which at 1e-10 still left 1.6e-6 bar on demands with cond(W^½E) ≈ 1e3 and at 1e-12 leaves
+≲ 3e-8 bar. The answer matches ``exact`` to 1e-6 bar on well-posed demands (tested).
+OSQP 1.x prints a line on polished solves with no active set even when not verbose
+(osqp/osqp issue 785); the solve runs with the C-level stdout silenced.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ._method import MethodImpl
+from ._qp import exact_code, finite_or_nan, hessian_and_gradient, weights_params
+from ._quiet import c_stdout_silenced
+
+OPTIONS: tuple[str, ...] = ("eps_abs", "eps_rel", "max_iter", "polishing")
+DEFAULTS: dict[str, Any] = {"eps_abs": 1e-12, "eps_rel": 1e-12, "max_iter": 100000,
+                            "polishing": True}
+
+
+class OSQPBackend:
+    """A 2-variable OSQP problem: P = 2Q (upper triangle, 3 entries), q = −2b, A = I."""
+
+    def __init__(self, options: dict[str, Any]) -> None:
+        import osqp
+        import scipy.sparse as sp
+
+        settings = {**DEFAULTS, **options}
+        # the sparsity pattern of P stays the full upper triangle even when P12 is 0
+        self._P = sp.csc_matrix((np.array([2.0, 0.0, 2.0]), np.array([0, 0, 1]),
+                                 np.array([0, 1, 3])), shape=(2, 2))
+        A = sp.csc_matrix(np.eye(2))
+        self.solver = osqp.OSQP()
+        self.solver.setup(self._P, np.zeros(2), A, np.zeros(2), np.ones(2), verbose=False,
+                          warm_starting=True, polish_refine_iter=10, **settings)
+        self._Px = np.empty(3)
+        self._q = np.empty(2)
+        self._lo = np.empty(2)
+        self._hi = np.empty(2)
+        self._code = exact_code()
+
+    def raw(self, params: Any, e11: float, e12: float, e21: float, e22: float, d1: float,
+            d2: float, lo1: float, hi1: float, lo2: float, hi2: float) -> np.ndarray:
+        """OSQP's own answer, before the pipeline's safety clip (for tests)."""
+        q11, q12, q22, b1, b2 = hessian_and_gradient(params, e11, e12, e21, e22, d1, d2)
+        self._Px[:] = (2.0 * q11, 2.0 * q12, 2.0 * q22)
+        self._q[:] = (-2.0 * b1, -2.0 * b2)
+        self._lo[:] = (lo1, lo2)
+        self._hi[:] = (hi1, hi2)
+        self.solver.update(Px=self._Px, q=self._q, l=self._lo, u=self._hi)
+        with c_stdout_silenced():  # OSQP prints on polish despite verbose=False
+            return self.solver.solve(raise_error=False).x
+
+    def solve(self, params: Any, theta: float, e11: float, e12: float, e21: float,
+              e22: float, r1: float, r2: float, tau_d: float, k_d: float, lo1: float,
+              hi1: float, lo2: float, hi2: float) -> tuple[float, float, int]:
+        x = self.raw(params, e11, e12, e21, e22, tau_d - r1, k_d - r2, lo1, hi1, lo2, hi2)
+        code = self._code(params, theta, e11, e12, e21, e22, r1, r2, tau_d, k_d,
+                          lo1, hi1, lo2, hi2)[2]
+        return finite_or_nan(x[0]), finite_or_nan(x[1]), code
+
+
+def build(settings: Any, options: dict[str, Any], model: Any) -> MethodImpl:
+    backend = OSQPBackend(options)
+    return MethodImpl(backend.solve, weights_params(settings), backend=backend)

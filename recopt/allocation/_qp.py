@@ -1,0 +1,50 @@
+"""Shared pieces of the QP backends (osqp, cvxpy, casadi)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from . import exact
+
+__all__ = ["exact_code", "hessian_and_gradient", "weights_params"]
+
+
+def weights_params(settings: Any) -> np.ndarray:
+    """``(w_τ, w_K, priority=none)``: the params the exact analysis needs."""
+    return np.array([settings.weights[0], settings.weights[1], float(exact.PRIORITY_NONE)])
+
+
+def exact_code() -> Callable:
+    """The compiled exact solver; the backends take their status code from it.
+
+    The status describes the problem (is the demand reachable in the box, is the optimum
+    unique), so it is the same whichever backend computed the pressures.
+    """
+    from ._jit import compiled_namespace
+
+    return compiled_namespace(exact)["pipeline_solve"]
+
+
+def hessian_and_gradient(params: Any, e11: float, e12: float, e21: float, e22: float,
+                         d1: float, d2: float) -> tuple[float, float, float, float, float]:
+    """Q = EᵀWE (q11, q12, q22) and b = EᵀWd of f(p) = pᵀQp − 2bᵀp + const."""
+    wt, wk = params[0], params[1]
+    q11 = wt * e11 * e11 + wk * e21 * e21
+    q12 = wt * e11 * e12 + wk * e21 * e22
+    q22 = wt * e12 * e12 + wk * e22 * e22
+    b1 = wt * e11 * d1 + wk * e21 * d2
+    b2 = wt * e12 * d1 + wk * e22 * d2
+    return q11, q12, q22, b1, b2
+
+
+def finite_or_nan(x: float) -> float:
+    """A backend's number, or NaN if it is not a finite float (the pipeline then falls back)."""
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return math.nan
+    return v if math.isfinite(v) else math.nan

@@ -1,0 +1,124 @@
+"""Every allocation method against the exact solution on the same 10,000 random problems.
+
+Tolerances, and why:
+
+* ``osqp`` — 1e-6 bar: eps_abs = eps_rel = 1e-10 plus polishing (an exact KKT solve on the
+  detected active set); measured ≲ 1e-9 bar.
+* ``casadi`` — 1e-6 bar: qpOASES is an active-set method, exact up to its 1e-12 termination
+  tolerance; measured ≲ 1e-9 bar.
+* ``cvxpy`` — 5e-4 bar: Clarabel is an interior-point method. Where the unconstrained optimum
+  lies exactly on a bound (degenerate complementarity: an active bound with zero
+  multiplier, a quarter of these demands by construction) interior-point iterates approach
+  it only like the square root of the tolerance: measured median 1.5e-11 bar, 99th
+  percentile 1.9e-5 bar, worst 3.2e-4 bar in 10,000 at 1e-10 tolerances; tighter ones end
+  "optimal_inaccurate" and worse.
+* Pressures are compared where the weighted problem is well posed, cond(W^½E) ≤ 300 (the
+  virtual sREC's fitted model has 18–22 over its whole range, with the default weights).
+  In a nearly flat valley (ill-conditioned or singular E) the objective barely changes
+  along the valley, any solver with a finite tolerance stops
+  somewhere along it, and the pressures are not determined to 1e-6 bar by any tolerance on
+  the objective; there the objective values are compared: within 1e-8 (N·m)² plus 1e-8
+  relative (≈ 1e-4 N·m of torque error at worst).
+* Baselines solve other laws; the exact QP's objective is a lower bound for any of their
+  in-box answers, and where the demand is reachable ``inverse`` and ``inverse_clip`` equal it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from allocation_cases import args, objective, random_problems
+
+from recopt import Allocator
+from recopt.allocation import exact
+from recopt.allocation._jit import compiled_namespace
+
+N = 10_000
+TOL = {"osqp": 1e-6, "casadi": 1e-6, "cvxpy": 5e-4}
+
+
+@pytest.fixture(scope="module")
+def cases():
+    return random_problems(N, seed=23)
+
+
+@pytest.fixture(scope="module")
+def reference(cases, model):
+    a = Allocator(model)
+    params = np.ascontiguousarray(a._impl.params)
+    solve = compiled_namespace(exact)["pipeline_solve"]
+    out = np.array([solve(params, *args(cases, i)) for i in range(N)])
+    return a.settings.weights, out
+
+
+def _weighted_condition(cases, weights):
+    sw = np.sqrt(weights)
+    M = np.stack([np.stack([cases["e11"], cases["e12"]], -1) * sw[0],
+                  np.stack([cases["e21"], cases["e22"]], -1) * sw[1]], -2)
+    return np.linalg.cond(M)
+
+
+@pytest.mark.parametrize("method", ["osqp", "casadi", "cvxpy"])
+def test_qp_backends_match_exact(method, model, cases, reference):
+    weights, ref = reference
+    alloc = Allocator(model, method=method)
+    solve, params = alloc._impl.solve, alloc._impl.params
+    n = N  # cvxpy: ~1.4 ms a call, ~15 s for all of them
+    got = np.array([solve(params, *args(cases, i)) for i in range(n)])
+    well_posed = _weighted_condition(cases, weights)[:n] <= 300
+    assert np.mean(well_posed) > 0.7
+    dp = np.abs(got[:, :2] - ref[:n, :2]).max(axis=1)
+    worst = np.max(dp[well_posed])
+    assert worst < TOL[method], f"worst |Δp| {worst:.3g} bar on well-posed problems"
+    f_ref = objective(cases, np.arange(n), ref[:n, 0], ref[:n, 1], *weights)
+    f_got = objective(cases, np.arange(n), got[:, 0], got[:, 1], *weights)
+    # exact is optimal (never beaten beyond round-off) and the backends reach its optimum
+    assert np.all(f_ref <= f_got + 1e-10 * (1 + f_got))
+    assert np.all(f_got <= f_ref + 1e-8 + 1e-8 * f_ref)
+    # status codes are the exact analysis's, shared by every QP backend
+    np.testing.assert_array_equal(got[:, 2], ref[:n, 2])
+
+
+def test_osqp_raw_answers_respect_the_bounds(model, cases):
+    """OSQP's own iterate (before recopt's safety clip) stays within 1e-6 bar of the box;
+    with OSQP's default tolerances it would leave it by ~1e-3 bar."""
+    alloc = Allocator(model, method="osqp")
+    backend, params = alloc.backend, alloc._impl.params
+    worst = 0.0
+    for i in range(2000):
+        a = args(cases, i)
+        x = backend.raw(params, *a[1:5], a[7] - a[5], a[8] - a[6], *a[9:13])
+        worst = max(worst, 0.4 - x.min(), x.max() - 6.0)
+    assert worst < 1e-6
+
+
+def test_inverse_equals_exact_where_the_demand_is_reachable(model, cases, reference):
+    _, ref = reference
+    met = ref[:, 2] == exact.MET
+    for method in ("inverse", "inverse_clip"):
+        alloc = Allocator(model, method=method)
+        solve = compiled_namespace(alloc._impl.compiled_from)["pipeline_solve"]
+        params = alloc._impl.params
+        got = np.array([solve(params, *args(cases, i)) for i in range(N)])
+        np.testing.assert_allclose(got[met, :2], ref[met, :2], atol=1e-9)
+        # and where it is not, the unclipped inverse leaves the box
+        out = ~met & ~cases["singular"]
+        inside = ((got[out, 0] >= 0.4) & (got[out, 0] <= 6) & (got[out, 1] >= 0.4)
+                  & (got[out, 1] <= 6))
+        assert not np.any(inside)
+
+
+@pytest.mark.parametrize("method", ["inverse_clip", "delta_pressure"])
+def test_the_qp_is_never_worse_than_a_baseline(method, model, cases, reference):
+    weights, ref = reference
+    alloc = Allocator(model, method=method)
+    solve = compiled_namespace(alloc._impl.compiled_from)["pipeline_solve"]
+    got = np.array([solve(alloc._impl.params, *args(cases, i)) for i in range(N)])
+    p = np.clip(got[:, :2], 0.4, 6.0)  # what the pipeline returns
+    idx = np.arange(N)
+    f_ref = objective(cases, idx, ref[:, 0], ref[:, 1], *weights)
+    f_base = objective(cases, idx, p[:, 0], p[:, 1], *weights)
+    assert np.all(f_ref <= f_base + 1e-9 * (1 + f_base))
+    # and on unreachable demands it is strictly better most of the time
+    unreach = cases["unreachable"]
+    assert np.mean(f_ref[unreach] < f_base[unreach] * (1 - 1e-6)) > 0.5
