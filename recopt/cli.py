@@ -1,4 +1,4 @@
-"""Command line: ``recopt demo | fit``.
+"""Command line: ``recopt demo | fit | allocate | bench``.
 
 Every sub-command has ``--help``; wrong arguments and recopt errors print one line on
 stderr and exit with status 2.
@@ -64,6 +64,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             for mode, v in res.validations.items()]
     print(_table(rows, ["passive", "τ RMSE [N·m]", "τ max [N·m]", "K RMSE [N·m/deg]",
                         "K max [N·m/deg]"]))
+    print("  seed Fig. 12 demands over the range: the inversion E⁻¹(d − r) vs the bounded QP")
+    rows = [[f"{tau:g} N·m, {sigma:g} N·m/deg", f"{100 * v['inverse_out_of_box']:.0f} %",
+             f"{v['inverse_max_violation_bar']:.2f}", f"{100 * v['qp_feasible']:.0f} %"]
+            for (tau, sigma), v in res.fig12.items()]
+    print(_table(rows, ["demand", "inverse leaves box", "max violation [bar]",
+                        "QP meets demand"]))
     if res.files:
         print(f"  wrote {len(res.files)} files to {Path(args.out).resolve()}/:")
         print("    " + ", ".join(p.name for p in res.files.values()))
@@ -101,6 +107,77 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_allocate(args: argparse.Namespace) -> int:
+    import json
+
+    from .allocation import Allocator
+    from .model import RECModel
+
+    model = RECModel.load(args.model)
+    kwargs = {"method": args.method, "p_min": args.p_min, "p_max": args.p_max,
+              "priority": args.priority}
+    if args.weights is not None:
+        kwargs["weights"] = tuple(args.weights)
+    alloc = Allocator(model, **kwargs)
+    theta = math.radians(args.theta_deg)
+    k = math.degrees(args.stiffness_nm_per_deg)  # N·m/deg → N·m/rad
+    res = alloc.allocate(theta, args.torque, k)
+    out = {
+        "method": res.method,
+        "status": res.status.name.lower(),
+        "p1_bar": res.p1,
+        "p2_bar": res.p2,
+        "torque_nm": res.torque,
+        "stiffness_nm_per_rad": res.stiffness,
+        "stiffness_nm_per_deg": math.radians(res.stiffness),
+        "torque_error_nm": res.torque_error,
+        "stiffness_error_nm_per_rad": res.stiffness_error,
+        "bound1": res.bound1.name.lower(),
+        "bound2": res.bound2.name.lower(),
+        "violation_bar": res.violation,
+        "theta_rad": res.theta,
+        "demand": {"theta_deg": args.theta_deg, "torque_nm": args.torque,
+                   "stiffness_nm_per_deg": args.stiffness_nm_per_deg},
+        "settings": {"p_min_bar": alloc.settings.p_min, "p_max_bar": alloc.settings.p_max,
+                     "weights": list(alloc.settings.weights),
+                     "priority": alloc.settings.priority},
+    }
+    print(json.dumps(out, indent=2, allow_nan=True))
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    import json
+
+    from . import plotting
+    from .bench import ALL_METHODS, run_benchmark
+    from .model import fit
+    from .plant import VirtualRig, virtual_srec
+
+    tm = VirtualRig(virtual_srec(), seed=0).measure().torque_map
+    model = fit(tm)
+    methods = args.methods or ALL_METHODS
+    unknown = sorted(set(methods) - set(ALL_METHODS))
+    if unknown:
+        print(f"recopt bench: error: unknown method(s) {unknown}; known: "
+              f"{', '.join(ALL_METHODS)}", file=sys.stderr)
+        return 2
+    sizes = ({"n_calls": 200, "n_slow": 20, "batch_size": 20_000} if args.quick
+             else {"n_calls": 4000, "n_slow": 400, "batch_size": 1_000_000})
+    result = run_benchmark(model, tm, methods=methods, progress=not args.quick, **sizes)
+    table = result.to_markdown()
+    print(table)
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "allocation.md").write_text(table + "\n", encoding="utf-8")
+        (out / "allocation.json").write_text(json.dumps(result.as_dict(), indent=2) + "\n",
+                                             encoding="utf-8")
+        plotting.plot_benchmark(result).savefig(out / "allocation.png", dpi=110)
+        print(f"\nwrote allocation.md, allocation.json, allocation.png to {out}/")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``recopt`` command."""
     from . import __version__
@@ -130,6 +207,31 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--passive", choices=("once", "paper"), default="once",
                    help="count the passive torque once (default) or as seed Eq. 8")
     f.set_defaults(func=_cmd_fit)
+
+    a = sub.add_parser("allocate", help="chamber pressures for one torque/stiffness demand",
+                       description="Allocate chamber pressures for a desired torque and "
+                       "stiffness at one angle; prints the allocation as JSON.")
+    a.add_argument("model", help="model JSON file (from 'recopt fit' or 'recopt demo')")
+    a.add_argument("--theta-deg", type=float, required=True, help="joint angle in deg")
+    a.add_argument("--torque", type=float, required=True, help="desired torque in N·m")
+    a.add_argument("--stiffness-nm-per-deg", type=float, required=True,
+                   help="desired stiffness in N·m/deg (the seed's unit)")
+    a.add_argument("--method", default="exact", help="allocation method (default: exact)")
+    a.add_argument("--p-min", type=float, default=0.4, help="pressure floor, bar (0.4)")
+    a.add_argument("--p-max", type=float, default=6.0, help="supply pressure, bar (6)")
+    a.add_argument("--weights", type=float, nargs=2, metavar=("WT", "WK"),
+                   help="w_τ in 1/(N·m)², w_K in 1/(N·m/rad)² (default: 5° deflection)")
+    a.add_argument("--priority", choices=("torque", "stiffness"), default=None,
+                   help="lexicographic priority instead of weights")
+    a.set_defaults(func=_cmd_allocate)
+
+    b = sub.add_parser("bench", help="benchmark every allocation method side by side",
+                       description="Run every allocation method on the same demands in one "
+                       "process: time per call, batch throughput, accuracy vs exact.")
+    b.add_argument("--quick", action="store_true", help="small sizes (seconds, for smoke tests)")
+    b.add_argument("--out", metavar="DIR", help="write allocation.md/.json/.png into DIR")
+    b.add_argument("--methods", nargs="+", metavar="METHOD", help="subset of methods")
+    b.set_defaults(func=_cmd_bench)
     return parser
 
 

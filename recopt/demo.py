@@ -14,7 +14,7 @@ from .data import TorqueMap
 from .model import RECModel, Validation, fit, validate
 from .plant import VirtualRig, VirtualSREC, virtual_srec
 
-__all__ = ["DemoResult", "run_demo", "validation_grid"]
+__all__ = ["FIG12_DEMANDS", "DemoResult", "fig12_study", "run_demo", "validation_grid"]
 
 
 @dataclass
@@ -33,6 +33,9 @@ class DemoResult:
         The fitted model (``passive="once"``).
     validations : dict of str to Validation
         Each passive mode against the rig's both-chambers measurement.
+    fig12 : dict
+        For each seed Fig. 12 demand (τ_d N·m, σ_d N·m/deg): the fraction of angles where
+        the seed's inversion leaves the 0.4–6 bar box, and the largest violation (bar).
     files : dict of str to Path
         What was written, by role.
     elapsed : float
@@ -44,6 +47,7 @@ class DemoResult:
     protocol_duration: float
     model: RECModel
     validations: dict[str, Validation]
+    fig12: dict[tuple[float, float], dict[str, float]] = field(default_factory=dict)
     files: dict[str, Path] = field(default_factory=dict)
     elapsed: float = 0.0
 
@@ -58,6 +62,35 @@ def validation_grid(
     th = np.linspace(lo + margin, hi - margin, n_angles)
     T, P1, P2 = np.meshgrid(th, pressures, pressures, indexing="ij")
     return T.ravel(), P1.ravel(), P2.ravel()
+
+
+#: The seed's Fig. 12 demands: (τ_d in N·m, σ_d in N·m/deg).
+FIG12_DEMANDS: tuple[tuple[float, float], ...] = ((1.0, 0.4), (15.0, 0.2))
+
+
+def fig12_study(model: RECModel, n_angles: int = 181) -> dict[tuple[float, float],
+                                                             dict[str, float]]:
+    """Where the seed's inversion leaves the box for its Fig. 12 demands, and what the QP does.
+
+    Returns, per demand, the fraction of angles where E⁻¹(d − r) leaves [0.4, 6] bar, the
+    largest violation (bar), and the fraction where the bounded QP meets the demand.
+    """
+    from .allocation import Allocator, Status
+
+    th = np.linspace(*model.theta_range, n_angles)
+    inv = Allocator(model, method="inverse")
+    qp = Allocator(model)
+    out = {}
+    for tau, sigma in FIG12_DEMANDS:
+        k = math.degrees(sigma)  # N·m/deg → N·m/rad
+        a = inv.allocate_batch(th, tau, k)
+        b = qp.allocate_batch(th, tau, k)
+        out[(tau, sigma)] = {
+            "inverse_out_of_box": float(np.mean(a.violation > 0)),
+            "inverse_max_violation_bar": float(np.max(a.violation)),
+            "qp_feasible": float(np.mean(b.status == int(Status.FEASIBLE))),
+        }
+    return out
 
 
 def run_demo(
@@ -93,7 +126,8 @@ def run_demo(
         mode: validate(model.with_passive(mode), th, p1, p2, joint.torque, stiffness)
         for mode in ("once", "paper")
     }
-    result = DemoResult(plant, tm, measurement.duration, model, validations)
+    result = DemoResult(plant, tm, measurement.duration, model, validations,
+                        fig12=fig12_study(model))
     if out_dir is not None:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -109,6 +143,7 @@ def run_demo(
                 "fig_residuals": plotting.plot_residuals(model.fit_report),
                 "fig_stiffness": plotting.plot_stiffness(model, plant=plant),
                 "fig_validation": plotting.plot_validation(list(validations.values())),
+                "fig_required_pressures": plotting.plot_required_pressures(model),
             }
             for name, fig in figs.items():
                 path = out / f"{name.removeprefix('fig_')}.png"

@@ -16,13 +16,16 @@ import numpy as np
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from .bench import BenchResult
     from .data import TorqueMap
     from .model import FitReport, RECModel, Validation
     from .plant import VirtualSREC
 
 __all__ = [
+    "plot_benchmark",
     "plot_fit",
     "plot_hysteresis",
+    "plot_required_pressures",
     "plot_residuals",
     "plot_stiffness",
     "plot_torque_map",
@@ -204,4 +207,89 @@ def plot_validation(validations: Sequence[Validation]) -> Figure:
         ax.legend(fontsize=8)
         ax.set_yscale("log")
     fig.suptitle("Model vs. both-chambers measurement on the virtual rig")
+    return fig
+
+
+def plot_benchmark(result: BenchResult) -> Figure:
+    """Time per call (median, p99 whisker) and errors on unreachable demands per method."""
+    fig, axes = _figure(width=12.0, height=4.6)
+    rs = result.results
+    names = [r.method for r in rs]
+    y = np.arange(len(rs))
+    med = np.array([r.median_us for r in rs])
+    p99 = np.array([r.p99_us for r in rs])
+    colors = ["#1b7837" if r.method == "exact" else "#2166ac"
+              if r.method in ("osqp", "casadi", "cvxpy") else "#b2182b" for r in rs]
+    axes[0].barh(y, med, color=colors, xerr=[np.zeros_like(med), p99 - med], capsize=3)
+    for i, r in enumerate(rs):
+        axes[0].text(p99[i] * 1.2, i, f"{r.median_us:.3g} µs", va="center", fontsize=8)
+    axes[0].set_yticks(y, names)
+    axes[0].invert_yaxis()
+    axes[0].set_xscale("log")
+    axes[0].set_xlim(right=float(p99.max()) * 8)
+    axes[0].set_xlabel("time per allocate() call [µs] (median, whisker to p99)")
+    axes[0].set_title("Speed (model evaluation included)")
+    axes[0].grid(alpha=0.3, axis="x")
+    t = [r.unreachable_torque_rms_nm for r in rs]
+    k = [r.unreachable_stiffness_rms_nm_per_rad * math.pi / 180 for r in rs]
+    axes[1].barh(y - 0.2, t, height=0.4, label="torque RMS error [N·m]", color="#762a83")
+    axes[1].barh(y + 0.2, k, height=0.4, label="stiffness RMS error [N·m/deg]",
+                 color="#e08214")
+    for i, r in enumerate(rs):
+        if r.max_violation_bar > 0:
+            axes[1].text(0.2, i, f"meets them by leaving the box (up to {r.max_violation_bar:.3g}"
+                         " bar)", va="center", fontsize=8)
+    axes[1].set_yticks(y, names)
+    axes[1].invert_yaxis()
+    axes[1].set_title("Errors left on unreachable demands")
+    axes[1].legend(fontsize=8)
+    axes[1].grid(alpha=0.3, axis="x")
+    m = result.machine
+    fig.suptitle(f"Allocation benchmark — {m['cpu']}, {m['cores']} cores, Python "
+                 f"{m['python']}, {m['date']}")
+    return fig
+
+
+def plot_required_pressures(
+    model: RECModel,
+    demands: Sequence[tuple[float, float]] = ((1.0, 0.4), (15.0, 0.2)),
+    p_min: float = 0.4,
+    p_max: float = 6.0,
+) -> Figure:
+    """Pressures over angle for fixed (τ_d [N·m], σ_d [N·m/deg]) demands (seed Fig. 12).
+
+    Dashed: the seed's inversion E⁻¹(d − r) (``inverse``), which leaves the box where the
+    demand is unreachable (shaded); solid: recopt's bounded QP (``exact``).
+    """
+    from .allocation import Allocator, Status
+
+    fig, axes = _figure(ncols=len(demands), width=6.0 * len(demands), height=4.6)
+    lo, hi = model.theta_range
+    th = np.linspace(lo, hi, 181)
+    inv = Allocator(model, method="inverse", p_min=p_min, p_max=p_max)
+    qp = Allocator(model, p_min=p_min, p_max=p_max)
+    for ax, (tau, sigma) in zip(axes, demands):
+        k = sigma * _DEG_PER_RAD
+        a = inv.allocate_batch(th, tau, k)
+        b = qp.allocate_batch(th, tau, k)
+        deg = th * _DEG_PER_RAD
+        out = a.violation > 0
+        ax.fill_between(deg, -1, 8, where=out, color="#fddbc7", step="mid",
+                        label="unreachable: inversion leaves the box")
+        ax.axhspan(p_min, p_max, color="#f0f0f0", zorder=0)
+        ax.axhline(p_min, color="k", lw=0.8, ls=":")
+        ax.axhline(p_max, color="k", lw=0.8, ls=":")
+        ax.plot(deg, a.p1, "--", color="#2166ac", lw=1.2, label="p₁ inverse (Eq. 13)")
+        ax.plot(deg, a.p2, "--", color="#b2182b", lw=1.2, label="p₂ inverse (Eq. 13)")
+        ax.plot(deg, b.p1, color="#2166ac", lw=2.0, label="p₁ bounded QP")
+        ax.plot(deg, b.p2, color="#b2182b", lw=2.0, label="p₂ bounded QP")
+        sat = b.status == int(Status.SATURATED)
+        ax.set_ylim(-1.0, 7.5)  # inversion can ask for far more (or negative) pressure
+        ax.set_title(f"τ_d = {tau:g} N·m, σ_d = {sigma:g} N·m/deg: reachable at "
+                     f"{100 * (1 - np.mean(sat)):.0f} % of angles", fontsize=10)
+        ax.set_xlabel("joint angle θ [deg]")
+        ax.set_ylabel("chamber pressure [bar]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, loc="upper left")
+    fig.suptitle("Required pressures over angle (seed Fig. 12): inversion vs bounded QP")
     return fig

@@ -17,8 +17,9 @@ def test_demo_writes_files_and_prints_the_summary(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "532 steady-state captures" in text
     assert "passive" in text and "once" in text and "paper" in text
+    assert "seed Fig. 12 demands" in text and "15 N·m, 0.2 N·m/deg" in text
     for name in ("torque_map.csv", "model.json", "torque_map.png", "fit.png", "residuals.png",
-                 "stiffness.png", "hysteresis.png", "validation.png"):
+                 "stiffness.png", "hysteresis.png", "validation.png", "required_pressures.png"):
         assert (out / name).stat().st_size > 0, name
     assert (out / "fit.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert json.loads((out / "model.json").read_text())["format"] == "recopt.RECModel"
@@ -70,3 +71,59 @@ def test_help_everywhere():
         r = subprocess.run([sys.executable, "-m", "recopt.cli", *argv], capture_output=True,
                            text=True, check=False)
         assert r.returncode == 0 and "usage: recopt" in r.stdout
+
+
+def test_allocate_prints_the_allocation_as_json(tmp_path, capsys, model):
+    path = model.save(tmp_path / "m.json")
+    argv = ["allocate", str(path), "--theta-deg", "35", "--torque", "-15",
+            "--stiffness-nm-per-deg", "0.4"]
+    assert main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "feasible" and out["method"] == "exact"
+    assert out["p1_bar"] > out["p2_bar"]
+    assert abs(out["torque_nm"] + 15) < 1e-9
+    assert abs(out["stiffness_nm_per_deg"] - 0.4) < 1e-9
+    assert main([*argv, "--method", "osqp", "--p-max", "4"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["method"] == "osqp" and out["p1_bar"] <= 4.0
+    assert main([*argv[:-1], "9", "--priority", "torque"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "saturated" and abs(out["torque_error_nm"]) < 1e-9
+
+
+def test_allocate_errors_are_one_line(tmp_path, capsys, model):
+    path = model.save(tmp_path / "m.json")
+    assert main(["allocate", str(tmp_path / "none.json"), "--theta-deg", "35", "--torque",
+                 "0", "--stiffness-nm-per-deg", "0.3"]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == f"recopt allocate: error: {tmp_path / 'none.json'}: no such model file"
+    assert main(["allocate", str(path), "--theta-deg", "35", "--torque", "0",
+                 "--stiffness-nm-per-deg", "0.3", "--method", "magic"]) == 2
+    assert "unknown allocation method 'magic'" in capsys.readouterr().err
+
+
+def test_bench_quick_writes_table_json_and_chart(tmp_path, capsys):
+    """The benchmark runs end to end on small sizes, so it cannot rot."""
+    import importlib.util
+    from pathlib import Path
+
+    assert main(["bench", "--quick", "--out", str(tmp_path)]) == 0
+    text = capsys.readouterr().out
+    assert "| `exact` |" in text and "| `cvxpy` |" in text and "Machine:" in text
+    data = json.loads((tmp_path / "allocation.json").read_text())
+    methods = {r["method"] for r in data["results"]}
+    assert methods == {"exact", "osqp", "casadi", "cvxpy", "inverse", "inverse_clip",
+                       "delta_pressure", "lookup"}
+    by = {r["method"]: r for r in data["results"]}
+    assert by["exact"]["max_dp_bar"] == 0.0
+    assert by["osqp"]["max_dp_bar"] < 1e-5
+    assert by["inverse"]["max_violation_bar"] > 0.0  # it leaves the box, as designed
+    assert by["exact"]["max_violation_bar"] == 0.0
+    assert (tmp_path / "allocation.png").read_bytes()[:4] == b"\x89PNG"
+    script = Path(__file__).parents[1] / "benchmarks" / "bench_allocation.py"
+    spec = importlib.util.spec_from_file_location("bench_allocation", script)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    lines = mod.check_targets(tmp_path / "allocation.json")
+    assert len(lines) == 4 and all(("met" in x) or ("MISSED" in x) for x in lines)
+    assert main(["bench", "--quick", "--methods", "exact", "nope"]) == 2

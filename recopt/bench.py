@@ -1,0 +1,289 @@
+"""The allocation benchmark: every method on the same demands, side by side in one process.
+
+Per method: median and 99th-percentile wall time per :meth:`Allocator.allocate` call
+(model evaluation, checks and result object included), batch throughput of
+:meth:`Allocator.allocate_batch`, and accuracy against ``exact`` on the same demands —
+largest pressure difference, largest objective gap, largest bound violation — and, on the
+unreachable demands, the RMS torque and stiffness errors each method leaves.
+
+Two models: the virtual sREC fitted on the virtual rig (well conditioned everywhere), and
+a "turning-point" variant whose α polynomials have a minimum mid-range, so that E is
+singular there and nearly singular around it.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .allocation import DEFAULT_WEIGHTS, Allocator
+from .model import RECModel
+
+__all__ = ["BenchResult", "MethodResult", "demand_set", "run_benchmark", "turning_point_model"]
+
+ALL_METHODS: tuple[str, ...] = ("exact", "osqp", "casadi", "cvxpy", "inverse", "inverse_clip",
+                                "delta_pressure", "lookup")
+#: Methods whose scalar path is a Python loop around a solver (fewer calls are timed).
+SLOW_METHODS = frozenset({"cvxpy"})
+
+
+@dataclass
+class MethodResult:
+    """One method's numbers (times in µs, rates in allocations/s, pressures in bar).
+
+    ``max_dp_bar`` is measured on the fitted model's demands (where the optimum is unique),
+    ``max_objective_gap`` — (f − f_exact)/(1 + f_exact) — on both models' demands, the
+    RMS errors on the same ``n_slow/2`` unreachable-or-not demands of the fitted model for
+    every method (over the unreachable ones among them).
+    """
+
+    method: str
+    calls: int
+    median_us: float
+    p99_us: float
+    batch_per_s: float
+    batch_size: int
+    max_dp_bar: float
+    max_objective_gap: float
+    max_violation_bar: float
+    unreachable_torque_rms_nm: float
+    unreachable_stiffness_rms_nm_per_rad: float
+
+
+@dataclass
+class BenchResult:
+    """All methods' results and the run's context."""
+
+    results: list[MethodResult]
+    machine: dict[str, str]
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def by_method(self) -> dict[str, MethodResult]:
+        return {r.method: r for r in self.results}
+
+    def ratios(self) -> dict[str, float]:
+        """Median time per call of each method over that of ``exact``."""
+        ref = self.by_method()["exact"].median_us
+        return {r.method: r.median_us / ref for r in self.results}
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"machine": self.machine, "settings": self.settings,
+                "results": [asdict(r) for r in self.results], "ratios": self.ratios()}
+
+    def to_markdown(self) -> str:
+        """The results as a markdown table, with the machine and the ratios."""
+        rat = self.ratios()
+        lines = [
+            "| method | median µs/call | p99 µs/call | × exact | batch allocs/s | max Δp vs exact,"
+            " fitted model [bar] | max objective gap vs exact | max bound violation [bar] | "
+            "τ RMS error, unreachable [N·m] | K RMS error, unreachable [N·m/rad] |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        ]
+        for r in self.results:
+            lines.append(
+                f"| `{r.method}` | {r.median_us:.2f} | {r.p99_us:.2f} | {rat[r.method]:.1f} | "
+                f"{_si(r.batch_per_s)} | {r.max_dp_bar:.1e} | {r.max_objective_gap:.1e} | "
+                f"{r.max_violation_bar:.2g} | {r.unreachable_torque_rms_nm:.2f} | "
+                f"{r.unreachable_stiffness_rms_nm_per_rad:.2f} |")
+        m = self.machine
+        lines.append("")
+        lines.append(f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, "
+                     f"numpy {m['numpy']}, numba {m['numba']}; {m['date']}. "
+                     f"Settings: {self.settings}.")
+        return "\n".join(lines)
+
+
+def _si(x: float) -> str:
+    for unit, scale in (("G", 1e9), ("M", 1e6), ("k", 1e3)):
+        if x >= scale:
+            return f"{x / scale:.2f} {unit}"
+    return f"{x:.0f}"
+
+
+def turning_point_model(model: RECModel) -> RECModel:
+    """``model`` with α₁, α₂ replaced by parabolas in the scaled angle (minimum at x = 0).
+
+    Both α′ vanish mid-range, so the stiffness row of E is zero there: E is singular at
+    the middle angle and nearly singular around it — the case of a fitted α with a turning
+    point inside the range.
+    """
+    a1 = float(np.polynomial.polynomial.polyval(0.0, model.alpha[0]))
+    a2 = float(np.polynomial.polynomial.polyval(0.0, model.alpha[1]))
+    return RECModel([a1, 0.0, 0.15 * a1], [a2, 0.0, 0.12 * a2], *model.beta, model.theta_range,
+                    center=model.center, scale=model.scale, passive=model.passive,
+                    extrapolation=model.extrapolation, metadata={"variant": "turning point"})
+
+
+def demand_set(model: RECModel, n: int, seed: int = 0, p_min: float = 0.4,
+               p_max: float = 6.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Angles (rad), torques (N·m), stiffnesses (N·m/rad) and a reachable mask.
+
+    Half reachable (E·p + r of pressures in the box, a fifth of them at corners or
+    edges), half unreachable (beyond the attainable set in torque, stiffness or both).
+    """
+    rng = np.random.default_rng(seed)
+    lo, hi = model.theta_range
+    theta = rng.uniform(lo, hi, n)
+    p = rng.uniform(p_min, p_max, (n, 2))
+    edge = rng.random(n) < 0.2
+    p[edge, 0] = rng.choice([p_min, p_max], int(edge.sum()))
+    E, r = model.matrices(theta)
+    y = np.einsum("nij,nj->ni", E, p) + r
+    reachable = rng.random(n) < 0.5
+    # unreachable: push the demand far out along a random direction
+    angle = rng.uniform(0, 2 * np.pi, n)
+    far = y + np.stack([25.0 * np.cos(angle), 40.0 * np.sin(angle)], -1)
+    y = np.where(reachable[:, None], y, far)
+    return theta, y[:, 0], y[:, 1], reachable
+
+
+def _machine() -> dict[str, str]:
+    import numba
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": str(os.cpu_count()), "python": platform.python_version(),
+            "numpy": np.__version__, "numba": numba.__version__,
+            "date": time.strftime("%Y-%m-%d")}
+
+
+def _objective(res: dict[str, np.ndarray], tau: np.ndarray, k: np.ndarray,
+               w: Sequence[float]) -> np.ndarray:
+    return w[0] * (res["torque"] - tau) ** 2 + w[1] * (res["stiffness"] - k) ** 2
+
+
+def run_benchmark(model: RECModel, torque_map: Any = None,
+                  methods: Sequence[str] = ALL_METHODS, n_calls: int = 2000,
+                  n_slow: int = 200, batch_size: int = 1_000_000, seed: int = 0,
+                  progress: bool = False) -> BenchResult:
+    """Run every method on the same demands and collect times and accuracy.
+
+    Parameters
+    ----------
+    model : RECModel
+        The model to allocate for; demands are drawn for it and for its turning-point
+        variant (half each).
+    torque_map : TorqueMap, optional
+        Needed by ``lookup`` (skipped without it).
+    methods : sequence of str
+        Methods to run; ``exact`` is always run first as the reference.
+    n_calls : int
+        Scalar calls timed per method (``n_slow`` for cvxpy).
+    batch_size : int
+        Size of the batch for the throughput of compiled methods (Python-path methods
+        are timed on ``n_calls``).
+    seed : int
+        Seed of the demand set.
+    progress : bool
+        Show a tqdm progress bar per method.
+    """
+    from tqdm import tqdm
+
+    methods = ["exact", *[m for m in methods if m != "exact"]]
+    if torque_map is None:
+        methods = [m for m in methods if m != "lookup"]
+    w = DEFAULT_WEIGHTS
+    half = n_calls // 2
+    models = (model, turning_point_model(model))
+    sets = [demand_set(mdl, n, seed + i) for i, (mdl, n) in enumerate(
+        zip(models, (n_calls - half, half)))]
+    results: list[MethodResult] = []
+    ref: dict[int, dict[str, np.ndarray]] = {}
+    for method in methods:
+        allocs = [Allocator(mdl, method=method, options=_options(method, torque_map, j))
+                  for j, mdl in enumerate(models)]
+        times: list[float] = []
+        outs = []
+        limit = n_slow if method in SLOW_METHODS else n_calls
+        for j, (a, (th, tq, kk, _)) in enumerate(zip(allocs, sets)):
+            m = min(th.size, max(1, limit // 2))
+            it = tqdm(range(m), desc=f"{method} ({'fitted' if j == 0 else 'turning'})",
+                      disable=not progress, leave=False)
+            rows = []
+            for i in it:
+                t0 = time.perf_counter()
+                r = a.allocate(th[i], tq[i], kk[i])
+                times.append(time.perf_counter() - t0)
+                rows.append(r)
+            outs.append(rows)
+        # batch throughput on the fitted model
+        th, tq, kk, reach = sets[0]
+        if allocs[0]._impl.compiled_from is not None:
+            rng = np.random.default_rng(seed + 7)
+            idx = rng.integers(0, th.size, batch_size)
+            bth, btq, bkk = th[idx], tq[idx], kk[idx]
+            allocs[0].allocate_batch(bth[:1000], btq[:1000], bkk[:1000])
+            rates = []
+            for _ in range(5):
+                t0 = time.perf_counter()
+                allocs[0].allocate_batch(bth, btq, bkk)
+                rates.append(batch_size / (time.perf_counter() - t0))
+            batch_rate, bsize = float(np.median(rates)), batch_size
+        else:
+            m = min(th.size, limit)
+            t0 = time.perf_counter()
+            allocs[0].allocate_batch(th[:m], tq[:m], kk[:m])
+            batch_rate, bsize = m / (time.perf_counter() - t0), m
+        # accuracy against exact, on the demands both answered
+        dp = gap = viol = 0.0
+        terr: list[float] = []
+        kerr: list[float] = []
+        for j, rows in enumerate(outs):
+            th, tq, kk, reach = sets[j]
+            n = len(rows)
+            got = _stack(rows)
+            if method == "exact":
+                ref[j] = got
+            base = {k: v[:n] for k, v in ref[j].items()}
+            f_got = _objective(got, tq[:n], kk[:n], w)
+            f_ref = _objective(base, tq[:n], kk[:n], w)
+            gap = max(gap, float(np.max((f_got - f_ref) / (1.0 + f_ref))))
+            viol = max(viol, float(np.max(got["violation"])))
+            if j == 0:
+                # pressures are unique only where E is well conditioned: the fitted model
+                dp = max(float(np.max(np.abs(got["p1"] - base["p1"]))),
+                         float(np.max(np.abs(got["p2"] - base["p2"]))))
+                # errors on the same unreachable demands for every method
+                common = min(n, n_slow // 2)
+                un = ~reach[:common]
+                terr.extend((got["torque"][:common] - tq[:common])[un])
+                kerr.extend((got["stiffness"][:common] - kk[:common])[un])
+        t_us = np.array(times) * 1e6
+        results.append(MethodResult(
+            method=method, calls=len(times), median_us=float(np.median(t_us)),
+            p99_us=float(np.percentile(t_us, 99)), batch_per_s=batch_rate, batch_size=bsize,
+            max_dp_bar=dp, max_objective_gap=gap, max_violation_bar=viol,
+            unreachable_torque_rms_nm=float(np.sqrt(np.mean(np.square(terr)))),
+            unreachable_stiffness_rms_nm_per_rad=float(np.sqrt(np.mean(np.square(kerr))))))
+    return BenchResult(results, _machine(), {"n_calls": n_calls, "n_slow": n_slow,
+                                             "batch_size": batch_size, "seed": seed,
+                                             "weights": [round(v, 6) for v in w]})
+
+
+def _options(method: str, torque_map: Any, which: int) -> dict[str, Any] | None:
+    if method == "lookup":
+        return {"torque_map": torque_map}
+    if method == "delta_pressure" and which == 1:
+        # the turning-point model's stiffness does not rise with pressure mid-range, where
+        # delta_pressure would read its nominal stiffness law: use a fixed offset instead
+        return {"offset_pressure": 3.0}
+    return None
+
+
+def _stack(rows: list) -> dict[str, np.ndarray]:
+    """Allocation fields of a list of results as arrays."""
+    return {name: np.array([getattr(r, name) for r in rows])
+            for name in ("p1", "p2", "torque", "stiffness", "violation")}
