@@ -87,8 +87,8 @@ def test_osqp_raw_answers_respect_the_bounds(model, cases):
     worst = 0.0
     for i in range(2000):
         a = args(cases, i)
-        x = backend.raw(params, *a[1:5], a[7] - a[5], a[8] - a[6], *a[9:13])
-        worst = max(worst, 0.4 - x.min(), x.max() - 6.0)
+        x = backend.pressures(params, *a[1:5], a[7] - a[5], a[8] - a[6], *a[9:13])
+        worst = max(worst, 0.4 - min(x), max(x) - 6.0)
     assert worst < 1e-6
 
 

@@ -12,7 +12,7 @@ from typing import Any
 import casadi as ca
 
 from ._method import MethodImpl
-from ._qp import exact_code, finite_or_nan, weights_params
+from ._qp import QPBackend, weights_params
 from ._quiet import c_stdout_silenced
 
 OPTIONS: tuple[str, ...] = ("solver_options",)
@@ -20,10 +20,11 @@ _QPOASES = {"printLevel": "none", "error_on_fail": False, "sparse": False,
             "enableRegularisation": True, "terminationTolerance": 1e-12}
 
 
-class CasadiBackend:
+class CasadiBackend(QPBackend):
     """A CasADi qpsol over p = (p₁, p₂) with parameters (E row-major, d, w_τ, w_K)."""
 
     def __init__(self, settings: Any, options: dict[str, Any]) -> None:
+        super().__init__()
         p = ca.SX.sym("p", 2)
         par = ca.SX.sym("par", 8)
         r_tau = par[0] * p[0] + par[1] * p[1] - par[4]
@@ -34,23 +35,16 @@ class CasadiBackend:
             self.solver = ca.qpsol("recopt_allocation", "qpoases",
                                    {"x": p, "p": par, "f": f}, opts)
         self._w = settings.weights
-        self._code = exact_code()
 
-    def solve(self, params: Any, theta: float, e11: float, e12: float, e21: float,
-              e22: float, r1: float, r2: float, tau_d: float, k_d: float, lo1: float,
-              hi1: float, lo2: float, hi2: float) -> tuple[float, float, int]:
-        par = [e11, e12, e21, e22, tau_d - r1, k_d - r2, self._w[0], self._w[1]]
-        try:
-            with c_stdout_silenced():  # qpOASES prints its banner on instantiation
-                sol = self.solver(p=par, lbx=[lo1, lo2], ubx=[hi1, hi2],
-                                  x0=[0.5 * (lo1 + hi1), 0.5 * (lo2 + hi2)])
-            x = sol["x"]
-            p1, p2 = finite_or_nan(x[0]), finite_or_nan(x[1])
-        except RuntimeError:
-            p1 = p2 = float("nan")
-        code = self._code(params, theta, e11, e12, e21, e22, r1, r2, tau_d, k_d,
-                          lo1, hi1, lo2, hi2)[2]
-        return p1, p2, code
+    def pressures(self, params: Any, e11: float, e12: float, e21: float, e22: float,
+                  d1: float, d2: float, lo1: float, hi1: float, lo2: float,
+                  hi2: float) -> tuple[float, float]:
+        par = [e11, e12, e21, e22, d1, d2, self._w[0], self._w[1]]
+        with c_stdout_silenced():  # qpOASES prints its banner on instantiation
+            sol = self.solver(p=par, lbx=[lo1, lo2], ubx=[hi1, hi2],
+                              x0=[0.5 * (lo1 + hi1), 0.5 * (lo2 + hi2)])
+        x = sol["x"]
+        return float(x[0]), float(x[1])
 
 
 def build(settings: Any, options: dict[str, Any], model: Any) -> MethodImpl:

@@ -15,17 +15,18 @@ from typing import Any
 import numpy as np
 
 from ._method import MethodImpl
-from ._qp import exact_code, finite_or_nan, weights_params
+from ._qp import QPBackend, weights_params
 
 OPTIONS: tuple[str, ...] = ("solver", "solver_options")
 _CLARABEL = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10,
              "tol_ktratio": 1e-8, "max_iter": 200}
 
 
-class CvxpyBackend:
+class CvxpyBackend(QPBackend):
     """The parametrised cvxpy problem and its parameters."""
 
     def __init__(self, settings: Any, options: dict[str, Any]) -> None:
+        super().__init__()
         import cvxpy as cp
 
         self.p = cp.Variable(2, name="p")
@@ -41,27 +42,19 @@ class CvxpyBackend:
         self.solver_options = dict(options.get("solver_options",
                                                _CLARABEL if self.solver == "CLARABEL" else {}))
         self._sw = (math.sqrt(settings.weights[0]), math.sqrt(settings.weights[1]))
-        self._code = exact_code()
 
-    def solve(self, params: Any, theta: float, e11: float, e12: float, e21: float,
-              e22: float, r1: float, r2: float, tau_d: float, k_d: float, lo1: float,
-              hi1: float, lo2: float, hi2: float) -> tuple[float, float, int]:
+    def pressures(self, params: Any, e11: float, e12: float, e21: float, e22: float,
+                  d1: float, d2: float, lo1: float, hi1: float, lo2: float,
+                  hi2: float) -> tuple[float, float]:
         st, sk = self._sw
         # numpy arrays, not nested lists: cvxpy reads a nested list column by column
         self.E.value = np.array([[st * e11, st * e12], [sk * e21, sk * e22]])
-        self.d.value = np.array([st * (tau_d - r1), sk * (k_d - r2)])
+        self.d.value = np.array([st * d1, sk * d2])
         self.lo.value = np.array([lo1, lo2])
         self.hi.value = np.array([hi1, hi2])
-        try:
-            self.problem.solve(solver=self.solver, warm_start=True, **self.solver_options)
-            x = self.p.value
-            p1, p2 = (math.nan, math.nan) if x is None else (finite_or_nan(x[0]),
-                                                              finite_or_nan(x[1]))
-        except Exception:  # a solver failure must not reach the control loop
-            p1 = p2 = math.nan
-        code = self._code(params, theta, e11, e12, e21, e22, r1, r2, tau_d, k_d,
-                          lo1, hi1, lo2, hi2)[2]
-        return p1, p2, code
+        self.problem.solve(solver=self.solver, warm_start=True, **self.solver_options)
+        x = self.p.value
+        return (math.nan, math.nan) if x is None else (float(x[0]), float(x[1]))
 
 
 def build(settings: Any, options: dict[str, Any], model: Any) -> MethodImpl:

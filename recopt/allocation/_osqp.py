@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ._method import MethodImpl
-from ._qp import exact_code, finite_or_nan, hessian_and_gradient, weights_params
+from ._qp import QPBackend, hessian_and_gradient, weights_params
 from ._quiet import c_stdout_silenced
 
 OPTIONS: tuple[str, ...] = ("eps_abs", "eps_rel", "max_iter", "polishing")
@@ -25,10 +25,11 @@ DEFAULTS: dict[str, Any] = {"eps_abs": 1e-12, "eps_rel": 1e-12, "max_iter": 1000
                             "polishing": True}
 
 
-class OSQPBackend:
+class OSQPBackend(QPBackend):
     """A 2-variable OSQP problem: P = 2Q (upper triangle, 3 entries), q = −2b, A = I."""
 
     def __init__(self, options: dict[str, Any]) -> None:
+        super().__init__()
         import osqp
         import scipy.sparse as sp
 
@@ -44,11 +45,11 @@ class OSQPBackend:
         self._q = np.empty(2)
         self._lo = np.empty(2)
         self._hi = np.empty(2)
-        self._code = exact_code()
 
-    def raw(self, params: Any, e11: float, e12: float, e21: float, e22: float, d1: float,
-            d2: float, lo1: float, hi1: float, lo2: float, hi2: float) -> np.ndarray:
-        """OSQP's own answer, before the pipeline's safety clip (for tests)."""
+    def pressures(self, params: Any, e11: float, e12: float, e21: float, e22: float,
+                  d1: float, d2: float, lo1: float, hi1: float, lo2: float,
+                  hi2: float) -> tuple[float, float]:
+        """OSQP's own answer, before the pipeline's safety clip."""
         q11, q12, q22, b1, b2 = hessian_and_gradient(params, e11, e12, e21, e22, d1, d2)
         self._Px[:] = (2.0 * q11, 2.0 * q12, 2.0 * q22)
         self._q[:] = (-2.0 * b1, -2.0 * b2)
@@ -56,15 +57,8 @@ class OSQPBackend:
         self._hi[:] = (hi1, hi2)
         self.solver.update(Px=self._Px, q=self._q, l=self._lo, u=self._hi)
         with c_stdout_silenced():  # OSQP prints on polish despite verbose=False
-            return self.solver.solve(raise_error=False).x
-
-    def solve(self, params: Any, theta: float, e11: float, e12: float, e21: float,
-              e22: float, r1: float, r2: float, tau_d: float, k_d: float, lo1: float,
-              hi1: float, lo2: float, hi2: float) -> tuple[float, float, int]:
-        x = self.raw(params, e11, e12, e21, e22, tau_d - r1, k_d - r2, lo1, hi1, lo2, hi2)
-        code = self._code(params, theta, e11, e12, e21, e22, r1, r2, tau_d, k_d,
-                          lo1, hi1, lo2, hi2)[2]
-        return finite_or_nan(x[0]), finite_or_nan(x[1]), code
+            x = self.solver.solve(raise_error=False).x
+        return float(x[0]), float(x[1])
 
 
 def build(settings: Any, options: dict[str, Any], model: Any) -> MethodImpl:
