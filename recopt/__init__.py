@@ -34,6 +34,13 @@ from .errors import (
     RecoptWarning,
     TorqueMapError,
 )
+from .feasibility import (
+    FeasibleRegion,
+    check_trajectory,
+    envelopes,
+    feasible_region,
+    feasible_regions,
+)
 from .model import ChamberFit, FitReport, RECModel, fit
 from .plant import (
     JointMeasurement,
@@ -54,6 +61,7 @@ __all__ = [
     "ChamberFit",
     "ConfigurationError",
     "ExtrapolationWarning",
+    "FeasibleRegion",
     "FitReport",
     "HysteresisEstimate",
     "InvalidDemandError",
@@ -73,6 +81,10 @@ __all__ = [
     "VirtualRig",
     "VirtualSREC",
     "__version__",
+    "check_trajectory",
+    "envelopes",
+    "feasible_region",
+    "feasible_regions",
     "fit",
     "units",
     "virtual_srec",

@@ -1,4 +1,4 @@
-"""Command line: ``recopt demo | fit | allocate | bench``.
+"""Command line: ``recopt demo | fit | allocate | feasibility | bench``.
 
 Every sub-command has ``--help``; wrong arguments and recopt errors print one line on
 stderr and exit with status 2.
@@ -146,6 +146,62 @@ def _cmd_allocate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_feasibility(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .feasibility import envelopes, feasible_region
+    from .model import RECModel
+
+    model = RECModel.load(args.model)
+    if args.supply <= args.p_min:
+        print(f"recopt feasibility: error: --supply ({args.supply:g} bar) must exceed "
+              f"--p-min ({args.p_min:g} bar)", file=sys.stderr)
+        return 2
+    if args.theta_deg is not None:
+        theta = math.radians(args.theta_deg)
+        reg = feasible_region(model, theta, args.p_min, args.supply)
+        print(f"recopt feasibility: attainable set at θ = {args.theta_deg:g}° for "
+              f"{args.p_min:g}–{args.supply:g} bar (area {reg.area:.1f} N·m·N·m/rad)")
+        rows = [[f"({c[0]:g}, {c[1]:g})", f"{v[0]:.3f}", f"{v[1]:.3f}",
+                 f"{math.radians(v[1]):.4f}"] for v, c in zip(reg.vertices, reg.corners)]
+        print(_table(rows, ["p1, p2 [bar]", "τ [N·m]", "K [N·m/rad]", "K [N·m/deg]"]))
+        tmin, tmax = (float(np.min(reg.vertices[:, 0])), float(np.max(reg.vertices[:, 0])))
+        kmin, kmax = (float(np.min(reg.vertices[:, 1])), float(np.max(reg.vertices[:, 1])))
+        print(f"  torque {tmin:.2f} … {tmax:.2f} N·m; stiffness {kmin:.2f} … {kmax:.2f} N·m/rad "
+              f"({math.radians(kmin):.3f} … {math.radians(kmax):.3f} N·m/deg)")
+        if args.plot:
+            from . import plotting
+
+            plotting.plot_region(model, theta, p_min=args.p_min,
+                                 supplies=[args.supply] if args.supply != 6.0 else [],
+                                 uncertainty=model.fit_report is not None).savefig(
+                args.plot, dpi=110)
+            print(f"  figure written to {args.plot}")
+        return 0
+    env = envelopes(model, theta=np.linspace(*model.theta_range, 10), p_min=args.p_min,
+                    p_max=args.supply)
+    print(f"recopt feasibility: envelopes over {math.degrees(model.theta_range[0]):g}–"
+          f"{math.degrees(model.theta_range[1]):g}° for {args.p_min:g}–{args.supply:g} bar")
+    header = ["θ [deg]"] + [f"τ at K={math.radians(k):.2g} N·m/deg [N·m]"
+                            for k in env.stiffness_levels] + ["floor K [N·m/deg]"]
+    rows = []
+    for i, t in enumerate(env.theta):
+        cells = [f"{math.degrees(t):.1f}"]
+        for j in range(env.stiffness_levels.size):
+            lo, hi = env.torque_min[j, i], env.torque_max[j, i]
+            cells.append("—" if not np.isfinite(lo) else f"{lo:.1f} … {hi:.1f}")
+        cells.append(f"{math.radians(env.floor_stiffness[i]):.3f}")
+        rows.append(cells)
+    print(_table(rows, header))
+    if args.plot:
+        from . import plotting
+
+        plotting.plot_envelopes(model, p_min=args.p_min, p_max=args.supply).savefig(
+            args.plot, dpi=110)
+        print(f"  figure written to {args.plot}")
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     import json
 
@@ -224,6 +280,16 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--priority", choices=("torque", "stiffness"), default=None,
                    help="lexicographic priority instead of weights")
     a.set_defaults(func=_cmd_allocate)
+
+    fz = sub.add_parser("feasibility", help="attainable torque–stiffness sets of a model",
+                        description="Print the attainable (τ, K) set at one angle, or the "
+                        "envelopes over the working range without --theta-deg.")
+    fz.add_argument("model", help="model JSON file")
+    fz.add_argument("--theta-deg", type=float, help="joint angle in deg")
+    fz.add_argument("--supply", type=float, default=6.0, help="supply pressure, bar (6)")
+    fz.add_argument("--p-min", type=float, default=0.4, help="pressure floor, bar (0.4)")
+    fz.add_argument("--plot", metavar="PNG", help="also write a figure")
+    fz.set_defaults(func=_cmd_feasibility)
 
     b = sub.add_parser("bench", help="benchmark every allocation method side by side",
                        description="Run every allocation method on the same demands in one "

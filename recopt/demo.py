@@ -64,6 +64,10 @@ def validation_grid(
     return T.ravel(), P1.ravel(), P2.ravel()
 
 
+#: Demands drawn in the 35° region figure (τ N·m, K N·m/rad): the seed's §4.1 points
+#: (−15 N·m with 0.4 and 0.5 N·m/deg) and two it could not have met.
+SEED_35DEG_DEMANDS: tuple[tuple[float, float], ...] = (
+    (-15.0, math.degrees(0.4)), (-15.0, math.degrees(0.5)), (-35.0, 10.0), (5.0, 45.0))
 #: The seed's Fig. 12 demands: (τ_d in N·m, σ_d in N·m/deg).
 FIG12_DEMANDS: tuple[tuple[float, float], ...] = ((1.0, 0.4), (15.0, 0.2))
 
@@ -144,6 +148,10 @@ def run_demo(
                 "fig_stiffness": plotting.plot_stiffness(model, plant=plant),
                 "fig_validation": plotting.plot_validation(list(validations.values())),
                 "fig_required_pressures": plotting.plot_required_pressures(model),
+                "fig_region_35deg": plotting.plot_region(
+                    model, math.radians(35.0), demands=SEED_35DEG_DEMANDS,
+                    supplies=[4.0, 5.0], uncertainty=True),
+                "fig_envelopes": plotting.plot_envelopes(model),
             }
             for name, fig in figs.items():
                 path = out / f"{name.removeprefix('fig_')}.png"

@@ -23,8 +23,11 @@ if TYPE_CHECKING:
 
 __all__ = [
     "plot_benchmark",
+    "plot_envelopes",
     "plot_fit",
     "plot_hysteresis",
+    "plot_region",
+    "plot_regions_along_theta",
     "plot_required_pressures",
     "plot_residuals",
     "plot_stiffness",
@@ -292,4 +295,139 @@ def plot_required_pressures(
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, loc="upper left")
     fig.suptitle("Required pressures over angle (seed Fig. 12): inversion vs bounded QP")
+    return fig
+
+
+def plot_region(
+    model: RECModel,
+    theta: float,
+    demands: Sequence[tuple[float, float]] = (),
+    p_min: float = 0.4,
+    supplies: Sequence[float] = (),
+    uncertainty: bool = False,
+) -> Figure:
+    """The attainable (τ, K) set at one angle, with demands and what methods achieve.
+
+    Each demand (τ N·m, K N·m/rad) is drawn with the bounded QP's answer (its weighted
+    projection) and the clipped inversion's. ``supplies`` adds the regions for other supply
+    pressures; ``uncertainty`` draws 2σ ellipses of the vertices from the fit covariance.
+    """
+    from matplotlib.patches import Ellipse, Polygon
+
+    from .allocation import Allocator
+    from .feasibility import feasible_region, vertex_covariance
+
+    fig, axes = _figure(ncols=1, width=7.5, height=5.6)
+    ax = axes[0]
+    p_max_main = 6.0
+    for supply in [*supplies, p_max_main]:
+        reg = feasible_region(model, theta, p_min, supply)
+        v = reg.vertices.copy()
+        v[:, 1] /= _DEG_PER_RAD
+        main = supply == p_max_main
+        ax.add_patch(Polygon(v, closed=True, fill=main, alpha=0.25 if main else 1.0,
+                             ec="#2166ac", fc="#92c5de", lw=2 if main else 1,
+                             ls="-" if main else "--",
+                             label=f"attainable, {p_min:g}–{supply:g} bar"))
+        if main:
+            for (t, k), c in zip(v, reg.corners):
+                ax.annotate(f"p=({c[0]:g}, {c[1]:g})", (t, k), fontsize=7,
+                            textcoords="offset points", xytext=(4, 4))
+    if uncertainty and getattr(model, "fit_report", None) is not None:
+        reg = feasible_region(model, theta, p_min, p_max_main)
+        cov = vertex_covariance(model, theta, p_min, p_max_main)[0]
+        scale = np.diag([1.0, 1.0 / _DEG_PER_RAD])
+        for (t, k), c in zip(reg.vertices, cov):
+            c = scale @ c @ scale
+            w, vec = np.linalg.eigh(c)
+            ang = math.degrees(math.atan2(vec[1, 1], vec[0, 1]))
+            ax.add_patch(Ellipse((t, k / _DEG_PER_RAD), 4 * math.sqrt(max(w[1], 0)),
+                                 4 * math.sqrt(max(w[0], 0)), angle=ang, fc="none",
+                                 ec="#762a83", lw=1))
+    if demands:
+        qp = Allocator(model, p_min=p_min)
+        clip = Allocator(model, method="inverse_clip", p_min=p_min)
+        for i, (t, k) in enumerate(demands):
+            a, b = qp.allocate(theta, t, k), clip.allocate(theta, t, k)
+            lab = i == 0
+            ax.plot(t, k / _DEG_PER_RAD, "k*", ms=10, label="demand" if lab else None)
+            ax.plot(a.torque, a.stiffness / _DEG_PER_RAD, "o", color="#1b7837",
+                    label="bounded QP achieves" if lab else None)
+            ax.plot(b.torque, b.stiffness / _DEG_PER_RAD, "x", color="#b2182b", ms=8,
+                    label="clipped inversion achieves" if lab else None)
+            ax.plot([t, a.torque], [k / _DEG_PER_RAD, a.stiffness / _DEG_PER_RAD], "-",
+                    color="#1b7837", lw=0.8)
+            ax.plot([t, b.torque], [k / _DEG_PER_RAD, b.stiffness / _DEG_PER_RAD], ":",
+                    color="#b2182b", lw=0.8)
+    ax.autoscale_view()
+    ax.set_xlabel("joint torque τ [N·m]")
+    ax.set_ylabel("joint stiffness K [N·m/deg]")
+    ax.set_title(f"Attainable torque–stiffness set at θ = {math.degrees(theta):.1f}°"
+                 + (" (2σ fit uncertainty of the corners)" if uncertainty else ""))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    return fig
+
+
+def plot_envelopes(model: RECModel, p_min: float = 0.4, p_max: float = 6.0) -> Figure:
+    """Torque limits at fixed stiffness and stiffness limits at fixed torque, over angle."""
+    from .feasibility import envelopes
+
+    env = envelopes(model, p_min=p_min, p_max=p_max)
+    fig, axes = _figure()
+    deg = env.theta * _DEG_PER_RAD
+    from matplotlib import colormaps
+
+    cmap = colormaps["viridis"]
+    for j, k in enumerate(env.stiffness_levels):
+        c = cmap(0.85 * j / max(1, env.stiffness_levels.size - 1))
+        axes[0].fill_between(deg, env.torque_min[j], env.torque_max[j], color=c, alpha=0.15)
+        axes[0].plot(deg, env.torque_min[j], color=c, lw=1.5,
+                     label=f"K = {k / _DEG_PER_RAD:.2g} N·m/deg")
+        axes[0].plot(deg, env.torque_max[j], color=c, lw=1.5)
+    axes[0].set_ylabel("attainable joint torque [N·m]")
+    axes[0].set_title("Torque range at fixed stiffness")
+    for j, t in enumerate(env.torque_levels):
+        c = cmap(0.85 * j / max(1, env.torque_levels.size - 1))
+        axes[1].fill_between(deg, env.stiffness_min[j] / _DEG_PER_RAD,
+                             env.stiffness_max[j] / _DEG_PER_RAD, color=c, alpha=0.15)
+        axes[1].plot(deg, env.stiffness_min[j] / _DEG_PER_RAD, color=c, lw=1.5,
+                     label=f"τ = {t:g} N·m")
+        axes[1].plot(deg, env.stiffness_max[j] / _DEG_PER_RAD, color=c, lw=1.5)
+    axes[1].plot(deg, env.floor_stiffness / _DEG_PER_RAD, "k--", lw=1,
+                 label=f"both chambers at {p_min:g} bar")
+    axes[1].set_ylabel("attainable joint stiffness [N·m/deg]")
+    axes[1].set_title("Stiffness range at fixed torque")
+    for ax in axes:
+        ax.set_xlabel("joint angle θ [deg]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(f"Envelopes over the working range, {p_min:g}–{p_max:g} bar")
+    return fig
+
+
+def plot_regions_along_theta(model: RECModel, n: int = 10, p_min: float = 0.4,
+                             p_max: float = 6.0) -> Figure:
+    """The attainable sets at ``n`` angles over the range, stacked in one (τ, K) plot."""
+    from matplotlib import colormaps
+    from matplotlib.patches import Polygon
+
+    from .feasibility import feasible_regions
+
+    th = np.linspace(*model.theta_range, n)
+    regs = feasible_regions(model, th, p_min, p_max)
+    fig, axes = _figure(ncols=1, width=7.5, height=5.6)
+    ax = axes[0]
+    cmap = colormaps["plasma"]
+    for i in range(n):
+        v = regs.vertices[i].copy()
+        v[:, 1] /= _DEG_PER_RAD
+        ax.add_patch(Polygon(v, closed=True, fill=False, ec=cmap(0.9 * i / max(1, n - 1)),
+                             lw=1.6, label=f"{math.degrees(th[i]):.0f}°"))
+    ax.autoscale_view()
+    ax.set_xlabel("joint torque τ [N·m]")
+    ax.set_ylabel("joint stiffness K [N·m/deg]")
+    ax.set_title(f"Attainable sets along the working range ({p_min:g}–{p_max:g} bar)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncols=2, title="θ")
     return fig

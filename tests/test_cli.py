@@ -127,3 +127,18 @@ def test_bench_quick_writes_table_json_and_chart(tmp_path, capsys):
     lines = mod.check_targets(tmp_path / "allocation.json")
     assert len(lines) == 4 and all(("met" in x) or ("MISSED" in x) for x in lines)
     assert main(["bench", "--quick", "--methods", "exact", "nope"]) == 2
+
+
+def test_feasibility_at_an_angle_and_over_the_range(tmp_path, capsys, model):
+    path = model.save(tmp_path / "m.json")
+    assert main(["feasibility", str(path), "--theta-deg", "35", "--plot",
+                 str(tmp_path / "region.png")]) == 0
+    text = capsys.readouterr().out
+    assert "attainable set at θ = 35°" in text and "(6, 0.4)" in text
+    assert (tmp_path / "region.png").stat().st_size > 0
+    assert main(["feasibility", str(path), "--supply", "5", "--plot",
+                 str(tmp_path / "env.png")]) == 0
+    text = capsys.readouterr().out
+    assert "envelopes over 0–45°" in text and "floor K" in text
+    assert main(["feasibility", str(path), "--supply", "0.3"]) == 2
+    assert "--supply (0.3 bar) must exceed --p-min" in capsys.readouterr().err

@@ -331,3 +331,14 @@ def test_model_construction_errors(args, kwargs, expected):
     with pytest.raises(ModelError) as e:
         RECModel(*args, **kwargs)
     assert expected in str(e.value)
+
+
+def test_a_model_pickles_for_other_processes_without_its_casadi_caches(model):
+    import pickle
+
+    _ = model.functions, model.matrix_coefficients  # build the caches first
+    back = pickle.loads(pickle.dumps(model))
+    assert back == model
+    th = np.linspace(0, 45 * DEG, 7)
+    np.testing.assert_array_equal(back.torque(th, 2, 3), model.torque(th, 2, 3))
+    assert back.fit_report.chambers[0].rmse == model.fit_report.chambers[0].rmse

@@ -368,6 +368,17 @@ class RECModel:
 
     __hash__ = None  # type: ignore[assignment]
 
+    #: Derived caches that are rebuilt on demand and not transferred (CasADi objects
+    #: cannot be pickled): a model sent to another process (dask, multiprocessing) carries
+    #: its coefficients and settings only. Model *files* are JSON, see :meth:`save`.
+    _CACHES = ("expressions", "functions", "matrix_coefficients")
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {k: v for k, v in self.__dict__.items() if k not in self._CACHES}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+
 
 def _coefficients(values: Sequence[float], name: str) -> np.ndarray:
     try:

@@ -1,0 +1,31 @@
+"""Feasibility: which torque–stiffness demands an REC actuator can meet, where, with what supply.
+
+At an angle the pressure box maps onto a parallelogram in the (τ, K) plane
+(:func:`feasible_region`); envelopes, trajectory checks, supply sensitivity, fit
+uncertainty and large sweeps build on it.
+"""
+
+from ._region import CORNERS, FeasibleRegion, feasible_region, feasible_regions
+from ._studies import (
+    Envelopes,
+    TrajectoryCheck,
+    check_trajectory,
+    envelopes,
+    supply_sensitivity,
+    sweep,
+    vertex_covariance,
+)
+
+__all__ = [
+    "CORNERS",
+    "Envelopes",
+    "FeasibleRegion",
+    "TrajectoryCheck",
+    "check_trajectory",
+    "envelopes",
+    "feasible_region",
+    "feasible_regions",
+    "supply_sensitivity",
+    "sweep",
+    "vertex_covariance",
+]

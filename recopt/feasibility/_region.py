@@ -1,0 +1,219 @@
+"""The attainable torque–stiffness set at an angle: a parallelogram in the (τ, K) plane."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..allocation import DEFAULT_WEIGHTS
+from ..errors import ConfigurationError
+
+__all__ = ["CORNERS", "FeasibleRegion", "feasible_region", "feasible_regions"]
+
+#: The box corners in p-space order (counter-clockwise in (p₁, p₂)): as (lower?, lower?).
+CORNERS: tuple[str, ...] = ("p_min,p_min", "p_max,p_min", "p_max,p_max", "p_min,p_max")
+
+
+@dataclass(frozen=True)
+class FeasibleRegion:
+    """Attainable set {E(θ)·p + r(θ) : p_min ≤ p₁, p₂ ≤ p_max} at one or many angles.
+
+    The image of the pressure box under the affine model is a parallelogram in the
+    (τ, K) plane — control allocation's "attainable moment set". All arrays have the
+    leading shape of ``theta`` (``()`` for one angle).
+
+    Distances use the allocator's weighted norm ``sqrt(w_τ Δτ² + w_K ΔK²)`` (N·m, with
+    the default weights: N·m of torque, or the torque a stiffness error causes at 5°),
+    since torque and stiffness have different units.
+
+    Attributes
+    ----------
+    theta : ndarray
+        Angles in rad.
+    p_min, p_max : float
+        Pressure box in bar.
+    vertices : ndarray, shape (..., 4, 2)
+        (τ [N·m], K [N·m/rad]) of the four corners, counter-clockwise.
+    corners : ndarray, shape (..., 4, 2)
+        The pressures (p₁, p₂) in bar of each vertex.
+    E, r : ndarray
+        The model's matrices at ``theta``.
+    """
+
+    theta: np.ndarray
+    p_min: float
+    p_max: float
+    vertices: np.ndarray
+    corners: np.ndarray
+    E: np.ndarray
+    r: np.ndarray
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self.theta.shape
+
+    @property
+    def area(self) -> np.ndarray | float:
+        """Area of the region in N·m · N·m/rad (|det E| · (p_max − p_min)²)."""
+        det = self.E[..., 0, 0] * self.E[..., 1, 1] - self.E[..., 0, 1] * self.E[..., 1, 0]
+        return _out(np.abs(det) * (self.p_max - self.p_min) ** 2)
+
+    # -- membership, distance, projection (weighted metric) ---------------------------------
+    def _scaled(self, weights: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+        s = np.sqrt(np.asarray(weights, float))
+        return self.vertices * s, s
+
+    def distance(self, torque: ArrayLike, stiffness: ArrayLike,
+                 weights: tuple[float, float] = DEFAULT_WEIGHTS) -> np.ndarray | float:
+        """Signed weighted distance of a demand to the boundary: > 0 inside (the margin),
+        < 0 outside (how far it is out), in N·m-equivalent."""
+        v, s = self._scaled(weights)
+        y = self._points(torque, stiffness) * s
+        d = _dist_to_polygon(v, y)
+        inside = _inside(v, y)
+        return _out(np.where(inside, d, -d))
+
+    def contains(self, torque: ArrayLike, stiffness: ArrayLike,
+                 tol: float = 1e-9) -> np.ndarray | bool:
+        """Whether demands (τ N·m, K N·m/rad) are attainable (within ``tol`` in the default
+        weighted metric)."""
+        d = np.asarray(self.distance(torque, stiffness))
+        return _out(d >= -tol)
+
+    def project(self, torque: ArrayLike, stiffness: ArrayLike,
+                weights: tuple[float, float] = DEFAULT_WEIGHTS) -> tuple[np.ndarray, np.ndarray]:
+        """The nearest attainable demand in the weighted norm — what the weighted exact
+        allocator achieves for that demand. Returns (τ, K)."""
+        v, s = self._scaled(weights)
+        y = self._points(torque, stiffness) * s
+        inside = _inside(v, y)
+        q = _nearest_on_polygon(v, y)
+        q = np.where(inside[..., None], y, q) / s
+        return _out(q[..., 0]), _out(q[..., 1])
+
+    def _points(self, torque: ArrayLike, stiffness: ArrayLike) -> np.ndarray:
+        t, k = np.broadcast_arrays(np.asarray(torque, float), np.asarray(stiffness, float))
+        y = np.stack([t, k], -1)
+        # broadcast demands against the angles: (..., 2) with the region's leading shape
+        target = np.broadcast_shapes(y.shape[:-1], self.shape)
+        return np.broadcast_to(y, (*target, 2))
+
+    # -- ranges -----------------------------------------------------------------------------
+    def torque_range(self, stiffness: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """(min, max) attainable torque in N·m at stiffness K (N·m/rad); NaN where none."""
+        return self._range(stiffness, along=0)
+
+    def stiffness_range(self, torque: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """(min, max) attainable stiffness in N·m/rad at torque τ (N·m); NaN where none."""
+        return self._range(torque, along=1)
+
+    def _range(self, value: ArrayLike, along: int) -> tuple[np.ndarray, np.ndarray]:
+        fixed = 1 - along
+        c = np.asarray(value, float)
+        shape = np.broadcast_shapes(c.shape, self.shape)
+        v = np.broadcast_to(self.vertices, (*shape, 4, 2))
+        c = np.broadcast_to(c, shape)[..., None]
+        a, b = v, np.roll(v, -1, axis=-2)
+        fa, fb = a[..., fixed], b[..., fixed]
+        lo_f, hi_f = np.minimum(fa, fb), np.maximum(fa, fb)
+        hit = (c >= lo_f - 1e-12 * (1 + np.abs(c))) & (c <= hi_f + 1e-12 * (1 + np.abs(c)))
+        span = fb - fa
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(np.abs(span) > 0, (c - fa) / span, 0.0)
+        t = np.clip(t, 0.0, 1.0)
+        val = a[..., along] + t * (b[..., along] - a[..., along])
+        # an edge lying on the line contributes both ends
+        flat = hit & (np.abs(span) <= 0)
+        lo = np.where(hit, np.where(flat, np.minimum(a[..., along], b[..., along]), val), np.inf)
+        hi = np.where(hit, np.where(flat, np.maximum(a[..., along], b[..., along]), val), -np.inf)
+        lo, hi = lo.min(axis=-1), hi.max(axis=-1)
+        empty = ~np.isfinite(lo)
+        return _out(np.where(empty, np.nan, lo)), _out(np.where(empty, np.nan, hi))
+
+
+def feasible_region(model: object, theta: ArrayLike, p_min: float = 0.4,
+                    p_max: float = 6.0) -> FeasibleRegion:
+    """The attainable (τ, K) set at angle(s) ``theta`` (rad) for pressures in [p_min, p_max].
+
+    Parameters
+    ----------
+    model : RECModel
+        The fitted model.
+    theta : float or array_like
+        Angle(s) in rad; an array gives all regions at once (vectorised).
+    p_min, p_max : float
+        Pressure box in bar (0.4 bar floor, supply pressure).
+
+    Returns
+    -------
+    FeasibleRegion
+    """
+    if not (math.isfinite(p_min) and math.isfinite(p_max) and 0 <= p_min < p_max):
+        raise ConfigurationError(f"need 0 <= p_min < p_max (bar), got {p_min!r}, {p_max!r}")
+    th = np.asarray(theta, dtype=float)
+    E, r = model.matrices(th)  # type: ignore[attr-defined]
+    corners = np.array([[p_min, p_min], [p_max, p_min], [p_max, p_max], [p_min, p_max]])
+    verts = np.einsum("...ij,cj->...ci", E, corners) + r[..., None, :]
+    det = E[..., 0, 0] * E[..., 1, 1] - E[..., 0, 1] * E[..., 1, 0]
+    # the affine map keeps the box's counter-clockwise order iff det E > 0
+    flip = det < 0
+    order = np.array([0, 3, 2, 1])
+    verts = np.where(flip[..., None, None], verts[..., order, :], verts)
+    corner_arr = np.where(flip[..., None, None], corners[order], corners)
+    return FeasibleRegion(th, float(p_min), float(p_max), verts, corner_arr, E, r)
+
+
+def feasible_regions(model: object, thetas: ArrayLike, p_min: float = 0.4,
+                     p_max: float = 6.0) -> FeasibleRegion:
+    """All regions along an array of angles at once (same as :func:`feasible_region`)."""
+    return feasible_region(model, np.atleast_1d(np.asarray(thetas, float)), p_min, p_max)
+
+
+# -- polygon geometry (convex, counter-clockwise) ----------------------------------------------
+def _edges(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return v, np.roll(v, -1, axis=-2)
+
+
+def _inside(v: np.ndarray, y: np.ndarray) -> np.ndarray:
+    a, b = _edges(np.broadcast_to(v, (*y.shape[:-1], 4, 2)))
+    e = b - a
+    w = y[..., None, :] - a
+    cross = e[..., 0] * w[..., 1] - e[..., 1] * w[..., 0]
+    scale = np.linalg.norm(e, axis=-1) * (1 + np.linalg.norm(w, axis=-1))
+    return np.all(cross >= -1e-12 * scale, axis=-1) & (np.abs(_area2(v)) > 0)
+
+
+def _area2(v: np.ndarray) -> np.ndarray:
+    a, b = _edges(v)
+    return np.sum(a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0], axis=-1)
+
+
+def _closest_on_edges(v: np.ndarray, y: np.ndarray) -> np.ndarray:
+    a, b = _edges(np.broadcast_to(v, (*y.shape[:-1], 4, 2)))
+    e = b - a
+    ee = np.sum(e * e, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(ee > 0, np.sum((y[..., None, :] - a) * e, axis=-1) / ee, 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    return a + t[..., None] * e  # (..., 4, 2)
+
+
+def _dist_to_polygon(v: np.ndarray, y: np.ndarray) -> np.ndarray:
+    q = _closest_on_edges(v, y)
+    return np.min(np.linalg.norm(q - y[..., None, :], axis=-1), axis=-1)
+
+
+def _nearest_on_polygon(v: np.ndarray, y: np.ndarray) -> np.ndarray:
+    q = _closest_on_edges(v, y)
+    k = np.argmin(np.linalg.norm(q - y[..., None, :], axis=-1), axis=-1)
+    return np.take_along_axis(q, k[..., None, None], axis=-2)[..., 0, :]
+
+
+def _out(x: np.ndarray) -> np.ndarray | float | bool:
+    x = np.asarray(x)
+    if x.ndim == 0:
+        return x.item()
+    return x
