@@ -27,8 +27,8 @@ from .model import RECModel
 
 __all__ = ["BenchResult", "MethodResult", "demand_set", "run_benchmark", "turning_point_model"]
 
-ALL_METHODS: tuple[str, ...] = ("exact", "osqp", "casadi", "cvxpy", "inverse", "inverse_clip",
-                                "delta_pressure", "lookup")
+ALL_METHODS: tuple[str, ...] = ("exact", "compiled", "osqp", "casadi", "cvxpy", "inverse",
+                                "inverse_clip", "delta_pressure", "lookup")
 #: Methods whose scalar path is a Python loop around a solver (fewer calls are timed).
 SLOW_METHODS = frozenset({"cvxpy"})
 
@@ -93,6 +93,10 @@ class BenchResult:
                 f"{r.unreachable_stiffness_rms_nm_per_rad:.2f} |")
         m = self.machine
         lines.append("")
+        if "c_driver_ns_per_call" in self.settings:
+            lines.append(f"C driver (`recopt_allocate` in a C program, -O2, same demands): "
+                         f"{self.settings['c_driver_ns_per_call']} ns per call.")
+            lines.append("")
         lines.append(f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, "
                      f"numpy {m['numpy']}, numba {m['numba']}; {m['date']}. "
                      f"Settings: {self.settings}.")
@@ -192,9 +196,13 @@ def run_benchmark(model: RECModel, torque_map: Any = None,
     """
     from tqdm import tqdm
 
+    from .codegen import find_c_compiler
+
     methods = ["exact", *[m for m in methods if m != "exact"]]
     if torque_map is None:
         methods = [m for m in methods if m != "lookup"]
+    if find_c_compiler() is None:
+        methods = [m for m in methods if m != "compiled"]
     w = DEFAULT_WEIGHTS
     half = n_calls // 2
     models = (model, turning_point_model(model))
@@ -221,7 +229,7 @@ def run_benchmark(model: RECModel, torque_map: Any = None,
             outs.append(rows)
         # batch throughput on the fitted model
         th, tq, kk, reach = sets[0]
-        if allocs[0]._impl.compiled_from is not None:
+        if allocs[0]._impl.compiled_from is not None or allocs[0]._impl.native is not None:
             rng = np.random.default_rng(seed + 7)
             idx = rng.integers(0, th.size, batch_size)
             bth, btq, bkk = th[idx], tq[idx], kk[idx]
@@ -268,9 +276,67 @@ def run_benchmark(model: RECModel, torque_map: Any = None,
             max_dp_bar=dp, max_objective_gap=gap, max_violation_bar=viol,
             unreachable_torque_rms_nm=float(np.sqrt(np.mean(np.square(terr)))),
             unreachable_stiffness_rms_nm_per_rad=float(np.sqrt(np.mean(np.square(kerr))))))
-    return BenchResult(results, _machine(), {"n_calls": n_calls, "n_slow": n_slow,
-                                             "batch_size": batch_size, "seed": seed,
-                                             "weights": [round(v, 6) for v in w]})
+    settings = {"n_calls": n_calls, "n_slow": n_slow, "batch_size": batch_size,
+                "seed": seed, "weights": [round(v, 6) for v in w]}
+    if "compiled" in methods:
+        settings["c_driver_ns_per_call"] = round(c_driver_ns_per_call(model, sets[0]), 1)
+    return BenchResult(results, _machine(), settings)
+
+
+_C_DRIVER = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <time.h>
+#include "recopt.h"
+static const double TH[] = {@TH@};
+static const double TQ[] = {@TQ@};
+static const double KK[] = {@KK@};
+int main(void) {
+    const int n = (int)(sizeof TH / sizeof TH[0]);
+    const int reps = @REPS@;
+    struct timespec t0, t1;
+    recopt_allocation a;
+    double sum = 0.0;
+    int i, k;
+    for (i = 0; i < n; ++i) { recopt_allocate(TH[i], TQ[i], KK[i], &a); sum += a.p1; }
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    for (k = 0; k < reps; ++k)
+        for (i = 0; i < n; ++i) { recopt_allocate(TH[i], TQ[i], KK[i], &a); sum += a.p1; }
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    printf("%.3f %.17g\n", ((t1.tv_sec - t0.tv_sec) * 1e9 + (t1.tv_nsec - t0.tv_nsec))
+           / ((double)reps * n), sum);
+    return 0;
+}
+"""
+
+
+def c_driver_ns_per_call(model: RECModel, demands: tuple, reps: int = 200) -> float:
+    """ns per ``recopt_allocate`` call in a C program compiled with -O2, on ``demands``.
+
+    The driver (timing with clock_gettime) is the benchmark's, not part of the exported API.
+    """
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    from .codegen import export_c, find_c_compiler
+
+    cc = find_c_compiler()
+    th, tq, kk, _ = demands
+    with tempfile.TemporaryDirectory() as tmp:
+        t = Path(tmp)
+        export_c(Allocator(model), t)
+        fmt = ", ".join
+        src = (_C_DRIVER.replace("@TH@", fmt(repr(float(v)) for v in th))
+               .replace("@TQ@", fmt(repr(float(v)) for v in tq))
+               .replace("@KK@", fmt(repr(float(v)) for v in kk))
+               .replace("@REPS@", str(reps)))
+        (t / "bench.c").write_text(src, encoding="utf-8")
+        exe = t / "bench"
+        subprocess.run([str(cc), "-std=c99", "-O2", "-o", str(exe), str(t / "bench.c"),
+                        str(t / "recopt.c"), "-lm"], check=True, capture_output=True)
+        out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
+    return float(out.split()[0])
 
 
 def _options(method: str, torque_map: Any, which: int) -> dict[str, Any] | None:

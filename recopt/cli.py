@@ -1,4 +1,4 @@
-"""Command line: ``recopt demo | fit | allocate | feasibility | bench``.
+"""Command line: ``recopt demo | fit | allocate | feasibility | export-c | bench``.
 
 Every sub-command has ``--help``; wrong arguments and recopt errors print one line on
 stderr and exit with status 2.
@@ -202,6 +202,21 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export_c(args: argparse.Namespace) -> int:
+    from .allocation import Allocator
+    from .codegen import export_c
+    from .model import RECModel
+
+    model = RECModel.load(args.model)
+    kwargs = {"p_min": args.p_min, "p_max": args.p_max, "priority": args.priority}
+    if args.weights is not None:
+        kwargs["weights"] = tuple(args.weights)
+    paths = export_c(Allocator(model, **kwargs), args.out, prefix=args.prefix,
+                     source=str(args.model))
+    print(f"recopt export-c: wrote {paths['header']} and {paths['source']}")
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     import json
 
@@ -290,6 +305,21 @@ def build_parser() -> argparse.ArgumentParser:
     fz.add_argument("--p-min", type=float, default=0.4, help="pressure floor, bar (0.4)")
     fz.add_argument("--plot", metavar="PNG", help="also write a figure")
     fz.set_defaults(func=_cmd_feasibility)
+
+    x = sub.add_parser("export-c", help="export the model and exact allocator as C99",
+                       description="Write <prefix>.h and <prefix>.c: the model and the exact "
+                       "allocator with bounds, weights and priority baked in; C99, <math.h> "
+                       "only, no allocation.")
+    x.add_argument("model", help="model JSON file")
+    x.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    x.add_argument("--prefix", default="recopt", help="C prefix (default: recopt)")
+    x.add_argument("--p-min", type=float, default=0.4, help="pressure floor, bar (0.4)")
+    x.add_argument("--p-max", type=float, default=6.0, help="supply pressure, bar (6)")
+    x.add_argument("--weights", type=float, nargs=2, metavar=("WT", "WK"),
+                   help="w_τ in 1/(N·m)², w_K in 1/(N·m/rad)² (default: 5° deflection)")
+    x.add_argument("--priority", choices=("torque", "stiffness"), default=None,
+                   help="lexicographic priority instead of weights")
+    x.set_defaults(func=_cmd_export_c)
 
     b = sub.add_parser("bench", help="benchmark every allocation method side by side",
                        description="Run every allocation method on the same demands in one "

@@ -209,8 +209,8 @@ def test_default_weights_price_stiffness_at_a_5_degree_deflection():
         ({"weights": (0.0, 0.0)}, "weights must not both be zero"),
         ({"weights": 3.0}, "weights must be two numbers (w_tau, w_K)"),
         ({"priority": "speed"}, "priority must be None, 'torque' or 'stiffness', got 'speed'"),
-        ({"priority": "torque", "method": "osqp"}, "priority='torque' is solved by method "
-         "'exact' only"),
+        ({"priority": "torque", "method": "osqp"}, "priority='torque' is solved by methods "
+         "'exact' and 'compiled' only"),
         ({"rate_limit": 0.0}, "rate_limit must be a positive number, got 0.0"),
         ({"rate_limit": 1.0, "dt": -1.0}, "dt must be a positive time in s"),
         ({"dt": 0.001}, "dt only makes sense with a rate_limit"),
@@ -239,7 +239,8 @@ def test_a_missing_backend_names_the_pip_extra(model, monkeypatch):
                                                     "osqp", "no_such_osqp_module"))
     with pytest.raises(BackendUnavailableError, match=r"allocation method 'osqp' needs the "
                        r"'no_such_osqp_module' package.*install it with: pip install "
-                       r"'recopt\[osqp\]'. Methods that need nothing more: exact, inverse"):
+                       r"'recopt\[osqp\]'. Methods that need nothing more: exact, compiled, "
+                       r"inverse"):
         Allocator(model, method="osqp")
 
 

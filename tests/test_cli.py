@@ -112,9 +112,11 @@ def test_bench_quick_writes_table_json_and_chart(tmp_path, capsys):
     assert "| `exact` |" in text and "| `cvxpy` |" in text and "Machine:" in text
     data = json.loads((tmp_path / "allocation.json").read_text())
     methods = {r["method"] for r in data["results"]}
-    assert methods == {"exact", "osqp", "casadi", "cvxpy", "inverse", "inverse_clip",
-                       "delta_pressure", "lookup"}
+    assert methods == {"exact", "compiled", "osqp", "casadi", "cvxpy", "inverse",
+                       "inverse_clip", "delta_pressure", "lookup"}
     by = {r["method"]: r for r in data["results"]}
+    assert data["settings"]["c_driver_ns_per_call"] > 0
+    assert by["compiled"]["max_dp_bar"] < 1e-11
     assert by["exact"]["max_dp_bar"] == 0.0
     assert by["osqp"]["max_dp_bar"] < 1e-5
     assert by["inverse"]["max_violation_bar"] > 0.0  # it leaves the box, as designed
@@ -142,3 +144,16 @@ def test_feasibility_at_an_angle_and_over_the_range(tmp_path, capsys, model):
     assert "envelopes over 0–45°" in text and "floor K" in text
     assert main(["feasibility", str(path), "--supply", "0.3"]) == 2
     assert "--supply (0.3 bar) must exceed --p-min" in capsys.readouterr().err
+
+
+def test_export_c_writes_header_and_source(tmp_path, capsys, model):
+    path = model.save(tmp_path / "m.json")
+    assert main(["export-c", str(path), "--out", str(tmp_path / "c"), "--prefix", "joint",
+                 "--p-max", "5", "--priority", "torque"]) == 0
+    assert "wrote" in capsys.readouterr().out
+    header = (tmp_path / "c" / "joint.h").read_text()
+    assert "int joint_allocate(double theta" in header
+    assert "p_max = 5.0 bar" in header and "Priority: torque" in header
+    assert str(path) in header
+    assert main(["export-c", str(path), "--out", str(tmp_path / "c"), "--prefix", "1x"]) == 2
+    assert "prefix must be a C identifier" in capsys.readouterr().err

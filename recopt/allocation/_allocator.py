@@ -173,7 +173,10 @@ class Allocator:
         lo, hi = model.theta_range
         s = self.settings
         hold = s.on_invalid == "hold"
-        if impl.compiled_from is not None:
+        if impl.native is not None:
+            one, batch = impl.native.one, impl.native.batch
+            params = tuple(float(v) for v in impl.params)
+        elif impl.compiled_from is not None:
             from ._jit import compile_pipeline
 
             one, batch = compile_pipeline(impl.compiled_from, impl.solve_name,
@@ -341,9 +344,9 @@ def _validate(method: str, p_min: float, p_max: float, weights: Any, priority: A
     if priority not in _PRIORITIES:
         raise ConfigurationError(f"priority must be None, 'torque' or 'stiffness', got "
                                  f"{priority!r}")
-    if priority is not None and method != "exact":
-        raise ConfigurationError(f"priority={priority!r} is solved by method 'exact' only; "
-                                 f"{method!r} solves the weighted QP")
+    if priority is not None and method not in ("exact", "compiled"):
+        raise ConfigurationError(f"priority={priority!r} is solved by methods 'exact' and "
+                                 f"'compiled' only; {method!r} solves the weighted QP")
     if rate_limit is None:
         if dt is not None:
             raise ConfigurationError("dt only makes sense with a rate_limit")

@@ -32,6 +32,9 @@ class MethodImpl:
         Whether the pipeline clips the pressures into the box (all but ``inverse``).
     backend : object, optional
         The solver object behind ``solve`` (an OSQP problem, a cvxpy problem, ...).
+    native : object, optional
+        For ``compiled``: an object whose ``one`` and ``batch`` replace the whole pipeline
+        (it runs in C), with the pipeline's signatures and results.
     """
 
     solve: Callable
@@ -40,3 +43,4 @@ class MethodImpl:
     solve_name: str = "pipeline_solve"
     clip_output: bool = True
     backend: Any = None
+    native: Any = None

@@ -29,6 +29,8 @@ METHODS: dict[str, MethodInfo] = {
                         "cvxpy", "cvxpy"),
     "casadi": MethodInfo("recopt.allocation._casadi", "CasADi qpsol with qpOASES",
                          None, "casadi"),
+    "compiled": MethodInfo("recopt.allocation._compiled",
+                           "the exported C allocator via ctypes (needs a C compiler)"),
     "inverse": MethodInfo("recopt.allocation._inverse",
                           "seed Eq. 13, p = E⁻¹(d − r), unclipped (baseline)"),
     "inverse_clip": MethodInfo("recopt.allocation._inverse",

@@ -109,13 +109,14 @@ def _on_segment(a1: float, a2: float, da: float, g1: float, g2: float, dg: float
     s_min = min(u1 * lo1, u1 * hi1) + min(u2 * lo2, u2 * hi2)
     s_max = max(u1 * lo1, u1 * hi1) + max(u2 * lo2, u2 * hi2)
     s_star = _clip(s, s_min, s_max)
-    first_met = s_star == s
+    # met within BOX_SLACK: a demand exactly on the boundary is met, whatever the rounding
+    first_met = abs(s_star - s) <= BOX_SLACK
     b1, b2, v1, v2, ta, tb = _segment(u1, u2, s_star, lo1, hi1, lo2, hi2)
     gv = g1 * v1 + g2 * v2
     if abs(gv) > ZERO_TOL * (math.hypot(g1, g2) + ZERO_TOL):
         t_opt = (dg - (g1 * b1 + g2 * b2)) / gv
         t = _clip(t_opt, ta, tb)
-        code = MET if first_met and t == t_opt else SATURATED
+        code = MET if first_met and abs(t - t_opt) <= BOX_SLACK else SATURATED
     else:
         # the second error is constant along the segment: least norm decides
         t = _clip(0.0, ta, tb)
@@ -147,7 +148,7 @@ def _least_on_box(g1: float, g2: float, dg: float, first_met: bool, lo1: float, 
     if tb - ta > SEGMENT_TOL:
         code = NOT_UNIQUE
     else:
-        code = MET if first_met and s_star == s else SATURATED
+        code = MET if first_met and abs(s_star - s) <= BOX_SLACK else SATURATED
     return _clip(b1 + t * v1, lo1, hi1), _clip(b2 + t * v2, lo2, hi2), code
 
 

@@ -1,0 +1,80 @@
+"""Method ``compiled``: the exported C allocator, built into a shared library and called
+through ctypes — a second route to the batch throughput, and the very code an embedded
+controller runs. Needs a C compiler; the library is cached by a hash of the code.
+
+Options: ``prefix`` (C prefix, default "recopt"), ``cache_dir`` (default
+``$RECOPT_CACHE_DIR`` or ``~/.cache/recopt``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigurationError
+from . import _kernel
+from ._method import MethodImpl
+
+OPTIONS: tuple[str, ...] = ("prefix", "cache_dir")
+
+
+class NativeAllocator:
+    """Adapts the C library to the pipeline's call signatures and result tuple."""
+
+    def __init__(self, library: Any, theta_range: tuple[float, float], p_min: float,
+                 p_max: float) -> None:
+        self.library = library
+        self.lo, self.hi = theta_range
+        self.p_min, self.p_max = p_min, p_max
+
+    def one(self, coef: Any, params: Any, center: float, scale: float, theta_lo: float,
+            theta_hi: float, theta: float, tau_d: float, k_d: float, has_prev: bool,
+            prev1: float, prev2: float, p_min: float, p_max: float, rate: float,
+            hold: bool) -> tuple:
+        p1, p2, tau, k, status = self.library.allocate(theta, tau_d, k_d)
+        if _kernel._valid(theta):
+            th = min(max(theta, theta_lo), theta_hi)
+        else:
+            th = math.nan
+        b1 = _kernel._bound(p1, p_min, p_max, False, False)
+        b2 = _kernel._bound(p2, p_min, p_max, False, False)
+        return p1, p2, tau, k, th, status, b1, b2, 0.0
+
+    def batch(self, coef: Any, params: Any, center: float, scale: float, theta_lo: float,
+              theta_hi: float, theta: np.ndarray, tau_d: np.ndarray, k_d: np.ndarray,
+              has_prev: bool, prev1: np.ndarray, prev2: np.ndarray, p_min: float,
+              p_max: float, rate: float, hold: bool, out_f: np.ndarray,
+              out_i: np.ndarray) -> None:
+        r = self.library.allocate_batch(theta, tau_d, k_d)
+        out_f[0], out_f[1], out_f[2], out_f[3] = r["p1"], r["p2"], r["torque"], r["stiffness"]
+        with np.errstate(invalid="ignore"):
+            valid = np.abs(theta) <= _kernel.ABSURD
+        out_f[4] = np.where(valid, np.clip(theta, theta_lo, theta_hi), np.nan)
+        out_f[5] = 0.0
+        out_f[6] = r["torque"] - tau_d
+        out_f[7] = r["stiffness"] - k_d
+        out_i[0] = r["status"]
+        for row, p in ((1, r["p1"]), (2, r["p2"])):
+            out_i[row] = np.where(p <= p_min + _kernel.BOUND_TOL, _kernel.LOWER,
+                                  np.where(p >= p_max - _kernel.BOUND_TOL, _kernel.UPPER,
+                                           _kernel.FREE))
+
+
+def build(settings: Any, options: dict[str, Any], model: Any) -> MethodImpl:
+    from ..codegen import compile_library
+    from ._allocator import Allocator
+
+    if math.isfinite(settings.rate_limit):
+        raise ConfigurationError("method 'compiled' has no rate limit (the C API takes no "
+                                 "previous pressure)")
+    if settings.on_invalid == "hold":
+        raise ConfigurationError("method 'compiled' falls back to the floor on invalid input "
+                                 "(as the C code does); on_invalid='hold' is not available")
+    exact = Allocator(model, p_min=settings.p_min, p_max=settings.p_max,
+                      weights=settings.weights, priority=settings.priority)
+    lib = compile_library(exact, prefix=options.get("prefix", "recopt"),
+                          cache_dir=options.get("cache_dir"))
+    native = NativeAllocator(lib, model.theta_range, settings.p_min, settings.p_max)
+    return MethodImpl(native.one, np.zeros(1), backend=lib, native=native)

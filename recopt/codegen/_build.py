@@ -1,0 +1,159 @@
+"""Build the exported C into a shared library and call it through ctypes."""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import BackendUnavailableError, ConfigurationError
+
+__all__ = ["CompiledLibrary", "compile_library", "find_c_compiler"]
+
+#: Flags the generated code must compile cleanly with (and is tested with).
+STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror")
+
+_DRIVER = """
+/* batch driver for Python (not part of the generated API) */
+#include "@P@.h"
+void @P@_allocate_batch(int n, const double *theta, const double *torque_d,
+                        const double *stiffness_d, double *p1, double *p2, double *torque,
+                        double *stiffness, int *status) {
+    int i;
+    @P@_allocation a;
+    for (i = 0; i < n; ++i) {
+        @P@_allocate(theta[i], torque_d[i], stiffness_d[i], &a);
+        p1[i] = a.p1; p2[i] = a.p2; torque[i] = a.torque; stiffness[i] = a.stiffness;
+        status[i] = a.status;
+    }
+}
+"""
+
+
+def find_c_compiler() -> str | None:
+    """The C compiler to use: ``$CC``, else the first of cc, gcc, clang on PATH."""
+    cc = os.environ.get("CC")
+    if cc and shutil.which(cc):
+        return shutil.which(cc)
+    for name in ("cc", "gcc", "clang"):
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+def _cache_dir() -> Path:
+    base = os.environ.get("RECOPT_CACHE_DIR")
+    if base:
+        return Path(base)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return Path(xdg) / "recopt" if xdg else Path.home() / ".cache" / "recopt"
+
+
+class CompiledLibrary:
+    """ctypes bindings of one compiled allocator (see :func:`compile_library`)."""
+
+    def __init__(self, path: Path, prefix: str) -> None:
+        self.path = path
+        self.prefix = prefix
+        lib = ctypes.CDLL(str(path))
+        self._lib = lib
+
+        class _Allocation(ctypes.Structure):
+            _fields_ = [("p1", ctypes.c_double), ("p2", ctypes.c_double),
+                        ("torque", ctypes.c_double), ("stiffness", ctypes.c_double),
+                        ("status", ctypes.c_int)]
+
+        self._out = _Allocation()
+        self._out_ref = ctypes.byref(self._out)
+        d, dp, ip = ctypes.c_double, ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
+        self._allocate = getattr(lib, f"{prefix}_allocate")
+        self._allocate.argtypes = [d, d, d, ctypes.POINTER(_Allocation)]
+        self._allocate.restype = ctypes.c_int
+        self.torque = getattr(lib, f"{prefix}_torque")
+        self.torque.argtypes = [d, d, d]
+        self.torque.restype = d
+        self.stiffness = getattr(lib, f"{prefix}_stiffness")
+        self.stiffness.argtypes = [d, d, d]
+        self.stiffness.restype = d
+        self._matrices = getattr(lib, f"{prefix}_matrices")
+        self._matrices.argtypes = [d, dp, dp]
+        self._matrices.restype = None
+        self._batch = getattr(lib, f"{prefix}_allocate_batch")
+        self._batch.argtypes = [ctypes.c_int, dp, dp, dp, dp, dp, dp, dp, ip]
+        self._batch.restype = None
+
+    def allocate(self, theta: float, torque_d: float,
+                 stiffness_d: float) -> tuple[float, float, float, float, int]:
+        """(p1, p2, torque, stiffness, status) of ``<prefix>_allocate``."""
+        self._allocate(theta, torque_d, stiffness_d, self._out_ref)
+        o = self._out
+        return o.p1, o.p2, o.torque, o.stiffness, o.status
+
+    def matrices(self, theta: float) -> tuple[np.ndarray, np.ndarray]:
+        """E (2×2) and r (2,) from ``<prefix>_matrices``."""
+        E = np.empty(4)
+        r = np.empty(2)
+        dp = ctypes.POINTER(ctypes.c_double)
+        self._matrices(theta, E.ctypes.data_as(dp), r.ctypes.data_as(dp))
+        return E.reshape(2, 2), r
+
+    def allocate_batch(self, theta: np.ndarray, torque_d: np.ndarray,
+                       stiffness_d: np.ndarray) -> dict[str, np.ndarray]:
+        """The batch driver over contiguous float64 arrays."""
+        n = theta.size
+        out = {k: np.empty(n) for k in ("p1", "p2", "torque", "stiffness")}
+        status = np.empty(n, dtype=np.intc)
+        dp = ctypes.POINTER(ctypes.c_double)
+        args = [np.ascontiguousarray(a, dtype=float) for a in (theta, torque_d, stiffness_d)]
+        self._batch(n, *(a.ctypes.data_as(dp) for a in args),
+                    *(out[k].ctypes.data_as(dp) for k in ("p1", "p2", "torque", "stiffness")),
+                    status.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
+        out["status"] = status
+        return out
+
+
+def compile_library(allocator: Any, prefix: str = "recopt",
+                    cache_dir: str | os.PathLike[str] | None = None,
+                    extra_flags: tuple[str, ...] = ("-O2",)) -> CompiledLibrary:
+    """Export ``allocator`` to C, compile it as a shared library (cached) and load it.
+
+    The cache key is a hash of the generated code, the driver and the flags, so a model or
+    a setting that changes gives a new library. Raises BackendUnavailableError without a
+    C compiler, ConfigurationError if the compiler rejects the code (with its output).
+    """
+    from ._export import generate_c
+
+    cc = find_c_compiler()
+    if cc is None:
+        raise BackendUnavailableError("method 'compiled' needs a C compiler (cc, gcc or "
+                                      "clang on PATH, or $CC); none was found")
+    header, source = generate_c(allocator, prefix)
+    driver = _DRIVER.replace("@P@", prefix)
+    flags = (*STRICT_FLAGS, *extra_flags, "-fPIC", "-shared")
+    key = hashlib.sha256("\0".join((header, source, driver, *flags)).encode()).hexdigest()[:20]
+    root = Path(cache_dir) if cache_dir is not None else _cache_dir()
+    lib_path = root / f"{prefix}_{key}.so"
+    if not lib_path.exists():
+        root.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=root) as tmp:
+            t = Path(tmp)
+            (t / f"{prefix}.h").write_text(header, encoding="utf-8")
+            (t / f"{prefix}.c").write_text(source, encoding="utf-8")
+            (t / "driver.c").write_text(driver, encoding="utf-8")
+            built = t / "lib.so"
+            cmd = [cc, *flags, "-o", str(built), str(t / f"{prefix}.c"), str(t / "driver.c"),
+                   "-lm"]
+            r = subprocess.run(cmd, capture_output=True, text=True, check=False)
+            if r.returncode != 0:
+                raise ConfigurationError(f"the C compiler rejected the generated code "
+                                         f"({' '.join(cmd)}):\n{r.stderr.strip()}")
+            os.replace(built, lib_path)  # atomic: concurrent builds do not clash
+    return CompiledLibrary(lib_path, prefix)

@@ -1,0 +1,213 @@
+/* ---- the exact allocator: a line-by-line port of recopt/allocation/exact.py and the
+ * allocation pipeline (recopt/allocation/_kernel.py). Plain doubles, <math.h> only, no
+ * allocation, no state. ---- */
+
+#define @P@_MET 0
+#define @P@_SATURATED_CODE 1
+#define @P@_NOT_UNIQUE 2
+#define @P@_RANK_TOL (1e-10)
+#define @P@_ZERO_TOL (1e-12)
+#define @P@_BOX_SLACK (1e-12)
+#define @P@_SEGMENT_TOL (1e-9)
+#define @P@_ABSURD (1e9)
+#define @P@_RANGE_SLACK (1e-9)
+
+static double @P@_clip(double v, double lo, double hi) {
+    return v < lo ? lo : (v > hi ? hi : v);
+}
+
+static double @P@_max(double a, double b) { return a > b ? a : b; }
+static double @P@_min(double a, double b) { return a < b ? a : b; }
+
+static int @P@_valid(double x) { return x >= -@P@_ABSURD && x <= @P@_ABSURD; }
+
+static int @P@_tiny(double x, double scale) {
+    return fabs(x) <= @P@_ZERO_TOL * (1.0 + fabs(scale));
+}
+
+/* the segment {p : u.p = s} inside the box, as p = s*u + t*v, t in [ta, tb] */
+static void @P@_segment(double u1, double u2, double s, const double box[4], double *b1,
+                        double *b2, double *v1, double *v2, double *ta, double *tb) {
+    double base[2], v[2];
+    int i;
+    *b1 = s * u1;
+    *b2 = s * u2;
+    *v1 = -u2;
+    *v2 = u1;
+    base[0] = *b1; base[1] = *b2; v[0] = *v1; v[1] = *v2;
+    *ta = -HUGE_VAL;
+    *tb = HUGE_VAL;
+    for (i = 0; i < 2; ++i) {
+        if (fabs(v[i]) > @P@_ZERO_TOL) {
+            double t_lo = (box[2 * i] - base[i]) / v[i];
+            double t_hi = (box[2 * i + 1] - base[i]) / v[i];
+            if (t_lo > t_hi) { double tmp = t_lo; t_lo = t_hi; t_hi = tmp; }
+            *ta = @P@_max(*ta, t_lo);
+            *tb = @P@_min(*tb, t_hi);
+        }
+    }
+    if (*ta > *tb) { double mid = 0.5 * (*ta + *tb); *ta = mid; *tb = mid; }
+}
+
+static int @P@_least_on_box(double g1, double g2, double dg, int first_met,
+                            const double box[4], double *p1, double *p2) {
+    double ng = hypot(g1, g2), u1, u2, s, s_min, s_max, s_star, b1, b2, v1, v2, ta, tb, t;
+    if (ng <= @P@_ZERO_TOL * (1.0 + fabs(dg))) {
+        *p1 = @P@_clip(0.0, box[0], box[1]);
+        *p2 = @P@_clip(0.0, box[2], box[3]);
+        if (box[1] > box[0] || box[3] > box[2]) return @P@_NOT_UNIQUE;
+        return (first_met && @P@_tiny(dg, dg)) ? @P@_MET : @P@_SATURATED_CODE;
+    }
+    u1 = g1 / ng; u2 = g2 / ng; s = dg / ng;
+    s_min = @P@_min(u1 * box[0], u1 * box[1]) + @P@_min(u2 * box[2], u2 * box[3]);
+    s_max = @P@_max(u1 * box[0], u1 * box[1]) + @P@_max(u2 * box[2], u2 * box[3]);
+    s_star = @P@_clip(s, s_min, s_max);
+    @P@_segment(u1, u2, s_star, box, &b1, &b2, &v1, &v2, &ta, &tb);
+    t = @P@_clip(0.0, ta, tb);
+    *p1 = @P@_clip(b1 + t * v1, box[0], box[1]);
+    *p2 = @P@_clip(b2 + t * v2, box[2], box[3]);
+    if (tb - ta > @P@_SEGMENT_TOL) return @P@_NOT_UNIQUE;
+    return (first_met && fabs(s_star - s) <= @P@_BOX_SLACK) ? @P@_MET : @P@_SATURATED_CODE;
+}
+
+#if @PU@_PRIORITY != 0
+static int @P@_on_segment(double a1, double a2, double da, double g1, double g2, double dg,
+                          const double box[4], double *p1, double *p2) {
+    double na = hypot(a1, a2), u1, u2, s, s_min, s_max, s_star, b1, b2, v1, v2, ta, tb, t, gv;
+    int first_met, code;
+    if (na <= @P@_ZERO_TOL * (1.0 + fabs(da)))
+        return @P@_least_on_box(g1, g2, dg, @P@_tiny(da, da), box, p1, p2);
+    u1 = a1 / na; u2 = a2 / na; s = da / na;
+    s_min = @P@_min(u1 * box[0], u1 * box[1]) + @P@_min(u2 * box[2], u2 * box[3]);
+    s_max = @P@_max(u1 * box[0], u1 * box[1]) + @P@_max(u2 * box[2], u2 * box[3]);
+    s_star = @P@_clip(s, s_min, s_max);
+    first_met = fabs(s_star - s) <= @P@_BOX_SLACK;
+    @P@_segment(u1, u2, s_star, box, &b1, &b2, &v1, &v2, &ta, &tb);
+    gv = g1 * v1 + g2 * v2;
+    if (fabs(gv) > @P@_ZERO_TOL * (hypot(g1, g2) + @P@_ZERO_TOL)) {
+        double t_opt = (dg - (g1 * b1 + g2 * b2)) / gv;
+        t = @P@_clip(t_opt, ta, tb);
+        code = (first_met && fabs(t - t_opt) <= @P@_BOX_SLACK) ? @P@_MET : @P@_SATURATED_CODE;
+    } else {
+        t = @P@_clip(0.0, ta, tb);
+        if (tb - ta > @P@_SEGMENT_TOL) code = @P@_NOT_UNIQUE;
+        else if (first_met && @P@_tiny(g1 * b1 + g2 * b2 - dg, dg)) code = @P@_MET;
+        else code = @P@_SATURATED_CODE;
+    }
+    *p1 = @P@_clip(b1 + t * v1, box[0], box[1]);
+    *p2 = @P@_clip(b2 + t * v2, box[2], box[3]);
+    return code;
+}
+
+#endif
+
+#if @PU@_PRIORITY == 0
+static double @P@_objective(const double e[4], double d1, double d2, double wt, double wk,
+                            double p1, double p2) {
+    double r1 = e[0] * p1 + e[1] * p2 - d1;
+    double r2 = e[2] * p1 + e[3] * p2 - d2;
+    return wt * r1 * r1 + wk * r2 * r2;
+}
+
+static int @P@_solve_weighted(const double e[4], double d1, double d2, double wt, double wk,
+                              const double box[4], double *p1, double *p2) {
+    double q11 = wt * e[0] * e[0] + wk * e[2] * e[2];
+    double q12 = wt * e[0] * e[1] + wk * e[2] * e[3];
+    double q22 = wt * e[1] * e[1] + wk * e[3] * e[3];
+    double b1 = wt * e[0] * d1 + wk * e[2] * d2;
+    double b2 = wt * e[1] * d1 + wk * e[3] * d2;
+    double det = e[0] * e[3] - e[1] * e[2];
+    double best = HUGE_VAL, c1, c2, f;
+    int edge;
+    if (wt > 0.0 && wk > 0.0 && fabs(det) > @P@_RANK_TOL * (fabs(e[0] * e[3]) + fabs(e[1] * e[2]))) {
+        double x1 = (e[3] * d1 - e[1] * d2) / det;
+        double x2 = (e[0] * d2 - e[2] * d1) / det;
+        if (box[0] - @P@_BOX_SLACK <= x1 && x1 <= box[1] + @P@_BOX_SLACK &&
+            box[2] - @P@_BOX_SLACK <= x2 && x2 <= box[3] + @P@_BOX_SLACK) {
+            *p1 = @P@_clip(x1, box[0], box[1]);
+            *p2 = @P@_clip(x2, box[2], box[3]);
+            return @P@_MET;
+        }
+    } else {
+        double tr = q11 + q22, half, lam, x1, x2, y1, y2, n, u1, u2;
+        int code;
+        if (tr <= 0.0) {
+            *p1 = @P@_clip(0.0, box[0], box[1]);
+            *p2 = @P@_clip(0.0, box[2], box[3]);
+            return @P@_NOT_UNIQUE;
+        }
+        half = 0.5 * (q11 - q22);
+        lam = 0.5 * tr + sqrt(half * half + q12 * q12);
+        x1 = q12; x2 = lam - q11; y1 = lam - q22; y2 = q12;
+        if (x1 * x1 + x2 * x2 >= y1 * y1 + y2 * y2) {
+            n = hypot(x1, x2); u1 = x1 / n; u2 = x2 / n;
+        } else {
+            n = hypot(y1, y2); u1 = y1 / n; u2 = y2 / n;
+        }
+        code = @P@_least_on_box(u1, u2, (u1 * b1 + u2 * b2) / lam, 1, box, p1, p2);
+        return code == @P@_NOT_UNIQUE ? @P@_NOT_UNIQUE : @P@_SATURATED_CODE;
+    }
+    *p1 = box[0];
+    *p2 = box[2];
+    for (edge = 0; edge < 4; ++edge) {
+        if (edge < 2) {
+            c1 = edge == 0 ? box[0] : box[1];
+            c2 = @P@_clip((b2 - q12 * c1) / q22, box[2], box[3]);
+        } else {
+            c2 = edge == 2 ? box[2] : box[3];
+            c1 = @P@_clip((b1 - q12 * c2) / q11, box[0], box[1]);
+        }
+        f = @P@_objective(e, d1, d2, wt, wk, c1, c2);
+        if (f < best) { *p1 = c1; *p2 = c2; best = f; }
+    }
+    return @P@_SATURATED_CODE;
+}
+#endif
+
+int @P@_allocate(double theta, double torque_d, double stiffness_d, @P@_allocation *out) {
+    double th, e[4], r[2], box[4], p1, p2;
+    int code, status, out_of_range = 0;
+    box[0] = @PU@_P_MIN; box[1] = @PU@_P_MAX; box[2] = @PU@_P_MIN; box[3] = @PU@_P_MAX;
+    if (!(@P@_valid(theta) && @P@_valid(torque_d) && @P@_valid(stiffness_d))) {
+        /* fallback: both chambers at the floor, the most compliant state */
+        out->p1 = @PU@_P_MIN;
+        out->p2 = @PU@_P_MIN;
+        if (@P@_valid(theta)) {
+            @P@_matrices(@P@_clip(theta, @PU@_THETA_LO, @PU@_THETA_HI), e, r);
+            out->torque = e[0] * out->p1 + e[1] * out->p2 + r[0];
+            out->stiffness = e[2] * out->p1 + e[3] * out->p2 + r[1];
+        } else {
+            out->torque = NAN;
+            out->stiffness = NAN;
+        }
+        out->status = @PU@_STATUS_INVALID;
+        return @PU@_STATUS_INVALID;
+    }
+    th = theta;
+    if (th < @PU@_THETA_LO - @P@_RANGE_SLACK) { th = @PU@_THETA_LO; out_of_range = 1; }
+    else if (th > @PU@_THETA_HI + @P@_RANGE_SLACK) { th = @PU@_THETA_HI; out_of_range = 1; }
+    @P@_matrices(th, e, r);
+#if @PU@_PRIORITY == 0
+    code = @P@_solve_weighted(e, torque_d - r[0], stiffness_d - r[1], @PU@_W_TAU, @PU@_W_K, box,
+                              &p1, &p2);
+#elif @PU@_PRIORITY == 1
+    code = @P@_on_segment(e[0], e[1], torque_d - r[0], e[2], e[3], stiffness_d - r[1], box,
+                          &p1, &p2);
+#else
+    code = @P@_on_segment(e[2], e[3], stiffness_d - r[1], e[0], e[1], torque_d - r[0], box,
+                          &p1, &p2);
+#endif
+    if (!(@P@_valid(p1) && @P@_valid(p2))) { p1 = @PU@_P_MIN; p2 = @PU@_P_MIN; code = 1; }
+    p1 = @P@_clip(p1, box[0], box[1]);
+    p2 = @P@_clip(p2, box[2], box[3]);
+    out->p1 = p1;
+    out->p2 = p2;
+    out->torque = e[0] * p1 + e[1] * p2 + r[0];
+    out->stiffness = e[2] * p1 + e[3] * p2 + r[1];
+    if (out_of_range) status = @PU@_STATUS_OUT_OF_RANGE;
+    else if (code == @P@_NOT_UNIQUE) status = @PU@_STATUS_SINGULAR;
+    else if (code == @P@_SATURATED_CODE) status = @PU@_STATUS_SATURATED;
+    else status = @PU@_STATUS_FEASIBLE;
+    out->status = status;
+    return status;
+}

@@ -1,0 +1,168 @@
+"""The exported C against the Python exact method: compiled with the system C compiler.
+
+Agreement: 1e-12 relative (plus 1e-12 absolute for values near zero) on pressures, torque
+and stiffness; statuses equal. The C and Python paths compute the same closed form in the
+same order; E and r come from CasADi's code of the same expressions vs Horner on their
+extracted coefficients, which differ by round-off only.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import subprocess
+
+import numpy as np
+import pytest
+
+from recopt import Allocator, ConfigurationError, Status
+from recopt.codegen import compile_library, export_c, find_c_compiler
+from recopt.codegen._build import STRICT_FLAGS
+
+CC = find_c_compiler()
+needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler (cc, gcc, clang) on PATH")
+N = 12_000
+
+
+def _demands(model, n, seed=0):
+    rng = np.random.default_rng(seed)
+    lo, hi = model.theta_range
+    th = rng.uniform(lo - 0.1, hi + 0.1, n)  # some out of range
+    p = rng.uniform(0.4, 6.0, (n, 2))
+    p[::5, 0] = 6.0  # bounds active
+    E, r = model.matrices(np.clip(th, lo, hi))
+    y = np.einsum("nij,nj->ni", E, p) + r
+    far = rng.random(n) < 0.5
+    y[far] += rng.normal(0, 30, (int(far.sum()), 2))  # unreachable
+    tau, k = y[:, 0].copy(), y[:, 1].copy()
+    tau[::97] = np.nan  # bad input
+    k[::101] = np.inf
+    th[::103] = -np.inf
+    return th, tau, k
+
+
+@needs_cc
+@pytest.mark.parametrize("priority", [None, "torque", "stiffness"])
+def test_generated_code_compiles_cleanly_under_strict_flags(model, tmp_path, priority):
+    paths = export_c(Allocator(model, priority=priority), tmp_path, prefix="rec")
+    r = subprocess.run([CC, *STRICT_FLAGS, "-c", str(paths["source"]), "-o",
+                        str(tmp_path / "rec.o")], capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stderr
+    header = paths["header"].read_text()
+    assert "int  rec_allocate" in header.replace("int rec_allocate", "int  rec_allocate")
+    assert "typedef struct { double p1, p2, torque, stiffness; int status; } rec_allocation;" \
+        in header
+    for st in Status:
+        assert f"#define REC_STATUS_{st.name} {int(st)}" in header
+    assert "Bounds: p_min = 0.4 bar, p_max = 6.0 bar" in header
+    source = paths["source"].read_text()
+    assert "malloc" not in source and "#include <stdio.h>" not in source
+    assert {line.strip() for line in source.splitlines() if line.startswith("#include")} == \
+        {'#include "rec.h"', "#include <math.h>"}
+
+
+@needs_cc
+@pytest.mark.parametrize("priority", [None, "torque", "stiffness"])
+def test_c_allocator_matches_python_exact(model, tmp_path, priority):
+    alloc = Allocator(model, priority=priority)
+    lib = compile_library(alloc, prefix="rec", cache_dir=tmp_path)
+    th, tau, k = _demands(model, N, seed=1 if priority else 0)
+    ref = alloc.allocate_batch(th, tau, k)
+    got = lib.allocate_batch(th, tau, k)
+    np.testing.assert_array_equal(got["status"], ref.status)
+    for key in ("p1", "p2", "torque", "stiffness"):
+        a, b = got[key], getattr(ref, key)
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, equal_nan=True)
+    assert set(np.unique(ref.status)) >= {0, 1, 3, 4}
+    # the scalar entry point, and its return value: 0 on success, else the status
+    for i in range(0, N, 500):
+        p1, _, _, _, st = lib.allocate(th[i], tau[i], k[i])
+        assert st == ref.status[i] and p1 == pytest.approx(ref.p1[i], rel=1e-12)
+    ret = lib._allocate(0.3, 0.0, 10.0, lib._out_ref)
+    assert ret == lib._out.status
+
+
+@needs_cc
+def test_c_model_functions_match_python(model, tmp_path):
+    lib = compile_library(Allocator(model), prefix="rec", cache_dir=tmp_path)
+    rng = np.random.default_rng(2)
+    for _ in range(2000):
+        th = rng.uniform(*model.theta_range)
+        p1, p2 = rng.uniform(0.4, 6.0, 2)
+        assert lib.torque(th, p1, p2) == pytest.approx(model.torque(th, p1, p2), rel=1e-12,
+                                                       abs=1e-12)
+        assert lib.stiffness(th, p1, p2) == pytest.approx(model.stiffness(th, p1, p2),
+                                                          rel=1e-12, abs=1e-12)
+        E, r = lib.matrices(th)
+        Ep, rp = model.matrices(th)
+        np.testing.assert_allclose(E, Ep, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(r, rp, rtol=1e-12, atol=1e-12)
+
+
+@needs_cc
+def test_bad_input_gives_the_floor_in_c(model, tmp_path):
+    lib = compile_library(Allocator(model), prefix="rec", cache_dir=tmp_path)
+    for args in ((math.nan, 0.0, 10.0), (0.3, math.inf, 10.0), (0.3, 0.0, -math.inf),
+                 (0.3, 1e12, 10.0)):
+        p1, p2, _, _, st = lib.allocate(*args)
+        assert (p1, p2, st) == (0.4, 0.4, int(Status.INVALID))
+
+
+@needs_cc
+def test_compiled_method_is_the_c_code_behind_the_allocator_api(model, tmp_path):
+    c = Allocator(model, method="compiled", options={"cache_dir": str(tmp_path)})
+    e = Allocator(model)
+    th, tau, k = _demands(model, 3000, seed=3)
+    bc, be = c.allocate_batch(th, tau, k), e.allocate_batch(th, tau, k)
+    np.testing.assert_allclose(bc.p1, be.p1, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(bc.status, be.status)
+    np.testing.assert_array_equal(bc.bound1[be.status != 4], be.bound1[be.status != 4])
+    for i in range(0, 3000, 150):
+        a, b = c.allocate(th[i], tau[i], k[i]), e.allocate(th[i], tau[i], k[i])
+        assert a.status is b.status and a.p2 == pytest.approx(b.p2, rel=1e-12, abs=1e-12)
+        assert a.theta == pytest.approx(b.theta, nan_ok=True) and a.method == "compiled"
+    # the library is cached by the hash of its code
+    again = Allocator(model, method="compiled", options={"cache_dir": str(tmp_path)})
+    assert again.backend.path == c.backend.path
+    with pytest.raises(ConfigurationError, match="has no rate limit"):
+        Allocator(model, method="compiled", rate_limit=0.1)
+
+
+def test_export_refuses_what_c_cannot_do(model, tmp_path):
+    with pytest.raises(ConfigurationError, match="exports the 'exact' method; this "
+                       "allocator uses 'osqp'"):
+        export_c(Allocator(model, method="osqp"), tmp_path)
+    with pytest.raises(ConfigurationError, match="cannot apply a rate limit"):
+        export_c(Allocator(model, rate_limit=0.2), tmp_path)
+    with pytest.raises(ConfigurationError, match="prefix must be a C identifier"):
+        export_c(Allocator(model), tmp_path, prefix="9lives")
+
+
+@needs_cc
+def test_a_c_program_links_against_the_header(model, tmp_path):
+    """A controller's own main() using only the documented API."""
+    export_c(Allocator(model), tmp_path, prefix="recopt")
+    (tmp_path / "main.c").write_text("""
+#include <stdio.h>
+#include "recopt.h"
+int main(void) {
+    recopt_allocation a;
+    double E[4], r[2];
+    int st = recopt_allocate(0.6108652381980153, -15.0, 22.918311805232928, &a);
+    recopt_matrices(0.6108652381980153, E, r);
+    printf("%d %.15g %.15g %.15g\\n", st, a.p1, a.p2, recopt_torque(0.6, a.p1, a.p2));
+    return st;
+}
+""")
+    exe = tmp_path / "demo"
+    r = subprocess.run([CC, *STRICT_FLAGS, "-O2", "-o", str(exe), str(tmp_path / "main.c"),
+                        str(tmp_path / "recopt.c"), "-lm"], capture_output=True, text=True,
+                       check=False)
+    assert r.returncode == 0, r.stderr
+    out = subprocess.run([str(exe)], capture_output=True, text=True, check=False)
+    st, p1, p2, _ = out.stdout.split()
+    ref = Allocator(model).allocate(0.6108652381980153, -15.0, 22.918311805232928)
+    assert int(st) == 0 == out.returncode
+    assert float(p1) == pytest.approx(ref.p1, rel=1e-12)
+    assert float(p2) == pytest.approx(ref.p2, rel=1e-12)
+    _ = ctypes  # the ctypes route is tested above
