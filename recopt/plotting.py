@@ -221,7 +221,7 @@ def plot_benchmark(result: BenchResult) -> Figure:
     y = np.arange(len(rs))
     med = np.array([r.median_us for r in rs])
     p99 = np.array([r.p99_us for r in rs])
-    colors = ["#1b7837" if r.method == "exact" else "#2166ac"
+    colors = ["#1b7837" if r.method in ("exact", "compiled") else "#2166ac"
               if r.method in ("osqp", "casadi", "cvxpy") else "#b2182b" for r in rs]
     axes[0].barh(y, med, color=colors, xerr=[np.zeros_like(med), p99 - med], capsize=3)
     for i, r in enumerate(rs):
