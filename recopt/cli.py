@@ -1,4 +1,5 @@
-"""Command line: ``recopt demo | fit | allocate | feasibility | export-c | bench``.
+"""Command line: ``recopt demo | fit | allocate | feasibility | export-c | experiment |
+bench``.
 
 Every sub-command has ``--help``; wrong arguments and recopt errors print one line on
 stderr and exit with status 2.
@@ -217,6 +218,36 @@ def _cmd_export_c(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    from .model import fit
+    from .plant import VirtualRig, virtual_srec
+    from .sim import EXPERIMENTS, run_experiment
+
+    if args.name == "list" or args.name not in EXPERIMENTS:
+        if args.name != "list":
+            print(f"recopt experiment: error: unknown experiment {args.name!r}; known: "
+                  f"{', '.join(EXPERIMENTS)}", file=sys.stderr)
+            return 2
+        for name, spec in EXPERIMENTS.items():
+            print(f"{name:22s} {spec.description}")
+        return 0
+    plant = virtual_srec()
+    model = fit(VirtualRig(plant, seed=args.seed).measure().torque_map)
+    out = Path(args.out) if args.out else Path("recopt-experiments") / args.name
+    res = run_experiment(args.name, model, plant, out_dir=out, time_scale=args.time_scale,
+                         seed=args.seed)
+    print(f"recopt experiment {args.name}: {res.description}")
+    keys = ["max_torque_error_nm", "rms_torque_error_nm", "rms_stiffness_error_nm_per_rad",
+            "max_position_deviation_deg", "max_pressure_bound_violation_bar",
+            "saturated_fraction"]
+    rows = [[cfg, *("—" if m[k] is None else f"{m[k]:.3g}" for k in keys)]
+            for cfg, m in res.metrics.items()]
+    print(_table(rows, ["config", "max τ err [N·m]", "RMS τ err [N·m]", "RMS K err [N·m/rad]",
+                        "max Δθ [deg]", "max bound viol. [bar]", "saturated"]))
+    print(f"  wrote {', '.join(p.name for p in res.files.values())} to {out}/")
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     import json
 
@@ -320,6 +351,19 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--priority", choices=("torque", "stiffness"), default=None,
                    help="lexicographic priority instead of weights")
     x.set_defaults(func=_cmd_export_c)
+
+    e = sub.add_parser("experiment", help="run a simulated experiment of the seed (or 'list')",
+                       description="Simulate one of the seed's experiments in closed loop, "
+                       "comparing the exact QP, clipped inversion and delta-pressure, and the "
+                       "passive-once and paper models; writes traces.csv, a PNG and "
+                       "metrics.json.")
+    e.add_argument("name", help="experiment name, or 'list'")
+    e.add_argument("--out", metavar="DIR", help="output folder (default: "
+                   "recopt-experiments/NAME)")
+    e.add_argument("--seed", type=int, default=0, help="noise seed (default: 0)")
+    e.add_argument("--time-scale", type=float, default=1.0,
+                   help="fraction of the experiment's duration to simulate (default: 1)")
+    e.set_defaults(func=_cmd_experiment)
 
     b = sub.add_parser("bench", help="benchmark every allocation method side by side",
                        description="Run every allocation method on the same demands in one "

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,6 +24,7 @@ if TYPE_CHECKING:
 __all__ = [
     "plot_benchmark",
     "plot_envelopes",
+    "plot_experiment",
     "plot_fit",
     "plot_hysteresis",
     "plot_region",
@@ -430,4 +431,40 @@ def plot_regions_along_theta(model: RECModel, n: int = 10, p_min: float = 0.4,
     ax.set_title(f"Attainable sets along the working range ({p_min:g}–{p_max:g} bar)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncols=2, title="θ")
+    return fig
+
+
+def plot_experiment(result: Any, free: bool = False) -> Figure:
+    """Traces of a simulated experiment: torque, stiffness, pressures (and angle if free)."""
+    from matplotlib.figure import Figure
+
+    n = 4 if free else 3
+    fig = Figure(figsize=(11, 2.6 * n), layout="constrained")
+    axes = [fig.add_subplot(n, 1, i + 1) for i in range(n)]
+    first = next(iter(result.traces.values()))
+    axes[0].plot(first.t, first.tau_d, "k--", lw=1.2, label="demand")
+    axes[1].plot(first.t, first.k_d / _DEG_PER_RAD, "k--", lw=1.2, label="demand")
+    from matplotlib import colormaps
+
+    cmap = colormaps["tab10"]
+    for i, (key, tr) in enumerate(result.traces.items()):
+        c = cmap(i)
+        axes[0].plot(tr.t, tr.torque, color=c, lw=1, label=key)
+        axes[1].plot(tr.t, tr.stiffness / _DEG_PER_RAD, color=c, lw=1, label=key)
+        axes[2].plot(tr.t, tr.p1, color=c, lw=1, label=f"{key} p₁")
+        axes[2].plot(tr.t, tr.p2, color=c, lw=1, ls=":")
+        if free:
+            axes[3].plot(tr.t, tr.theta * _DEG_PER_RAD, color=c, lw=1, label=key)
+    axes[0].set_ylabel("joint torque [N·m]")
+    axes[1].set_ylabel("stiffness [N·m/deg]")
+    axes[2].set_ylabel("pressure [bar] (p₂ dotted)")
+    axes[2].axhline(0.4, color="k", lw=0.6, ls=":")
+    axes[2].axhline(6.0, color="k", lw=0.6, ls=":")
+    if free:
+        axes[3].set_ylabel("joint angle [deg]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    axes[0].legend(fontsize=7, ncols=3)
+    fig.suptitle(f"{result.name}: {result.description}", fontsize=9)
     return fig

@@ -1,0 +1,90 @@
+"""Pressure valves and loads of the closed-loop simulation."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from ..errors import ConfigurationError
+
+__all__ = ["DrivenLoad", "FixedLoad", "FreeLoad", "ProportionalValve"]
+
+
+@dataclass(frozen=True)
+class ProportionalValve:
+    """A proportional pressure valve feeding one chamber: first-order lag with a slew limit.
+
+    Defaults are for a VPPM-class proportional pressure regulator (the seed's FESTO
+    VPPM-6L) on a small chamber: such regulators settle a 1-bar step in roughly 0.1–0.3 s;
+    a time constant of 60 ms (≈ 0.2 s to 95 %) with a 25 bar/s slew limit reproduces that.
+    The valve cannot produce less than vented (0 bar) or more than its supply.
+
+    Parameters
+    ----------
+    time_constant : float
+        First-order time constant, s.
+    slew_rate : float
+        Largest pressure rate, bar/s.
+    supply : float
+        Supply pressure, bar.
+    sensor_noise : float
+        Standard deviation of the pressure sensor, bar.
+    """
+
+    time_constant: float = 0.06
+    slew_rate: float = 25.0
+    supply: float = 6.0
+    sensor_noise: float = 0.003
+
+    def __post_init__(self) -> None:
+        for name in ("time_constant", "slew_rate", "supply"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ConfigurationError(f"ProportionalValve.{name} must be positive, got {v!r}")
+        if not (math.isfinite(self.sensor_noise) and self.sensor_noise >= 0):
+            raise ConfigurationError("ProportionalValve.sensor_noise must be >= 0")
+
+    def step(self, p: float, p_cmd: float, dt: float) -> float:
+        """The chamber pressure (bar) after ``dt`` s toward the command."""
+        target = min(max(p_cmd, 0.0), self.supply)
+        dp = (target - p) * (1.0 - math.exp(-dt / self.time_constant))
+        limit = self.slew_rate * dt
+        return p + max(-limit, min(limit, dp))
+
+
+@dataclass(frozen=True)
+class FixedLoad:
+    """The rig lever locked at ``theta`` (rad); a torque sensor reads the joint torque."""
+
+    theta: float
+    torque_noise: float = 0.02
+
+
+@dataclass(frozen=True)
+class DrivenLoad:
+    """The rig motor imposes θ(t) (rad); a torque sensor reads the joint torque."""
+
+    theta_of_t: Callable[[float], float]
+    torque_noise: float = 0.02
+
+
+@dataclass(frozen=True)
+class FreeLoad:
+    """A free joint: inertia (kg·m²), viscous damping (N·m·s/rad), optional external
+    torque τ_ext(t) (N·m); an angle sensor reads θ (rad).
+
+    The dynamics ``J θ̈ = T(θ, p₁, p₂, θ̇) − b θ̇ + τ_ext`` are integrated with
+    ``substeps`` semi-implicit Euler steps per control period.
+    """
+
+    theta0: float
+    inertia: float = 0.02
+    damping: float = 0.3
+    external_torque: Callable[[float], float] | None = None
+    angle_noise: float = math.radians(0.02)
+    substeps: int = 10
+
+    def __post_init__(self) -> None:
+        if not (self.inertia > 0 and self.damping >= 0 and self.substeps >= 1):
+            raise ConfigurationError("FreeLoad needs inertia > 0, damping >= 0, substeps >= 1")

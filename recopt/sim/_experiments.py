@@ -1,0 +1,222 @@
+"""The seed's experiments (§3.1, §4) in simulation, each comparing allocators and models."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..allocation import Allocator, Status
+from ..errors import ConfigurationError
+from ..model import RECModel
+from ._components import DrivenLoad, FixedLoad, FreeLoad
+from ._loop import Trace, simulate
+
+__all__ = ["EXPERIMENTS", "ExperimentResult", "run_experiment"]
+
+DEG = math.pi / 180
+#: (allocation method, passive mode) compared in every experiment.
+CONFIGS: tuple[tuple[str, str], ...] = (("exact", "once"), ("exact", "paper"),
+                                        ("inverse_clip", "once"), ("delta_pressure", "once"))
+#: Error metrics skip the first second: the valves start from 0.4 bar.
+SETTLE = 1.0
+
+
+@dataclass
+class ExperimentResult:
+    """Traces and metrics of one experiment, by configuration ``"method/passive"``."""
+
+    name: str
+    description: str
+    traces: dict[str, Trace]
+    metrics: dict[str, dict[str, float | None]]
+    files: dict[str, Path] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class _Spec:
+    description: str
+    duration: float
+    load: Callable[[Any], Any]  # plant -> load
+    demand: Callable[[str, Any, Any], Callable[[float, float], tuple[float, float]]]
+    free: bool = False
+    extra_configs: tuple[tuple[str, str], ...] = ()
+
+
+def _sine(mean: float, amp: float, f: float) -> Callable[[float], float]:
+    return lambda t: mean + amp * math.sin(2 * math.pi * f * t)
+
+
+def _const_demand(tau: Callable[[float], float], k: Callable[[float], float]) -> Callable:
+    def make(method: str, plant: Any, model: Any) -> Callable[[float, float], tuple]:
+        return lambda t, th: (tau(t), k(t))
+    return make
+
+
+def _natural_equilibrium(plant: Any, p: float = 1.0) -> float:
+    lo, hi = plant.theta_range
+    return brentq(lambda th: float(plant.joint_torque(th, p, p)), lo + 1e-6, hi - 1e-6)
+
+
+
+
+def _drift_stiffness(t: float) -> float:
+    return (0.15 + 0.35 * min(1.0, max(0.0, (t - 2.0) / 12.0))) / DEG
+
+
+def _three_angles(t: float) -> float:
+    """10°, 20°, 30° for 10 s each, the rig motor moving between them in 0.5 s."""
+    k = min(2, int(t // 10))
+    frac = min(1.0, max(0.0, (t - 10 * k) / 0.5)) if k > 0 else 1.0
+    return (10.0 * k + 10.0 * frac) * DEG if k > 0 else 10.0 * DEG
+
+
+def _drift_demand(method: str, plant: Any, model: Any) -> Callable:
+    """§3.1: hold 30° then raise the stiffness demand (for delta-pressure: raise p₀)."""
+    k_of_t = _drift_stiffness
+    if method != "delta_pressure":
+        return lambda t, th: (0.0, k_of_t(t))
+    # delta-pressure holds 30° with the Δp that balances the plant there at the start
+    alloc = Allocator(model, method="delta_pressure")
+    gain = float(alloc._impl.params[1])
+    k0 = k_of_t(0.0)
+    p0 = (k0 - alloc._impl.params[2]) / alloc._impl.params[3]
+    dp = brentq(lambda d: float(plant.joint_torque(30 * DEG, p0 + d, p0 - d)), -p0, p0)
+    tau_hold = -dp * gain
+    return lambda t, th: (tau_hold, k_of_t(t))
+
+
+EXPERIMENTS: dict[str, _Spec] = {
+    "fixed-stiffness-sine": _Spec(
+        "§4.1, Fig. 13a: lever locked at 35°, τ_d = −15 N·m, σ_d = 0.4 ± 0.1 N·m/deg at 0.3 Hz "
+        "(the seed prints '± 15', which cannot be meant: 0.4 ± 0.1 matches its pressures)",
+        10.0, lambda plant: FixedLoad(35 * DEG),
+        _const_demand(lambda t: -15.0, _sine(0.4 / DEG, 0.1 / DEG, 0.3))),
+    "fixed-torque-sine": _Spec(
+        "§4.1, Fig. 13b: lever locked at 35°, τ_d = −15 ± 5 N·m at 0.2 Hz, σ_d = 0.5 N·m/deg",
+        10.0, lambda plant: FixedLoad(35 * DEG),
+        _const_demand(_sine(-15.0, 5.0, 0.2), lambda t: 0.5 / DEG)),
+    "fixed-superposition": _Spec(
+        "§4.1, Fig. 14: lever locked at 10°, 20°, 30° in turn; τ_d = −5 ± 5 N·m at 0.1 Hz and "
+        "σ_d = 0.3 ± 0.1 N·m/deg at 0.2 Hz",
+        30.0, lambda plant: DrivenLoad(_three_angles),
+        _const_demand(_sine(-5.0, 5.0, 0.1), _sine(0.3 / DEG, 0.1 / DEG, 0.2))),
+    "free-stiffness-steps": _Spec(
+        "§4.2, Fig. 15: free joint from its natural equilibrium, τ_d = 0, σ_d stepped from 0.1 "
+        "to 0.5 N·m/deg by 0.05 N·m/deg every 3 s (the seed saw ±1.8° from model error)",
+        27.0, lambda plant: FreeLoad(_natural_equilibrium(plant)),
+        _const_demand(lambda t: 0.0, lambda t: (0.1 + 0.05 * min(8, int(t // 3))) / DEG),
+        free=True),
+    "hri-deflection": _Spec(
+        "§4.3, Fig. 16: the rig motor drives 5° → 35° → 5° at 2 deg/s, τ_d = 5 N·m, "
+        "σ_d = 0.15 N·m/deg (the seed saw up to 2 N·m torque error from hysteresis)",
+        30.0, lambda plant: DrivenLoad(lambda t: (5.0 + 2.0 * (t if t < 15 else 30 - t)) * DEG),
+        _const_demand(lambda t: 5.0, lambda t: 0.15 / DEG)),
+    "delta-pressure-drift": _Spec(
+        "§3.1, Figs. 7–8: free joint at 30°, the stiffness demand raised from 0.15 to "
+        "0.5 N·m/deg; delta-pressure raises p₀ with a constant Δp and the joint drifts toward "
+        "the natural equilibrium, the QP keeps zero torque at the current angle",
+        16.0, lambda plant: FreeLoad(30 * DEG), _drift_demand, free=True),
+    "saturation": _Spec(
+        "lever locked at 35°, σ_d = 0.4 N·m/deg, τ_d ramped from −10 to −35 N·m: the demand "
+        "leaves the attainable set part of the time and the bounds decide the outcome",
+        10.0, lambda plant: FixedLoad(35 * DEG),
+        _const_demand(lambda t: -10.0 - 25.0 * min(1.0, t / 8.0), lambda t: 0.4 / DEG),
+        extra_configs=(("inverse", "once"),)),
+}
+
+
+def _metrics(tr: Trace, free: bool, p_min: float, p_max: float,
+             theta0: float) -> dict[str, float | None]:
+    keep = tr.t >= min(SETTLE, tr.t[-1] / 2)
+    terr = (tr.torque_measured - tr.tau_d)[keep]
+    kerr = (tr.stiffness - tr.k_d)[keep]
+    viol = np.maximum(np.maximum(p_min - tr.p1_cmd, tr.p1_cmd - p_max),
+                      np.maximum(p_min - tr.p2_cmd, tr.p2_cmd - p_max))
+    return {
+        "max_torque_error_nm": None if free else float(np.max(np.abs(terr))),
+        "rms_torque_error_nm": None if free else float(np.sqrt(np.mean(terr**2))),
+        "rms_stiffness_error_nm_per_rad": float(np.sqrt(np.mean(kerr**2))),
+        "max_position_deviation_deg": (float(np.max(np.abs(tr.theta - theta0))) / DEG
+                                       if free else None),
+        "max_pressure_bound_violation_bar": float(max(0.0, np.max(viol))),
+        "saturated_fraction": float(np.mean(tr.status == int(Status.SATURATED))),
+    }
+
+
+def run_experiment(name: str, model: RECModel, plant: Any, out_dir: str | os.PathLike[str]
+                   | None = None, time_scale: float = 1.0, seed: int = 0) -> ExperimentResult:
+    """Run one named experiment for every configuration; optionally write its files.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`EXPERIMENTS`.
+    model : RECModel
+        The fitted model (``passive="once"``; the ``paper`` variant is derived from it).
+    plant : Plant
+        The simulated actuator.
+    out_dir : path, optional
+        Writes ``traces.csv``, ``<name>.png`` and ``metrics.json`` there.
+    time_scale : float
+        Fraction of the experiment's duration to simulate (tests use less than 1).
+    seed : int
+        Sensor-noise seed.
+    """
+    spec = EXPERIMENTS.get(name)
+    if spec is None:
+        raise ConfigurationError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}")
+    if not 0 < time_scale <= 1:
+        raise ConfigurationError(f"time_scale must be in (0, 1], got {time_scale!r}")
+    duration = spec.duration * time_scale
+    traces, metrics = {}, {}
+    for method, passive in (*CONFIGS, *spec.extra_configs):
+        m = model.with_passive(passive)
+        m.extrapolation = "clamp"
+        alloc = Allocator(m, method=method)
+        load = spec.load(plant)
+        theta0 = load.theta0 if isinstance(load, FreeLoad) else 0.0
+        tr = simulate(plant, alloc, load, spec.demand(method, plant, m), duration, seed=seed)
+        key = f"{method}/{passive}"
+        traces[key] = tr
+        metrics[key] = _metrics(tr, spec.free, alloc.settings.p_min, alloc.settings.p_max,
+                                theta0)
+    result = ExperimentResult(name, spec.description, traces, metrics)
+    if out_dir is not None:
+        _write(result, Path(out_dir), spec.free)
+    return result
+
+
+def _write(result: ExperimentResult, out: Path, free: bool) -> None:
+    from .. import plotting
+
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "traces.csv"
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        cols = None
+        for key, tr in result.traces.items():
+            c = tr.columns()
+            if cols is None:
+                cols = list(c)
+                w.writerow(["config", *cols])
+            for i in range(tr.t.size):
+                w.writerow([key, *(f"{c[k][i]:.6g}" for k in cols)])
+    result.files["traces"] = path
+    mpath = out / "metrics.json"
+    mpath.write_text(json.dumps({"experiment": result.name, "description": result.description,
+                                 "metrics": result.metrics}, indent=2) + "\n",
+                     encoding="utf-8")
+    result.files["metrics"] = mpath
+    fig = plotting.plot_experiment(result, free=free)
+    ppath = out / f"{result.name}.png"
+    fig.savefig(ppath, dpi=110)
+    result.files["figure"] = ppath

@@ -1,0 +1,128 @@
+"""Closed-loop simulation: the physics the seed reports, asserted qualitatively."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from recopt import Allocator, ConfigurationError
+from recopt.cli import main
+from recopt.sim import (
+    EXPERIMENTS,
+    FixedLoad,
+    FreeLoad,
+    ProportionalValve,
+    run_experiment,
+    simulate,
+)
+
+DEG = math.pi / 180
+
+
+def test_valve_is_a_first_order_lag_with_a_slew_limit():
+    v = ProportionalValve(time_constant=0.06, slew_rate=25.0)
+    p, t = 0.0, 0.0
+    while p < 0.95 * 1.0:
+        p = v.step(p, 1.0, 1e-3)
+        t += 1e-3
+    assert 0.15 < t < 0.25  # ≈ 3τ to 95 % for a small step
+    assert v.step(0.0, 6.0, 1e-3) == pytest.approx(0.025)  # slew-limited big step
+    assert v.step(3.0, 9.0, 10.0) == 6.0  # never above supply
+    with pytest.raises(ConfigurationError, match="time_constant must be positive"):
+        ProportionalValve(time_constant=0.0)
+
+
+def test_torque_held_while_stiffness_varies_at_a_fixed_angle(model, plant):
+    """§4.1: 'despite pressure variation ... torque could be maintained nearly constant'."""
+    res = run_experiment("fixed-stiffness-sine", model, plant, time_scale=0.6)
+    tr = res.traces["exact/once"]
+    keep = tr.t > 1.0
+    assert np.ptp(tr.p1[keep]) > 0.5  # the pressures move a lot …
+    assert res.metrics["exact/once"]["max_torque_error_nm"] < 0.5  # … the torque hardly
+    assert np.ptp(tr.stiffness[keep]) > 0.1 / DEG  # and the stiffness follows the sine
+    # the paper's Eq. 8 (passive torque twice) and delta-pressure do worse
+    m = res.metrics
+    assert m["exact/paper"]["rms_torque_error_nm"] > 2 * m["exact/once"]["rms_torque_error_nm"]
+    assert m["delta_pressure/once"]["rms_torque_error_nm"] > 5 * m["exact/once"][
+        "rms_torque_error_nm"]
+
+
+def test_delta_pressure_drifts_away_from_a_non_natural_equilibrium(model, plant):
+    res = run_experiment("delta-pressure-drift", model, plant, time_scale=0.7)
+    m = res.metrics
+    assert m["delta_pressure/once"]["max_position_deviation_deg"] > 1.0
+    assert (m["delta_pressure/once"]["max_position_deviation_deg"]
+            > 2 * m["exact/once"]["max_position_deviation_deg"])
+    drift = res.traces["delta_pressure/once"].theta
+    natural = EXPERIMENTS["free-stiffness-steps"].load(plant).theta0
+    # it moves toward the natural equilibrium (below 30°)
+    assert drift[-1] < drift[0] and natural < 30 * DEG
+
+
+def test_torque_error_under_deflection_is_of_the_order_of_friction(model, plant):
+    """§4.3: the seed's 2 N·m torque error under deflection is blamed on hysteresis."""
+    res = run_experiment("hri-deflection", model, plant, time_scale=1.0)
+    tr = res.traces["exact/once"]
+    friction = plant.friction_coulomb + plant.friction_pressure * (tr.p1 + tr.p2)
+    err = np.abs(tr.torque - tr.tau_d)[tr.t > 1.0]
+    assert np.median(err) < 2.5 * np.median(friction[tr.t > 1.0])
+    assert np.max(err) > 0.5 * np.min(friction)
+    # the torque jumps by about twice the friction when the motion reverses at 15 s
+    i = np.searchsorted(tr.t, 15.0)
+    jump = tr.torque[i + 2] - tr.torque[i - 2]
+    assert jump == pytest.approx(2 * friction[i], rel=0.3)
+
+
+def test_qp_pressures_never_leave_the_box_while_inversion_does(model, plant):
+    res = run_experiment("saturation", model, plant, time_scale=0.8)
+    m = res.metrics
+    assert m["exact/once"]["max_pressure_bound_violation_bar"] == 0.0
+    assert m["inverse/once"]["max_pressure_bound_violation_bar"] > 0.5
+    assert m["exact/once"]["saturated_fraction"] > 0.3
+    assert m["exact/once"]["max_torque_error_nm"] < m["inverse_clip/once"][
+        "max_torque_error_nm"]
+
+
+def test_free_joint_stays_near_its_equilibrium_with_stiffness_steps(model, plant):
+    res = run_experiment("free-stiffness-steps", model, plant, time_scale=0.35)
+    assert res.metrics["exact/once"]["max_position_deviation_deg"] < 1.8  # the seed's ±1.8°
+    k = res.traces["exact/once"].stiffness
+    assert k[-1] > k[len(k) // 10]  # the steps raised the stiffness
+
+
+def test_simulation_is_deterministic_for_a_seed(model, plant):
+    a = Allocator(model)
+
+    def demand(t, th):
+        return (-10.0, 20.0)
+
+    runs = [simulate(plant, a, FreeLoad(25 * DEG), demand, 1.0, seed=s) for s in (3, 3, 4)]
+    np.testing.assert_array_equal(runs[0].theta, runs[1].theta)
+    assert not np.array_equal(runs[0].theta, runs[2].theta)
+    fixed = simulate(plant, a, FixedLoad(25 * DEG), demand, 0.5)
+    assert fixed.t.size == 500 and fixed.meta["rate_hz"] == 1000.0
+
+
+def test_experiment_cli_writes_traces_png_and_metrics(tmp_path, capsys):
+    out = tmp_path / "exp"
+    assert main(["experiment", "fixed-torque-sine", "--out", str(out), "--time-scale",
+                 "0.2"]) == 0
+    text = capsys.readouterr().out
+    assert "exact/once" in text and "delta_pressure/once" in text
+    data = json.loads((out / "metrics.json").read_text())
+    assert set(data["metrics"]) == {"exact/once", "exact/paper", "inverse_clip/once",
+                                    "delta_pressure/once"}
+    for m in data["metrics"].values():
+        assert set(m) >= {"max_torque_error_nm", "rms_torque_error_nm",
+                          "rms_stiffness_error_nm_per_rad", "max_position_deviation_deg",
+                          "max_pressure_bound_violation_bar", "saturated_fraction"}
+    header = (out / "traces.csv").read_text().splitlines()[0]
+    assert header.startswith("config,t_s,theta_rad,tau_d_nm")
+    assert (out / "fixed-torque-sine.png").read_bytes()[:4] == b"\x89PNG"
+    assert main(["experiment", "list"]) == 0
+    assert "hri-deflection" in capsys.readouterr().out
+    assert main(["experiment", "nope"]) == 2
+    assert "unknown experiment 'nope'" in capsys.readouterr().err
