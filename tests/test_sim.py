@@ -14,6 +14,7 @@ from recopt.sim import (
     EXPERIMENTS,
     FixedLoad,
     FreeLoad,
+    PositionPI,
     ProportionalValve,
     run_experiment,
     simulate,
@@ -126,3 +127,11 @@ def test_experiment_cli_writes_traces_png_and_metrics(tmp_path, capsys):
     assert "hri-deflection" in capsys.readouterr().out
     assert main(["experiment", "nope"]) == 2
     assert "unknown experiment 'nope'" in capsys.readouterr().err
+
+
+def test_an_outer_position_loop_plugs_in_as_the_demand(model, plant):
+    """A PI position controller around the allocator brings the free joint to 30°."""
+    pi = PositionPI(theta_ref=30 * DEG, stiffness=0.3 / DEG)
+    tr = simulate(plant, Allocator(model), FreeLoad(20 * DEG), pi, 4.0)
+    assert abs(tr.theta[-1] - 30 * DEG) < 0.3 * DEG
+    assert np.all(np.abs(tr.tau_d) <= 30.0)
