@@ -115,11 +115,7 @@ def _cmd_allocate(args: argparse.Namespace) -> int:
     from .model import RECModel
 
     model = RECModel.load(args.model)
-    kwargs = {"method": args.method, "p_min": args.p_min, "p_max": args.p_max,
-              "priority": args.priority}
-    if args.weights is not None:
-        kwargs["weights"] = tuple(args.weights)
-    alloc = Allocator(model, **kwargs)
+    alloc = Allocator(model, method=args.method, **_allocator_kwargs(args))
     theta = math.radians(args.theta_deg)
     k = math.degrees(args.stiffness_nm_per_deg)  # N·m/deg → N·m/rad
     res = alloc.allocate(theta, args.torque, k)
@@ -209,10 +205,7 @@ def _cmd_export_c(args: argparse.Namespace) -> int:
     from .model import RECModel
 
     model = RECModel.load(args.model)
-    kwargs = {"p_min": args.p_min, "p_max": args.p_max, "priority": args.priority}
-    if args.weights is not None:
-        kwargs["weights"] = tuple(args.weights)
-    paths = export_c(Allocator(model, **kwargs), args.out, prefix=args.prefix,
+    paths = export_c(Allocator(model, **_allocator_kwargs(args)), args.out, prefix=args.prefix,
                      source=str(args.model))
     print(f"recopt export-c: wrote {paths['header']} and {paths['source']}")
     return 0
@@ -280,6 +273,23 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_allocator_arguments(parser: argparse.ArgumentParser) -> None:
+    """The allocator settings shared by ``allocate`` and ``export-c``."""
+    parser.add_argument("--p-min", type=float, default=0.4, help="pressure floor, bar (0.4)")
+    parser.add_argument("--p-max", type=float, default=6.0, help="supply pressure, bar (6)")
+    parser.add_argument("--weights", type=float, nargs=2, metavar=("WT", "WK"),
+                        help="w_τ in 1/(N·m)², w_K in 1/(N·m/rad)² (default: 5° deflection)")
+    parser.add_argument("--priority", choices=("torque", "stiffness"), default=None,
+                        help="lexicographic priority instead of weights")
+
+
+def _allocator_kwargs(args: argparse.Namespace) -> dict:  # type: ignore[type-arg]
+    kwargs = {"p_min": args.p_min, "p_max": args.p_max, "priority": args.priority}
+    if args.weights is not None:
+        kwargs["weights"] = tuple(args.weights)
+    return kwargs
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``recopt`` command."""
     from . import __version__
@@ -319,12 +329,7 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--stiffness-nm-per-deg", type=float, required=True,
                    help="desired stiffness in N·m/deg (the seed's unit)")
     a.add_argument("--method", default="exact", help="allocation method (default: exact)")
-    a.add_argument("--p-min", type=float, default=0.4, help="pressure floor, bar (0.4)")
-    a.add_argument("--p-max", type=float, default=6.0, help="supply pressure, bar (6)")
-    a.add_argument("--weights", type=float, nargs=2, metavar=("WT", "WK"),
-                   help="w_τ in 1/(N·m)², w_K in 1/(N·m/rad)² (default: 5° deflection)")
-    a.add_argument("--priority", choices=("torque", "stiffness"), default=None,
-                   help="lexicographic priority instead of weights")
+    _add_allocator_arguments(a)
     a.set_defaults(func=_cmd_allocate)
 
     fz = sub.add_parser("feasibility", help="attainable torque–stiffness sets of a model",
@@ -344,12 +349,7 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("model", help="model JSON file")
     x.add_argument("--out", required=True, metavar="DIR", help="output folder")
     x.add_argument("--prefix", default="recopt", help="C prefix (default: recopt)")
-    x.add_argument("--p-min", type=float, default=0.4, help="pressure floor, bar (0.4)")
-    x.add_argument("--p-max", type=float, default=6.0, help="supply pressure, bar (6)")
-    x.add_argument("--weights", type=float, nargs=2, metavar=("WT", "WK"),
-                   help="w_τ in 1/(N·m)², w_K in 1/(N·m/rad)² (default: 5° deflection)")
-    x.add_argument("--priority", choices=("torque", "stiffness"), default=None,
-                   help="lexicographic priority instead of weights")
+    _add_allocator_arguments(x)
     x.set_defaults(func=_cmd_export_c)
 
     e = sub.add_parser("experiment", help="run a simulated experiment of the seed (or 'list')",
