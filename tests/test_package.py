@@ -9,7 +9,7 @@ import recopt
 
 
 def test_import_recopt_does_not_import_heavy_backends():
-    code = ("import sys, recopt; heavy = [m for m in ('cvxpy', 'osqp', 'matplotlib') "
+    code = ("import sys, recopt; heavy = [m for m in ('cvxpy', 'osqp', 'matplotlib', 'numba') "
             "if m in sys.modules]; print(','.join(heavy))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert r.stdout.strip() == ""
