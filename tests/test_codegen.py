@@ -86,17 +86,18 @@ def test_c_allocator_matches_python_exact(model, tmp_path, priority):
 def test_c_model_functions_match_python(model, tmp_path):
     lib = compile_library(Allocator(model), prefix="rec", cache_dir=tmp_path)
     rng = np.random.default_rng(2)
-    for _ in range(2000):
-        th = rng.uniform(*model.theta_range)
-        p1, p2 = rng.uniform(0.4, 6.0, 2)
-        assert lib.torque(th, p1, p2) == pytest.approx(model.torque(th, p1, p2), rel=1e-12,
-                                                       abs=1e-12)
-        assert lib.stiffness(th, p1, p2) == pytest.approx(model.stiffness(th, p1, p2),
-                                                          rel=1e-12, abs=1e-12)
-        E, r = lib.matrices(th)
-        Ep, rp = model.matrices(th)
-        np.testing.assert_allclose(E, Ep, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(r, rp, rtol=1e-12, atol=1e-12)
+    n = 10_000
+    th = rng.uniform(*model.theta_range, n)
+    p1, p2 = rng.uniform(0.4, 6.0, (2, n))
+    tau = np.array([lib.torque(*a) for a in zip(th, p1, p2)])
+    k = np.array([lib.stiffness(*a) for a in zip(th, p1, p2)])
+    np.testing.assert_allclose(tau, model.torque(th, p1, p2), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(k, model.stiffness(th, p1, p2), rtol=1e-12, atol=1e-12)
+    Ep, rp = model.matrices(th)
+    for i in range(n):
+        E, r = lib.matrices(th[i])
+        np.testing.assert_allclose(E, Ep[i], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(r, rp[i], rtol=1e-12, atol=1e-12)
 
 
 @needs_cc

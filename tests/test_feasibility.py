@@ -14,6 +14,7 @@ from recopt.feasibility import (
     envelopes,
     feasible_region,
     feasible_regions,
+    floor_sensitivity,
     supply_sensitivity,
     sweep,
     vertex_covariance,
@@ -172,6 +173,14 @@ def test_supply_sensitivity_grows_the_region(model):
     assert np.all(np.diff(s["area"]) > 0) and np.all(np.diff(s["torque_max"]) > 0)
     with pytest.raises(ConfigurationError, match="must exceed p_min"):
         supply_sensitivity(model, 0.3, [0.2])
+
+
+def test_a_higher_floor_costs_compliance_and_torque_range(model):
+    f = floor_sensitivity(model, 20 * DEG, [0.0, 0.4, 1.0, 2.0])
+    assert np.all(np.diff(f["stiffness_min"]) > 0) and np.all(np.diff(f["area"]) < 0)
+    assert np.all(np.diff(f["torque_max"] - f["torque_min"]) < 0)
+    with pytest.raises(ConfigurationError, match=r"every floor must lie in \[0, p_max"):
+        floor_sensitivity(model, 0.3, [6.0])
 
 
 def test_vertex_covariance_matches_monte_carlo(model):

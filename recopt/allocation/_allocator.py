@@ -113,14 +113,14 @@ class Allocator:
         The fitted model; only ``matrix_coefficients``, ``center``, ``scale`` and
         ``theta_range`` are used.
     method : str
-        ``"exact"`` (default), ``"osqp"``, ``"cvxpy"``, ``"casadi"`` or a baseline:
+        ``"exact"`` (default), ``"compiled"``, ``"osqp"``, ``"cvxpy"``, ``"casadi"`` or a baseline:
         ``"inverse"``, ``"inverse_clip"``, ``"delta_pressure"``, ``"lookup"``.
     p_min, p_max : float
         Pressure bounds in bar (defaults: 0.4 bar floor, 6 bar supply).
     weights : (float, float)
         ``(w_τ, w_K)`` in 1/(N·m)² and 1/(N·m/rad)²; default :data:`DEFAULT_WEIGHTS`.
     priority : {None, "torque", "stiffness"}
-        Lexicographic allocation (``exact`` only): the prioritised error is minimised first,
+        Lexicographic allocation (``exact`` and ``compiled``): the prioritised error first,
         the other one among those minimisers.
     rate_limit : float, optional
         Largest pressure change per call in bar, or per second if ``dt`` is given.

@@ -15,7 +15,7 @@ from ..errors import ConfigurationError
 from ._region import feasible_region
 
 __all__ = ["Envelopes", "TrajectoryCheck", "check_trajectory", "envelopes",
-           "supply_sensitivity", "sweep", "vertex_covariance"]
+           "floor_sensitivity", "supply_sensitivity", "sweep", "vertex_covariance"]
 
 
 @dataclass(frozen=True)
@@ -250,17 +250,31 @@ def _margins(model: Any, th: np.ndarray, tq: np.ndarray, kk: np.ndarray, p_min: 
 
 def supply_sensitivity(model: Any, theta: float, supplies: ArrayLike,
                        p_min: float = 0.4) -> dict[str, np.ndarray]:
-    """Area and torque/stiffness extents of the region at ``theta`` for several supplies."""
+    """Area and torque/stiffness extents of the region at ``theta`` for several supplies
+    (bar), with the floor at ``p_min``."""
     s = np.asarray(supplies, float).ravel()
     if np.any(s <= p_min):
         raise ConfigurationError(f"every supply pressure must exceed p_min = {p_min} bar")
-    regs = [feasible_region(model, theta, p_min, float(v)) for v in s]
+    return {"supply": s, **_extents([feasible_region(model, theta, p_min, float(v))
+                                     for v in s])}
+
+
+def floor_sensitivity(model: Any, theta: float, floors: ArrayLike,
+                      p_max: float = 6.0) -> dict[str, np.ndarray]:
+    """The same for several pressure floors (bar) at supply ``p_max``: a higher floor
+    (to overcome the passive stiffness, seed §3.5) costs compliance and torque range."""
+    f = np.asarray(floors, float).ravel()
+    if np.any((f < 0) | (f >= p_max)):
+        raise ConfigurationError(f"every floor must lie in [0, p_max = {p_max}) bar")
+    return {"floor": f, **_extents([feasible_region(model, theta, float(v), p_max)
+                                    for v in f])}
+
+
+def _extents(regs: list) -> dict[str, np.ndarray]:
     return {
-        "supply": s,
         "area": np.array([r.area for r in regs]),
         "torque_min": np.array([r.vertices[:, 0].min() for r in regs]),
         "torque_max": np.array([r.vertices[:, 0].max() for r in regs]),
         "stiffness_min": np.array([r.vertices[:, 1].min() for r in regs]),
         "stiffness_max": np.array([r.vertices[:, 1].max() for r in regs]),
     }
-
