@@ -14,6 +14,7 @@ from recopt.sim import (
     EXPERIMENTS,
     FixedLoad,
     FreeLoad,
+    MassFlowValve,
     PositionPI,
     ProportionalValve,
     run_experiment,
@@ -135,3 +136,35 @@ def test_an_outer_position_loop_plugs_in_as_the_demand(model, plant):
     tr = simulate(plant, Allocator(model), FreeLoad(20 * DEG), pi, 4.0)
     assert abs(tr.theta[-1] - 30 * DEG) < 0.3 * DEG
     assert np.all(np.abs(tr.tau_d) <= 30.0)
+
+
+def test_mass_flow_valve_fills_choked_then_settles_and_exhausts_slower_near_atmosphere():
+    v = MassFlowValve()
+    # choked filling: the supply/chamber ratio stays below b for most of the way, so the
+    # rate is nearly constant (≈ 10 bar/s into 150 cm³ with the default conductance)
+    p1 = v.step(0.0, 4.0, 0.1)
+    p2 = v.step(p1, 4.0, 0.1)
+    assert 0.7 < p1 < 1.3 and (p2 - p1) == pytest.approx(p1, rel=0.1)
+    p = 0.0
+    for _ in range(1000):
+        p = v.step(p, 4.0, 1e-3)
+    assert p == pytest.approx(4.0, abs=1e-3)
+    # exhausting to atmosphere slows down as the pressure ratio approaches 1
+    q = 4.0
+    drops = []
+    for _ in range(4):
+        q_new = v.step(q, 0.0, 0.1)
+        drops.append(q - q_new)
+        q = q_new
+    assert drops[0] > drops[-1] > 0
+    # a bigger chamber fills more slowly
+    assert MassFlowValve(volume=300e-6).step(0.0, 4.0, 0.1) < p1 * 0.6
+    with pytest.raises(ConfigurationError, match="critical_ratio must lie in"):
+        MassFlowValve(critical_ratio=1.0)
+
+
+def test_the_loop_runs_with_a_mass_flow_valve(model, plant):
+    tr = simulate(plant, Allocator(model), FixedLoad(35 * DEG), lambda t, th: (-15.0, 0.4 / DEG),
+                  2.0, valve=MassFlowValve())
+    assert abs(tr.torque[-1] + 15.0) < 0.5
+    assert tr.p1[100] < tr.p1[-1]  # it took time to fill

@@ -1,8 +1,16 @@
 """Closed-loop simulation: valves, loads, the control loop and the seed's experiments."""
 
-from ._components import DrivenLoad, FixedLoad, FreeLoad, PositionPI, ProportionalValve
+from ._components import (
+    DrivenLoad,
+    FixedLoad,
+    FreeLoad,
+    MassFlowValve,
+    PositionPI,
+    ProportionalValve,
+)
 from ._experiments import EXPERIMENTS, ExperimentResult, run_experiment
 from ._loop import Trace, simulate
 
 __all__ = ["EXPERIMENTS", "DrivenLoad", "ExperimentResult", "FixedLoad", "FreeLoad",
-           "PositionPI", "ProportionalValve", "Trace", "run_experiment", "simulate"]
+           "MassFlowValve", "PositionPI", "ProportionalValve", "Trace", "run_experiment",
+           "simulate"]

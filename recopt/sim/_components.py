@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 from ..errors import ConfigurationError
 
-__all__ = ["DrivenLoad", "FixedLoad", "FreeLoad", "ProportionalValve"]
+__all__ = ["DrivenLoad", "FixedLoad", "FreeLoad", "MassFlowValve", "ProportionalValve"]
 
 
 @dataclass(frozen=True)
@@ -51,6 +51,85 @@ class ProportionalValve:
         dp = (target - p) * (1.0 - math.exp(-dt / self.time_constant))
         limit = self.slew_rate * dt
         return p + max(-limit, min(limit, dp))
+
+
+@dataclass(frozen=True)
+class MassFlowValve:
+    """A mass-flow proportional valve with its own pressure controller, on a chamber volume.
+
+    The valve's spool opening u ∈ [−1, 1] (fill / exhaust) is set by a proportional
+    pressure controller, u = k_p (p_cmd − p). The flow through the opening follows ISO 6358
+    (sonic conductance C, critical pressure ratio b) from the supply into the chamber or
+    from the chamber to atmosphere, and the chamber pressure follows the adiabatic filling
+    law dp/dt = κ R T ṁ / V (the chamber's own volume change with angle is neglected).
+    Pressures are gauge in bar, as everywhere in recopt; internally absolute Pa.
+
+    Parameters
+    ----------
+    volume : float
+        Chamber volume, m³ (default 150 cm³, an REC chamber mid-range).
+    conductance : float
+        Sonic conductance C of the fully open valve, m³/(s·Pa) (default 1.5e-9: choked
+        filling at about 10 bar/s into the default volume, 0 → 4 bar in ≈ 0.5 s).
+    critical_ratio : float
+        Critical pressure ratio b.
+    gain : float
+        Proportional gain of the pressure controller, 1/bar.
+    supply : float
+        Supply pressure, bar (gauge).
+    sensor_noise : float
+        Standard deviation of the pressure sensor, bar.
+    substeps : int
+        Integration steps per call of :meth:`step`.
+    """
+
+    volume: float = 150e-6
+    conductance: float = 1.5e-9
+    critical_ratio: float = 0.3
+    gain: float = 4.0
+    supply: float = 6.0
+    sensor_noise: float = 0.003
+    substeps: int = 10
+
+    _ATM = 1.01325e5  # Pa
+    _KAPPA_RT = 1.4 * 287.0 * 293.15  # κ R T of air at 20 °C, J/kg
+    _RHO0 = 1.185  # air density at ISO 6358 reference conditions, kg/m³
+
+    def __post_init__(self) -> None:
+        for name in ("volume", "conductance", "gain", "supply"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ConfigurationError(f"MassFlowValve.{name} must be positive, got {v!r}")
+        if not 0 <= self.critical_ratio < 1:
+            raise ConfigurationError("MassFlowValve.critical_ratio must lie in [0, 1)")
+        if self.substeps < 1:
+            raise ConfigurationError("MassFlowValve.substeps must be >= 1")
+
+    def mass_flow(self, p_up: float, p_down: float) -> float:
+        """ISO 6358 mass flow (kg/s) of the open valve from absolute p_up to p_down (Pa)."""
+        if p_up <= p_down:
+            return 0.0
+        ratio = p_down / p_up
+        b = self.critical_ratio
+        if ratio <= b:  # choked
+            return self.conductance * p_up * self._RHO0
+        return self.conductance * p_up * self._RHO0 * math.sqrt(
+            max(0.0, 1.0 - ((ratio - b) / (1.0 - b)) ** 2))
+
+    def step(self, p: float, p_cmd: float, dt: float) -> float:
+        """The chamber pressure (bar gauge) after ``dt`` s under the pressure controller."""
+        target = min(max(p_cmd, 0.0), self.supply)
+        h = dt / self.substeps
+        pa = (p * 1e5) + self._ATM
+        supply = self.supply * 1e5 + self._ATM
+        for _ in range(self.substeps):
+            u = max(-1.0, min(1.0, self.gain * (target - (pa - self._ATM) / 1e5)))
+            if u >= 0:
+                mdot = u * self.mass_flow(supply, pa)
+            else:
+                mdot = u * self.mass_flow(pa, self._ATM)
+            pa = min(max(pa + h * self._KAPPA_RT * mdot / self.volume, self._ATM), supply)
+        return (pa - self._ATM) / 1e5
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..allocation import Allocator
-from ._components import DrivenLoad, FixedLoad, FreeLoad, ProportionalValve
+from ._components import DrivenLoad, FixedLoad, FreeLoad, MassFlowValve, ProportionalValve
 
 __all__ = ["Trace", "simulate"]
 
@@ -45,7 +45,7 @@ class Trace:
 
 def simulate(plant: Any, allocator: Allocator, load: FixedLoad | DrivenLoad | FreeLoad,
              demand: Demand, duration: float, rate: float = 1000.0,
-             valve: ProportionalValve | None = None, seed: int = 0,
+             valve: ProportionalValve | MassFlowValve | None = None, seed: int = 0,
              p_start: tuple[float, float] = (0.4, 0.4)) -> Trace:
     """Run the closed loop and record it.
 
@@ -68,8 +68,8 @@ def simulate(plant: Any, allocator: Allocator, load: FixedLoad | DrivenLoad | Fr
         Simulated time, s.
     rate : float
         Control rate, Hz (default 1 kHz).
-    valve : ProportionalValve, optional
-        The valve model of both chambers.
+    valve : ProportionalValve or MassFlowValve, optional
+        The valve model of both chambers (default: a proportional pressure valve).
     seed : int
         Sensor-noise seed.
     p_start : (float, float)
