@@ -63,8 +63,7 @@ class NativeAllocator:
 
 
 def build(settings: Any, options: dict[str, Any], model: Any) -> MethodImpl:
-    from ..codegen import compile_library
-    from ._allocator import Allocator
+    from ..codegen._build import compile_from_settings
 
     if math.isfinite(settings.rate_limit):
         raise ConfigurationError("method 'compiled' has no rate limit (the C API takes no "
@@ -72,9 +71,7 @@ def build(settings: Any, options: dict[str, Any], model: Any) -> MethodImpl:
     if settings.on_invalid == "hold":
         raise ConfigurationError("method 'compiled' falls back to the floor on invalid input "
                                  "(as the C code does); on_invalid='hold' is not available")
-    exact = Allocator(model, p_min=settings.p_min, p_max=settings.p_max,
-                      weights=settings.weights, priority=settings.priority)
-    lib = compile_library(exact, prefix=options.get("prefix", "recopt"),
-                          cache_dir=options.get("cache_dir"))
+    lib = compile_from_settings(model, settings, prefix=options.get("prefix", "recopt"),
+                                cache_dir=options.get("cache_dir"))
     native = NativeAllocator(lib, model.theta_range, settings.p_min, settings.p_max)
     return MethodImpl(native.one, np.zeros(1), backend=lib, native=native)

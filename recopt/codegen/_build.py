@@ -131,11 +131,27 @@ def compile_library(allocator: Any, prefix: str = "recopt",
     """
     from ._export import generate_c
 
+    return _compile(*generate_c(allocator, prefix), prefix, cache_dir, extra_flags)
+
+
+def compile_from_settings(model: Any, settings: Any, prefix: str = "recopt",
+                          cache_dir: str | os.PathLike[str] | None = None,
+                          extra_flags: tuple[str, ...] = ("-O2",)) -> CompiledLibrary:
+    """:func:`compile_library` from a model and allocator settings, without building an
+    allocator (method ``compiled`` uses it: no numba compilation is needed for C)."""
+    from ._export import generate_from_settings
+
+    return _compile(*generate_from_settings(model, settings, prefix), prefix, cache_dir,
+                    extra_flags)
+
+
+def _compile(header: str, source: str, prefix: str,
+             cache_dir: str | os.PathLike[str] | None,
+             extra_flags: tuple[str, ...]) -> CompiledLibrary:
     cc = find_c_compiler()
     if cc is None:
         raise BackendUnavailableError("method 'compiled' needs a C compiler (cc, gcc or "
                                       "clang on PATH, or $CC); none was found")
-    header, source = generate_c(allocator, prefix)
     driver = _DRIVER.replace("@P@", prefix)
     flags = (*STRICT_FLAGS, *extra_flags, "-fPIC", "-shared")
     key = hashlib.sha256("\0".join((header, source, driver, *flags)).encode()).hexdigest()[:20]

@@ -72,20 +72,25 @@ def _casadi_code(model: Any, prefix: str, directory: Path) -> tuple[str, dict[st
 def generate_c(allocator: Allocator, prefix: str = "recopt",
                source: str | None = None) -> tuple[str, str]:
     """The text of ``<prefix>.h`` and ``<prefix>.c`` for an exact allocator."""
+    if allocator.settings.method != "exact":
+        raise ConfigurationError(f"export_c exports the 'exact' method; this allocator uses "
+                                 f"{allocator.settings.method!r}")
+    return generate_from_settings(allocator.model, allocator.settings, prefix, source)
+
+
+def generate_from_settings(model: Any, s: Any, prefix: str = "recopt",
+                           source: str | None = None) -> tuple[str, str]:
+    """:func:`generate_c` from a model and validated allocator settings (bounds, weights,
+    priority), without building an allocator."""
     import tempfile
 
     from .. import __version__
 
     if not _PREFIX.match(prefix):
         raise ConfigurationError(f"prefix must be a C identifier, got {prefix!r}")
-    s = allocator.settings
-    if s.method != "exact":
-        raise ConfigurationError(f"export_c exports the 'exact' method; this allocator uses "
-                                 f"{s.method!r}")
     if math.isfinite(s.rate_limit):
         raise ConfigurationError("export_c: the C API has no previous pressure, so it cannot "
                                  "apply a rate limit; build the allocator without rate_limit")
-    model = allocator.model
     pu = prefix.upper()
     lo, hi = model.theta_range
     priority = {None: 0, "torque": 1, "stiffness": 2}[s.priority]
