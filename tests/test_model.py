@@ -240,7 +240,7 @@ def _doc(model):
         (lambda d: d.update(theta_range_rad=[0.0]), "field 'theta_range_rad' must be 2 finite "
          "numbers, got [0.0]"),
         (lambda d: d["chambers"]["2"].update(alpha="x"), "field 'chambers.2.alpha' must be a "
-         "non-empty list of finite numbers, got 'x'"),
+         "list of 1 to 21 finite numbers, got 'x'"),
         (lambda d: d["chambers"].pop("1"), "field 'chambers' has no chamber '1'"),
         (lambda d: d["angle_scaling"].update(scale_rad=True), "field 'angle_scaling.scale_rad' "
          "must be a finite number, got True"),

@@ -8,15 +8,18 @@ import warnings
 from collections.abc import Mapping, Sequence
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ExtrapolationWarning, ModelError, OutOfRangeError
 
-__all__ = ["EXTRAPOLATION_MODES", "PASSIVE_MODES", "RECModel"]
+if TYPE_CHECKING:
+    import casadi as ca
+
+__all__ = ["EXTRAPOLATION_MODES", "MAX_COEFFICIENTS", "MAX_TABLE_VALUE", "PASSIVE_MODES",
+           "RECModel"]
 
 #: How the passive material torque enters the joint torque (see :class:`RECModel`).
 PASSIVE_MODES: tuple[str, ...] = ("once", "paper")
@@ -24,6 +27,15 @@ PASSIVE_MODES: tuple[str, ...] = ("once", "paper")
 EXTRAPOLATION_MODES: tuple[str, ...] = ("raise", "warn", "clamp")
 #: Angles this close (rad) outside the valid range count as inside (float round-off).
 _RANGE_SLACK = 1e-9
+#: Most coefficients a polynomial αᵢ or βᵢ may have (degree 20). The seed uses 5 and 6;
+#: beyond ≈ 12 a least-squares polynomial in one variable is ill-conditioned even in the
+#: scaled angle, so the cap only refuses what cannot be a sensible fit (and bounds the work
+#: and the size of generated code a model file can cause).
+MAX_COEFFICIENTS = 21
+#: Largest magnitude an entry of E(θ) or r(θ) may reach on the valid range (N·m/bar, N·m,
+#: N·m/(rad·bar), N·m/rad). Real actuators are below 1e4; a model beyond this bound
+#: overflows or loses every digit in the allocator, so it is refused when it is built.
+MAX_TABLE_VALUE = 1e12
 
 
 class RECModel:
@@ -105,6 +117,7 @@ class RECModel:
         self.extrapolation = extrapolation  # validated by the setter
         self.metadata: dict[str, Any] = dict(metadata or {})
         self.fit_report: Any = None  # set by recopt.fit
+        _check_bounded(self.matrix_coefficients, self.theta_range, self.center, self.scale)
 
     @classmethod
     def from_polynomials(
@@ -182,6 +195,8 @@ class RECModel:
         ``chamber_torque2`` (N·m); ``torque`` τ (N·m); ``stiffness`` K = −∂τ/∂θ (N·m/rad);
         ``E`` (2×2) and ``r`` (2×1) with [τ, K] = E·[p₁, p₂] + r.
         """
+        import casadi as ca
+
         theta = ca.SX.sym("theta")
         p1 = ca.SX.sym("p1")
         p2 = ca.SX.sym("p2")
@@ -206,6 +221,8 @@ class RECModel:
     def functions(self) -> dict[str, ca.Function]:
         """CasADi Functions: ``torque(θ, p1, p2)``, ``stiffness(θ, p1, p2)``,
         ``matrices(θ) -> (E, r)``, ``chamber_torques(θ, p1, p2) -> (τ₁, τ₂)``."""
+        import casadi as ca
+
         ex = self.expressions
         args = [ex["theta"], ex["p1"], ex["p2"]]
         names = ["theta", "p1", "p2"]
@@ -223,23 +240,19 @@ class RECModel:
     def matrix_coefficients(self) -> np.ndarray:
         """Polynomial coefficients of E₁₁, E₁₂, E₂₁, E₂₂, r₁, r₂ in the scaled angle x.
 
-        Shape (6, n), ascending powers of ``x = (θ − center)/scale``; extracted by CasADi
-        (``poly_coeff``) from the symbolic E and r, so the fast path inherits the
-        derivative and its sign from the symbolic model. Read-only.
+        Shape (6, n), ascending powers of ``x = (θ − center)/scale``. They are the
+        coefficients of the entries of the symbolic E and r (:attr:`expressions`), written
+        out by polynomial algebra: with τ = α₂p₂ − α₁p₁ + c·(β₂ − β₁) (c = ½ for
+        ``passive="once"``, 1 for ``"paper"``) and K = −∂τ/∂θ = −(1/scale)·∂τ/∂x,
+
+            E = [[−α₁, α₂], [α₁′/scale, −α₂′/scale]],
+            r = [c·(β₂ − β₁), −c·(β₂′ − β₁′)/scale],
+
+        where ′ is d/dx. The cost is linear in the degree (CasADi's ``poly_coeff`` of the
+        expanded expressions grows explosively with it); the tests check these tables
+        against the CasADi expressions, which stay the source of truth. Read-only.
         """
-        ex = self.expressions
-        xs = ca.SX.sym("x")
-        sub = lambda e: ca.substitute(e, ex["theta"], self.center + self.scale * xs)  # noqa: E731
-        entries = [ex["E"][0, 0], ex["E"][0, 1], ex["E"][1, 0], ex["E"][1, 1], ex["r"][0],
-                   ex["r"][1]]
-        polys = [np.asarray(ca.evalf(ca.poly_coeff(sub(e), xs)), float).ravel()[::-1]
-                 for e in entries]
-        n = max(p.size for p in polys)
-        out = np.zeros((6, n))
-        for i, p in enumerate(polys):
-            out[i, : p.size] = p
-        out.setflags(write=False)
-        return out
+        return _matrix_coefficients(self.alpha, self.beta, self.scale, self.passive)
 
     # -- range handling ----------------------------------------------------------------------
     def _angle(self, theta: ArrayLike) -> np.ndarray:
@@ -380,13 +393,61 @@ class RECModel:
         self.__dict__.update(state)
 
 
+_TABLE_NAMES = ("E11 (dtau/dp1)", "E12 (dtau/dp2)", "E21 (dK/dp1)", "E22 (dK/dp2)",
+                "r1 (torque at 0 bar)", "r2 (stiffness at 0 bar)")
+
+
+def _matrix_coefficients(alpha: tuple[np.ndarray, np.ndarray],
+                         beta: tuple[np.ndarray, np.ndarray], scale: float,
+                         passive: str) -> np.ndarray:
+    """The (6, n) E/r coefficient table; see :attr:`RECModel.matrix_coefficients`."""
+    der = np.polynomial.polynomial.polyder
+    c = 0.5 if passive == "once" else 1.0
+    a1, a2 = alpha
+    n = max(a1.size, a2.size, beta[0].size, beta[1].size)
+    db = _pad(beta[1], n) - _pad(beta[0], n)
+    rows = [-a1, a2, der(a1) / scale, -der(a2) / scale, c * db, -c * der(db) / scale]
+    out = np.vstack([_pad(r, n) for r in rows])
+    out.setflags(write=False)
+    return out
+
+
+def _pad(c: np.ndarray, n: int) -> np.ndarray:
+    out = np.zeros(n)
+    out[: c.size] = c
+    return out
+
+
+def _check_bounded(table: np.ndarray, theta_range: tuple[float, float], center: float,
+                   scale: float) -> None:
+    """Refuse a model whose E or r can exceed :data:`MAX_TABLE_VALUE` on its valid range.
+
+    ``Σ |c_k| X^k`` with X the largest |x| on the range bounds |Σ c_k x^k| there, so the
+    check is rigorous (no sampling) and costs O(degree).
+    """
+    lo, hi = theta_range
+    with np.errstate(over="ignore", invalid="ignore"):
+        X = max(abs(lo - center), abs(hi - center)) / scale
+        bounds = np.polynomial.polynomial.polyval(X, np.abs(table).T)
+    for name, b in zip(_TABLE_NAMES, bounds):
+        if not b <= MAX_TABLE_VALUE:  # also catches inf and NaN
+            raise ModelError(
+                f"the model does not evaluate on its own valid range: {name} can reach "
+                f"{b:.3g} at scaled angles up to |x| = {X:.3g} (theta {lo:.6g}..{hi:.6g} rad, "
+                f"center {center:.6g}, scale {scale:.3g} rad), beyond {MAX_TABLE_VALUE:g}; "
+                "check the coefficients and the angle scaling")
+
+
 def _coefficients(values: Sequence[float], name: str) -> np.ndarray:
     try:
         arr = np.array(values, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ModelError(f"{name} must be a sequence of numbers, got {values!r}") from None
     if arr.ndim != 1 or arr.size == 0:
         raise ModelError(f"{name} must be a non-empty 1-D sequence, got shape {arr.shape}")
+    if arr.size > MAX_COEFFICIENTS:
+        raise ModelError(f"{name} has {arr.size} coefficients (degree {arr.size - 1}); at "
+                         f"most {MAX_COEFFICIENTS} (degree {MAX_COEFFICIENTS - 1}) are allowed")
     if not np.all(np.isfinite(arr)):
         raise ModelError(f"{name} has a non-finite coefficient: {arr.tolist()}")
     arr.setflags(write=False)
@@ -394,6 +455,8 @@ def _coefficients(values: Sequence[float], name: str) -> np.ndarray:
 
 
 def _horner(coefficients: np.ndarray, x: ca.SX) -> ca.SX:
+    import casadi as ca
+
     acc = ca.SX(float(coefficients[-1]))
     for c in coefficients[-2::-1]:
         acc = acc * x + float(c)

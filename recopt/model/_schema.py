@@ -1,4 +1,13 @@
-"""Versioned JSON files of RECModel. Never pickle, never eval."""
+"""Versioned JSON files of RECModel. Never pickle, never eval.
+
+A model file is untrusted input. The reader bounds what a file can cost before it parses
+it and checks every field's type and range after: at most :data:`MAX_FILE_BYTES` bytes of
+UTF-8, JSON nesting at most :data:`MAX_DEPTH` deep, integers of at most
+:data:`MAX_INT_DIGITS` digits, only finite numbers, strings of at most
+:data:`MAX_STRING_CHARS` characters, metadata lists of at most :data:`MAX_LIST_ITEMS`
+items, polynomials of at most ``MAX_COEFFICIENTS`` coefficients, no unknown fields, and a
+model that evaluates to finite, bounded numbers on its whole valid range.
+"""
 
 from __future__ import annotations
 
@@ -12,10 +21,25 @@ from ..errors import ModelError, ModelFileError
 if TYPE_CHECKING:
     from ._model import RECModel
 
-__all__ = ["FORMAT", "VERSION", "dump_model", "load_model"]
+__all__ = ["FORMAT", "MAX_DEPTH", "MAX_FILE_BYTES", "MAX_INT_DIGITS", "MAX_LIST_ITEMS",
+           "MAX_STRING_CHARS", "VERSION", "dump_model", "load_model"]
 
 FORMAT = "recopt.RECModel"
 VERSION = 1
+#: Largest model file read, bytes (a fitted model is ≈ 3 KiB).
+MAX_FILE_BYTES = 1 << 20
+#: Deepest nesting of JSON objects and lists (a fitted model's is 4).
+MAX_DEPTH = 12
+#: Longest integer literal, digits (Python would otherwise parse 10⁶-digit integers).
+MAX_INT_DIGITS = 20
+#: Longest string anywhere in the file, characters.
+MAX_STRING_CHARS = 4096
+#: Longest list in the metadata, items.
+MAX_LIST_ITEMS = 1024
+_TOP_FIELDS = ("format", "version", "units", "theta_range_rad", "angle_scaling", "passive",
+               "extrapolation", "chambers", "metadata")
+#: The units a version-1 file is written in; the physical ones are checked on load.
+_PHYSICAL_UNITS = ("theta", "pressure", "torque", "stiffness")
 _UNITS = {
     "theta": "rad",
     "pressure": "bar (gauge)",
@@ -52,59 +76,122 @@ def dump_model(model: RECModel, path: Path) -> Path:
 
 
 def load_model(path: Path) -> RECModel:
-    """Read a model file, checking format, version and every field."""
+    """Read a model file, checking its size, format, version and every field."""
     from ._model import RECModel
 
     name = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ModelFileError(f"{name}: no such model file") from None
-    except OSError as e:
-        raise ModelFileError(f"{name}: cannot read the model file: {e}") from e
-    try:
-        doc = json.loads(text, parse_constant=_reject_constant)
-    except json.JSONDecodeError as e:
-        raise ModelFileError(f"{name}: not valid JSON (line {e.lineno}, column {e.colno}: "
-                             f"{e.msg})") from None
-    except ValueError as e:
-        raise ModelFileError(f"{name}: {e}") from None
+    doc = _parse(path, name)
     if not isinstance(doc, dict):
         raise ModelFileError(f"{name}: expected a JSON object at the top level")
     if doc.get("format") != FORMAT:
         raise ModelFileError(
-            f"{name}: field 'format' is {doc.get('format')!r}, expected {FORMAT!r}; "
+            f"{name}: field 'format' is {_show(doc.get('format'))}, expected {FORMAT!r}; "
             "this is not a recopt model file"
         )
     version = doc.get("version")
-    if version != VERSION:
+    if isinstance(version, bool) or not isinstance(version, int) or version != VERSION:
         raise ModelFileError(
-            f"{name}: model file version {version!r} is not supported by this recopt "
+            f"{name}: model file version {_show(version)} is not supported by this recopt "
             f"(it reads version {VERSION})"
         )
+    unknown = sorted(set(doc) - set(_TOP_FIELDS))
+    if unknown:
+        raise ModelFileError(f"{name}: unknown field(s) {[_show(k) for k in unknown]}; a "
+                             f"version-{VERSION} model file has {list(_TOP_FIELDS)}")
     f = _Fields(name, doc)
+    units = f.object("units")
+    for key in _PHYSICAL_UNITS:
+        if units.get(key) != _UNITS[key]:
+            raise ModelFileError(
+                f"{name}: field 'units.{key}' is {_show(units.get(key))}, expected "
+                f"{_UNITS[key]!r}: recopt model files are written in SI units (bar for "
+                "pressure); convert the coefficients instead of relabelling them")
     lo, hi = f.numbers("theta_range_rad", length=2)
-    scaling = f.object("angle_scaling")
-    center = _Fields(name, scaling, "angle_scaling.").number("center_rad")
-    scale = _Fields(name, scaling, "angle_scaling.").number("scale_rad")
+    scaling = _Fields(name, f.object("angle_scaling"), "angle_scaling.")
+    scaling.only(("center_rad", "scale_rad"))
+    center = scaling.number("center_rad")
+    scale = scaling.number("scale_rad")
     passive = f.string("passive")
     extrapolation = f.string("extrapolation")
-    chambers = f.object("chambers")
+    chambers = _Fields(name, f.object("chambers"), "chambers.")
+    chambers.only(("1", "2"))
     coef = {}
     for c in ("1", "2"):
-        if c not in chambers:
+        if c not in chambers.obj:
             raise ModelFileError(f"{name}: field 'chambers' has no chamber {c!r}")
-        ch = _Fields(name, chambers[c], f"chambers.{c}.")
+        ch = _Fields(name, chambers.object(c), f"chambers.{c}.")
+        ch.only(("alpha", "beta"))
         coef[c] = (ch.numbers("alpha"), ch.numbers("beta"))
     metadata = doc.get("metadata", {})
     if not isinstance(metadata, dict):
         raise ModelFileError(f"{name}: field 'metadata' must be an object")
+    _check_metadata(name, metadata, "metadata", 1)
     try:
         return RECModel(coef["1"][0], coef["2"][0], coef["1"][1], coef["2"][1], (lo, hi),
                         center=center, scale=scale, passive=passive,
                         extrapolation=extrapolation, metadata=metadata)
     except ModelError as e:
         raise ModelFileError(f"{name}: {e}") from e
+
+
+def _parse(path: Path, name: str) -> Any:
+    """The JSON document of a model file, within the size, depth and number limits."""
+    try:
+        with path.open("rb") as fh:
+            data = fh.read(MAX_FILE_BYTES + 1)
+    except FileNotFoundError:
+        raise ModelFileError(f"{name}: no such model file") from None
+    except OSError as e:
+        raise ModelFileError(f"{name}: cannot read the model file: {e}") from e
+    if len(data) > MAX_FILE_BYTES:
+        raise ModelFileError(f"{name}: larger than {MAX_FILE_BYTES} bytes; a model file is "
+                             "a few KiB (is this a model file?)")
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise ModelFileError(f"{name}: not UTF-8 text (byte {data[e.start]:#04x} at offset "
+                             f"{e.start}); model files are UTF-8 JSON") from None
+    try:
+        doc = json.loads(text, parse_constant=_reject_constant, parse_float=_finite_float,
+                         parse_int=_bounded_int)
+    except json.JSONDecodeError as e:
+        raise ModelFileError(f"{name}: not valid JSON (line {e.lineno}, column {e.colno}: "
+                             f"{e.msg})") from None
+    except RecursionError:
+        raise ModelFileError(f"{name}: JSON nested too deeply (the limit is {MAX_DEPTH} "
+                             "levels)") from None
+    except ValueError as e:
+        raise ModelFileError(f"{name}: {e}") from None
+    return doc
+
+
+def _check_metadata(name: str, value: Any, where: str, depth: int) -> None:
+    """Metadata is free-form JSON within the limits; strings, numbers, lists, objects."""
+    if depth > MAX_DEPTH:
+        raise ModelFileError(f"{name}: field {where!r} is nested deeper than {MAX_DEPTH} "
+                             "levels")
+    if isinstance(value, str):
+        if len(value) > MAX_STRING_CHARS:
+            raise ModelFileError(f"{name}: field {where!r} is a string of {len(value)} "
+                                 f"characters; at most {MAX_STRING_CHARS} are allowed")
+    elif isinstance(value, dict):
+        for k, v in value.items():
+            if len(k) > MAX_STRING_CHARS:
+                raise ModelFileError(f"{name}: field {where!r} has a key of {len(k)} "
+                                     f"characters; at most {MAX_STRING_CHARS} are allowed")
+            _check_metadata(name, v, f"{where}.{k}", depth + 1)
+    elif isinstance(value, list):
+        if len(value) > MAX_LIST_ITEMS:
+            raise ModelFileError(f"{name}: field {where!r} is a list of {len(value)} items; "
+                                 f"at most {MAX_LIST_ITEMS} are allowed")
+        for i, v in enumerate(value):
+            _check_metadata(name, v, f"{where}[{i}]", depth + 1)
+
+
+def _show(value: Any) -> str:
+    """A value for an error message, shortened: a file may hold megabytes in one field."""
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 class _Fields:
@@ -118,29 +205,43 @@ class _Fields:
             raise ModelFileError(f"{self.file}: missing field {self.prefix + key!r}")
         return self.obj[key]
 
+    def only(self, keys: tuple[str, ...]) -> None:
+        """Reject fields other than ``keys``."""
+        unknown = sorted(set(self.obj) - set(keys))
+        if unknown:
+            raise ModelFileError(
+                f"{self.file}: field {self.prefix.rstrip('.')!r} has unknown field(s) "
+                f"{[_show(k) for k in unknown]}; expected {list(keys)}")
+
     def number(self, key: str) -> float:
         v = self._get(key)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise ModelFileError(
-                f"{self.file}: field {self.prefix + key!r} must be a finite number, got {v!r}")
+                f"{self.file}: field {self.prefix + key!r} must be a finite number, got "
+                f"{_show(v)}")
         return float(v)
 
     def numbers(self, key: str, length: int | None = None) -> list[float]:
         v = self._get(key)
-        ok = isinstance(v, list) and len(v) > 0 and all(
+        from ._model import MAX_COEFFICIENTS
+
+        most = length or MAX_COEFFICIENTS
+        ok = isinstance(v, list) and 0 < len(v) <= most and all(
             isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
             for x in v)
         if not ok or (length is not None and len(v) != length):
-            want = f"{length} finite numbers" if length else "a non-empty list of finite numbers"
+            want = (f"{length} finite numbers" if length
+                    else f"a list of 1 to {MAX_COEFFICIENTS} finite numbers")
+            got = f"a list of {len(v)}" if isinstance(v, list) and len(v) > most else _show(v)
             raise ModelFileError(
-                f"{self.file}: field {self.prefix + key!r} must be {want}, got {v!r}")
+                f"{self.file}: field {self.prefix + key!r} must be {want}, got {got}")
         return [float(x) for x in v]
 
     def string(self, key: str) -> str:
         v = self._get(key)
         if not isinstance(v, str):
             raise ModelFileError(f"{self.file}: field {self.prefix + key!r} must be a string, "
-                                 f"got {v!r}")
+                                 f"got {_show(v)}")
         return v
 
     def object(self, key: str) -> dict[str, Any]:
@@ -152,3 +253,18 @@ class _Fields:
 
 def _reject_constant(token: str) -> float:
     raise ValueError(f"non-finite number {token} in the model file")
+
+
+def _finite_float(token: str) -> float:
+    v = float(token)
+    if not math.isfinite(v):
+        raise ValueError(f"number {_show(token)} overflows a float (only finite numbers are "
+                         "allowed in a model file)")
+    return v
+
+
+def _bounded_int(token: str) -> int:
+    if len(token.lstrip("-")) > MAX_INT_DIGITS:
+        raise ValueError(f"integer of {len(token.lstrip('-'))} digits (at most "
+                         f"{MAX_INT_DIGITS} are allowed in a model file)")
+    return int(token)
