@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import os
 import shutil
 import subprocess
 import tempfile
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +51,19 @@ def find_c_compiler() -> str | None:
     return None
 
 
+@functools.cache
+def _compiler_identity(cc: str) -> str:
+    """The compiler's path and version banner: part of the cache key, since another
+    compiler behind the same name builds another library."""
+    try:
+        r = subprocess.run([cc, "--version"], capture_output=True, text=True, check=False,
+                           timeout=30)
+        banner = r.stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        banner = ""
+    return f"{os.path.realpath(cc)}\n{banner}"
+
+
 def _cache_dir() -> Path:
     base = os.environ.get("RECOPT_CACHE_DIR")
     if base:
@@ -57,22 +72,34 @@ def _cache_dir() -> Path:
     return Path(xdg) / "recopt" if xdg else Path.home() / ".cache" / "recopt"
 
 
+class _Allocation(ctypes.Structure):
+    _fields_ = [("p1", ctypes.c_double), ("p2", ctypes.c_double),
+                ("torque", ctypes.c_double), ("stiffness", ctypes.c_double),
+                ("status", ctypes.c_int)]
+
+
+class _Buffers(threading.local):
+    """One result struct per thread: the C function writes into it, so threads sharing a
+    library must not share it (they would read each other's results)."""
+
+    def __init__(self) -> None:
+        self.out = _Allocation()
+        self.ref = ctypes.byref(self.out)
+
+
 class CompiledLibrary:
-    """ctypes bindings of one compiled allocator (see :func:`compile_library`)."""
+    """ctypes bindings of one compiled allocator (see :func:`compile_library`).
+
+    Safe to call from several threads at once: the C code has no state, and each thread
+    has its own result buffer.
+    """
 
     def __init__(self, path: Path, prefix: str) -> None:
         self.path = path
         self.prefix = prefix
         lib = ctypes.CDLL(str(path))
         self._lib = lib
-
-        class _Allocation(ctypes.Structure):
-            _fields_ = [("p1", ctypes.c_double), ("p2", ctypes.c_double),
-                        ("torque", ctypes.c_double), ("stiffness", ctypes.c_double),
-                        ("status", ctypes.c_int)]
-
-        self._out = _Allocation()
-        self._out_ref = ctypes.byref(self._out)
+        self._buffers = _Buffers()
         d, dp, ip = ctypes.c_double, ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
         self._allocate = getattr(lib, f"{prefix}_allocate")
         self._allocate.argtypes = [d, d, d, ctypes.POINTER(_Allocation)]
@@ -93,9 +120,16 @@ class CompiledLibrary:
     def allocate(self, theta: float, torque_d: float,
                  stiffness_d: float) -> tuple[float, float, float, float, int]:
         """(p1, p2, torque, stiffness, status) of ``<prefix>_allocate``."""
-        self._allocate(theta, torque_d, stiffness_d, self._out_ref)
-        o = self._out
+        b = self._buffers
+        self._allocate(theta, torque_d, stiffness_d, b.ref)
+        o = b.out
         return o.p1, o.p2, o.torque, o.stiffness, o.status
+
+    def return_value(self, theta: float, torque_d: float, stiffness_d: float) -> tuple[int, int]:
+        """``<prefix>_allocate``'s return value and the status it wrote, as a pair."""
+        b = self._buffers
+        ret = self._allocate(theta, torque_d, stiffness_d, b.ref)
+        return int(ret), int(b.out.status)
 
     def matrices(self, theta: float) -> tuple[np.ndarray, np.ndarray]:
         """E (2×2) and r (2,) from ``<prefix>_matrices``."""
@@ -154,7 +188,9 @@ def _compile(header: str, source: str, prefix: str,
                                       "clang on PATH, or $CC); none was found")
     driver = _DRIVER.replace("@P@", prefix)
     flags = (*STRICT_FLAGS, *extra_flags, "-fPIC", "-shared")
-    key = hashlib.sha256("\0".join((header, source, driver, *flags)).encode()).hexdigest()[:20]
+    # the key covers exactly what is compiled: the three sources, the flags, the compiler
+    key = hashlib.sha256("\0".join((header, source, driver, *flags, _compiler_identity(cc))
+                                   ).encode()).hexdigest()[:32]
     root = Path(cache_dir) if cache_dir is not None else _cache_dir()
     lib_path = root / f"{prefix}_{key}.so"
     if not lib_path.exists():

@@ -166,7 +166,7 @@ static int @P@_solve_weighted(const double e[4], double d1, double d2, double wt
 
 int @P@_allocate(double theta, double torque_d, double stiffness_d, @P@_allocation *out) {
     double th, e[4], r[2], box[4], p1, p2;
-    int code, status, out_of_range = 0;
+    int code, status, out_of_range = 0, failed = 0;
     box[0] = @PU@_P_MIN; box[1] = @PU@_P_MAX; box[2] = @PU@_P_MIN; box[3] = @PU@_P_MAX;
     if (!(@P@_valid(theta) && @P@_valid(torque_d) && @P@_valid(stiffness_d))) {
         /* fallback: both chambers at the floor, the most compliant state */
@@ -197,14 +197,15 @@ int @P@_allocate(double theta, double torque_d, double stiffness_d, @P@_allocati
     code = @P@_on_segment(e[2], e[3], stiffness_d - r[1], e[0], e[1], torque_d - r[0], box,
                           &p1, &p2);
 #endif
-    if (!(@P@_valid(p1) && @P@_valid(p2))) { p1 = @PU@_P_MIN; p2 = @PU@_P_MIN; code = 1; }
+    if (!(@P@_valid(p1) && @P@_valid(p2))) { p1 = @PU@_P_MIN; p2 = @PU@_P_MIN; failed = 1; }
     p1 = @P@_clip(p1, box[0], box[1]);
     p2 = @P@_clip(p2, box[2], box[3]);
     out->p1 = p1;
     out->p2 = p2;
     out->torque = e[0] * p1 + e[1] * p2 + r[0];
     out->stiffness = e[2] * p1 + e[3] * p2 + r[1];
-    if (out_of_range) status = @PU@_STATUS_OUT_OF_RANGE;
+    if (failed) status = @PU@_STATUS_FAILED;
+    else if (out_of_range) status = @PU@_STATUS_OUT_OF_RANGE;
     else if (code == @P@_NOT_UNIQUE) status = @PU@_STATUS_SINGULAR;
     else if (code == @P@_SATURATED_CODE) status = @PU@_STATUS_SATURATED;
     else status = @PU@_STATUS_FEASIBLE;
