@@ -32,6 +32,8 @@ from allocation_cases import args, objective, random_problems
 from recopt import Allocator
 from recopt.allocation import exact
 from recopt.allocation._jit import compiled_namespace
+from recopt.allocation._kernel import CODE_FAILED
+from recopt.allocation._qp import SolverFailed
 
 N = 10_000
 TOL = {"osqp": 1e-6, "casadi": 1e-6, "cvxpy": 5e-4}
@@ -67,16 +69,21 @@ def test_qp_backends_match_exact(method, model, cases, reference):
     got = np.array([solve(params, *args(cases, i)) for i in range(n)])
     well_posed = _weighted_condition(cases, weights)[:n] <= 300
     assert np.mean(well_posed) > 0.7
+    # a solver that does not report convergence says so (FAILED), never on a well-posed
+    # problem; OSQP reaches its iteration cap on ≈ 1 in 10⁴ nearly singular ones
+    failed = got[:, 2] == CODE_FAILED
+    assert np.sum(failed) <= 1e-3 * n and not np.any(failed & well_posed)
+    ok = ~failed
     dp = np.abs(got[:, :2] - ref[:n, :2]).max(axis=1)
     worst = np.max(dp[well_posed])
     assert worst < TOL[method], f"worst |Δp| {worst:.3g} bar on well-posed problems"
-    f_ref = objective(cases, np.arange(n), ref[:n, 0], ref[:n, 1], *weights)
-    f_got = objective(cases, np.arange(n), got[:, 0], got[:, 1], *weights)
+    f_ref = objective(cases, np.arange(n), ref[:n, 0], ref[:n, 1], *weights)[ok]
+    f_got = objective(cases, np.arange(n), got[:, 0], got[:, 1], *weights)[ok]
     # exact is optimal (never beaten beyond round-off) and the backends reach its optimum
     assert np.all(f_ref <= f_got + 1e-10 * (1 + f_got))
     assert np.all(f_got <= f_ref + 1e-8 + 1e-8 * f_ref)
     # status codes are the exact analysis's, shared by every QP backend
-    np.testing.assert_array_equal(got[:, 2], ref[:n, 2])
+    np.testing.assert_array_equal(got[ok, 2], ref[:n][ok, 2])
 
 
 def test_osqp_raw_answers_respect_the_bounds(model, cases):
@@ -84,12 +91,16 @@ def test_osqp_raw_answers_respect_the_bounds(model, cases):
     with OSQP's default tolerances it would leave it by ~1e-3 bar."""
     alloc = Allocator(model, method="osqp")
     backend, params = alloc.backend, alloc._impl.params
-    worst = 0.0
+    worst, failed = 0.0, 0
     for i in range(2000):
         a = args(cases, i)
-        x = backend.pressures(params, *a[1:5], a[7] - a[5], a[8] - a[6], *a[9:13])
+        try:
+            x = backend.pressures(params, *a[1:5], a[7] - a[5], a[8] - a[6], *a[9:13])
+        except SolverFailed:  # no iterate to judge (counted: ≈ 1 in 10⁴)
+            failed += 1
+            continue
         worst = max(worst, 0.4 - min(x), max(x) - 6.0)
-    assert worst < 1e-6
+    assert worst < 1e-6 and failed <= 2
 
 
 def test_inverse_equals_exact_where_the_demand_is_reachable(model, cases, reference):

@@ -78,8 +78,8 @@ def test_c_allocator_matches_python_exact(model, tmp_path, priority):
     for i in range(0, N, 500):
         p1, _, _, _, st = lib.allocate(th[i], tau[i], k[i])
         assert st == ref.status[i] and p1 == pytest.approx(ref.p1[i], rel=1e-12)
-    ret = lib._allocate(0.3, 0.0, 10.0, lib._out_ref)
-    assert ret == lib._out.status
+    ret, status = lib.return_value(0.3, 0.0, 10.0)
+    assert ret == status
 
 
 @needs_cc

@@ -8,6 +8,7 @@ form a controller engineer can port.
 from ._allocator import (
     DEFAULT_DEFLECTION,
     DEFAULT_WEIGHTS,
+    WEIGHT_RATIO_MIN,
     Allocator,
     AllocatorSettings,
     weights_for_deflection,
@@ -19,6 +20,7 @@ __all__ = [
     "DEFAULT_DEFLECTION",
     "DEFAULT_WEIGHTS",
     "METHODS",
+    "WEIGHT_RATIO_MIN",
     "Allocation",
     "AllocationBatch",
     "Allocator",

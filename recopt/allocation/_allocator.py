@@ -17,8 +17,8 @@ from ._method import MethodImpl
 from ._registry import load_method
 from ._types import Allocation, AllocationBatch, Bound, Status
 
-__all__ = ["DEFAULT_DEFLECTION", "DEFAULT_WEIGHTS", "Allocator", "AllocatorSettings",
-           "weights_for_deflection"]
+__all__ = ["DEFAULT_DEFLECTION", "DEFAULT_WEIGHTS", "WEIGHT_RATIO_MIN", "Allocator",
+           "AllocatorSettings", "weights_for_deflection"]
 
 #: Deflection (rad) at which a stiffness error is weighed as the torque error it causes.
 DEFAULT_DEFLECTION = math.radians(5.0)
@@ -51,6 +51,14 @@ def weights_for_deflection(deflection: float) -> tuple[float, float]:
 #: 1 N·m/rad of stiffness error counts like 0.087 N·m of torque error.
 DEFAULT_WEIGHTS: tuple[float, float] = weights_for_deflection(DEFAULT_DEFLECTION)
 
+#: A weight smaller than this fraction of the other one counts as zero. Below it the
+#: weighted problem is numerically the lexicographic one: the small term changes the
+#: objective by less than the round-off of the large one on realistic demands, so which
+#: of the (nearly) tied optima wins would depend on the order of floating-point operations
+#: (Python, numba and C gave answers up to 5.6 bar apart at 1e-100). As zero, the optimum
+#: is honestly not unique: status SINGULAR and the least-norm point, the same everywhere.
+WEIGHT_RATIO_MIN = 1e-9
+
 _ON_INVALID = ("floor", "hold", "raise")
 _PRIORITIES = (None, "torque", "stiffness")
 _STATUS = tuple(Status)
@@ -70,7 +78,8 @@ class AllocatorSettings:
     p_max : float
         Upper pressure bound, bar (the supply pressure).
     weights : (float, float)
-        ``(w_τ, w_K)`` in 1/(N·m)² and 1/(N·m/rad)²; ≥ 0, not both zero.
+        ``(w_τ, w_K)`` in 1/(N·m)² and 1/(N·m/rad)²; ≥ 0, not both zero. A weight below
+        :data:`WEIGHT_RATIO_MIN` times the other is stored as 0.0 (see there).
     priority : {None, "torque", "stiffness"}
         Lexicographic priority, or None for the weighted QP.
     rate_limit : float
@@ -105,7 +114,18 @@ class Allocator:
     :meth:`allocate` is the real-time path: it never raises on numeric input (unless
     ``on_invalid="raise"``), never returns NaN pressures or pressures outside the box (the
     ``inverse`` baseline alone returns its unclipped answer, flagged in ``violation``),
-    and allocates no arrays.
+    and allocates no arrays. A solver that fails gives status FAILED and the fallback
+    pressures, never an exception.
+
+    Thread safety: one Allocator may be shared by any number of threads. ``exact``,
+    ``compiled``, ``inverse``, ``inverse_clip``, ``delta_pressure`` and ``lookup`` keep no
+    mutable state between calls (``compiled`` has a result buffer per thread), so their
+    calls run concurrently. ``osqp``, ``cvxpy`` and ``casadi`` drive one solver object each,
+    so their calls are serialised by a lock of the Allocator: safe, but not parallel (build
+    one Allocator per thread for that). Every method's answer depends only on its inputs,
+    never on earlier calls, so concurrent and serial calls give identical results.
+    An Allocator pickles (it is rebuilt from its model and settings on unpickling), so it
+    can be sent to process pools and dask workers.
 
     Parameters
     ----------
@@ -118,7 +138,8 @@ class Allocator:
     p_min, p_max : float
         Pressure bounds in bar (defaults: 0.4 bar floor, 6 bar supply).
     weights : (float, float)
-        ``(w_τ, w_K)`` in 1/(N·m)² and 1/(N·m/rad)²; default :data:`DEFAULT_WEIGHTS`.
+        ``(w_τ, w_K)`` in 1/(N·m)² and 1/(N·m/rad)²; default :data:`DEFAULT_WEIGHTS`. A
+        weight below :data:`WEIGHT_RATIO_MIN` times the other counts as zero.
     priority : {None, "torque", "stiffness"}
         Lexicographic allocation (``exact`` and ``compiled``): the prioritised error first,
         the other one among those minimisers.
@@ -197,6 +218,11 @@ class Allocator:
         # compile now, so that no call on the real-time path pays for it
         self._one(*self._head, 0.5 * (lo + hi), 0.0, 0.0, False, 0.0, 0.0, *self._tail)
         self.allocate_batch(np.array([0.5 * (lo + hi)]), 0.0, 0.0)
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        """Pickle as model + settings; unpickling builds a fresh Allocator (solvers, locks
+        and compiled code are not transferable, so they are made anew)."""
+        return (_rebuild, (self.model, self.settings))
 
     @property
     def backend(self) -> Any:
@@ -307,6 +333,13 @@ class Allocator:
             method=self.settings.method, solve_time=elapsed)
 
 
+def _rebuild(model: Any, s: AllocatorSettings) -> Allocator:
+    rate = None if math.isinf(s.rate_limit) else s.rate_limit  # already in bar per call
+    return Allocator(model, method=s.method, p_min=s.p_min, p_max=s.p_max, weights=s.weights,
+                     priority=s.priority, rate_limit=rate, on_invalid=s.on_invalid,
+                     options=s.options)
+
+
 def _columns(*values: ArrayLike) -> list[np.ndarray]:
     """Broadcast to one shape and flatten to contiguous float arrays (copies only if needed)."""
     arrays = [np.asarray(v, dtype=float) for v in values]
@@ -341,6 +374,10 @@ def _validate(method: str, p_min: float, p_max: float, weights: Any, priority: A
         raise ConfigurationError(f"weights must be finite and >= 0, got ({wt!r}, {wk!r})")
     if wt == 0 and wk == 0:
         raise ConfigurationError("weights must not both be zero")
+    if wt < WEIGHT_RATIO_MIN * wk:
+        wt = 0.0
+    elif wk < WEIGHT_RATIO_MIN * wt:
+        wk = 0.0
     if priority not in _PRIORITIES:
         raise ConfigurationError(f"priority must be None, 'torque' or 'stiffness', got "
                                  f"{priority!r}")

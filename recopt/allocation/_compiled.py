@@ -33,6 +33,8 @@ class NativeAllocator:
             theta_hi: float, theta: float, tau_d: float, k_d: float, has_prev: bool,
             prev1: float, prev2: float, p_min: float, p_max: float, rate: float,
             hold: bool) -> tuple:
+        if has_prev and not (_kernel._valid(prev1) and _kernel._valid(prev2)):
+            tau_d = math.nan  # invalid p_prev is invalid input, as in the pipeline
         p1, p2, tau, k, status = self.library.allocate(theta, tau_d, k_d)
         if _kernel._valid(theta):
             th = min(max(theta, theta_lo), theta_hi)
@@ -47,7 +49,13 @@ class NativeAllocator:
               has_prev: bool, prev1: np.ndarray, prev2: np.ndarray, p_min: float,
               p_max: float, rate: float, hold: bool, out_f: np.ndarray,
               out_i: np.ndarray) -> None:
-        r = self.library.allocate_batch(theta, tau_d, k_d)
+        tau_call = tau_d
+        if has_prev:
+            with np.errstate(invalid="ignore"):
+                bad = ~((np.abs(prev1) <= _kernel.ABSURD) & (np.abs(prev2) <= _kernel.ABSURD))
+            if bad.any():  # invalid p_prev is invalid input, as in the pipeline
+                tau_call = np.where(bad, math.nan, tau_d)
+        r = self.library.allocate_batch(theta, tau_call, k_d)
         out_f[0], out_f[1], out_f[2], out_f[3] = r["p1"], r["p2"], r["torque"], r["stiffness"]
         with np.errstate(invalid="ignore"):
             valid = np.abs(theta) <= _kernel.ABSURD

@@ -15,9 +15,11 @@ from typing import Any
 import numpy as np
 
 from ._method import MethodImpl
-from ._qp import QPBackend, weights_params
+from ._qp import QPBackend, SolverFailed, weights_params
 
 OPTIONS: tuple[str, ...] = ("solver", "solver_options")
+#: cvxpy statuses that carry a solution.
+_SOLVED = ("optimal", "optimal_inaccurate")
 _CLARABEL = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10,
              "tol_ktratio": 1e-8, "max_iter": 200}
 
@@ -54,7 +56,9 @@ class CvxpyBackend(QPBackend):
         self.hi.value = np.array([hi1, hi2])
         self.problem.solve(solver=self.solver, warm_start=True, **self.solver_options)
         x = self.p.value
-        return (math.nan, math.nan) if x is None else (float(x[0]), float(x[1]))
+        if self.problem.status not in _SOLVED or x is None:
+            raise SolverFailed(self.problem.status)
+        return float(x[0]), float(x[1])
 
 
 def build(settings: Any, options: dict[str, Any], model: Any) -> MethodImpl:

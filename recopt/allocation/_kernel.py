@@ -9,9 +9,11 @@ numba compiles the same source for the fast methods (see ``_jit``); the others r
 Python.
 
 A method's ``solve(params, theta, e11, e12, e21, e22, r1, r2, tau_d, k_d, lo1, hi1, lo2,
-hi2)`` returns ``(p1, p2, code)`` with code 0 (demand met), 1 (saturated) or 2 (optimum not
-unique); ``params`` is the method's own float array (weights, priority, law constants), so
-one compiled pipeline serves every allocator of that method.
+hi2)`` returns ``(p1, p2, code)`` with code 0 (demand met), 1 (saturated), 2 (optimum not
+unique) or 3 (the solver failed); ``params`` is the method's own float array (weights,
+priority, law constants), so one compiled pipeline serves every allocator of that method.
+A solver that fails, or returns a non-finite pressure, gets the fallback pressures of
+invalid input and status FAILED: a failure is never passed off as a saturated demand.
 """
 
 from __future__ import annotations
@@ -20,7 +22,9 @@ import math
 from collections.abc import Callable
 
 # status codes (the values of recopt.Status and of the generated C code)
-FEASIBLE, SATURATED, SINGULAR, OUT_OF_RANGE, INVALID = 0, 1, 2, 3, 4
+FEASIBLE, SATURATED, SINGULAR, OUT_OF_RANGE, INVALID, FAILED = 0, 1, 2, 3, 4, 5
+# result codes of a method's solve (those of recopt.allocation.exact, plus the failure)
+CODE_MET, CODE_SATURATED, CODE_NOT_UNIQUE, CODE_FAILED = 0, 1, 2, 3
 # bound codes per chamber (the values of recopt.Bound)
 FREE, LOWER, UPPER, RATE_LOWER, RATE_UPPER = 0, 1, 2, 3, 4
 
@@ -107,20 +111,28 @@ def make_allocate_one(solve: Callable, clip_output: bool = True) -> Callable:
             lo2, hi2, rl2, rh2 = _rate_box(p_min, p_max, prev2, rate)
         p1, p2, code = solve(params, th, e[0], e[1], e[2], e[3], e[4], e[5], tau_d, k_d,
                              lo1, hi1, lo2, hi2)
-        if not (_valid(p1) and _valid(p2)):
-            # a backend failed: never pass NaN on
-            p1, p2, code = p_min, p_min, SATURATED
+        if code == CODE_FAILED or not (_valid(p1) and _valid(p2)):
+            # the solver failed: never pass its numbers on; the fallback of invalid input
+            code = CODE_FAILED
+            if hold and has_prev:
+                p1, p2 = prev1, prev2
+            else:
+                p1 = p2 = p_min
+            p1 = min(max(p1, lo1), hi1)
+            p2 = min(max(p2, lo2), hi2)
         if clip_output:
             p1 = min(max(p1, lo1), hi1)
             p2 = min(max(p2, lo2), hi2)
         violation = max(lo1 - p1, p1 - hi1, lo2 - p2, p2 - hi2, 0.0)
         tau = e[0] * p1 + e[1] * p2 + e[4]
         k = e[2] * p1 + e[3] * p2 + e[5]
-        if out_of_range:
+        if code == CODE_FAILED:
+            status = FAILED
+        elif out_of_range:
             status = OUT_OF_RANGE
-        elif code == 2:
+        elif code == CODE_NOT_UNIQUE:
             status = SINGULAR
-        elif code == 1:
+        elif code == CODE_SATURATED:
             status = SATURATED
         else:
             status = FEASIBLE

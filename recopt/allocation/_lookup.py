@@ -10,12 +10,14 @@ starts from. Option ``torque_map`` (a
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
 from ..data import TorqueLookup, TorqueMap
-from ..errors import ConfigurationError
+from ..errors import ConfigurationError, RecoptError
+from ._kernel import CODE_FAILED
 from ._method import MethodImpl
 
 OPTIONS: tuple[str, ...] = ("torque_map", "lookup")
@@ -32,6 +34,15 @@ class LookupBackend:
     def solve(self, params: Any, theta: float, e11: float, e12: float, e21: float,
               e22: float, r1: float, r2: float, tau_d: float, k_d: float, lo1: float,
               hi1: float, lo2: float, hi2: float) -> tuple[float, float, int]:
+        """The pipeline's solve; code FAILED where the look-up table cannot answer (an
+        angle outside the measured maps, ...): the real-time path never raises."""
+        try:
+            return self._solve(theta, tau_d, lo1, hi1, lo2, hi2)
+        except (RecoptError, ValueError, IndexError):
+            return math.nan, math.nan, CODE_FAILED
+
+    def _solve(self, theta: float, tau_d: float, lo1: float, hi1: float, lo2: float,
+               hi2: float) -> tuple[float, float, int]:
         lut = self.lookup
         p1, p2 = lut.pressures_for_torque(theta, tau_d, vent_pressure=self.p_min)
         # the idle chamber sits at the floor, not vented: compensate its torque by its map

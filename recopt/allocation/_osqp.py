@@ -6,8 +6,15 @@ Tolerances: OSQP's defaults (eps_abs = eps_rel = 1e-3, no polishing) leave error
 exactly; an interior optimum (no active set, no polishing) rests on the ADMM tolerance,
 which at 1e-10 still left 1.6e-6 bar on demands with cond(W^½E) ≈ 1e3 and at 1e-12 leaves
 ≲ 3e-8 bar. The answer matches ``exact`` to 1e-6 bar on well-posed demands (tested).
+
+Warm starting is off: a warm-started answer depends on the previous call's, so the same
+demand would give results a few ulp apart in a batch, in a loop and from several threads.
+Cold, every call's answer depends on its inputs only. A solve that OSQP does not report
+as solved (non-convex after an overflowing update, iteration limit, ...) is a failure
+(status FAILED), and the solver is set up anew so that the next call starts clean.
 OSQP 1.x prints a line on polished solves with no active set even when not verbose
-(osqp/osqp issue 785); the solve runs with the C-level stdout silenced.
+(osqp/osqp issue 785) and error lines for overflowing matrices, through Python's
+``sys.stdout``; they are muted for the calling thread only.
 """
 
 from __future__ import annotations
@@ -17,12 +24,14 @@ from typing import Any
 import numpy as np
 
 from ._method import MethodImpl
-from ._qp import QPBackend, hessian_and_gradient, weights_params
-from ._quiet import c_stdout_silenced
+from ._qp import QPBackend, SolverFailed, hessian_and_gradient, weights_params
+from ._quiet import python_stdout_muted
 
 OPTIONS: tuple[str, ...] = ("eps_abs", "eps_rel", "max_iter", "polishing")
 DEFAULTS: dict[str, Any] = {"eps_abs": 1e-12, "eps_rel": 1e-12, "max_iter": 100000,
                             "polishing": True}
+#: OSQP's statuses that carry a solution.
+_SOLVED = ("OSQP_SOLVED", "OSQP_SOLVED_INACCURATE")
 
 
 class OSQPBackend(QPBackend):
@@ -33,18 +42,25 @@ class OSQPBackend(QPBackend):
         import osqp
         import scipy.sparse as sp
 
-        settings = {**DEFAULTS, **options}
+        self._settings = {**DEFAULTS, **options}
         # the sparsity pattern of P stays the full upper triangle even when P12 is 0
         self._P = sp.csc_matrix((np.array([2.0, 0.0, 2.0]), np.array([0, 0, 1]),
                                  np.array([0, 1, 3])), shape=(2, 2))
-        A = sp.csc_matrix(np.eye(2))
-        self.solver = osqp.OSQP()
-        self.solver.setup(self._P, np.zeros(2), A, np.zeros(2), np.ones(2), verbose=False,
-                          warm_starting=True, polish_refine_iter=10, **settings)
+        self._A = sp.csc_matrix(np.eye(2))
+        self._osqp = osqp
+        self._solved = tuple(int(osqp.SolverStatus[name]) for name in _SOLVED)
+        self._setup()
         self._Px = np.empty(3)
         self._q = np.empty(2)
         self._lo = np.empty(2)
         self._hi = np.empty(2)
+
+    def _setup(self) -> None:
+        self.solver = self._osqp.OSQP()
+        with python_stdout_muted():
+            self.solver.setup(self._P, np.zeros(2), self._A, np.zeros(2), np.ones(2),
+                              verbose=False, warm_starting=False, polish_refine_iter=10,
+                              **self._settings)
 
     def pressures(self, params: Any, e11: float, e12: float, e21: float, e22: float,
                   d1: float, d2: float, lo1: float, hi1: float, lo2: float,
@@ -55,9 +71,13 @@ class OSQPBackend(QPBackend):
         self._q[:] = (-2.0 * b1, -2.0 * b2)
         self._lo[:] = (lo1, lo2)
         self._hi[:] = (hi1, hi2)
-        self.solver.update(Px=self._Px, q=self._q, l=self._lo, u=self._hi)
-        with c_stdout_silenced():  # OSQP prints on polish despite verbose=False
-            x = self.solver.solve(raise_error=False).x
+        with python_stdout_muted():  # OSQP prints on polish despite verbose=False
+            self.solver.update(Px=self._Px, q=self._q, l=self._lo, u=self._hi)
+            res = self.solver.solve(raise_error=False)
+        if res.info.status_val not in self._solved:
+            self._setup()  # a failed update can leave a broken factorisation behind
+            raise SolverFailed(res.info.status)
+        x = res.x
         return float(x[0]), float(x[1])
 
 

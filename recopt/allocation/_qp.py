@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from . import exact
+from ._kernel import CODE_FAILED
 
-__all__ = ["QPBackend", "hessian_and_gradient", "weights_params"]
+__all__ = ["QPBackend", "SolverFailed", "hessian_and_gradient", "weights_params"]
 
 
 def weights_params(settings: Any) -> np.ndarray:
@@ -18,18 +20,27 @@ def weights_params(settings: Any) -> np.ndarray:
     return np.array([settings.weights[0], settings.weights[1], float(exact.PRIORITY_NONE)])
 
 
+class SolverFailed(Exception):
+    """Raised by :meth:`QPBackend.pressures` when the solver does not report a solution."""
+
+
 class QPBackend:
     """Base of the QP backends: a solver's pressures, the exact analysis's status code.
 
     The status describes the problem (is the demand reachable in the box, is the optimum
     unique), so it is the same whichever backend computed the pressures; it comes from the
-    compiled exact solver. A subclass implements :meth:`pressures`.
+    compiled exact solver. The one exception is a solver that fails (raises, reports a
+    status other than solved, or returns a non-finite number): that call's code is
+    FAILED. A subclass implements :meth:`pressures`; its solver object is shared, so
+    :meth:`solve` holds the backend's lock around it (calls from several threads are
+    serialised, never interleaved).
     """
 
     def __init__(self) -> None:
         from ._jit import compiled_namespace
 
         self._code: Callable = compiled_namespace(exact)["pipeline_solve"]
+        self._lock = threading.Lock()
 
     def pressures(self, params: Any, e11: float, e12: float, e21: float, e22: float,
                   d1: float, d2: float, lo1: float, hi1: float, lo2: float,
@@ -40,15 +51,19 @@ class QPBackend:
     def solve(self, params: Any, theta: float, e11: float, e12: float, e21: float,
               e22: float, r1: float, r2: float, tau_d: float, k_d: float, lo1: float,
               hi1: float, lo2: float, hi2: float) -> tuple[float, float, int]:
-        """The pipeline's solve: NaN pressures if the solver fails (the pipeline falls back)."""
+        """The pipeline's solve: code FAILED if the solver fails (the pipeline falls back)."""
         try:
-            p1, p2 = self.pressures(params, e11, e12, e21, e22, tau_d - r1, k_d - r2,
-                                    lo1, hi1, lo2, hi2)
+            with self._lock:
+                p1, p2 = self.pressures(params, e11, e12, e21, e22, tau_d - r1, k_d - r2,
+                                        lo1, hi1, lo2, hi2)
         except Exception:  # a solver failure must never reach the control loop
-            p1 = p2 = math.nan
+            return math.nan, math.nan, CODE_FAILED
+        p1, p2 = finite_or_nan(p1), finite_or_nan(p2)
+        if math.isnan(p1) or math.isnan(p2):
+            return math.nan, math.nan, CODE_FAILED
         code = self._code(params, theta, e11, e12, e21, e22, r1, r2, tau_d, k_d,
                           lo1, hi1, lo2, hi2)[2]
-        return finite_or_nan(p1), finite_or_nan(p2), code
+        return p1, p2, code
 
 
 def hessian_and_gradient(params: Any, e11: float, e12: float, e21: float, e22: float,

@@ -16,7 +16,8 @@ __all__ = ["Allocation", "AllocationBatch", "Bound", "Status"]
 class Status(IntEnum):
     """Outcome of one allocation (the numeric values are also those of the C export).
 
-    Precedence when several apply: INVALID > OUT_OF_RANGE > SINGULAR > SATURATED > FEASIBLE.
+    Precedence when several apply: INVALID > FAILED > OUT_OF_RANGE > SINGULAR > SATURATED >
+    FEASIBLE.
     """
 
     #: The demand is met: the pressures give the desired torque and stiffness.
@@ -24,14 +25,19 @@ class Status(IntEnum):
     #: The demand is not reachable in the (rate-limited) box; the best compromise by the
     #: weights or the priority is returned, with at least one chamber at a bound.
     SATURATED = _kernel.SATURATED
-    #: The optimum is not unique (E singular or nearly so, or a zero weight); the
-    #: least-pressure (least-norm, least-air) optimal point is returned.
+    #: The optimum is not unique (E singular or nearly so, or a zero weight, see
+    #: ``AllocatorSettings.weights``); ``exact`` and ``compiled`` return the least-pressure
+    #: (least-norm, least-air) optimal point, the QP backends one of the optimal points.
     SINGULAR = _kernel.SINGULAR
     #: The angle was outside the model's valid range and was clamped to it.
     OUT_OF_RANGE = _kernel.OUT_OF_RANGE
     #: Non-finite or absurd input (|x| > 1e9 in SI units); the configured fallback
     #: (``on_invalid``) was returned.
     INVALID = _kernel.INVALID
+    #: The solver failed (an exception, a non-finite answer, or a solver status other than
+    #: solved); the fallback of ``on_invalid`` ("hold": the previous pressures, otherwise
+    #: both chambers at p_min), within the rate-limited box, was returned.
+    FAILED = _kernel.FAILED
 
 
 class Bound(IntEnum):
