@@ -11,6 +11,7 @@ __all__ = [
     "BackendUnavailableError",
     "ConfigurationError",
     "ExtrapolationWarning",
+    "FitWarning",
     "InvalidDemandError",
     "ModelError",
     "ModelFileError",
@@ -59,3 +60,9 @@ class ExtrapolationWarning(RecoptWarning):
 
 class InvalidDemandError(RecoptError, ValueError):
     """An allocation input is NaN, infinite or absurd and ``on_invalid="raise"`` was set."""
+
+
+class FitWarning(RecoptWarning):
+    """A fit succeeded but its data or result look wrong: a low R², outliers, a suspected
+    unit mistake or an ill-conditioned design. The message names the chamber and the
+    evidence."""

@@ -91,8 +91,9 @@ def test_blank_lines_are_ignored_and_line_numbers_stay_true(tmp_path):
         (HEADER + "1,0,1,1,up\n2,zero,1,1,up\n",
          "rig.csv, line 3 (data row 2), column 'theta_deg': value 'zero' is not a number"),
         (HEADER + "1,0,1,nan,up\n", "line 2 (data row 1), column 'torque_nm': value 'nan' is "
-         "not finite"),
-        (HEADER + "1,0,inf,1,up\n", "column 'pressure_bar': value 'inf' is not finite"),
+         "not a number (plain decimal or scientific notation"),
+        (HEADER + "1,0,inf,1,up\n", "column 'pressure_bar': value 'inf' is not a number"),
+        (HEADER + "1,0,1e999,1,up\n", "column 'pressure_bar': value '1e999' is not finite"),
         (HEADER + "1,0,1,1,up\n3,0,1,1,up\n",
          "rig.csv, line 3 (data row 2), column 'chamber': value 3.0 must be 1 or 2"),
         (HEADER + "1,0,1,1,up\n1,5,1,1,up\n", "rig.csv: chamber 2 has no rows"),

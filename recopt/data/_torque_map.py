@@ -3,19 +3,22 @@
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
-from collections.abc import Mapping, Sequence
+import re
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import TorqueMapError
 
-__all__ = ["REQUIRED_COLUMNS", "SWEEPS", "HysteresisEstimate", "TorqueMap"]
+__all__ = ["MAX_COLUMNS", "MAX_CSV_BYTES", "MAX_FIELD_CHARS", "REQUIRED_COLUMNS", "SWEEPS",
+           "HysteresisEstimate", "TorqueMap"]
 
 #: Columns every torque-map CSV must have, in the order :meth:`TorqueMap.to_csv` writes them.
 REQUIRED_COLUMNS: tuple[str, ...] = ("chamber", "theta_deg", "pressure_bar", "torque_nm")
@@ -23,6 +26,20 @@ REQUIRED_COLUMNS: tuple[str, ...] = ("chamber", "theta_deg", "pressure_bar", "to
 SWEEPS: tuple[str, ...] = ("up", "down")
 _OPTIONAL = ("sweep",)
 _NUMERIC = ("theta_deg", "pressure_bar", "torque_nm")
+#: Largest torque-map CSV read, bytes (a rig's map is tens of KiB; 32 MiB is ≈ 800,000
+#: captures). Reading one costs ≈ 1 s and ≈ 20 bytes of memory per byte of file at most.
+MAX_CSV_BYTES = 32 << 20
+#: Longest cell, characters.
+MAX_FIELD_CHARS = 4096
+#: Most columns in the header.
+MAX_COLUMNS = 256
+#: The number grammar of a CSV cell: plain decimal or scientific notation, ASCII only.
+#: What Python's float() accepts beyond it ("1_000", "inf", "nan", full-width digits,
+#: surrounding control characters) is refused with the value shown.
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\Z")
+#: What a cell is stripped of: spaces and tabs only (str.strip would also eat control
+#: characters and turn "\x1f1.17" into 1.17).
+_BLANKS = " \t"
 
 
 @dataclass(frozen=True)
@@ -289,33 +306,43 @@ class TorqueMap:
         """
         path = Path(path)
         name = str(path)
-        with path.open(newline="", encoding="utf-8-sig") as fh:
-            text = fh.read()
-        if not text.strip():
+        text = _read_text(path, name)
+        if not text.strip(_BLANKS + "\r\n"):
             raise TorqueMapError(f"{name}: the file is empty; expected a header line with "
                                  f"columns {', '.join(REQUIRED_COLUMNS)}")
-        reader = csv.reader(text.splitlines())
-        header = [h.strip() for h in next(reader)]
+        reader = csv.reader(io.StringIO(text, newline=""), strict=True)
+        rows = _records(reader, name)
+        header_line, header = next(rows)
+        header = [h.strip(_BLANKS) for h in header]
+        if len(header) > MAX_COLUMNS:
+            raise TorqueMapError(f"{name}, line {header_line} (header): {len(header)} "
+                                 f"columns; at most {MAX_COLUMNS} are allowed")
         missing = [c for c in REQUIRED_COLUMNS if c not in header]
         if missing:
             raise TorqueMapError(
-                f"{name}, line 1 (header): missing required column(s) "
+                f"{name}, line {header_line} (header): missing required column(s) "
                 f"{', '.join(repr(m) for m in missing)}; found {header}"
             )
         dupes = sorted({h for h in header if header.count(h) > 1})
         if dupes:
-            raise TorqueMapError(f"{name}, line 1 (header): duplicate column(s) {dupes}")
+            raise TorqueMapError(f"{name}, line {header_line} (header): duplicate column(s) "
+                                 f"{dupes}")
         records: list[list[str]] = []
         lines: list[int] = []
-        for line_no, row in enumerate(reader, start=2):
-            if not row or all(not cell.strip() for cell in row):
-                continue  # blank lines carry no data
+        for line_no, row in rows:
+            if not row:
+                continue  # a blank line carries no data
             if len(row) != len(header):
                 raise TorqueMapError(
                     f"{name}, line {line_no} (data row {len(records) + 1}): has {len(row)} "
                     f"fields, the header has {len(header)}"
                 )
-            records.append([cell.strip() for cell in row])
+            cells = [cell.strip(_BLANKS) for cell in row]
+            if not any(cells):
+                raise TorqueMapError(
+                    f"{name}, line {line_no} (data row {len(records) + 1}): every field is "
+                    "empty; delete the row or fill it in")
+            records.append(cells)
             lines.append(line_no)
         if not records:
             raise TorqueMapError(f"{name}: the file has a header but no data rows")
@@ -325,10 +352,11 @@ class TorqueMap:
         for col in ("chamber", *_NUMERIC):
             values = np.empty(len(records))
             for i, cell in enumerate(columns[col]):
-                try:
-                    values[i] = float(cell)
-                except ValueError:
-                    raise TorqueMapError(where.cell(i, col, cell, "is not a number")) from None
+                if not _NUMBER.match(cell):
+                    raise TorqueMapError(where.cell(
+                        i, col, cell, "is not a number (plain decimal or scientific "
+                        "notation such as 1.5, -2 or 3e-4)"))
+                values[i] = float(cell)
                 if not math.isfinite(values[i]):
                     raise TorqueMapError(where.cell(i, col, cell, "is not finite"))
             numeric[col] = values
@@ -372,6 +400,62 @@ class TorqueMap:
                 row.extend(str(v[i]) for v in self.extra.values())
                 w.writerow(row)
         return path
+
+
+def _read_text(path: Path, name: str) -> str:
+    """The file's text: UTF-8 (a byte-order mark is allowed), at most MAX_CSV_BYTES."""
+    with path.open("rb") as fh:
+        data = fh.read(MAX_CSV_BYTES + 1)
+    if len(data) > MAX_CSV_BYTES:
+        raise TorqueMapError(f"{name}: larger than {MAX_CSV_BYTES} bytes, the limit for a "
+                             "torque-map CSV")
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise TorqueMapError(f"{name}: the file is UTF-16 (it starts with a UTF-16 byte-order "
+                             "mark); save it as UTF-8")
+    nul = data.find(b"\x00")
+    if nul >= 0:
+        line = data.count(b"\n", 0, nul) + 1
+        raise TorqueMapError(f"{name}, line {line}: the file contains NUL bytes (UTF-16 "
+                             "without a byte-order mark, or not a text file); a torque map "
+                             "is UTF-8 text")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = data.count(b"\n", 0, e.start) + 1
+        column = e.start - (data.rfind(b"\n", 0, e.start) + 1) + 1
+        raise TorqueMapError(
+            f"{name}, line {line}, byte {column} of the line: byte {data[e.start]:#04x} is "
+            "not valid UTF-8 (the file is probably Latin-1 or Windows-1252); save it as "
+            "UTF-8") from None
+
+
+def _records(reader: Any, name: str) -> Iterator[tuple[int, list[str]]]:
+    """(first line, cells) of each CSV record; quoting anomalies are errors naming lines."""
+    last = 0  # the physical line the previous record ended on
+    while True:
+        try:
+            row = next(reader)
+        except StopIteration:
+            return
+        except csv.Error as e:
+            if "field limit" in str(e):
+                raise TorqueMapError(f"{name}, line {last + 1}: a cell of more than "
+                                     f"{MAX_FIELD_CHARS} characters (the limit)") from None
+            raise TorqueMapError(
+                f"{name}, line {last + 1}: malformed CSV ({e}); a quote opened on this line "
+                f"is not closed where it should be (a stray '\"' in a cell?)") from None
+        first, last = last + 1, reader.line_num
+        for j, cell in enumerate(row):
+            if "\n" in cell or "\r" in cell:
+                raise TorqueMapError(
+                    f"{name}, lines {first}-{last}, field {j + 1}: a quoted cell spans "
+                    f"{last - first + 1} lines; torque-map cells must be on one line (a "
+                    "stray '\"' opens a quote that swallows the following rows)")
+            if len(cell) > MAX_FIELD_CHARS:
+                raise TorqueMapError(f"{name}, line {first}, field {j + 1}: a cell of "
+                                     f"{len(cell)} characters; at most {MAX_FIELD_CHARS} "
+                                     "are allowed")
+        yield first, row
 
 
 class _Where:

@@ -4,16 +4,33 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 
 from ..data import TorqueMap
-from ..errors import ModelError, TorqueMapError
-from ._model import PASSIVE_MODES, RECModel
+from ..errors import FitWarning, ModelError, TorqueMapError
+from ._model import MAX_COEFFICIENTS, PASSIVE_MODES, RECModel
 
 __all__ = ["ChamberFit", "FitReport", "fit"]
+
+#: A chamber's R² below this gives a FitWarning (the virtual sREC fits to 0.9999).
+R2_WARN = 0.98
+#: A residual farther than this many robust standard deviations (1.4826·MAD) from the
+#: median is an outlier (for Gaussian noise one point in 10¹⁵ lies that far).
+OUTLIER_Z = 8.0
+#: A condition number of the scaled design matrix above this gives a FitWarning: the
+#: coefficients then lose ≥ 8 of their 16 digits to round-off and noise.
+CONDITION_WARN = 1e8
+#: What no torque map of a pneumatic or hydraulic REC actuator holds: beyond these the fit
+#: refuses the data (N·m, bar, rad of angle span).
+TORQUE_LIMIT = 1e5
+PRESSURE_LIMIT = 1e3
+#: Largest pressure (bar) of a pneumatic map that raises no unit warning; kPa or psi
+#: values written as bar exceed it.
+PRESSURE_WARN = 16.0
 
 
 @dataclass(frozen=True)
@@ -144,12 +161,23 @@ def fit(
     for name, d in (("alpha_degree", alpha_degree), ("beta_degree", beta_degree)):
         if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or d < 0:
             raise ModelError(f"{name} must be a non-negative integer, got {d!r}")
+        if d >= MAX_COEFFICIENTS:
+            raise ModelError(f"{name} must be at most {MAX_COEFFICIENTS - 1}, got {d!r}")
     if passive not in PASSIVE_MODES:
         raise ModelError(f"passive must be one of {PASSIVE_MODES}, got {passive!r}")
-    avg = torque_map.averaged()
     name = torque_map.source or "torque map"
+    _check_plausible(torque_map, name)
+    avg = torque_map.averaged()
     lo, hi = torque_map.theta_range
     if not hi > lo:
+        spans = [(math.degrees(float(torque_map.theta[torque_map.rows(c)].min())),
+                  math.degrees(float(torque_map.theta[torque_map.rows(c)].max())))
+                 for c in (1, 2)]
+        if spans[0][0] < spans[0][1] or spans[1][0] < spans[1][1]:
+            raise TorqueMapError(
+                f"{name}: chamber 1 covers {spans[0][0]:g}..{spans[0][1]:g} deg and chamber 2 "
+                f"{spans[1][0]:g}..{spans[1][1]:g} deg; a model needs an angle range both "
+                "chambers were measured on")
         raise TorqueMapError(f"{name}: all captures are at one angle; a fit needs a range")
     center, scale = 0.5 * (lo + hi), 0.5 * (hi - lo)
     coefs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -169,6 +197,10 @@ def fit(
                 "alpha (slope in pressure) from beta needs at least 2"
             )
         theta, p, y = avg.theta[idx], avg.pressure[idx], avg.torque[idx]
+        if np.ptp(y) == 0.0:
+            raise TorqueMapError(
+                f"{name}: every torque of chamber {c} is {float(y[0])!r} N·m; a constant "
+                "cannot be a torque map (the chamber's torque must change with pressure)")
         x = (theta - center) / scale
         A = design_matrix(x, p, alpha_degree, beta_degree)
         n, k = A.shape
@@ -178,10 +210,13 @@ def fit(
                 f"{name}: chamber {c}: the captures do not determine all {k} coefficients "
                 f"(design matrix rank {rank}); measure more angles at two or more pressures"
             )
+        if n <= k:
+            raise TorqueMapError(
+                f"{name}: chamber {c} has {n} averaged captures for {k} coefficients; a fit "
+                "with an error estimate needs more captures than coefficients")
         coefs[c] = (sol[: alpha_degree + 1], sol[alpha_degree + 1:])
         resid = y - A @ sol
-        dof = n - k
-        sigma2 = float(resid @ resid) / dof if dof > 0 else math.nan
+        sigma2 = float(resid @ resid) / (n - k)
         cov = sigma2 * np.linalg.inv(A.T @ A)
         stderr = np.sqrt(np.diag(cov))
         ss_tot = float(np.sum((y - y.mean()) ** 2))
@@ -190,7 +225,7 @@ def fit(
             n_points=n,
             rmse=float(np.sqrt(np.mean(resid**2))),
             max_error=float(np.max(np.abs(resid))),
-            r2=1.0 - float(resid @ resid) / ss_tot if ss_tot > 0 else math.nan,
+            r2=1.0 - float(resid @ resid) / ss_tot,
             alpha_stderr=stderr[: alpha_degree + 1],
             beta_stderr=stderr[alpha_degree + 1:],
             covariance=cov,
@@ -204,6 +239,8 @@ def fit(
                                                              alpha_degree, beta_degree))),
         ))
     report = FitReport((reports[0], reports[1]), alpha_degree, beta_degree)
+    for ch in report.chambers:
+        _warn_about(ch, name)
     from .. import __version__
 
     model = RECModel(
@@ -220,3 +257,56 @@ def fit(
     )
     model.fit_report = report
     return model
+
+
+def _check_plausible(tm: TorqueMap, name: str) -> None:
+    """Refuse what cannot be a torque map; warn about what looks like a unit mistake."""
+    for label, values, limit, unit in (("torque", np.abs(tm.torque), TORQUE_LIMIT, "N·m"),
+                                       ("pressure", tm.pressure, PRESSURE_LIMIT, "bar")):
+        i = int(np.argmax(values))
+        if values[i] > limit:
+            raise TorqueMapError(
+                f"{name}: data row {i + 1} has a {label} of {float(values[i]):.6g} {unit}, "
+                f"beyond {limit:g} {unit}; this cannot be a torque map of an REC actuator")
+    span = float(np.ptp(tm.theta))
+    if span > 2 * math.pi:
+        raise TorqueMapError(
+            f"{name}: the angles span {math.degrees(span):.6g} deg, more than a full turn; "
+            "were degrees given where radians are expected?")
+    if span < math.radians(2 * math.pi):  # a span of < 6.3° looks like radians in degrees
+        warnings.warn(
+            f"{name}: the angles span only {math.degrees(span):.3g} deg; were radians written "
+            "into the theta_deg column?", FitWarning, stacklevel=3)
+    p_max = float(tm.pressure.max())
+    if p_max > PRESSURE_WARN:
+        warnings.warn(
+            f"{name}: pressures reach {p_max:.6g} bar; were kPa or psi written into the "
+            "pressure_bar column? (1 bar = 100 kPa = 14.5 psi)", FitWarning, stacklevel=3)
+
+
+def _warn_about(ch: ChamberFit, name: str) -> None:
+    """FitWarnings for a chamber fit: low R², outliers, ill-conditioning."""
+    if ch.r2 < R2_WARN:
+        warnings.warn(
+            f"{name}: chamber {ch.chamber} fits poorly, R² = {ch.r2:.3g} (RMSE {ch.rmse:.3g} "
+            "N·m); check the sign convention (each chamber's torque in its own working "
+            "direction), the units and the data", FitWarning, stacklevel=3)
+    r = ch.residual
+    med = float(np.median(r))
+    robust = 1.4826 * float(np.median(np.abs(r - med)))
+    # 1 µN·m, below any torque sensor's resolution: round-off residuals of an exact fit
+    # are no outliers
+    z = np.abs(r - med) / max(robust, 1e-6)
+    out = np.flatnonzero(z > OUTLIER_Z)
+    if out.size:
+        w = int(out[np.argmax(z[out])])
+        warnings.warn(
+            f"{name}: chamber {ch.chamber} has {out.size} outlier(s) beyond {OUTLIER_Z:g} "
+            f"robust standard deviations; the worst at {math.degrees(ch.theta[w]):.4g} deg, "
+            f"{ch.pressure[w]:.4g} bar, residual {r[w]:.4g} N·m (robust sigma "
+            f"{robust:.3g} N·m)", FitWarning, stacklevel=3)
+    if ch.condition_scaled > CONDITION_WARN:
+        warnings.warn(
+            f"{name}: chamber {ch.chamber}: the design matrix is ill-conditioned (condition "
+            f"number {ch.condition_scaled:.3g} in the scaled angle); lower the degrees or "
+            "measure more angles and pressures", FitWarning, stacklevel=3)
