@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .allocation import DEFAULT_WEIGHTS, Allocator
+from .allocation import DEFAULT_WEIGHTS, Allocator, Status
 from .model import RECModel
 
 __all__ = ["BenchResult", "MethodResult", "demand_set", "run_benchmark", "turning_point_model"]
@@ -40,7 +40,8 @@ class MethodResult:
     ``max_dp_bar`` is measured on the fitted model's demands (where the optimum is unique),
     ``max_objective_gap`` — (f − f_exact)/(1 + f_exact) — on both models' demands, the
     RMS errors on the same ``n_slow/2`` unreachable-or-not demands of the fitted model for
-    every method (over the unreachable ones among them).
+    every method (over the unreachable ones among them). ``failed`` counts the timed calls
+    whose solver failed (status FAILED); they are left out of the accuracy columns.
     """
 
     method: str
@@ -54,6 +55,7 @@ class MethodResult:
     max_violation_bar: float
     unreachable_torque_rms_nm: float
     unreachable_stiffness_rms_nm_per_rad: float
+    failed: int = 0
 
 
 @dataclass
@@ -82,15 +84,15 @@ class BenchResult:
         lines = [
             "| method | median µs/call | p99 µs/call | × exact | batch allocs/s | max Δp vs exact,"
             " fitted model [bar] | max objective gap vs exact | max bound violation [bar] | "
-            "τ RMS error, unreachable [N·m] | K RMS error, unreachable [N·m/rad] |",
-            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+            "τ RMS error, unreachable [N·m] | K RMS error, unreachable [N·m/rad] | failed |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         ]
         for r in self.results:
             lines.append(
                 f"| `{r.method}` | {r.median_us:.2f} | {r.p99_us:.2f} | {rat[r.method]:.1f} | "
                 f"{_si(r.batch_per_s)} | {r.max_dp_bar:.1e} | {r.max_objective_gap:.1e} | "
                 f"{r.max_violation_bar:.2g} | {r.unreachable_torque_rms_nm:.2f} | "
-                f"{r.unreachable_stiffness_rms_nm_per_rad:.2f} |")
+                f"{r.unreachable_stiffness_rms_nm_per_rad:.2f} | {r.failed} |")
         m = self.machine
         lines.append("")
         if "c_driver_ns_per_call" in self.settings:
@@ -247,6 +249,7 @@ def run_benchmark(model: RECModel, torque_map: Any = None,
             batch_rate, bsize = m / (time.perf_counter() - t0), m
         # accuracy against exact, on the demands both answered
         dp = gap = viol = 0.0
+        failed = 0
         terr: list[float] = []
         kerr: list[float] = []
         for j, rows in enumerate(outs):
@@ -256,17 +259,19 @@ def run_benchmark(model: RECModel, torque_map: Any = None,
             if method == "exact":
                 ref[j] = got
             base = {k: v[:n] for k, v in ref[j].items()}
-            f_got = _objective(got, tq[:n], kk[:n], w)
-            f_ref = _objective(base, tq[:n], kk[:n], w)
-            gap = max(gap, float(np.max((f_got - f_ref) / (1.0 + f_ref))))
+            ok = got["status"] != Status.FAILED
+            failed += int(np.sum(~ok))
+            f_got = _objective(got, tq[:n], kk[:n], w)[ok]
+            f_ref = _objective(base, tq[:n], kk[:n], w)[ok]
+            gap = max(gap, float(np.max((f_got - f_ref) / (1.0 + f_ref), initial=0.0)))
             viol = max(viol, float(np.max(got["violation"])))
             if j == 0:
                 # pressures are unique only where E is well conditioned: the fitted model
-                dp = max(float(np.max(np.abs(got["p1"] - base["p1"]))),
-                         float(np.max(np.abs(got["p2"] - base["p2"]))))
+                dp = max(float(np.max(np.abs(got["p1"] - base["p1"])[ok], initial=0.0)),
+                         float(np.max(np.abs(got["p2"] - base["p2"])[ok], initial=0.0)))
                 # errors on the same unreachable demands for every method
                 common = min(n, n_slow // 2)
-                un = ~reach[:common]
+                un = ~reach[:common] & ok[:common]
                 terr.extend((got["torque"][:common] - tq[:common])[un])
                 kerr.extend((got["stiffness"][:common] - kk[:common])[un])
         t_us = np.array(times) * 1e6
@@ -275,7 +280,8 @@ def run_benchmark(model: RECModel, torque_map: Any = None,
             p99_us=float(np.percentile(t_us, 99)), batch_per_s=batch_rate, batch_size=bsize,
             max_dp_bar=dp, max_objective_gap=gap, max_violation_bar=viol,
             unreachable_torque_rms_nm=float(np.sqrt(np.mean(np.square(terr)))),
-            unreachable_stiffness_rms_nm_per_rad=float(np.sqrt(np.mean(np.square(kerr))))))
+            unreachable_stiffness_rms_nm_per_rad=float(np.sqrt(np.mean(np.square(kerr)))),
+            failed=failed))
     settings = {"n_calls": n_calls, "n_slow": n_slow, "batch_size": batch_size,
                 "seed": seed, "weights": [round(v, 6) for v in w]}
     if "compiled" in methods:
@@ -352,4 +358,4 @@ def _options(method: str, torque_map: Any, which: int) -> dict[str, Any] | None:
 def _stack(rows: list) -> dict[str, np.ndarray]:
     """Allocation fields of a list of results as arrays."""
     return {name: np.array([getattr(r, name) for r in rows])
-            for name in ("p1", "p2", "torque", "stiffness", "violation")}
+            for name in ("p1", "p2", "torque", "stiffness", "violation", "status")}

@@ -1,8 +1,11 @@
 """Command line: ``recopt demo | fit | allocate | feasibility | export-c | experiment |
 bench``.
 
-Every sub-command has ``--help``; wrong arguments and recopt errors print one line on
-stderr and exit with status 2.
+Every sub-command has ``--help``. Exit status: 0 on success (``allocate`` also when the
+allocation is not FEASIBLE: its status is in the JSON); 2 for wrong arguments, unreadable
+or invalid input files and unwritable outputs, each reported in one line on stderr
+(``recopt COMMAND: error: ...``). Output paths are checked before any work starts.
+Warnings (e.g. a poor fit) are one line each on stderr (``recopt COMMAND: warning: ...``).
 """
 
 from __future__ import annotations
@@ -10,13 +13,82 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from .errors import RecoptError
 
 __all__ = ["main"]
+
+_EXIT_CODES = ("exit status: 0 success; 2 wrong arguments, invalid input files or "
+               "unwritable outputs (one line on stderr)")
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {value}")
+    return value
+
+
+def _figure_path(text: str) -> str:
+    """A figure file name whose extension matplotlib can write."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = FigureCanvasBase.get_supported_filetypes()
+    ext = Path(text).suffix.lower().lstrip(".")
+    if ext not in formats:
+        raise argparse.ArgumentTypeError(
+            f"cannot write a figure as {text!r}: the extension must be one of "
+            f"{', '.join(sorted(formats))}")
+    _check_output_file(text)
+    return text
+
+
+def _output_file(text: str) -> str:
+    _check_output_file(text)
+    return text
+
+
+def _output_dir(text: str) -> str:
+    _check_output_dir(text)
+    return text
+
+
+def _check_output_file(text: str) -> None:
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a folder, expected a file name")
+    parent = path.parent
+    if not parent.is_dir():
+        raise argparse.ArgumentTypeError(f"cannot write {text!r}: {str(parent)!r} is not an "
+                                         "existing folder")
+
+
+def _check_output_dir(text: str) -> None:
+    path = Path(text)
+    for p in (path, *path.parents):
+        if p.exists():
+            if not p.is_dir():
+                raise argparse.ArgumentTypeError(
+                    f"cannot write into {text!r}: {str(p)!r} exists and is not a folder")
+            return
+
+
+def _json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float replaced by None (JSON has no NaN)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value
 
 
 class _Parser(argparse.ArgumentParser):
@@ -139,7 +211,7 @@ def _cmd_allocate(args: argparse.Namespace) -> int:
                      "weights": list(alloc.settings.weights),
                      "priority": alloc.settings.priority},
     }
-    print(json.dumps(out, indent=2, allow_nan=True))
+    print(json.dumps(_json_safe(out), indent=2, allow_nan=False))
     return 0
 
 
@@ -295,7 +367,8 @@ def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
     parser = _Parser(prog="recopt", description="Torque and stiffness allocation for "
-                     "pneumatic REC actuators: rig data → fitted model → chamber pressures.")
+                     "pneumatic REC actuators: rig data → fitted model → chamber pressures.",
+                     epilog=_EXIT_CODES)
     parser.add_argument("--version", action="version", version=f"recopt {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
@@ -303,8 +376,10 @@ def build_parser() -> argparse.ArgumentParser:
     demo = sub.add_parser("demo", help="run the whole pipeline on the embedded virtual sREC",
                           description="Measure the virtual sREC on the virtual test rig, fit "
                           "the model, validate it and write figures.")
-    demo.add_argument("--out", default="recopt-demo", help="output folder (default: %(default)s)")
-    demo.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default: 0)")
+    demo.add_argument("--out", default="recopt-demo", type=_output_dir,
+                      help="output folder (default: %(default)s)")
+    demo.add_argument("--seed", type=_nonnegative_int, default=0,
+                      help="sensor-noise seed, >= 0 (default: 0)")
     demo.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     demo.set_defaults(func=_cmd_demo)
 
@@ -312,8 +387,10 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Fit τᵢ = αᵢ(θ)pᵢ + βᵢ(θ) to a torque-map CSV (columns "
                        "chamber, theta_deg, pressure_bar, torque_nm[, sweep]).")
     f.add_argument("csv", help="torque-map CSV file")
-    f.add_argument("-o", "--output", required=True, help="model JSON file to write")
-    f.add_argument("--report", metavar="DIR", help="also write figures into DIR")
+    f.add_argument("-o", "--output", required=True, type=_output_file,
+                   help="model JSON file to write")
+    f.add_argument("--report", metavar="DIR", type=_output_dir,
+                   help="also write figures into DIR")
     f.add_argument("--alpha-degree", type=int, default=4, help="degree of α (default: 4)")
     f.add_argument("--beta-degree", type=int, default=5, help="degree of β (default: 5)")
     f.add_argument("--passive", choices=("once", "paper"), default="once",
@@ -339,7 +416,7 @@ def build_parser() -> argparse.ArgumentParser:
     fz.add_argument("--theta-deg", type=float, help="joint angle in deg")
     fz.add_argument("--supply", type=float, default=6.0, help="supply pressure, bar (6)")
     fz.add_argument("--p-min", type=float, default=0.4, help="pressure floor, bar (0.4)")
-    fz.add_argument("--plot", metavar="PNG", help="also write a figure")
+    fz.add_argument("--plot", metavar="PNG", type=_figure_path, help="also write a figure")
     fz.set_defaults(func=_cmd_feasibility)
 
     x = sub.add_parser("export-c", help="export the model and exact allocator as C99",
@@ -347,7 +424,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "allocator with bounds, weights and priority baked in; C99, <math.h> "
                        "only, no allocation.")
     x.add_argument("model", help="model JSON file")
-    x.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    x.add_argument("--out", required=True, metavar="DIR", type=_output_dir,
+                   help="output folder")
     x.add_argument("--prefix", default="recopt", help="C prefix (default: recopt)")
     _add_allocator_arguments(x)
     x.set_defaults(func=_cmd_export_c)
@@ -358,9 +436,10 @@ def build_parser() -> argparse.ArgumentParser:
                        "passive-once and paper models; writes traces.csv, a PNG and "
                        "metrics.json.")
     e.add_argument("name", help="experiment name, or 'list'")
-    e.add_argument("--out", metavar="DIR", help="output folder (default: "
+    e.add_argument("--out", metavar="DIR", type=_output_dir, help="output folder (default: "
                    "recopt-experiments/NAME)")
-    e.add_argument("--seed", type=int, default=0, help="noise seed (default: 0)")
+    e.add_argument("--seed", type=_nonnegative_int, default=0,
+                   help="noise seed, >= 0 (default: 0)")
     e.add_argument("--time-scale", type=float, default=1.0,
                    help="fraction of the experiment's duration to simulate (default: 1)")
     e.set_defaults(func=_cmd_experiment)
@@ -369,20 +448,36 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Run every allocation method on the same demands in one "
                        "process: time per call, batch throughput, accuracy vs exact.")
     b.add_argument("--quick", action="store_true", help="small sizes (seconds, for smoke tests)")
-    b.add_argument("--out", metavar="DIR", help="write allocation.md/.json/.png into DIR")
+    b.add_argument("--out", metavar="DIR", type=_output_dir,
+                   help="write allocation.md/.json/.png into DIR")
     b.add_argument("--methods", nargs="+", metavar="METHOD", help="subset of methods")
     b.set_defaults(func=_cmd_bench)
     return parser
 
 
+def _one_line(text: str) -> str:
+    return " | ".join(line.strip() for line in str(text).splitlines() if line.strip())
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``recopt`` command; returns the exit status."""
+    """Entry point of the ``recopt`` command; returns the exit status (see the module)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    command = f"recopt {args.command}"
+
+    def show(message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> None:
+        print(f"{command}: warning: {_one_line(str(message))}", file=sys.stderr)
+
     try:
-        return int(args.func(args))
-    except (RecoptError, FileNotFoundError, IsADirectoryError, PermissionError) as e:
-        print(f"recopt {args.command}: error: {e}", file=sys.stderr)
+        with warnings.catch_warnings():
+            warnings.showwarning = show  # one line per warning, no source excerpt
+            return int(args.func(args))
+    except RecoptError as e:
+        print(f"{command}: error: {_one_line(str(e))}", file=sys.stderr)
+        return 2
+    except OSError as e:  # unreadable input, unwritable output, a full disk
+        what = f"{e.strerror or e}: {e.filename}" if e.filename else str(e)
+        print(f"{command}: error: {_one_line(what)}", file=sys.stderr)
         return 2
 
 

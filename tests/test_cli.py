@@ -43,7 +43,8 @@ def test_fit_error_is_one_line_with_status_2(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0
     assert err == (f"recopt fit: error: {bad}, line 2 (data row 1), column 'pressure_bar': "
-                   "value 'x' is not a number")
+                   "value 'x' is not a number (plain decimal or scientific notation such as "
+                   "1.5, -2 or 3e-4)")
     assert main(["fit", str(tmp_path / "none.csv"), "-o", "m.json"]) == 2
     assert "No such file" in capsys.readouterr().err
 
@@ -54,7 +55,8 @@ def test_fit_error_is_one_line_with_status_2(tmp_path, capsys):
         ([], "recopt: error: the following arguments are required: COMMAND"),
         (["fly"], "recopt: error: argument COMMAND: invalid choice: 'fly'"),
         (["fit", "x.csv"], "recopt fit: error: the following arguments are required: -o/--output"),
-        (["demo", "--seed", "abc"], "recopt demo: error: argument --seed: invalid int value"),
+        (["demo", "--seed", "abc"], "recopt demo: error: argument --seed: expected a whole "
+         "number >= 0, got 'abc'"),
     ],
 )
 def test_wrong_arguments_give_one_line_and_status_2(argv, expected, capsys):
@@ -157,3 +159,89 @@ def test_export_c_writes_header_and_source(tmp_path, capsys, model):
     assert str(path) in header
     assert main(["export-c", str(path), "--out", str(tmp_path / "c"), "--prefix", "1x"]) == 2
     assert "prefix must be a C identifier" in capsys.readouterr().err
+
+
+# -- every error path: one line on stderr, exit status 2 (driven as a user would) -----------
+def _run(*argv: str, cwd=None) -> subprocess.CompletedProcess:
+    return subprocess.run(["recopt", *argv], capture_output=True, text=True, cwd=cwd,
+                          check=False, timeout=300)
+
+
+def _one_error_line(proc: subprocess.CompletedProcess, expected: str) -> None:
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert expected in lines[0], lines[0]
+
+
+def test_cli_output_paths_are_checked_before_the_work(tmp_path, torque_map):
+    csv = str(torque_map.to_csv(tmp_path / "rig.csv"))
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    _one_error_line(_run("fit", csv, "-o", str(afile / "m.json")),
+                    f"recopt fit: error: argument -o/--output: cannot write '{afile}/m.json': "
+                    f"'{afile}' is not an existing folder")
+    _one_error_line(_run("fit", csv, "-o", str(tmp_path / "m.json"), "--report", str(afile)),
+                    f"argument --report: cannot write into '{afile}': '{afile}' exists and is "
+                    "not a folder")
+    _one_error_line(_run("demo", "--out", "/dev/null"),
+                    "recopt demo: error: argument --out: cannot write into '/dev/null'")
+    _one_error_line(_run("feasibility", "m.json", "--plot", "x.unknownext"),
+                    "argument --plot: cannot write a figure as 'x.unknownext': the extension "
+                    "must be one of")
+    _one_error_line(_run("demo", "--seed", "-1"),
+                    "recopt demo: error: argument --seed: expected a whole number >= 0, got -1")
+
+
+@pytest.mark.skipif(not __import__("os").path.exists("/dev/full"), reason="no /dev/full")
+def test_cli_a_full_disk_is_one_line(tmp_path, torque_map):
+    csv = str(torque_map.to_csv(tmp_path / "rig.csv"))
+    _one_error_line(_run("fit", csv, "-o", "/dev/full"),
+                    "recopt fit: error: /dev/full: cannot write the model file: No space left on "
+                    "device")
+
+
+def test_cli_unreadable_inputs_are_one_line(tmp_path, model):
+    latin = tmp_path / "latin.csv"
+    latin.write_bytes("chamber,theta_deg,pressure_bar,torque_nm,note\n1,0,1,1,Prüf\n"
+                      .encode("latin-1"))
+    _one_error_line(_run("fit", str(latin), "-o", str(tmp_path / "m.json")),
+                    "line 2, byte 11 of the line: byte 0xfc is not valid UTF-8")
+    text = (tmp_path / "m.json")
+    model.save(text)
+    big = tmp_path / "big.json"
+    big.write_text(text.read_text().replace('"version": 1', '"version": ' + "9" * 400))
+    _one_error_line(_run("allocate", str(big), "--theta-deg", "10", "--torque", "1",
+                         "--stiffness-nm-per-deg", "0.3"), "integer of 400 digits")
+
+
+def test_cli_allocate_prints_valid_json_for_invalid_input(tmp_path, model):
+    path = model.save(tmp_path / "m.json")
+    proc = _run("allocate", str(path), "--theta-deg", "nan", "--torque", "1",
+                "--stiffness-nm-per-deg", "0.3")
+    assert proc.returncode == 0, proc.stderr
+
+    def no_nan(token):
+        raise AssertionError(f"{token} is not JSON")
+
+    out = json.loads(proc.stdout, parse_constant=no_nan)
+    assert out["status"] == "invalid" and out["p1_bar"] == 0.4
+    assert out["torque_nm"] is None and out["demand"]["theta_deg"] is None
+
+
+def test_cli_fit_warnings_are_one_line_each(tmp_path):
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    rows = ["chamber,theta_deg,pressure_bar,torque_nm"]
+    for c in (1, 2):
+        for th in range(0, 46, 5):
+            for p in range(7):
+                rows.append(f"{c},{th},{p},{rng.normal():.4f}")
+    csv = tmp_path / "noise.csv"
+    csv.write_text("\n".join(rows) + "\n")
+    proc = _run("fit", str(csv), "-o", str(tmp_path / "m.json"))
+    assert proc.returncode == 0
+    warnings = [line for line in proc.stderr.splitlines() if line]
+    assert len(warnings) == 2 and all(w.startswith("recopt fit: warning: ") and
+                                      "fits poorly" in w for w in warnings), proc.stderr

@@ -7,9 +7,13 @@ exactly; an interior optimum (no active set, no polishing) rests on the ADMM tol
 which at 1e-10 still left 1.6e-6 bar on demands with cond(W^½E) ≈ 1e3 and at 1e-12 leaves
 ≲ 3e-8 bar. The answer matches ``exact`` to 1e-6 bar on well-posed demands (tested).
 
-Warm starting is off: a warm-started answer depends on the previous call's, so the same
-demand would give results a few ulp apart in a batch, in a loop and from several threads.
-Cold, every call's answer depends on its inputs only. A solve that OSQP does not report
+Every call starts from the same state: warm starting is off, the step size ρ (which OSQP
+adapts during a solve and would carry into the next) is reset to its initial value, and
+data scaling is off (OSQP keeps the scaling of earlier data across updates, so a scaled
+solve depends on the calls before it; a 2×2 problem needs no equilibration, and without
+it the answers match ``exact`` more closely). Otherwise the same demand gives results a
+few ulp apart in a batch, in a loop and from several threads; this way every call's
+answer depends on its inputs only. A solve that OSQP does not report
 as solved (non-convex after an overflowing update, iteration limit, ...) is a failure
 (status FAILED), and the solver is set up anew so that the next call starts clean.
 OSQP 1.x prints a line on polished solves with no active set even when not verbose
@@ -27,9 +31,9 @@ from ._method import MethodImpl
 from ._qp import QPBackend, SolverFailed, hessian_and_gradient, weights_params
 from ._quiet import python_stdout_muted
 
-OPTIONS: tuple[str, ...] = ("eps_abs", "eps_rel", "max_iter", "polishing")
+OPTIONS: tuple[str, ...] = ("eps_abs", "eps_rel", "max_iter", "polishing", "rho", "scaling")
 DEFAULTS: dict[str, Any] = {"eps_abs": 1e-12, "eps_rel": 1e-12, "max_iter": 100000,
-                            "polishing": True}
+                            "polishing": True, "rho": 0.1, "scaling": 0}
 #: OSQP's statuses that carry a solution.
 _SOLVED = ("OSQP_SOLVED", "OSQP_SOLVED_INACCURATE")
 
@@ -72,6 +76,7 @@ class OSQPBackend(QPBackend):
         self._lo[:] = (lo1, lo2)
         self._hi[:] = (hi1, hi2)
         with python_stdout_muted():  # OSQP prints on polish despite verbose=False
+            self.solver.update_settings(rho=self._settings["rho"])  # no memory of the last
             self.solver.update(Px=self._Px, q=self._q, l=self._lo, u=self._hi)
             res = self.solver.solve(raise_error=False)
         if res.info.status_val not in self._solved:

@@ -1,6 +1,13 @@
 """Torque maps: the measured data, CSV I/O and validation, sweep averaging, look-up tables."""
 
 from ._lookup import TorqueLookup
-from ._torque_map import REQUIRED_COLUMNS, SWEEPS, HysteresisEstimate, TorqueMap
+from ._torque_map import (
+    MAX_CSV_BYTES,
+    REQUIRED_COLUMNS,
+    SWEEPS,
+    HysteresisEstimate,
+    TorqueMap,
+)
 
-__all__ = ["REQUIRED_COLUMNS", "SWEEPS", "HysteresisEstimate", "TorqueLookup", "TorqueMap"]
+__all__ = ["MAX_CSV_BYTES", "REQUIRED_COLUMNS", "SWEEPS", "HysteresisEstimate", "TorqueLookup",
+           "TorqueMap"]

@@ -217,7 +217,10 @@ def fit(
         coefs[c] = (sol[: alpha_degree + 1], sol[alpha_degree + 1:])
         resid = y - A @ sol
         sigma2 = float(resid @ resid) / (n - k)
-        cov = sigma2 * np.linalg.inv(A.T @ A)
+        # (AᵀA)⁻¹ = V Σ⁻² Vᵀ from the SVD: non-negative variances even where AᵀA is too
+        # ill-conditioned to invert directly
+        _, s_vals, vt = np.linalg.svd(A, full_matrices=False)
+        cov = sigma2 * (vt.T / s_vals**2) @ vt
         stderr = np.sqrt(np.diag(cov))
         ss_tot = float(np.sum((y - y.mean()) ** 2))
         reports.append(ChamberFit(

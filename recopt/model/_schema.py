@@ -71,7 +71,10 @@ def model_to_dict(model: RECModel) -> dict[str, Any]:
 def dump_model(model: RECModel, path: Path) -> Path:
     """Write ``model`` to ``path`` as JSON; floats are written with full precision."""
     text = json.dumps(model_to_dict(model), indent=2, ensure_ascii=False, allow_nan=False)
-    path.write_text(text + "\n", encoding="utf-8")
+    try:
+        path.write_text(text + "\n", encoding="utf-8")
+    except OSError as e:
+        raise ModelFileError(f"{path}: cannot write the model file: {e.strerror or e}") from e
     return path
 
 
@@ -96,7 +99,7 @@ def load_model(path: Path) -> RECModel:
         )
     unknown = sorted(set(doc) - set(_TOP_FIELDS))
     if unknown:
-        raise ModelFileError(f"{name}: unknown field(s) {[_show(k) for k in unknown]}; a "
+        raise ModelFileError(f"{name}: unknown field(s) {[k[:40] for k in unknown]}; a "
                              f"version-{VERSION} model file has {list(_TOP_FIELDS)}")
     f = _Fields(name, doc)
     units = f.object("units")
@@ -211,7 +214,7 @@ class _Fields:
         if unknown:
             raise ModelFileError(
                 f"{self.file}: field {self.prefix.rstrip('.')!r} has unknown field(s) "
-                f"{[_show(k) for k in unknown]}; expected {list(keys)}")
+                f"{[k[:40] for k in unknown]}; expected {list(keys)}")
 
     def number(self, key: str) -> float:
         v = self._get(key)
