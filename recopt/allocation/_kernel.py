@@ -21,10 +21,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+from . import exact
+
 # status codes (the values of recopt.Status and of the generated C code)
 FEASIBLE, SATURATED, SINGULAR, OUT_OF_RANGE, INVALID, FAILED = 0, 1, 2, 3, 4, 5
-# result codes of a method's solve (those of recopt.allocation.exact, plus the failure)
-CODE_MET, CODE_SATURATED, CODE_NOT_UNIQUE, CODE_FAILED = 0, 1, 2, 3
+# result codes of a method's solve: those of recopt.allocation.exact, plus the failure
+CODE_MET, CODE_SATURATED, CODE_NOT_UNIQUE = exact.MET, exact.SATURATED, exact.NOT_UNIQUE
+CODE_FAILED = 3
 # bound codes per chamber (the values of recopt.Bound)
 FREE, LOWER, UPPER, RATE_LOWER, RATE_UPPER = 0, 1, 2, 3, 4
 
