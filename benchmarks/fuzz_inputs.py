@@ -24,7 +24,9 @@ import sys
 import tempfile
 import time
 import tracemalloc
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 from hypothesis import HealthCheck, given, settings
@@ -33,6 +35,7 @@ from hypothesis import strategies as st
 import recopt
 from recopt import ModelFileError, RECModel, TorqueMap, TorqueMapError
 
+T = TypeVar("T")
 HEADER = "chamber,theta_deg,pressure_bar,torque_nm,sweep,note"
 #: Outcome counts of the checks run in this process.
 COUNTS: collections.Counter[str] = collections.Counter()
@@ -90,14 +93,22 @@ def csv_texts(draw: st.DrawFn) -> bytes:
     return text.encode(encoding, errors="replace")
 
 
-def check_csv(data: bytes) -> str:
-    """Load ``data`` as a CSV; 'accepted' or 'refused', or raise what breaks a property."""
-    path = _TMP / "fuzz.csv"
+def _read(data: bytes, name: str, reader: Callable[[Path], T],
+          error: type[Exception]) -> T | None:
+    """``reader`` on a file holding ``data``; None if it refused it with ``error``."""
+    path = _TMP / name
     path.write_bytes(data)
     try:
-        tm = TorqueMap.from_csv(path)
-    except TorqueMapError as e:
+        return reader(path)
+    except error as e:
         assert str(path) in str(e), e  # every error names the file
+        return None
+
+
+def check_csv(data: bytes) -> str:
+    """Load ``data`` as a CSV; 'accepted' or 'refused', or raise what breaks a property."""
+    tm = _read(data, "fuzz.csv", TorqueMap.from_csv, TorqueMapError)
+    if tm is None:
         return "refused"
     text = data.decode("utf-8-sig")
     lines = re.split(r"\r\n|\r|\n", text)
@@ -184,12 +195,8 @@ def model_files(draw: st.DrawFn) -> bytes:
 
 def check_model(data: bytes) -> str:
     """Load ``data`` as a model file; 'accepted' or 'refused', or break a property."""
-    path = _TMP / "fuzz.json"
-    path.write_bytes(data)
-    try:
-        model = RECModel.load(path)
-    except ModelFileError as e:
-        assert str(path) in str(e), e
+    model = _read(data, "fuzz.json", RECModel.load, ModelFileError)
+    if model is None:
         return "refused"
     lo, hi = model.theta_range
     th = np.linspace(lo, hi, 33)
