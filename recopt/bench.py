@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .allocation import DEFAULT_WEIGHTS, Allocator, Status
+from .allocation import DEFAULT_WEIGHTS, Allocator, Kind, Status
 from .model import RECModel
 
 __all__ = ["BenchResult", "MethodResult", "demand_set", "run_benchmark", "turning_point_model"]
@@ -231,7 +231,7 @@ def run_benchmark(model: RECModel, torque_map: Any = None,
             outs.append(rows)
         # batch throughput on the fitted model
         th, tq, kk, reach = sets[0]
-        if allocs[0]._impl.compiled_from is not None or allocs[0]._impl.native is not None:
+        if allocs[0].kind in (Kind.NUMBA, Kind.NATIVE):
             rng = np.random.default_rng(seed + 7)
             idx = rng.integers(0, th.size, batch_size)
             bth, btq, bkk = th[idx], tq[idx], kk[idx]

@@ -57,3 +57,9 @@ def args(c: dict, i: int) -> tuple:
     """The pipeline-solve arguments of problem i (theta is irrelevant here: 0)."""
     return (0.0, c["e11"][i], c["e12"][i], c["e21"][i], c["e22"][i], c["r1"][i], c["r2"][i],
             c["tau_d"][i], c["k_d"][i], c["lo1"][i], c["hi1"][i], c["lo2"][i], c["hi2"][i])
+
+
+def problem(c: dict, i: int) -> tuple:
+    """The arguments of ``Allocator.raw_solve`` for problem i (theta 0: irrelevant here)."""
+    return (c["e11"][i], c["e12"][i], c["e21"][i], c["e22"][i], c["r1"][i], c["r2"][i],
+            c["tau_d"][i], c["k_d"][i], c["lo1"][i], c["hi1"][i], c["lo2"][i], c["hi2"][i])

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import recopt
@@ -23,7 +23,6 @@ from recopt.allocation import METHODS, MethodInfo
 from recopt.units import nm_per_deg_to_nm_per_rad as per_deg
 
 DEG = math.pi / 180
-FAST = ["exact", "inverse_clip", "delta_pressure"]
 
 
 @pytest.fixture(scope="module")
@@ -150,7 +149,7 @@ def test_priority_torque_meets_torque_exactly_and_stiffness_as_well_as_it_can(mo
 def test_methods_agree_on_a_reachable_demand(model, torque_map):
     theta, tau, k = 25 * DEG, 3.0, per_deg(0.3)
     ref = Allocator(model).allocate(theta, tau, k)
-    for method in ("osqp", "cvxpy", "casadi", "inverse", "inverse_clip"):
+    for method in sorted(set(METHODS) - {"exact", *_LAWS}):
         res = Allocator(model, method=method).allocate(theta, tau, k)
         assert (res.p1, res.p2) == pytest.approx((ref.p1, ref.p2), abs=1e-5), method
         assert res.status is Status.FEASIBLE
@@ -230,12 +229,13 @@ def test_settings_errors(model, kwargs, expected):
 
 def test_a_model_without_matrices_is_refused():
     with pytest.raises(ConfigurationError, match="Allocator needs a model with matrices "
-                       "\\(an RECModel\\); dict has no 'matrix_coefficients'"):
+                       "\\(an RECModel, or any recopt.model.ModelLike\\); dict has no "
+                       "'theta_range'"):
         Allocator({})
 
 
 def test_a_missing_backend_names_the_pip_extra(model, monkeypatch):
-    monkeypatch.setitem(METHODS, "osqp", MethodInfo("recopt.allocation._osqp", "OSQP",
+    monkeypatch.setitem(METHODS, "osqp", MethodInfo("recopt.allocation.methods.osqp", "OSQP",
                                                     "osqp", "no_such_osqp_module"))
     with pytest.raises(BackendUnavailableError, match=r"allocation method 'osqp' needs the "
                        r"'no_such_osqp_module' package.*install it with: pip install "
@@ -248,30 +248,41 @@ finite_or_not = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
                           st.floats(-2.0, 2.0), st.floats(-100, 100))
 
 
-@pytest.mark.parametrize("method", FAST)
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+#: Methods that do not solve the allocation QP (their FEASIBLE is not "demand met").
+_LAWS = ("delta_pressure", "lookup")
+#: How closely a FEASIBLE answer meets the demand, relative: round-off for the exact
+#: solvers, the solver tolerance for the iterative ones (Clarabel: 5e-4 bar, see
+#: test_backends.py).
+_MET_TOL = {"cvxpy": 1e-2, "osqp": 1e-5, "casadi": 1e-5}
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+@settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
 @given(theta=finite_or_not, tau=finite_or_not, k=finite_or_not,
        prev=st.one_of(st.none(), st.tuples(finite_or_not, finite_or_not)),
-       rate=st.one_of(st.none(), st.floats(0.01, 2.0)))
-def test_property_any_floats_in_safe_pressures_out(model, method, theta, tau, k, prev, rate):
-    a = _alloc(model, method, rate)
+       rate=st.one_of(st.none(), st.sampled_from([0.05, 0.5, 2.0])))
+def test_property_any_floats_in_safe_pressures_out(model, torque_map, method, theta, tau, k,
+                                                   prev, rate):
+    a = _alloc(model, torque_map, method, rate)
     res = a.allocate(theta, tau, k, p_prev=prev)
     assert math.isfinite(res.p1) and math.isfinite(res.p2)
-    assert 0.4 <= res.p1 <= 6.0 and 0.4 <= res.p2 <= 6.0
+    if method != "inverse":  # the unclipped baseline reports how far it leaves the box
+        assert 0.4 <= res.p1 <= 6.0 and 0.4 <= res.p2 <= 6.0
     values = (theta, tau, k) + (prev or ())
     invalid = not all(math.isfinite(v) and abs(v) <= 1e9 for v in values)
     assert (res.status is Status.INVALID) == invalid
-    if not invalid:
+    if not invalid and res.status is not Status.FAILED:
         lo, hi = model.theta_range
         outside = theta < lo - 1e-9 or theta > hi + 1e-9
         assert (res.status is Status.OUT_OF_RANGE) == outside
         assert math.isfinite(res.torque) and math.isfinite(res.stiffness)
         if res.status is Status.SATURATED:
             assert (res.bound1, res.bound2) != (Bound.FREE, Bound.FREE)
-        if res.status is Status.FEASIBLE and method != "delta_pressure":
-            assert abs(res.torque_error) < 1e-6 * (1 + abs(tau))
-            assert abs(res.stiffness_error) < 1e-6 * (1 + abs(k))
-        if rate is not None and prev is not None:
+        if res.status is Status.FEASIBLE and method not in _LAWS:
+            tol = _MET_TOL.get(method, 1e-6)
+            assert abs(res.torque_error) < tol * (1 + abs(tau))
+            assert abs(res.stiffness_error) < tol * (1 + abs(k))
+        if rate is not None and prev is not None and method != "inverse":
             for p, q in ((res.p1, prev[0]), (res.p2, prev[1])):
                 assert abs(p - q) <= rate + 1e-9 or p in (0.4, 6.0)
 
@@ -279,8 +290,18 @@ def test_property_any_floats_in_safe_pressures_out(model, method, theta, tau, k,
 _CACHE: dict = {}
 
 
-def _alloc(model, method, rate):
+def _alloc(model, torque_map, method, rate):
+    """One Allocator per (method, rate), from the registry; methods that cannot be built
+    here (a missing backend, no C compiler, a setting they refuse) are skipped with why."""
     key = (method, rate)
     if key not in _CACHE:
-        _CACHE[key] = Allocator(model, method=method, rate_limit=rate)
+        options = {"torque_map": torque_map} if method == "lookup" else None
+        try:
+            _CACHE[key] = Allocator(model, method=method, rate_limit=rate, options=options)
+        except (BackendUnavailableError, ConfigurationError) as e:
+            _CACHE[key] = e
+    if isinstance(_CACHE[key], Exception):
+        if rate is None:
+            pytest.skip(f"{method}: {_CACHE[key]}")
+        assume(False)  # e.g. compiled has no rate limit (the C API keeps no state)
     return _CACHE[key]

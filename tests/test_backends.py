@@ -27,13 +27,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from allocation_cases import args, objective, random_problems
+from allocation_cases import args, objective, problem, random_problems
 
 from recopt import Allocator
 from recopt.allocation import exact
-from recopt.allocation._jit import compiled_namespace
-from recopt.allocation._kernel import CODE_FAILED
-from recopt.allocation._qp import SolverFailed
+from recopt.allocation._pipeline import CODE_FAILED
+from recopt.allocation.methods._qp import SolverFailed
 
 N = 10_000
 TOL = {"osqp": 1e-6, "casadi": 1e-6, "cvxpy": 5e-4}
@@ -47,9 +46,7 @@ def cases():
 @pytest.fixture(scope="module")
 def reference(cases, model):
     a = Allocator(model)
-    params = np.ascontiguousarray(a._impl.params)
-    solve = compiled_namespace(exact)["pipeline_solve"]
-    out = np.array([solve(params, *args(cases, i)) for i in range(N)])
+    out = np.array([a.raw_solve(*problem(cases, i)) for i in range(N)])
     return a.settings.weights, out
 
 
@@ -64,9 +61,8 @@ def _weighted_condition(cases, weights):
 def test_qp_backends_match_exact(method, model, cases, reference):
     weights, ref = reference
     alloc = Allocator(model, method=method)
-    solve, params = alloc._impl.solve, alloc._impl.params
     n = N  # cvxpy: ~1.4 ms a call, ~15 s for all of them
-    got = np.array([solve(params, *args(cases, i)) for i in range(n)])
+    got = np.array([alloc.raw_solve(*problem(cases, i)) for i in range(n)])
     well_posed = _weighted_condition(cases, weights)[:n] <= 300
     assert np.mean(well_posed) > 0.7
     # a solver that does not report convergence says so (FAILED), never on a well-posed
@@ -90,7 +86,7 @@ def test_osqp_raw_answers_respect_the_bounds(model, cases):
     """OSQP's own iterate (before recopt's safety clip) stays within 1e-6 bar of the box;
     with OSQP's default tolerances it would leave it by ~1e-3 bar."""
     alloc = Allocator(model, method="osqp")
-    backend, params = alloc.backend, alloc._impl.params
+    backend, params = alloc.backend, alloc.params
     worst, failed = 0.0, 0
     for i in range(2000):
         a = args(cases, i)
@@ -108,9 +104,7 @@ def test_inverse_equals_exact_where_the_demand_is_reachable(model, cases, refere
     met = ref[:, 2] == exact.MET
     for method in ("inverse", "inverse_clip"):
         alloc = Allocator(model, method=method)
-        solve = compiled_namespace(alloc._impl.compiled_from)["pipeline_solve"]
-        params = alloc._impl.params
-        got = np.array([solve(params, *args(cases, i)) for i in range(N)])
+        got = np.array([alloc.raw_solve(*problem(cases, i)) for i in range(N)])
         np.testing.assert_allclose(got[met, :2], ref[met, :2], atol=1e-9)
         # and where it is not, the unclipped inverse leaves the box
         out = ~met & ~cases["singular"]
@@ -123,8 +117,7 @@ def test_inverse_equals_exact_where_the_demand_is_reachable(model, cases, refere
 def test_the_qp_is_never_worse_than_a_baseline(method, model, cases, reference):
     weights, ref = reference
     alloc = Allocator(model, method=method)
-    solve = compiled_namespace(alloc._impl.compiled_from)["pipeline_solve"]
-    got = np.array([solve(alloc._impl.params, *args(cases, i)) for i in range(N)])
+    got = np.array([alloc.raw_solve(*problem(cases, i)) for i in range(N)])
     p = np.clip(got[:, :2], 0.4, 6.0)  # what the pipeline returns
     idx = np.arange(N)
     f_ref = objective(cases, idx, ref[:, 0], ref[:, 1], *weights)

@@ -524,7 +524,7 @@ def test_osqp_prints_nothing_even_on_overflowing_problems(model, capfd):
 
 
 def test_the_quiet_helpers_leave_no_file_open():
-    from recopt.allocation._quiet import c_stdout_silenced, python_stdout_muted
+    from recopt.allocation.methods._quiet import c_stdout_silenced, python_stdout_muted
 
     def open_fds() -> int:
         return len(os.listdir("/proc/self/fd")) if os.path.isdir("/proc/self/fd") else 0

@@ -1,19 +1,20 @@
 """Allocation: chamber pressures for a desired torque and stiffness within the limits.
 
-One module per method, one registry (:data:`METHODS`), one pipeline that judges every
-method the same way. ``exact`` (:mod:`recopt.allocation.exact`) is the readable closed
-form a controller engineer can port.
+One module per method (``recopt/allocation/methods/``), one registry (:data:`METHODS`),
+one pipeline (``_pipeline``) that judges every method the same way. ``exact``
+(:mod:`recopt.allocation.exact`) is the readable closed form a controller engineer can port.
 """
 
-from ._allocator import (
+from ._allocator import Allocator
+from ._method import Kind, MethodImpl
+from ._registry import METHODS, MethodInfo
+from ._settings import (
     DEFAULT_DEFLECTION,
     DEFAULT_WEIGHTS,
     WEIGHT_RATIO_MIN,
-    Allocator,
     AllocatorSettings,
     weights_for_deflection,
 )
-from ._registry import METHODS, MethodInfo
 from ._types import Allocation, AllocationBatch, Bound, Status
 
 __all__ = [
@@ -26,6 +27,8 @@ __all__ = [
     "Allocator",
     "AllocatorSettings",
     "Bound",
+    "Kind",
+    "MethodImpl",
     "MethodInfo",
     "Status",
     "weights_for_deflection",

@@ -5,100 +5,23 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ConfigurationError, InvalidDemandError
-from . import _kernel
-from ._method import MethodImpl
+from ..model._protocol import ModelLike, missing_members
+from . import _pipeline
+from ._method import Kind, MethodImpl
 from ._registry import load_method
+from ._settings import DEFAULT_WEIGHTS, AllocatorSettings, validate_settings
 from ._types import Allocation, AllocationBatch, Bound, Status
 
-__all__ = ["DEFAULT_DEFLECTION", "DEFAULT_WEIGHTS", "WEIGHT_RATIO_MIN", "Allocator",
-           "AllocatorSettings", "weights_for_deflection"]
+__all__ = ["Allocator"]
 
-#: Deflection (rad) at which a stiffness error is weighed as the torque error it causes.
-DEFAULT_DEFLECTION = math.radians(5.0)
-
-
-def weights_for_deflection(deflection: float) -> tuple[float, float]:
-    """Weights that price a stiffness error as the torque error it causes at a deflection.
-
-    A stiffness error ΔK (N·m/rad) is felt as a torque error ΔK·δ when the joint is
-    deflected by δ (rad) from its set point. Weighing the squared torque error by 1/(N·m)²
-    and the squared stiffness error by δ² gives both the same currency: N·m at δ.
-
-    Parameters
-    ----------
-    deflection : float
-        δ in rad, > 0.
-
-    Returns
-    -------
-    (w_tau, w_K) : tuple of float
-        In 1/(N·m)² and 1/(N·m/rad)².
-    """
-    if not (math.isfinite(deflection) and deflection > 0):
-        raise ConfigurationError(f"deflection must be a positive angle in rad, got {deflection!r}")
-    return (1.0, deflection * deflection)
-
-
-#: Default weights: a stiffness error is worth the torque error it causes at a 5° deflection,
-#: a typical excursion of a rehabilitation joint from its reference under a person's push:
-#: 1 N·m/rad of stiffness error counts like 0.087 N·m of torque error.
-DEFAULT_WEIGHTS: tuple[float, float] = weights_for_deflection(DEFAULT_DEFLECTION)
-
-#: A weight smaller than this fraction of the other one counts as zero. Below it the
-#: weighted problem is numerically the lexicographic one: the small term changes the
-#: objective by less than the round-off of the large one on realistic demands, so which
-#: of the (nearly) tied optima wins would depend on the order of floating-point operations
-#: (Python, numba and C gave answers up to 5.6 bar apart at 1e-100). As zero, the optimum
-#: is honestly not unique: status SINGULAR and the least-norm point, the same everywhere.
-WEIGHT_RATIO_MIN = 1e-9
-
-_ON_INVALID = ("floor", "hold", "raise")
-_PRIORITIES = (None, "torque", "stiffness")
 _STATUS = tuple(Status)
 _BOUND = tuple(Bound)
-
-
-@dataclass(frozen=True)
-class AllocatorSettings:
-    """The validated settings of an :class:`Allocator`.
-
-    Attributes
-    ----------
-    method : str
-        Allocation method (see ``recopt.allocation.METHODS``).
-    p_min : float
-        Lower pressure bound, bar (the passive floor, seed §3.5: 0.4 bar).
-    p_max : float
-        Upper pressure bound, bar (the supply pressure).
-    weights : (float, float)
-        ``(w_τ, w_K)`` in 1/(N·m)² and 1/(N·m/rad)²; ≥ 0, not both zero. A weight below
-        :data:`WEIGHT_RATIO_MIN` times the other is stored as 0.0 (see there).
-    priority : {None, "torque", "stiffness"}
-        Lexicographic priority, or None for the weighted QP.
-    rate_limit : float
-        Largest pressure change per call, bar (``inf`` for none).
-    on_invalid : {"floor", "hold", "raise"}
-        Fallback for invalid input.
-    options : dict
-        Method-specific options.
-    """
-
-    method: str
-    p_min: float
-    p_max: float
-    weights: tuple[float, float]
-    priority: str | None
-    rate_limit: float
-    on_invalid: str
-    options: Mapping[str, Any]
-
 
 class Allocator:
     """Chamber pressures (p₁, p₂) for a desired joint torque and stiffness, within limits.
@@ -163,7 +86,7 @@ class Allocator:
 
     def __init__(
         self,
-        model: Any,
+        model: ModelLike,
         method: str = "exact",
         p_min: float = 0.4,
         p_max: float = 6.0,
@@ -174,13 +97,13 @@ class Allocator:
         on_invalid: str = "floor",
         options: Mapping[str, Any] | None = None,
     ) -> None:
-        for attr in ("matrix_coefficients", "center", "scale", "theta_range"):
-            if not hasattr(model, attr):
-                raise ConfigurationError(
-                    f"Allocator needs a model with matrices (an RECModel); {type(model).__name__}"
-                    f" has no {attr!r}")
-        self.settings = _validate(method, p_min, p_max, weights, priority, rate_limit, dt,
-                                  on_invalid, options)
+        missing = missing_members(model)
+        if missing:
+            raise ConfigurationError(
+                f"Allocator needs a model with matrices (an RECModel, or any "
+                f"recopt.model.ModelLike); {type(model).__name__} has no {missing[0]!r}")
+        self.settings = validate_settings(method, p_min, p_max, weights, priority, rate_limit,
+                                          dt, on_invalid, options)
         self.model = model
         module = load_method(method)
         unknown = sorted(set(self.settings.options) - set(module.OPTIONS))
@@ -188,29 +111,34 @@ class Allocator:
             raise ConfigurationError(
                 f"method {method!r} has no option(s) {unknown}; its options: "
                 f"{list(module.OPTIONS) or 'none'}")
-        impl: MethodImpl = module.build(self.settings, dict(self.settings.options), model)
+        impl: MethodImpl = module.build(self.settings, model)
         self._impl = impl
         coef = np.ascontiguousarray(model.matrix_coefficients, dtype=float)
         lo, hi = model.theta_range
         s = self.settings
         hold = s.on_invalid == "hold"
-        if impl.native is not None:
+        if impl.kind is Kind.NATIVE:
             one, batch = impl.native.one, impl.native.batch
             params = tuple(float(v) for v in impl.params)
-        elif impl.compiled_from is not None:
+        elif impl.kind is Kind.NUMBA:
             from ._jit import compile_pipeline
 
-            one, batch = compile_pipeline(impl.compiled_from, impl.solve_name,
-                                          impl.clip_output)
+            one, batch = compile_pipeline(impl.module, impl.solve_name, impl.clip_output)
             params = np.ascontiguousarray(impl.params, dtype=float)
         else:
-            one = _kernel.make_allocate_one(impl.solve, impl.clip_output)
-            batch = _kernel.make_allocate_batch(one)
+            one = _pipeline.make_allocate_one(impl.solve, impl.clip_output)
+            batch = _pipeline.make_allocate_batch(one)
             coef = tuple(tuple(float(v) for v in row) for row in coef)  # fast in Python
             params = tuple(float(v) for v in impl.params)
         self._one = one
         self._batch = batch
-        # the arguments every call passes, in the kernel's order
+        if impl.kind is Kind.NUMBA:
+            from ._jit import compiled_namespace
+
+            self._raw = compiled_namespace(impl.module)[impl.solve_name]
+        else:
+            self._raw = impl.solve
+        # the arguments every call passes, in the pipeline's order
         self._head = (coef, params, float(model.center), float(model.scale), float(lo),
                       float(hi))
         self._tail = (s.p_min, s.p_max, s.rate_limit, hold)
@@ -218,6 +146,47 @@ class Allocator:
         # compile now, so that no call on the real-time path pays for it
         self._one(*self._head, 0.5 * (lo + hi), 0.0, 0.0, False, 0.0, 0.0, *self._tail)
         self.allocate_batch(np.array([0.5 * (lo + hi)]), 0.0, 0.0)
+
+    def raw_solve(self, e11: float, e12: float, e21: float, e22: float, r1: float, r2: float,
+                  tau_d: float, k_d: float, lo1: float, hi1: float, lo2: float, hi2: float,
+                  theta: float = 0.0) -> tuple[float, float, int]:
+        """The method's own answer to one box problem, before the pipeline (no input
+        checks, no clipping, no status): for cross-checking methods against each other.
+        It runs the very solve the pipeline runs (compiled, for numba methods).
+
+        Parameters
+        ----------
+        e11, e12, e21, e22 : float
+            E row-major: ∂τ/∂p (N·m/bar), ∂K/∂p (N·m/(rad·bar)).
+        r1, r2 : float
+            Torque (N·m) and stiffness (N·m/rad) at 0 bar.
+        tau_d, k_d : float
+            The demand, N·m and N·m/rad.
+        lo1, hi1, lo2, hi2 : float
+            The pressure box, bar.
+        theta : float
+            The angle (rad); only angle-dependent baselines (``lookup``) read it.
+
+        Returns
+        -------
+        p1, p2 : float
+            Pressures in bar.
+        code : int
+            0 met, 1 saturated, 2 not unique (see :mod:`recopt.allocation.exact`), 3 failed.
+        """
+        return self._raw(self._impl.params, theta, e11, e12, e21, e22, r1, r2, tau_d, k_d,
+                         lo1, hi1, lo2, hi2)
+
+    @property
+    def params(self) -> np.ndarray:
+        """The method's float parameters (a copy): weights and priority code for the QP
+        methods, the law constants for ``delta_pressure`` (see its module)."""
+        return np.array(self._impl.params, dtype=float)
+
+    @property
+    def kind(self) -> Kind:
+        """How the pipeline runs this method (numba-compiled, Python, or native C)."""
+        return self._impl.kind
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         """Pickle as model + settings; unpickling builds a fresh Allocator (solvers, locks
@@ -276,7 +245,7 @@ class Allocator:
                 a = b = math.nan
         r = self._one(*self._head, th, tq, k, has_prev, a, b, *self._tail)
         elapsed = time.perf_counter() - t0
-        if r[5] == _kernel.INVALID and self._raise:
+        if r[5] == _pipeline.INVALID and self._raise:
             raise InvalidDemandError(
                 f"invalid allocation input: theta={theta!r}, tau_d={tau_d!r}, K_d={K_d!r}, "
                 f"p_prev={p_prev!r} (each must be a finite number with |x| <= 1e9)")
@@ -320,7 +289,7 @@ class Allocator:
                     out_f, out_i)
         elapsed = time.perf_counter() - t0
         if self._raise:
-            bad = np.flatnonzero(out_i[0] == _kernel.INVALID)
+            bad = np.flatnonzero(out_i[0] == _pipeline.INVALID)
             if bad.size:
                 i = int(bad[0])
                 raise InvalidDemandError(
@@ -333,7 +302,7 @@ class Allocator:
             method=self.settings.method, solve_time=elapsed)
 
 
-def _rebuild(model: Any, s: AllocatorSettings) -> Allocator:
+def _rebuild(model: ModelLike, s: AllocatorSettings) -> Allocator:
     rate = None if math.isinf(s.rate_limit) else s.rate_limit  # already in bar per call
     return Allocator(model, method=s.method, p_min=s.p_min, p_max=s.p_max, weights=s.weights,
                      priority=s.priority, rate_limit=rate, on_invalid=s.on_invalid,
@@ -348,56 +317,3 @@ def _columns(*values: ArrayLike) -> list[np.ndarray]:
             else np.broadcast_to(a, shape).ravel() for a in arrays]
 
 
-def _validate(method: str, p_min: float, p_max: float, weights: Any, priority: Any,
-              rate_limit: float | None, dt: float | None, on_invalid: str,
-              options: Mapping[str, Any] | None) -> AllocatorSettings:
-    if not isinstance(method, str):
-        raise ConfigurationError(f"method must be a string, got {method!r}")
-    try:
-        lo, hi = float(p_min), float(p_max)
-    except (TypeError, ValueError):
-        raise ConfigurationError(f"p_min and p_max must be numbers in bar, got {p_min!r}, "
-                                 f"{p_max!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        raise ConfigurationError(f"p_min and p_max must be finite, got {lo!r}, {hi!r}")
-    if lo < 0:
-        raise ConfigurationError(f"p_min must be >= 0 bar (gauge), got {lo!r}")
-    if not lo < hi:
-        raise ConfigurationError(f"p_min must be below p_max, got p_min={lo!r} >= "
-                                 f"p_max={hi!r} bar")
-    try:
-        wt, wk = (float(w) for w in weights)
-    except (TypeError, ValueError):
-        raise ConfigurationError(f"weights must be two numbers (w_tau, w_K), got "
-                                 f"{weights!r}") from None
-    if not (math.isfinite(wt) and math.isfinite(wk)) or wt < 0 or wk < 0:
-        raise ConfigurationError(f"weights must be finite and >= 0, got ({wt!r}, {wk!r})")
-    if wt == 0 and wk == 0:
-        raise ConfigurationError("weights must not both be zero")
-    if wt < WEIGHT_RATIO_MIN * wk:
-        wt = 0.0
-    elif wk < WEIGHT_RATIO_MIN * wt:
-        wk = 0.0
-    if priority not in _PRIORITIES:
-        raise ConfigurationError(f"priority must be None, 'torque' or 'stiffness', got "
-                                 f"{priority!r}")
-    if priority is not None and method not in ("exact", "compiled"):
-        raise ConfigurationError(f"priority={priority!r} is solved by methods 'exact' and "
-                                 f"'compiled' only; {method!r} solves the weighted QP")
-    if rate_limit is None:
-        if dt is not None:
-            raise ConfigurationError("dt only makes sense with a rate_limit")
-        rate = math.inf
-    else:
-        rate = float(rate_limit)
-        if not (math.isfinite(rate) and rate > 0):
-            raise ConfigurationError(f"rate_limit must be a positive number, got {rate_limit!r}")
-        if dt is not None:
-            step = float(dt)
-            if not (math.isfinite(step) and step > 0):
-                raise ConfigurationError(f"dt must be a positive time in s, got {dt!r}")
-            rate *= step
-    if on_invalid not in _ON_INVALID:
-        raise ConfigurationError(f"on_invalid must be one of {_ON_INVALID}, got {on_invalid!r}")
-    return AllocatorSettings(method, lo, hi, (wt, wk), priority, rate, on_invalid,
-                             dict(options or {}))

@@ -49,10 +49,10 @@ def compile_pipeline(solve_module: types.ModuleType, solve_name: str,
     Cached per process: every allocator of a method shares one compiled pipeline (model
     coefficients and settings are arguments, not constants).
     """
-    from . import _kernel
+    from . import _pipeline
 
     solve = compiled_namespace(solve_module)[solve_name]
-    kernel = compiled_namespace(_kernel)
-    one = _njit(rebind(_kernel.make_allocate_one(solve, clip_output), kernel))
-    batch = _njit(rebind(_kernel.make_allocate_batch(one), kernel))
+    kernel = compiled_namespace(_pipeline)
+    one = _njit(rebind(_pipeline.make_allocate_one(solve, clip_output), kernel))
+    batch = _njit(rebind(_pipeline.make_allocate_batch(one), kernel))
     return one, batch

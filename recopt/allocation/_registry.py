@@ -21,23 +21,23 @@ class MethodInfo:
 
 
 METHODS: dict[str, MethodInfo] = {
-    "exact": MethodInfo("recopt.allocation._exact_method",
+    "exact": MethodInfo("recopt.allocation.methods.exact",
                         "closed-form box QP, numba-compiled (default)"),
-    "osqp": MethodInfo("recopt.allocation._osqp", "OSQP, set up once, warm-started",
-                       "osqp", "osqp"),
-    "cvxpy": MethodInfo("recopt.allocation._cvxpy", "cvxpy DPP problem (Clarabel)",
+    "osqp": MethodInfo("recopt.allocation.methods.osqp",
+                       "OSQP, set up once, every call from the same state", "osqp", "osqp"),
+    "cvxpy": MethodInfo("recopt.allocation.methods.cvxpy", "cvxpy DPP problem (Clarabel)",
                         "cvxpy", "cvxpy"),
-    "casadi": MethodInfo("recopt.allocation._casadi", "CasADi qpsol with qpOASES",
+    "casadi": MethodInfo("recopt.allocation.methods.casadi", "CasADi qpsol with qpOASES",
                          None, "casadi"),
-    "compiled": MethodInfo("recopt.allocation._compiled",
+    "compiled": MethodInfo("recopt.allocation.methods.compiled",
                            "the exported C allocator via ctypes (needs a C compiler)"),
-    "inverse": MethodInfo("recopt.allocation._inverse",
+    "inverse": MethodInfo("recopt.allocation.methods.inverse",
                           "seed Eq. 13, p = E⁻¹(d − r), unclipped (baseline)"),
-    "inverse_clip": MethodInfo("recopt.allocation._inverse",
+    "inverse_clip": MethodInfo("recopt.allocation.methods.inverse",
                                "seed Eq. 13, then clipped to the box (baseline)"),
-    "delta_pressure": MethodInfo("recopt.allocation._delta_pressure",
+    "delta_pressure": MethodInfo("recopt.allocation.methods.delta_pressure",
                                  "seed Eq. 2, p₁,₂ = p₀ ± Δp (baseline)"),
-    "lookup": MethodInfo("recopt.allocation._lookup",
+    "lookup": MethodInfo("recopt.allocation.methods.lookup",
                          "torque-only inversion of the measured maps, seed Eq. 3 (baseline)"),
 }
 

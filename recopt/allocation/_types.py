@@ -8,7 +8,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import _kernel
+from . import _pipeline
 
 __all__ = ["Allocation", "AllocationBatch", "Bound", "Status"]
 
@@ -21,38 +21,38 @@ class Status(IntEnum):
     """
 
     #: The demand is met: the pressures give the desired torque and stiffness.
-    FEASIBLE = _kernel.FEASIBLE
+    FEASIBLE = _pipeline.FEASIBLE
     #: The demand is not reachable in the (rate-limited) box; the best compromise by the
     #: weights or the priority is returned, with at least one chamber at a bound.
-    SATURATED = _kernel.SATURATED
+    SATURATED = _pipeline.SATURATED
     #: The optimum is not unique (E singular or nearly so, or a zero weight, see
     #: ``AllocatorSettings.weights``); ``exact`` and ``compiled`` return the least-pressure
     #: (least-norm, least-air) optimal point, the QP backends one of the optimal points.
-    SINGULAR = _kernel.SINGULAR
+    SINGULAR = _pipeline.SINGULAR
     #: The angle was outside the model's valid range and was clamped to it.
-    OUT_OF_RANGE = _kernel.OUT_OF_RANGE
+    OUT_OF_RANGE = _pipeline.OUT_OF_RANGE
     #: Non-finite or absurd input (|x| > 1e9 in SI units); the configured fallback
     #: (``on_invalid``) was returned.
-    INVALID = _kernel.INVALID
+    INVALID = _pipeline.INVALID
     #: The solver failed (an exception, a non-finite answer, or a solver status other than
     #: solved); the fallback of ``on_invalid`` ("hold": the previous pressures, otherwise
     #: both chambers at p_min), within the rate-limited box, was returned.
-    FAILED = _kernel.FAILED
+    FAILED = _pipeline.FAILED
 
 
 class Bound(IntEnum):
     """Which bound a chamber's pressure sits at (within 1e-9 bar)."""
 
     #: Strictly inside its bounds.
-    FREE = _kernel.FREE
+    FREE = _pipeline.FREE
     #: At the position limit p_min (the passive floor).
-    LOWER = _kernel.LOWER
+    LOWER = _pipeline.LOWER
     #: At the position limit p_max (the supply pressure).
-    UPPER = _kernel.UPPER
+    UPPER = _pipeline.UPPER
     #: At p_prev − rate_limit, the rate limit's lower edge.
-    RATE_LOWER = _kernel.RATE_LOWER
+    RATE_LOWER = _pipeline.RATE_LOWER
     #: At p_prev + rate_limit, the rate limit's upper edge.
-    RATE_UPPER = _kernel.RATE_UPPER
+    RATE_UPPER = _pipeline.RATE_UPPER
 
 
 class Allocation(NamedTuple):

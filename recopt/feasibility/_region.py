@@ -10,6 +10,7 @@ from numpy.typing import ArrayLike
 
 from ..allocation import DEFAULT_WEIGHTS
 from ..errors import ConfigurationError
+from ..model import ModelLike
 
 __all__ = ["CORNERS", "FeasibleRegion", "feasible_region", "feasible_regions"]
 
@@ -134,14 +135,14 @@ class FeasibleRegion:
         return _out(np.where(empty, np.nan, lo)), _out(np.where(empty, np.nan, hi))
 
 
-def feasible_region(model: object, theta: ArrayLike, p_min: float = 0.4,
+def feasible_region(model: ModelLike, theta: ArrayLike, p_min: float = 0.4,
                     p_max: float = 6.0) -> FeasibleRegion:
     """The attainable (τ, K) set at angle(s) ``theta`` (rad) for pressures in [p_min, p_max].
 
     Parameters
     ----------
-    model : RECModel
-        The fitted model.
+    model : ModelLike
+        The model (an RECModel, or any ``recopt.model.ModelLike``).
     theta : float or array_like
         Angle(s) in rad; an array gives all regions at once (vectorised).
     p_min, p_max : float
@@ -154,7 +155,7 @@ def feasible_region(model: object, theta: ArrayLike, p_min: float = 0.4,
     if not (math.isfinite(p_min) and math.isfinite(p_max) and 0 <= p_min < p_max):
         raise ConfigurationError(f"need 0 <= p_min < p_max (bar), got {p_min!r}, {p_max!r}")
     th = np.asarray(theta, dtype=float)
-    E, r = model.matrices(th)  # type: ignore[attr-defined]
+    E, r = model.matrices(th)
     corners = np.array([[p_min, p_min], [p_max, p_min], [p_max, p_max], [p_min, p_max]])
     verts = np.einsum("...ij,cj->...ci", E, corners) + r[..., None, :]
     det = E[..., 0, 0] * E[..., 1, 1] - E[..., 0, 1] * E[..., 1, 0]
@@ -166,7 +167,7 @@ def feasible_region(model: object, theta: ArrayLike, p_min: float = 0.4,
     return FeasibleRegion(th, float(p_min), float(p_max), verts, corner_arr, E, r)
 
 
-def feasible_regions(model: object, thetas: ArrayLike, p_min: float = 0.4,
+def feasible_regions(model: ModelLike, thetas: ArrayLike, p_min: float = 0.4,
                      p_max: float = 6.0) -> FeasibleRegion:
     """All regions along an array of angles at once (same as :func:`feasible_region`)."""
     return feasible_region(model, np.atleast_1d(np.asarray(thetas, float)), p_min, p_max)

@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike
 
 from ..allocation import DEFAULT_WEIGHTS
 from ..errors import ConfigurationError
+from ..model import ModelLike, RECModel
 from ._region import feasible_region
 
 __all__ = ["Envelopes", "TrajectoryCheck", "check_trajectory", "envelopes",
@@ -51,7 +52,7 @@ class Envelopes:
     floor_torque: np.ndarray
 
 
-def envelopes(model: Any, theta: ArrayLike | None = None,
+def envelopes(model: ModelLike, theta: ArrayLike | None = None,
               stiffness_levels: ArrayLike = (5.73, 11.46, 22.92, 34.38),
               torque_levels: ArrayLike = (-15.0, 0.0, 15.0), p_min: float = 0.4,
               p_max: float = 6.0) -> Envelopes:
@@ -108,7 +109,7 @@ class TrajectoryCheck:
         return float(np.mean(self.reachable))
 
 
-def check_trajectory(model: Any, time: ArrayLike, theta: ArrayLike, torque: ArrayLike,
+def check_trajectory(model: ModelLike, time: ArrayLike, theta: ArrayLike, torque: ArrayLike,
                      stiffness: ArrayLike, p_min: float = 0.4, p_max: float = 6.0,
                      weights: tuple[float, float] = DEFAULT_WEIGHTS,
                      tol: float = 1e-9) -> TrajectoryCheck:
@@ -148,7 +149,7 @@ def check_trajectory(model: Any, time: ArrayLike, theta: ArrayLike, torque: Arra
         worst_violation=float(max(0.0, -margin.min())) if margin.size else 0.0)
 
 
-def vertex_covariance(model: Any, theta: ArrayLike, p_min: float = 0.4,
+def vertex_covariance(model: RECModel, theta: ArrayLike, p_min: float = 0.4,
                       p_max: float = 6.0) -> np.ndarray:
     """Covariance (N·m, N·m/rad)² of each region vertex from the fit's coefficient covariance.
 
@@ -194,7 +195,7 @@ def vertex_covariance(model: Any, theta: ArrayLike, p_min: float = 0.4,
     return np.einsum("nvik,kl,nvjl->nvij", J, cov, J)
 
 
-def sweep(model: Any | Sequence[Any], theta: ArrayLike, torque: ArrayLike,
+def sweep(model: ModelLike | Sequence[ModelLike], theta: ArrayLike, torque: ArrayLike,
           stiffness: ArrayLike, supply: ArrayLike = (6.0,), p_min: float = 0.4,
           weights: tuple[float, float] = DEFAULT_WEIGHTS, chunk_size: int = 200_000,
           progress: bool | None = None, client: Any = None) -> np.ndarray:
@@ -242,13 +243,13 @@ def sweep(model: Any | Sequence[Any], theta: ArrayLike, torque: ArrayLike,
     return out
 
 
-def _margins(model: Any, th: np.ndarray, tq: np.ndarray, kk: np.ndarray, p_min: float,
+def _margins(model: ModelLike, th: np.ndarray, tq: np.ndarray, kk: np.ndarray, p_min: float,
              p_max: float, weights: tuple[float, float]) -> np.ndarray:
     reg = feasible_region(model, th[:, None] * np.ones((1, tq.size)), p_min, p_max)
     return np.asarray(reg.distance(tq[None, :], kk[None, :], weights))
 
 
-def supply_sensitivity(model: Any, theta: float, supplies: ArrayLike,
+def supply_sensitivity(model: ModelLike, theta: float, supplies: ArrayLike,
                        p_min: float = 0.4) -> dict[str, np.ndarray]:
     """Area and torque/stiffness extents of the region at ``theta`` for several supplies
     (bar), with the floor at ``p_min``."""
@@ -259,7 +260,7 @@ def supply_sensitivity(model: Any, theta: float, supplies: ArrayLike,
                                      for v in s])}
 
 
-def floor_sensitivity(model: Any, theta: float, floors: ArrayLike,
+def floor_sensitivity(model: ModelLike, theta: float, floors: ArrayLike,
                       p_max: float = 6.0) -> dict[str, np.ndarray]:
     """The same for several pressure floors (bar) at supply ``p_max``: a higher floor
     (to overcome the passive stiffness, seed §3.5) costs compliance and torque range."""

@@ -8,9 +8,10 @@ from ._model import (
     PASSIVE_MODES,
     RECModel,
 )
+from ._protocol import ModelLike
 from ._schema import MAX_FILE_BYTES
 from ._validate import Validation, validate
 
 __all__ = ["EXTRAPOLATION_MODES", "MAX_COEFFICIENTS", "MAX_FILE_BYTES", "MAX_TABLE_VALUE",
-           "PASSIVE_MODES", "ChamberFit", "FitReport", "RECModel", "Validation", "fit",
-           "validate"]
+           "PASSIVE_MODES", "ChamberFit", "FitReport", "ModelLike", "RECModel", "Validation",
+           "fit", "validate"]

@@ -8,7 +8,6 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from ..data import TorqueMap
 from ..errors import FitWarning, ModelError, TorqueMapError
@@ -158,6 +157,8 @@ def fit(
     ModelError
         For invalid degrees or passive mode.
     """
+    import scipy.linalg  # here, not at the top: loading a model needs no scipy
+
     for name, d in (("alpha_degree", alpha_degree), ("beta_degree", beta_degree)):
         if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or d < 0:
             raise ModelError(f"{name} must be a non-negative integer, got {d!r}")

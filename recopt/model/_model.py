@@ -285,13 +285,23 @@ class RECModel:
             acc = acc * x + c[:, k].reshape((6,) + (1,) * x.ndim)
         return acc
 
-    def matrices(self, theta: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    @property
+    def pressure_model(self) -> str:
+        """The model family: ``"linear"``, torque affine in each chamber's pressure."""
+        return "linear"
+
+    def matrices(self, theta: ArrayLike, p1: ArrayLike | None = None,
+                 p2: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
         """E(θ) and r(θ) with [τ, K] = E·[p₁, p₂] + r (seed Eqs. 11–12).
 
         Parameters
         ----------
         theta : float or array_like
             Joint angle in rad.
+        p1, p2 : array_like, optional
+            Pressures (bar) to linearise at. The linear family is affine in the pressures,
+            so E and r do not depend on them; they are accepted so that every model family
+            has the same signature (:class:`~recopt.model.ModelLike`).
 
         Returns
         -------

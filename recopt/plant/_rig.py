@@ -7,7 +7,6 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
 from ..data import TorqueMap
 from ..errors import ConfigurationError
@@ -347,6 +346,8 @@ class VirtualRig:
 
 def _in_band(x: np.ndarray, window: int, tol: float) -> np.ndarray:
     """True at sample k if the ``window`` samples ending at k stay within ±tol of their mid."""
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d
+
     # trailing window: origin shifts the filter so that it covers [k - window + 1, k]
     origin = (window - 1) // 2
     hi = maximum_filter1d(x, window, origin=origin, mode="nearest")

@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..allocation import Allocator, Status
 from ..errors import ConfigurationError
@@ -62,6 +61,8 @@ def _const_demand(tau: Callable[[float], float], k: Callable[[float], float]) ->
 
 
 def _natural_equilibrium(plant: Any, p: float = 1.0) -> float:
+    from scipy.optimize import brentq
+
     lo, hi = plant.theta_range
     return brentq(lambda th: float(plant.joint_torque(th, p, p)), lo + 1e-6, hi - 1e-6)
 
@@ -86,9 +87,12 @@ def _drift_demand(method: str, plant: Any, model: Any) -> Callable:
         return lambda t, th: (0.0, k_of_t(t))
     # delta-pressure holds 30° with the Δp that balances the plant there at the start
     alloc = Allocator(model, method="delta_pressure")
-    gain = float(alloc._impl.params[1])
+    law = alloc.params  # (p₀ or NaN, gain, r_K(θ_ref), slope), see methods.delta_pressure
+    gain = float(law[1])
     k0 = k_of_t(0.0)
-    p0 = (k0 - alloc._impl.params[2]) / alloc._impl.params[3]
+    p0 = (k0 - law[2]) / law[3]
+    from scipy.optimize import brentq
+
     dp = brentq(lambda d: float(plant.joint_torque(30 * DEG, p0 + d, p0 - d)), -p0, p0)
     tau_hold = -dp * gain
     return lambda t, th: (tau_hold, k_of_t(t))

@@ -18,12 +18,16 @@ from __future__ import annotations
 
 import math
 import sys
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import ConfigurationError
-from ._method import MethodImpl
+from ...errors import ConfigurationError
+from .._method import Kind, MethodImpl
+
+if TYPE_CHECKING:
+    from ...model import ModelLike
+    from .._settings import AllocatorSettings
 
 OPTIONS: tuple[str, ...] = ("offset_pressure", "gain", "reference_angle")
 
@@ -42,7 +46,9 @@ def pipeline_solve(params, theta: float, e11: float, e12: float, e21: float, e22
     return p1, p2, 0 if inside else 1
 
 
-def build(settings: Any, options: dict[str, Any], model: Any) -> MethodImpl:
+def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
+    """Eq. 2 with p₀ and the gain read off the model at the reference angle."""
+    options = settings.options
     lo, hi = model.theta_range
     ref = options.get("reference_angle")
     ref = 0.5 * (lo + hi) if ref is None else float(ref)
@@ -69,4 +75,4 @@ def build(settings: Any, options: dict[str, Any], model: Any) -> MethodImpl:
             raise ConfigurationError(f"delta_pressure: offset_pressure must be finite, got "
                                      f"{p0!r}")
     params = np.array([p0, gain, float(r[1]), slope])
-    return MethodImpl(pipeline_solve, params, compiled_from=sys.modules[__name__])
+    return MethodImpl(Kind.NUMBA, pipeline_solve, params, module=sys.modules[__name__])

@@ -10,11 +10,15 @@ ADMM) with tolerances tightened to 1e-10.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ._method import MethodImpl
+from .._method import Kind, MethodImpl
+
+if TYPE_CHECKING:
+    from ...model import ModelLike
+    from .._settings import AllocatorSettings
 from ._qp import QPBackend, SolverFailed, weights_params
 
 OPTIONS: tuple[str, ...] = ("solver", "solver_options")
@@ -61,6 +65,7 @@ class CvxpyBackend(QPBackend):
         return float(x[0]), float(x[1])
 
 
-def build(settings: Any, options: dict[str, Any], model: Any) -> MethodImpl:
-    backend = CvxpyBackend(settings, options)
-    return MethodImpl(backend.solve, weights_params(settings), backend=backend)
+def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
+    """The DPP problem, canonicalised once."""
+    backend = CvxpyBackend(settings, dict(settings.options))
+    return MethodImpl(Kind.PYTHON, backend.solve, weights_params(settings), backend=backend)

@@ -10,11 +10,15 @@ solve that qpOASES does not report as a success is a failure (status FAILED).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 
-from ._method import MethodImpl
+from .._method import Kind, MethodImpl
+
+if TYPE_CHECKING:
+    from ...model import ModelLike
+    from .._settings import AllocatorSettings
 from ._qp import QPBackend, SolverFailed, weights_params
 from ._quiet import c_stdout_silenced
 
@@ -53,6 +57,7 @@ class CasadiBackend(QPBackend):
         return float(x[0]), float(x[1])
 
 
-def build(settings: Any, options: dict[str, Any], model: Any) -> MethodImpl:
-    backend = CasadiBackend(settings, options)
-    return MethodImpl(backend.solve, weights_params(settings), backend=backend)
+def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
+    """qpOASES through CasADi, built once with symbolic parameters."""
+    backend = CasadiBackend(settings, dict(settings.options))
+    return MethodImpl(Kind.PYTHON, backend.solve, weights_params(settings), backend=backend)

@@ -23,11 +23,15 @@ OSQP 1.x prints a line on polished solves with no active set even when not verbo
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ._method import MethodImpl
+from .._method import Kind, MethodImpl
+
+if TYPE_CHECKING:
+    from ...model import ModelLike
+    from .._settings import AllocatorSettings
 from ._qp import QPBackend, SolverFailed, hessian_and_gradient, weights_params
 from ._quiet import python_stdout_muted
 
@@ -86,6 +90,7 @@ class OSQPBackend(QPBackend):
         return float(x[0]), float(x[1])
 
 
-def build(settings: Any, options: dict[str, Any], model: Any) -> MethodImpl:
-    backend = OSQPBackend(options)
-    return MethodImpl(backend.solve, weights_params(settings), backend=backend)
+def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
+    """One OSQP problem, set up once."""
+    backend = OSQPBackend(dict(settings.options))
+    return MethodImpl(Kind.PYTHON, backend.solve, weights_params(settings), backend=backend)

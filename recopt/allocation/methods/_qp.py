@@ -9,8 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from . import exact
-from ._kernel import CODE_FAILED
+from .. import exact
+from .._pipeline import CODE_FAILED
 
 __all__ = ["QPBackend", "SolverFailed", "hessian_and_gradient", "weights_params"]
 
@@ -37,7 +37,7 @@ class QPBackend:
     """
 
     def __init__(self) -> None:
-        from ._jit import compiled_namespace
+        from .._jit import compiled_namespace
 
         self._code: Callable = compiled_namespace(exact)["pipeline_solve"]
         self._lock = threading.Lock()

@@ -11,14 +11,18 @@ starts from. Option ``torque_map`` (a
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..data import TorqueLookup, TorqueMap
-from ..errors import ConfigurationError, RecoptError
-from ._kernel import CODE_FAILED
-from ._method import MethodImpl
+from ...data import TorqueLookup, TorqueMap
+from ...errors import ConfigurationError, RecoptError
+from .._method import Kind, MethodImpl
+from .._pipeline import CODE_FAILED
+
+if TYPE_CHECKING:
+    from ...model import ModelLike
+    from .._settings import AllocatorSettings
 
 OPTIONS: tuple[str, ...] = ("torque_map", "lookup")
 
@@ -56,7 +60,9 @@ class LookupBackend:
         return p1, p2, 1 if saturated else 0
 
 
-def build(settings: Any, options: dict[str, Any], model: Any) -> MethodImpl:
+def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
+    """The measured maps' torque-only inversion (option torque_map or lookup)."""
+    options = settings.options
     lut = options.get("lookup")
     if lut is None:
         tm = options.get("torque_map")
@@ -68,4 +74,4 @@ def build(settings: Any, options: dict[str, Any], model: Any) -> MethodImpl:
         raise ConfigurationError(f"option 'lookup' must be a TorqueLookup, got "
                                  f"{type(lut).__name__}")
     backend = LookupBackend(lut, settings.p_min)
-    return MethodImpl(backend.solve, np.zeros(1), backend=backend)
+    return MethodImpl(Kind.PYTHON, backend.solve, np.zeros(1), backend=backend)

@@ -9,12 +9,16 @@ Where E is singular the least-norm solution of E·p = d is used (status SINGULAR
 from __future__ import annotations
 
 import sys
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._method import MethodImpl
-from .exact import RANK_TOL
+from .._method import Kind, MethodImpl
+
+if TYPE_CHECKING:
+    from ...model import ModelLike
+    from .._settings import AllocatorSettings
+from ..exact import RANK_TOL
 
 OPTIONS: tuple[str, ...] = ()
 #: E counts as singular by the same test as in the exact method.
@@ -43,8 +47,8 @@ def pipeline_solve(params, theta: float, e11: float, e12: float, e21: float, e22
     return p1, p2, 0 if inside else 1
 
 
-def build(settings: Any, options: dict[str, Any], model: Any) -> MethodImpl:
-    return MethodImpl(pipeline_solve, np.zeros(1), compiled_from=sys.modules[__name__],
+def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
+    return MethodImpl(Kind.NUMBA, pipeline_solve, np.zeros(1), module=sys.modules[__name__],
                       clip_output=settings.method == "inverse_clip")
 
 

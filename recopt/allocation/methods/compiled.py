@@ -9,13 +9,17 @@ Options: ``prefix`` (C prefix, default "recopt"), ``cache_dir`` (default
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..errors import ConfigurationError
-from . import _kernel
-from ._method import MethodImpl
+from ...errors import ConfigurationError
+from .. import _pipeline
+from .._method import Kind, MethodImpl
+
+if TYPE_CHECKING:
+    from ...model import ModelLike
+    from .._settings import AllocatorSettings
 
 OPTIONS: tuple[str, ...] = ("prefix", "cache_dir")
 
@@ -33,15 +37,15 @@ class NativeAllocator:
             theta_hi: float, theta: float, tau_d: float, k_d: float, has_prev: bool,
             prev1: float, prev2: float, p_min: float, p_max: float, rate: float,
             hold: bool) -> tuple:
-        if has_prev and not (_kernel._valid(prev1) and _kernel._valid(prev2)):
+        if has_prev and not (_pipeline._valid(prev1) and _pipeline._valid(prev2)):
             tau_d = math.nan  # invalid p_prev is invalid input, as in the pipeline
         p1, p2, tau, k, status = self.library.allocate(theta, tau_d, k_d)
-        if _kernel._valid(theta):
+        if _pipeline._valid(theta):
             th = min(max(theta, theta_lo), theta_hi)
         else:
             th = math.nan
-        b1 = _kernel._bound(p1, p_min, p_max, False, False)
-        b2 = _kernel._bound(p2, p_min, p_max, False, False)
+        b1 = _pipeline._bound(p1, p_min, p_max, False, False)
+        b2 = _pipeline._bound(p2, p_min, p_max, False, False)
         return p1, p2, tau, k, th, status, b1, b2, 0.0
 
     def batch(self, coef: Any, params: Any, center: float, scale: float, theta_lo: float,
@@ -52,26 +56,28 @@ class NativeAllocator:
         tau_call = tau_d
         if has_prev:
             with np.errstate(invalid="ignore"):
-                bad = ~((np.abs(prev1) <= _kernel.ABSURD) & (np.abs(prev2) <= _kernel.ABSURD))
+                bad = ~((np.abs(prev1) <= _pipeline.ABSURD) & (np.abs(prev2) <= _pipeline.ABSURD))
             if bad.any():  # invalid p_prev is invalid input, as in the pipeline
                 tau_call = np.where(bad, math.nan, tau_d)
         r = self.library.allocate_batch(theta, tau_call, k_d)
         out_f[0], out_f[1], out_f[2], out_f[3] = r["p1"], r["p2"], r["torque"], r["stiffness"]
         with np.errstate(invalid="ignore"):
-            valid = np.abs(theta) <= _kernel.ABSURD
+            valid = np.abs(theta) <= _pipeline.ABSURD
         out_f[4] = np.where(valid, np.clip(theta, theta_lo, theta_hi), np.nan)
         out_f[5] = 0.0
         out_f[6] = r["torque"] - tau_d
         out_f[7] = r["stiffness"] - k_d
         out_i[0] = r["status"]
         for row, p in ((1, r["p1"]), (2, r["p2"])):
-            out_i[row] = np.where(p <= p_min + _kernel.BOUND_TOL, _kernel.LOWER,
-                                  np.where(p >= p_max - _kernel.BOUND_TOL, _kernel.UPPER,
-                                           _kernel.FREE))
+            out_i[row] = np.where(p <= p_min + _pipeline.BOUND_TOL, _pipeline.LOWER,
+                                  np.where(p >= p_max - _pipeline.BOUND_TOL, _pipeline.UPPER,
+                                           _pipeline.FREE))
 
 
-def build(settings: Any, options: dict[str, Any], model: Any) -> MethodImpl:
-    from ..codegen._build import compile_from_settings
+def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
+    """The exported C allocator, compiled (cached) and loaded."""
+    options = settings.options
+    from ...codegen._build import compile_from_settings
 
     if math.isfinite(settings.rate_limit):
         raise ConfigurationError("method 'compiled' has no rate limit (the C API takes no "
@@ -82,4 +88,4 @@ def build(settings: Any, options: dict[str, Any], model: Any) -> MethodImpl:
     lib = compile_from_settings(model, settings, prefix=options.get("prefix", "recopt"),
                                 cache_dir=options.get("cache_dir"))
     native = NativeAllocator(lib, model.theta_range, settings.p_min, settings.p_max)
-    return MethodImpl(native.one, np.zeros(1), backend=lib, native=native)
+    return MethodImpl(Kind.NATIVE, native.one, np.zeros(1), backend=lib, native=native)

@@ -1,0 +1,76 @@
+"""ModelLike: what allocation, feasibility, simulation and code generation need of a model.
+
+A second model family (nonlinear in pressure, with hysteresis branches) plugs in by
+providing these members; nothing downstream reads a model otherwise. :class:`RECModel`
+(the seed's linear family) implements them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+__all__ = ["MODEL_MEMBERS", "ModelLike", "missing_members"]
+
+
+@runtime_checkable
+class ModelLike(Protocol):
+    """The model interface every consumer is typed against.
+
+    Attributes
+    ----------
+    theta_range : (float, float)
+        Valid angle range (low, high) in rad.
+    center, scale : float
+        The scaled angle ``x = (θ − center)/scale`` (rad) in which
+        :attr:`matrix_coefficients` are polynomials.
+    pressure_model : str
+        The model family: ``"linear"`` for τᵢ = αᵢ(θ)pᵢ + βᵢ(θ), whose E and r do not
+        depend on the pressures (the exact box QP is then the whole allocation).
+    matrix_coefficients : ndarray, shape (6, n)
+        Polynomial coefficients (ascending powers of x) of E₁₁, E₁₂, E₂₁, E₂₂, r₁, r₂: the
+        tables the fast paths and the C export evaluate, in N·m/bar, N·m/(rad·bar), N·m
+        and N·m/rad.
+    metadata : mapping
+        Free-form information (source, fit date); untrusted when it came from a file.
+    """
+
+    theta_range: tuple[float, float]
+    center: float
+    scale: float
+    metadata: Mapping[str, Any]
+
+    @property
+    def pressure_model(self) -> str: ...
+
+    @property
+    def matrix_coefficients(self) -> np.ndarray: ...
+
+    def matrices(self, theta: ArrayLike, p1: ArrayLike | None = None,
+                 p2: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """E(θ, p) (…, 2, 2) and r(θ, p) (…, 2), the linearisation [τ, K] ≈ E·p + r at p
+        (for ``pressure_model="linear"`` exact and independent of p)."""
+        ...
+
+    def torque(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray | float:
+        """Joint torque in N·m (θ in rad, pressures in bar)."""
+        ...
+
+    def stiffness(self, theta: ArrayLike, p1: ArrayLike,
+                  p2: ArrayLike) -> np.ndarray | float:
+        """Joint stiffness K = −∂τ/∂θ in N·m/rad."""
+        ...
+
+
+#: The members of :class:`ModelLike`, in the order of its docstring.
+MODEL_MEMBERS: tuple[str, ...] = ("theta_range", "center", "scale", "metadata",
+                                  "pressure_model", "matrix_coefficients", "matrices",
+                                  "torque", "stiffness")
+
+
+def missing_members(model: object) -> list[str]:
+    """The :class:`ModelLike` members ``model`` lacks (empty for a model)."""
+    return [name for name in MODEL_MEMBERS if not hasattr(model, name)]
