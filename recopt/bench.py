@@ -13,6 +13,7 @@ singular there and nearly singular around it.
 
 from __future__ import annotations
 
+import functools
 import os
 import platform
 import time
@@ -23,6 +24,8 @@ from typing import Any
 import numpy as np
 
 from .allocation import DEFAULT_WEIGHTS, Allocator, Kind, Status
+from .allocation._pipeline import _horner6
+from .allocation.exact import solve_weighted
 from .model import RECModel
 
 __all__ = ["BenchResult", "MethodResult", "demand_set", "run_benchmark", "turning_point_model"]
@@ -95,6 +98,15 @@ class BenchResult:
                 f"{r.unreachable_stiffness_rms_nm_per_rad:.2f} | {r.failed} |")
         m = self.machine
         lines.append("")
+        if "bare_kernel_per_s" in self.settings:
+            st = self.settings
+            lines.append(f"Batch at the limit: `allocate_batch` (exact, `out=` reused) "
+                         f"{_si(st['exact_batch_reused_per_s'])} allocations/s = "
+                         f"{st['batch_vs_bare']:.2f}× the bare kernel (Horner + closed form, "
+                         f"writing p₁, p₂ only) {_si(st['bare_kernel_per_s'])}/s on the same "
+                         f"demands in the same process; with fresh result arrays "
+                         f"{_si(st['exact_batch_fresh_per_s'])}/s.")
+            lines.append("")
         if "c_driver_ns_per_call" in self.settings:
             lines.append(f"C driver (`recopt_allocate` in a C program, -O2, same demands): "
                          f"{self.settings['c_driver_ns_per_call']} ns per call.")
@@ -212,6 +224,7 @@ def run_benchmark(model: RECModel, torque_map: Any = None,
         zip(models, (n_calls - half, half)))]
     results: list[MethodResult] = []
     ref: dict[int, dict[str, np.ndarray]] = {}
+    limit_stats: dict[str, float] = {}
     for method in methods:
         allocs = [Allocator(mdl, method=method, options=_options(method, torque_map, j))
                   for j, mdl in enumerate(models)]
@@ -235,13 +248,12 @@ def run_benchmark(model: RECModel, torque_map: Any = None,
             rng = np.random.default_rng(seed + 7)
             idx = rng.integers(0, th.size, batch_size)
             bth, btq, bkk = th[idx], tq[idx], kk[idx]
-            allocs[0].allocate_batch(bth[:1000], btq[:1000], bkk[:1000])
-            rates = []
-            for _ in range(5):
-                t0 = time.perf_counter()
-                allocs[0].allocate_batch(bth, btq, bkk)
-                rates.append(batch_size / (time.perf_counter() - t0))
-            batch_rate, bsize = float(np.median(rates)), batch_size
+            out = allocs[0].allocate_batch(bth, btq, bkk)  # the buffers reused below
+            batch_rate = _rate(functools.partial(allocs[0].allocate_batch, bth, btq, bkk,
+                                                 out=out), batch_size)
+            bsize = batch_size
+            if method == "exact":
+                limit_stats = _batch_at_the_limit(allocs[0], model, bth, btq, bkk, batch_rate)
         else:
             m = min(th.size, limit)
             t0 = time.perf_counter()
@@ -283,10 +295,59 @@ def run_benchmark(model: RECModel, torque_map: Any = None,
             unreachable_stiffness_rms_nm_per_rad=float(np.sqrt(np.mean(np.square(kerr)))),
             failed=failed))
     settings = {"n_calls": n_calls, "n_slow": n_slow, "batch_size": batch_size,
-                "seed": seed, "weights": [round(v, 6) for v in w]}
+                "seed": seed, "weights": [round(v, 6) for v in w], **limit_stats}
     if "compiled" in methods:
         settings["c_driver_ns_per_call"] = round(c_driver_ns_per_call(model, sets[0]), 1)
     return BenchResult(results, _machine(), settings)
+
+
+def _rate(run: Any, n: int, repeats: int = 5) -> float:
+    """Median allocations per second of ``run()`` over ``repeats`` runs of n."""
+    rates = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        run()
+        rates.append(n / (time.perf_counter() - t0))
+    return float(np.median(rates))
+
+
+def _bare_loop(coef, center, scale, wt, wk, p_min, p_max, theta, tau_d, k_d, p1, p2):  # type: ignore[no-untyped-def]
+    """The bare kernel: Horner on the E/r tables and the weighted closed form, writing
+    p₁ and p₂ only — no checks, statuses, bounds or achieved values."""
+    for n in range(theta.shape[0]):
+        e = _horner6(coef, (theta[n] - center) / scale)
+        q1, q2, _ = solve_weighted(e[0], e[1], e[2], e[3], tau_d[n] - e[4], k_d[n] - e[5],
+                                   wt, wk, p_min, p_max, p_min, p_max)
+        p1[n] = q1
+        p2[n] = q2
+
+
+def bare_kernel() -> Any:
+    """:func:`_bare_loop` compiled with the pipeline's compiler settings, calling the very
+    Horner and closed-form functions the pipeline compiles."""
+    from .allocation import _pipeline, exact
+    from .allocation._jit import _njit, compiled_namespace, rebind
+
+    # the same names as in _bare_loop's module, bound to their compiled versions
+    namespace = {"_horner6": compiled_namespace(_pipeline)["_horner6"],
+                 "solve_weighted": compiled_namespace(exact)["solve_weighted"]}
+    return _njit(rebind(_bare_loop, namespace))
+
+
+def _batch_at_the_limit(alloc: Allocator, model: RECModel, th: np.ndarray, tq: np.ndarray,
+                        kk: np.ndarray, reused_rate: float) -> dict[str, float]:
+    """The batch's rate beside the bare kernel's, same demands, same process."""
+    bare = bare_kernel()
+    coef = np.ascontiguousarray(model.matrix_coefficients)
+    p1, p2 = np.empty(th.size), np.empty(th.size)
+    args = (coef, model.center, model.scale, *alloc.settings.weights, alloc.settings.p_min,
+            alloc.settings.p_max, th, tq, kk, p1, p2)
+    bare(*args)  # compile
+    bare_rate = _rate(functools.partial(bare, *args), th.size)
+    fresh_rate = _rate(functools.partial(alloc.allocate_batch, th, tq, kk), th.size)
+    return {"bare_kernel_per_s": round(bare_rate), "exact_batch_fresh_per_s": round(fresh_rate),
+            "exact_batch_reused_per_s": round(reused_rate),
+            "batch_vs_bare": round(reused_rate / bare_rate, 3)}
 
 
 _C_DRIVER = r"""

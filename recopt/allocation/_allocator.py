@@ -127,7 +127,7 @@ class Allocator:
             params = np.ascontiguousarray(impl.params, dtype=float)
         else:
             one = _pipeline.make_allocate_one(impl.solve, impl.clip_output)
-            batch = _pipeline.make_allocate_batch(one)
+            batch = _pipeline.make_allocate_batch(impl.solve, impl.clip_output)
             coef = tuple(tuple(float(v) for v in row) for row in coef)  # fast in Python
             params = tuple(float(v) for v in impl.params)
         self._one = one
@@ -254,8 +254,12 @@ class Allocator:
                           elapsed)
 
     def allocate_batch(self, theta: ArrayLike, tau_d: ArrayLike, K_d: ArrayLike,
-                       p_prev: ArrayLike | None = None) -> AllocationBatch:
+                       p_prev: ArrayLike | None = None,
+                       out: AllocationBatch | None = None) -> AllocationBatch:
         """Allocate many demands at once; identical to :meth:`allocate` element by element.
+
+        Stateless: the rate limit applies to the ``p_prev`` given here, never to an
+        earlier batch.
 
         Parameters
         ----------
@@ -264,6 +268,9 @@ class Allocator:
             and flattened.
         p_prev : array_like, optional
             Previous pressures, shape (2,) or (n, 2), bar.
+        out : AllocationBatch, optional
+            An earlier result of the same size whose arrays are overwritten (no new
+            memory is allocated for the results); the returned batch shares them.
 
         Returns
         -------
@@ -274,32 +281,34 @@ class Allocator:
         n = th.size
         if p_prev is None:
             has_prev = False
-            prev = np.zeros((2, n))
+            prev = (th, th)  # not read without has_prev
         else:
             has_prev = True
             pp = np.asarray(p_prev, dtype=float)
             try:
-                prev = np.ascontiguousarray(np.broadcast_to(pp, (n, 2)).T)
+                both = np.ascontiguousarray(np.broadcast_to(pp, (n, 2)).T)
             except ValueError:
                 raise ConfigurationError(
                     f"p_prev must have shape (2,) or ({n}, 2), got {pp.shape}") from None
-        out_f = np.empty((8, n))
-        out_i = np.empty((3, n), dtype=np.int64)
+            prev = (both[0], both[1])
+        if out is None:
+            out_f, out_i = AllocationBatch.empty_buffers(n)
+        else:
+            out_f, out_i = out.buffers
+            if out_f.shape[1:] != (n,) or out_i.shape[1:] != (n,):
+                raise ConfigurationError(f"out holds {len(out)} allocations, the demands are "
+                                         f"{n}")
         self._batch(*self._head, th, tq, k, has_prev, prev[0], prev[1], *self._tail,
                     out_f, out_i)
         elapsed = time.perf_counter() - t0
         if self._raise:
-            bad = np.flatnonzero(out_i[0] == _pipeline.INVALID)
+            bad = np.flatnonzero(out_i[_pipeline.ROW_STATUS] == _pipeline.INVALID)
             if bad.size:
                 i = int(bad[0])
                 raise InvalidDemandError(
                     f"invalid allocation input at index {i}: theta={float(th[i])!r}, "
                     f"tau_d={float(tq[i])!r}, K_d={float(k[i])!r} ({bad.size} invalid of {n})")
-        return AllocationBatch(
-            p1=out_f[0], p2=out_f[1], torque=out_f[2], stiffness=out_f[3],
-            torque_error=out_f[6], stiffness_error=out_f[7], status=out_i[0],
-            bound1=out_i[1], bound2=out_i[2], violation=out_f[5], theta=out_f[4],
-            method=self.settings.method, solve_time=elapsed)
+        return AllocationBatch.from_buffers(out_f, out_i, self.settings.method, elapsed)
 
 
 def _rebuild(model: ModelLike, s: AllocatorSettings) -> Allocator:

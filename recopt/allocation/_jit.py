@@ -22,7 +22,7 @@ def _njit(func: Callable) -> Callable:
     pipeline then catches) instead of raising, so the compiled hot path cannot raise."""
     import numba
 
-    return numba.njit(func, error_model="numpy", fastmath={"contract", "arcp", "nsz"})
+    return numba.njit(func, error_model="numpy")
 
 
 def rebind(func: Callable, namespace: dict[str, Any]) -> Callable:
@@ -54,5 +54,5 @@ def compile_pipeline(solve_module: types.ModuleType, solve_name: str,
     solve = compiled_namespace(solve_module)[solve_name]
     kernel = compiled_namespace(_pipeline)
     one = _njit(rebind(_pipeline.make_allocate_one(solve, clip_output), kernel))
-    batch = _njit(rebind(_pipeline.make_allocate_batch(one), kernel))
+    batch = _njit(rebind(_pipeline.make_allocate_batch(solve, clip_output), kernel))
     return one, batch

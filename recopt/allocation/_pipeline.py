@@ -31,6 +31,18 @@ CODE_FAILED = 3
 # bound codes per chamber (the values of recopt.Bound)
 FREE, LOWER, UPPER, RATE_LOWER, RATE_UPPER = 0, 1, 2, 3, 4
 
+#: The batch result layout, defined here only: rows of the float buffer and of the int8
+#: buffer (status and bound codes fit a byte). AllocationBatch names its fields by them.
+FLOAT_ROWS = ("p1", "p2", "torque", "stiffness", "theta", "violation", "torque_error",
+              "stiffness_error")
+INT_ROWS = ("status", "bound1", "bound2")
+(ROW_P1, ROW_P2, ROW_TORQUE, ROW_STIFFNESS, ROW_THETA, ROW_VIOLATION, ROW_TORQUE_ERROR,
+ ROW_STIFFNESS_ERROR) = (FLOAT_ROWS.index(name) for name in (
+    "p1", "p2", "torque", "stiffness", "theta", "violation", "torque_error",
+    "stiffness_error"))
+ROW_STATUS, ROW_BOUND1, ROW_BOUND2 = (INT_ROWS.index(name) for name in INT_ROWS)
+INT_DTYPE = "int8"
+
 #: Inputs larger than this (in SI units) are treated as invalid, not as demands.
 ABSURD = 1e9
 #: A pressure within this distance (bar) of a bound sits at it.
@@ -62,6 +74,94 @@ def _rate_box(p_min: float, p_max: float, prev: float, rate: float
     return lo, hi, lo > p_min, hi < p_max
 
 
+def _enter(theta: float, tau_d: float, k_d: float, has_prev: bool, prev1: float,
+           prev2: float, theta_lo: float, theta_hi: float, p_min: float, p_max: float,
+           rate: float) -> tuple:
+    """Step 1: input checks, the angle clamp and the (rate-limited) box.
+
+    Returns (ok, theta_used, out_of_range, lo1, hi1, lo2, hi2, rate_lo1, rate_hi1,
+    rate_lo2, rate_hi2).
+    """
+    ok = _valid(theta) and _valid(tau_d) and _valid(k_d)
+    if has_prev and not (_valid(prev1) and _valid(prev2)):
+        ok = False
+    th = theta
+    out_of_range = False
+    if th < theta_lo - RANGE_SLACK:
+        th = theta_lo
+        out_of_range = True
+    elif th > theta_hi + RANGE_SLACK:
+        th = theta_hi
+        out_of_range = True
+    lo1 = lo2 = p_min
+    hi1 = hi2 = p_max
+    rl1 = rh1 = rl2 = rh2 = False
+    if ok and has_prev and rate < math.inf:
+        lo1, hi1, rl1, rh1 = _rate_box(p_min, p_max, prev1, rate)
+        lo2, hi2, rl2, rh2 = _rate_box(p_min, p_max, prev2, rate)
+    return ok, th, out_of_range, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2
+
+
+def _invalid(coef, center: float, scale: float, theta: float, theta_lo: float,
+             theta_hi: float, has_prev: bool, prev1: float, prev2: float, p_min: float,
+             p_max: float, hold: bool) -> tuple:
+    """The fallback for invalid input: both chambers at the floor (the most compliant
+    state), or p_prev clipped to the box with ``hold``; status INVALID."""
+    if hold and has_prev and _valid(prev1) and _valid(prev2):
+        p1 = min(max(prev1, p_min), p_max)
+        p2 = min(max(prev2, p_min), p_max)
+    else:
+        p1 = p2 = p_min
+    if _valid(theta):
+        th = min(max(theta, theta_lo), theta_hi)
+    else:
+        th = math.nan
+    tau = k = math.nan
+    if th == th:
+        e = _horner6(coef, (th - center) / scale)
+        tau = e[0] * p1 + e[1] * p2 + e[4]
+        k = e[2] * p1 + e[3] * p2 + e[5]
+    b1 = _bound(p1, p_min, p_max, False, False)
+    b2 = _bound(p2, p_min, p_max, False, False)
+    return p1, p2, tau, k, th, INVALID, b1, b2, 0.0
+
+
+def _leave(e: tuple, p1: float, p2: float, code: int, clip_output: bool, th: float,
+           out_of_range: bool, has_prev: bool, prev1: float, prev2: float, p_min: float,
+           hold: bool, lo1: float, hi1: float, lo2: float, hi2: float, rl1: bool,
+           rh1: bool, rl2: bool, rh2: bool) -> tuple:
+    """Step 3: failure fallback, the safety clip, achieved torque and stiffness, status
+    and bound flags. Returns the pipeline's 9-tuple."""
+    if code == CODE_FAILED or not (_valid(p1) and _valid(p2)):
+        # the solver failed: never pass its numbers on; the fallback of invalid input
+        code = CODE_FAILED
+        if hold and has_prev:
+            p1, p2 = prev1, prev2
+        else:
+            p1 = p2 = p_min
+        p1 = min(max(p1, lo1), hi1)
+        p2 = min(max(p2, lo2), hi2)
+    if clip_output:
+        p1 = min(max(p1, lo1), hi1)
+        p2 = min(max(p2, lo2), hi2)
+    violation = max(lo1 - p1, p1 - hi1, lo2 - p2, p2 - hi2, 0.0)
+    tau = e[0] * p1 + e[1] * p2 + e[4]
+    k = e[2] * p1 + e[3] * p2 + e[5]
+    if code == CODE_FAILED:
+        status = FAILED
+    elif out_of_range:
+        status = OUT_OF_RANGE
+    elif code == CODE_NOT_UNIQUE:
+        status = SINGULAR
+    elif code == CODE_SATURATED:
+        status = SATURATED
+    else:
+        status = FEASIBLE
+    b1 = _bound(p1, lo1, hi1, rl1, rh1)
+    b2 = _bound(p2, lo2, hi2, rl2, rh2)
+    return p1, p2, tau, k, th, status, b1, b2, violation
+
+
 def make_allocate_one(solve: Callable, clip_output: bool = True) -> Callable:
     """Build the one-demand pipeline around a method's ``solve``.
 
@@ -73,103 +173,57 @@ def make_allocate_one(solve: Callable, clip_output: bool = True) -> Callable:
                      has_prev, prev1, prev2, p_min, p_max, rate, hold):
         """One allocation. Returns (p1, p2, torque, stiffness, theta_used, status,
         bound1, bound2, violation)."""
-        ok = _valid(theta) and _valid(tau_d) and _valid(k_d)
-        if has_prev and not (_valid(prev1) and _valid(prev2)):
-            ok = False
+        ok, th, oor, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2 = _enter(
+            theta, tau_d, k_d, has_prev, prev1, prev2, theta_lo, theta_hi, p_min, p_max, rate)
         if not ok:
-            # fallback: both chambers at the floor (most compliant), or hold p_prev
-            if hold and has_prev and _valid(prev1) and _valid(prev2):
-                p1 = min(max(prev1, p_min), p_max)
-                p2 = min(max(prev2, p_min), p_max)
-            else:
-                p1 = p2 = p_min
-            if _valid(theta):
-                th = min(max(theta, theta_lo), theta_hi)
-            else:
-                th = math.nan
-            tau = k = math.nan
-            if th == th:
-                x = (th - center) / scale
-                e = _horner6(coef, x)
-                tau = e[0] * p1 + e[1] * p2 + e[4]
-                k = e[2] * p1 + e[3] * p2 + e[5]
-            b1 = _bound(p1, p_min, p_max, False, False)
-            b2 = _bound(p2, p_min, p_max, False, False)
-            return p1, p2, tau, k, th, INVALID, b1, b2, 0.0
-        th = theta
-        out_of_range = False
-        if th < theta_lo - RANGE_SLACK:
-            th = theta_lo
-            out_of_range = True
-        elif th > theta_hi + RANGE_SLACK:
-            th = theta_hi
-            out_of_range = True
-        x = (th - center) / scale
-        e = _horner6(coef, x)
-        lo1 = lo2 = p_min
-        hi1 = hi2 = p_max
-        rl1 = rh1 = rl2 = rh2 = False
-        if has_prev and rate < math.inf:
-            lo1, hi1, rl1, rh1 = _rate_box(p_min, p_max, prev1, rate)
-            lo2, hi2, rl2, rh2 = _rate_box(p_min, p_max, prev2, rate)
+            return _invalid(coef, center, scale, theta, theta_lo, theta_hi, has_prev, prev1,
+                            prev2, p_min, p_max, hold)
+        e = _horner6(coef, (th - center) / scale)
         p1, p2, code = solve(params, th, e[0], e[1], e[2], e[3], e[4], e[5], tau_d, k_d,
                              lo1, hi1, lo2, hi2)
-        if code == CODE_FAILED or not (_valid(p1) and _valid(p2)):
-            # the solver failed: never pass its numbers on; the fallback of invalid input
-            code = CODE_FAILED
-            if hold and has_prev:
-                p1, p2 = prev1, prev2
-            else:
-                p1 = p2 = p_min
-            p1 = min(max(p1, lo1), hi1)
-            p2 = min(max(p2, lo2), hi2)
-        if clip_output:
-            p1 = min(max(p1, lo1), hi1)
-            p2 = min(max(p2, lo2), hi2)
-        violation = max(lo1 - p1, p1 - hi1, lo2 - p2, p2 - hi2, 0.0)
-        tau = e[0] * p1 + e[1] * p2 + e[4]
-        k = e[2] * p1 + e[3] * p2 + e[5]
-        if code == CODE_FAILED:
-            status = FAILED
-        elif out_of_range:
-            status = OUT_OF_RANGE
-        elif code == CODE_NOT_UNIQUE:
-            status = SINGULAR
-        elif code == CODE_SATURATED:
-            status = SATURATED
-        else:
-            status = FEASIBLE
-        b1 = _bound(p1, lo1, hi1, rl1, rh1)
-        b2 = _bound(p2, lo2, hi2, rl2, rh2)
-        return p1, p2, tau, k, th, status, b1, b2, violation
+        return _leave(e, p1, p2, code, clip_output, th, oor, has_prev, prev1, prev2, p_min,
+                      hold, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2)
 
     return allocate_one
 
 
-def make_allocate_batch(allocate_one: Callable) -> Callable:
-    """Build the batch loop over ``allocate_one`` writing into preallocated outputs.
+def make_allocate_batch(solve: Callable, clip_output: bool = True) -> Callable:
+    """Build the batch loop writing into preallocated outputs (see :data:`FLOAT_ROWS`,
+    :data:`INT_ROWS`).
 
-    ``out_f`` rows: p1, p2, torque, stiffness, theta_used, violation, torque_error,
-    stiffness_error; ``out_i`` rows: status, bound1, bound2.
+    Its loop body is ``allocate_one``'s three steps spelled out, not a call of
+    ``allocate_one``: the compiler inlines small steps into the loop but not a whole
+    pipeline, and the call alone halved the throughput (measured; see the benchmark's
+    bare-kernel row). The steps are the same functions, so scalar and batch results are
+    identical bit for bit (tested).
     """
 
     def allocate_batch(coef, params, center, scale, theta_lo, theta_hi, theta, tau_d, k_d,
-                       has_prev, prev1, prev2, p_min, p_max, rate, hold,
-                       out_f, out_i):
+                       has_prev, prev1, prev2, p_min, p_max, rate, hold, out_f, out_i):
         for n in range(theta.shape[0]):
-            r = allocate_one(coef, params, center, scale, theta_lo, theta_hi, theta[n], tau_d[n],
-                             k_d[n], has_prev, prev1[n], prev2[n], p_min, p_max, rate, hold)
-            out_f[0, n] = r[0]
-            out_f[1, n] = r[1]
-            out_f[2, n] = r[2]
-            out_f[3, n] = r[3]
-            out_f[4, n] = r[4]
-            out_f[5, n] = r[8]
-            out_f[6, n] = r[2] - tau_d[n]
-            out_f[7, n] = r[3] - k_d[n]
-            out_i[0, n] = r[5]
-            out_i[1, n] = r[6]
-            out_i[2, n] = r[7]
+            ok, th, oor, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2 = _enter(
+                theta[n], tau_d[n], k_d[n], has_prev, prev1[n], prev2[n], theta_lo,
+                theta_hi, p_min, p_max, rate)
+            if not ok:
+                r = _invalid(coef, center, scale, theta[n], theta_lo, theta_hi, has_prev,
+                             prev1[n], prev2[n], p_min, p_max, hold)
+            else:
+                e = _horner6(coef, (th - center) / scale)
+                p1, p2, code = solve(params, th, e[0], e[1], e[2], e[3], e[4], e[5],
+                                     tau_d[n], k_d[n], lo1, hi1, lo2, hi2)
+                r = _leave(e, p1, p2, code, clip_output, th, oor, has_prev, prev1[n],
+                           prev2[n], p_min, hold, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2)
+            out_f[ROW_P1, n] = r[0]
+            out_f[ROW_P2, n] = r[1]
+            out_f[ROW_TORQUE, n] = r[2]
+            out_f[ROW_STIFFNESS, n] = r[3]
+            out_f[ROW_THETA, n] = r[4]
+            out_f[ROW_VIOLATION, n] = r[8]
+            out_f[ROW_TORQUE_ERROR, n] = r[2] - tau_d[n]
+            out_f[ROW_STIFFNESS_ERROR, n] = r[3] - k_d[n]
+            out_i[ROW_STATUS, n] = r[5]
+            out_i[ROW_BOUND1, n] = r[6]
+            out_i[ROW_BOUND2, n] = r[7]
 
     return allocate_batch
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import NamedTuple
 
@@ -104,7 +104,9 @@ class AllocationBatch:
     """Many allocations as arrays; the fields of :class:`Allocation`, each of shape (n,).
 
     ``status``, ``bound1`` and ``bound2`` hold the integer values of :class:`Status` and
-    :class:`Bound`; ``solve_time`` is the time of the whole batch in s.
+    :class:`Bound` as int8; ``solve_time`` is the time of the whole batch in s. The arrays
+    are rows of two buffers; pass a batch back as ``out=`` to
+    :meth:`Allocator.allocate_batch` to reuse them.
     """
 
     p1: np.ndarray
@@ -120,6 +122,23 @@ class AllocationBatch:
     theta: np.ndarray
     method: str
     solve_time: float
+    buffers: tuple[np.ndarray, np.ndarray] = field(repr=False, compare=False,
+                                                   default=(np.empty((0, 0)), np.empty((0, 0))))
+
+    @classmethod
+    def from_buffers(cls, out_f: np.ndarray, out_i: np.ndarray, method: str,
+                     solve_time: float) -> AllocationBatch:
+        """A batch whose fields are the rows of the pipeline's buffers (layout:
+        ``_pipeline.FLOAT_ROWS`` and ``INT_ROWS``)."""
+        rows = {name: out_f[i] for i, name in enumerate(_pipeline.FLOAT_ROWS)}
+        rows.update({name: out_i[i] for i, name in enumerate(_pipeline.INT_ROWS)})
+        return cls(**rows, method=method, solve_time=solve_time, buffers=(out_f, out_i))
+
+    @staticmethod
+    def empty_buffers(n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Fresh float and int8 buffers for ``n`` allocations."""
+        return (np.empty((len(_pipeline.FLOAT_ROWS), n)),
+                np.empty((len(_pipeline.INT_ROWS), n), dtype=_pipeline.INT_DTYPE))
 
     def __len__(self) -> int:
         return int(self.p1.size)

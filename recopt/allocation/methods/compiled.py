@@ -60,18 +60,19 @@ class NativeAllocator:
             if bad.any():  # invalid p_prev is invalid input, as in the pipeline
                 tau_call = np.where(bad, math.nan, tau_d)
         r = self.library.allocate_batch(theta, tau_call, k_d)
-        out_f[0], out_f[1], out_f[2], out_f[3] = r["p1"], r["p2"], r["torque"], r["stiffness"]
+        P = _pipeline
+        for name in ("p1", "p2", "torque", "stiffness"):
+            out_f[P.FLOAT_ROWS.index(name)] = r[name]
         with np.errstate(invalid="ignore"):
-            valid = np.abs(theta) <= _pipeline.ABSURD
-        out_f[4] = np.where(valid, np.clip(theta, theta_lo, theta_hi), np.nan)
-        out_f[5] = 0.0
-        out_f[6] = r["torque"] - tau_d
-        out_f[7] = r["stiffness"] - k_d
-        out_i[0] = r["status"]
-        for row, p in ((1, r["p1"]), (2, r["p2"])):
-            out_i[row] = np.where(p <= p_min + _pipeline.BOUND_TOL, _pipeline.LOWER,
-                                  np.where(p >= p_max - _pipeline.BOUND_TOL, _pipeline.UPPER,
-                                           _pipeline.FREE))
+            valid = np.abs(theta) <= P.ABSURD
+        out_f[P.ROW_THETA] = np.where(valid, np.clip(theta, theta_lo, theta_hi), np.nan)
+        out_f[P.ROW_VIOLATION] = 0.0
+        out_f[P.ROW_TORQUE_ERROR] = r["torque"] - tau_d
+        out_f[P.ROW_STIFFNESS_ERROR] = r["stiffness"] - k_d
+        out_i[P.ROW_STATUS] = r["status"]
+        for row, p in ((P.ROW_BOUND1, r["p1"]), (P.ROW_BOUND2, r["p2"])):
+            out_i[row] = np.where(p <= p_min + P.BOUND_TOL, P.LOWER,
+                                  np.where(p >= p_max - P.BOUND_TOL, P.UPPER, P.FREE))
 
 
 def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:

@@ -21,4 +21,7 @@ def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
     priority = {None: exact.PRIORITY_NONE, "torque": exact.PRIORITY_TORQUE,
                 "stiffness": exact.PRIORITY_STIFFNESS}[settings.priority]
     params = np.array([settings.weights[0], settings.weights[1], float(priority)])
+    if priority == exact.PRIORITY_NONE:
+        return MethodImpl(Kind.NUMBA, exact.pipeline_solve_weighted, params, module=exact,
+                          solve_name="pipeline_solve_weighted")
     return MethodImpl(Kind.NUMBA, exact.pipeline_solve, params, module=exact)
