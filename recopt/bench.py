@@ -311,7 +311,7 @@ def _rate(run: Any, n: int, repeats: int = 5) -> float:
     return float(np.median(rates))
 
 
-def _bare_loop(coef, center, scale, wt, wk, p_min, p_max, theta, tau_d, k_d, p1, p2):  # type: ignore[no-untyped-def]
+def _bare_loop(coef, center, scale, wt, wk, p_min, p_max, theta, tau_d, k_d, p1, p2):
     """The bare kernel: Horner on the E/r tables and the weighted closed form, writing
     p₁ and p₂ only — no checks, statuses, bounds or achieved values."""
     for n in range(theta.shape[0]):

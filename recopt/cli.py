@@ -355,7 +355,7 @@ def _add_allocator_arguments(parser: argparse.ArgumentParser) -> None:
                         help="lexicographic priority instead of weights")
 
 
-def _allocator_kwargs(args: argparse.Namespace) -> dict:  # type: ignore[type-arg]
+def _allocator_kwargs(args: argparse.Namespace) -> dict[str, Any]:
     kwargs = {"p_min": args.p_min, "p_max": args.p_max, "priority": args.priority}
     if args.weights is not None:
         kwargs["weights"] = tuple(args.weights)

@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -47,12 +48,13 @@ def _figure(ncols: int = 2, width: float = 11.0, height: float = 4.2) -> tuple[F
     return fig, axes
 
 
-def _pressure_colors(pressures: Sequence[float]) -> dict[float, tuple]:
+def _pressure_colors(pressures: ArrayLike) -> dict[float, tuple]:
     from matplotlib import colormaps
 
     cmap = colormaps["viridis"]
-    n = max(len(pressures) - 1, 1)
-    return {p: cmap(0.9 * i / n) for i, p in enumerate(sorted(pressures))}
+    levels = sorted(float(p) for p in np.asarray(pressures, float).ravel())
+    n = max(len(levels) - 1, 1)
+    return {p: cmap(0.9 * i / n) for i, p in enumerate(levels)}
 
 
 def plot_torque_map(torque_map: TorqueMap, title: str | None = None) -> Figure:

@@ -113,7 +113,9 @@ class Allocator:
                 f"{list(module.OPTIONS) or 'none'}")
         impl: MethodImpl = module.build(self.settings, model)
         self._impl = impl
-        coef = np.ascontiguousarray(model.matrix_coefficients, dtype=float)
+        # plain tuples for the Python pipeline, contiguous arrays for the compiled one
+        coef: Any = np.ascontiguousarray(model.matrix_coefficients, dtype=float)
+        params: Any
         lo, hi = model.theta_range
         s = self.settings
         hold = s.on_invalid == "hold"

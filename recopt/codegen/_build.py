@@ -119,14 +119,34 @@ class CompiledLibrary:
 
     def allocate(self, theta: float, torque_d: float,
                  stiffness_d: float) -> tuple[float, float, float, float, int]:
-        """(p1, p2, torque, stiffness, status) of ``<prefix>_allocate``."""
+        """(p1, p2, torque, stiffness, status) of ``<prefix>_allocate``.
+
+        Parameters
+        ----------
+        theta : float
+            Joint angle in rad.
+        torque_d : float
+            Desired torque in N·m.
+        stiffness_d : float
+            Desired stiffness in N·m/rad.
+        """
         b = self._buffers
         self._allocate(theta, torque_d, stiffness_d, b.ref)
         o = b.out
         return o.p1, o.p2, o.torque, o.stiffness, o.status
 
     def return_value(self, theta: float, torque_d: float, stiffness_d: float) -> tuple[int, int]:
-        """``<prefix>_allocate``'s return value and the status it wrote, as a pair."""
+        """``<prefix>_allocate``'s return value and the status it wrote, as a pair.
+
+        Parameters
+        ----------
+        theta : float
+            Joint angle in rad.
+        torque_d : float
+            Desired torque in N·m.
+        stiffness_d : float
+            Desired stiffness in N·m/rad.
+        """
         b = self._buffers
         ret = self._allocate(theta, torque_d, stiffness_d, b.ref)
         return int(ret), int(b.out.status)
@@ -141,9 +161,25 @@ class CompiledLibrary:
 
     def allocate_batch(self, theta: np.ndarray, torque_d: np.ndarray,
                        stiffness_d: np.ndarray) -> dict[str, np.ndarray]:
-        """The batch driver over contiguous float64 arrays."""
+        """The batch driver over contiguous float64 arrays.
+
+        Parameters
+        ----------
+        theta : ndarray
+            Joint angles in rad.
+        torque_d : ndarray
+            Desired torques in N·m.
+        stiffness_d : ndarray
+            Desired stiffnesses in N·m/rad.
+
+        Returns
+        -------
+        dict
+            Arrays ``p1``, ``p2`` (bar), ``torque`` (N·m), ``stiffness`` (N·m/rad), ``status``.
+        """
         n = theta.size
-        out = {k: np.empty(n) for k in ("p1", "p2", "torque", "stiffness")}
+        out: dict[str, np.ndarray] = {k: np.empty(n) for k in ("p1", "p2", "torque",
+                                                                 "stiffness")}
         status = np.empty(n, dtype=np.intc)
         dp = ctypes.POINTER(ctypes.c_double)
         args = [np.ascontiguousarray(a, dtype=float) for a in (theta, torque_d, stiffness_d)]
@@ -162,6 +198,18 @@ def compile_library(allocator: Any, prefix: str = "recopt",
     The cache key is a hash of the generated code, the driver and the flags, so a model or
     a setting that changes gives a new library. Raises BackendUnavailableError without a
     C compiler, ConfigurationError if the compiler rejects the code (with its output).
+
+    Parameters
+    ----------
+    allocator : Allocator
+        An ``exact`` allocator (bounds, weights and priority are baked in).
+    prefix : str
+        C identifier prefixing every public name.
+    cache_dir : path, optional
+        Where built libraries are kept (default: ``$RECOPT_CACHE_DIR`` or
+        ``~/.cache/recopt``).
+    extra_flags : tuple of str
+        Compiler flags beyond the strict ones.
     """
     from ._export import generate_c
 

@@ -88,7 +88,17 @@ def _casadi_code(model: Any, prefix: str, directory: Path) -> tuple[str, dict[st
 
 def generate_c(allocator: Allocator, prefix: str = "recopt",
                source: str | None = None) -> tuple[str, str]:
-    """The text of ``<prefix>.h`` and ``<prefix>.c`` for an exact allocator."""
+    """The text of ``<prefix>.h`` and ``<prefix>.c`` for an exact allocator.
+
+    Parameters
+    ----------
+    allocator : Allocator
+        An ``exact`` allocator without a rate limit.
+    prefix : str
+        C identifier prefixing every public name.
+    source : str, optional
+        Name of the model's source for the header comment (sanitised).
+    """
     if allocator.settings.method != "exact":
         raise ConfigurationError(f"export_c exports the 'exact' method; this allocator uses "
                                  f"{allocator.settings.method!r}")

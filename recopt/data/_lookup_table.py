@@ -69,7 +69,17 @@ class TorqueLookup:
         return self._grids[_chamber(chamber)]
 
     def chamber_torque(self, chamber: int, theta: ArrayLike, pressure: ArrayLike) -> np.ndarray:
-        """Interpolated single-chamber torque in N·m (θ in rad, p in bar); broadcasting."""
+        """Interpolated single-chamber torque in N·m; broadcasting.
+
+        Parameters
+        ----------
+        chamber : {1, 2}
+            The chamber.
+        theta : float or array_like
+            Joint angle in rad.
+        pressure : array_like
+            That chamber's pressure in bar.
+        """
         thetas, pressures, _ = self._grids[_chamber(chamber)]
         t, p = np.broadcast_arrays(np.asarray(theta, float), np.asarray(pressure, float))
         pts = np.stack(

@@ -492,7 +492,7 @@ class _Where:
 
 def _as_1d(values: ArrayLike, name: str, where: _Where, dtype: type) -> np.ndarray:
     try:
-        arr = np.array(values, dtype=dtype)
+        arr: np.ndarray = np.array(values, dtype=dtype)
     except (TypeError, ValueError) as e:
         raise TorqueMapError(f"{where.name}: column {name!r} is not numeric: {e}") from None
     if arr.ndim != 1:

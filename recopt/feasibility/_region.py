@@ -12,6 +12,9 @@ from ..allocation import DEFAULT_WEIGHTS
 from ..errors import ConfigurationError
 from ..model import ModelLike
 
+#: A result that is an array for array input and a Python scalar for scalar input.
+Out = np.ndarray | float | bool
+
 __all__ = ["CORNERS", "FeasibleRegion", "feasible_region", "feasible_regions"]
 
 #: The box corners in p-space order (counter-clockwise in (p₁, p₂)): as (lower?, lower?).
@@ -69,8 +72,22 @@ class FeasibleRegion:
 
     def distance(self, torque: ArrayLike, stiffness: ArrayLike,
                  weights: tuple[float, float] = DEFAULT_WEIGHTS) -> np.ndarray | float:
-        """Signed weighted distance of a demand to the boundary: > 0 inside (the margin),
-        < 0 outside (how far it is out), in N·m-equivalent."""
+        """Signed weighted distance of demands from the region's boundary (> 0 inside).
+
+        Parameters
+        ----------
+        torque : array_like
+            Demanded torque in N·m.
+        stiffness : array_like
+            Demanded stiffness in N·m/rad.
+        weights : (float, float)
+            ``(w_τ, w_K)`` in 1/(N·m)² and 1/(N·m/rad)²: the metric, as the allocator's.
+
+        Returns
+        -------
+        ndarray or float
+            Distance in N·m-equivalent (√(w_τ Δτ² + w_K ΔK²)); negative outside.
+        """
         v, s = self._scaled(weights)
         y = self._points(torque, stiffness) * s
         d = _dist_to_polygon(v, y)
@@ -78,16 +95,45 @@ class FeasibleRegion:
         return _out(np.where(inside, d, -d))
 
     def contains(self, torque: ArrayLike, stiffness: ArrayLike,
-                 tol: float = 1e-9) -> np.ndarray | bool:
-        """Whether demands (τ N·m, K N·m/rad) are attainable (within ``tol`` in the default
-        weighted metric)."""
+                 tol: float = 1e-9) -> Out:
+        """Whether demands are attainable.
+
+        Parameters
+        ----------
+        torque : array_like
+            Demanded torque in N·m.
+        stiffness : array_like
+            Demanded stiffness in N·m/rad.
+        tol : float
+            Slack in the default weighted metric, N·m-equivalent.
+
+        Returns
+        -------
+        ndarray or bool
+        """
         d = np.asarray(self.distance(torque, stiffness))
         return _out(d >= -tol)
 
     def project(self, torque: ArrayLike, stiffness: ArrayLike,
-                weights: tuple[float, float] = DEFAULT_WEIGHTS) -> tuple[np.ndarray, np.ndarray]:
-        """The nearest attainable demand in the weighted norm — what the weighted exact
-        allocator achieves for that demand. Returns (τ, K)."""
+                weights: tuple[float, float] = DEFAULT_WEIGHTS
+                ) -> tuple[Out, Out]:
+        """The nearest attainable demand in the weighted norm: what the weighted exact
+        allocator achieves for that demand.
+
+        Parameters
+        ----------
+        torque : array_like
+            Demanded torque in N·m.
+        stiffness : array_like
+            Demanded stiffness in N·m/rad.
+        weights : (float, float)
+            ``(w_τ, w_K)`` in 1/(N·m)² and 1/(N·m/rad)².
+
+        Returns
+        -------
+        (τ, K)
+            The projected torque (N·m) and stiffness (N·m/rad).
+        """
         v, s = self._scaled(weights)
         y = self._points(torque, stiffness) * s
         inside = _inside(v, y)
@@ -103,15 +149,15 @@ class FeasibleRegion:
         return np.broadcast_to(y, (*target, 2))
 
     # -- ranges -----------------------------------------------------------------------------
-    def torque_range(self, stiffness: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    def torque_range(self, stiffness: ArrayLike) -> tuple[Out, Out]:
         """(min, max) attainable torque in N·m at stiffness K (N·m/rad); NaN where none."""
         return self._range(stiffness, along=0)
 
-    def stiffness_range(self, torque: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    def stiffness_range(self, torque: ArrayLike) -> tuple[Out, Out]:
         """(min, max) attainable stiffness in N·m/rad at torque τ (N·m); NaN where none."""
         return self._range(torque, along=1)
 
-    def _range(self, value: ArrayLike, along: int) -> tuple[np.ndarray, np.ndarray]:
+    def _range(self, value: ArrayLike, along: int) -> tuple[Out, Out]:
         fixed = 1 - along
         c = np.asarray(value, float)
         shape = np.broadcast_shapes(c.shape, self.shape)
@@ -169,7 +215,17 @@ def feasible_region(model: ModelLike, theta: ArrayLike, p_min: float = 0.4,
 
 def feasible_regions(model: ModelLike, thetas: ArrayLike, p_min: float = 0.4,
                      p_max: float = 6.0) -> FeasibleRegion:
-    """All regions along an array of angles at once (same as :func:`feasible_region`)."""
+    """All regions along an array of angles at once (same as :func:`feasible_region`).
+
+    Parameters
+    ----------
+    model : ModelLike
+        The model.
+    thetas : array_like
+        Angles in rad.
+    p_min, p_max : float
+        The pressure box in bar.
+    """
     return feasible_region(model, np.atleast_1d(np.asarray(thetas, float)), p_min, p_max)
 
 
@@ -213,7 +269,7 @@ def _nearest_on_polygon(v: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.take_along_axis(q, k[..., None, None], axis=-2)[..., 0, :]
 
 
-def _out(x: np.ndarray) -> np.ndarray | float | bool:
+def _out(x: np.ndarray) -> Out:
     x = np.asarray(x)
     if x.ndim == 0:
         return x.item()

@@ -60,6 +60,19 @@ def envelopes(model: ModelLike, theta: ArrayLike | None = None,
 
     Defaults: 181 angles over the model's range; stiffness levels 0.1, 0.2, 0.4 and
     0.6 N·m/deg (in N·m/rad); torque levels −15, 0, 15 N·m.
+
+    Parameters
+    ----------
+    model : ModelLike
+        The model.
+    theta : array_like, optional
+        Angles in rad (default: 181 over the model's range).
+    stiffness_levels : array_like
+        Stiffnesses in N·m/rad at which the torque limits are taken.
+    torque_levels : array_like
+        Torques in N·m at which the stiffness limits are taken.
+    p_min, p_max : float
+        The pressure box in bar.
     """
     th = (np.linspace(*model.theta_range, 181) if theta is None
           else np.asarray(theta, float).ravel())
@@ -158,6 +171,15 @@ def vertex_covariance(model: RECModel, theta: ArrayLike, p_min: float = 0.4,
     same model structure at unit coefficient vectors, and Cov = J Σ Jᵀ with Σ the
     block-diagonal covariance of the two independent chamber fits.
 
+    Parameters
+    ----------
+    model : RECModel
+        A fitted model (it needs its ``fit_report``).
+    theta : array_like
+        Angles in rad.
+    p_min, p_max : float
+        The pressure box in bar.
+
     Returns
     -------
     ndarray, shape (n_theta, 4, 2, 2)
@@ -207,12 +229,35 @@ def sweep(model: ModelLike | Sequence[ModelLike], theta: ArrayLike, torque: Arra
     when more than 20); with a dask ``client`` the chunks run on its cluster, with the same
     results.
 
+    Parameters
+    ----------
+    model : ModelLike or sequence of ModelLike
+        One or several models.
+    theta : array_like
+        Angles in rad.
+    torque : array_like
+        Demanded torques in N·m (broadcast with ``stiffness``).
+    stiffness : array_like
+        Demanded stiffnesses in N·m/rad.
+    supply : array_like
+        Supply pressures in bar.
+    p_min : float
+        The floor in bar.
+    weights : (float, float)
+        ``(w_τ, w_K)`` in 1/(N·m)² and 1/(N·m/rad)², the metric of the margins.
+    chunk_size : int
+        About this many margins per chunk.
+    progress : bool, optional
+        A tqdm progress bar (None: when there are more than 20 chunks).
+    client : dask.distributed.Client, optional
+        Run the chunks on its cluster.
+
     Returns
     -------
     ndarray, shape (n_models, n_supply, n_theta, n_demands)
         Signed weighted margins (> 0: reachable), N·m-equivalent.
     """
-    models = list(model) if isinstance(model, (list, tuple)) else [model]
+    models: list[ModelLike] = list(model) if isinstance(model, (list, tuple)) else [model]  # type: ignore[list-item]
     th = np.asarray(theta, float).ravel()
     tq, kk = (a.ravel() for a in np.broadcast_arrays(np.asarray(torque, float),
                                                      np.asarray(stiffness, float)))
@@ -252,7 +297,20 @@ def _margins(model: ModelLike, th: np.ndarray, tq: np.ndarray, kk: np.ndarray, p
 def supply_sensitivity(model: ModelLike, theta: float, supplies: ArrayLike,
                        p_min: float = 0.4) -> dict[str, np.ndarray]:
     """Area and torque/stiffness extents of the region at ``theta`` for several supplies
-    (bar), with the floor at ``p_min``."""
+
+    (bar), with the floor at ``p_min``.
+
+    Parameters
+    ----------
+    model : ModelLike
+        The model.
+    theta : float
+        Joint angle in rad.
+    supplies : array_like
+        Supply pressures in bar, each above ``p_min``.
+    p_min : float
+        The floor in bar.
+    """
     s = np.asarray(supplies, float).ravel()
     if np.any(s <= p_min):
         raise ConfigurationError(f"every supply pressure must exceed p_min = {p_min} bar")
@@ -263,7 +321,20 @@ def supply_sensitivity(model: ModelLike, theta: float, supplies: ArrayLike,
 def floor_sensitivity(model: ModelLike, theta: float, floors: ArrayLike,
                       p_max: float = 6.0) -> dict[str, np.ndarray]:
     """The same for several pressure floors (bar) at supply ``p_max``: a higher floor
-    (to overcome the passive stiffness, seed §3.5) costs compliance and torque range."""
+
+    (to overcome the passive stiffness, seed §3.5) costs compliance and torque range.
+
+    Parameters
+    ----------
+    model : ModelLike
+        The model.
+    theta : float
+        Joint angle in rad.
+    floors : array_like
+        Pressure floors in bar, in [0, p_max).
+    p_max : float
+        The supply in bar.
+    """
     f = np.asarray(floors, float).ravel()
     if np.any((f < 0) | (f >= p_max)):
         raise ConfigurationError(f"every floor must lie in [0, p_max = {p_max}) bar")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import os
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -82,10 +82,10 @@ class RECModel:
 
     def __init__(
         self,
-        alpha1: Sequence[float],
-        alpha2: Sequence[float],
-        beta1: Sequence[float],
-        beta2: Sequence[float],
+        alpha1: ArrayLike,
+        alpha2: ArrayLike,
+        beta1: ArrayLike,
+        beta2: ArrayLike,
         theta_range: tuple[float, float],
         *,
         center: float = 0.0,
@@ -122,10 +122,10 @@ class RECModel:
     @classmethod
     def from_polynomials(
         cls,
-        alpha1: Sequence[float],
-        alpha2: Sequence[float],
-        beta1: Sequence[float],
-        beta2: Sequence[float],
+        alpha1: ArrayLike,
+        alpha2: ArrayLike,
+        beta1: ArrayLike,
+        beta2: ArrayLike,
         theta_range: tuple[float, float],
         **kwargs: Any,
     ) -> RECModel:
@@ -316,12 +316,28 @@ class RECModel:
         return E, r
 
     def torque(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray | float:
-        """Joint torque τ in N·m for θ in rad and pressures in bar; broadcasting."""
+        """Joint torque τ in N·m; broadcasting.
+
+        Parameters
+        ----------
+        theta : float or array_like
+            Joint angle in rad.
+        p1, p2 : array_like
+            Chamber pressures in bar (gauge).
+        """
         e = self._entries(theta)
         return _out(e[0] * np.asarray(p1, float) + e[1] * np.asarray(p2, float) + e[4])
 
     def stiffness(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray | float:
-        """Joint stiffness K = −∂τ/∂θ in N·m/rad for θ in rad and pressures in bar."""
+        """Joint stiffness K = −∂τ/∂θ in N·m/rad; broadcasting.
+
+        Parameters
+        ----------
+        theta : float or array_like
+            Joint angle in rad.
+        p1, p2 : array_like
+            Chamber pressures in bar (gauge).
+        """
         e = self._entries(theta)
         return _out(e[2] * np.asarray(p1, float) + e[3] * np.asarray(p2, float) + e[5])
 
@@ -332,7 +348,17 @@ class RECModel:
     def chamber_torque(
         self, chamber: int, theta: ArrayLike, pressure: ArrayLike
     ) -> np.ndarray | float:
-        """Fitted rig torque of one chamber, ``αᵢ(θ) p + βᵢ(θ)`` in N·m (seed Eq. 4)."""
+        """Fitted rig torque of one chamber, ``αᵢ(θ) p + βᵢ(θ)`` in N·m (seed Eq. 4).
+
+        Parameters
+        ----------
+        chamber : {1, 2}
+            The chamber.
+        theta : float or array_like
+            Joint angle in rad.
+        pressure : array_like
+            That chamber's pressure in bar.
+        """
         if chamber not in (1, 2):
             raise ModelError(f"chamber must be 1 or 2, got {chamber!r}")
         x = self._angle(theta)
@@ -448,7 +474,7 @@ def _check_bounded(table: np.ndarray, theta_range: tuple[float, float], center: 
                 "check the coefficients and the angle scaling")
 
 
-def _coefficients(values: Sequence[float], name: str) -> np.ndarray:
+def _coefficients(values: ArrayLike, name: str) -> np.ndarray:
     try:
         arr = np.array(values, dtype=float)
     except (TypeError, ValueError, OverflowError):

@@ -38,10 +38,17 @@ class ModelLike(Protocol):
         Free-form information (source, fit date); untrusted when it came from a file.
     """
 
-    theta_range: tuple[float, float]
-    center: float
-    scale: float
-    metadata: Mapping[str, Any]
+    @property
+    def theta_range(self) -> tuple[float, float]: ...
+
+    @property
+    def center(self) -> float: ...
+
+    @property
+    def scale(self) -> float: ...
+
+    @property
+    def metadata(self) -> Mapping[str, Any]: ...
 
     @property
     def pressure_model(self) -> str: ...
@@ -51,17 +58,42 @@ class ModelLike(Protocol):
 
     def matrices(self, theta: ArrayLike, p1: ArrayLike | None = None,
                  p2: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """E(θ, p) (…, 2, 2) and r(θ, p) (…, 2), the linearisation [τ, K] ≈ E·p + r at p
-        (for ``pressure_model="linear"`` exact and independent of p)."""
+        """E(θ, p) (…, 2, 2) and r(θ, p) (…, 2), the linearisation [τ, K] ≈ E·p + r at p.
+
+        For ``pressure_model="linear"`` it is exact and independent of p.
+
+        Parameters
+        ----------
+        theta : float or array_like
+            Joint angle in rad.
+        p1, p2 : array_like, optional
+            Pressures to linearise at, bar.
+        """
         ...
 
     def torque(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray | float:
-        """Joint torque in N·m (θ in rad, pressures in bar)."""
+        """Joint torque in N·m.
+
+        Parameters
+        ----------
+        theta : float or array_like
+            Joint angle in rad.
+        p1, p2 : array_like
+            Chamber pressures in bar (gauge).
+        """
         ...
 
     def stiffness(self, theta: ArrayLike, p1: ArrayLike,
                   p2: ArrayLike) -> np.ndarray | float:
-        """Joint stiffness K = −∂τ/∂θ in N·m/rad."""
+        """Joint stiffness K = −∂τ/∂θ in N·m/rad.
+
+        Parameters
+        ----------
+        theta : float or array_like
+            Joint angle in rad.
+        p1, p2 : array_like
+            Chamber pressures in bar (gauge).
+        """
         ...
 
 

@@ -197,7 +197,7 @@ class VirtualRig:
     # -- one steady-state capture ----------------------------------------------------------
     def _settle(
         self, rng: np.random.Generator, torque_of: object, p_from: np.ndarray, p_to: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, float]:
+    ) -> tuple[float, np.ndarray, float]:
         """Simulate the valves from ``p_from`` to ``p_to`` and wait for steady state.
 
         Returns the mean torque and pressures over the settled window and the settle time.
@@ -253,7 +253,9 @@ class VirtualRig:
                     position = theta
                     theta_dot = direction * pr.motor_speed
 
-                    def torque_of(p1, p2, theta=theta, theta_dot=theta_dot, chamber=chamber):
+                    def torque_of(p1: ArrayLike, p2: ArrayLike, theta: float = theta,
+                                  theta_dot: float = theta_dot,
+                                  chamber: int = chamber) -> np.ndarray:
                         p = p2 if chamber == 2 else p1
                         return self.plant.chamber_torque(chamber, theta, p, theta_dot)
 
@@ -308,7 +310,8 @@ class VirtualRig:
         out = {"up": np.empty(th.size), "down": np.empty(th.size)}
         for sweep, direction in (("up", 1.0), ("down", -1.0)):
             for i in range(th.size):
-                def torque_of(a, b, t=th[i], v=direction * pr.motor_speed):
+                def torque_of(a: ArrayLike, b: ArrayLike, t: float = th[i],
+                              v: float = direction * pr.motor_speed) -> np.ndarray:
                     return self.plant.joint_torque(t, a, b, v)
 
                 target = np.array([q1[i], q2[i]])

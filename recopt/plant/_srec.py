@@ -29,13 +29,35 @@ class Plant(Protocol):
     def joint_torque(
         self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike, theta_dot: ArrayLike = 0.0
     ) -> np.ndarray:
-        """Joint torque τ = τ₂ − τ₁ (+ passive, + friction) in N·m; broadcasting."""
+        """Joint torque τ = τ₂ − τ₁ (+ passive, + friction) in N·m; broadcasting.
+
+        Parameters
+        ----------
+        theta : float or array_like
+            Joint angle in rad.
+        p1, p2 : array_like
+            Chamber pressures in bar (gauge).
+        theta_dot : array_like
+            Angular velocity in rad/s (friction opposes it).
+        """
         ...
 
     def chamber_torque(
         self, chamber: int, theta: ArrayLike, pressure: ArrayLike, theta_dot: ArrayLike = 0.0
     ) -> np.ndarray:
-        """What a rig reads with only ``chamber`` pressurised, in that chamber's direction."""
+        """What a rig reads with only ``chamber`` pressurised, in that chamber's direction, N·m.
+
+        Parameters
+        ----------
+        chamber : {1, 2}
+            The pressurised chamber.
+        theta : float or array_like
+            Joint angle in rad.
+        pressure : array_like
+            That chamber's pressure in bar.
+        theta_dot : array_like
+            Angular velocity in rad/s (friction opposes it).
+        """
         ...
 
 
@@ -193,7 +215,15 @@ class VirtualSREC:
     def friction_torque(
         self, theta_dot: ArrayLike, p1: ArrayLike = 0.0, p2: ArrayLike = 0.0
     ) -> np.ndarray:
-        """Friction torque in N·m for angular velocity θ̇ in rad/s and pressures in bar."""
+        """Friction torque in N·m; broadcasting.
+
+        Parameters
+        ----------
+        theta_dot : array_like
+            Angular velocity in rad/s (friction opposes it).
+        p1, p2 : array_like
+            Chamber pressures in bar (the friction grows with them).
+        """
         load = self.friction_coulomb + self.friction_pressure * (
             np.asarray(p1, dtype=float) + np.asarray(p2, dtype=float)
         )
@@ -203,7 +233,17 @@ class VirtualSREC:
     def joint_torque(
         self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike, theta_dot: ArrayLike = 0.0
     ) -> np.ndarray:
-        """Joint torque T(θ, p₁, p₂, θ̇) in N·m (rad, bar, rad/s); broadcasting."""
+        """Joint torque T(θ, p₁, p₂, θ̇) in N·m; broadcasting.
+
+        Parameters
+        ----------
+        theta : float or array_like
+            Joint angle in rad.
+        p1, p2 : array_like
+            Chamber pressures in bar (gauge).
+        theta_dot : array_like
+            Angular velocity in rad/s (friction opposes it).
+        """
         return (
             self.active_torque(2, theta, p2)
             - self.active_torque(1, theta, p1)
@@ -219,6 +259,17 @@ class VirtualSREC:
         In the chamber's working direction, as in the CSV schema: chamber 2 reads the joint
         torque, chamber 1 the negated joint torque. Both therefore contain the passive
         torque of the whole actuator (with opposite signs).
+
+        Parameters
+        ----------
+        chamber : {1, 2}
+            The pressurised chamber.
+        theta : float or array_like
+            Joint angle in rad.
+        pressure : array_like
+            That chamber's pressure in bar.
+        theta_dot : array_like
+            Angular velocity in rad/s (friction opposes it).
         """
         _check_chamber(chamber)
         if chamber == 2:
@@ -226,7 +277,15 @@ class VirtualSREC:
         return -self.joint_torque(theta, pressure, 0.0, theta_dot)
 
     def joint_stiffness(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray:
-        """True static joint stiffness K = −∂T/∂θ in N·m/rad (friction-free); broadcasting."""
+        """True static joint stiffness K = −∂T/∂θ in N·m/rad (friction-free); broadcasting.
+
+        Parameters
+        ----------
+        theta : float or array_like
+            Joint angle in rad.
+        p1, p2 : array_like
+            Chamber pressures in bar (gauge).
+        """
         theta = np.asarray(theta, dtype=float)
         _, dg1 = self._lever(1, theta)
         _, dg2 = self._lever(2, theta)

@@ -46,7 +46,17 @@ class ProportionalValve:
             raise ConfigurationError("ProportionalValve.sensor_noise must be >= 0")
 
     def step(self, p: float, p_cmd: float, dt: float) -> float:
-        """The chamber pressure (bar) after ``dt`` s toward the command."""
+        """The chamber pressure (bar) after ``dt`` s toward the command.
+
+        Parameters
+        ----------
+        p : float
+            Chamber pressure now, bar (gauge).
+        p_cmd : float
+            Commanded pressure, bar (gauge).
+        dt : float
+            Time step in s.
+        """
         target = min(max(p_cmd, 0.0), self.supply)
         dp = (target - p) * (1.0 - math.exp(-dt / self.time_constant))
         limit = self.slew_rate * dt
@@ -106,7 +116,15 @@ class MassFlowValve:
             raise ConfigurationError("MassFlowValve.substeps must be >= 1")
 
     def mass_flow(self, p_up: float, p_down: float) -> float:
-        """ISO 6358 mass flow (kg/s) of the open valve from absolute p_up to p_down (Pa)."""
+        """ISO 6358 mass flow (kg/s) of the open valve from absolute p_up to p_down (Pa).
+
+        Parameters
+        ----------
+        p_up : float
+            Absolute upstream pressure in Pa.
+        p_down : float
+            Absolute downstream pressure in Pa.
+        """
         if p_up <= p_down:
             return 0.0
         ratio = p_down / p_up
@@ -117,7 +135,17 @@ class MassFlowValve:
             max(0.0, 1.0 - ((ratio - b) / (1.0 - b)) ** 2))
 
     def step(self, p: float, p_cmd: float, dt: float) -> float:
-        """The chamber pressure (bar gauge) after ``dt`` s under the pressure controller."""
+        """The chamber pressure (bar gauge) after ``dt`` s under the pressure controller.
+
+        Parameters
+        ----------
+        p : float
+            Chamber pressure now, bar (gauge).
+        p_cmd : float
+            Commanded pressure, bar (gauge).
+        dt : float
+            Time step in s.
+        """
         target = min(max(p_cmd, 0.0), self.supply)
         h = dt / self.substeps
         pa = (p * 1e5) + self._ATM

@@ -104,7 +104,7 @@ def python_stdout_muted() -> Iterator[None]:
     with _proxy_lock:
         if _proxy is None or sys.stdout is not _proxy:
             _proxy = _MutingStream(sys.stdout)
-            sys.stdout = _proxy  # type: ignore[assignment]
+            sys.stdout = _proxy
         proxy = _proxy
         proxy.muted.add(ident)
         proxy.users += 1

@@ -48,14 +48,14 @@ class LookupBackend:
     def _solve(self, theta: float, tau_d: float, lo1: float, hi1: float, lo2: float,
                hi2: float) -> tuple[float, float, int]:
         lut = self.lookup
-        p1, p2 = lut.pressures_for_torque(theta, tau_d, vent_pressure=self.p_min)
+        a1, a2 = lut.pressures_for_torque(theta, tau_d, vent_pressure=self.p_min)
         # the idle chamber sits at the floor, not vented: compensate its torque by its map
-        idle = 1 if float(p2) > float(p1) or float(p1) == self.p_min else 2
+        idle = 1 if float(a2) > float(a1) or float(a1) == self.p_min else 2
         floor = float(lut.chamber_torque(idle, theta, self.p_min)
                       - lut.chamber_torque(idle, theta, 0.0))
         demand = tau_d + floor if idle == 1 else tau_d - floor
-        p1, p2 = lut.pressures_for_torque(theta, demand, vent_pressure=self.p_min)
-        p1, p2 = float(p1), float(p2)
+        b1, b2 = lut.pressures_for_torque(theta, demand, vent_pressure=self.p_min)
+        p1, p2 = float(b1), float(b2)
         saturated = max(p1, p2) >= self.p_top or not (lo1 <= p1 <= hi1 and lo2 <= p2 <= hi2)
         return p1, p2, 1 if saturated else 0
 
