@@ -96,6 +96,9 @@ def test_hold_and_raise_fallbacks(model):
     hold = Allocator(model, on_invalid="hold")
     res = hold.allocate(math.nan, 0.0, 10.0, p_prev=(3.0, 7.0))
     assert res.status is Status.INVALID and (res.p1, res.p2) == (3.0, 6.0)  # clipped
+    # the held allocation is remembered: the next invalid call holds it too
+    assert (hold.allocate(math.nan, 0.0, 10.0).p1, hold.last) == (3.0, (3.0, 6.0))
+    hold.reset()
     assert hold.allocate(math.nan, 0.0, 10.0).p1 == 0.4  # nothing to hold: floor
     strict = Allocator(model, on_invalid="raise")
     with pytest.raises(InvalidDemandError, match=r"invalid allocation input: theta=nan, "
@@ -113,7 +116,11 @@ def test_rate_limit_bounds_each_step_and_is_reported(model):
     assert abs(res.p1 - prev[0]) <= 0.1 + 1e-12 and abs(res.p2 - prev[1]) <= 0.1 + 1e-12
     assert res.bound1 is Bound.RATE_UPPER
     assert res.status is Status.SATURATED
-    # without p_prev the rate limit cannot apply
+    # without p_prev the remembered allocation is the previous one: still limited
+    again = a.allocate(35 * DEG, -15.0, per_deg(0.4))
+    assert abs(again.p1 - res.p1) <= 0.1 + 1e-12 and again.status is Status.SATURATED
+    # after reset() there is nothing to limit from
+    a.reset()
     assert a.allocate(35 * DEG, -15.0, per_deg(0.4)).status is Status.FEASIBLE
     # in bar/s with a control period
     b = Allocator(model, rate_limit=50.0, dt=0.002)
@@ -305,3 +312,60 @@ def _alloc(model, torque_map, method, rate):
             pytest.skip(f"{method}: {_CACHE[key]}")
         assume(False)  # e.g. compiled has no rate limit (the C API keeps no state)
     return _CACHE[key]
+
+
+# -- state: a rate limit that holds without p_prev ------------------------------------------
+def test_a_1khz_loop_without_p_prev_never_steps_more_than_the_rate_limit(model):
+    """The loop a user writes from the README: no p_prev, demands jumping around."""
+    rate, dt = 50.0, 1e-3  # bar/s at 1 kHz: 0.05 bar per call
+    a = Allocator(model, rate_limit=rate, dt=dt)
+    rng = np.random.default_rng(3)
+    lo, hi = model.theta_range
+    prev = None
+    limited = 0
+    for _ in range(3000):
+        demand = (rng.uniform(lo, hi), rng.uniform(-15, 15), rng.uniform(5, 60))
+        r = a.allocate(*demand)
+        if prev is not None:
+            assert abs(r.p1 - prev[0]) <= rate * dt + 1e-12
+            assert abs(r.p2 - prev[1]) <= rate * dt + 1e-12
+            limited += Bound.RATE_LOWER in (r.bound1, r.bound2) or \
+                Bound.RATE_UPPER in (r.bound1, r.bound2)
+        prev = (r.p1, r.p2)
+    assert limited > 1000  # the demands jump, so the limit acts most of the time
+    assert a.last == prev
+
+
+def test_reset_forgets_or_sets_the_previous_allocation(model):
+    a = Allocator(model, rate_limit=0.05)
+    first = a.allocate(20 * DEG, 5.0, 40.0)
+    a.reset()
+    assert a.last is None
+    jump = a.allocate(20 * DEG, -5.0, 10.0)  # nothing to limit from: the free answer
+    free = Allocator(model).allocate(20 * DEG, -5.0, 10.0)
+    assert (jump.p1, jump.p2) == (free.p1, free.p2)
+    a.reset((1.0, 1.0))
+    r = a.allocate(20 * DEG, 5.0, 40.0)
+    assert abs(r.p1 - 1.0) <= 0.05 + 1e-12 and abs(r.p2 - 1.0) <= 0.05 + 1e-12
+    # an explicit p_prev wins over the memory
+    r = a.allocate(20 * DEG, 5.0, 40.0, p_prev=(first.p1, first.p2))
+    assert abs(r.p1 - first.p1) <= 0.05 + 1e-12
+    for bad in [(math.nan, 1.0), "ab", (1.0,)]:
+        with pytest.raises(ConfigurationError, match="reset: p must be"):
+            a.reset(bad)
+
+
+def test_hold_without_p_prev_holds_the_last_allocation(model):
+    a = Allocator(model, on_invalid="hold")
+    good = a.allocate(20 * DEG, 5.0, 40.0)
+    held = a.allocate(math.nan, 5.0, 40.0)
+    assert held.status is Status.INVALID and (held.p1, held.p2) == (good.p1, good.p2)
+    # the batch is stateless: it never reads the memory
+    b = a.allocate_batch([math.nan], 5.0, 40.0)
+    assert (b.p1[0], b.p2[0]) == (0.4, 0.4)
+
+
+def test_a_stateless_allocator_keeps_no_memory(model):
+    a = Allocator(model)
+    a.allocate(20 * DEG, 5.0, 40.0)
+    assert a.last is None

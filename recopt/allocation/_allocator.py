@@ -30,7 +30,8 @@ class Allocator:
 
         minimise  w_τ (τ(p) − τ_d)² + w_K (K(p) − K_d)²   over  p_min ≤ p₁, p₂ ≤ p_max
 
-    (intersected with ``p_prev ± rate_limit`` when a previous pressure is given). Where the
+    (intersected with ``p_prev ± rate_limit`` per call, ``p_prev ± rate_limit·dt`` with a
+    control period ``dt``, when there is a previous pressure). Where the
     demand is reachable the answer is exactly the seed's E⁻¹ inversion (Eq. 13); where it is
     not, the weights (or the priority) decide the compromise.
 
@@ -67,7 +68,15 @@ class Allocator:
         Lexicographic allocation (``exact`` and ``compiled``): the prioritised error first,
         the other one among those minimisers.
     rate_limit : float, optional
-        Largest pressure change per call in bar, or per second if ``dt`` is given.
+        Largest pressure change per call in bar (bar per call); with ``dt``, a rate in
+        bar/s, the change per call then being ``rate_limit·dt`` bar. With a rate limit
+        (or ``on_invalid="hold"``) the Allocator remembers its last allocation and uses it
+        as ``p_prev`` when a call gives none; :meth:`reset` forgets it (or sets it, e.g.
+        to the measured pressures before a loop starts, so that its first step is
+        limited too). The first call after construction or ``reset()`` has no previous
+        pressure and is not rate-limited. Such an Allocator holds the state of one
+        actuator: use one per actuator and thread. :meth:`allocate_batch` stays
+        stateless.
     dt : float, optional
         Control period in s; makes ``rate_limit`` a rate in bar/s.
     on_invalid : {"floor", "hold", "raise"}
@@ -104,6 +113,9 @@ class Allocator:
                 f"recopt.model.ModelLike); {type(model).__name__} has no {missing[0]!r}")
         self.settings = validate_settings(method, p_min, p_max, weights, priority, rate_limit,
                                           dt, on_invalid, options)
+        # the previous allocation, remembered where a setting needs it
+        self._stateful = math.isfinite(self.settings.rate_limit) or on_invalid == "hold"
+        self._last: tuple[float, float] | None = None
         self.model = model
         module = load_method(method)
         unknown = sorted(set(self.settings.options) - set(module.OPTIONS))
@@ -148,6 +160,37 @@ class Allocator:
         # compile now, so that no call on the real-time path pays for it
         self._one(*self._head, 0.5 * (lo + hi), 0.0, 0.0, False, 0.0, 0.0, *self._tail)
         self.allocate_batch(np.array([0.5 * (lo + hi)]), 0.0, 0.0)
+
+    def reset(self, p: tuple[float, float] | None = None) -> None:
+        """Forget the remembered allocation, or set it.
+
+        Parameters
+        ----------
+        p : (float, float), optional
+            Pressures in bar to treat as the previous allocation (for example the measured
+            chamber pressures before a control loop starts); None forgets it, so that the
+            next call is not rate-limited.
+
+        Raises
+        ------
+        ConfigurationError
+            If ``p`` is not two finite pressures.
+        """
+        if p is None:
+            self._last = None
+            return
+        try:
+            a, b = float(p[0]), float(p[1])
+        except (TypeError, ValueError, IndexError):
+            raise ConfigurationError(f"reset: p must be two pressures in bar, got {p!r}") from None
+        if not (math.isfinite(a) and math.isfinite(b)):
+            raise ConfigurationError(f"reset: p must be finite pressures in bar, got {p!r}")
+        self._last = (a, b)
+
+    @property
+    def last(self) -> tuple[float, float] | None:
+        """The remembered previous allocation (bar), or None (see :meth:`reset`)."""
+        return self._last
 
     def raw_solve(self, e11: float, e12: float, e21: float, e22: float, r1: float, r2: float,
                   tau_d: float, k_d: float, lo1: float, hi1: float, lo2: float, hi2: float,
@@ -226,7 +269,9 @@ class Allocator:
             Desired joint stiffness in N·m/rad.
         p_prev : (float, float), optional
             Previous pressures in bar; with ``rate_limit`` the box is intersected with
-            ``p_prev ± rate_limit``; with ``on_invalid="hold"`` it is the fallback.
+            ``p_prev ± rate_limit`` (per call); with ``on_invalid="hold"`` it is the
+            fallback. Without it, a rate-limited or holding Allocator uses its last
+            allocation (see :meth:`reset`).
 
         Returns
         -------
@@ -238,7 +283,11 @@ class Allocator:
         except (TypeError, ValueError):
             th = tq = k = math.nan
         if p_prev is None:
-            has_prev, a, b = False, 0.0, 0.0
+            last = self._last
+            if last is None:
+                has_prev, a, b = False, 0.0, 0.0
+            else:
+                has_prev, (a, b) = True, last
         else:
             has_prev = True
             try:
@@ -246,6 +295,8 @@ class Allocator:
             except (TypeError, ValueError, IndexError):
                 a = b = math.nan
         r = self._one(*self._head, th, tq, k, has_prev, a, b, *self._tail)
+        if self._stateful:
+            self._last = (r[0], r[1])
         elapsed = time.perf_counter() - t0
         if r[5] == _pipeline.INVALID and self._raise:
             raise InvalidDemandError(
