@@ -392,7 +392,7 @@ def c_driver_ns_per_call(model: RECModel, demands: tuple, reps: int = 200) -> fl
     th, tq, kk, _ = demands
     with tempfile.TemporaryDirectory() as tmp:
         t = Path(tmp)
-        export_c(Allocator(model), t)
+        export_c(model, Allocator(model).settings, t)
         fmt = ", ".join
         src = (_C_DRIVER.replace("@TH@", fmt(repr(float(v)) for v in th))
                .replace("@TQ@", fmt(repr(float(v)) for v in tq))

@@ -277,7 +277,8 @@ def _cmd_export_c(args: argparse.Namespace) -> int:
     from .model import RECModel
 
     model = RECModel.load(args.model)
-    paths = export_c(Allocator(model, **_allocator_kwargs(args)), args.out, prefix=args.prefix,
+    alloc = Allocator(model, **_allocator_kwargs(args))
+    paths = export_c(model, alloc.settings, args.out, prefix=args.prefix,
                      source=str(args.model))
     print(f"recopt export-c: wrote {paths['header']} and {paths['source']}")
     return 0

@@ -11,10 +11,12 @@ from __future__ import annotations
 import ctypes
 import math
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+import recopt.codegen
 from recopt import Allocator, ConfigurationError, Status
 from recopt.codegen import compile_library, export_c, find_c_compiler
 from recopt.codegen._build import STRICT_FLAGS
@@ -167,3 +169,51 @@ int main(void) {
     assert float(p1) == pytest.approx(ref.p1, rel=1e-12)
     assert float(p2) == pytest.approx(ref.p2, rel=1e-12)
     _ = ctypes  # the ctypes route is tested above
+
+
+@needs_cc
+@pytest.mark.parametrize("weights", [None, (1e-100, 1.0)])
+def test_c_and_python_agree_bit_for_bit_on_200000_demands(model, tmp_path, weights):
+    """Same tables, same operation order, no contraction: identical statuses and
+    identical pressures, on both models and all priorities, unreachable demands, NaN,
+    out-of-range angles and absurd values included (and SINGULAR ones with a zero
+    weight)."""
+    from recopt.bench import demand_set, turning_point_model
+
+    kw = {} if weights is None else {"weights": weights}
+    singular = 0
+    for mdl in (model, turning_point_model(model)):
+        for priority in ((None, "torque", "stiffness") if weights is None else (None,)):
+            th, tq, kk, _ = demand_set(mdl, 200_000 // 6 if weights is None else 100_000,
+                                       seed=9)
+            tq[::500] = np.nan
+            th[7::700] = 3.0
+            kk[3::900] = 1e12
+            py = Allocator(mdl, priority=priority, **kw).allocate_batch(th, tq, kk)
+            c = Allocator(mdl, method="compiled", priority=priority, **kw,
+                          options={"cache_dir": tmp_path}).allocate_batch(th, tq, kk)
+            np.testing.assert_array_equal(c.status, py.status)
+            np.testing.assert_array_equal(c.p1, py.p1)
+            np.testing.assert_array_equal(c.p2, py.p2)
+            np.testing.assert_array_equal(c.torque, py.torque)
+            singular += int(np.sum(py.status == Status.SINGULAR))
+    assert weights is None or singular > 100_000  # measured: 120,378 of 200,000
+
+
+def test_every_shared_constant_is_generated_from_its_python_definition(model):
+    """The C's tolerances and codes are the Python values, and the template copies none."""
+    import re
+
+    from recopt.allocation import shared_constants
+    from recopt.codegen import generate_c
+
+    _, source = generate_c(model, Allocator(model).settings, prefix="rec")
+    defined = dict(re.findall(r"#define REC_(\w+) \(([^)]*)\)", source))
+    for name, value in shared_constants().items():
+        assert name in defined, name
+        assert type(value)(defined[name]) == value, name
+    template = (Path(recopt.codegen.__file__).parent / "allocator_template.c").read_text()
+    assert not re.search(r"\d+e-\d+|\b1e9\b", template)  # no tolerance written by hand
+    for status in Status:
+        assert f"#define REC_STATUS_{status.name} {int(status)}" in generate_c(
+            model, Allocator(model).settings, prefix="rec")[0]

@@ -15,6 +15,7 @@ from ._settings import (
     AllocatorSettings,
     weights_for_deflection,
 )
+from ._shared import shared_constants
 from ._types import Allocation, AllocationBatch, Bound, Status
 
 __all__ = [
@@ -31,5 +32,6 @@ __all__ = [
     "MethodImpl",
     "MethodInfo",
     "Status",
+    "shared_constants",
     "weights_for_deflection",
 ]

@@ -190,19 +190,21 @@ class CompiledLibrary:
         return out
 
 
-def compile_library(allocator: Any, prefix: str = "recopt",
+def compile_library(model: Any, settings: Any = None, prefix: str = "recopt",
                     cache_dir: str | os.PathLike[str] | None = None,
                     extra_flags: tuple[str, ...] = ("-O2",)) -> CompiledLibrary:
-    """Export ``allocator`` to C, compile it as a shared library (cached) and load it.
+    """Export the exact allocator to C, compile it as a shared library (cached), load it.
 
-    The cache key is a hash of the generated code, the driver and the flags, so a model or
-    a setting that changes gives a new library. Raises BackendUnavailableError without a
-    C compiler, ConfigurationError if the compiler rejects the code (with its output).
+    The cache key is a hash of the generated code, the driver, the flags and the compiler,
+    so a model or a setting that changes gives a new library. Method ``compiled`` uses
+    this with its settings (no numba compilation is needed for C).
 
     Parameters
     ----------
-    allocator : Allocator
-        An ``exact`` allocator (bounds, weights and priority are baked in).
+    model : ModelLike or Allocator
+        The model (then ``settings`` is needed), or an ``exact`` Allocator carrying both.
+    settings : AllocatorSettings, optional
+        Bounds, weights and priority to bake in (no rate limit).
     prefix : str
         C identifier prefixing every public name.
     cache_dir : path, optional
@@ -210,21 +212,17 @@ def compile_library(allocator: Any, prefix: str = "recopt",
         ``~/.cache/recopt``).
     extra_flags : tuple of str
         Compiler flags beyond the strict ones.
+
+    Raises
+    ------
+    BackendUnavailableError
+        Without a C compiler.
+    ConfigurationError
+        If the compiler rejects the code (with its output).
     """
     from ._export import generate_c
 
-    return _compile(*generate_c(allocator, prefix), prefix, cache_dir, extra_flags)
-
-
-def compile_from_settings(model: Any, settings: Any, prefix: str = "recopt",
-                          cache_dir: str | os.PathLike[str] | None = None,
-                          extra_flags: tuple[str, ...] = ("-O2",)) -> CompiledLibrary:
-    """:func:`compile_library` from a model and allocator settings, without building an
-    allocator (method ``compiled`` uses it: no numba compilation is needed for C)."""
-    from ._export import generate_from_settings
-
-    return _compile(*generate_from_settings(model, settings, prefix), prefix, cache_dir,
-                    extra_flags)
+    return _compile(*generate_c(model, settings, prefix), prefix, cache_dir, extra_flags)
 
 
 def _compile(header: str, source: str, prefix: str,
@@ -235,7 +233,8 @@ def _compile(header: str, source: str, prefix: str,
         raise BackendUnavailableError("method 'compiled' needs a C compiler (cc, gcc or "
                                       "clang on PATH, or $CC); none was found")
     driver = _DRIVER.replace("@P@", prefix)
-    flags = (*STRICT_FLAGS, *extra_flags, "-fPIC", "-shared")
+    # no contraction into FMAs: the C rounds as the Python hot path does
+    flags = (*STRICT_FLAGS, "-ffp-contract=off", *extra_flags, "-fPIC", "-shared")
     # the key covers exactly what is compiled: the three sources, the flags, the compiler
     key = hashlib.sha256("\0".join((header, source, driver, *flags, _compiler_identity(cc))
                                    ).encode()).hexdigest()[:32]

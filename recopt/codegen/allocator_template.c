@@ -1,16 +1,8 @@
 /* ---- the exact allocator: a line-by-line port of recopt/allocation/exact.py and the
- * allocation pipeline (recopt/allocation/_kernel.py). Plain doubles, <math.h> only, no
- * allocation, no state. ---- */
+ * allocation pipeline (recopt/allocation/_pipeline.py). Plain doubles, <math.h> only, no
+ * allocation, no state. Every constant it uses is generated above from the Python
+ * definitions (recopt.allocation.shared_constants). ---- */
 
-#define @P@_MET 0
-#define @P@_SATURATED_CODE 1
-#define @P@_NOT_UNIQUE 2
-#define @P@_RANK_TOL (1e-10)
-#define @P@_ZERO_TOL (1e-12)
-#define @P@_BOX_SLACK (1e-12)
-#define @P@_SEGMENT_TOL (1e-9)
-#define @P@_ABSURD (1e9)
-#define @P@_RANGE_SLACK (1e-9)
 
 static double @P@_clip(double v, double lo, double hi) {
     return v < lo ? lo : (v > hi ? hi : v);
@@ -19,10 +11,10 @@ static double @P@_clip(double v, double lo, double hi) {
 static double @P@_max(double a, double b) { return a > b ? a : b; }
 static double @P@_min(double a, double b) { return a < b ? a : b; }
 
-static int @P@_valid(double x) { return x >= -@P@_ABSURD && x <= @P@_ABSURD; }
+static int @P@_valid(double x) { return x >= -@PU@_ABSURD && x <= @PU@_ABSURD; }
 
 static int @P@_tiny(double x, double scale) {
-    return fabs(x) <= @P@_ZERO_TOL * (1.0 + fabs(scale));
+    return fabs(x) <= @PU@_ZERO_TOL * (1.0 + fabs(scale));
 }
 
 /* the segment {p : u.p = s} inside the box, as p = s*u + t*v, t in [ta, tb] */
@@ -38,7 +30,7 @@ static void @P@_segment(double u1, double u2, double s, const double box[4], dou
     *ta = -HUGE_VAL;
     *tb = HUGE_VAL;
     for (i = 0; i < 2; ++i) {
-        if (fabs(v[i]) > @P@_ZERO_TOL) {
+        if (fabs(v[i]) > @PU@_ZERO_TOL) {
             double t_lo = (box[2 * i] - base[i]) / v[i];
             double t_hi = (box[2 * i + 1] - base[i]) / v[i];
             if (t_lo > t_hi) { double tmp = t_lo; t_lo = t_hi; t_hi = tmp; }
@@ -52,11 +44,11 @@ static void @P@_segment(double u1, double u2, double s, const double box[4], dou
 static int @P@_least_on_box(double g1, double g2, double dg, int first_met,
                             const double box[4], double *p1, double *p2) {
     double ng = hypot(g1, g2), u1, u2, s, s_min, s_max, s_star, b1, b2, v1, v2, ta, tb, t;
-    if (ng <= @P@_ZERO_TOL * (1.0 + fabs(dg))) {
+    if (ng <= @PU@_ZERO_TOL * (1.0 + fabs(dg))) {
         *p1 = @P@_clip(0.0, box[0], box[1]);
         *p2 = @P@_clip(0.0, box[2], box[3]);
-        if (box[1] > box[0] || box[3] > box[2]) return @P@_NOT_UNIQUE;
-        return (first_met && @P@_tiny(dg, dg)) ? @P@_MET : @P@_SATURATED_CODE;
+        if (box[1] > box[0] || box[3] > box[2]) return @PU@_CODE_NOT_UNIQUE;
+        return (first_met && @P@_tiny(dg, dg)) ? @PU@_CODE_MET : @PU@_CODE_SATURATED;
     }
     u1 = g1 / ng; u2 = g2 / ng; s = dg / ng;
     s_min = @P@_min(u1 * box[0], u1 * box[1]) + @P@_min(u2 * box[2], u2 * box[3]);
@@ -66,33 +58,33 @@ static int @P@_least_on_box(double g1, double g2, double dg, int first_met,
     t = @P@_clip(0.0, ta, tb);
     *p1 = @P@_clip(b1 + t * v1, box[0], box[1]);
     *p2 = @P@_clip(b2 + t * v2, box[2], box[3]);
-    if (tb - ta > @P@_SEGMENT_TOL) return @P@_NOT_UNIQUE;
-    return (first_met && fabs(s_star - s) <= @P@_BOX_SLACK) ? @P@_MET : @P@_SATURATED_CODE;
+    if (tb - ta > @PU@_SEGMENT_TOL) return @PU@_CODE_NOT_UNIQUE;
+    return (first_met && fabs(s_star - s) <= @PU@_BOX_SLACK) ? @PU@_CODE_MET : @PU@_CODE_SATURATED;
 }
 
-#if @PU@_PRIORITY != 0
+#if @PU@_PRIORITY != @PU@_PRIORITY_NONE
 static int @P@_on_segment(double a1, double a2, double da, double g1, double g2, double dg,
                           const double box[4], double *p1, double *p2) {
     double na = hypot(a1, a2), u1, u2, s, s_min, s_max, s_star, b1, b2, v1, v2, ta, tb, t, gv;
     int first_met, code;
-    if (na <= @P@_ZERO_TOL * (1.0 + fabs(da)))
+    if (na <= @PU@_ZERO_TOL * (1.0 + fabs(da)))
         return @P@_least_on_box(g1, g2, dg, @P@_tiny(da, da), box, p1, p2);
     u1 = a1 / na; u2 = a2 / na; s = da / na;
     s_min = @P@_min(u1 * box[0], u1 * box[1]) + @P@_min(u2 * box[2], u2 * box[3]);
     s_max = @P@_max(u1 * box[0], u1 * box[1]) + @P@_max(u2 * box[2], u2 * box[3]);
     s_star = @P@_clip(s, s_min, s_max);
-    first_met = fabs(s_star - s) <= @P@_BOX_SLACK;
+    first_met = fabs(s_star - s) <= @PU@_BOX_SLACK;
     @P@_segment(u1, u2, s_star, box, &b1, &b2, &v1, &v2, &ta, &tb);
     gv = g1 * v1 + g2 * v2;
-    if (fabs(gv) > @P@_ZERO_TOL * (hypot(g1, g2) + @P@_ZERO_TOL)) {
+    if (fabs(gv) > @PU@_ZERO_TOL * (hypot(g1, g2) + @PU@_ZERO_TOL)) {
         double t_opt = (dg - (g1 * b1 + g2 * b2)) / gv;
         t = @P@_clip(t_opt, ta, tb);
-        code = (first_met && fabs(t - t_opt) <= @P@_BOX_SLACK) ? @P@_MET : @P@_SATURATED_CODE;
+        code = (first_met && fabs(t - t_opt) <= @PU@_BOX_SLACK) ? @PU@_CODE_MET : @PU@_CODE_SATURATED;
     } else {
         t = @P@_clip(0.0, ta, tb);
-        if (tb - ta > @P@_SEGMENT_TOL) code = @P@_NOT_UNIQUE;
-        else if (first_met && @P@_tiny(g1 * b1 + g2 * b2 - dg, dg)) code = @P@_MET;
-        else code = @P@_SATURATED_CODE;
+        if (tb - ta > @PU@_SEGMENT_TOL) code = @PU@_CODE_NOT_UNIQUE;
+        else if (first_met && @P@_tiny(g1 * b1 + g2 * b2 - dg, dg)) code = @PU@_CODE_MET;
+        else code = @PU@_CODE_SATURATED;
     }
     *p1 = @P@_clip(b1 + t * v1, box[0], box[1]);
     *p2 = @P@_clip(b2 + t * v2, box[2], box[3]);
@@ -101,7 +93,7 @@ static int @P@_on_segment(double a1, double a2, double da, double g1, double g2,
 
 #endif
 
-#if @PU@_PRIORITY == 0
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
 static double @P@_objective(const double e[4], double d1, double d2, double wt, double wk,
                             double p1, double p2) {
     double r1 = e[0] * p1 + e[1] * p2 - d1;
@@ -119,14 +111,14 @@ static int @P@_solve_weighted(const double e[4], double d1, double d2, double wt
     double det = e[0] * e[3] - e[1] * e[2];
     double best = HUGE_VAL, c1, c2, f;
     int edge;
-    if (wt > 0.0 && wk > 0.0 && fabs(det) > @P@_RANK_TOL * (fabs(e[0] * e[3]) + fabs(e[1] * e[2]))) {
+    if (wt > 0.0 && wk > 0.0 && fabs(det) > @PU@_RANK_TOL * (fabs(e[0] * e[3]) + fabs(e[1] * e[2]))) {
         double x1 = (e[3] * d1 - e[1] * d2) / det;
         double x2 = (e[0] * d2 - e[2] * d1) / det;
-        if (box[0] - @P@_BOX_SLACK <= x1 && x1 <= box[1] + @P@_BOX_SLACK &&
-            box[2] - @P@_BOX_SLACK <= x2 && x2 <= box[3] + @P@_BOX_SLACK) {
+        if (box[0] - @PU@_BOX_SLACK <= x1 && x1 <= box[1] + @PU@_BOX_SLACK &&
+            box[2] - @PU@_BOX_SLACK <= x2 && x2 <= box[3] + @PU@_BOX_SLACK) {
             *p1 = @P@_clip(x1, box[0], box[1]);
             *p2 = @P@_clip(x2, box[2], box[3]);
-            return @P@_MET;
+            return @PU@_CODE_MET;
         }
     } else {
         double tr = q11 + q22, half, lam, x1, x2, y1, y2, n, u1, u2;
@@ -134,7 +126,7 @@ static int @P@_solve_weighted(const double e[4], double d1, double d2, double wt
         if (tr <= 0.0) {
             *p1 = @P@_clip(0.0, box[0], box[1]);
             *p2 = @P@_clip(0.0, box[2], box[3]);
-            return @P@_NOT_UNIQUE;
+            return @PU@_CODE_NOT_UNIQUE;
         }
         half = 0.5 * (q11 - q22);
         lam = 0.5 * tr + sqrt(half * half + q12 * q12);
@@ -145,7 +137,7 @@ static int @P@_solve_weighted(const double e[4], double d1, double d2, double wt
             n = hypot(y1, y2); u1 = y1 / n; u2 = y2 / n;
         }
         code = @P@_least_on_box(u1, u2, (u1 * b1 + u2 * b2) / lam, 1, box, p1, p2);
-        return code == @P@_NOT_UNIQUE ? @P@_NOT_UNIQUE : @P@_SATURATED_CODE;
+        return code == @PU@_CODE_NOT_UNIQUE ? @PU@_CODE_NOT_UNIQUE : @PU@_CODE_SATURATED;
     }
     *p1 = box[0];
     *p2 = box[2];
@@ -160,7 +152,7 @@ static int @P@_solve_weighted(const double e[4], double d1, double d2, double wt
         f = @P@_objective(e, d1, d2, wt, wk, c1, c2);
         if (f < best) { *p1 = c1; *p2 = c2; best = f; }
     }
-    return @P@_SATURATED_CODE;
+    return @PU@_CODE_SATURATED;
 }
 #endif
 
@@ -184,13 +176,13 @@ int @P@_allocate(double theta, double torque_d, double stiffness_d, @P@_allocati
         return @PU@_STATUS_INVALID;
     }
     th = theta;
-    if (th < @PU@_THETA_LO - @P@_RANGE_SLACK) { th = @PU@_THETA_LO; out_of_range = 1; }
-    else if (th > @PU@_THETA_HI + @P@_RANGE_SLACK) { th = @PU@_THETA_HI; out_of_range = 1; }
+    if (th < @PU@_THETA_LO - @PU@_RANGE_SLACK) { th = @PU@_THETA_LO; out_of_range = 1; }
+    else if (th > @PU@_THETA_HI + @PU@_RANGE_SLACK) { th = @PU@_THETA_HI; out_of_range = 1; }
     @P@_matrices(th, e, r);
-#if @PU@_PRIORITY == 0
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
     code = @P@_solve_weighted(e, torque_d - r[0], stiffness_d - r[1], @PU@_W_TAU, @PU@_W_K, box,
                               &p1, &p2);
-#elif @PU@_PRIORITY == 1
+#elif @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
     code = @P@_on_segment(e[0], e[1], torque_d - r[0], e[2], e[3], stiffness_d - r[1], box,
                           &p1, &p2);
 #else
@@ -206,8 +198,8 @@ int @P@_allocate(double theta, double torque_d, double stiffness_d, @P@_allocati
     out->stiffness = e[2] * p1 + e[3] * p2 + r[1];
     if (failed) status = @PU@_STATUS_FAILED;
     else if (out_of_range) status = @PU@_STATUS_OUT_OF_RANGE;
-    else if (code == @P@_NOT_UNIQUE) status = @PU@_STATUS_SINGULAR;
-    else if (code == @P@_SATURATED_CODE) status = @PU@_STATUS_SATURATED;
+    else if (code == @PU@_CODE_NOT_UNIQUE) status = @PU@_STATUS_SINGULAR;
+    else if (code == @PU@_CODE_SATURATED) status = @PU@_STATUS_SATURATED;
     else status = @PU@_STATUS_FEASIBLE;
     out->status = status;
     return status;

@@ -78,7 +78,7 @@ class NativeAllocator:
 def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
     """The exported C allocator, compiled (cached) and loaded."""
     options = settings.options
-    from ...codegen._build import compile_from_settings
+    from ...codegen import compile_library
 
     if math.isfinite(settings.rate_limit):
         raise ConfigurationError("method 'compiled' has no rate limit (the C API takes no "
@@ -86,7 +86,7 @@ def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
     if settings.on_invalid == "hold":
         raise ConfigurationError("method 'compiled' falls back to the floor on invalid input "
                                  "(as the C code does); on_invalid='hold' is not available")
-    lib = compile_from_settings(model, settings, prefix=options.get("prefix", "recopt"),
-                                cache_dir=options.get("cache_dir"))
+    lib = compile_library(model, settings, prefix=options.get("prefix", "recopt"),
+                          cache_dir=options.get("cache_dir"))
     native = NativeAllocator(lib, model.theta_range, settings.p_min, settings.p_max)
     return MethodImpl(Kind.NATIVE, native.one, np.zeros(1), backend=lib, native=native)
