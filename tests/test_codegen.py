@@ -127,18 +127,97 @@ def test_compiled_method_is_the_c_code_behind_the_allocator_api(model, tmp_path)
     # the library is cached by the hash of its code
     again = Allocator(model, method="compiled", options={"cache_dir": str(tmp_path)})
     assert again.backend.path == c.backend.path
-    with pytest.raises(ConfigurationError, match="has no rate limit"):
-        Allocator(model, method="compiled", rate_limit=0.1)
+
+
+def _same(a, b) -> bool:
+    return all(x == y or (x != x and y != y) for x, y in zip(a[:9], b[:9]))
+
+
+@needs_cc
+@pytest.mark.parametrize("priority", [None, "torque", "stiffness"])
+def test_rate_limits_and_hold_agree_in_c_and_python(model, tmp_path, priority):
+    """State, rate limit and hold: the same answers from the C and from Python, call by
+    call (the Allocators remember their last allocation) and in batches with p_prev."""
+    kw = {"rate_limit": 0.05, "on_invalid": "hold", "priority": priority}
+    c = Allocator(model, method="compiled", options={"cache_dir": str(tmp_path)}, **kw)
+    e = Allocator(model, **kw)
+    th, tau, k = _demands(model, 4000, seed=5)
+    for i in range(th.size):
+        a, b = c.allocate(th[i], tau[i], k[i]), e.allocate(th[i], tau[i], k[i])
+        assert _same(a, b), (i, a, b)
+    assert c.last == e.last
+    rng = np.random.default_rng(6)
+    prev = rng.uniform(-0.5, 7.0, (th.size, 2))
+    prev[::97] = np.nan
+    bc = c.allocate_batch(th, tau, k, p_prev=prev)
+    be = e.allocate_batch(th, tau, k, p_prev=prev)
+    for field in ("p1", "p2", "torque", "stiffness", "theta", "status", "bound1", "bound2"):
+        np.testing.assert_array_equal(getattr(bc, field), getattr(be, field), err_msg=field)
+    assert np.sum(be.bound1 >= 3) > 100  # rate bounds were active
 
 
 def test_export_refuses_what_c_cannot_do(model, tmp_path):
     with pytest.raises(ConfigurationError, match="exports the 'exact' method; this "
                        "allocator uses 'osqp'"):
         export_c(Allocator(model, method="osqp"), tmp_path)
-    with pytest.raises(ConfigurationError, match="cannot apply a rate limit"):
-        export_c(Allocator(model, rate_limit=0.2), tmp_path)
     with pytest.raises(ConfigurationError, match="prefix must be a C identifier"):
         export_c(Allocator(model), tmp_path, prefix="9lives")
+
+
+_STATE_DRIVER = r"""
+#include <stdio.h>
+#include "rec.h"
+int main(void) {
+    rec_state s1, s2;
+    rec_allocation a;
+    int i, bad = 0;
+    double prev1 = 0.0, prev2 = 0.0;
+    rec_init(&s1);
+    rec_init(&s2);
+    rec_reset(&s2, 1.0, 1.0);
+    for (i = 0; i < 1000; ++i) {
+        double th = 0.05 + 0.0007 * i, tq = (i % 7) * 4.0 - 12.0, kk = 10.0 + (i % 5) * 9.0;
+        rec_allocate_rate(&s1, th, tq, kk, &a);
+        if (i > 0 && (a.p1 - prev1 > 0.05 + 1e-12 || prev1 - a.p1 > 0.05 + 1e-12)) bad = 1;
+        prev1 = a.p1;
+        printf("%.17g %.17g %d ", a.p1, a.p2, a.status);
+        rec_allocate_rate(&s2, th, -tq, kk, &a);
+        printf("%.17g %.17g %d\n", a.p1, a.p2, a.status);
+        (void)prev2;
+    }
+    /* defined results for bad pointers: no write, INVALID; no state: stateless */
+    if (rec_allocate(0.3, 1.0, 10.0, 0) != REC_STATUS_INVALID) bad = 1;
+    if (rec_allocate_rate(0, 0.3, 1.0, 10.0, &a) != rec_allocate(0.3, 1.0, 10.0, &a)) bad = 1;
+    rec_reset(&s1, 0.0 / 0.0 * 0.0, 1.0);
+    if (s1.has_prev) bad = 1;
+    rec_init(0);
+    rec_reset(0, 1.0, 1.0);
+    return bad;
+}
+"""
+
+
+@needs_cc
+def test_the_c_state_api_runs_several_actuators_like_python(model, tmp_path):
+    """recopt_state: two actuators in one C program, each step within the rate limit,
+    every allocation identical to a Python Allocator with the same rate limit."""
+    alloc = Allocator(model, rate_limit=0.05)
+    export_c(model, alloc.settings, tmp_path, prefix="rec")
+    (tmp_path / "main.c").write_text(_STATE_DRIVER)
+    exe = tmp_path / "main"
+    cc = find_c_compiler()
+    subprocess.run([cc, *STRICT_FLAGS, "-Wno-div-by-zero", "-o", str(exe),
+                    str(tmp_path / "main.c"), str(tmp_path / "rec.c"), "-lm"], check=True)
+    run = subprocess.run([str(exe)], capture_output=True, text=True, check=False)
+    assert run.returncode == 0
+    rows = [line.split() for line in run.stdout.splitlines()]
+    one, two = Allocator(model, rate_limit=0.05), Allocator(model, rate_limit=0.05)
+    two.reset((1.0, 1.0))
+    for i, row in enumerate(rows):
+        th, tq, kk = 0.05 + 0.0007 * i, (i % 7) * 4.0 - 12.0, 10.0 + (i % 5) * 9.0
+        a, b = one.allocate(th, tq, kk), two.allocate(th, -tq, kk)
+        assert (float(row[0]), float(row[1]), int(row[2])) == (a.p1, a.p2, int(a.status))
+        assert (float(row[3]), float(row[4]), int(row[5])) == (b.p1, b.p2, int(b.status))
 
 
 @needs_cc

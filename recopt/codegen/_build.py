@@ -26,12 +26,14 @@ _DRIVER = """
 /* batch driver for Python (not part of the generated API) */
 #include "@P@.h"
 void @P@_allocate_batch(int n, const double *theta, const double *torque_d,
-                        const double *stiffness_d, double *p1, double *p2, double *torque,
+                        const double *stiffness_d, int has_prev, const double *prev1,
+                        const double *prev2, double *p1, double *p2, double *torque,
                         double *stiffness, int *status) {
     int i;
     @P@_allocation a;
     for (i = 0; i < n; ++i) {
-        @P@_allocate(theta[i], torque_d[i], stiffness_d[i], &a);
+        @P@_allocate_prev(theta[i], torque_d[i], stiffness_d[i], has_prev,
+                          has_prev ? prev1[i] : 0.0, has_prev ? prev2[i] : 0.0, &a);
         p1[i] = a.p1; p2[i] = a.p2; torque[i] = a.torque; stiffness[i] = a.stiffness;
         status[i] = a.status;
     }
@@ -104,6 +106,10 @@ class CompiledLibrary:
         self._allocate = getattr(lib, f"{prefix}_allocate")
         self._allocate.argtypes = [d, d, d, ctypes.POINTER(_Allocation)]
         self._allocate.restype = ctypes.c_int
+        self._allocate_prev = getattr(lib, f"{prefix}_allocate_prev")
+        self._allocate_prev.argtypes = [d, d, d, ctypes.c_int, d, d,
+                                        ctypes.POINTER(_Allocation)]
+        self._allocate_prev.restype = ctypes.c_int
         self.torque = getattr(lib, f"{prefix}_torque")
         self.torque.argtypes = [d, d, d]
         self.torque.restype = d
@@ -114,7 +120,8 @@ class CompiledLibrary:
         self._matrices.argtypes = [d, dp, dp]
         self._matrices.restype = None
         self._batch = getattr(lib, f"{prefix}_allocate_batch")
-        self._batch.argtypes = [ctypes.c_int, dp, dp, dp, dp, dp, dp, dp, ip]
+        self._batch.argtypes = [ctypes.c_int, dp, dp, dp, ctypes.c_int, dp, dp, dp, dp, dp, dp,
+                                ip]
         self._batch.restype = None
 
     def allocate(self, theta: float, torque_d: float,
@@ -132,6 +139,29 @@ class CompiledLibrary:
         """
         b = self._buffers
         self._allocate(theta, torque_d, stiffness_d, b.ref)
+        o = b.out
+        return o.p1, o.p2, o.torque, o.stiffness, o.status
+
+    def allocate_prev(self, theta: float, torque_d: float, stiffness_d: float,
+                      has_prev: bool, prev1: float,
+                      prev2: float) -> tuple[float, float, float, float, int]:
+        """(p1, p2, torque, stiffness, status) of ``<prefix>_allocate_prev``.
+
+        Parameters
+        ----------
+        theta : float
+            Joint angle in rad.
+        torque_d : float
+            Desired torque in N·m.
+        stiffness_d : float
+            Desired stiffness in N·m/rad.
+        has_prev : bool
+            Whether ``prev1``, ``prev2`` are a previous allocation.
+        prev1, prev2 : float
+            The previous pressures in bar.
+        """
+        b = self._buffers
+        self._allocate_prev(theta, torque_d, stiffness_d, int(has_prev), prev1, prev2, b.ref)
         o = b.out
         return o.p1, o.p2, o.torque, o.stiffness, o.status
 
@@ -160,7 +190,8 @@ class CompiledLibrary:
         return E.reshape(2, 2), r
 
     def allocate_batch(self, theta: np.ndarray, torque_d: np.ndarray,
-                       stiffness_d: np.ndarray) -> dict[str, np.ndarray]:
+                       stiffness_d: np.ndarray, prev1: np.ndarray | None = None,
+                       prev2: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """The batch driver over contiguous float64 arrays.
 
         Parameters
@@ -171,6 +202,8 @@ class CompiledLibrary:
             Desired torques in N·m.
         stiffness_d : ndarray
             Desired stiffnesses in N·m/rad.
+        prev1, prev2 : ndarray, optional
+            Previous pressures in bar, one per demand (both or neither).
 
         Returns
         -------
@@ -183,7 +216,11 @@ class CompiledLibrary:
         status = np.empty(n, dtype=np.intc)
         dp = ctypes.POINTER(ctypes.c_double)
         args = [np.ascontiguousarray(a, dtype=float) for a in (theta, torque_d, stiffness_d)]
-        self._batch(n, *(a.ctypes.data_as(dp) for a in args),
+        has_prev = prev1 is not None and prev2 is not None
+        prev = [np.ascontiguousarray(a, dtype=float) for a in
+                ((prev1, prev2) if has_prev else (args[0], args[0]))]
+        self._batch(n, *(a.ctypes.data_as(dp) for a in args), int(has_prev),
+                    *(a.ctypes.data_as(dp) for a in prev),
                     *(out[k].ctypes.data_as(dp) for k in ("p1", "p2", "torque", "stiffness")),
                     status.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
         out["status"] = status

@@ -67,8 +67,9 @@ def generate_c(model: Any, settings: Any = None, prefix: str = "recopt",
     model : ModelLike or Allocator
         The model (with ``settings``), or an Allocator carrying both.
     settings : AllocatorSettings, optional
-        The settings of an ``exact`` (or ``compiled``) allocator without a rate limit:
-        bounds, weights and priority are baked in.
+        The settings of an ``exact`` (or ``compiled``) allocator: bounds, weights,
+        priority, the rate limit (bar per call, for the stateful functions) and the
+        ``hold`` fallback are baked in.
     prefix : str
         C identifier prefixing every public name.
     source : str, optional
@@ -86,9 +87,6 @@ def generate_c(model: Any, settings: Any = None, prefix: str = "recopt",
                                  f"{s.method!r}")
     if not _PREFIX.match(prefix):
         raise ConfigurationError(f"prefix must be a C identifier, got {prefix!r}")
-    if math.isfinite(s.rate_limit):
-        raise ConfigurationError("export_c: the C API has no previous pressure, so it cannot "
-                                 "apply a rate limit; build the allocator without rate_limit")
     pu = prefix.upper()
     shared = shared_constants()
     lo, hi = model.theta_range
@@ -108,6 +106,8 @@ def generate_c(model: Any, settings: Any = None, prefix: str = "recopt",
         f"{s.weights[0]!r} 1/(N m)^2, w_K = {s.weights[1]!r} 1/(N m/rad)^2. Priority: "
         f"{s.priority or 'none (weighted)'}.\n"
         f" * Units: theta rad, torque N m, stiffness N m/rad, pressure bar (gauge).\n"
+        f" * Rate limit: {comment_text(repr(s.rate_limit))} bar per call; on invalid input: "
+        f"{comment_text(s.on_invalid)}.\n"
         f" * C99, <math.h> only, no allocation, no global state. */\n")
     header = f"""{header_comment}
 #ifndef {pu}_H
@@ -122,11 +122,28 @@ extern "C" {{
 
 typedef struct {{ double p1, p2, torque, stiffness; int status; }} {prefix}_allocation;
 
+/* One actuator's state: its previous allocation (caller-owned; no globals). */
+typedef struct {{ double p1, p2; int has_prev; }} {prefix}_state;
+
 /* Chamber pressures for torque_d (N m) and stiffness_d (N m/rad) at theta (rad).
  * Returns 0 on success (FEASIBLE), the status code otherwise; NaN/inf input gives both
- * chambers at p_min with status INVALID. */
+ * chambers at p_min with status INVALID. Stateless: no previous pressure, so the rate
+ * limit does not act; out == NULL returns INVALID and writes nothing. */
 int {prefix}_allocate(double theta, double torque_d, double stiffness_d,
                       {prefix}_allocation *out);
+/* The same with a previous allocation (has_prev != 0): the box is intersected with
+ * prev +- the rate limit ({pu}_RATE bar per call), and invalid input holds prev when the
+ * allocator was exported with on_invalid="hold". An invalid prev is invalid input. */
+int {prefix}_allocate_prev(double theta, double torque_d, double stiffness_d, int has_prev,
+                           double prev1, double prev2, {prefix}_allocation *out);
+/* Stateful use, as recopt.Allocator with a rate limit: init once (no previous
+ * allocation, so the first call is not limited), or reset to the measured pressures
+ * (bar; non-finite ones forget); every allocate_rate call limits its step from the
+ * state's previous allocation and records the new one. state == NULL: as allocate. */
+void {prefix}_init({prefix}_state *state);
+void {prefix}_reset({prefix}_state *state, double p1, double p2);
+int {prefix}_allocate_rate({prefix}_state *state, double theta, double torque_d,
+                           double stiffness_d, {prefix}_allocation *out);
 /* joint torque in N m and stiffness in N m/rad at theta (rad), pressures in bar */
 double {prefix}_torque(double theta, double p1, double p2);
 double {prefix}_stiffness(double theta, double p1, double p2);
@@ -140,8 +157,11 @@ void {prefix}_matrices(double theta, double E[4], double r[2]);
 #endif /* {pu}_H */
 """
     consts = "\n".join(f"#define {pu}_{name} ({value!r})" for name, value in shared.items())
+    rate = repr(s.rate_limit) if math.isfinite(s.rate_limit) else "HUGE_VAL"
     consts += f"""
 #define {pu}_PRIORITY {priority}
+#define {pu}_RATE ({rate})
+#define {pu}_HOLD {int(s.on_invalid == "hold")}
 #define {pu}_P_MIN ({s.p_min!r})
 #define {pu}_P_MAX ({s.p_max!r})
 #define {pu}_W_TAU ({s.weights[0]!r})
@@ -216,8 +236,9 @@ def export_c(model: Any, settings: Any = None,
         The model (then ``settings`` is needed), or an Allocator, which carries both
         (``export_c(alloc, directory="out")``).
     settings : AllocatorSettings, optional
-        Settings of an ``exact`` allocator without a rate limit (the C API keeps no
-        previous pressure); bounds, weights and priority are baked in.
+        Settings of an ``exact`` allocator; bounds, weights, priority, rate limit and
+        ``hold`` are baked in (the rate limit acts in ``<prefix>_allocate_rate``, which
+        keeps the previous allocation in a caller-owned ``<prefix>_state``).
     directory : path
         Output folder (created if needed).
     prefix : str

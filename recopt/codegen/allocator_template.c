@@ -156,18 +156,40 @@ static int @P@_solve_weighted(const double e[4], double d1, double d2, double wt
 }
 #endif
 
-int @P@_allocate(double theta, double torque_d, double stiffness_d, @P@_allocation *out) {
+/* [P_MIN, P_MAX] intersected with [prev - rate, prev + rate]; the position box wins if
+ * they miss (as _pipeline._rate_box) */
+static void @P@_rate_box(double prev, double rate, double *lo, double *hi) {
+    double l = @P@_max(@PU@_P_MIN, prev - rate), h = @P@_min(@PU@_P_MAX, prev + rate);
+    if (l > h) { l = prev < @PU@_P_MIN ? @PU@_P_MIN : @PU@_P_MAX; h = l; }
+    *lo = l;
+    *hi = h;
+}
+
+/* The pipeline (recopt/allocation/_pipeline.py: _enter, _invalid, the solve, _leave) with an
+ * optional previous allocation: the rate limit and the hold fallback act on it. */
+int @P@_allocate_prev(double theta, double torque_d, double stiffness_d, int has_prev,
+                      double prev1, double prev2, @P@_allocation *out) {
     double th, e[4], r[2], box[4], p1, p2;
-    int code, status, out_of_range = 0, failed = 0;
+    int code, status, ok, out_of_range = 0, failed = 0;
+    if (out == 0) return @PU@_STATUS_INVALID;
+    ok = @P@_valid(theta) && @P@_valid(torque_d) && @P@_valid(stiffness_d);
+    if (has_prev && !(@P@_valid(prev1) && @P@_valid(prev2))) ok = 0;
     box[0] = @PU@_P_MIN; box[1] = @PU@_P_MAX; box[2] = @PU@_P_MIN; box[3] = @PU@_P_MAX;
-    if (!(@P@_valid(theta) && @P@_valid(torque_d) && @P@_valid(stiffness_d))) {
-        /* fallback: both chambers at the floor, the most compliant state */
-        out->p1 = @PU@_P_MIN;
-        out->p2 = @PU@_P_MIN;
+    if (!ok) {
+        /* fallback: both chambers at the floor (the most compliant state), or hold */
+        if (@PU@_HOLD && has_prev && @P@_valid(prev1) && @P@_valid(prev2)) {
+            p1 = @P@_clip(prev1, @PU@_P_MIN, @PU@_P_MAX);
+            p2 = @P@_clip(prev2, @PU@_P_MIN, @PU@_P_MAX);
+        } else {
+            p1 = @PU@_P_MIN;
+            p2 = @PU@_P_MIN;
+        }
+        out->p1 = p1;
+        out->p2 = p2;
         if (@P@_valid(theta)) {
             @P@_matrices(@P@_clip(theta, @PU@_THETA_LO, @PU@_THETA_HI), e, r);
-            out->torque = e[0] * out->p1 + e[1] * out->p2 + r[0];
-            out->stiffness = e[2] * out->p1 + e[3] * out->p2 + r[1];
+            out->torque = e[0] * p1 + e[1] * p2 + r[0];
+            out->stiffness = e[2] * p1 + e[3] * p2 + r[1];
         } else {
             out->torque = NAN;
             out->stiffness = NAN;
@@ -178,6 +200,10 @@ int @P@_allocate(double theta, double torque_d, double stiffness_d, @P@_allocati
     th = theta;
     if (th < @PU@_THETA_LO - @PU@_RANGE_SLACK) { th = @PU@_THETA_LO; out_of_range = 1; }
     else if (th > @PU@_THETA_HI + @PU@_RANGE_SLACK) { th = @PU@_THETA_HI; out_of_range = 1; }
+    if (has_prev && @PU@_RATE < HUGE_VAL) {
+        @P@_rate_box(prev1, @PU@_RATE, &box[0], &box[1]);
+        @P@_rate_box(prev2, @PU@_RATE, &box[2], &box[3]);
+    }
     @P@_matrices(th, e, r);
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
     code = @P@_solve_weighted(e, torque_d - r[0], stiffness_d - r[1], @PU@_W_TAU, @PU@_W_K, box,
@@ -189,7 +215,12 @@ int @P@_allocate(double theta, double torque_d, double stiffness_d, @P@_allocati
     code = @P@_on_segment(e[2], e[3], stiffness_d - r[1], e[0], e[1], torque_d - r[0], box,
                           &p1, &p2);
 #endif
-    if (!(@P@_valid(p1) && @P@_valid(p2))) { p1 = @PU@_P_MIN; p2 = @PU@_P_MIN; failed = 1; }
+    if (!(@P@_valid(p1) && @P@_valid(p2))) {
+        /* the solver failed: the fallback of invalid input, within the box */
+        failed = 1;
+        if (@PU@_HOLD && has_prev) { p1 = prev1; p2 = prev2; }
+        else { p1 = @PU@_P_MIN; p2 = @PU@_P_MIN; }
+    }
     p1 = @P@_clip(p1, box[0], box[1]);
     p2 = @P@_clip(p2, box[2], box[3]);
     out->p1 = p1;
@@ -202,5 +233,37 @@ int @P@_allocate(double theta, double torque_d, double stiffness_d, @P@_allocati
     else if (code == @PU@_CODE_SATURATED) status = @PU@_STATUS_SATURATED;
     else status = @PU@_STATUS_FEASIBLE;
     out->status = status;
+    return status;
+}
+
+int @P@_allocate(double theta, double torque_d, double stiffness_d, @P@_allocation *out) {
+    return @P@_allocate_prev(theta, torque_d, stiffness_d, 0, 0.0, 0.0, out);
+}
+
+void @P@_init(@P@_state *state) {
+    if (state == 0) return;
+    state->p1 = 0.0;
+    state->p2 = 0.0;
+    state->has_prev = 0;
+}
+
+void @P@_reset(@P@_state *state, double p1, double p2) {
+    if (state == 0) return;
+    state->p1 = p1;
+    state->p2 = p2;
+    state->has_prev = @P@_valid(p1) && @P@_valid(p2);  /* invalid: forget instead */
+}
+
+int @P@_allocate_rate(@P@_state *state, double theta, double torque_d, double stiffness_d,
+                      @P@_allocation *out) {
+    int status;
+    if (state == 0) return @P@_allocate(theta, torque_d, stiffness_d, out);
+    status = @P@_allocate_prev(theta, torque_d, stiffness_d, state->has_prev, state->p1,
+                               state->p2, out);
+    if (out != 0) {
+        state->p1 = out->p1;
+        state->p2 = out->p2;
+        state->has_prev = 1;
+    }
     return status;
 }

@@ -13,7 +13,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ...errors import ConfigurationError
 from .. import _pipeline
 from .._method import Kind, MethodImpl
 
@@ -25,54 +24,75 @@ OPTIONS: tuple[str, ...] = ("prefix", "cache_dir")
 
 
 class NativeAllocator:
-    """Adapts the C library to the pipeline's call signatures and result tuple."""
+    """Adapts the C library to the pipeline's call signatures and result tuple.
 
-    def __init__(self, library: Any, theta_range: tuple[float, float], p_min: float,
-                 p_max: float) -> None:
+    The C computes the pressures, torque, stiffness and status (with the previous
+    allocation, the rate limit and the hold fallback baked in); the angle used and the
+    bound flags, which the C API does not return, come from the pipeline's own first step
+    (``_pipeline._enter``) and bound rule, vectorised for batches.
+    """
+
+    def __init__(self, library: Any) -> None:
         self.library = library
-        self.lo, self.hi = theta_range
-        self.p_min, self.p_max = p_min, p_max
 
     def one(self, coef: Any, params: Any, center: float, scale: float, theta_lo: float,
             theta_hi: float, theta: float, tau_d: float, k_d: float, has_prev: bool,
             prev1: float, prev2: float, p_min: float, p_max: float, rate: float,
             hold: bool) -> tuple:
-        if has_prev and not (_pipeline._valid(prev1) and _pipeline._valid(prev2)):
-            tau_d = math.nan  # invalid p_prev is invalid input, as in the pipeline
-        p1, p2, tau, k, status = self.library.allocate(theta, tau_d, k_d)
-        if _pipeline._valid(theta):
-            th = min(max(theta, theta_lo), theta_hi)
-        else:
-            th = math.nan
-        b1 = _pipeline._bound(p1, p_min, p_max, False, False)
-        b2 = _pipeline._bound(p2, p_min, p_max, False, False)
-        return p1, p2, tau, k, th, status, b1, b2, 0.0
+        P = _pipeline
+        p1, p2, tau, k, status = self.library.allocate_prev(theta, tau_d, k_d, has_prev,
+                                                            prev1, prev2)
+        ok, th, _, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2 = P._enter(
+            theta, tau_d, k_d, has_prev, prev1, prev2, theta_lo, theta_hi, p_min, p_max, rate)
+        if not ok:  # as _pipeline._invalid
+            th = min(max(theta, theta_lo), theta_hi) if P._valid(theta) else math.nan
+            return (p1, p2, tau, k, th, status, P._bound(p1, p_min, p_max, False, False),
+                    P._bound(p2, p_min, p_max, False, False), 0.0)
+        return (p1, p2, tau, k, th, status, P._bound(p1, lo1, hi1, rl1, rh1),
+                P._bound(p2, lo2, hi2, rl2, rh2), 0.0)
 
     def batch(self, coef: Any, params: Any, center: float, scale: float, theta_lo: float,
               theta_hi: float, theta: np.ndarray, tau_d: np.ndarray, k_d: np.ndarray,
               has_prev: bool, prev1: np.ndarray, prev2: np.ndarray, p_min: float,
               p_max: float, rate: float, hold: bool, out_f: np.ndarray,
               out_i: np.ndarray) -> None:
-        tau_call = tau_d
-        if has_prev:
-            with np.errstate(invalid="ignore"):
-                bad = ~((np.abs(prev1) <= _pipeline.ABSURD) & (np.abs(prev2) <= _pipeline.ABSURD))
-            if bad.any():  # invalid p_prev is invalid input, as in the pipeline
-                tau_call = np.where(bad, math.nan, tau_d)
-        r = self.library.allocate_batch(theta, tau_call, k_d)
         P = _pipeline
+        r = (self.library.allocate_batch(theta, tau_d, k_d, prev1, prev2) if has_prev
+             else self.library.allocate_batch(theta, tau_d, k_d))
         for name in ("p1", "p2", "torque", "stiffness"):
             out_f[P.FLOAT_ROWS.index(name)] = r[name]
+        invalid = r["status"] == P.INVALID
         with np.errstate(invalid="ignore"):
-            valid = np.abs(theta) <= P.ABSURD
-        out_f[P.ROW_THETA] = np.where(valid, np.clip(theta, theta_lo, theta_hi), np.nan)
+            finite_theta = np.abs(theta) <= P.ABSURD
+            th = np.where(theta < theta_lo - P.RANGE_SLACK, theta_lo,
+                          np.where(theta > theta_hi + P.RANGE_SLACK, theta_hi, theta))
+        strict = np.where(finite_theta, np.clip(theta, theta_lo, theta_hi), np.nan)
+        out_f[P.ROW_THETA] = np.where(invalid, strict, th)
         out_f[P.ROW_VIOLATION] = 0.0
         out_f[P.ROW_TORQUE_ERROR] = r["torque"] - tau_d
         out_f[P.ROW_STIFFNESS_ERROR] = r["stiffness"] - k_d
         out_i[P.ROW_STATUS] = r["status"]
-        for row, p in ((P.ROW_BOUND1, r["p1"]), (P.ROW_BOUND2, r["p2"])):
-            out_i[row] = np.where(p <= p_min + P.BOUND_TOL, P.LOWER,
-                                  np.where(p >= p_max - P.BOUND_TOL, P.UPPER, P.FREE))
+        limited = has_prev and rate < math.inf
+        for row, p, prev in ((P.ROW_BOUND1, r["p1"], prev1), (P.ROW_BOUND2, r["p2"], prev2)):
+            lo, hi, rl, rh = (_rate_boxes(prev, rate, p_min, p_max) if limited else
+                              (p_min, p_max, False, False))
+            lo, hi = np.where(invalid, p_min, lo), np.where(invalid, p_max, hi)
+            rl, rh = np.where(invalid, False, rl), np.where(invalid, False, rh)
+            out_i[row] = np.where(p <= lo + P.BOUND_TOL, np.where(rl, P.RATE_LOWER, P.LOWER),
+                                  np.where(p >= hi - P.BOUND_TOL,
+                                           np.where(rh, P.RATE_UPPER, P.UPPER), P.FREE))
+
+
+def _rate_boxes(prev: np.ndarray, rate: float, p_min: float,
+                p_max: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``_pipeline._rate_box`` over arrays: (lo, hi, rate_lo, rate_hi)."""
+    with np.errstate(invalid="ignore"):
+        lo = np.maximum(p_min, prev - rate)
+        hi = np.minimum(p_max, prev + rate)
+        miss = lo > hi
+        edge = np.where(prev < p_min, p_min, p_max)
+    return (np.where(miss, edge, lo), np.where(miss, edge, hi), miss | (lo > p_min),
+            miss | (hi < p_max))
 
 
 def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
@@ -80,13 +100,7 @@ def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
     options = settings.options
     from ...codegen import compile_library
 
-    if math.isfinite(settings.rate_limit):
-        raise ConfigurationError("method 'compiled' has no rate limit (the C API takes no "
-                                 "previous pressure)")
-    if settings.on_invalid == "hold":
-        raise ConfigurationError("method 'compiled' falls back to the floor on invalid input "
-                                 "(as the C code does); on_invalid='hold' is not available")
     lib = compile_library(model, settings, prefix=options.get("prefix", "recopt"),
                           cache_dir=options.get("cache_dir"))
-    native = NativeAllocator(lib, model.theta_range, settings.p_min, settings.p_max)
+    native = NativeAllocator(lib)
     return MethodImpl(Kind.NATIVE, native.one, np.zeros(1), backend=lib, native=native)

@@ -1,4 +1,4 @@
-"""Method ``osqp``: one OSQP problem, set up once, updated and warm-started per call.
+"""Method ``osqp``: one OSQP problem, set up once, every call from the same state.
 
 Tolerances: OSQP's defaults (eps_abs = eps_rel = 1e-3, no polishing) leave errors near
 1e-2 bar and bound violations near 1e-3 bar on this problem. Here eps_abs = eps_rel =
