@@ -126,7 +126,8 @@ class CompiledLibrary:
 
     def allocate(self, theta: float, torque_d: float,
                  stiffness_d: float) -> tuple[float, float, float, float, int]:
-        """(p1, p2, torque, stiffness, status) of ``<prefix>_allocate``.
+        """(p1, p2, torque, stiffness, status) without a previous allocation (what
+        ``<prefix>_allocate`` computes; :meth:`return_value` calls that very function).
 
         Parameters
         ----------
@@ -137,10 +138,7 @@ class CompiledLibrary:
         stiffness_d : float
             Desired stiffness in N·m/rad.
         """
-        b = self._buffers
-        self._allocate(theta, torque_d, stiffness_d, b.ref)
-        o = b.out
-        return o.p1, o.p2, o.torque, o.stiffness, o.status
+        return self.allocate_prev(theta, torque_d, stiffness_d, False, 0.0, 0.0)
 
     def allocate_prev(self, theta: float, torque_d: float, stiffness_d: float,
                       has_prev: bool, prev1: float,
