@@ -47,7 +47,10 @@ class Allocator:
     calls run concurrently. ``osqp``, ``cvxpy`` and ``casadi`` drive one solver object each,
     so their calls are serialised by a lock of the Allocator: safe, but not parallel (build
     one Allocator per thread for that). Every method's answer depends only on its inputs,
-    never on earlier calls, so concurrent and serial calls give identical results.
+    never on earlier calls, so concurrent and serial calls give identical results — except
+    through the remembered allocation of a rate-limited or holding Allocator (see
+    ``rate_limit``), which is one actuator's state: one such Allocator per actuator and
+    thread.
     An Allocator pickles (it is rebuilt from its model and settings on unpickling), so it
     can be sent to process pools and dask workers.
 
