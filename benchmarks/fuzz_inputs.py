@@ -37,8 +37,6 @@ from recopt import ModelFileError, RECModel, TorqueMap, TorqueMapError
 
 T = TypeVar("T")
 HEADER = "chamber,theta_deg,pressure_bar,torque_nm,sweep,note"
-#: Outcome counts of the checks run in this process.
-COUNTS: collections.Counter[str] = collections.Counter()
 _TMP = Path(tempfile.mkdtemp(prefix="recopt-fuzz-"))
 
 

@@ -171,7 +171,7 @@ int main(void) {
     rec_state s1, s2;
     rec_allocation a;
     int i, bad = 0;
-    double prev1 = 0.0, prev2 = 0.0;
+    double prev1 = 0.0;
     rec_init(&s1);
     rec_init(&s2);
     rec_reset(&s2, 1.0, 1.0);
@@ -183,7 +183,6 @@ int main(void) {
         printf("%.17g %.17g %d ", a.p1, a.p2, a.status);
         rec_allocate_rate(&s2, th, -tq, kk, &a);
         printf("%.17g %.17g %d\n", a.p1, a.p2, a.status);
-        (void)prev2;
     }
     /* defined results for bad pointers: no write, INVALID; no state: stateless */
     if (rec_allocate(0.3, 1.0, 10.0, 0) != REC_STATUS_INVALID) bad = 1;

@@ -102,6 +102,13 @@ def _enter(theta: float, tau_d: float, k_d: float, has_prev: bool, prev1: float,
     return ok, th, out_of_range, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2
 
 
+def _invalid_theta(theta: float, theta_lo: float, theta_hi: float) -> float:
+    """The angle reported for invalid input: clamped to the range, or NaN if not finite."""
+    if _valid(theta):
+        return min(max(theta, theta_lo), theta_hi)
+    return math.nan
+
+
 def _invalid(coef, center: float, scale: float, theta: float, theta_lo: float,
              theta_hi: float, has_prev: bool, prev1: float, prev2: float, p_min: float,
              p_max: float, hold: bool) -> tuple:
@@ -112,10 +119,7 @@ def _invalid(coef, center: float, scale: float, theta: float, theta_lo: float,
         p2 = min(max(prev2, p_min), p_max)
     else:
         p1 = p2 = p_min
-    if _valid(theta):
-        th = min(max(theta, theta_lo), theta_hi)
-    else:
-        th = math.nan
+    th = _invalid_theta(theta, theta_lo, theta_hi)
     tau = k = math.nan
     if th == th:
         e = _horner6(coef, (th - center) / scale)

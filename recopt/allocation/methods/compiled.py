@@ -45,7 +45,7 @@ class NativeAllocator:
         ok, th, _, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2 = P._enter(
             theta, tau_d, k_d, has_prev, prev1, prev2, theta_lo, theta_hi, p_min, p_max, rate)
         if not ok:  # as _pipeline._invalid
-            th = min(max(theta, theta_lo), theta_hi) if P._valid(theta) else math.nan
+            th = P._invalid_theta(theta, theta_lo, theta_hi)
             return (p1, p2, tau, k, th, status, P._bound(p1, p_min, p_max, False, False),
                     P._bound(p2, p_min, p_max, False, False), 0.0)
         return (p1, p2, tau, k, th, status, P._bound(p1, lo1, hi1, rl1, rh1),
