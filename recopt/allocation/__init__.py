@@ -15,13 +15,14 @@ from ._settings import (
     AllocatorSettings,
     weights_for_deflection,
 )
-from ._shared import shared_constants
+from ._shared import SINGLE_PRECISION_TOLERANCES, shared_constants
 from ._types import Allocation, AllocationBatch, Bound, Status
 
 __all__ = [
     "DEFAULT_DEFLECTION",
     "DEFAULT_WEIGHTS",
     "METHODS",
+    "SINGLE_PRECISION_TOLERANCES",
     "WEIGHT_RATIO_MIN",
     "Allocation",
     "AllocationBatch",

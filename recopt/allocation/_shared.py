@@ -6,17 +6,50 @@ C code can never disagree with Python about a tolerance or a code.
 
 from __future__ import annotations
 
+from ..errors import ConfigurationError
 from . import _pipeline, exact
 
-__all__ = ["shared_constants"]
+__all__ = ["SINGLE_PRECISION_TOLERANCES", "shared_constants"]
+
+#: The tolerances of a single-precision (``float``) C export, in place of the double ones.
+#: Each is a small multiple of what float rounding can produce (ε_f = 2⁻²³ ≈ 1.19e-7, the
+#: spacing of floats at 1; at the largest pressure we expect, 16 bar, floats are 9.5e-7 bar
+#: apart). The double tolerances are 1e3–1e6 ε_d and are kept for the double build.
+#:
+#: - ``RANK_TOL`` 1e-5 (≈ 84 ε_f): det E carries ≈ 2 ε_f of its own rounding on top of the
+#:   few ε_f of E's Horner evaluation; E counts as singular for cond(E) ≳ 1e5, where a float
+#:   solve keeps fewer than two digits (double: 1e-10, cond ≳ 1e10).
+#: - ``ZERO_TOL`` 1e-6 (≈ 8 ε_f): zero tests of unit-vector components and of residuals
+#:   relative to their scale, each a few roundings away from its exact value.
+#: - ``BOX_SLACK`` 4e-6 bar (≈ 4 float spacings at 16 bar): an optimum this close outside
+#:   the box counts as inside.
+#: - ``SEGMENT_TOL`` 1e-5 bar (≈ 10 spacings at 16 bar): the end points of the optimal
+#:   segment are each a few roundings off, so a shorter segment is one point.
+#: - ``BOUND_TOL`` 1e-5 bar: the same spacing argument for "sits at a bound".
+#: - ``RANGE_SLACK`` 1e-6 rad (≈ 8 float spacings at 1 rad, 6e-5°).
+#: ``ABSURD`` (1e9, exact in float) and the codes are the same in both precisions.
+SINGLE_PRECISION_TOLERANCES: dict[str, float] = {
+    "RANK_TOL": 1e-5,
+    "ZERO_TOL": 1e-6,
+    "BOX_SLACK": 4e-6,
+    "SEGMENT_TOL": 1e-5,
+    "BOUND_TOL": 1e-5,
+    "RANGE_SLACK": 1e-6,
+}
 
 
-def shared_constants() -> dict[str, int | float]:
+def shared_constants(precision: str = "double") -> dict[str, int | float]:
     """Name → value of every constant the C export shares with Python.
 
     Result codes and tolerances of :mod:`recopt.allocation.exact`, the priority codes,
     the pipeline's input bound (``ABSURD``), range slack and bound tolerance. The status
     and bound codes are the values of :class:`~recopt.Status` and :class:`~recopt.Bound`.
+
+    Parameters
+    ----------
+    precision : {"double", "single"}
+        ``"double"``: the tolerances of the Python hot path itself. ``"single"``: the
+        same codes with :data:`SINGLE_PRECISION_TOLERANCES` (scaled to float rounding).
 
     Returns
     -------
@@ -24,7 +57,9 @@ def shared_constants() -> dict[str, int | float]:
         Integer codes and float tolerances (tolerances in bar, rad or relative, as each
         definition documents).
     """
-    return {
+    if precision not in ("double", "single"):
+        raise ConfigurationError(f"precision must be 'double' or 'single', got {precision!r}")
+    constants: dict[str, int | float] = {
         "CODE_MET": exact.MET,
         "CODE_SATURATED": exact.SATURATED,
         "CODE_NOT_UNIQUE": exact.NOT_UNIQUE,
@@ -40,3 +75,6 @@ def shared_constants() -> dict[str, int | float]:
         "RANGE_SLACK": _pipeline.RANGE_SLACK,
         "BOUND_TOL": _pipeline.BOUND_TOL,
     }
+    if precision == "single":
+        constants.update(SINGLE_PRECISION_TOLERANCES)
+    return constants

@@ -21,19 +21,22 @@ __all__ = ["CompiledLibrary", "compile_library", "find_c_compiler"]
 
 #: Flags the generated code must compile cleanly with (and is tested with).
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror")
+#: And a single-precision export with these: no float is silently promoted to double.
+SINGLE_FLAGS = ("-Wdouble-promotion", "-Wconversion", "-Wfloat-equal")
 
+#: Batch driver for Python (not part of the generated API); @R@ is the C type.
 _DRIVER = """
 /* batch driver for Python (not part of the generated API) */
 #include "@P@.h"
-void @P@_allocate_batch(int n, const double *theta, const double *torque_d,
-                        const double *stiffness_d, int has_prev, const double *prev1,
-                        const double *prev2, double *p1, double *p2, double *torque,
-                        double *stiffness, int *status) {
+void @P@_allocate_batch(int n, const @R@ *theta, const @R@ *torque_d,
+                        const @R@ *stiffness_d, int has_prev, const @R@ *prev1,
+                        const @R@ *prev2, @R@ *p1, @R@ *p2, @R@ *torque,
+                        @R@ *stiffness, int *status) {
     int i;
     @P@_allocation a;
     for (i = 0; i < n; ++i) {
         @P@_allocate_prev(theta[i], torque_d[i], stiffness_d[i], has_prev,
-                          has_prev ? prev1[i] : 0.0, has_prev ? prev2[i] : 0.0, &a);
+                          has_prev ? prev1[i] : 0, has_prev ? prev2[i] : 0, &a);
         p1[i] = a.p1; p2[i] = a.p2; torque[i] = a.torque; stiffness[i] = a.stiffness;
         status[i] = a.status;
     }
@@ -74,18 +77,25 @@ def _cache_dir() -> Path:
     return Path(xdg) / "recopt" if xdg else Path.home() / ".cache" / "recopt"
 
 
-class _Allocation(ctypes.Structure):
-    _fields_ = [("p1", ctypes.c_double), ("p2", ctypes.c_double),
-                ("torque", ctypes.c_double), ("stiffness", ctypes.c_double),
-                ("status", ctypes.c_int)]
+def _allocation_struct(real: type) -> type[ctypes.Structure]:
+    """The ctypes image of ``<prefix>_allocation`` with fields of C type ``real``."""
+    return type("_Allocation", (ctypes.Structure,), {"_fields_": [
+        ("p1", real), ("p2", real), ("torque", real), ("stiffness", real),
+        ("status", ctypes.c_int)]})
+
+
+_STRUCTS = {"double": _allocation_struct(ctypes.c_double),
+            "single": _allocation_struct(ctypes.c_float)}
+_CTYPES = {"double": (ctypes.c_double, np.float64, "double"),
+           "single": (ctypes.c_float, np.float32, "float")}
 
 
 class _Buffers(threading.local):
     """One result struct per thread: the C function writes into it, so threads sharing a
     library must not share it (they would read each other's results)."""
 
-    def __init__(self) -> None:
-        self.out = _Allocation()
+    def __init__(self, struct: type[ctypes.Structure]) -> None:
+        self.out = struct()
         self.ref = ctypes.byref(self.out)
 
 
@@ -93,22 +103,26 @@ class CompiledLibrary:
     """ctypes bindings of one compiled allocator (see :func:`compile_library`).
 
     Safe to call from several threads at once: the C code has no state, and each thread
-    has its own result buffer.
+    has its own result buffer. A ``precision="single"`` library takes and returns C
+    ``float``: arguments are rounded to float on the way in, as on a float target.
     """
 
-    def __init__(self, path: Path, prefix: str) -> None:
+    def __init__(self, path: Path, prefix: str, precision: str = "double") -> None:
         self.path = path
         self.prefix = prefix
+        self.precision = precision
+        d, self.dtype, _ = _CTYPES[precision]
+        struct = _STRUCTS[precision]
         lib = ctypes.CDLL(str(path))
         self._lib = lib
-        self._buffers = _Buffers()
-        d, dp, ip = ctypes.c_double, ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
+        self._buffers = _Buffers(struct)
+        dp, ip = ctypes.POINTER(d), ctypes.POINTER(ctypes.c_int)
+        self._dp = dp
         self._allocate = getattr(lib, f"{prefix}_allocate")
-        self._allocate.argtypes = [d, d, d, ctypes.POINTER(_Allocation)]
+        self._allocate.argtypes = [d, d, d, ctypes.POINTER(struct)]
         self._allocate.restype = ctypes.c_int
         self._allocate_prev = getattr(lib, f"{prefix}_allocate_prev")
-        self._allocate_prev.argtypes = [d, d, d, ctypes.c_int, d, d,
-                                        ctypes.POINTER(_Allocation)]
+        self._allocate_prev.argtypes = [d, d, d, ctypes.c_int, d, d, ctypes.POINTER(struct)]
         self._allocate_prev.restype = ctypes.c_int
         self.torque = getattr(lib, f"{prefix}_torque")
         self.torque.argtypes = [d, d, d]
@@ -181,16 +195,16 @@ class CompiledLibrary:
 
     def matrices(self, theta: float) -> tuple[np.ndarray, np.ndarray]:
         """E (2×2) and r (2,) from ``<prefix>_matrices``."""
-        E = np.empty(4)
-        r = np.empty(2)
-        dp = ctypes.POINTER(ctypes.c_double)
-        self._matrices(theta, E.ctypes.data_as(dp), r.ctypes.data_as(dp))
-        return E.reshape(2, 2), r
+        E = np.empty(4, dtype=self.dtype)
+        r = np.empty(2, dtype=self.dtype)
+        self._matrices(theta, E.ctypes.data_as(self._dp), r.ctypes.data_as(self._dp))
+        return E.reshape(2, 2).astype(float), r.astype(float)
 
     def allocate_batch(self, theta: np.ndarray, torque_d: np.ndarray,
                        stiffness_d: np.ndarray, prev1: np.ndarray | None = None,
                        prev2: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """The batch driver over contiguous float64 arrays.
+        """The batch driver over contiguous arrays (float64, or float32 for a
+        single-precision library: the inputs are rounded to float first).
 
         Parameters
         ----------
@@ -206,16 +220,18 @@ class CompiledLibrary:
         Returns
         -------
         dict
-            Arrays ``p1``, ``p2`` (bar), ``torque`` (N·m), ``stiffness`` (N·m/rad), ``status``.
+            Arrays ``p1``, ``p2`` (bar), ``torque`` (N·m), ``stiffness`` (N·m/rad), ``status``
+            (floats in the library's precision).
         """
         n = theta.size
-        out: dict[str, np.ndarray] = {k: np.empty(n) for k in ("p1", "p2", "torque",
-                                                                 "stiffness")}
+        out: dict[str, np.ndarray] = {k: np.empty(n, dtype=self.dtype)
+                                      for k in ("p1", "p2", "torque", "stiffness")}
         status = np.empty(n, dtype=np.intc)
-        dp = ctypes.POINTER(ctypes.c_double)
-        args = [np.ascontiguousarray(a, dtype=float) for a in (theta, torque_d, stiffness_d)]
+        dp = self._dp
+        args = [np.ascontiguousarray(a, dtype=self.dtype) for a in (theta, torque_d,
+                                                                     stiffness_d)]
         has_prev = prev1 is not None and prev2 is not None
-        prev = [np.ascontiguousarray(a, dtype=float) for a in
+        prev = [np.ascontiguousarray(a, dtype=self.dtype) for a in
                 ((prev1, prev2) if has_prev else (args[0], args[0]))]
         self._batch(n, *(a.ctypes.data_as(dp) for a in args), int(has_prev),
                     *(a.ctypes.data_as(dp) for a in prev),
@@ -227,7 +243,8 @@ class CompiledLibrary:
 
 def compile_library(model: Any, settings: Any = None, prefix: str = "recopt",
                     cache_dir: str | os.PathLike[str] | None = None,
-                    extra_flags: tuple[str, ...] = ("-O2",)) -> CompiledLibrary:
+                    extra_flags: tuple[str, ...] = ("-O2",),
+                    precision: str = "double") -> CompiledLibrary:
     """Export the exact allocator to C, compile it as a shared library (cached), load it.
 
     The cache key is a hash of the generated code, the driver, the flags and the compiler,
@@ -247,6 +264,10 @@ def compile_library(model: Any, settings: Any = None, prefix: str = "recopt",
         ``~/.cache/recopt``).
     extra_flags : tuple of str
         Compiler flags beyond the strict ones.
+    precision : {"double", "single"}
+        The C type of the export (see :func:`recopt.codegen.generate_c`); a single
+        library is also built with ``-Wdouble-promotion -Wconversion``, so no float
+        operation is silently done in double.
 
     Raises
     ------
@@ -257,19 +278,21 @@ def compile_library(model: Any, settings: Any = None, prefix: str = "recopt",
     """
     from ._export import generate_c
 
-    return _compile(*generate_c(model, settings, prefix), prefix, cache_dir, extra_flags)
+    header, source = generate_c(model, settings, prefix, precision=precision)
+    return _compile(header, source, prefix, cache_dir, extra_flags, precision)
 
 
 def _compile(header: str, source: str, prefix: str,
              cache_dir: str | os.PathLike[str] | None,
-             extra_flags: tuple[str, ...]) -> CompiledLibrary:
+             extra_flags: tuple[str, ...], precision: str = "double") -> CompiledLibrary:
     cc = find_c_compiler()
     if cc is None:
         raise BackendUnavailableError("method 'compiled' needs a C compiler (cc, gcc or "
                                       "clang on PATH, or $CC); none was found")
-    driver = _DRIVER.replace("@P@", prefix)
+    driver = _DRIVER.replace("@P@", prefix).replace("@R@", _CTYPES[precision][2])
     # no contraction into FMAs: the C rounds as the Python hot path does
-    flags = (*STRICT_FLAGS, "-ffp-contract=off", *extra_flags, "-fPIC", "-shared")
+    strict = STRICT_FLAGS + (SINGLE_FLAGS if precision == "single" else ())
+    flags = (*strict, "-ffp-contract=off", *extra_flags, "-fPIC", "-shared")
     # the key covers exactly what is compiled: the three sources, the flags, the compiler
     key = hashlib.sha256("\0".join((header, source, driver, *flags, _compiler_identity(cc))
                                    ).encode()).hexdigest()[:32]
@@ -290,4 +313,4 @@ def _compile(header: str, source: str, prefix: str,
                 raise ConfigurationError(f"the C compiler rejected the generated code "
                                          f"({' '.join(cmd)}):\n{r.stderr.strip()}")
             os.replace(built, lib_path)  # atomic: concurrent builds do not clash
-    return CompiledLibrary(lib_path, prefix)
+    return CompiledLibrary(lib_path, prefix, precision)

@@ -22,10 +22,15 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..allocation import Status, shared_constants
 from ..errors import ConfigurationError
 
-__all__ = ["comment_text", "export_c", "generate_c"]
+__all__ = ["PRECISIONS", "comment_text", "export_c", "generate_c"]
+
+#: The floating-point types the export can write: C ``double`` or ``float``.
+PRECISIONS = ("double", "single")
 
 _PREFIX = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 #: The only characters text from a model file (its source name, its fit date) may bring
@@ -48,6 +53,61 @@ def comment_text(value: object) -> str:
     return text if len(text) <= _COMMENT_MAX else text[: _COMMENT_MAX - 3] + "..."
 
 
+#: C comments (left as they are when the code is turned into single precision).
+_COMMENT = re.compile(r"(/\*.*?\*/)", re.DOTALL)
+#: A decimal floating-point literal of the template (``0.5``, ``1.0``, ``1e-12``).
+_LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][-+]?\d+)?|\d+[eE][-+]?\d+)(?![\w.])")
+#: The template is written in double; single precision renames these.
+_SINGLE_NAMES = {"double": "float", "fabs": "fabsf", "sqrt": "sqrtf", "HUGE_VAL": "HUGE_VALF"}
+_NAME = re.compile(r"\b(" + "|".join(_SINGLE_NAMES) + r")\b")
+
+
+def _to_single(code: str) -> str:
+    """The double-precision C ``code`` in single precision: ``float`` for ``double``,
+    ``fabsf``/``sqrtf``/``HUGE_VALF`` for their double forms, ``f``-suffixed literals.
+    Comments are left alone. The generated code is compiled with ``-Wdouble-promotion``
+    (tested), so anything this misses would be an error, not a silent promotion."""
+    parts = _COMMENT.split(code)
+    for i in range(0, len(parts), 2):  # even parts are code, odd parts comments
+        part = _NAME.sub(lambda m: _SINGLE_NAMES[m.group(1)], parts[i])
+        parts[i] = _LITERAL.sub(lambda m: m.group(1) + "f", part)
+    return "".join(parts)
+
+
+def _number(value: float, precision: str) -> str:
+    """``value`` as a C literal of the precision: the shortest text that reads back as
+    the same double, or as the nearest float (``f``-suffixed); ±inf as ``HUGE_VAL[F]``."""
+    value = float(value)
+    if math.isinf(value):
+        name = "HUGE_VAL" if precision == "double" else "HUGE_VALF"
+        return name if value > 0 else f"-{name}"
+    if precision == "double":
+        return repr(value)
+    text = str(np.float32(value))
+    return text + ("f" if any(c in text for c in ".e") else ".0f")
+
+
+#: The 2-norm of (a, b) without overflow or underflow. Double: libm's ``hypot`` (as
+#: Python's ``math.hypot`` on the hot path). Single: scaled by the larger magnitude and
+#: made of IEEE operations and ``sqrtf`` only (both correctly rounded), so that every
+#: float target computes it bit for bit alike; libm ``hypotf`` differs between C
+#: libraries by an ulp.
+_NORM = {
+    "double": "static double @P@_norm(double a, double b) { return hypot(a, b); }\n",
+    "single": """static float @P@_norm(float a, float b) {
+    float m, x, y;
+    a = fabsf(a);
+    b = fabsf(b);
+    m = a > b ? a : b;
+    if (!(m > 0.0f) || m >= HUGE_VALF) return m;  /* 0, inf, or NaN as they are */
+    x = a / m;
+    y = b / m;
+    return m * sqrtf(x * x + y * y);
+}
+""",
+}
+
+
 def _unpack(model: Any, settings: Any) -> tuple[Any, Any]:
     """(model, settings) from either of them or an Allocator (which carries both)."""
     if settings is None or isinstance(settings, (str, os.PathLike)):
@@ -59,7 +119,7 @@ def _unpack(model: Any, settings: Any) -> tuple[Any, Any]:
 
 
 def generate_c(model: Any, settings: Any = None, prefix: str = "recopt",
-               source: str | None = None) -> tuple[str, str]:
+               source: str | None = None, precision: str = "double") -> tuple[str, str]:
     """The text of ``<prefix>.h`` and ``<prefix>.c``.
 
     Parameters
@@ -74,6 +134,12 @@ def generate_c(model: Any, settings: Any = None, prefix: str = "recopt",
         C identifier prefixing every public name.
     source : str, optional
         Name of the model's source for the header comment (sanitised).
+    precision : {"double", "single"}
+        ``"double"``: C ``double``, bit for bit the Python hot path. ``"single"``: C
+        ``float`` throughout (arguments, tables, arithmetic, ``sqrtf``/``fabsf``,
+        ``f``-suffixed literals) with the tolerances of
+        :data:`recopt.allocation.SINGLE_PRECISION_TOLERANCES`, for FPUs that have only
+        single precision (Cortex-M4F, M33).
 
     Returns
     -------
@@ -87,8 +153,11 @@ def generate_c(model: Any, settings: Any = None, prefix: str = "recopt",
                                  f"{s.method!r}")
     if not _PREFIX.match(prefix):
         raise ConfigurationError(f"prefix must be a C identifier, got {prefix!r}")
+    if precision not in PRECISIONS:
+        raise ConfigurationError(f"precision must be 'double' or 'single', got {precision!r}")
     pu = prefix.upper()
-    shared = shared_constants()
+    real = "double" if precision == "double" else "float"
+    shared = shared_constants(precision)
     lo, hi = model.theta_range
     priority = {None: shared["PRIORITY_NONE"], "torque": shared["PRIORITY_TORQUE"],
                 "stiffness": shared["PRIORITY_STIFFNESS"]}[s.priority]
@@ -106,6 +175,7 @@ def generate_c(model: Any, settings: Any = None, prefix: str = "recopt",
         f"{s.weights[0]!r} 1/(N m)^2, w_K = {s.weights[1]!r} 1/(N m/rad)^2. Priority: "
         f"{s.priority or 'none (weighted)'}.\n"
         f" * Units: theta rad, torque N m, stiffness N m/rad, pressure bar (gauge).\n"
+        f" * Precision: {precision} (C {real} throughout).\n"
         f" * Rate limit: {comment_text(repr(s.rate_limit))} bar per call; on invalid input: "
         f"{comment_text(s.on_invalid)}.\n"
         f" * C99, <math.h> only, no allocation, no global state. */\n")
@@ -156,45 +226,66 @@ void {prefix}_matrices(double theta, double E[4], double r[2]);
 
 #endif /* {pu}_H */
 """
-    consts = "\n".join(f"#define {pu}_{name} ({value!r})" for name, value in shared.items())
-    rate = repr(s.rate_limit) if math.isfinite(s.rate_limit) else "HUGE_VAL"
+    def num(value: float) -> str:
+        return _number(value, precision)
+
+    consts = "\n".join(f"#define {pu}_{name} ({value if isinstance(value, int) else num(value)})"
+                       for name, value in shared.items())
     consts += f"""
 #define {pu}_PRIORITY {priority}
-#define {pu}_RATE ({rate})
+#define {pu}_RATE ({num(s.rate_limit)})
 #define {pu}_HOLD {int(s.on_invalid == "hold")}
-#define {pu}_P_MIN ({s.p_min!r})
-#define {pu}_P_MAX ({s.p_max!r})
-#define {pu}_W_TAU ({s.weights[0]!r})
-#define {pu}_W_K ({s.weights[1]!r})
-#define {pu}_THETA_LO ({lo!r})
-#define {pu}_THETA_HI ({hi!r})
+#define {pu}_P_MIN ({num(s.p_min)})
+#define {pu}_P_MAX ({num(s.p_max)})
+#define {pu}_W_TAU ({num(s.weights[0])})
+#define {pu}_W_K ({num(s.weights[1])})
+#define {pu}_THETA_LO ({num(lo)})
+#define {pu}_THETA_HI ({num(hi)})
 """
-    model_c = _model_functions(model, prefix)
     template = resources.files(__package__).joinpath("allocator_template.c").read_text(
         encoding="utf-8")
-    alloc_c = template.replace("@PU@", pu).replace("@P@", prefix)
+    code = (_model_functions(model, prefix, precision) + "\n"
+            + _NORM[precision].replace("@P@", prefix) + "\n"
+            + template.replace("@PU@", pu).replace("@P@", prefix))
+    if precision == "single":
+        header, code = _to_single(header), _to_single(code)
+        tolerances = ("/* single precision: the tolerances are recopt.allocation."
+                      "SINGLE_PRECISION_TOLERANCES,\n * small multiples of float rounding "
+                      "(eps_f = 2^-23; floats are 9.5e-7 bar apart at 16 bar):\n"
+                      " * RANK_TOL 1e-5 (about 84 eps_f: cond(E) > 1e5 counts as singular), "
+                      "ZERO_TOL 1e-6\n * (8 eps_f), BOX_SLACK 4e-6 bar and SEGMENT_TOL 1e-5 "
+                      "bar (4 and 10 float spacings\n * at 16 bar), RANGE_SLACK 1e-6 rad "
+                      "(8 spacings at 1 rad). Same codes as double. */\n")
+        rounding = (" * pass -ffp-contract=off): every operation then rounds as IEEE single "
+                    "precision\n * does, the same on every FPU; the norm uses sqrtf only, "
+                    "not hypotf. */\n\n")
+    else:
+        tolerances = ""
+        rounding = (" * pass -ffp-contract=off): then every operation rounds as in the Python\n"
+                    " * hot path, and the two agree bit for bit. */\n\n")
     source_c = (header_comment + f'\n#include "{prefix}.h"\n#include <math.h>\n\n'
                 "/* Compile without fused multiply-add (-std=c99 does so in GCC; otherwise\n"
-                " * pass -ffp-contract=off): then every operation rounds as in the Python\n"
-                " * hot path, and the two agree bit for bit. */\n\n"
+                + rounding + tolerances +
                 "/* shared with Python, generated from recopt.allocation.shared_constants */\n"
-                + consts + "\n" + model_c + "\n" + alloc_c)
+                + consts + "\n" + code)
     return header, source_c
 
 
-def _model_functions(model: Any, prefix: str) -> str:
-    """The model in C from its E/r tables, evaluated as ``_pipeline._horner6`` does."""
+def _model_functions(model: Any, prefix: str, precision: str) -> str:
+    """The model in C from its E/r tables, evaluated as ``_pipeline._horner6`` does
+    (written in double; :func:`_to_single` turns it into float)."""
     pu = prefix.upper()
     table = model.matrix_coefficients
     n = table.shape[1]
-    rows = ",\n".join("    {" + ", ".join(repr(float(v)) for v in row) + "}" for row in table)
+    rows = ",\n".join("    {" + ", ".join(_number(v, precision) for v in row) + "}"
+                       for row in table)
     return f"""/* ---- the model: the coefficient tables of E11, E12, E21, E22, r1, r2 in ascending
  * powers of x = (theta - center)/scale, as recopt's hot path evaluates them
  * (RECModel.matrix_coefficients: the entries of RECModel.expressions["E"] and ["r"],
  * E = d[torque, K]/d[p1, p2] and r = [torque, K] at p = 0, with K = -d torque/d theta,
  * written out by polynomial algebra and tested against those CasADi expressions) ---- */
-#define {pu}_CENTER ({float(model.center)!r})
-#define {pu}_SCALE ({float(model.scale)!r})
+#define {pu}_CENTER ({_number(model.center, precision)})
+#define {pu}_SCALE ({_number(model.scale, precision)})
 #define {pu}_NCOEF {n}
 static const double {prefix}_table[6][{pu}_NCOEF] = {{
 {rows}
@@ -227,7 +318,7 @@ double {prefix}_stiffness(double theta, double p1, double p2) {{
 
 def export_c(model: Any, settings: Any = None,
              directory: str | os.PathLike[str] | None = None, prefix: str = "recopt",
-             source: str | None = None) -> dict[str, Path]:
+             source: str | None = None, precision: str = "double") -> dict[str, Path]:
     """Write ``<prefix>.h`` and ``<prefix>.c`` for the exact allocator into ``directory``.
 
     Parameters
@@ -245,6 +336,9 @@ def export_c(model: Any, settings: Any = None,
         C identifier prefixing every public name (``<prefix>_allocate``, ...).
     source : str, optional
         Name of the model's source file for the header comment.
+    precision : {"double", "single"}
+        C ``double`` (bit for bit the Python hot path) or ``float`` throughout, for
+        single-precision FPUs; see :func:`generate_c`.
 
     Returns
     -------
@@ -257,7 +351,7 @@ def export_c(model: Any, settings: Any = None,
         raise ConfigurationError("export_c needs an output directory")
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
-    header, source_c = generate_c(model, settings, prefix, source)
+    header, source_c = generate_c(model, settings, prefix, source, precision)
     h, c = out / f"{prefix}.h", out / f"{prefix}.c"
     h.write_text(header, encoding="utf-8")
     c.write_text(source_c, encoding="utf-8")

@@ -1,7 +1,8 @@
 /* ---- the exact allocator: a line-by-line port of recopt/allocation/exact.py and the
- * allocation pipeline (recopt/allocation/_pipeline.py). Plain doubles, <math.h> only, no
- * allocation, no state. Every constant it uses is generated above from the Python
- * definitions (recopt.allocation.shared_constants). ---- */
+ * allocation pipeline (recopt/allocation/_pipeline.py). Plain doubles (floats in the
+ * single-precision build), <math.h> only, no allocation, no state. Every constant it
+ * uses is generated above from the Python definitions
+ * (recopt.allocation.shared_constants). ---- */
 
 
 static double @P@_clip(double v, double lo, double hi) {
@@ -43,7 +44,7 @@ static void @P@_segment(double u1, double u2, double s, const double box[4], dou
 
 static int @P@_least_on_box(double g1, double g2, double dg, int first_met,
                             const double box[4], double *p1, double *p2) {
-    double ng = hypot(g1, g2), u1, u2, s, s_min, s_max, s_star, b1, b2, v1, v2, ta, tb, t;
+    double ng = @P@_norm(g1, g2), u1, u2, s, s_min, s_max, s_star, b1, b2, v1, v2, ta, tb, t;
     if (ng <= @PU@_ZERO_TOL * (1.0 + fabs(dg))) {
         *p1 = @P@_clip(0.0, box[0], box[1]);
         *p2 = @P@_clip(0.0, box[2], box[3]);
@@ -65,7 +66,7 @@ static int @P@_least_on_box(double g1, double g2, double dg, int first_met,
 #if @PU@_PRIORITY != @PU@_PRIORITY_NONE
 static int @P@_on_segment(double a1, double a2, double da, double g1, double g2, double dg,
                           const double box[4], double *p1, double *p2) {
-    double na = hypot(a1, a2), u1, u2, s, s_min, s_max, s_star, b1, b2, v1, v2, ta, tb, t, gv;
+    double na = @P@_norm(a1, a2), u1, u2, s, s_min, s_max, s_star, b1, b2, v1, v2, ta, tb, t, gv;
     int first_met, code;
     if (na <= @PU@_ZERO_TOL * (1.0 + fabs(da)))
         return @P@_least_on_box(g1, g2, dg, @P@_tiny(da, da), box, p1, p2);
@@ -76,7 +77,7 @@ static int @P@_on_segment(double a1, double a2, double da, double g1, double g2,
     first_met = fabs(s_star - s) <= @PU@_BOX_SLACK;
     @P@_segment(u1, u2, s_star, box, &b1, &b2, &v1, &v2, &ta, &tb);
     gv = g1 * v1 + g2 * v2;
-    if (fabs(gv) > @PU@_ZERO_TOL * (hypot(g1, g2) + @PU@_ZERO_TOL)) {
+    if (fabs(gv) > @PU@_ZERO_TOL * (@P@_norm(g1, g2) + @PU@_ZERO_TOL)) {
         double t_opt = (dg - (g1 * b1 + g2 * b2)) / gv;
         t = @P@_clip(t_opt, ta, tb);
         code = (first_met && fabs(t - t_opt) <= @PU@_BOX_SLACK) ? @PU@_CODE_MET : @PU@_CODE_SATURATED;
@@ -132,9 +133,9 @@ static int @P@_solve_weighted(const double e[4], double d1, double d2, double wt
         lam = 0.5 * tr + sqrt(half * half + q12 * q12);
         x1 = q12; x2 = lam - q11; y1 = lam - q22; y2 = q12;
         if (x1 * x1 + x2 * x2 >= y1 * y1 + y2 * y2) {
-            n = hypot(x1, x2); u1 = x1 / n; u2 = x2 / n;
+            n = @P@_norm(x1, x2); u1 = x1 / n; u2 = x2 / n;
         } else {
-            n = hypot(y1, y2); u1 = y1 / n; u2 = y2 / n;
+            n = @P@_norm(y1, y2); u1 = y1 / n; u2 = y2 / n;
         }
         code = @P@_least_on_box(u1, u2, (u1 * b1 + u2 * b2) / lam, 1, box, p1, p2);
         return code == @PU@_CODE_NOT_UNIQUE ? @PU@_CODE_NOT_UNIQUE : @PU@_CODE_SATURATED;

@@ -3,7 +3,9 @@ through ctypes — a second route to the batch throughput, and the very code an 
 controller runs. Needs a C compiler; the library is cached by a hash of the code.
 
 Options: ``prefix`` (C prefix, default "recopt"), ``cache_dir`` (default
-``$RECOPT_CACHE_DIR`` or ``~/.cache/recopt``).
+``$RECOPT_CACHE_DIR`` or ``~/.cache/recopt``), ``precision`` ("double", the default, bit
+for bit ``exact``; or "single": the C ``float`` build a single-precision FPU runs, to
+simulate a microcontroller's allocator from Python).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ if TYPE_CHECKING:
     from ...model import ModelLike
     from .._settings import AllocatorSettings
 
-OPTIONS: tuple[str, ...] = ("prefix", "cache_dir")
+OPTIONS: tuple[str, ...] = ("prefix", "cache_dir", "precision")
 
 
 class NativeAllocator:
@@ -101,6 +103,7 @@ def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
     from ...codegen import compile_library
 
     lib = compile_library(model, settings, prefix=options.get("prefix", "recopt"),
-                          cache_dir=options.get("cache_dir"))
+                          cache_dir=options.get("cache_dir"),
+                          precision=options.get("precision", "double"))
     native = NativeAllocator(lib)
     return MethodImpl(Kind.NATIVE, native.one, np.zeros(1), backend=lib, native=native)

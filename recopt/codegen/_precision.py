@@ -1,0 +1,189 @@
+"""How far the single-precision C export is from the double one, demand by demand.
+
+The double export agrees with the Python hot path bit for bit, so it is the reference.
+The float build solves a problem whose matrices are rounded to float (relative error
+≈ ε_f = 2⁻²³ per entry), so its pressures can differ by about cond(E)·ε_f times the box,
+and a demand whose optimum lies within that distance of a bound can be FEASIBLE in one
+precision and SATURATED in the other: a *borderline* demand, defined here so that it can
+be counted and tested.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..allocation import SINGLE_PRECISION_TOLERANCES, Status
+from ._build import compile_library
+from ._export import _unpack
+
+__all__ = ["EPS_SINGLE", "PRESSURE_FACTOR", "PrecisionComparison", "compare_precisions"]
+
+#: Float's relative rounding unit ε_f = 2⁻²³ (the spacing of floats at 1).
+EPS_SINGLE = 2.0 ** -23
+#: The stated agreement: |p_single − p_double| ≤ PRESSURE_FACTOR · κ · ε_f ·
+#: (p_max − p_min + ‖x‖∞) on every valid demand, x = E⁻¹([τ_d, K_d] − r) the unconstrained
+#: solution in bar, κ = cond(E) (weighted: the larger of cond(E) and cond(W^½E), W the
+#: weights). cond(E)·ε_f·(size of the solution) is the perturbation theory of a 2×2
+#: solve with float-rounded data (far-off demands have large x and lose more digits on
+#: the box edge); 8 covers the Horner evaluation and the solve's own roundings.
+PRESSURE_FACTOR = 8.0
+
+
+@dataclass(frozen=True)
+class PrecisionComparison:
+    """Single against double on one demand set (arrays, one entry per demand).
+
+    Attributes
+    ----------
+    double, single : dict of ndarray
+        The two builds' results (``p1``, ``p2`` bar; ``torque`` N·m; ``stiffness``
+        N·m/rad; ``status``).
+    pressure_error : ndarray
+        max(|Δp1|, |Δp2|) / (p_max − p_min), relative to the box (NaN where invalid).
+    bound : ndarray
+        The stated bound of ``pressure_error``: PRESSURE_FACTOR · κ · ε_f · (1 + ‖x‖∞ /
+        (p_max − p_min)), κ as in :data:`PRESSURE_FACTOR`.
+    objective_gap : ndarray
+        (f(p_single) − f(p_double)) / (f(p_double) + f_scale) in the double model, f the
+        allocation's objective w_τ(τ − τ_d)² + w_K(K − K_d)² (with a priority: the
+        prioritised term alone), f_scale its weights times (1 N·m)² and (1 N·m/rad)²:
+        relative where f is large, in units of a 1 N·m error where the demand is met.
+    borderline : ndarray of bool
+        Demands whose status float rounding may decide (see :func:`compare_precisions`).
+    """
+
+    double: dict[str, np.ndarray]
+    single: dict[str, np.ndarray]
+    pressure_error: np.ndarray
+    bound: np.ndarray
+    objective_gap: np.ndarray
+    borderline: np.ndarray
+
+    @property
+    def status_differs(self) -> np.ndarray:
+        """Where the two statuses differ."""
+        return np.asarray(self.double["status"] != self.single["status"])
+
+    def summary(self) -> dict[str, float]:
+        """Counts and extremes: demands, status differences (all and not borderline),
+        borderline demands, pressure error (median, 99.9th percentile, max, and the
+        largest ratio to its bound off and on borderline demands), objective gap (max)."""
+        ok = np.isfinite(self.pressure_error)
+        err = self.pressure_error[ok]
+        ratio = self.pressure_error / self.bound
+        inner, edge = ok & ~self.borderline, ok & self.borderline
+        return {
+            "demands": float(self.pressure_error.size),
+            "status_differs": float(self.status_differs.sum()),
+            "status_differs_not_borderline": float((self.status_differs
+                                                    & ~self.borderline).sum()),
+            "borderline": float(self.borderline.sum()),
+            "pressure_error_median": float(np.median(err)),
+            "pressure_error_p999": float(np.percentile(err, 99.9)),
+            "pressure_error_max": float(err.max()),
+            "pressure_error_over_bound_max": float(ratio[inner].max(initial=0.0)),
+            "pressure_error_over_bound_max_borderline": float(ratio[edge].max(initial=0.0)),
+            "objective_gap_max": float(np.nanmax(self.objective_gap)),
+        }
+
+
+def compare_precisions(model: Any, settings: Any, theta: np.ndarray, torque_d: np.ndarray,
+                       stiffness_d: np.ndarray, cache_dir: Any = None,
+                       single: dict[str, np.ndarray] | None = None) -> PrecisionComparison:
+    """Run the double and the single C export on the same demands and compare them.
+
+    A demand is *borderline* when float rounding may decide its status: (a) the double
+    allocator's own status changes when the demand is moved so that its optimum shifts by
+    ±δ in p1 or p2 (d ± E·δ·eⱼ), δ the stated pressure agreement (``bound`` times the
+    box); (b) E is nearly singular for float, |det E| ≤ 2 ·
+    RANK_TOL_single · (|E₁₁E₂₂| + |E₁₂E₂₁|); or (c) θ lies within 2 · RANGE_SLACK_single of
+    an end of the valid range.
+
+    Parameters
+    ----------
+    model : ModelLike or Allocator
+        The model (then ``settings`` is needed), or an ``exact`` Allocator.
+    settings : AllocatorSettings
+        The settings both builds bake in (no rate limit is used here).
+    theta : ndarray
+        Joint angles in rad.
+    torque_d : ndarray
+        Desired torques in N·m.
+    stiffness_d : ndarray
+        Desired stiffnesses in N·m/rad.
+    cache_dir : path, optional
+        Where the two libraries are cached (see :func:`compile_library`).
+    single : dict of ndarray, optional
+        Single-precision results computed elsewhere (e.g. on the target by
+        :func:`recopt.codegen.run_cortex_m4`) to compare instead of the host float build's.
+
+    Returns
+    -------
+    PrecisionComparison
+    """
+    model, settings = _unpack(model, settings)
+    theta, torque_d, stiffness_d = (np.asarray(a, dtype=float)
+                                    for a in (theta, torque_d, stiffness_d))
+    lib_d = compile_library(model, settings, cache_dir=cache_dir)
+    rd = lib_d.allocate_batch(theta, torque_d, stiffness_d)
+    if single is None:
+        lib_s = compile_library(model, settings, cache_dir=cache_dir, precision="single")
+        single = lib_s.allocate_batch(theta, torque_d, stiffness_d)
+    rs = {k: np.asarray(v, dtype=float) if k != "status" else np.asarray(v)
+          for k, v in single.items()}
+    box = settings.p_max - settings.p_min
+    lo, hi = model.theta_range
+    with np.errstate(invalid="ignore"):
+        th = np.clip(np.where(np.abs(theta) <= 1e9, theta, lo), lo, hi)
+    E, r = model.matrices(th)
+    wt, wk = settings.weights
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cond = np.linalg.cond(E)
+        if settings.priority is None:  # the weighted problem's own conditioning counts too
+            cond = np.maximum(cond, np.linalg.cond(E * np.sqrt([wt, wk])[None, :, None]))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        det = E[:, 0, 0] * E[:, 1, 1] - E[:, 0, 1] * E[:, 1, 0]
+        e1, e2 = torque_d - r[:, 0], stiffness_d - r[:, 1]
+        x = np.maximum(np.abs(E[:, 1, 1] * e1 - E[:, 0, 1] * e2),
+                       np.abs(E[:, 0, 0] * e2 - E[:, 1, 0] * e1)) / np.abs(det)
+        bound = PRESSURE_FACTOR * cond * EPS_SINGLE * (1.0 + x / box)
+    bound = np.where(np.isnan(bound), np.inf, bound)
+    valid = (rd["status"] != Status.INVALID) & (rs["status"] != Status.INVALID)
+    with np.errstate(invalid="ignore"):
+        err = np.maximum(np.abs(rs["p1"] - rd["p1"]), np.abs(rs["p2"] - rd["p2"])) / box
+    err = np.where(valid, err, np.nan)
+
+    if settings.priority == "torque":
+        wk = 0.0
+    elif settings.priority == "stiffness":
+        wt = 0.0
+
+    def objective(res: dict[str, np.ndarray]) -> np.ndarray:
+        y = E @ np.stack([res["p1"], res["p2"]], -1)[..., None]
+        return wt * (y[:, 0, 0] + r[:, 0] - torque_d) ** 2 + wk * (y[:, 1, 0] + r[:, 1]
+                                                                    - stiffness_d) ** 2
+
+    with np.errstate(invalid="ignore", over="ignore"):
+        fd, fs = objective(rd), objective(rs)
+        gap = np.where(valid, (fs - fd) / (fd + wt + wk), np.nan)
+
+    # (a) the double status moves when the optimum is shifted by ±δ in one pressure
+    delta = np.where(np.isfinite(bound), bound * box, np.inf)
+    borderline = np.zeros(theta.size, dtype=bool)
+    for j in (0, 1):
+        for sign in (-1.0, 1.0):
+            shift = sign * np.minimum(delta, 10 * box)[:, None] * E[:, :, j]
+            moved = lib_d.allocate_batch(theta, torque_d + shift[:, 0],
+                                         stiffness_d + shift[:, 1])
+            borderline |= moved["status"] != rd["status"]
+    # (b) nearly singular for float's rank test; (c) at an end of the valid range
+    det = np.abs(det)
+    scale = np.abs(E[:, 0, 0] * E[:, 1, 1]) + np.abs(E[:, 0, 1] * E[:, 1, 0])
+    borderline |= det <= 2 * SINGLE_PRECISION_TOLERANCES["RANK_TOL"] * scale
+    slack = 2 * SINGLE_PRECISION_TOLERANCES["RANGE_SLACK"]
+    with np.errstate(invalid="ignore"):
+        borderline |= (np.abs(theta - lo) <= slack) | (np.abs(theta - hi) <= slack)
+    return PrecisionComparison(rd, rs, err, bound, gap, borderline)
