@@ -355,9 +355,9 @@ _C_DRIVER = r"""
 #include <stdio.h>
 #include <time.h>
 #include "recopt.h"
-static const double TH[] = {@TH@};
-static const double TQ[] = {@TQ@};
-static const double KK[] = {@KK@};
+static const @R@ TH[] = {@TH@};
+static const @R@ TQ[] = {@TQ@};
+static const @R@ KK[] = {@KK@};
 int main(void) {
     const int n = (int)(sizeof TH / sizeof TH[0]);
     const int reps = @REPS@;
@@ -377,10 +377,27 @@ int main(void) {
 """
 
 
-def c_driver_ns_per_call(model: RECModel, demands: tuple, reps: int = 200) -> float:
+def c_driver_ns_per_call(model: RECModel, demands: tuple, reps: int = 200,
+                         precision: str = "double") -> float:
     """ns per ``recopt_allocate`` call in a C program compiled with -O2, on ``demands``.
 
     The driver (timing with clock_gettime) is the benchmark's, not part of the exported API.
+
+    Parameters
+    ----------
+    model : RECModel
+        The model to export (default settings).
+    demands : tuple
+        (θ rad, τ_d N·m, K_d N·m/rad, ...) arrays.
+    reps : int
+        Passes over the demands that are timed.
+    precision : {"double", "single"}
+        The export's C type (the demands are written in it).
+
+    Returns
+    -------
+    float
+        Nanoseconds per call.
     """
     import subprocess
     import tempfile
@@ -392,15 +409,20 @@ def c_driver_ns_per_call(model: RECModel, demands: tuple, reps: int = 200) -> fl
     th, tq, kk, _ = demands
     with tempfile.TemporaryDirectory() as tmp:
         t = Path(tmp)
-        export_c(model, Allocator(model).settings, t)
-        fmt = ", ".join
-        src = (_C_DRIVER.replace("@TH@", fmt(repr(float(v)) for v in th))
-               .replace("@TQ@", fmt(repr(float(v)) for v in tq))
-               .replace("@KK@", fmt(repr(float(v)) for v in kk))
-               .replace("@REPS@", str(reps)))
+        export_c(model, Allocator(model).settings, t, precision=precision)
+
+        def fmt(values: np.ndarray) -> str:
+            if precision == "double":
+                return ", ".join(repr(float(v)) for v in values)
+            return ", ".join(f"{float(np.float32(v))!r}f" for v in values)
+
+        src = (_C_DRIVER.replace("@TH@", fmt(th)).replace("@TQ@", fmt(tq))
+               .replace("@KK@", fmt(kk)).replace("@REPS@", str(reps))
+               .replace("@R@", "double" if precision == "double" else "float"))
         (t / "bench.c").write_text(src, encoding="utf-8")
         exe = t / "bench"
-        subprocess.run([str(cc), "-std=c99", "-O2", "-o", str(exe), str(t / "bench.c"),
+        subprocess.run([str(cc), "-std=c99", "-O2", "-ffp-contract=off", "-o", str(exe),
+                        str(t / "bench.c"),
                         str(t / "recopt.c"), "-lm"], check=True, capture_output=True)
         out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
     return float(out.split()[0])

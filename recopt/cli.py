@@ -277,10 +277,12 @@ def _cmd_export_c(args: argparse.Namespace) -> int:
     from .model import RECModel
 
     model = RECModel.load(args.model)
-    alloc = Allocator(model, **_allocator_kwargs(args))
+    alloc = Allocator(model, **_allocator_kwargs(args), rate_limit=args.rate_limit,
+                      on_invalid=args.on_invalid)
     paths = export_c(model, alloc.settings, args.out, prefix=args.prefix,
-                     source=str(args.model))
-    print(f"recopt export-c: wrote {paths['header']} and {paths['source']}")
+                     source=str(args.model), precision=args.precision)
+    print(f"recopt export-c: wrote {paths['header']} and {paths['source']} "
+          f"({args.precision} precision)")
     return 0
 
 
@@ -428,6 +430,15 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--out", required=True, metavar="DIR", type=_output_dir,
                    help="output folder")
     x.add_argument("--prefix", default="recopt", help="C prefix (default: recopt)")
+    x.add_argument("--precision", choices=("double", "single"), default="double",
+                   help="C type: double (default; bit for bit Python) or single (float "
+                   "throughout, for single-precision FPUs such as the Cortex-M4F)")
+    x.add_argument("--rate-limit", type=float, default=None, metavar="BAR_PER_CALL",
+                   help="largest pressure step per call of <prefix>_allocate_rate, bar "
+                   "(default: none)")
+    x.add_argument("--on-invalid", choices=("floor", "hold"), default="floor",
+                   help="invalid input: both chambers at --p-min (floor, default) or the "
+                   "previous allocation (hold)")
     _add_allocator_arguments(x)
     x.set_defaults(func=_cmd_export_c)
 

@@ -159,6 +159,15 @@ def test_export_c_writes_header_and_source(tmp_path, capsys, model):
     assert str(path) in header
     assert main(["export-c", str(path), "--out", str(tmp_path / "c"), "--prefix", "1x"]) == 2
     assert "prefix must be a C identifier" in capsys.readouterr().err
+    assert main(["export-c", str(path), "--out", str(tmp_path / "f"), "--precision", "single",
+                 "--rate-limit", "0.05", "--on-invalid", "hold"]) == 0
+    assert "(single precision)" in capsys.readouterr().out
+    header = (tmp_path / "f" / "recopt.h").read_text()
+    assert "int recopt_allocate(float theta" in header and "Precision: single" in header
+    assert "Rate limit: 0.05 bar per call; on invalid input: hold" in header
+    assert main(["export-c", str(path), "--out", str(tmp_path / "g"), "--rate-limit",
+                 "-1"]) == 2
+    assert "rate_limit" in capsys.readouterr().err
 
 
 # -- every error path: one line on stderr, exit status 2 (driven as a user would) -----------
