@@ -64,6 +64,13 @@ def test_precision_is_checked(model):
     with pytest.raises(ConfigurationError, match="precision must be 'double' or 'single', "
                        "got 'half'"):
         generate_c(model, Allocator(model).settings, precision="half")
+    # a setting beyond float's range is refused, not written as inf
+    huge = Allocator(model, weights=(1e40, 1e39)).settings
+    generate_c(model, huge)  # fine in double
+    with pytest.raises(ConfigurationError, match=r"1e\+40 does not fit in a C float "
+                       r"\(largest 3.402823e\+38\): export this model or these settings in "
+                       "double precision"):
+        generate_c(model, huge, precision="single")
 
 
 @needs_cc

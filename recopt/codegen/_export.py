@@ -83,9 +83,16 @@ def _number(value: float, precision: str) -> str:
         return name if value > 0 else f"-{name}"
     if precision == "double":
         return repr(value)
+    if abs(value) > _FLOAT_MAX:
+        raise ConfigurationError(f"{value!r} does not fit in a C float (largest "
+                                 f"{_FLOAT_MAX:.7g}): export this model or these settings "
+                                 f"in double precision")
     text = str(np.float32(value))
     return text + ("f" if any(c in text for c in ".e") else ".0f")
 
+
+#: The largest finite C float.
+_FLOAT_MAX = float(np.finfo(np.float32).max)
 
 #: The 2-norm of (a, b) without overflow or underflow. Double: libm's ``hypot`` (as
 #: Python's ``math.hypot`` on the hot path). Single: scaled by the larger magnitude and
