@@ -121,3 +121,16 @@ def test_double_on_the_target_is_the_host_double_bit_for_bit(model, tmp_path):
     py = Allocator(mdl).allocate_batch(th, tq, kk)
     np.testing.assert_array_equal(run.stateless["status"], py.status)
     np.testing.assert_array_equal(run.stateless["p1"], py.p1)
+
+
+def test_singular_demands_on_the_target(model, tmp_path):
+    """A zero weight (a line of optima, SINGULAR, least-norm point) on the target: the
+    host's float build bit for bit."""
+    settings = Allocator(model, weights=(1.0, 0.0), rate_limit=RATE).settings
+    th, tq, kk = _demands(model, 800, seed=24)
+    run = run_cortex_m4(model, settings, th, tq, kk, precision="single",
+                        count_instructions=False)
+    host = compile_library(model, settings, cache_dir=tmp_path, precision="single")
+    _assert_identical(run.stateless, host.allocate_batch(th, tq, kk))
+    _assert_identical(run.stateful, _host_stateful(host, th, tq, kk))
+    assert np.sum(run.stateless["status"] == Status.SINGULAR) > 300

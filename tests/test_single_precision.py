@@ -123,6 +123,7 @@ def test_bad_input_in_single_precision(model, tmp_path):
         assert (p1, p2, st) == (pytest.approx(0.4, rel=1e-7), pytest.approx(0.4, rel=1e-7),
                                 int(Status.INVALID))
         assert lib.return_value(*args) == (int(Status.INVALID), int(Status.INVALID))
+    assert lib._allocate(0.3, 1.0, 10.0, None) == int(Status.INVALID)  # out == NULL
     hold = compile_library(model, Allocator(model, on_invalid="hold").settings,
                            cache_dir=tmp_path, precision="single")
     p1, p2, _, _, st = hold.allocate_prev(0.3, math.nan, 10.0, True, 2.5, 3.25)
@@ -157,3 +158,19 @@ def test_a_rate_limited_float_loop_like_double(model, tmp_path, priority):
     assert single.allocate(0.3, math.nan, 1.0).status is Status.INVALID
     single.reset((1.0, 1.0))
     assert abs(single.allocate(0.3, 5.0, 30.0).p1 - 1.0) <= 0.05 + 1e-6
+
+
+@needs_cc
+@pytest.mark.parametrize("weights", [(1e-100, 1.0), (1.0, 0.0)])
+def test_singular_cases_agree_in_single(model, tmp_path, weights):
+    """A zero weight leaves a line of optima: SINGULAR with the least-norm point, in float
+    as in double (statuses equal but on borderline demands; pressures within the bound)."""
+    mdl = turning_point_model(model)
+    settings = Allocator(mdl, weights=weights).settings
+    th, tq, kk = _generic_demands(mdl, 20_000, 14)
+    c = compare_precisions(mdl, settings, th, tq, kk, cache_dir=tmp_path)
+    s = c.summary()
+    assert np.sum(c.double["status"] == Status.SINGULAR) > 5000
+    assert s["status_differs_not_borderline"] == 0, s
+    assert s["status_differs"] <= 0.001 * s["demands"], s
+    assert s["pressure_error_over_bound_max"] <= 1.0, s
