@@ -47,8 +47,11 @@ from .plant import (
     JointMeasurement,
     RigMeasurement,
     RigProtocol,
+    VirtualMusclePair,
     VirtualRig,
     VirtualSREC,
+    pam_rig_protocol,
+    virtual_muscle_pair,
     virtual_srec,
 )
 
@@ -80,6 +83,7 @@ __all__ = [
     "TorqueLookup",
     "TorqueMap",
     "TorqueMapError",
+    "VirtualMusclePair",
     "VirtualRig",
     "VirtualSREC",
     "__version__",
@@ -88,7 +92,9 @@ __all__ = [
     "feasible_region",
     "feasible_regions",
     "fit",
+    "pam_rig_protocol",
     "units",
+    "virtual_muscle_pair",
     "virtual_srec",
     "weights_for_deflection",
 ]

@@ -56,12 +56,13 @@ class Allocator:
 
     Parameters
     ----------
-    model : RECModel
-        The fitted model; only ``matrix_coefficients``, ``center``, ``scale`` and
-        ``theta_range`` are used.
-    method : str
-        ``"exact"`` (default), ``"compiled"``, ``"osqp"``, ``"cvxpy"``, ``"casadi"`` or a baseline:
-        ``"inverse"``, ``"inverse_clip"``, ``"delta_pressure"``, ``"lookup"``.
+    model : RECModel or SplineModel
+        The fitted model (any :class:`recopt.model.ModelLike`).
+    method : str, optional
+        Default: ``"exact"`` for a model linear in pressure, ``"nonlinear"`` for a spline
+        model. Linear models: ``"exact"``, ``"compiled"``, ``"osqp"``, ``"cvxpy"``,
+        ``"casadi"`` or a baseline: ``"inverse"``, ``"inverse_clip"``, ``"delta_pressure"``,
+        ``"lookup"``. Nonlinear models: ``"nonlinear"``, or the reference ``"ipopt"``.
     p_min, p_max : float
         Pressure bounds in bar (defaults: 0.4 bar floor, 6 bar supply).
     weights : (float, float)
@@ -99,7 +100,7 @@ class Allocator:
     def __init__(
         self,
         model: ModelLike,
-        method: str = "exact",
+        method: str | None = None,
         p_min: float = 0.4,
         p_max: float = 6.0,
         weights: tuple[float, float] = DEFAULT_WEIGHTS,
@@ -114,6 +115,9 @@ class Allocator:
             raise ConfigurationError(
                 f"Allocator needs a model with matrices (an RECModel, or any "
                 f"recopt.model.ModelLike); {type(model).__name__} has no {missing[0]!r}")
+        family = getattr(model, "pressure_model", "linear")
+        if method is None:  # the right default for the model's family
+            method = "exact" if family == "linear" else "nonlinear"
         self.settings = validate_settings(method, p_min, p_max, weights, priority, rate_limit,
                                           dt, on_invalid, options)
         # the previous allocation, remembered where a setting needs it
@@ -126,10 +130,19 @@ class Allocator:
             raise ConfigurationError(
                 f"method {method!r} has no option(s) {unknown}; its options: "
                 f"{list(module.OPTIONS) or 'none'}")
+        families = getattr(module, "FAMILIES", ("linear",))
+        if family not in families:
+            raise ConfigurationError(
+                f"method {method!r} allocates {' and '.join(families)} models; this model is "
+                f"{family!r} (nonlinear in pressure): use method 'nonlinear' (its default) or "
+                "'ipopt'" if family != "linear" else
+                f"method {method!r} allocates {' and '.join(families)} models; this model is "
+                "linear in pressure: use 'exact' (its default)")
         impl: MethodImpl = module.build(self.settings, model)
         self._impl = impl
         # plain tuples for the Python pipeline, contiguous arrays for the compiled one
-        coef: Any = np.ascontiguousarray(model.matrix_coefficients, dtype=float)
+        coef: Any = (np.ascontiguousarray(model.matrix_coefficients, dtype=float)
+                     if family == "linear" else np.zeros((6, 1)))  # nonlinear: own tables
         params: Any
         lo, hi = model.theta_range
         s = self.settings
@@ -162,7 +175,9 @@ class Allocator:
         self._raise = s.on_invalid == "raise"
         # compile now, so that no call on the real-time path pays for it
         self._one(*self._head, 0.5 * (lo + hi), 0.0, 0.0, False, 0.0, 0.0, *self._tail)
-        self.allocate_batch(np.array([0.5 * (lo + hi)]), 0.0, 0.0)
+        # (with contiguous arrays: the types a real batch brings, so that its first call
+        # does not compile another specialisation)
+        self.allocate_batch(np.array([0.5 * (lo + hi)]), np.zeros(1), np.zeros(1))
 
     def reset(self, p: tuple[float, float] | None = None) -> None:
         """Forget the remembered allocation, or set it.

@@ -33,11 +33,19 @@ def rebind(func: Callable, namespace: dict[str, Any]) -> Callable:
 
 @cache
 def compiled_namespace(module: types.ModuleType) -> dict[str, Any]:
-    """The module's globals with each of its own functions replaced by a numba dispatcher."""
+    """The module's globals with each of its own functions replaced by a numba dispatcher,
+    and each function it imported from another recopt module by that module's compiled
+    version (so ``from .exact import solve`` calls the compiled ``exact.solve``)."""
+    import sys
+
     namespace = dict(vars(module))
     for name, obj in vars(module).items():
-        if isinstance(obj, types.FunctionType) and obj.__module__ == module.__name__:
+        if not isinstance(obj, types.FunctionType):
+            continue
+        if obj.__module__ == module.__name__:
             namespace[name] = _njit(rebind(obj, namespace))
+        elif obj.__module__.startswith("recopt.") and obj.__module__ in sys.modules:
+            namespace[name] = compiled_namespace(sys.modules[obj.__module__])[obj.__name__]
     return namespace
 
 

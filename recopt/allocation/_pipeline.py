@@ -25,6 +25,8 @@ from . import exact
 
 # status codes (the values of recopt.Status and of the generated C code)
 FEASIBLE, SATURATED, SINGULAR, OUT_OF_RANGE, INVALID, FAILED = 0, 1, 2, 3, 4, 5
+# the nonlinear method's iteration cap ended the iteration (recopt.allocation.nonlinear)
+ITERATION_LIMIT = 6
 # result codes of a method's solve: those of recopt.allocation.exact, plus the failure
 CODE_MET, CODE_SATURATED, CODE_NOT_UNIQUE = exact.MET, exact.SATURATED, exact.NOT_UNIQUE
 CODE_FAILED = 3

@@ -29,6 +29,9 @@ METHODS: dict[str, MethodInfo] = {
                         "cvxpy", "cvxpy"),
     "casadi": MethodInfo("recopt.allocation.methods.casadi", "CasADi qpsol with qpOASES",
                          None, "casadi"),
+    "nonlinear": MethodInfo("recopt.allocation.methods.nonlinear",
+                            "Gauss–Newton with the exact box QP as its step, from a start "
+                            "grid; for models nonlinear in pressure (their default)"),
     "compiled": MethodInfo("recopt.allocation.methods.compiled",
                            "the exported C allocator via ctypes (needs a C compiler)"),
     "inverse": MethodInfo("recopt.allocation.methods.inverse",

@@ -123,9 +123,10 @@ def validate_settings(method: str, p_min: float, p_max: float, weights: Any, pri
     if priority not in _PRIORITIES:
         raise ConfigurationError(f"priority must be None, 'torque' or 'stiffness', got "
                                  f"{priority!r}")
-    if priority is not None and method not in ("exact", "compiled"):
-        raise ConfigurationError(f"priority={priority!r} is solved by methods 'exact' and "
-                                 f"'compiled' only; {method!r} solves the weighted QP")
+    if priority is not None and method not in ("exact", "compiled", "nonlinear"):
+        raise ConfigurationError(f"priority={priority!r} is solved by methods 'exact', "
+                                 f"'compiled' and 'nonlinear' only; {method!r} solves the "
+                                 "weighted QP")
     if rate_limit is None:
         if dt is not None:
             raise ConfigurationError("dt only makes sense with a rate_limit")

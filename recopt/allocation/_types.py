@@ -16,8 +16,8 @@ __all__ = ["Allocation", "AllocationBatch", "Bound", "Status"]
 class Status(IntEnum):
     """Outcome of one allocation (the numeric values are also those of the C export).
 
-    Precedence when several apply: INVALID > FAILED > OUT_OF_RANGE > SINGULAR > SATURATED >
-    FEASIBLE.
+    Precedence when several apply: INVALID > FAILED > OUT_OF_RANGE > SINGULAR >
+    ITERATION_LIMIT > SATURATED > FEASIBLE.
     """
 
     #: The demand is met: the pressures give the desired torque and stiffness.
@@ -38,6 +38,11 @@ class Status(IntEnum):
     #: solved); the fallback of ``on_invalid`` ("hold": the previous pressures, otherwise
     #: both chambers at p_min), within the rate-limited box, was returned.
     FAILED = _pipeline.FAILED
+    #: Only for models nonlinear in pressure (method ``nonlinear``): the iteration cap
+    #: ended the Gauss–Newton iteration before its steps became negligible. The pressures
+    #: are the best found — in the box, never worse than the start search — but not
+    #: certified optimal.
+    ITERATION_LIMIT = _pipeline.ITERATION_LIMIT
 
 
 class Bound(IntEnum):

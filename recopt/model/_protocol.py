@@ -33,7 +33,9 @@ class ModelLike(Protocol):
     matrix_coefficients : ndarray, shape (6, n)
         Polynomial coefficients (ascending powers of x) of E₁₁, E₁₂, E₂₁, E₂₂, r₁, r₂: the
         tables the fast paths and the C export evaluate, in N·m/bar, N·m/(rad·bar), N·m
-        and N·m/rad.
+        and N·m/rad. Only for ``pressure_model="linear"``; a nonlinear family's E and r
+        depend on p, so it raises :class:`~recopt.errors.ModelError` and its methods read
+        the family's own tables (a spline model's knots and coefficients).
     metadata : mapping
         Free-form information (source, fit date); untrusted when it came from a file.
     """
@@ -105,4 +107,10 @@ MODEL_MEMBERS: tuple[str, ...] = ("theta_range", "center", "scale", "metadata",
 
 def missing_members(model: object) -> list[str]:
     """The :class:`ModelLike` members ``model`` lacks (empty for a model)."""
-    return [name for name in MODEL_MEMBERS if not hasattr(model, name)]
+    import inspect
+
+    missing = object()
+    # static lookup: a property is not evaluated (a spline model's matrix_coefficients
+    # exists but raises, since its E and r depend on the pressures)
+    return [name for name in MODEL_MEMBERS
+            if inspect.getattr_static(model, name, missing) is missing]

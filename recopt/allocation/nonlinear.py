@@ -1,0 +1,337 @@
+"""Allocation for models nonlinear in pressure: bounded Gauss–Newton whose step is the
+exact box QP, started from the best point of a coarse grid. Plain floats (numba compiles
+this source for the hot path, like :mod:`recopt.allocation.exact`).
+
+The problem at a fixed angle is the weighted QP's objective with the model's own τ(p) and
+K(p): minimise w_τ(τ(p) − τ_d)² + w_K(K(p) − K_d)² over the (rate-limited) box, or the
+lexicographic version with a priority. τ and K are sums of one-pressure functions, so:
+
+1. **Start**: the objective on a G × G grid over the box (both ends included); the best
+   grid point is the start. This is what keeps the iteration out of a poor local minimum:
+   a local minimum must beat every grid point to be chosen.
+2. **Gauss–Newton**: at p, the model is linearised ([τ, K] ≈ E(p)·q + r(p)) and the exact
+   box QP of the linearisation (:func:`recopt.allocation.exact.solve`) gives the step's
+   target q. A step is taken only if it lowers the objective, halving it up to
+   ``HALVINGS`` times; the iteration stops when a step moves less than ``STEP_TOL`` or
+   cannot lower the objective, or after ``MAX_ITER`` iterations.
+3. **Result**: the last point (in the box, never worse than the grid start) and the code
+   of the QP at its linearisation: MET, SATURATED, NOT_UNIQUE — or ITERATION_CAP if the cap
+   ended the iteration while steps still moved more than ``STEP_TOL``.
+
+Cost is bounded and deterministic: 2·G chamber evaluations and G² sums for the start (one
+scratch array of 4·G floats, the only allocation), and at most ``MAX_ITER`` × (1 +
+``HALVINGS``) model evaluations and ``MAX_ITER`` QPs after it.
+
+The model is given as tables: each chamber's cubic tensor-product B-spline coefficients
+and the two knot vectors (``SplineModel.coefficients``, ``knots_theta``,
+``knots_pressure``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._pipeline import (
+    INVALID,
+    ITERATION_LIMIT,
+    ROW_BOUND1,
+    ROW_BOUND2,
+    ROW_P1,
+    ROW_P2,
+    ROW_STATUS,
+    ROW_STIFFNESS,
+    ROW_STIFFNESS_ERROR,
+    ROW_THETA,
+    ROW_TORQUE,
+    ROW_TORQUE_ERROR,
+    ROW_VIOLATION,
+    _bound,
+    _enter,
+    _invalid_theta,
+    _leave,
+    _valid,
+)
+from ._pipeline import SATURATED as STATUS_SATURATED
+from .exact import PRIORITY_STIFFNESS, PRIORITY_TORQUE, SATURATED
+from .exact import solve as qp_solve
+
+__all__ = ["GRID", "HALVINGS", "MAX_ITER", "STEP_TOL", "CODE_ITERATION_CAP", "solve"]
+
+#: Points per axis of the start grid.
+GRID = 9
+#: Most Gauss–Newton iterations.
+MAX_ITER = 50
+#: Most halvings of a step that does not lower the objective.
+HALVINGS = 8
+#: A step shorter than this (bar) ends the iteration: converged.
+STEP_TOL = 1e-12
+#: Result code: the iteration cap ended the iteration (status ITERATION_LIMIT).
+CODE_ITERATION_CAP = 4
+
+
+def _span(t, n_basis: int, x: float) -> int:
+    """Index i (3 ≤ i < n_basis) of the knot interval t[i] ≤ x < t[i+1]; the end
+    intervals take what lies beyond them."""
+    lo = 3
+    hi = n_basis
+    if x >= t[hi]:
+        return hi - 1
+    if x <= t[lo]:
+        return lo
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if x < t[mid]:
+            hi = mid
+        else:
+            lo = mid
+    return lo
+
+
+def _basis(t, i: int, x: float) -> tuple:
+    """The four cubic B-splines nonzero on span i at x, and their derivatives (Cox–de Boor,
+    Piegl & Tiller A2.2, unrolled): (N0, N1, N2, N3, D0, D1, D2, D3) for basis i−3 … i."""
+    left1 = x - t[i]
+    left2 = x - t[i - 1]
+    left3 = x - t[i - 2]
+    right1 = t[i + 1] - x
+    right2 = t[i + 2] - x
+    right3 = t[i + 3] - x
+    # degree 1
+    temp = 1.0 / (right1 + left1)
+    a0 = right1 * temp
+    a1 = left1 * temp
+    # degree 2
+    temp = a0 / (right1 + left2)
+    b0 = right1 * temp
+    saved = left2 * temp
+    temp = a1 / (right2 + left1)
+    b1 = saved + right2 * temp
+    b2 = left1 * temp
+    # derivatives of the cubic ones from the quadratic ones
+    q0 = 3.0 * b0 / (t[i + 1] - t[i - 2])
+    q1 = 3.0 * b1 / (t[i + 2] - t[i - 1])
+    q2 = 3.0 * b2 / (t[i + 3] - t[i])
+    # degree 3
+    temp = b0 / (right1 + left3)
+    n0 = right1 * temp
+    saved = left3 * temp
+    temp = b1 / (right2 + left2)
+    n1 = saved + right2 * temp
+    saved = left2 * temp
+    temp = b2 / (right3 + left1)
+    n2 = saved + right3 * temp
+    n3 = left1 * temp
+    return n0, n1, n2, n3, -q0, q0 - q1, q1 - q2, q2
+
+
+def _chamber(coef, c: int, it: int, bt: tuple, tp, n_p: int, p: float) -> tuple:
+    """Chamber c's value, ∂/∂p, ∂/∂θ and ∂²/∂θ∂p at p, the θ basis ``bt`` (span it) given."""
+    ip = _span(tp, n_p, p)
+    bp = _basis(tp, ip, p)
+    v = dp = dt = dtp = 0.0
+    for j in range(4):
+        nj = bt[j]
+        dj = bt[4 + j]
+        row = it - 3 + j
+        for k in range(4):
+            ck = coef[c, row, ip - 3 + k]
+            v += ck * nj * bp[k]
+            dp += ck * nj * bp[4 + k]
+            dt += ck * dj * bp[k]
+            dtp += ck * dj * bp[4 + k]
+    return v, dp, dt, dtp
+
+
+def _model(coef, it: int, bt: tuple, tp, n_p: int, base_t: float, base_k: float,
+           p1: float, p2: float) -> tuple:
+    """τ, K and E at (p1, p2): τ = c₂ − c₁ − base_t, K = −(∂c₂/∂θ − ∂c₁/∂θ − base_k)."""
+    v1, dp1, dt1, dtp1 = _chamber(coef, 0, it, bt, tp, n_p, p1)
+    v2, dp2, dt2, dtp2 = _chamber(coef, 1, it, bt, tp, n_p, p2)
+    tau = v2 - v1 - base_t
+    k = -(dt2 - dt1 - base_k)
+    return tau, k, -dp1, dp2, dtp1, -dtp2
+
+
+def _merit(params, tau: float, k: float, tau_d: float, k_d: float) -> tuple[float, float]:
+    """(primary, secondary) objective: weighted → (w_τ e_τ² + w_K e_K², 0); with a priority
+    the prioritised term first."""
+    et = tau - tau_d
+    ek = k - k_d
+    ft = params[0] * et * et
+    fk = params[1] * ek * ek
+    if params[2] == PRIORITY_TORQUE:
+        return ft, fk
+    if params[2] == PRIORITY_STIFFNESS:
+        return fk, ft
+    return ft + fk, 0.0
+
+
+def _better(a0: float, a1: float, b0: float, b1: float) -> bool:
+    """Whether merit (a0, a1) is lower than (b0, b1): the primary decides unless the two
+    are equal to rounding, then the secondary."""
+    tol = 1e-12 * (abs(b0) + 1e-300)
+    if a0 < b0 - tol:
+        return True
+    return a0 <= b0 + tol and a1 < b1
+
+
+def solve(coef, tt, tp, params, theta: float, tau_d: float, k_d: float, lo1: float,
+          hi1: float, lo2: float, hi2: float) -> tuple:
+    """The nonlinear allocation at one angle.
+
+    ``coef`` (2, n_θ, n_p): the chambers' B-spline coefficients (N·m); ``tt``, ``tp``: knot
+    vectors (rad, bar); ``params``: w_τ, w_K, priority code, passive (1: counted once),
+    grid points, iteration cap. Returns (p1, p2, code, e11, e12, e21, e22, r1, r2): the
+    pressures, the result code and the linearisation at them ([τ, K] = E·p + r there).
+    """
+    n_t = tt.shape[0] - 4
+    n_p = tp.shape[0] - 4
+    it = _span(tt, n_t, theta)
+    bt = _basis(tt, it, theta)
+    base_t = 0.0
+    base_k = 0.0
+    if params[3] > 0.5:  # passive counted once: half of c₂ − c₁ at 0 bar comes off
+        w1, _, d1, _ = _chamber(coef, 0, it, bt, tp, n_p, 0.0)
+        w2, _, d2, _ = _chamber(coef, 1, it, bt, tp, n_p, 0.0)
+        base_t = 0.5 * (w2 - w1)
+        base_k = 0.5 * (d2 - d1)
+    grid = int(params[4])
+    max_iter = int(params[5])
+    # 1. the start: the best point of a grid over the box. Each chamber is evaluated once
+    # per grid pressure (one small scratch array: 2·grid evaluations instead of grid²)
+    vals = np.empty((4, grid))
+    for a in range(grid):
+        q = a / (grid - 1)
+        vals[0, a], _, vals[1, a], _ = _chamber(coef, 0, it, bt, tp, n_p,
+                                                lo1 + (hi1 - lo1) * q)
+        vals[2, a], _, vals[3, a], _ = _chamber(coef, 1, it, bt, tp, n_p,
+                                                lo2 + (hi2 - lo2) * q)
+    p1 = lo1
+    p2 = lo2
+    m0 = math.inf
+    m1 = math.inf
+    for a in range(grid):
+        for b in range(grid):
+            f0, f1 = _merit(params, vals[2, b] - vals[0, a] - base_t,
+                            -(vals[3, b] - vals[1, a] - base_k), tau_d, k_d)
+            if _better(f0, f1, m0, m1):
+                p1 = lo1 + (hi1 - lo1) * (a / (grid - 1))
+                p2 = lo2 + (hi2 - lo2) * (b / (grid - 1))
+                m0, m1 = f0, f1
+    # 2. Gauss–Newton with the exact box QP as the step
+    tau, k, e11, e12, e21, e22 = _model(coef, it, bt, tp, n_p, base_t, base_k, p1, p2)
+    code = SATURATED
+    converged = False
+    for _ in range(max_iter):
+        r1 = tau - (e11 * p1 + e12 * p2)
+        r2 = k - (e21 * p1 + e22 * p2)
+        q1, q2, code = qp_solve(e11, e12, e21, e22, tau_d - r1, k_d - r2, params[0],
+                                params[1], int(params[2]), lo1, hi1, lo2, hi2)
+        s1 = q1 - p1
+        s2 = q2 - p2
+        if abs(s1) <= STEP_TOL * (1.0 + abs(p1)) and abs(s2) <= STEP_TOL * (1.0 + abs(p2)):
+            converged = True
+            break
+        step = 1.0
+        accepted = False
+        for _h in range(HALVINGS + 1):
+            c1 = min(max(p1 + step * s1, lo1), hi1)
+            c2 = min(max(p2 + step * s2, lo2), hi2)
+            t_c, k_c, f11, f12, f21, f22 = _model(coef, it, bt, tp, n_p, base_t, base_k,
+                                                  c1, c2)
+            f0, f1 = _merit(params, t_c, k_c, tau_d, k_d)
+            if _better(f0, f1, m0, m1):
+                p1, p2, m0, m1 = c1, c2, f0, f1
+                tau, k, e11, e12, e21, e22 = t_c, k_c, f11, f12, f21, f22
+                accepted = True
+                break
+            step *= 0.5
+        if not accepted:  # no step lowers the objective: a stationary point
+            converged = True
+            break
+    r1 = tau - (e11 * p1 + e12 * p2)
+    r2 = k - (e21 * p1 + e22 * p2)
+    if not converged:
+        code = CODE_ITERATION_CAP
+    return p1, p2, code, e11, e12, e21, e22, r1, r2
+
+
+def _invalid(coef, tt, tp, params, theta: float, theta_lo: float, theta_hi: float,
+             has_prev: bool, prev1: float, prev2: float, p_min: float, p_max: float,
+             hold: bool) -> tuple:
+    """The fallback of invalid input, as the linear pipeline's, with this model."""
+    if hold and has_prev and _valid(prev1) and _valid(prev2):
+        p1 = min(max(prev1, p_min), p_max)
+        p2 = min(max(prev2, p_min), p_max)
+    else:
+        p1 = p2 = p_min
+    th = _invalid_theta(theta, theta_lo, theta_hi)
+    tau = k = math.nan
+    if th == th:
+        tau, k = evaluate(coef, tt, tp, params, th, p1, p2)
+    b1 = _bound(p1, p_min, p_max, False, False)
+    b2 = _bound(p2, p_min, p_max, False, False)
+    return p1, p2, tau, k, th, INVALID, b1, b2, 0.0
+
+
+def evaluate(coef, tt, tp, params, theta: float, p1: float, p2: float) -> tuple:
+    """(τ, K) of the tables at one point (θ in the valid range)."""
+    n_t = tt.shape[0] - 4
+    n_p = tp.shape[0] - 4
+    it = _span(tt, n_t, theta)
+    bt = _basis(tt, it, theta)
+    base_t = 0.0
+    base_k = 0.0
+    if params[3] > 0.5:
+        w1, _, d1, _ = _chamber(coef, 0, it, bt, tp, n_p, 0.0)
+        w2, _, d2, _ = _chamber(coef, 1, it, bt, tp, n_p, 0.0)
+        base_t = 0.5 * (w2 - w1)
+        base_k = 0.5 * (d2 - d1)
+    tau, k, _, _, _, _ = _model(coef, it, bt, tp, n_p, base_t, base_k, p1, p2)
+    return tau, k
+
+
+def allocate_one(coef, tt, tp, params, theta_lo: float, theta_hi: float, theta: float,
+                 tau_d: float, k_d: float, has_prev: bool, prev1: float, prev2: float,
+                 p_min: float, p_max: float, rate: float, hold: bool) -> tuple:
+    """The pipeline (``_pipeline``'s steps) around :func:`solve`; the 9-tuple of
+    ``recopt.allocation._pipeline.make_allocate_one``. An ITERATION_CAP result has
+    status ITERATION_LIMIT."""
+    ok, th, oor, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2 = _enter(
+        theta, tau_d, k_d, has_prev, prev1, prev2, theta_lo, theta_hi, p_min, p_max, rate)
+    if not ok:
+        return _invalid(coef, tt, tp, params, theta, theta_lo, theta_hi, has_prev, prev1,
+                        prev2, p_min, p_max, hold)
+    p1, p2, code, e11, e12, e21, e22, r1, r2 = solve(coef, tt, tp, params, th, tau_d, k_d,
+                                                     lo1, hi1, lo2, hi2)
+    capped = code == CODE_ITERATION_CAP
+    if capped:
+        code = SATURATED
+    r = _leave((e11, e12, e21, e22, r1, r2), p1, p2, code, True, th, oor,
+                         has_prev, prev1, prev2, p_min, hold, lo1, hi1, lo2, hi2, rl1, rh1,
+                         rl2, rh2)
+    if capped and r[5] == STATUS_SATURATED:
+        return r[0], r[1], r[2], r[3], r[4], ITERATION_LIMIT, r[6], r[7], r[8]
+    return r
+
+
+def allocate_batch(coef, tt, tp, params, theta_lo: float, theta_hi: float, theta, tau_d,
+                   k_d, has_prev: bool, prev1, prev2, p_min: float, p_max: float,
+                   rate: float, hold: bool, out_f, out_i) -> None:
+    """:func:`allocate_one` over arrays into the pipeline's result buffers."""
+    for n in range(theta.shape[0]):
+        r = allocate_one(coef, tt, tp, params, theta_lo, theta_hi, theta[n], tau_d[n],
+                         k_d[n], has_prev, prev1[n], prev2[n], p_min, p_max, rate, hold)
+        out_f[ROW_P1, n] = r[0]
+        out_f[ROW_P2, n] = r[1]
+        out_f[ROW_TORQUE, n] = r[2]
+        out_f[ROW_STIFFNESS, n] = r[3]
+        out_f[ROW_THETA, n] = r[4]
+        out_f[ROW_VIOLATION, n] = r[8]
+        out_f[ROW_TORQUE_ERROR, n] = r[2] - tau_d[n]
+        out_f[ROW_STIFFNESS_ERROR, n] = r[3] - k_d[n]
+        out_i[ROW_STATUS, n] = r[5]
+        out_i[ROW_BOUND1, n] = r[6]
+        out_i[ROW_BOUND2, n] = r[7]

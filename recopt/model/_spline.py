@@ -1,0 +1,593 @@
+"""SplineModel: chamber torque maps nonlinear in pressure, as tensor-product B-splines.
+
+The seed's model is affine in each chamber's pressure; pneumatic muscles are not (slack
+below a threshold pressure that moves with the angle, stiffening membranes). Here each
+chamber's rig torque is a smooth function of angle and pressure,
+
+    cᵢ(θ, p) = Σⱼ Σₖ Cᵢ[j, k] Bⱼ(θ) Nₖ(p)        (cubic B-splines Bⱼ in θ, Nₖ in p)
+
+and the joint torque counts the passive torque once, as :class:`RECModel` does:
+τ = c₂(θ, p₂) − c₁(θ, p₁) − ½(c₂(θ, 0) − c₁(θ, 0)) (``passive="once"``; ``"paper"`` drops
+the last term). K = −∂τ/∂θ; the linearisation at p is E = ∂[τ, K]/∂[p₁, p₂], r = [τ, K] − E·p.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+import os
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import ExtrapolationWarning, ModelError, OutOfRangeError, TorqueMapError
+from ._model import EXTRAPOLATION_MODES, MAX_TABLE_VALUE, PASSIVE_MODES
+
+if TYPE_CHECKING:
+    import casadi as ca
+
+    from ..data import TorqueMap
+
+__all__ = ["DEGREE", "MAX_BASIS", "SplineChamberFit", "SplineFitReport", "SplineModel",
+           "fit_spline"]
+
+#: Degree of the B-splines in angle and in pressure (cubic: C² torque, C¹ stiffness).
+DEGREE = 3
+#: Most basis functions per direction (a fitted model has ≤ 16; the cap bounds what a
+#: model file can make a load or an allocation cost).
+MAX_BASIS = 64
+#: Shortest knot interval relative to the span: with the coefficients bounded, it bounds
+#: every derivative the allocator evaluates.
+MIN_KNOT_GAP = 1e-6
+_RANGE_SLACK = 1e-9
+
+
+class SplineModel:
+    r"""Torque model with each chamber's map a cubic tensor-product B-spline in (θ, p).
+
+    Parameters
+    ----------
+    knots_theta : array_like
+        Full knot vector in θ (rad), ``DEGREE + 1`` repeated end knots on each side.
+    knots_pressure : array_like
+        Full knot vector in p (bar), likewise; its span must include 0 bar (the vented
+        chamber, where the passive torque is read).
+    coefficients1, coefficients2 : array_like
+        Cᵢ[j, k], shape (len(knots_theta) − 4, len(knots_pressure) − 4), N·m.
+    passive : {"once", "paper"}
+        How the passive torque enters the joint torque (see the module docstring).
+    extrapolation : {"raise", "warn", "clamp"}
+        What evaluating outside the valid angle or pressure range does.
+    metadata : mapping, optional
+        Free-form JSON-serialisable information.
+    """
+
+    def __init__(self, knots_theta: ArrayLike, knots_pressure: ArrayLike,
+                 coefficients1: ArrayLike, coefficients2: ArrayLike, *,
+                 passive: str = "once", extrapolation: str = "raise",
+                 metadata: Mapping[str, Any] | None = None) -> None:
+        self.knots_theta = _knots(knots_theta, "knots_theta")
+        self.knots_pressure = _knots(knots_pressure, "knots_pressure")
+        shape = (self.knots_theta.size - DEGREE - 1, self.knots_pressure.size - DEGREE - 1)
+        coefs = []
+        for i, c in enumerate((coefficients1, coefficients2)):
+            try:
+                a = np.array(c, dtype=float)
+            except (TypeError, ValueError):
+                raise ModelError(f"coefficients{i + 1} must be numbers") from None
+            if a.shape != shape:
+                raise ModelError(f"coefficients{i + 1} has shape {a.shape}; the knots need "
+                                 f"{shape}")
+            if not np.all(np.isfinite(a)) or np.max(np.abs(a)) > MAX_TABLE_VALUE:
+                raise ModelError(f"coefficients{i + 1} must be finite and at most "
+                                 f"{MAX_TABLE_VALUE:g} N·m in magnitude")
+            coefs.append(a)
+        self.coefficients = np.stack(coefs)
+        self.theta_range = (float(self.knots_theta[0]), float(self.knots_theta[-1]))
+        self.pressure_range = (float(self.knots_pressure[0]), float(self.knots_pressure[-1]))
+        if not self.pressure_range[0] <= 0.0 <= self.pressure_range[1]:
+            raise ModelError(f"the pressure knots span {self.pressure_range} bar; they must "
+                             "include 0 bar, where the passive torque is read")
+        if passive not in PASSIVE_MODES:
+            raise ModelError(f"passive must be one of {PASSIVE_MODES}, got {passive!r}")
+        self.passive = passive
+        self.extrapolation = extrapolation
+        self.metadata: dict[str, Any] = dict(metadata or {})
+        self.fit_report: Any = None
+
+    # -- the ModelLike members -------------------------------------------------------------
+    @property
+    def pressure_model(self) -> str:
+        """The model family: ``"spline"``, nonlinear in pressure."""
+        return "spline"
+
+    @property
+    def center(self) -> float:
+        """Middle of the valid angle range, rad."""
+        return 0.5 * (self.theta_range[0] + self.theta_range[1])
+
+    @property
+    def scale(self) -> float:
+        """Half the valid angle range, rad."""
+        return 0.5 * (self.theta_range[1] - self.theta_range[0])
+
+    @property
+    def matrix_coefficients(self) -> np.ndarray:
+        """Not defined: a spline model's E and r depend on the pressures."""
+        raise ModelError("a spline model has no polynomial E/r tables (its E and r depend "
+                         "on the pressures); use matrices(theta, p1, p2), or the "
+                         "'nonlinear' allocation method")
+
+    @property
+    def extrapolation(self) -> str:
+        """What evaluating outside the valid range does: raise, warn or clamp."""
+        return self._extrapolation
+
+    @extrapolation.setter
+    def extrapolation(self, mode: str) -> None:
+        if mode not in EXTRAPOLATION_MODES:
+            raise ModelError(f"extrapolation must be one of {EXTRAPOLATION_MODES}, got {mode!r}")
+        self._extrapolation = mode
+
+    def __repr__(self) -> str:
+        lo, hi = self.theta_range
+        return (f"SplineModel({self.coefficients.shape[1]}×{self.coefficients.shape[2]} "
+                f"basis, {math.degrees(lo):.4g}..{math.degrees(hi):.4g} deg, "
+                f"{self.pressure_range[0]:g}..{self.pressure_range[1]:g} bar, "
+                f"passive={self.passive!r})")
+
+    # -- evaluation ------------------------------------------------------------------------
+    @cached_property
+    def _splines(self) -> tuple[Any, Any]:
+        from scipy.interpolate import NdBSpline
+
+        t = (self.knots_theta, self.knots_pressure)
+        return tuple(NdBSpline(t, c, DEGREE, extrapolate=True)  # type: ignore[return-value]
+                     for c in self.coefficients)
+
+    def _check(self, value: ArrayLike, rng: tuple[float, float], what: str,
+               unit: str) -> np.ndarray:
+        v = np.asarray(value, dtype=float)
+        if np.any(np.isnan(v)):
+            raise ModelError(f"{what} contains NaN")
+        lo, hi = rng
+        outside = (v < lo - _RANGE_SLACK) | (v > hi + _RANGE_SLACK)
+        if np.any(outside):
+            bad = float(v[outside].flat[0]) if v.ndim else float(v)
+            msg = (f"{what} = {bad!r} {unit} is outside the model's valid range "
+                   f"{lo:.6g}..{hi:.6g} {unit}")
+            if self._extrapolation == "raise":
+                raise OutOfRangeError(msg + "; set extrapolation='clamp' or 'warn' to evaluate")
+            if self._extrapolation == "warn":
+                warnings.warn(msg + "; the splines are extrapolated", ExtrapolationWarning,
+                              stacklevel=4)
+            else:
+                v = np.clip(v, lo, hi)
+        return v
+
+    def _eval(self, chamber: int, theta: np.ndarray, p: np.ndarray,
+              nu: tuple[int, int]) -> np.ndarray:
+        th, pp = np.broadcast_arrays(theta, p)
+        pts = np.stack([th.ravel(), pp.ravel()], -1)
+        return self._splines[chamber - 1](pts, nu=nu).reshape(th.shape)
+
+    def _parts(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike,
+               nu_theta: int, nu_p: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(∂ c₁(θ,p₁), ∂ c₂(θ,p₂), passive part) for the derivative orders asked."""
+        th = self._check(theta, self.theta_range, "theta", "rad")
+        a = self._check(p1, self.pressure_range, "p1", "bar")
+        b = self._check(p2, self.pressure_range, "p2", "bar")
+        c1 = self._eval(1, th, a, (nu_theta, nu_p))
+        c2 = self._eval(2, th, b, (nu_theta, nu_p))
+        zero = np.zeros_like(th)
+        if self.passive == "once" and nu_p == 0:
+            base = 0.5 * (self._eval(2, th, zero, (nu_theta, 0))
+                          - self._eval(1, th, zero, (nu_theta, 0)))
+        else:
+            base = np.zeros(np.broadcast(th, a, b).shape)
+        return c1, c2, base
+
+    def torque(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray | float:
+        """Joint torque τ in N·m.
+
+        Parameters
+        ----------
+        theta : float or array_like
+            Joint angle in rad.
+        p1, p2 : array_like
+            Chamber pressures in bar (gauge).
+        """
+        c1, c2, base = self._parts(theta, p1, p2, 0)
+        return _out(c2 - c1 - base)
+
+    def stiffness(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray | float:
+        """Joint stiffness K = −∂τ/∂θ in N·m/rad.
+
+        Parameters
+        ----------
+        theta : float or array_like
+            Joint angle in rad.
+        p1, p2 : array_like
+            Chamber pressures in bar (gauge).
+        """
+        c1, c2, base = self._parts(theta, p1, p2, 1)
+        return _out(-(c2 - c1 - base))
+
+    def chamber_torque(self, chamber: int, theta: ArrayLike,
+                       pressure: ArrayLike) -> np.ndarray | float:
+        """Fitted rig torque cᵢ(θ, p) of one chamber in N·m.
+
+        Parameters
+        ----------
+        chamber : {1, 2}
+            The chamber.
+        theta : float or array_like
+            Joint angle in rad.
+        pressure : array_like
+            That chamber's pressure in bar.
+        """
+        if chamber not in (1, 2):
+            raise ModelError(f"chamber must be 1 or 2, got {chamber!r}")
+        th = self._check(theta, self.theta_range, "theta", "rad")
+        p = self._check(pressure, self.pressure_range, "pressure", "bar")
+        return _out(self._eval(chamber, th, p, (0, 0)))
+
+    def passive_torque(self, theta: ArrayLike) -> np.ndarray | float:
+        """Joint torque with both chambers vented (0 bar), N·m."""
+        return self.torque(theta, 0.0, 0.0)
+
+    def matrices(self, theta: ArrayLike, p1: ArrayLike | None = None,
+                 p2: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The linearisation at p: E = ∂[τ, K]/∂[p₁, p₂] (…, 2, 2) and r (…, 2) with
+        [τ, K] = E·p + r at that p.
+
+        Parameters
+        ----------
+        theta : float or array_like
+            Joint angle in rad.
+        p1, p2 : array_like
+            Pressures to linearise at, bar (needed: E depends on them).
+        """
+        if p1 is None or p2 is None:
+            raise ModelError("a spline model's E and r depend on the pressures: pass p1 and "
+                             "p2 (bar) to matrices(theta, p1, p2)")
+        d1, d2, _ = self._parts(theta, p1, p2, 0, 1)
+        k1, k2, _ = self._parts(theta, p1, p2, 1, 1)
+        E = np.stack([np.stack([-d1, d2], -1), np.stack([k1, -k2], -1)], -2)
+        tau = np.asarray(self.torque(theta, p1, p2))
+        k = np.asarray(self.stiffness(theta, p1, p2))
+        p = np.stack(np.broadcast_arrays(np.asarray(p1, float), np.asarray(p2, float)), -1)
+        y = np.stack(np.broadcast_arrays(tau, k), -1)
+        shape = np.broadcast_shapes(E.shape[:-2], p.shape[:-1], y.shape[:-1])
+        E = np.broadcast_to(E, shape + (2, 2))
+        r = np.broadcast_to(y, shape + (2,)) - np.einsum("...ij,...j->...i", E, p)
+        return np.array(E), r
+
+    # -- CasADi ----------------------------------------------------------------------------
+    @cached_property
+    def expressions(self) -> dict[str, ca.MX]:
+        """CasADi MX expressions (B-spline nodes): ``theta``, ``p1``, ``p2`` (symbols);
+        ``chamber_torque1``, ``chamber_torque2``, ``torque``, ``stiffness`` (K = −∂τ/∂θ),
+        ``E`` (∂[τ, K]/∂p) and ``r`` ([τ, K] − E·p)."""
+        import casadi as ca
+
+        theta, p1, p2 = ca.MX.sym("theta"), ca.MX.sym("p1"), ca.MX.sym("p2")
+        knots = [list(map(float, self.knots_theta)), list(map(float, self.knots_pressure))]
+
+        def c(i: int, p: ca.MX) -> ca.MX:
+            return ca.bspline(ca.vertcat(theta, p), ca.DM(self.coefficients[i].ravel(order="F")),
+                              knots, [DEGREE, DEGREE], 1, {})
+
+        tau1, tau2 = c(0, p1), c(1, p2)
+        tau = tau2 - tau1
+        if self.passive == "once":
+            tau = tau - 0.5 * (c(1, ca.MX(0.0)) - c(0, ca.MX(0.0)))
+        k = -ca.jacobian(tau, theta)
+        y = ca.vertcat(tau, k)
+        p = ca.vertcat(p1, p2)
+        E = ca.jacobian(y, p)
+        return {"theta": theta, "p1": p1, "p2": p2, "chamber_torque1": tau1,
+                "chamber_torque2": tau2, "torque": tau, "stiffness": k, "E": E,
+                "r": y - ca.mtimes(E, p)}
+
+    @cached_property
+    def functions(self) -> dict[str, ca.Function]:
+        """CasADi Functions: ``torque``, ``stiffness``, ``matrices(θ, p1, p2) -> (E, r)``,
+        ``chamber_torques``."""
+        import casadi as ca
+
+        ex = self.expressions
+        args = [ex["theta"], ex["p1"], ex["p2"]]
+        names = ["theta", "p1", "p2"]
+        return {
+            "torque": ca.Function("torque", args, [ex["torque"]], names, ["torque"]),
+            "stiffness": ca.Function("stiffness", args, [ex["stiffness"]], names,
+                                     ["stiffness"]),
+            "matrices": ca.Function("matrices", args, [ex["E"], ex["r"]], names, ["E", "r"]),
+            "chamber_torques": ca.Function(
+                "chamber_torques", args, [ex["chamber_torque1"], ex["chamber_torque2"]],
+                names, ["chamber_torque1", "chamber_torque2"]),
+        }
+
+    # -- files -------------------------------------------------------------------------------
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the model as versioned JSON (no pickle). Returns the path."""
+        from ._schema import dump_model
+
+        return dump_model(self, Path(path))
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> SplineModel:
+        """Read a spline model written by :meth:`save` (see :func:`recopt.model.load`)."""
+        from ._schema import load_model
+
+        model = load_model(Path(path))
+        if not isinstance(model, SplineModel):
+            raise ModelError(f"{path}: is a {type(model).__name__} file, not a SplineModel")
+        return model
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, SplineModel):
+            return NotImplemented
+        return (np.array_equal(self.knots_theta, other.knots_theta)
+                and np.array_equal(self.knots_pressure, other.knots_pressure)
+                and np.array_equal(self.coefficients, other.coefficients)
+                and (self.passive, self.extrapolation) == (other.passive, other.extrapolation))
+
+    __hash__ = None  # type: ignore[assignment]
+    _CACHES = ("expressions", "functions", "_splines")
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {k: v for k, v in self.__dict__.items() if k not in self._CACHES}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+
+
+def _knots(values: ArrayLike, name: str) -> np.ndarray:
+    try:
+        t = np.array(values, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ModelError(f"{name} must be numbers") from None
+    n_basis = t.size - DEGREE - 1
+    if n_basis < DEGREE + 1 or n_basis > MAX_BASIS:
+        raise ModelError(f"{name} gives {n_basis} basis functions; a cubic spline needs "
+                         f"{DEGREE + 1}..{MAX_BASIS} ({DEGREE + 1} repeated end knots each "
+                         "side)")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+        raise ModelError(f"{name} must be finite and non-decreasing")
+    if not (np.all(t[: DEGREE + 1] == t[0]) and np.all(t[-DEGREE - 1:] == t[-1])):
+        raise ModelError(f"{name} must repeat each end knot {DEGREE + 1} times")
+    inner = t[DEGREE:-DEGREE]
+    span = t[-1] - t[0]
+    if not span > 0 or np.min(np.diff(inner)) < MIN_KNOT_GAP * span:
+        raise ModelError(f"{name}: knots closer than {MIN_KNOT_GAP:g} of the span "
+                         f"({span!r}) make the derivatives unbounded")
+    return t
+
+
+def _out(value: np.ndarray) -> np.ndarray | float:
+    value = np.asarray(value)
+    return float(value) if value.ndim == 0 else value
+
+
+# -- the fit ----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SplineChamberFit:
+    """How well one chamber's spline fits its (sweep-averaged) map.
+
+    Attributes
+    ----------
+    chamber : int
+        1 or 2.
+    n_points : int
+        Number of averaged captures fitted.
+    n_coefficients : int
+        Number of spline coefficients (basis functions in θ × in p).
+    rmse : float
+        Root-mean-square residual, N·m.
+    max_error : float
+        Largest absolute residual, N·m.
+    r2 : float
+        Coefficient of determination.
+    theta, pressure, residual : ndarray
+        Angle (rad), pressure (bar) and residual measured − fitted (N·m) of each point.
+    """
+
+    chamber: int
+    n_points: int
+    n_coefficients: int
+    rmse: float
+    max_error: float
+    r2: float
+    theta: np.ndarray
+    pressure: np.ndarray
+    residual: np.ndarray
+
+
+@dataclass(frozen=True)
+class SplineFitReport:
+    """Fit quality of both chambers of a spline model; ``chambers[0]`` is chamber 1."""
+
+    chambers: tuple[SplineChamberFit, SplineChamberFit]
+    interior_knots: tuple[int, int]
+    monotone: bool
+
+    def summary(self) -> dict[str, dict[str, float]]:
+        """Per chamber: points, coefficients, RMSE (N·m), max error (N·m), R²."""
+        return {f"chamber{c.chamber}": {"n_points": c.n_points,
+                                        "n_coefficients": c.n_coefficients,
+                                        "rmse_nm": c.rmse, "max_error_nm": c.max_error,
+                                        "r2": c.r2} for c in self.chambers}
+
+
+#: Weight of the smoothness penalty: SMOOTHING · n · ‖D C‖² with D the second differences
+#: of the coefficients along θ and along p (N·m², n the captures). It decides the
+#: coefficients the data leave free (basis functions with no capture under them), keeping
+#: them smooth instead of arbitrary, and barely touches the rest.
+SMOOTHING = 1e-4
+
+
+def _interior(values: np.ndarray, n: int) -> np.ndarray:
+    """``n`` interior knots at quantiles of the distinct ``values``."""
+    if n <= 0:
+        return np.zeros(0)
+    q = np.quantile(np.unique(values), np.linspace(0, 1, n + 2)[1:-1])
+    return np.unique(q)
+
+
+def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
+               passive: str = "once", *, monotone: bool = True,
+               extrapolation: str = "raise", source_name: str | None = None,
+               knot_vectors: tuple[Sequence[float], Sequence[float]] | None = None
+               ) -> SplineModel:
+    r"""Fit each chamber's map as a cubic tensor-product B-spline in (θ, p).
+
+    Up and down sweeps are averaged first, as for the linear model. Knots: by default
+    ``min(8, n_θ // 3)`` interior knots in angle and ``min(6, n_p // 2)`` in pressure, at
+    quantiles of the distinct measured values (n the counts of distinct angles and
+    pressures), so the spline has fewer coefficients than captures; settable by count
+    (``knots``) or as full vectors (``knot_vectors``).
+
+    What is imposed, with ``monotone=True`` (default): a chamber's torque does not
+    decrease with its own pressure (more air never pulls the other way), by making the
+    coefficients non-decreasing in the pressure direction — sufficient for a B-spline, and
+    a bound-constrained linear least-squares problem (``scipy.optimize.lsq_linear``). It
+    removes the wiggles an unconstrained fit puts into the flat slack region of a
+    pneumatic muscle, where the allocator would otherwise find spurious optima. A small
+    second-difference penalty (:data:`SMOOTHING`) fixes coefficients no capture determines.
+
+    Parameters
+    ----------
+    torque_map : TorqueMap
+        Measured single-chamber maps of both chambers, including 0 bar (vented).
+    knots : (int, int), optional
+        Interior knots in θ and in p.
+    passive : {"once", "paper"}
+        How the passive torque enters the joint torque.
+    monotone : bool
+        Impose ∂cᵢ/∂p ≥ 0 (see above).
+    extrapolation : {"raise", "warn", "clamp"}
+        The model's behaviour outside the measured angle and pressure range.
+    source_name : str, optional
+        Name of the data source for the metadata.
+    knot_vectors : (array_like, array_like), optional
+        Interior knots in θ (rad) and p (bar) instead of counts.
+
+    Returns
+    -------
+    SplineModel
+        With ``fit_report`` (a :class:`SplineFitReport`) and a summary in ``metadata``.
+
+    Raises
+    ------
+    TorqueMapError
+        Too little data: fewer than 4 distinct angles or pressures for a chamber, no
+        capture at 0 bar, or more coefficients than captures.
+    """
+    from scipy.interpolate import BSpline
+    from scipy.optimize import lsq_linear
+
+    from .. import __version__
+    from ._fit import _check_plausible
+
+    if passive not in PASSIVE_MODES:
+        raise ModelError(f"passive must be one of {PASSIVE_MODES}, got {passive!r}")
+    name = torque_map.source or "torque map"
+    _check_plausible(torque_map, name)
+    avg = torque_map.averaged()
+    lo, hi = torque_map.theta_range
+    if not hi > lo:
+        raise TorqueMapError(f"{name}: a spline fit needs an angle range both chambers "
+                             "were measured on")
+    p_lo = min(float(avg.pressure[avg.rows(c)].min()) for c in (1, 2))
+    p_hi = max(float(avg.pressure[avg.rows(c)].max()) for c in (1, 2))
+    if p_lo > 0.0:
+        raise TorqueMapError(f"{name}: the lowest pressure measured is {p_lo:g} bar; a "
+                             "spline model needs captures at 0 bar (vented), where the "
+                             "passive torque is read")
+    counts = []
+    for c in (1, 2):
+        thetas, pressures = avg.distinct(c)
+        if thetas.size < DEGREE + 1 or pressures.size < DEGREE + 1:
+            raise TorqueMapError(
+                f"{name}: chamber {c} has {thetas.size} distinct angle(s) and "
+                f"{pressures.size} distinct pressure(s); a cubic spline in angle and "
+                f"pressure needs at least {DEGREE + 1} of each (measure more pressure "
+                "levels, or fit pressure_model='linear')")
+        counts.append((thetas.size, pressures.size))
+    n_th = min(n[0] for n in counts)
+    n_p = min(n[1] for n in counts)
+    all_theta = np.concatenate([avg.theta[avg.rows(c)] for c in (1, 2)])
+    all_p = np.concatenate([avg.pressure[avg.rows(c)] for c in (1, 2)])
+    if knot_vectors is not None:
+        inner_t = np.sort(np.asarray(knot_vectors[0], float))
+        inner_p = np.sort(np.asarray(knot_vectors[1], float))
+    else:
+        k_t, k_p = knots if knots is not None else (min(8, n_th // 3), min(6, n_p // 2))
+        for label, k in (("angle", k_t), ("pressure", k_p)):
+            if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
+                raise ModelError(f"knots: the {label} count must be a non-negative integer, "
+                                 f"got {k!r}")
+        inner_t = _interior(all_theta, int(k_t))
+        inner_p = _interior(all_p, int(k_p))
+    tt = np.r_[[lo] * (DEGREE + 1), inner_t[(inner_t > lo) & (inner_t < hi)],
+               [hi] * (DEGREE + 1)]
+    p_top = max(p_hi, p_lo + 1e-9)
+    tp = np.r_[[0.0] * (DEGREE + 1), inner_p[(inner_p > 0.0) & (inner_p < p_top)],
+               [p_top] * (DEGREE + 1)]
+    tt, tp = _knots(tt, "knots_theta"), _knots(tp, "knots_pressure")
+    nb_t, nb_p = tt.size - DEGREE - 1, tp.size - DEGREE - 1
+    n_coef = nb_t * nb_p
+    coefs, reports = [], []
+    for c in (1, 2):
+        idx = avg.rows(c)
+        theta, p, y = avg.theta[idx], avg.pressure[idx], avg.torque[idx]
+        if theta.size <= n_coef:
+            raise TorqueMapError(
+                f"{name}: chamber {c} has {theta.size} averaged captures for {n_coef} spline "
+                f"coefficients ({nb_t}×{nb_p}); use fewer knots or measure more points")
+        bt = BSpline.design_matrix(np.clip(theta, lo, hi), tt, DEGREE).toarray()
+        bp = BSpline.design_matrix(np.clip(p, 0.0, p_top), tp, DEGREE).toarray()
+        A = (bt[:, :, None] * bp[:, None, :]).reshape(theta.size, n_coef)
+        # smoothness penalty: second differences along θ and along p
+        d_t = np.diff(np.eye(nb_t), 2, axis=0)
+        d_p = np.diff(np.eye(nb_p), 2, axis=0)
+        pen = np.vstack([np.kron(d_t, np.eye(nb_p)), np.kron(np.eye(nb_t), d_p)])
+        A_all = np.vstack([A, math.sqrt(SMOOTHING * theta.size) * pen])
+        y_all = np.r_[y, np.zeros(pen.shape[0])]
+        if monotone:
+            # C[j, k] = C[j, 0] + Σ_{m ≤ k} D[j, m], D ≥ 0: cumulative sums along p
+            T = np.kron(np.eye(nb_t), np.tril(np.ones((nb_p, nb_p))))
+            lower = np.tile(np.r_[-np.inf, np.zeros(nb_p - 1)], nb_t)
+            sol = lsq_linear(A_all @ T, y_all, bounds=(lower, np.inf), method="bvls",
+                             tol=1e-12, lsmr_tol="auto").x
+            C = (T @ sol).reshape(nb_t, nb_p)
+        else:
+            C = np.linalg.lstsq(A_all, y_all, rcond=None)[0].reshape(nb_t, nb_p)
+        resid = y - A @ C.ravel()
+        ss_tot = float(np.sum((y - y.mean()) ** 2)) or 1.0
+        coefs.append(C)
+        reports.append(SplineChamberFit(c, int(theta.size), n_coef,
+                                        float(np.sqrt(np.mean(resid ** 2))),
+                                        float(np.max(np.abs(resid))),
+                                        1.0 - float(resid @ resid) / ss_tot, theta, p, resid))
+    report = SplineFitReport((reports[0], reports[1]), (nb_t - DEGREE - 1, nb_p - DEGREE - 1),
+                             monotone)
+    model = SplineModel(tt, tp, coefs[0], coefs[1], passive=passive,
+                        extrapolation=extrapolation, metadata={
+                            "source": source_name or name,
+                            "fit_date": _dt.datetime.now(_dt.timezone.utc).isoformat(
+                                timespec="seconds"),
+                            "recopt_version": __version__,
+                            "pressure_model": "spline",
+                            "monotone": monotone,
+                            "fit": report.summary()})
+    model.fit_report = report
+    return model
