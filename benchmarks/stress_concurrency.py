@@ -150,11 +150,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
     args = parser.parse_args(argv)
     tm = recopt.VirtualRig(recopt.virtual_srec(), seed=0).measure().torque_map
-    model = recopt.fit(tm)
+    linear = recopt.fit(tm)
+    pam = recopt.VirtualRig(recopt.virtual_muscle_pair(), recopt.pam_rig_protocol(),
+                            seed=0).measure().torque_map
+    spline = recopt.fit(pam, pressure_model="spline")
     n = 200 if args.quick else 10_000
-    th, tq, kk = demands(model, n)
     rows = []
     for method in METHODS:
+        model = linear if "linear" in METHODS[method].families else spline
+        th, tq, kk = demands(model, n)
         try:
             alloc = build(method, model, tm)
         except recopt.BackendUnavailableError as e:
@@ -165,9 +169,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{method:15s} {r.threads} threads × {r.calls_per_thread} calls: "
               f"{r.mismatches} mismatches, stdout intact: {r.stdout_intact}, "
               f"{r.seconds:.1f} s", flush=True)
-    exact = build("exact", model, tm)
+    th, tq, kk = demands(linear, n)
+    exact = build("exact", linear, tm)
     pool_ok = check_process_pool(exact, th, tq, kk)
-    osqp_pool_ok = check_process_pool(build("osqp", model, tm), th[:200], tq[:200], kk[:200])
+    osqp_pool_ok = check_process_pool(build("osqp", linear, tm), th[:200], tq[:200], kk[:200])
     dask_ok = check_dask(exact, th, tq, kk)
     print(f"process pool (spawn): exact {pool_ok}, osqp {osqp_pool_ok}; dask: {dask_ok}")
     failed = any(r.mismatches or not r.stdout_intact for r in rows) or not (

@@ -42,7 +42,7 @@ from .feasibility import (
     feasible_region,
     feasible_regions,
 )
-from .model import ChamberFit, FitReport, RECModel, fit
+from .model import ChamberFit, FitReport, RECModel, SplineModel, fit
 from .plant import (
     JointMeasurement,
     RigMeasurement,
@@ -79,6 +79,7 @@ __all__ = [
     "RecoptWarning",
     "RigMeasurement",
     "RigProtocol",
+    "SplineModel",
     "Status",
     "TorqueLookup",
     "TorqueMap",

@@ -26,7 +26,7 @@ import numpy as np
 from .allocation import DEFAULT_WEIGHTS, Allocator, Kind, Status
 from .allocation._pipeline import _horner6
 from .allocation.exact import solve_weighted
-from .model import RECModel
+from .model import ModelLike, RECModel
 
 __all__ = ["BenchResult", "MethodResult", "demand_set", "run_benchmark", "turning_point_model"]
 
@@ -138,12 +138,13 @@ def turning_point_model(model: RECModel) -> RECModel:
                     extrapolation=model.extrapolation, metadata={"variant": "turning point"})
 
 
-def demand_set(model: RECModel, n: int, seed: int = 0, p_min: float = 0.4,
+def demand_set(model: ModelLike, n: int, seed: int = 0, p_min: float = 0.4,
                p_max: float = 6.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Angles (rad), torques (N·m), stiffnesses (N·m/rad) and a reachable mask.
 
-    Half reachable (E·p + r of pressures in the box, a fifth of them at corners or
-    edges), half unreachable (beyond the attainable set in torque, stiffness or both).
+    Half reachable (the model's τ and K at pressures in the box, a fifth of them at
+    corners or edges), half unreachable (beyond the attainable set in torque, stiffness
+    or both). Either model family.
     """
     rng = np.random.default_rng(seed)
     lo, hi = model.theta_range
@@ -151,8 +152,12 @@ def demand_set(model: RECModel, n: int, seed: int = 0, p_min: float = 0.4,
     p = rng.uniform(p_min, p_max, (n, 2))
     edge = rng.random(n) < 0.2
     p[edge, 0] = rng.choice([p_min, p_max], int(edge.sum()))
-    E, r = model.matrices(theta)
-    y = np.einsum("nij,nj->ni", E, p) + r
+    if model.pressure_model == "linear":
+        E, r = model.matrices(theta)
+        y = np.einsum("nij,nj->ni", E, p) + r
+    else:  # E and r depend on p: the model's own torque and stiffness
+        y = np.stack([model.torque(theta, p[:, 0], p[:, 1]),
+                      model.stiffness(theta, p[:, 0], p[:, 1])], -1)
     reachable = rng.random(n) < 0.5
     # unreachable: push the demand far out along a random direction
     angle = rng.uniform(0, 2 * np.pi, n)

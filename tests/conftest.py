@@ -40,3 +40,28 @@ def dense_grid(plant):
 
 
 DEG = math.pi / 180.0
+
+
+@pytest.fixture(scope="session")
+def pam() -> recopt.VirtualMusclePair:
+    return recopt.virtual_muscle_pair()
+
+
+@pytest.fixture(scope="session")
+def pam_measurement(pam) -> recopt.RigMeasurement:
+    return recopt.VirtualRig(pam, recopt.pam_rig_protocol(), seed=0).measure()
+
+
+@pytest.fixture(scope="session")
+def spline_model(pam_measurement) -> recopt.SplineModel:
+    """The spline model of the virtual muscle pair (nonlinear in pressure)."""
+    return recopt.fit(pam_measurement.torque_map, pressure_model="spline")
+
+
+@pytest.fixture(scope="session")
+def model_for(model, spline_model):
+    """The test model a method allocates: the sREC's linear one, or the muscle pair's
+    spline one for the methods of nonlinear models."""
+    from recopt.allocation import METHODS
+
+    return lambda method: model if "linear" in METHODS[method].families else spline_model

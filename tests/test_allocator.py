@@ -19,7 +19,7 @@ from recopt import (
     InvalidDemandError,
     Status,
 )
-from recopt.allocation import METHODS, MethodInfo
+from recopt.allocation import METHODS, MethodInfo, methods_for
 from recopt.units import nm_per_deg_to_nm_per_rad as per_deg
 
 DEG = math.pi / 180
@@ -156,7 +156,7 @@ def test_priority_torque_meets_torque_exactly_and_stiffness_as_well_as_it_can(mo
 def test_methods_agree_on_a_reachable_demand(model, torque_map):
     theta, tau, k = 25 * DEG, 3.0, per_deg(0.3)
     ref = Allocator(model).allocate(theta, tau, k)
-    for method in sorted(set(METHODS) - {"exact", *_LAWS}):
+    for method in sorted(set(methods_for("linear")) - {"exact", *_LAWS}):
         res = Allocator(model, method=method).allocate(theta, tau, k)
         assert (res.p1, res.p2) == pytest.approx((ref.p1, ref.p2), abs=1e-5), method
         assert res.status is Status.FEASIBLE
@@ -216,7 +216,7 @@ def test_default_weights_price_stiffness_at_a_5_degree_deflection():
         ({"weights": 3.0}, "weights must be two numbers (w_tau, w_K)"),
         ({"priority": "speed"}, "priority must be None, 'torque' or 'stiffness', got 'speed'"),
         ({"priority": "torque", "method": "osqp"}, "priority='torque' is solved by methods "
-         "'exact' and 'compiled' only"),
+         "'exact', 'compiled' and 'nonlinear' only"),
         ({"rate_limit": 0.0}, "rate_limit must be a positive number, got 0.0"),
         ({"rate_limit": 1.0, "dt": -1.0}, "dt must be a positive time in s"),
         ({"dt": 0.001}, "dt only makes sense with a rate_limit"),
@@ -246,8 +246,8 @@ def test_a_missing_backend_names_the_pip_extra(model, monkeypatch):
                                                     "osqp", "no_such_osqp_module"))
     with pytest.raises(BackendUnavailableError, match=r"allocation method 'osqp' needs the "
                        r"'no_such_osqp_module' package.*install it with: pip install "
-                       r"'recopt\[osqp\]'. Methods that need nothing more: exact, compiled, "
-                       r"inverse"):
+                       r"'recopt\[osqp\]'. Methods that need nothing more: exact, nonlinear, "
+                       r"compiled, inverse"):
         Allocator(model, method="osqp")
 
 
@@ -268,8 +268,9 @@ _MET_TOL = {"cvxpy": 1e-2, "osqp": 1e-5, "casadi": 1e-5}
 @given(theta=finite_or_not, tau=finite_or_not, k=finite_or_not,
        prev=st.one_of(st.none(), st.tuples(finite_or_not, finite_or_not)),
        rate=st.one_of(st.none(), st.sampled_from([0.05, 0.5, 2.0])))
-def test_property_any_floats_in_safe_pressures_out(model, torque_map, method, theta, tau, k,
-                                                   prev, rate):
+def test_property_any_floats_in_safe_pressures_out(model_for, torque_map, method, theta, tau,
+                                                   k, prev, rate):
+    model = model_for(method)
     a = _alloc(model, torque_map, method, rate)
     res = a.allocate(theta, tau, k, p_prev=prev)
     assert math.isfinite(res.p1) and math.isfinite(res.p2)

@@ -28,7 +28,8 @@ CALLS = {"osqp": 1000, "casadi": 500, "lookup": 100, "cvxpy": 50}
 
 
 @pytest.mark.parametrize("method", list(METHODS))
-def test_eight_threads_give_the_serial_results(model, torque_map, method):
+def test_eight_threads_give_the_serial_results(model_for, torque_map, method):
+    model = model_for(method)
     try:
         alloc = stress.build(method, model, torque_map)
     except recopt.BackendUnavailableError as e:

@@ -7,7 +7,7 @@ one pipeline (``_pipeline``) that judges every method the same way. ``exact``
 
 from ._allocator import Allocator
 from ._method import Kind, MethodImpl
-from ._registry import METHODS, MethodInfo
+from ._registry import METHODS, MethodInfo, methods_for
 from ._settings import (
     DEFAULT_DEFLECTION,
     DEFAULT_WEIGHTS,
@@ -33,6 +33,7 @@ __all__ = [
     "MethodImpl",
     "MethodInfo",
     "Status",
+    "methods_for",
     "shared_constants",
     "weights_for_deflection",
 ]

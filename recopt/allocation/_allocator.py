@@ -14,7 +14,7 @@ from ..errors import ConfigurationError, InvalidDemandError
 from ..model._protocol import ModelLike, missing_members
 from . import _pipeline
 from ._method import Kind, MethodImpl
-from ._registry import load_method
+from ._registry import METHODS, load_method
 from ._settings import DEFAULT_WEIGHTS, AllocatorSettings, validate_settings
 from ._types import Allocation, AllocationBatch, Bound, Status
 
@@ -130,7 +130,7 @@ class Allocator:
             raise ConfigurationError(
                 f"method {method!r} has no option(s) {unknown}; its options: "
                 f"{list(module.OPTIONS) or 'none'}")
-        families = getattr(module, "FAMILIES", ("linear",))
+        families = METHODS[method].families
         if family not in families:
             raise ConfigurationError(
                 f"method {method!r} allocates {' and '.join(families)} models; this model is "

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from ..errors import BackendUnavailableError, ConfigurationError
 
-__all__ = ["METHODS", "MethodInfo", "load_method"]
+__all__ = ["METHODS", "MethodInfo", "load_method", "methods_for"]
 
 
 @dataclass(frozen=True)
@@ -18,6 +18,7 @@ class MethodInfo:
     description: str
     extra: str | None = None  # pip extra that provides the backend
     backend: str | None = None  # the import the backend needs
+    families: tuple[str, ...] = ("linear",)  # the model families (pressure_model) it allocates
 
 
 METHODS: dict[str, MethodInfo] = {
@@ -31,7 +32,8 @@ METHODS: dict[str, MethodInfo] = {
                          None, "casadi"),
     "nonlinear": MethodInfo("recopt.allocation.methods.nonlinear",
                             "Gauss–Newton with the exact box QP as its step, from a start "
-                            "grid; for models nonlinear in pressure (their default)"),
+                            "grid; for models nonlinear in pressure (their default)",
+                            families=("spline",)),
     "compiled": MethodInfo("recopt.allocation.methods.compiled",
                            "the exported C allocator via ctypes (needs a C compiler)"),
     "inverse": MethodInfo("recopt.allocation.methods.inverse",
@@ -43,6 +45,17 @@ METHODS: dict[str, MethodInfo] = {
     "lookup": MethodInfo("recopt.allocation.methods.lookup",
                          "torque-only inversion of the measured maps, seed Eq. 3 (baseline)"),
 }
+
+
+def methods_for(family: str) -> list[str]:
+    """The methods that allocate models of ``family`` (a ``pressure_model``), in order.
+
+    Parameters
+    ----------
+    family : {"linear", "spline"}
+        The model family.
+    """
+    return [name for name, info in METHODS.items() if family in info.families]
 
 
 def _listing() -> str:

@@ -57,7 +57,7 @@ from ._pipeline import SATURATED as STATUS_SATURATED
 from .exact import PRIORITY_STIFFNESS, PRIORITY_TORQUE, SATURATED
 from .exact import solve as qp_solve
 
-__all__ = ["GRID", "HALVINGS", "MAX_ITER", "STEP_TOL", "CODE_ITERATION_CAP", "solve"]
+__all__ = ["CODE_ITERATION_CAP", "GRID", "HALVINGS", "MAX_ITER", "STEP_TOL", "solve"]
 
 #: Points per axis of the start grid.
 GRID = 9

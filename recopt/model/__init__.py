@@ -1,4 +1,10 @@
-"""The fitted model: polynomial fit, RECModel, CasADi expressions, JSON files."""
+"""The fitted models — the seed's RECModel (affine in pressure) and the SplineModel
+(nonlinear in pressure) — their fits, CasADi expressions and JSON files."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
 
 from ._fit import ChamberFit, FitReport, fit
 from ._model import (
@@ -10,8 +16,29 @@ from ._model import (
 )
 from ._protocol import ModelLike
 from ._schema import MAX_FILE_BYTES
+from ._spline import SplineChamberFit, SplineFitReport, SplineModel, fit_spline
 from ._validate import Validation, validate
 
 __all__ = ["EXTRAPOLATION_MODES", "MAX_COEFFICIENTS", "MAX_FILE_BYTES", "MAX_TABLE_VALUE",
-           "PASSIVE_MODES", "ChamberFit", "FitReport", "ModelLike", "RECModel", "Validation",
-           "fit", "validate"]
+           "PASSIVE_MODES", "ChamberFit", "FitReport", "ModelLike", "RECModel",
+           "SplineChamberFit", "SplineFitReport", "SplineModel", "Validation", "fit",
+           "fit_spline", "load", "validate"]
+
+
+def load(path: str | os.PathLike[str]) -> RECModel | SplineModel:
+    """Read a model file of either family (the file's ``format`` field says which).
+
+    Parameters
+    ----------
+    path : path
+        A file written by ``RECModel.save`` or ``SplineModel.save``.
+
+    Raises
+    ------
+    ModelFileError
+        If the file is missing, not JSON, of another format or version, or has missing or
+        malformed fields; the message names the file and the field.
+    """
+    from ._schema import load_model
+
+    return load_model(Path(path))

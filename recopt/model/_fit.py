@@ -6,12 +6,14 @@ import datetime as _dt
 import math
 import warnings
 from dataclasses import dataclass
+from typing import Literal, overload
 
 import numpy as np
 
 from ..data import TorqueMap
 from ..errors import FitWarning, ModelError, TorqueMapError
 from ._model import MAX_COEFFICIENTS, PASSIVE_MODES, RECModel
+from ._spline import SplineModel, fit_spline
 
 __all__ = ["ChamberFit", "FitReport", "fit"]
 
@@ -106,6 +108,27 @@ def design_matrix(x: np.ndarray, p: np.ndarray, alpha_degree: int, beta_degree: 
     return np.hstack([va * p[:, None], vb])
 
 
+@overload
+def fit(torque_map: TorqueMap, alpha_degree: int = ..., beta_degree: int = ...,
+        passive: str = ..., *, extrapolation: str = ..., source_name: str | None = ...,
+        pressure_model: Literal["linear"] = ..., knots: None = ...,
+        monotone: bool = ...) -> RECModel: ...
+
+
+@overload
+def fit(torque_map: TorqueMap, alpha_degree: int = ..., beta_degree: int = ...,
+        passive: str = ..., *, extrapolation: str = ..., source_name: str | None = ...,
+        pressure_model: Literal["spline"], knots: tuple[int, int] | None = ...,
+        monotone: bool = ...) -> SplineModel: ...
+
+
+@overload
+def fit(torque_map: TorqueMap, alpha_degree: int = ..., beta_degree: int = ...,
+        passive: str = ..., *, extrapolation: str = ..., source_name: str | None = ...,
+        pressure_model: str = ..., knots: tuple[int, int] | None = ...,
+        monotone: bool = ...) -> RECModel | SplineModel: ...
+
+
 def fit(
     torque_map: TorqueMap,
     alpha_degree: int = 4,
@@ -114,8 +137,13 @@ def fit(
     *,
     extrapolation: str = "raise",
     source_name: str | None = None,
-) -> RECModel:
-    r"""Fit ``τᵢ = αᵢ(θ) pᵢ + βᵢ(θ)`` to each chamber's map by linear least squares.
+    pressure_model: str = "linear",
+    knots: tuple[int, int] | None = None,
+    monotone: bool = True,
+) -> RECModel | SplineModel:
+    r"""Fit ``τᵢ = αᵢ(θ) pᵢ + βᵢ(θ)`` to each chamber's map by linear least squares
+    (``pressure_model="linear"``, the default, the seed's model), or a cubic B-spline in
+    angle and pressure per chamber (``"spline"``, see :func:`recopt.model.fit_spline`).
 
     Up and down sweeps are averaged first (seed §2.1: the average cancels friction). Each
     chamber is fitted on its own (seed Eq. 7) with ``scipy.linalg.lstsq``, in the scaled
@@ -142,10 +170,17 @@ def fit(
     source_name : str, optional
         Name of the data source recorded in the model's metadata (default: the map's
         ``source``).
+    pressure_model : {"linear", "spline"}
+        The model family: affine in each chamber's pressure (seed) or nonlinear in it.
+    knots : (int, int), optional
+        ``"spline"`` only: interior knots in angle and pressure (default from the data).
+    monotone : bool
+        ``"spline"`` only: impose that a chamber's torque does not fall with its own
+        pressure.
 
     Returns
     -------
-    RECModel
+    RECModel or SplineModel
         The model, valid over the measured angle range, with ``fit_report`` set and a fit
         summary in ``metadata``.
 
@@ -158,6 +193,19 @@ def fit(
         For invalid degrees or passive mode.
     """
     import scipy.linalg  # here, not at the top: loading a model needs no scipy
+
+    if pressure_model == "spline":
+        if (alpha_degree, beta_degree) != (4, 5):
+            raise ModelError("alpha_degree and beta_degree belong to the linear model; a "
+                             "spline model's resolution is set by knots=(n_theta, n_p)")
+        return fit_spline(torque_map, knots, passive, monotone=monotone,
+                          extrapolation=extrapolation, source_name=source_name)
+    if pressure_model != "linear":
+        raise ModelError(f"pressure_model must be 'linear' or 'spline', got "
+                         f"{pressure_model!r}")
+    if knots is not None:
+        raise ModelError("knots belong to pressure_model='spline'; the linear model's "
+                         "resolution is set by alpha_degree and beta_degree")
 
     for name, d in (("alpha_degree", alpha_degree), ("beta_degree", beta_degree)):
         if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or d < 0:

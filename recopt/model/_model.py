@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import ExtrapolationWarning, ModelError, OutOfRangeError
+from ..errors import ExtrapolationWarning, ModelError, ModelFileError, OutOfRangeError
 
 if TYPE_CHECKING:
     import casadi as ca
@@ -402,7 +402,12 @@ class RECModel:
         """
         from ._schema import load_model
 
-        return load_model(Path(path))
+        model = load_model(Path(path))
+        if not isinstance(model, RECModel):
+            raise ModelFileError(f"{path}: is a {type(model).__name__} file (nonlinear in "
+                                 "pressure); read it with recopt.model.load or "
+                                 f"{type(model).__name__}.load")
+        return model
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, RECModel):

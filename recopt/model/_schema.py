@@ -20,12 +20,35 @@ from ..errors import ModelError, ModelFileError
 
 if TYPE_CHECKING:
     from ._model import RECModel
+    from ._spline import SplineModel
 
-__all__ = ["FORMAT", "MAX_DEPTH", "MAX_FILE_BYTES", "MAX_INT_DIGITS", "MAX_LIST_ITEMS",
-           "MAX_STRING_CHARS", "VERSION", "dump_model", "load_model"]
+__all__ = [
+    "FORMAT",
+    "MAX_DEPTH",
+    "MAX_FILE_BYTES",
+    "MAX_INT_DIGITS",
+    "MAX_LIST_ITEMS",
+    "MAX_STRING_CHARS",
+    "SPLINE_FORMAT",
+    "VERSION",
+    "dump_model",
+    "load_model",
+]
 
 FORMAT = "recopt.RECModel"
 VERSION = 1
+#: The spline family's files (see :class:`recopt.model.SplineModel`).
+SPLINE_FORMAT = "recopt.SplineModel"
+SPLINE_VERSION = 1
+_SPLINE_FIELDS = ("format", "version", "units", "degree", "knots_theta_rad",
+                  "knots_pressure_bar", "passive", "extrapolation", "chambers", "metadata")
+_SPLINE_UNITS = {
+    "theta": "rad",
+    "pressure": "bar (gauge)",
+    "torque": "N·m",
+    "stiffness": "N·m/rad",
+    "coefficients": "N·m, [angle basis][pressure basis] of cubic B-splines on the knots",
+}
 #: Largest model file read, bytes (a fitted model is ≈ 3 KiB).
 MAX_FILE_BYTES = 1 << 20
 #: Deepest nesting of JSON objects and lists (a fitted model's is 4).
@@ -68,9 +91,31 @@ def model_to_dict(model: RECModel) -> dict[str, Any]:
     }
 
 
-def dump_model(model: RECModel, path: Path) -> Path:
+def spline_to_dict(model: SplineModel) -> dict[str, Any]:
+    """The JSON document of a spline model (plain Python types)."""
+    from ._spline import DEGREE
+
+    return {
+        "format": SPLINE_FORMAT,
+        "version": SPLINE_VERSION,
+        "units": _SPLINE_UNITS,
+        "degree": DEGREE,
+        "knots_theta_rad": model.knots_theta.tolist(),
+        "knots_pressure_bar": model.knots_pressure.tolist(),
+        "passive": model.passive,
+        "extrapolation": model.extrapolation,
+        "chambers": {str(i + 1): {"coefficients": model.coefficients[i].tolist()}
+                     for i in range(2)},
+        "metadata": model.metadata,
+    }
+
+
+def dump_model(model: RECModel | SplineModel, path: Path) -> Path:
     """Write ``model`` to ``path`` as JSON; floats are written with full precision."""
-    text = json.dumps(model_to_dict(model), indent=2, ensure_ascii=False, allow_nan=False)
+    from ._spline import SplineModel
+
+    doc = spline_to_dict(model) if isinstance(model, SplineModel) else model_to_dict(model)
+    text = json.dumps(doc, indent=2, ensure_ascii=False, allow_nan=False)
     try:
         path.write_text(text + "\n", encoding="utf-8")
     except OSError as e:
@@ -78,18 +123,21 @@ def dump_model(model: RECModel, path: Path) -> Path:
     return path
 
 
-def load_model(path: Path) -> RECModel:
-    """Read a model file, checking its size, format, version and every field."""
+def load_model(path: Path) -> RECModel | SplineModel:
+    """Read a model file of either family, checking its size, format, version and every
+    field."""
     from ._model import RECModel
 
     name = str(path)
     doc = _parse(path, name)
     if not isinstance(doc, dict):
         raise ModelFileError(f"{name}: expected a JSON object at the top level")
+    if doc.get("format") == SPLINE_FORMAT:
+        return _load_spline(doc, name)
     if doc.get("format") != FORMAT:
         raise ModelFileError(
-            f"{name}: field 'format' is {_show(doc.get('format'))}, expected {FORMAT!r}; "
-            "this is not a recopt model file"
+            f"{name}: field 'format' is {_show(doc.get('format'))}, expected {FORMAT!r} or "
+            f"{SPLINE_FORMAT!r}; this is not a recopt model file"
         )
     version = doc.get("version")
     if isinstance(version, bool) or not isinstance(version, int) or version != VERSION:
@@ -134,6 +182,59 @@ def load_model(path: Path) -> RECModel:
                         center=center, scale=scale, passive=passive,
                         extrapolation=extrapolation, metadata=metadata)
     except ModelError as e:
+        raise ModelFileError(f"{name}: {e}") from e
+
+
+def _load_spline(doc: dict[str, Any], name: str) -> SplineModel:
+    from ._spline import DEGREE, MAX_BASIS, SplineModel
+
+    version = doc.get("version")
+    if isinstance(version, bool) or not isinstance(version, int) or version != SPLINE_VERSION:
+        raise ModelFileError(
+            f"{name}: spline model file version {_show(version)} is not supported by this "
+            f"recopt (it reads version {SPLINE_VERSION})")
+    unknown = sorted(set(doc) - set(_SPLINE_FIELDS))
+    if unknown:
+        raise ModelFileError(f"{name}: unknown field(s) {[k[:40] for k in unknown]}; a "
+                             f"spline model file has {list(_SPLINE_FIELDS)}")
+    f = _Fields(name, doc)
+    units = f.object("units")
+    for key in _PHYSICAL_UNITS:
+        if units.get(key) != _SPLINE_UNITS[key]:
+            raise ModelFileError(
+                f"{name}: field 'units.{key}' is {_show(units.get(key))}, expected "
+                f"{_SPLINE_UNITS[key]!r}: recopt model files are written in SI units (bar for "
+                "pressure)")
+    degree = f._get("degree")
+    if degree != DEGREE or isinstance(degree, bool):
+        raise ModelFileError(f"{name}: field 'degree' is {_show(degree)}; recopt's spline "
+                             f"models are cubic (degree {DEGREE})")
+    most = MAX_BASIS + DEGREE + 1
+    tt = f.numbers("knots_theta_rad", most=most)
+    tp = f.numbers("knots_pressure_bar", most=most)
+    chambers = _Fields(name, f.object("chambers"), "chambers.")
+    chambers.only(("1", "2"))
+    coef = []
+    for c in ("1", "2"):
+        if c not in chambers.obj:
+            raise ModelFileError(f"{name}: field 'chambers' has no chamber {c!r}")
+        ch = _Fields(name, chambers.object(c), f"chambers.{c}.")
+        ch.only(("coefficients",))
+        rows = ch._get("coefficients")
+        where = f"chambers.{c}.coefficients"
+        if not isinstance(rows, list) or not 0 < len(rows) <= MAX_BASIS:
+            raise ModelFileError(f"{name}: field {where!r} must be a list of 1 to "
+                                 f"{MAX_BASIS} rows")
+        coef.append([_Fields(name, {f"[{i}]": r}, where).numbers(f"[{i}]", most=MAX_BASIS)
+                     for i, r in enumerate(rows)])
+    metadata = doc.get("metadata", {})
+    if not isinstance(metadata, dict):
+        raise ModelFileError(f"{name}: field 'metadata' must be an object")
+    _check_metadata(name, metadata, "metadata", 1)
+    try:
+        return SplineModel(tt, tp, coef[0], coef[1], passive=f.string("passive"),
+                           extrapolation=f.string("extrapolation"), metadata=metadata)
+    except (ModelError, ValueError) as e:
         raise ModelFileError(f"{name}: {e}") from e
 
 
@@ -224,17 +325,18 @@ class _Fields:
                 f"{_show(v)}")
         return float(v)
 
-    def numbers(self, key: str, length: int | None = None) -> list[float]:
+    def numbers(self, key: str, length: int | None = None,
+                most: int | None = None) -> list[float]:
         v = self._get(key)
         from ._model import MAX_COEFFICIENTS
 
-        most = length or MAX_COEFFICIENTS
+        most = length or most or MAX_COEFFICIENTS
         ok = isinstance(v, list) and 0 < len(v) <= most and all(
             isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
             for x in v)
         if not ok or (length is not None and len(v) != length):
             want = (f"{length} finite numbers" if length
-                    else f"a list of 1 to {MAX_COEFFICIENTS} finite numbers")
+                    else f"a list of 1 to {most} finite numbers")
             got = f"a list of {len(v)}" if isinstance(v, list) and len(v) > most else _show(v)
             raise ModelFileError(
                 f"{self.file}: field {self.prefix + key!r} must be {want}, got {got}")

@@ -26,7 +26,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import ExtrapolationWarning, ModelError, OutOfRangeError, TorqueMapError
+from ..errors import (
+    ExtrapolationWarning,
+    ModelError,
+    ModelFileError,
+    OutOfRangeError,
+    TorqueMapError,
+)
 from ._model import EXTRAPOLATION_MODES, MAX_TABLE_VALUE, PASSIVE_MODES
 
 if TYPE_CHECKING:
@@ -148,8 +154,8 @@ class SplineModel:
         from scipy.interpolate import NdBSpline
 
         t = (self.knots_theta, self.knots_pressure)
-        return tuple(NdBSpline(t, c, DEGREE, extrapolate=True)  # type: ignore[return-value]
-                     for c in self.coefficients)
+        one, two = (NdBSpline(t, c, DEGREE, extrapolate=True) for c in self.coefficients)
+        return one, two
 
     def _check(self, value: ArrayLike, rng: tuple[float, float], what: str,
                unit: str) -> np.ndarray:
@@ -265,8 +271,8 @@ class SplineModel:
         p = np.stack(np.broadcast_arrays(np.asarray(p1, float), np.asarray(p2, float)), -1)
         y = np.stack(np.broadcast_arrays(tau, k), -1)
         shape = np.broadcast_shapes(E.shape[:-2], p.shape[:-1], y.shape[:-1])
-        E = np.broadcast_to(E, shape + (2, 2))
-        r = np.broadcast_to(y, shape + (2,)) - np.einsum("...ij,...j->...i", E, p)
+        E = np.broadcast_to(E, (*shape, 2, 2))
+        r = np.broadcast_to(y, (*shape, 2)) - np.einsum("...ij,...j->...i", E, p)
         return np.array(E), r
 
     # -- CasADi ----------------------------------------------------------------------------
@@ -329,7 +335,8 @@ class SplineModel:
 
         model = load_model(Path(path))
         if not isinstance(model, SplineModel):
-            raise ModelError(f"{path}: is a {type(model).__name__} file, not a SplineModel")
+            raise ModelFileError(f"{path}: is a {type(model).__name__} file, not a "
+                                 "SplineModel; read it with recopt.model.load")
         return model
 
     def __eq__(self, other: object) -> bool:

@@ -22,8 +22,6 @@ if TYPE_CHECKING:
     from .._settings import AllocatorSettings
 
 OPTIONS: tuple[str, ...] = ("grid", "max_iter")
-#: The model families this method allocates.
-FAMILIES: tuple[str, ...] = ("spline",)
 
 
 class NonlinearAllocator:
