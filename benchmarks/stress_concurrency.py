@@ -158,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for method in METHODS:
         model = linear if "linear" in METHODS[method].families else spline
-        th, tq, kk = demands(model, n)
+        th, tq, kk = demands(model, min(n, 50) if method == "ipopt" else n)  # ≈ 30 ms a call
         try:
             alloc = build(method, model, tm)
         except recopt.BackendUnavailableError as e:

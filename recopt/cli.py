@@ -112,9 +112,39 @@ def _fit_rows(report) -> list[list[str]]:  # type: ignore[no-untyped-def]
 _FIT_HEADER = ["chamber", "points", "RMSE [N·m]", "max [N·m]", "R²", "cond(scaled)"]
 
 
+def _cmd_demo_pam(args: argparse.Namespace) -> int:
+    from .demo import run_pam_demo
+
+    out = args.out if args.out != "recopt-demo" else "recopt-demo-pam"
+    res = run_pam_demo(out, seed=args.seed, figures=not args.no_figures)
+    tm = res.torque_map
+    print(f"recopt demo --plant pam: virtual pneumatic-muscle pair (two McKibben muscles, "
+          f"20 mm × 300 mm, on a 30 mm pulley) measured on the virtual rig (seed {args.seed})")
+    print(f"  rig: {len(tm)} steady-state captures ({tm.distinct(1)[0].size} angles × "
+          f"{tm.distinct(1)[1].size} pressures × 2 muscles × 2 sweeps)")
+    rows = []
+    for name, m in res.models.items():
+        rep = m.fit_report.chambers
+        t = res.tracking[name]
+        rows.append([name, f"{max(c.rmse for c in rep):.3f}", f"{t['torque_rms']:.3f}",
+                     f"{t['torque_p95']:.3f}", f"{t['torque_max']:.3f}",
+                     f"{t['stiffness_rms']:.3f}", f"{t['stiffness_rms_pct']:.2f}"])
+    n = 10_000
+    print(f"  each model's allocator on {n:,} demands from the plant's own attainable set, "
+          "judged by the plant:")
+    print(_table(rows, ["model", "fit RMSE [N·m]", "torque RMS [N·m]", "p95 [N·m]",
+                        "max [N·m]", "stiffness RMS [N·m/rad]", "[% of range]"]))
+    for role, path in res.files.items():
+        print(f"  {role}: {path}")
+    print(f"  done in {res.elapsed:.1f} s")
+    return 0
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
+    if args.plant == "pam":
+        return _cmd_demo_pam(args)
     res = run_demo(args.out, seed=args.seed, figures=not args.no_figures)
     tm = res.torque_map
     n_angles = [tm.distinct(c)[0].size for c in (1, 2)]
@@ -384,6 +414,10 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--seed", type=_nonnegative_int, default=0,
                       help="sensor-noise seed, >= 0 (default: 0)")
     demo.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    demo.add_argument("--plant", choices=("srec", "pam"), default="srec",
+                      help="srec: the virtual sREC (default); pam: the virtual "
+                      "pneumatic-muscle pair, fitted linear and spline side by side (output "
+                      "default recopt-demo-pam)")
     demo.set_defaults(func=_cmd_demo)
 
     f = sub.add_parser("fit", help="fit a model to a torque-map CSV",

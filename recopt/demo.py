@@ -7,6 +7,7 @@ import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -14,7 +15,8 @@ from .data import TorqueMap
 from .model import RECModel, Validation, fit, validate
 from .plant import VirtualRig, VirtualSREC, virtual_srec
 
-__all__ = ["FIG12_DEMANDS", "DemoResult", "fig12_study", "run_demo", "validation_grid"]
+__all__ = ["FIG12_DEMANDS", "DemoResult", "PamDemoResult", "fig12_study", "run_demo",
+           "run_pam_demo", "validation_grid"]
 
 
 @dataclass
@@ -152,6 +154,99 @@ def run_demo(
                     model, math.radians(35.0), demands=SEED_35DEG_DEMANDS,
                     supplies=[4.0, 5.0], uncertainty=True),
                 "fig_envelopes": plotting.plot_envelopes(model),
+            }
+            for name, fig in figs.items():
+                path = out / f"{name.removeprefix('fig_')}.png"
+                fig.savefig(path, dpi=110)
+                result.files[name] = path
+    result.elapsed = time.perf_counter() - start
+    return result
+
+
+@dataclass
+class PamDemoResult:
+    """What the pneumatic-muscle demo produced.
+
+    Attributes
+    ----------
+    plant : VirtualMusclePair
+        The ground truth.
+    torque_map : TorqueMap
+        The rig's captures.
+    models : dict
+        ``"linear"`` (RECModel) and ``"spline"`` (SplineModel) fitted to the same map.
+    tracking : dict
+        Per model, :func:`recopt.bench.plant_tracking`'s figures: what the plant delivers
+        at the allocated pressures for demands from its own attainable set.
+    files : dict of str to Path
+        What was written, by role.
+    elapsed : float
+        Wall-clock time of the run, s.
+    """
+
+    plant: Any
+    torque_map: TorqueMap
+    models: dict[str, Any]
+    tracking: dict[str, dict[str, float]]
+    files: dict[str, Path] = field(default_factory=dict)
+    elapsed: float = 0.0
+
+
+def run_pam_demo(out_dir: str | os.PathLike[str] | None = "recopt-demo-pam", seed: int = 0,
+                 figures: bool = True, n_demands: int = 10_000) -> PamDemoResult:
+    """The whole pipeline on the virtual pneumatic-muscle pair, linear beside spline.
+
+    The rig measures the muscle pair (±30°, 0–6 bar in 0.5 bar steps), both model
+    families are fitted to the same map, and each model's default allocator serves
+    ``n_demands`` demands drawn from the plant's own attainable set; the plant judges
+    the result.
+
+    Parameters
+    ----------
+    out_dir : path or None
+        Folder for ``torque_map.csv``, ``model_linear.json``, ``model_spline.json`` and
+        the figures; None writes nothing.
+    seed : int
+        Seed of the rig's sensor noise (the demands use the same seed).
+    figures : bool
+        Whether to draw the PNG figures.
+    n_demands : int
+        Demands for the tracking comparison.
+
+    Returns
+    -------
+    PamDemoResult
+    """
+    from .bench import plant_tracking
+    from .plant import pam_rig_protocol, virtual_muscle_pair
+
+    start = time.perf_counter()
+    plant = virtual_muscle_pair()
+    tm = VirtualRig(plant, pam_rig_protocol(), seed=seed).measure().torque_map
+    models: dict[str, Any] = {
+        "linear": fit(tm, source_name="virtual muscle pair rig"),
+        "spline": fit(tm, pressure_model="spline", source_name="virtual muscle pair rig")}
+    errors: dict[str, dict[str, np.ndarray]] = {name: {} for name in models}
+    tracking = {name: plant_tracking(plant, m, n=n_demands, seed=seed, errors=errors[name])
+                for name, m in models.items()}
+    result = PamDemoResult(plant, tm, models, tracking)
+    if out_dir is not None:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        result.files["torque_map"] = tm.to_csv(out / "torque_map.csv")
+        for name, m in models.items():
+            result.files[f"model_{name}"] = m.save(out / f"model_{name}.json")
+        if figures:
+            from . import plotting
+
+            labels = {"linear": "linear in pressure", "spline": "spline"}
+            figs = {
+                "fig_torque_map": plotting.plot_torque_map(tm, "Virtual muscle pair: "
+                                                               "single-muscle torque maps"),
+                "fig_pressure_fits": plotting.plot_pressure_fits(
+                    tm, {labels[k]: m for k, m in models.items()}),
+                "fig_tracking": plotting.plot_tracking(
+                    {labels[k]: e for k, e in errors.items()}),
             }
             for name, fig in figs.items():
                 path = out / f"{name.removeprefix('fig_')}.png"

@@ -24,6 +24,8 @@ if TYPE_CHECKING:
 
 __all__ = [
     "plot_benchmark",
+    "plot_pressure_fits",
+    "plot_tracking",
     "plot_envelopes",
     "plot_experiment",
     "plot_fit",
@@ -469,4 +471,72 @@ def plot_experiment(result: Any, free: bool = False) -> Figure:
     axes[-1].set_xlabel("time [s]")
     axes[0].legend(fontsize=7, ncols=3)
     fig.suptitle(f"{result.name}: {result.description}", fontsize=9)
+    return fig
+
+
+def plot_pressure_fits(torque_map: TorqueMap, models: dict[str, Any],
+                       angles_deg: Sequence[float] = (-25.0, 0.0, 25.0)) -> Figure:
+    """Each chamber's measured torque over its pressure at a few angles, with the fits of
+    each model family: where a linear-in-pressure model misses a muscle's slack knee.
+
+    Parameters
+    ----------
+    torque_map : TorqueMap
+        The rig's captures (sweep-averaged here).
+    models : dict
+        Label → fitted model (``chamber_torque(c, θ, p)``).
+    angles_deg : sequence of float
+        Angles to show, deg (the nearest measured ones are used).
+    """
+    fig, axes = _figure()
+    avg = torque_map.averaged()
+    styles = ("--", "-", ":")
+    colors = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+    for ax, c in zip(axes, (1, 2)):
+        rows = avg.rows(c)
+        measured = np.unique(avg.theta[rows])
+        for j, a in enumerate(angles_deg):
+            th = float(measured[np.argmin(np.abs(measured - math.radians(a)))])
+            sel = rows[np.isclose(avg.theta[rows], th)]
+            order = np.argsort(avg.pressure[sel])
+            ax.plot(avg.pressure[sel][order], avg.torque[sel][order], "o", ms=4,
+                    color=colors[j % 4], label=f"measured, θ = {math.degrees(th):.3g}°")
+            p = np.linspace(0.0, float(avg.pressure[sel].max()), 200)
+            for k, (label, model) in enumerate(models.items()):
+                ax.plot(p, model.chamber_torque(c, th, p), styles[k % 3], lw=1.4,
+                        color=colors[j % 4], label=label if j == 0 else None)
+        ax.set_title(f"chamber {c}")
+        ax.set_xlabel("pressure p [bar]")
+        ax.set_ylabel(f"torque τ{c} [N·m]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, loc="upper left")
+    fig.suptitle("Torque over pressure: measurements and each model's fit")
+    return fig
+
+
+def plot_tracking(results: dict[str, dict[str, np.ndarray]]) -> Figure:
+    """Torque and stiffness the plant delivers at the allocated pressures minus the
+    demand, per model: the allocator is only as good as the model it inverts.
+
+    Parameters
+    ----------
+    results : dict
+        Label → arrays ``torque_error`` (N·m) and ``stiffness_error`` (N·m/rad), the
+        plant's values minus the demands.
+    """
+    fig, axes = _figure()
+    for k, (label, r) in enumerate(results.items()):
+        for ax, key, unit in ((axes[0], "torque_error", "N·m"),
+                              (axes[1], "stiffness_error", "N·m/rad")):
+            e = np.asarray(r[key])
+            rms = float(np.sqrt(np.mean(e ** 2)))
+            ax.hist(e, bins=80, histtype="step", lw=1.6,
+                    label=f"{label}: RMS {rms:.3g} {unit}")
+    axes[0].set_xlabel("plant torque − demand [N·m]")
+    axes[1].set_xlabel("plant stiffness − demand [N·m/rad]")
+    for ax in axes:
+        ax.set_ylabel("demands")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("What the plant delivers for demands from its own attainable set")
     return fig

@@ -284,7 +284,9 @@ def test_property_any_floats_in_safe_pressures_out(model_for, torque_map, method
         outside = theta < lo - 1e-9 or theta > hi + 1e-9
         assert (res.status is Status.OUT_OF_RANGE) == outside
         assert math.isfinite(res.torque) and math.isfinite(res.stiffness)
-        if res.status is Status.SATURATED:
+        if res.status is Status.SATURATED and model.pressure_model == "linear":
+            # (a nonlinear model's best compromise can lie inside the box, where its E is
+            # singular)
             assert (res.bound1, res.bound2) != (Bound.FREE, Bound.FREE)
         if res.status is Status.FEASIBLE and method not in _LAWS:
             tol = _MET_TOL.get(method, 1e-6)

@@ -34,6 +34,9 @@ METHODS: dict[str, MethodInfo] = {
                             "Gauss–Newton with the exact box QP as its step, from a start "
                             "grid; for models nonlinear in pressure (their default)",
                             families=("spline",)),
+    "ipopt": MethodInfo("recopt.allocation.methods.ipopt",
+                        "CasADi nlpsol with IPOPT on the model's own functions (reference "
+                        "for nonlinear models)", None, "casadi", families=("spline",)),
     "compiled": MethodInfo("recopt.allocation.methods.compiled",
                            "the exported C allocator via ctypes (needs a C compiler)"),
     "inverse": MethodInfo("recopt.allocation.methods.inverse",

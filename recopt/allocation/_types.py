@@ -23,7 +23,9 @@ class Status(IntEnum):
     #: The demand is met: the pressures give the desired torque and stiffness.
     FEASIBLE = _pipeline.FEASIBLE
     #: The demand is not reachable in the (rate-limited) box; the best compromise by the
-    #: weights or the priority is returned, with at least one chamber at a bound.
+    #: weights or the priority is returned, with at least one chamber at a bound (for a
+    #: model nonlinear in pressure the compromise can also lie inside the box, where the
+    #: model's E is singular).
     SATURATED = _pipeline.SATURATED
     #: The optimum is not unique (E singular or nearly so, or a zero weight, see
     #: ``AllocatorSettings.weights``); ``exact`` and ``compiled`` return the least-pressure
@@ -38,10 +40,10 @@ class Status(IntEnum):
     #: solved); the fallback of ``on_invalid`` ("hold": the previous pressures, otherwise
     #: both chambers at p_min), within the rate-limited box, was returned.
     FAILED = _pipeline.FAILED
-    #: Only for models nonlinear in pressure (method ``nonlinear``): the iteration cap
-    #: ended the Gauss–Newton iteration before its steps became negligible. The pressures
-    #: are the best found — in the box, never worse than the start search — but not
-    #: certified optimal.
+    #: Only for models nonlinear in pressure (method ``nonlinear``): the Gauss–Newton
+    #: iteration ended — by its cap, or with no step lowering the objective — before it
+    #: could certify the result. The pressures are the best found (in the box, never
+    #: worse than the start search), but not certified optimal.
     ITERATION_LIMIT = _pipeline.ITERATION_LIMIT
 
 

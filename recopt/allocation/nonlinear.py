@@ -15,8 +15,11 @@ lexicographic version with a priority. τ and K are sums of one-pressure functio
    ``HALVINGS`` times; the iteration stops when a step moves less than ``STEP_TOL`` or
    cannot lower the objective, or after ``MAX_ITER`` iterations.
 3. **Result**: the last point (in the box, never worse than the grid start) and the code
-   of the QP at its linearisation: MET, SATURATED, NOT_UNIQUE — or ITERATION_CAP if the cap
-   ended the iteration while steps still moved more than ``STEP_TOL``.
+   of the QP at its linearisation: MET, SATURATED, NOT_UNIQUE — or ITERATION_CAP if the
+   cap ended the iteration while steps still moved more than ``STEP_TOL``, or if no step
+   could lower the objective although the linearisation says the demand can be met (the
+   result is then not certified). With a priority, each trial point gets a second-order
+   correction back onto the prioritised error's level set.
 
 Cost is bounded and deterministic: 2·G chamber evaluations and G² sums for the start (one
 scratch array of 4·G floats, the only allocation), and at most ``MAX_ITER`` × (1 +
@@ -54,7 +57,7 @@ from ._pipeline import (
     _valid,
 )
 from ._pipeline import SATURATED as STATUS_SATURATED
-from .exact import PRIORITY_STIFFNESS, PRIORITY_TORQUE, SATURATED
+from .exact import MET, PRIORITY_STIFFNESS, PRIORITY_TORQUE, SATURATED
 from .exact import solve as qp_solve
 
 __all__ = ["CODE_ITERATION_CAP", "GRID", "HALVINGS", "MAX_ITER", "STEP_TOL", "solve"]
@@ -241,6 +244,20 @@ def solve(coef, tt, tp, params, theta: float, tau_d: float, k_d: float, lo1: flo
             c2 = min(max(p2 + step * s2, lo2), hi2)
             t_c, k_c, f11, f12, f21, f22 = _model(coef, it, bt, tp, n_p, base_t, base_k,
                                                   c1, c2)
+            if params[2] != 0:
+                # with a priority the prioritised error acts as a constraint: a second-order
+                # correction (one Newton step back onto it, least norm) keeps the curvature
+                # of the step along it from rejecting every step (SQP's Maratos effect)
+                if params[2] == PRIORITY_TORQUE:
+                    g1, g2, err = f11, f12, t_c - tau_d
+                else:
+                    g1, g2, err = f21, f22, k_c - k_d
+                gg = g1 * g1 + g2 * g2
+                if gg > 0.0:
+                    c1 = min(max(c1 - err * g1 / gg, lo1), hi1)
+                    c2 = min(max(c2 - err * g2 / gg, lo2), hi2)
+                    t_c, k_c, f11, f12, f21, f22 = _model(coef, it, bt, tp, n_p, base_t,
+                                                          base_k, c1, c2)
             f0, f1 = _merit(params, t_c, k_c, tau_d, k_d)
             if _better(f0, f1, m0, m1):
                 p1, p2, m0, m1 = c1, c2, f0, f1
@@ -248,8 +265,9 @@ def solve(coef, tt, tp, params, theta: float, tau_d: float, k_d: float, lo1: flo
                 accepted = True
                 break
             step *= 0.5
-        if not accepted:  # no step lowers the objective: a stationary point
-            converged = True
+        if not accepted:  # no step lowers the objective: a stationary point, unless the
+            # linearisation claims the demand is met — then it is merely uncertified
+            converged = code != MET
             break
     r1 = tau - (e11 * p1 + e12 * p2)
     r2 = k - (e21 * p1 + e22 * p2)
@@ -335,3 +353,38 @@ def allocate_batch(coef, tt, tp, params, theta_lo: float, theta_hi: float, theta
         out_i[ROW_STATUS, n] = r[5]
         out_i[ROW_BOUND1, n] = r[6]
         out_i[ROW_BOUND2, n] = r[7]
+
+
+def objective(coef, tt, tp, params, theta: float, tau_d: float, k_d: float, p1: float,
+              p2: float) -> tuple:
+    """The weighted objective w_τ(τ − τ_d)² + w_K(K − K_d)² at (p1, p2) and its gradient
+    (for references and cross-checks; not on the hot path)."""
+    n_t = tt.shape[0] - 4
+    n_p = tp.shape[0] - 4
+    it = _span(tt, n_t, theta)
+    bt = _basis(tt, it, theta)
+    base_t = 0.0
+    base_k = 0.0
+    if params[3] > 0.5:
+        w1, _, d1, _ = _chamber(coef, 0, it, bt, tp, n_p, 0.0)
+        w2, _, d2, _ = _chamber(coef, 1, it, bt, tp, n_p, 0.0)
+        base_t = 0.5 * (w2 - w1)
+        base_k = 0.5 * (d2 - d1)
+    tau, k, e11, e12, e21, e22 = _model(coef, it, bt, tp, n_p, base_t, base_k, p1, p2)
+    et = params[0] * (tau - tau_d)
+    ek = params[1] * (k - k_d)
+    f = et * (tau - tau_d) + ek * (k - k_d)
+    return f, 2.0 * (et * e11 + ek * e21), 2.0 * (et * e12 + ek * e22)
+
+
+def chamber_grid(coef, tt, tp, theta: float, chamber: int, pressures, out) -> None:
+    """Chamber ``chamber`` (0 or 1) at ``theta`` and each of ``pressures``: value into
+    ``out[0]``, ∂/∂θ into ``out[1]`` (for the dense-grid reference)."""
+    n_t = tt.shape[0] - 4
+    n_p = tp.shape[0] - 4
+    it = _span(tt, n_t, theta)
+    bt = _basis(tt, it, theta)
+    for i in range(pressures.shape[0]):
+        v, _, dt, _ = _chamber(coef, chamber, it, bt, tp, n_p, pressures[i])
+        out[0, i] = v
+        out[1, i] = dt

@@ -1,0 +1,243 @@
+"""Models nonlinear in pressure: the virtual muscle pair, the spline model and its fit,
+files, and the nonlinear allocation (against a dense grid and IPOPT)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import recopt
+from recopt import Allocator, ConfigurationError, ModelError, Status, TorqueMapError
+from recopt.allocation.reference import dense_grid_optimum
+from recopt.bench import demand_set, plant_tracking
+from recopt.errors import ModelFileError
+from recopt.model import SplineModel
+
+# -- the plant ------------------------------------------------------------------------------
+
+
+def test_the_muscle_pair_is_slack_below_its_threshold_and_stiffens_with_pressure(pam):
+    th = np.linspace(*pam.theta_range, 7)
+    # muscle 2 alone: no torque per bar below the knee (0.5-1.1 bar), about linear above
+    low = pam.active_torque(2, th, 0.3)
+    assert np.all(low < 0.05 * pam.active_torque(2, th, 6.0))
+    slope = (pam.active_torque(2, th, 6.0) - pam.active_torque(2, th, 4.0)) / 2.0
+    assert np.all(slope > 2.0)
+    # the knee rises as the muscle shortens (θ up for muscle 2)
+    assert pam.active_torque(2, th[-1], 1.0) < pam.active_torque(2, th[0], 1.0)
+    k_low, k_high = pam.joint_stiffness(th, 1.0, 1.0), pam.joint_stiffness(th, 6.0, 6.0)
+    assert np.all(k_high > 3 * k_low)
+
+
+def test_the_muscle_pairs_stiffness_is_the_angle_derivative(pam):
+    rng = np.random.default_rng(0)
+    th = rng.uniform(*pam.theta_range, 200)
+    p1, p2 = rng.uniform(0, 6, (2, 200))
+    h = 1e-6
+    fd = -(pam.joint_torque(th + h, p1, p2) - pam.joint_torque(th - h, p1, p2)) / (2 * h)
+    np.testing.assert_allclose(pam.joint_stiffness(th, p1, p2), fd, rtol=1e-6, atol=1e-6)
+
+
+def test_muscle_pair_parameters_are_checked():
+    with pytest.raises(ConfigurationError, match="the muscles' contraction over the range is "
+                       r"-0\.\d+\.\.0\.\d+; it must stay within 0\.\.0\.\d+"):
+        recopt.virtual_muscle_pair(pulley_radius=0.08)
+    with pytest.raises(ConfigurationError, match="unknown parameter"):
+        recopt.virtual_muscle_pair(radius=1.0)
+
+
+# -- the model ------------------------------------------------------------------------------
+
+
+def test_the_spline_model_serves_the_muscle_pair_and_the_linear_does_not(pam, spline_model,
+                                                                         pam_measurement):
+    """The issue's figures, judged by the plant on demands from its own attainable set."""
+    spline = plant_tracking(pam, spline_model, n=4000)
+    linear = plant_tracking(pam, recopt.fit(pam_measurement.torque_map), n=4000)
+    assert spline["torque_rms"] <= 0.3 and spline["torque_p95"] <= 0.6  # measured 0.16, 0.36
+    assert spline["stiffness_rms_pct"] <= 5.0  # measured 1.2 %
+    assert linear["torque_rms"] > 3 * spline["torque_rms"]  # measured 0.86 N·m
+
+
+def test_on_the_srec_the_spline_is_at_least_as_good_and_linear_is_the_default(
+        plant, torque_map, model):
+    spline = recopt.fit(torque_map, pressure_model="spline")
+    s, lin = plant_tracking(plant, spline, n=3000), plant_tracking(plant, model, n=3000)
+    assert s["torque_rms"] <= lin["torque_rms"] and s["stiffness_rms"] <= lin["stiffness_rms"]
+    assert recopt.fit(torque_map, pressure_model="linear") == model
+    assert model.pressure_model == "linear" and spline.pressure_model == "spline"
+
+
+def test_derivatives_against_finite_differences_and_casadi(spline_model):
+    m = spline_model
+    rng = np.random.default_rng(1)
+    lo, hi = m.theta_range
+    th = rng.uniform(lo + 0.01, hi - 0.01, 100)
+    p1, p2 = rng.uniform(0.5, 5.5, (2, 100))
+    h = 1e-6
+    fd_k = -(m.torque(th + h, p1, p2) - m.torque(th - h, p1, p2)) / (2 * h)
+    np.testing.assert_allclose(m.stiffness(th, p1, p2), fd_k, rtol=1e-6, atol=1e-5)
+    E, r = m.matrices(th, p1, p2)
+    for j, (dp1, dp2) in enumerate(((h, 0.0), (0.0, h))):
+        d_tau = (m.torque(th, p1 + dp1, p2 + dp2) - m.torque(th, p1 - dp1, p2 - dp2)) / (2 * h)
+        d_k = (m.stiffness(th, p1 + dp1, p2 + dp2)
+               - m.stiffness(th, p1 - dp1, p2 - dp2)) / (2 * h)
+        np.testing.assert_allclose(E[:, 0, j], d_tau, rtol=1e-6, atol=1e-5)
+        np.testing.assert_allclose(E[:, 1, j], d_k, rtol=1e-6, atol=1e-4)
+    y = np.einsum("nij,nj->ni", E, np.stack([p1, p2], -1)) + r
+    np.testing.assert_allclose(y[:, 0], m.torque(th, p1, p2), atol=1e-12)
+    f = m.functions
+    for i in range(0, 100, 9):
+        assert float(f["torque"](th[i], p1[i], p2[i])) == pytest.approx(
+            m.torque(th[i], p1[i], p2[i]), abs=1e-10)
+        assert float(f["stiffness"](th[i], p1[i], p2[i])) == pytest.approx(
+            m.stiffness(th[i], p1[i], p2[i]), abs=1e-9)
+        Ec, rc = f["matrices"](th[i], p1[i], p2[i])
+        np.testing.assert_allclose(np.array(Ec), E[i], atol=1e-9)
+        np.testing.assert_allclose(np.array(rc).ravel(), r[i], atol=1e-8)
+
+
+def test_the_fit_imposes_that_more_air_never_pulls_back(spline_model, pam_measurement):
+    th = np.linspace(*spline_model.theta_range, 61)
+    p = np.linspace(0, 6, 241)
+    T, P = np.meshgrid(th, p, indexing="ij")
+    for c in (1, 2):
+        d = spline_model._eval(c, T, P, (0, 1))
+        assert d.min() >= -1e-9
+    free = recopt.fit(pam_measurement.torque_map, pressure_model="spline", monotone=False)
+    assert free.fit_report.chambers[0].rmse <= spline_model.fit_report.chambers[0].rmse
+    assert spline_model.fit_report.chambers[0].rmse < 0.25  # N·m, measured 0.14
+
+
+def test_spline_files_round_trip_and_are_checked(spline_model, tmp_path):
+    path = spline_model.save(tmp_path / "pam.json")
+    back = recopt.model.load(path)
+    assert isinstance(back, SplineModel) and back == spline_model
+    assert SplineModel.load(path) == spline_model
+    with pytest.raises(ModelFileError, match="is a SplineModel file \\(nonlinear in pressure\\); "
+                       "read it with recopt.model.load"):
+        recopt.RECModel.load(path)
+    doc = json.loads(path.read_text())
+    bad = dict(doc, degree=2)
+    (tmp_path / "deg.json").write_text(json.dumps(bad))
+    with pytest.raises(ModelFileError, match="field 'degree' is 2; recopt's spline models are "
+                       "cubic"):
+        recopt.model.load(tmp_path / "deg.json")
+    rows = doc["chambers"]["1"]["coefficients"]
+    doc["chambers"]["1"]["coefficients"] = rows[:-1]
+    (tmp_path / "shape.json").write_text(json.dumps(doc))
+    with pytest.raises(ModelFileError, match=r"shape.json: coefficients1 has shape \(11, 10\); "
+                       r"the knots need \(12, 10\)"):
+        recopt.model.load(tmp_path / "shape.json")
+    (tmp_path / "junk.json").write_text('{"format": "recopt.SplineModel", "version": 1,')
+    with pytest.raises(ModelFileError, match="junk.json: not valid JSON"):
+        recopt.model.load(tmp_path / "junk.json")
+
+
+def _subset(tm, mask):
+    return recopt.TorqueMap(tm.chamber[mask], tm.theta[mask], tm.pressure[mask],
+                            tm.torque[mask], sweep=tm.sweep[mask], source="rig.csv")
+
+
+def test_too_little_data_for_a_spline_is_refused(pam_measurement):
+    tm = pam_measurement.torque_map
+    one_level = _subset(tm, np.isin(tm.pressure, [0.0, 3.0, 6.0]))
+    with pytest.raises(TorqueMapError, match="chamber 1 has 25 distinct angle\\(s\\) and 3 "
+                       "distinct pressure\\(s\\); a cubic spline in angle and pressure needs "
+                       "at least 4 of each"):
+        recopt.fit(one_level, pressure_model="spline")
+    few_angles = _subset(tm, np.isin(np.round(np.degrees(tm.theta), 6), [-30.0, 0.0, 30.0]))
+    with pytest.raises(TorqueMapError, match="3 distinct angle"):
+        recopt.fit(few_angles, pressure_model="spline")
+    no_zero = _subset(tm, tm.pressure > 0.0)
+    with pytest.raises(TorqueMapError, match="the lowest pressure measured is 0.5 bar; a "
+                       "spline model needs captures at 0 bar"):
+        recopt.fit(no_zero, pressure_model="spline")
+    with pytest.raises(ModelError, match="pressure_model must be 'linear' or 'spline'"):
+        recopt.fit(tm, pressure_model="cubic")
+
+
+def test_a_spline_model_says_what_it_cannot_do(spline_model):
+    with pytest.raises(ModelError, match="depend on the pressures: pass p1 and p2"):
+        spline_model.matrices(0.1)
+    with pytest.raises(recopt.OutOfRangeError, match="theta = 1.0 rad is outside"):
+        spline_model.torque(1.0, 1.0, 1.0)
+    with pytest.raises(ConfigurationError, match="method 'exact' allocates linear models; "
+                       "this model is 'spline' \\(nonlinear in pressure\\): use method "
+                       "'nonlinear'"):
+        Allocator(spline_model, method="exact")
+    with pytest.raises(ConfigurationError, match="the pressure box 0.4..7 bar leaves the "
+                       "spline model's fitted range 0..6 bar"):
+        Allocator(spline_model, p_max=7.0)
+
+
+# -- the allocation ----------------------------------------------------------------------------
+
+
+def _objective(alloc, res):
+    wt, wk = alloc.settings.weights
+    return wt * res.torque_error ** 2 + wk * res.stiffness_error ** 2
+
+
+def test_nonlinear_allocation_reaches_the_global_optimum(spline_model):
+    """Within 1e-9 relative (plus 1e-12 absolute, a 1e-6 N·m torque error) of a dense
+    201 × 201 grid polished by L-BFGS-B, on 2,000 benchmark demands (the benchmark runs
+    10,000: same result)."""
+    alloc = Allocator(spline_model)
+    th, tq, kk, _ = demand_set(spline_model, 2000, seed=3)
+    res = alloc.allocate_batch(th, tq, kk)
+    _, _, f_ref = dense_grid_optimum(alloc, th, tq, kk)
+    f = _objective(alloc, res)
+    assert np.all(f <= f_ref * (1 + 1e-9) + 1e-12), np.max((f - f_ref) / (f_ref + 1e-12))
+    assert np.all((res.p1 >= 0.4) & (res.p1 <= 6.0) & (res.p2 >= 0.4) & (res.p2 <= 6.0))
+    met = res.status == Status.FEASIBLE
+    assert met.sum() > 800 and np.all(np.abs(res.torque_error[met]) < 1e-6)
+    sat = res.status == Status.SATURATED
+    assert np.all((res.bound1[sat] != 0) | (res.bound2[sat] != 0))
+    assert np.sum(res.status == Status.ITERATION_LIMIT) <= 5  # measured 0-3 in 20,000
+
+
+def test_nonlinear_is_never_worse_than_ipopt(spline_model):
+    alloc, ipopt = Allocator(spline_model), Allocator(spline_model, method="ipopt")
+    th, tq, kk, _ = demand_set(spline_model, 60, seed=4)
+    a, b = alloc.allocate_batch(th, tq, kk), ipopt.allocate_batch(th, tq, kk)
+    ok = b.status != Status.FAILED
+    assert ok.sum() >= 45
+    fa, fb = _objective(alloc, a), _objective(ipopt, b)
+    assert np.all(fa[ok] <= fb[ok] * (1 + 1e-9) + 1e-12)
+    # consistent statuses: what IPOPT meets (to its tolerance), nonlinear meets exactly
+    both = ok & (b.status == Status.FEASIBLE)
+    assert both.sum() > 10 and np.all(a.status[both] == Status.FEASIBLE)
+
+
+def test_nonlinear_scalar_batch_rate_limit_and_priority(spline_model):
+    alloc = Allocator(spline_model, rate_limit=0.05)
+    th, tq, kk, _ = demand_set(spline_model, 300, seed=5)
+    steps, prev = [], None
+    for i in range(th.size):
+        r = alloc.allocate(th[i], tq[i], kk[i])
+        if prev is not None:
+            steps.append(max(abs(r.p1 - prev[0]), abs(r.p2 - prev[1])))
+        prev = (r.p1, r.p2)
+    assert max(steps) <= 0.05 + 1e-12
+    free = Allocator(spline_model)
+    batch = free.allocate_batch(th, tq, kk)
+    for i in range(0, 300, 23):
+        one = free.allocate(th[i], tq[i], kk[i])
+        assert (one.p1, one.p2, one.status) == (batch.p1[i], batch.p2[i], batch.status[i])
+    prio = Allocator(spline_model, priority="torque").allocate_batch(th, tq, kk)
+    reach = np.abs(batch.torque_error) < 1e-6
+    assert np.all(np.abs(prio.torque_error) <= np.abs(batch.torque_error) + 1e-9)
+    assert np.sum(np.abs(prio.torque_error) < 1e-6) >= reach.sum()
+
+
+def test_bad_input_on_the_nonlinear_path(spline_model):
+    alloc = Allocator(spline_model, on_invalid="hold")
+    for args in ((math.nan, 1.0, 10.0), (0.1, math.inf, 10.0), (0.1, 1.0, 1e12)):
+        r = alloc.allocate(*args, p_prev=(2.0, 3.0))
+        assert (r.p1, r.p2, r.status) == (2.0, 3.0, Status.INVALID)
+    r = Allocator(spline_model).allocate(2.0, 5.0, 30.0)
+    assert r.status is Status.OUT_OF_RANGE and math.isfinite(r.torque)
