@@ -24,18 +24,18 @@ if TYPE_CHECKING:
 
 __all__ = [
     "plot_benchmark",
-    "plot_pressure_fits",
-    "plot_tracking",
     "plot_envelopes",
     "plot_experiment",
     "plot_fit",
     "plot_hysteresis",
+    "plot_pressure_fits",
     "plot_region",
     "plot_regions_along_theta",
     "plot_required_pressures",
     "plot_residuals",
     "plot_stiffness",
     "plot_torque_map",
+    "plot_tracking",
     "plot_validation",
 ]
 
@@ -525,7 +525,7 @@ def plot_tracking(results: dict[str, dict[str, np.ndarray]]) -> Figure:
         plant's values minus the demands.
     """
     fig, axes = _figure()
-    for k, (label, r) in enumerate(results.items()):
+    for label, r in results.items():
         for ax, key, unit in ((axes[0], "torque_error", "N·m"),
                               (axes[1], "stiffness_error", "N·m/rad")):
             e = np.asarray(r[key])
