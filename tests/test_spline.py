@@ -13,6 +13,7 @@ import recopt
 from recopt import Allocator, ConfigurationError, ModelError, Status, TorqueMapError
 from recopt.allocation.reference import dense_grid_optimum
 from recopt.bench import demand_set, plant_tracking
+from recopt.codegen import find_c_compiler
 from recopt.errors import ModelFileError
 from recopt.model import SplineModel
 
@@ -241,3 +242,49 @@ def test_bad_input_on_the_nonlinear_path(spline_model):
         assert (r.p1, r.p2, r.status) == (2.0, 3.0, Status.INVALID)
     r = Allocator(spline_model).allocate(2.0, 5.0, 30.0)
     assert r.status is Status.OUT_OF_RANGE and math.isfinite(r.torque)
+
+
+# -- the C export -----------------------------------------------------------------------------
+
+needs_cc = pytest.mark.skipif(find_c_compiler() is None, reason="no C compiler on PATH")
+
+
+@needs_cc
+@pytest.mark.parametrize("priority", [None, "torque", "stiffness"])
+def test_the_c_export_of_a_spline_model_is_the_python_allocator_bit_for_bit(
+        spline_model, tmp_path, priority):
+    """Same tables, same operation order: identical pressures, torques and statuses on
+    10,000 demands a priority, unreachable, NaN and out-of-range ones included."""
+    py = Allocator(spline_model, priority=priority)
+    c = Allocator(spline_model, method="compiled", priority=priority,
+                  options={"cache_dir": str(tmp_path)})
+    th, tq, kk, _ = demand_set(spline_model, 10_000, seed=9)
+    tq[::500] = np.nan
+    th[7::700] = 3.0
+    kk[3::900] = 1e12
+    a, b = py.allocate_batch(th, tq, kk), c.allocate_batch(th, tq, kk)
+    for name in ("p1", "p2", "torque", "stiffness", "status", "bound1", "bound2"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    r = Allocator(spline_model, method="compiled", rate_limit=0.05, on_invalid="hold",
+                  options={"cache_dir": str(tmp_path)})
+    s = Allocator(spline_model, rate_limit=0.05, on_invalid="hold")
+    for i in range(400):
+        x, y = r.allocate(th[i], tq[i], kk[i]), s.allocate(th[i], tq[i], kk[i])
+        assert (x.p1, x.p2, x.status) == (y.p1, y.p2, y.status), i
+    E, rr = c.backend.matrices(0.1, 2.0, 3.0)
+    E2, r2 = spline_model.matrices(0.1, 2.0, 3.0)
+    np.testing.assert_allclose(E, E2, atol=1e-12)
+    np.testing.assert_allclose(rr, r2, atol=1e-11)
+
+
+def test_the_spline_header_and_what_the_export_refuses(spline_model):
+    from recopt.codegen import generate_c
+
+    header, source = generate_c(spline_model, Allocator(spline_model).settings)
+    assert ("void recopt_matrices(double theta, double p1, double p2, double E[4], double "
+            "r[2]);") in header
+    assert "#define RECOPT_STATUS_ITERATION_LIMIT 6" in header
+    assert "#define RECOPT_NONLINEAR 1" in source and "recopt_solve_nl" in source
+    with pytest.raises(ConfigurationError, match="a spline model is exported in double "
+                       "precision only"):
+        generate_c(spline_model, Allocator(spline_model).settings, precision="single")

@@ -38,7 +38,8 @@ METHODS: dict[str, MethodInfo] = {
                         "CasADi nlpsol with IPOPT on the model's own functions (reference "
                         "for nonlinear models)", None, "casadi", families=("spline",)),
     "compiled": MethodInfo("recopt.allocation.methods.compiled",
-                           "the exported C allocator via ctypes (needs a C compiler)"),
+                           "the exported C allocator via ctypes (needs a C compiler)",
+                           families=("linear", "spline")),
     "inverse": MethodInfo("recopt.allocation.methods.inverse",
                           "seed Eq. 13, p = E⁻¹(d − r), unclipped (baseline)"),
     "inverse_clip": MethodInfo("recopt.allocation.methods.inverse",

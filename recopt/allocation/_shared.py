@@ -7,7 +7,7 @@ C code can never disagree with Python about a tolerance or a code.
 from __future__ import annotations
 
 from ..errors import ConfigurationError
-from . import _pipeline, exact
+from . import _pipeline, exact, nonlinear
 
 __all__ = ["SINGLE_PRECISION_TOLERANCES", "shared_constants"]
 
@@ -74,6 +74,12 @@ def shared_constants(precision: str = "double") -> dict[str, int | float]:
         "ABSURD": _pipeline.ABSURD,
         "RANGE_SLACK": _pipeline.RANGE_SLACK,
         "BOUND_TOL": _pipeline.BOUND_TOL,
+        # the nonlinear allocation (recopt.allocation.nonlinear)
+        "CODE_ITERATION_CAP": nonlinear.CODE_ITERATION_CAP,
+        "NL_HALVINGS": nonlinear.HALVINGS,
+        "NL_STEP_TOL": nonlinear.STEP_TOL,
+        "NL_MERIT_TOL": nonlinear.MERIT_TOL,
+        "NL_MERIT_FLOOR": nonlinear.MERIT_FLOOR,
     }
     if precision == "single":
         constants.update(SINGLE_PRECISION_TOLERANCES)

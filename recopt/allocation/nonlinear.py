@@ -60,7 +60,8 @@ from ._pipeline import SATURATED as STATUS_SATURATED
 from .exact import MET, PRIORITY_STIFFNESS, PRIORITY_TORQUE, SATURATED
 from .exact import solve as qp_solve
 
-__all__ = ["CODE_ITERATION_CAP", "GRID", "HALVINGS", "MAX_ITER", "STEP_TOL", "solve"]
+__all__ = ["CODE_ITERATION_CAP", "GRID", "HALVINGS", "MAX_ITER", "MERIT_FLOOR", "MERIT_TOL",
+           "STEP_TOL", "solve"]
 
 #: Points per axis of the start grid.
 GRID = 9
@@ -72,6 +73,10 @@ HALVINGS = 8
 STEP_TOL = 1e-12
 #: Result code: the iteration cap ended the iteration (status ITERATION_LIMIT).
 CODE_ITERATION_CAP = 4
+#: Two merits whose primaries differ by at most this, relative, are equal in the primary
+#: (then the secondary decides); the floor keeps the tolerance positive at zero.
+MERIT_TOL = 1e-12
+MERIT_FLOOR = 1e-300
 
 
 def _span(t, n_basis: int, x: float) -> int:
@@ -174,7 +179,7 @@ def _merit(params, tau: float, k: float, tau_d: float, k_d: float) -> tuple[floa
 def _better(a0: float, a1: float, b0: float, b1: float) -> bool:
     """Whether merit (a0, a1) is lower than (b0, b1): the primary decides unless the two
     are equal to rounding, then the secondary."""
-    tol = 1e-12 * (abs(b0) + 1e-300)
+    tol = MERIT_TOL * (abs(b0) + MERIT_FLOOR)
     if a0 < b0 - tol:
         return True
     return a0 <= b0 + tol and a1 < b1

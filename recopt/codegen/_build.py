@@ -107,10 +107,12 @@ class CompiledLibrary:
     ``float``: arguments are rounded to float on the way in, as on a float target.
     """
 
-    def __init__(self, path: Path, prefix: str, precision: str = "double") -> None:
+    def __init__(self, path: Path, prefix: str, precision: str = "double",
+                 nonlinear: bool = False) -> None:
         self.path = path
         self.prefix = prefix
         self.precision = precision
+        self.nonlinear = nonlinear
         d, self.dtype, _ = _CTYPES[precision]
         struct = _STRUCTS[precision]
         lib = ctypes.CDLL(str(path))
@@ -131,7 +133,7 @@ class CompiledLibrary:
         self.stiffness.argtypes = [d, d, d]
         self.stiffness.restype = d
         self._matrices = getattr(lib, f"{prefix}_matrices")
-        self._matrices.argtypes = [d, dp, dp]
+        self._matrices.argtypes = [d, d, d, dp, dp] if nonlinear else [d, dp, dp]
         self._matrices.restype = None
         self._batch = getattr(lib, f"{prefix}_allocate_batch")
         self._batch.argtypes = [ctypes.c_int, dp, dp, dp, ctypes.c_int, dp, dp, dp, dp, dp, dp,
@@ -193,11 +195,21 @@ class CompiledLibrary:
         ret = self._allocate(theta, torque_d, stiffness_d, b.ref)
         return int(ret), int(b.out.status)
 
-    def matrices(self, theta: float) -> tuple[np.ndarray, np.ndarray]:
-        """E (2×2) and r (2,) from ``<prefix>_matrices``."""
+    def matrices(self, theta: float, p1: float = 0.0,
+                 p2: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """E (2×2) and r (2,) from ``<prefix>_matrices`` (a spline model's at (p1, p2)).
+
+        Parameters
+        ----------
+        theta : float
+            Joint angle in rad.
+        p1, p2 : float
+            Pressures to linearise at, bar (spline models only).
+        """
         E = np.empty(4, dtype=self.dtype)
         r = np.empty(2, dtype=self.dtype)
-        self._matrices(theta, E.ctypes.data_as(self._dp), r.ctypes.data_as(self._dp))
+        args = (theta, p1, p2) if self.nonlinear else (theta,)
+        self._matrices(*args, E.ctypes.data_as(self._dp), r.ctypes.data_as(self._dp))
         return E.reshape(2, 2).astype(float), r.astype(float)
 
     def allocate_batch(self, theta: np.ndarray, torque_d: np.ndarray,
@@ -279,12 +291,15 @@ def compile_library(model: Any, settings: Any = None, prefix: str = "recopt",
     from ._export import generate_c
 
     header, source = generate_c(model, settings, prefix, precision=precision)
-    return _compile(header, source, prefix, cache_dir, extra_flags, precision)
+    model_ = getattr(model, "model", model)  # an Allocator carries its model
+    nonlinear = getattr(model_, "pressure_model", "linear") != "linear"
+    return _compile(header, source, prefix, cache_dir, extra_flags, precision, nonlinear)
 
 
 def _compile(header: str, source: str, prefix: str,
              cache_dir: str | os.PathLike[str] | None,
-             extra_flags: tuple[str, ...], precision: str = "double") -> CompiledLibrary:
+             extra_flags: tuple[str, ...], precision: str = "double",
+             nonlinear: bool = False) -> CompiledLibrary:
     cc = find_c_compiler()
     if cc is None:
         raise BackendUnavailableError("method 'compiled' needs a C compiler (cc, gcc or "
@@ -313,4 +328,4 @@ def _compile(header: str, source: str, prefix: str,
                 raise ConfigurationError(f"the C compiler rejected the generated code "
                                          f"({' '.join(cmd)}):\n{r.stderr.strip()}")
             os.replace(built, lib_path)  # atomic: concurrent builds do not clash
-    return CompiledLibrary(lib_path, prefix, precision)
+    return CompiledLibrary(lib_path, prefix, precision, nonlinear)

@@ -166,6 +166,7 @@ static void @P@_rate_box(double prev, double rate, double *lo, double *hi) {
     *hi = h;
 }
 
+#if !@PU@_NONLINEAR
 /* The pipeline (recopt/allocation/_pipeline.py: _enter, _invalid, the solve, _leave) with an
  * optional previous allocation: the rate limit and the hold fallback act on it. */
 int @P@_allocate_prev(double theta, double torque_d, double stiffness_d, int has_prev,
@@ -236,6 +237,7 @@ int @P@_allocate_prev(double theta, double torque_d, double stiffness_d, int has
     out->status = status;
     return status;
 }
+#endif
 
 int @P@_allocate(double theta, double torque_d, double stiffness_d, @P@_allocation *out) {
     return @P@_allocate_prev(theta, torque_d, stiffness_d, 0, 0.0, 0.0, out);

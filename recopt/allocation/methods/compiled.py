@@ -5,7 +5,8 @@ controller runs. Needs a C compiler; the library is cached by a hash of the code
 Options: ``prefix`` (C prefix, default "recopt"), ``cache_dir`` (default
 ``$RECOPT_CACHE_DIR`` or ``~/.cache/recopt``), ``precision`` ("double", the default, bit
 for bit ``exact``; or "single": the C ``float`` build a single-precision FPU runs, to
-simulate a microcontroller's allocator from Python).
+simulate a microcontroller's allocator from Python); for a spline model, ``grid`` and
+``max_iter`` as for ``nonlinear``, whose C port it then runs.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ if TYPE_CHECKING:
     from ...model import ModelLike
     from .._settings import AllocatorSettings
 
-OPTIONS: tuple[str, ...] = ("prefix", "cache_dir", "precision")
+OPTIONS: tuple[str, ...] = ("prefix", "cache_dir", "precision", "grid", "max_iter")
 
 
 class NativeAllocator:
@@ -101,6 +102,11 @@ def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
     """The exported C allocator, compiled (cached) and loaded."""
     options = settings.options
     from ...codegen import compile_library
+
+    if model.pressure_model != "linear":  # the C of the nonlinear method
+        from .nonlinear import check_pressure_box
+
+        check_pressure_box(settings, model)
 
     lib = compile_library(model, settings, prefix=options.get("prefix", "recopt"),
                           cache_dir=options.get("cache_dir"),

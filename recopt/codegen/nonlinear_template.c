@@ -1,0 +1,315 @@
+/* ---- the nonlinear allocation: a line-by-line port of recopt/allocation/nonlinear.py
+ * (start grid, Gauss-Newton with the exact box QP above as its step, halving line
+ * search, second-order correction with a priority) and of its pipeline. Bounded loops:
+ * @PU@_GRID^2 start sums, at most @PU@_MAX_ITER iterations of at most @PU@_NL_HALVINGS + 1
+ * trial points. ---- */
+
+static int @P@_span(const double *t, int n_basis, double x) {
+    int lo = 3, hi = n_basis, mid;
+    if (x >= t[hi]) return hi - 1;
+    if (x <= t[lo]) return lo;
+    while (hi - lo > 1) {
+        mid = (lo + hi) / 2;
+        if (x < t[mid]) hi = mid;
+        else lo = mid;
+    }
+    return lo;
+}
+
+/* the four cubic B-splines nonzero on span i at x and their derivatives */
+static void @P@_basis(const double *t, int i, double x, double b[8]) {
+    double left1 = x - t[i], left2 = x - t[i - 1], left3 = x - t[i - 2];
+    double right1 = t[i + 1] - x, right2 = t[i + 2] - x, right3 = t[i + 3] - x;
+    double temp, a0, a1, b0, b1, b2, saved, q0, q1, q2;
+    temp = 1.0 / (right1 + left1);
+    a0 = right1 * temp;
+    a1 = left1 * temp;
+    temp = a0 / (right1 + left2);
+    b0 = right1 * temp;
+    saved = left2 * temp;
+    temp = a1 / (right2 + left1);
+    b1 = saved + right2 * temp;
+    b2 = left1 * temp;
+    q0 = 3.0 * b0 / (t[i + 1] - t[i - 2]);
+    q1 = 3.0 * b1 / (t[i + 2] - t[i - 1]);
+    q2 = 3.0 * b2 / (t[i + 3] - t[i]);
+    temp = b0 / (right1 + left3);
+    b[0] = right1 * temp;
+    saved = left3 * temp;
+    temp = b1 / (right2 + left2);
+    b[1] = saved + right2 * temp;
+    saved = left2 * temp;
+    temp = b2 / (right3 + left1);
+    b[2] = saved + right3 * temp;
+    b[3] = left1 * temp;
+    b[4] = -q0;
+    b[5] = q0 - q1;
+    b[6] = q1 - q2;
+    b[7] = q2;
+}
+
+/* chamber c's value, d/dp, d/dtheta and d2/dtheta dp at p (theta basis bt on span it) */
+static void @P@_chamber(int c, int it, const double bt[8], double p, double out[4]) {
+    double bp[8], v = 0.0, dp = 0.0, dt = 0.0, dtp = 0.0, nj, dj, ck;
+    int ip = @P@_span(@P@_tp, @PU@_NP, p), j, k, row;
+    @P@_basis(@P@_tp, ip, p, bp);
+    for (j = 0; j < 4; ++j) {
+        nj = bt[j];
+        dj = bt[4 + j];
+        row = it - 3 + j;
+        for (k = 0; k < 4; ++k) {
+            ck = @P@_coef[c][row][ip - 3 + k];
+            v += ck * nj * bp[k];
+            dp += ck * nj * bp[4 + k];
+            dt += ck * dj * bp[k];
+            dtp += ck * dj * bp[4 + k];
+        }
+    }
+    out[0] = v;
+    out[1] = dp;
+    out[2] = dt;
+    out[3] = dtp;
+}
+
+/* the angle's part: span, basis and the passive terms counted once */
+static void @P@_prepare(double theta, int *it, double bt[8], double *base_t, double *base_k) {
+    double w1[4], w2[4];
+    *it = @P@_span(@P@_tt, @PU@_NT, theta);
+    @P@_basis(@P@_tt, *it, theta, bt);
+    *base_t = 0.0;
+    *base_k = 0.0;
+    if (@PU@_PASSIVE_ONCE) {
+        @P@_chamber(0, *it, bt, 0.0, w1);
+        @P@_chamber(1, *it, bt, 0.0, w2);
+        *base_t = 0.5 * (w2[0] - w1[0]);
+        *base_k = 0.5 * (w2[2] - w1[2]);
+    }
+}
+
+/* m = (tau, K, E11, E12, E21, E22) at (p1, p2) */
+static void @P@_model(int it, const double bt[8], double base_t, double base_k, double p1,
+                      double p2, double m[6]) {
+    double c1[4], c2[4];
+    @P@_chamber(0, it, bt, p1, c1);
+    @P@_chamber(1, it, bt, p2, c2);
+    m[0] = c2[0] - c1[0] - base_t;
+    m[1] = -(c2[2] - c1[2] - base_k);
+    m[2] = -c1[1];
+    m[3] = c2[1];
+    m[4] = c1[3];
+    m[5] = -c2[3];
+}
+
+static void @P@_merit(double tau, double k, double tau_d, double k_d, double *f0,
+                      double *f1) {
+    double et = tau - tau_d, ek = k - k_d;
+    double ft = @PU@_W_TAU * et * et, fk = @PU@_W_K * ek * ek;
+#if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
+    *f0 = ft;
+    *f1 = fk;
+#elif @PU@_PRIORITY == @PU@_PRIORITY_STIFFNESS
+    *f0 = fk;
+    *f1 = ft;
+#else
+    *f0 = ft + fk;
+    *f1 = 0.0;
+#endif
+}
+
+static int @P@_better(double a0, double a1, double b0, double b1) {
+    double tol = @PU@_NL_MERIT_TOL * (fabs(b0) + @PU@_NL_MERIT_FLOOR);
+    if (a0 < b0 - tol) return 1;
+    return a0 <= b0 + tol && a1 < b1;
+}
+
+/* the exact box QP of a linearisation (the linear pipeline's call) */
+static int @P@_qp(const double e[4], double d1, double d2, const double box[4], double *p1,
+                  double *p2) {
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+    return @P@_solve_weighted(e, d1, d2, @PU@_W_TAU, @PU@_W_K, box, p1, p2);
+#elif @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
+    return @P@_on_segment(e[0], e[1], d1, e[2], e[3], d2, box, p1, p2);
+#else
+    return @P@_on_segment(e[2], e[3], d2, e[0], e[1], d1, box, p1, p2);
+#endif
+}
+
+/* recopt.allocation.nonlinear.solve: returns the code; p and the linearisation there */
+static int @P@_solve_nl(double theta, double tau_d, double k_d, const double box[4],
+                        double *p1_out, double *p2_out, double e[4], double r[2]) {
+    int it, a, b, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted;
+    double bt[8], base_t, base_k, vals[4][@PU@_GRID], c[4], m[6], mc[6], ee[4];
+    double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
+    double p1 = lo1, p2 = lo2, m0 = HUGE_VAL, m1 = HUGE_VAL, f0, f1, q, q1, q2, s1, s2, step;
+    double c1, c2, r1, r2;
+    @P@_prepare(theta, &it, bt, &base_t, &base_k);
+    for (a = 0; a < @PU@_GRID; ++a) {
+        q = (double)a / (@PU@_GRID - 1);
+        @P@_chamber(0, it, bt, lo1 + (hi1 - lo1) * q, c);
+        vals[0][a] = c[0];
+        vals[1][a] = c[2];
+        @P@_chamber(1, it, bt, lo2 + (hi2 - lo2) * q, c);
+        vals[2][a] = c[0];
+        vals[3][a] = c[2];
+    }
+    for (a = 0; a < @PU@_GRID; ++a) {
+        for (b = 0; b < @PU@_GRID; ++b) {
+            @P@_merit(vals[2][b] - vals[0][a] - base_t, -(vals[3][b] - vals[1][a] - base_k),
+                      tau_d, k_d, &f0, &f1);
+            if (@P@_better(f0, f1, m0, m1)) {
+                p1 = lo1 + (hi1 - lo1) * ((double)a / (@PU@_GRID - 1));
+                p2 = lo2 + (hi2 - lo2) * ((double)b / (@PU@_GRID - 1));
+                m0 = f0;
+                m1 = f1;
+            }
+        }
+    }
+    @P@_model(it, bt, base_t, base_k, p1, p2, m);
+    for (iter = 0; iter < @PU@_MAX_ITER; ++iter) {
+        r1 = m[0] - (m[2] * p1 + m[3] * p2);
+        r2 = m[1] - (m[4] * p1 + m[5] * p2);
+        ee[0] = m[2]; ee[1] = m[3]; ee[2] = m[4]; ee[3] = m[5];
+        code = @P@_qp(ee, tau_d - r1, k_d - r2, box, &q1, &q2);
+        s1 = q1 - p1;
+        s2 = q2 - p2;
+        if (fabs(s1) <= @PU@_NL_STEP_TOL * (1.0 + fabs(p1)) &&
+            fabs(s2) <= @PU@_NL_STEP_TOL * (1.0 + fabs(p2))) {
+            converged = 1;
+            break;
+        }
+        step = 1.0;
+        accepted = 0;
+        for (h = 0; h < @PU@_NL_HALVINGS + 1; ++h) {
+            c1 = @P@_clip(p1 + step * s1, lo1, hi1);
+            c2 = @P@_clip(p2 + step * s2, lo2, hi2);
+            @P@_model(it, bt, base_t, base_k, c1, c2, mc);
+#if @PU@_PRIORITY != @PU@_PRIORITY_NONE
+            {
+#if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
+                double g1 = mc[2], g2 = mc[3], err = mc[0] - tau_d;
+#else
+                double g1 = mc[4], g2 = mc[5], err = mc[1] - k_d;
+#endif
+                double gg = g1 * g1 + g2 * g2;
+                if (gg > 0.0) {
+                    c1 = @P@_clip(c1 - err * g1 / gg, lo1, hi1);
+                    c2 = @P@_clip(c2 - err * g2 / gg, lo2, hi2);
+                    @P@_model(it, bt, base_t, base_k, c1, c2, mc);
+                }
+            }
+#endif
+            @P@_merit(mc[0], mc[1], tau_d, k_d, &f0, &f1);
+            if (@P@_better(f0, f1, m0, m1)) {
+                p1 = c1;
+                p2 = c2;
+                m0 = f0;
+                m1 = f1;
+                for (a = 0; a < 6; ++a) m[a] = mc[a];
+                accepted = 1;
+                break;
+            }
+            step *= 0.5;
+        }
+        if (!accepted) {
+            converged = code != @PU@_CODE_MET;
+            break;
+        }
+    }
+    e[0] = m[2]; e[1] = m[3]; e[2] = m[4]; e[3] = m[5];
+    r[0] = m[0] - (m[2] * p1 + m[3] * p2);
+    r[1] = m[1] - (m[4] * p1 + m[5] * p2);
+    *p1_out = p1;
+    *p2_out = p2;
+    return converged ? code : @PU@_CODE_ITERATION_CAP;
+}
+
+void @P@_matrices(double theta, double p1, double p2, double E[4], double r[2]) {
+    int it;
+    double bt[8], base_t, base_k, m[6];
+    @P@_prepare(@P@_clip(theta, @PU@_THETA_LO, @PU@_THETA_HI), &it, bt, &base_t, &base_k);
+    @P@_model(it, bt, base_t, base_k, p1, p2, m);
+    E[0] = m[2]; E[1] = m[3]; E[2] = m[4]; E[3] = m[5];
+    r[0] = m[0] - (m[2] * p1 + m[3] * p2);
+    r[1] = m[1] - (m[4] * p1 + m[5] * p2);
+}
+
+static void @P@_evaluate(double theta, double p1, double p2, double *tau, double *k) {
+    int it;
+    double bt[8], base_t, base_k, m[6];
+    @P@_prepare(theta, &it, bt, &base_t, &base_k);
+    @P@_model(it, bt, base_t, base_k, p1, p2, m);
+    *tau = m[0];
+    *k = m[1];
+}
+
+double @P@_torque(double theta, double p1, double p2) {
+    double tau, k;
+    @P@_evaluate(@P@_clip(theta, @PU@_THETA_LO, @PU@_THETA_HI), p1, p2, &tau, &k);
+    return tau;
+}
+
+double @P@_stiffness(double theta, double p1, double p2) {
+    double tau, k;
+    @P@_evaluate(@P@_clip(theta, @PU@_THETA_LO, @PU@_THETA_HI), p1, p2, &tau, &k);
+    return k;
+}
+
+/* the pipeline (nonlinear.allocate_one) with an optional previous allocation */
+int @P@_allocate_prev(double theta, double torque_d, double stiffness_d, int has_prev,
+                      double prev1, double prev2, @P@_allocation *out) {
+    double th, e[4], r[2], box[4], p1, p2;
+    int code, status, ok, out_of_range = 0, failed = 0, capped;
+    if (out == 0) return @PU@_STATUS_INVALID;
+    ok = @P@_valid(theta) && @P@_valid(torque_d) && @P@_valid(stiffness_d);
+    if (has_prev && !(@P@_valid(prev1) && @P@_valid(prev2))) ok = 0;
+    box[0] = @PU@_P_MIN; box[1] = @PU@_P_MAX; box[2] = @PU@_P_MIN; box[3] = @PU@_P_MAX;
+    if (!ok) {
+        if (@PU@_HOLD && has_prev && @P@_valid(prev1) && @P@_valid(prev2)) {
+            p1 = @P@_clip(prev1, @PU@_P_MIN, @PU@_P_MAX);
+            p2 = @P@_clip(prev2, @PU@_P_MIN, @PU@_P_MAX);
+        } else {
+            p1 = @PU@_P_MIN;
+            p2 = @PU@_P_MIN;
+        }
+        out->p1 = p1;
+        out->p2 = p2;
+        if (@P@_valid(theta)) {
+            @P@_evaluate(@P@_clip(theta, @PU@_THETA_LO, @PU@_THETA_HI), p1, p2, &out->torque,
+                         &out->stiffness);
+        } else {
+            out->torque = NAN;
+            out->stiffness = NAN;
+        }
+        out->status = @PU@_STATUS_INVALID;
+        return @PU@_STATUS_INVALID;
+    }
+    th = theta;
+    if (th < @PU@_THETA_LO - @PU@_RANGE_SLACK) { th = @PU@_THETA_LO; out_of_range = 1; }
+    else if (th > @PU@_THETA_HI + @PU@_RANGE_SLACK) { th = @PU@_THETA_HI; out_of_range = 1; }
+    if (has_prev && @PU@_RATE < HUGE_VAL) {
+        @P@_rate_box(prev1, @PU@_RATE, &box[0], &box[1]);
+        @P@_rate_box(prev2, @PU@_RATE, &box[2], &box[3]);
+    }
+    code = @P@_solve_nl(th, torque_d, stiffness_d, box, &p1, &p2, e, r);
+    capped = code == @PU@_CODE_ITERATION_CAP;
+    if (capped) code = @PU@_CODE_SATURATED;
+    if (!(@P@_valid(p1) && @P@_valid(p2))) {
+        failed = 1;
+        if (@PU@_HOLD && has_prev) { p1 = prev1; p2 = prev2; }
+        else { p1 = @PU@_P_MIN; p2 = @PU@_P_MIN; }
+    }
+    p1 = @P@_clip(p1, box[0], box[1]);
+    p2 = @P@_clip(p2, box[2], box[3]);
+    out->p1 = p1;
+    out->p2 = p2;
+    out->torque = e[0] * p1 + e[1] * p2 + r[0];
+    out->stiffness = e[2] * p1 + e[3] * p2 + r[1];
+    if (failed) status = @PU@_STATUS_FAILED;
+    else if (out_of_range) status = @PU@_STATUS_OUT_OF_RANGE;
+    else if (code == @PU@_CODE_NOT_UNIQUE) status = @PU@_STATUS_SINGULAR;
+    else if (code == @PU@_CODE_SATURATED) status = capped ? @PU@_STATUS_ITERATION_LIMIT
+                                                          : @PU@_STATUS_SATURATED;
+    else status = @PU@_STATUS_FEASIBLE;
+    out->status = status;
+    return status;
+}
