@@ -64,19 +64,35 @@ __all__ = ["CODE_ITERATION_CAP", "GRID", "HALVINGS", "MAX_ITER", "MERIT_FLOOR", 
            "STEP_TOL", "solve"]
 
 #: Points per axis of the start grid.
-GRID = 9
+GRID = 5
 #: Most Gauss–Newton iterations.
 MAX_ITER = 50
 #: Most halvings of a step that does not lower the objective.
 HALVINGS = 8
 #: A step shorter than this (bar) ends the iteration: converged.
-STEP_TOL = 1e-12
+STEP_TOL = 1e-10
 #: Result code: the iteration cap ended the iteration (status ITERATION_LIMIT).
 CODE_ITERATION_CAP = 4
 #: Two merits whose primaries differ by at most this, relative, are equal in the primary
 #: (then the secondary decides); the floor keeps the tolerance positive at zero.
 MERIT_TOL = 1e-12
 MERIT_FLOOR = 1e-300
+
+
+def reciprocals(t):
+    """Per knot span i: the reciprocals of the six knot differences the cubic basis on
+    span i divides by (t[i+1]−t[i], t[i+1]−t[i−1], t[i+2]−t[i], t[i+1]−t[i−2],
+    t[i+2]−t[i−1], t[i+3]−t[i]), so that evaluating a basis divides by nothing. Built once
+    per model (rows outside the valid spans are 0)."""
+    out = np.zeros((t.shape[0], 6))
+    for i in range(3, t.shape[0] - 4):
+        out[i, 0] = 1.0 / (t[i + 1] - t[i])
+        out[i, 1] = 1.0 / (t[i + 1] - t[i - 1])
+        out[i, 2] = 1.0 / (t[i + 2] - t[i])
+        out[i, 3] = 1.0 / (t[i + 1] - t[i - 2])
+        out[i, 4] = 1.0 / (t[i + 2] - t[i - 1])
+        out[i, 5] = 1.0 / (t[i + 3] - t[i])
+    return out
 
 
 def _span(t, n_basis: int, x: float) -> int:
@@ -97,9 +113,10 @@ def _span(t, n_basis: int, x: float) -> int:
     return lo
 
 
-def _basis(t, i: int, x: float) -> tuple:
+def _basis(t, r, i: int, x: float) -> tuple:
     """The four cubic B-splines nonzero on span i at x, and their derivatives (Cox–de Boor,
-    Piegl & Tiller A2.2, unrolled): (N0, N1, N2, N3, D0, D1, D2, D3) for basis i−3 … i."""
+    Piegl & Tiller A2.2, unrolled, with the knot differences' reciprocals ``r[i]``):
+    (N0, N1, N2, N3, D0, D1, D2, D3) for basis i−3 … i."""
     left1 = x - t[i]
     left2 = x - t[i - 1]
     left3 = x - t[i - 2]
@@ -107,59 +124,101 @@ def _basis(t, i: int, x: float) -> tuple:
     right2 = t[i + 2] - x
     right3 = t[i + 3] - x
     # degree 1
-    temp = 1.0 / (right1 + left1)
-    a0 = right1 * temp
-    a1 = left1 * temp
+    a0 = right1 * r[i, 0]
+    a1 = left1 * r[i, 0]
     # degree 2
-    temp = a0 / (right1 + left2)
+    temp = a0 * r[i, 1]
     b0 = right1 * temp
     saved = left2 * temp
-    temp = a1 / (right2 + left1)
+    temp = a1 * r[i, 2]
     b1 = saved + right2 * temp
     b2 = left1 * temp
     # derivatives of the cubic ones from the quadratic ones
-    q0 = 3.0 * b0 / (t[i + 1] - t[i - 2])
-    q1 = 3.0 * b1 / (t[i + 2] - t[i - 1])
-    q2 = 3.0 * b2 / (t[i + 3] - t[i])
+    q0 = 3.0 * b0 * r[i, 3]
+    q1 = 3.0 * b1 * r[i, 4]
+    q2 = 3.0 * b2 * r[i, 5]
     # degree 3
-    temp = b0 / (right1 + left3)
+    temp = b0 * r[i, 3]
     n0 = right1 * temp
     saved = left3 * temp
-    temp = b1 / (right2 + left2)
+    temp = b1 * r[i, 4]
     n1 = saved + right2 * temp
     saved = left2 * temp
-    temp = b2 / (right3 + left1)
+    temp = b2 * r[i, 5]
     n2 = saved + right3 * temp
     n3 = left1 * temp
     return n0, n1, n2, n3, -q0, q0 - q1, q1 - q2, q2
 
 
-def _chamber(coef, c: int, it: int, bt: tuple, tp, n_p: int, p: float) -> tuple:
-    """Chamber c's value, ∂/∂p, ∂/∂θ and ∂²/∂θ∂p at p, the θ basis ``bt`` (span it) given."""
+def _angle(coef, tt, rt, theta: float, rows) -> None:
+    """The angle's part of a model evaluation, once per demand: into ``rows`` (4, n_p) the
+    pressure-spline coefficients of chamber 1's value, its ∂/∂θ, chamber 2's value and its
+    ∂/∂θ at θ."""
+    n_t = tt.shape[0] - 4
+    it = _span(tt, n_t, theta)
+    bt = _basis(tt, rt, it, theta)
+    for c in range(2):
+        for k in range(coef.shape[2]):
+            v = 0.0
+            d = 0.0
+            for j in range(4):
+                ck = coef[c, it - 3 + j, k]
+                v += ck * bt[j]
+                d += ck * bt[4 + j]
+            rows[2 * c, k] = v
+            rows[2 * c + 1, k] = d
+
+
+def _passive(rows, tp, rp, params) -> tuple[float, float]:
+    """The passive terms counted once: half of c₂ − c₁ and of their ∂/∂θ at 0 bar (zero
+    with ``passive="paper"``)."""
+    if params[3] > 0.5:
+        w1, _, d1, _ = _chamber(rows, 0, tp, rp, 0.0)
+        w2, _, d2, _ = _chamber(rows, 1, tp, rp, 0.0)
+        return 0.5 * (w2 - w1), 0.5 * (d2 - d1)
+    return 0.0, 0.0
+
+
+def _chamber(rows, c: int, tp, rp, p: float) -> tuple:
+    """Chamber c's value, ∂/∂p, ∂/∂θ and ∂²/∂θ∂p at p, from the angle's ``rows``."""
+    n_p = tp.shape[0] - 4
     ip = _span(tp, n_p, p)
-    bp = _basis(tp, ip, p)
+    bp = _basis(tp, rp, ip, p)
     v = dp = dt = dtp = 0.0
-    for j in range(4):
-        nj = bt[j]
-        dj = bt[4 + j]
-        row = it - 3 + j
-        for k in range(4):
-            ck = coef[c, row, ip - 3 + k]
-            v += ck * nj * bp[k]
-            dp += ck * nj * bp[4 + k]
-            dt += ck * dj * bp[k]
-            dtp += ck * dj * bp[4 + k]
+    for k in range(4):
+        a = rows[2 * c, ip - 3 + k]
+        d = rows[2 * c + 1, ip - 3 + k]
+        v += a * bp[k]
+        dp += a * bp[4 + k]
+        dt += d * bp[k]
+        dtp += d * bp[4 + k]
     return v, dp, dt, dtp
 
 
-def _model(coef, it: int, bt: tuple, tp, n_p: int, base_t: float, base_k: float,
-           p1: float, p2: float) -> tuple:
+def _model(rows, tp, rp, base_t: float, base_k: float, p1: float, p2: float) -> tuple:
     """τ, K and E at (p1, p2): τ = c₂ − c₁ − base_t, K = −(∂c₂/∂θ − ∂c₁/∂θ − base_k)."""
-    v1, dp1, dt1, dtp1 = _chamber(coef, 0, it, bt, tp, n_p, p1)
-    v2, dp2, dt2, dtp2 = _chamber(coef, 1, it, bt, tp, n_p, p2)
+    v1, dp1, dt1, dtp1 = _chamber(rows, 0, tp, rp, p1)
+    v2, dp2, dt2, dtp2 = _chamber(rows, 1, tp, rp, p2)
     tau = v2 - v1 - base_t
     k = -(dt2 - dt1 - base_k)
     return tau, k, -dp1, dp2, dtp1, -dtp2
+
+
+def _pair(rows, tp, rp, base_t: float, base_k: float, p1: float, p2: float, m1: tuple,
+          m2: tuple) -> tuple:
+    """:func:`_model` with each chamber's last evaluation remembered (``m1``, ``m2``: its
+    pressure, value, ∂/∂p, ∂/∂θ, ∂²/∂θ∂p): on a box edge one pressure stays put, and its
+    chamber is not evaluated again. Returns (τ, K, E₁₁, E₁₂, E₂₁, E₂₂, m1, m2), the same
+    numbers as :func:`_model`."""
+    if p1 != m1[0]:
+        v, dp, dt, dtp = _chamber(rows, 0, tp, rp, p1)
+        m1 = (p1, v, dp, dt, dtp)
+    if p2 != m2[0]:
+        v, dp, dt, dtp = _chamber(rows, 1, tp, rp, p2)
+        m2 = (p2, v, dp, dt, dtp)
+    tau = m2[1] - m1[1] - base_t
+    k = -(m2[3] - m1[3] - base_k)
+    return tau, k, -m1[2], m2[2], m1[4], -m2[4], m1, m2
 
 
 def _merit(params, tau: float, k: float, tau_d: float, k_d: float) -> tuple[float, float]:
@@ -185,26 +244,19 @@ def _better(a0: float, a1: float, b0: float, b1: float) -> bool:
     return a0 <= b0 + tol and a1 < b1
 
 
-def solve(coef, tt, tp, params, theta: float, tau_d: float, k_d: float, lo1: float,
-          hi1: float, lo2: float, hi2: float) -> tuple:
+def solve(coef, tt, tp, rt, rp, params, theta: float, tau_d: float, k_d: float,
+          lo1: float, hi1: float, lo2: float, hi2: float) -> tuple:
     """The nonlinear allocation at one angle.
 
     ``coef`` (2, n_θ, n_p): the chambers' B-spline coefficients (N·m); ``tt``, ``tp``: knot
-    vectors (rad, bar); ``params``: w_τ, w_K, priority code, passive (1: counted once),
-    grid points, iteration cap. Returns (p1, p2, code, e11, e12, e21, e22, r1, r2): the
-    pressures, the result code and the linearisation at them ([τ, K] = E·p + r there).
+    vectors (rad, bar); ``rt``, ``rp``: their :func:`reciprocals`; ``params``: w_τ, w_K,
+    priority code, passive (1: counted once), grid points, iteration cap. Returns (p1, p2,
+    code, e11, e12, e21, e22, r1, r2): the pressures, the result code and the
+    linearisation at them ([τ, K] = E·p + r there).
     """
-    n_t = tt.shape[0] - 4
-    n_p = tp.shape[0] - 4
-    it = _span(tt, n_t, theta)
-    bt = _basis(tt, it, theta)
-    base_t = 0.0
-    base_k = 0.0
-    if params[3] > 0.5:  # passive counted once: half of c₂ − c₁ at 0 bar comes off
-        w1, _, d1, _ = _chamber(coef, 0, it, bt, tp, n_p, 0.0)
-        w2, _, d2, _ = _chamber(coef, 1, it, bt, tp, n_p, 0.0)
-        base_t = 0.5 * (w2 - w1)
-        base_k = 0.5 * (d2 - d1)
+    rows = np.empty((4, coef.shape[2]))
+    _angle(coef, tt, rt, theta, rows)
+    base_t, base_k = _passive(rows, tp, rp, params)
     grid = int(params[4])
     max_iter = int(params[5])
     # 1. the start: the best point of a grid over the box. Each chamber is evaluated once
@@ -212,10 +264,8 @@ def solve(coef, tt, tp, params, theta: float, tau_d: float, k_d: float, lo1: flo
     vals = np.empty((4, grid))
     for a in range(grid):
         q = a / (grid - 1)
-        vals[0, a], _, vals[1, a], _ = _chamber(coef, 0, it, bt, tp, n_p,
-                                                lo1 + (hi1 - lo1) * q)
-        vals[2, a], _, vals[3, a], _ = _chamber(coef, 1, it, bt, tp, n_p,
-                                                lo2 + (hi2 - lo2) * q)
+        vals[0, a], _, vals[1, a], _ = _chamber(rows, 0, tp, rp, lo1 + (hi1 - lo1) * q)
+        vals[2, a], _, vals[3, a], _ = _chamber(rows, 1, tp, rp, lo2 + (hi2 - lo2) * q)
     p1 = lo1
     p2 = lo2
     m0 = math.inf
@@ -229,7 +279,9 @@ def solve(coef, tt, tp, params, theta: float, tau_d: float, k_d: float, lo1: flo
                 p2 = lo2 + (hi2 - lo2) * (b / (grid - 1))
                 m0, m1 = f0, f1
     # 2. Gauss–Newton with the exact box QP as the step
-    tau, k, e11, e12, e21, e22 = _model(coef, it, bt, tp, n_p, base_t, base_k, p1, p2)
+    n1 = (math.nan, 0.0, 0.0, 0.0, 0.0)
+    n2 = (math.nan, 0.0, 0.0, 0.0, 0.0)
+    tau, k, e11, e12, e21, e22, n1, n2 = _pair(rows, tp, rp, base_t, base_k, p1, p2, n1, n2)
     code = SATURATED
     converged = False
     for _ in range(max_iter):
@@ -247,8 +299,8 @@ def solve(coef, tt, tp, params, theta: float, tau_d: float, k_d: float, lo1: flo
         for _h in range(HALVINGS + 1):
             c1 = min(max(p1 + step * s1, lo1), hi1)
             c2 = min(max(p2 + step * s2, lo2), hi2)
-            t_c, k_c, f11, f12, f21, f22 = _model(coef, it, bt, tp, n_p, base_t, base_k,
-                                                  c1, c2)
+            t_c, k_c, f11, f12, f21, f22, n1, n2 = _pair(rows, tp, rp, base_t, base_k, c1, c2,
+                                                         n1, n2)
             if params[2] != 0:
                 # with a priority the prioritised error acts as a constraint: a second-order
                 # correction (one Newton step back onto it, least norm) keeps the curvature
@@ -261,8 +313,8 @@ def solve(coef, tt, tp, params, theta: float, tau_d: float, k_d: float, lo1: flo
                 if gg > 0.0:
                     c1 = min(max(c1 - err * g1 / gg, lo1), hi1)
                     c2 = min(max(c2 - err * g2 / gg, lo2), hi2)
-                    t_c, k_c, f11, f12, f21, f22 = _model(coef, it, bt, tp, n_p, base_t,
-                                                          base_k, c1, c2)
+                    t_c, k_c, f11, f12, f21, f22, n1, n2 = _pair(rows, tp, rp, base_t,
+                                                                 base_k, c1, c2, n1, n2)
             f0, f1 = _merit(params, t_c, k_c, tau_d, k_d)
             if _better(f0, f1, m0, m1):
                 p1, p2, m0, m1 = c1, c2, f0, f1
@@ -281,7 +333,7 @@ def solve(coef, tt, tp, params, theta: float, tau_d: float, k_d: float, lo1: flo
     return p1, p2, code, e11, e12, e21, e22, r1, r2
 
 
-def _invalid(coef, tt, tp, params, theta: float, theta_lo: float, theta_hi: float,
+def _invalid(coef, tt, tp, rt, rp, params, theta: float, theta_lo: float, theta_hi: float,
              has_prev: bool, prev1: float, prev2: float, p_min: float, p_max: float,
              hold: bool) -> tuple:
     """The fallback of invalid input, as the linear pipeline's, with this model."""
@@ -293,60 +345,57 @@ def _invalid(coef, tt, tp, params, theta: float, theta_lo: float, theta_hi: floa
     th = _invalid_theta(theta, theta_lo, theta_hi)
     tau = k = math.nan
     if th == th:
-        tau, k = evaluate(coef, tt, tp, params, th, p1, p2)
+        tau, k = evaluate(coef, tt, tp, rt, rp, params, th, p1, p2)
     b1 = _bound(p1, p_min, p_max, False, False)
     b2 = _bound(p2, p_min, p_max, False, False)
     return p1, p2, tau, k, th, INVALID, b1, b2, 0.0
 
 
-def evaluate(coef, tt, tp, params, theta: float, p1: float, p2: float) -> tuple:
+def linearisation(coef, tt, tp, rt, rp, params, theta: float, p1: float, p2: float) -> tuple:
+    """(τ, K, E₁₁, E₁₂, E₂₁, E₂₂) of the tables at one point (θ in the valid range)."""
+    rows = np.empty((4, coef.shape[2]))
+    _angle(coef, tt, rt, theta, rows)
+    base_t, base_k = _passive(rows, tp, rp, params)
+    return _model(rows, tp, rp, base_t, base_k, p1, p2)
+
+
+def evaluate(coef, tt, tp, rt, rp, params, theta: float, p1: float, p2: float) -> tuple:
     """(τ, K) of the tables at one point (θ in the valid range)."""
-    n_t = tt.shape[0] - 4
-    n_p = tp.shape[0] - 4
-    it = _span(tt, n_t, theta)
-    bt = _basis(tt, it, theta)
-    base_t = 0.0
-    base_k = 0.0
-    if params[3] > 0.5:
-        w1, _, d1, _ = _chamber(coef, 0, it, bt, tp, n_p, 0.0)
-        w2, _, d2, _ = _chamber(coef, 1, it, bt, tp, n_p, 0.0)
-        base_t = 0.5 * (w2 - w1)
-        base_k = 0.5 * (d2 - d1)
-    tau, k, _, _, _, _ = _model(coef, it, bt, tp, n_p, base_t, base_k, p1, p2)
-    return tau, k
+    m = linearisation(coef, tt, tp, rt, rp, params, theta, p1, p2)
+    return m[0], m[1]
 
 
-def allocate_one(coef, tt, tp, params, theta_lo: float, theta_hi: float, theta: float,
-                 tau_d: float, k_d: float, has_prev: bool, prev1: float, prev2: float,
-                 p_min: float, p_max: float, rate: float, hold: bool) -> tuple:
+def allocate_one(coef, tt, tp, rt, rp, params, theta_lo: float, theta_hi: float,
+                 theta: float, tau_d: float, k_d: float, has_prev: bool, prev1: float,
+                 prev2: float, p_min: float, p_max: float, rate: float, hold: bool) -> tuple:
     """The pipeline (``_pipeline``'s steps) around :func:`solve`; the 9-tuple of
     ``recopt.allocation._pipeline.make_allocate_one``. An ITERATION_CAP result has
     status ITERATION_LIMIT."""
     ok, th, oor, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2 = _enter(
         theta, tau_d, k_d, has_prev, prev1, prev2, theta_lo, theta_hi, p_min, p_max, rate)
     if not ok:
-        return _invalid(coef, tt, tp, params, theta, theta_lo, theta_hi, has_prev, prev1,
-                        prev2, p_min, p_max, hold)
-    p1, p2, code, e11, e12, e21, e22, r1, r2 = solve(coef, tt, tp, params, th, tau_d, k_d,
-                                                     lo1, hi1, lo2, hi2)
+        return _invalid(coef, tt, tp, rt, rp, params, theta, theta_lo, theta_hi, has_prev,
+                        prev1, prev2, p_min, p_max, hold)
+    p1, p2, code, e11, e12, e21, e22, r1, r2 = solve(coef, tt, tp, rt, rp, params, th, tau_d,
+                                                     k_d, lo1, hi1, lo2, hi2)
     capped = code == CODE_ITERATION_CAP
     if capped:
         code = SATURATED
     r = _leave((e11, e12, e21, e22, r1, r2), p1, p2, code, True, th, oor,
-                         has_prev, prev1, prev2, p_min, hold, lo1, hi1, lo2, hi2, rl1, rh1,
-                         rl2, rh2)
+               has_prev, prev1, prev2, p_min, hold, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2)
     if capped and r[5] == STATUS_SATURATED:
         return r[0], r[1], r[2], r[3], r[4], ITERATION_LIMIT, r[6], r[7], r[8]
     return r
 
 
-def allocate_batch(coef, tt, tp, params, theta_lo: float, theta_hi: float, theta, tau_d,
-                   k_d, has_prev: bool, prev1, prev2, p_min: float, p_max: float,
+def allocate_batch(coef, tt, tp, rt, rp, params, theta_lo: float, theta_hi: float, theta,
+                   tau_d, k_d, has_prev: bool, prev1, prev2, p_min: float, p_max: float,
                    rate: float, hold: bool, out_f, out_i) -> None:
     """:func:`allocate_one` over arrays into the pipeline's result buffers."""
     for n in range(theta.shape[0]):
-        r = allocate_one(coef, tt, tp, params, theta_lo, theta_hi, theta[n], tau_d[n],
-                         k_d[n], has_prev, prev1[n], prev2[n], p_min, p_max, rate, hold)
+        r = allocate_one(coef, tt, tp, rt, rp, params, theta_lo, theta_hi, theta[n],
+                         tau_d[n], k_d[n], has_prev, prev1[n], prev2[n], p_min, p_max, rate,
+                         hold)
         out_f[ROW_P1, n] = r[0]
         out_f[ROW_P2, n] = r[1]
         out_f[ROW_TORQUE, n] = r[2]
@@ -360,36 +409,23 @@ def allocate_batch(coef, tt, tp, params, theta_lo: float, theta_hi: float, theta
         out_i[ROW_BOUND2, n] = r[7]
 
 
-def objective(coef, tt, tp, params, theta: float, tau_d: float, k_d: float, p1: float,
-              p2: float) -> tuple:
+def objective(coef, tt, tp, rt, rp, params, theta: float, tau_d: float, k_d: float,
+              p1: float, p2: float) -> tuple:
     """The weighted objective w_τ(τ − τ_d)² + w_K(K − K_d)² at (p1, p2) and its gradient
     (for references and cross-checks; not on the hot path)."""
-    n_t = tt.shape[0] - 4
-    n_p = tp.shape[0] - 4
-    it = _span(tt, n_t, theta)
-    bt = _basis(tt, it, theta)
-    base_t = 0.0
-    base_k = 0.0
-    if params[3] > 0.5:
-        w1, _, d1, _ = _chamber(coef, 0, it, bt, tp, n_p, 0.0)
-        w2, _, d2, _ = _chamber(coef, 1, it, bt, tp, n_p, 0.0)
-        base_t = 0.5 * (w2 - w1)
-        base_k = 0.5 * (d2 - d1)
-    tau, k, e11, e12, e21, e22 = _model(coef, it, bt, tp, n_p, base_t, base_k, p1, p2)
+    tau, k, e11, e12, e21, e22 = linearisation(coef, tt, tp, rt, rp, params, theta, p1, p2)
     et = params[0] * (tau - tau_d)
     ek = params[1] * (k - k_d)
     f = et * (tau - tau_d) + ek * (k - k_d)
     return f, 2.0 * (et * e11 + ek * e21), 2.0 * (et * e12 + ek * e22)
 
 
-def chamber_grid(coef, tt, tp, theta: float, chamber: int, pressures, out) -> None:
+def chamber_grid(coef, tt, tp, rt, rp, theta: float, chamber: int, pressures, out) -> None:
     """Chamber ``chamber`` (0 or 1) at ``theta`` and each of ``pressures``: value into
     ``out[0]``, ∂/∂θ into ``out[1]`` (for the dense-grid reference)."""
-    n_t = tt.shape[0] - 4
-    n_p = tp.shape[0] - 4
-    it = _span(tt, n_t, theta)
-    bt = _basis(tt, it, theta)
+    rows = np.empty((4, coef.shape[2]))
+    _angle(coef, tt, rt, theta, rows)
     for i in range(pressures.shape[0]):
-        v, _, dt, _ = _chamber(coef, chamber, it, bt, tp, n_p, pressures[i])
+        v, _, dt, _ = _chamber(rows, chamber, tp, rp, pressures[i])
         out[0, i] = v
         out[1, i] = dt

@@ -45,11 +45,11 @@ def dense_grid_optimum(allocator: Any, theta: np.ndarray, tau_d: np.ndarray,
     from ._jit import compiled_namespace
 
     native = allocator._impl.native
-    if native is None or not hasattr(native, "tt") or allocator.settings.priority is not None:
+    if native is None or not hasattr(native, "tables") or allocator.settings.priority is not None:
         raise ValueError("dense_grid_optimum needs a weighted 'nonlinear' Allocator")
     ns = compiled_namespace(nonlinear)
     objective, grid_values = ns["objective"], ns["chamber_grid"]
-    coef, tt, tp, params = native.coef, native.tt, native.tp, native.params
+    tables, params = native.tables, native.params
     s = allocator.settings
     wt, wk = s.weights
     g = np.linspace(s.p_min, s.p_max, n)
@@ -60,15 +60,15 @@ def dense_grid_optimum(allocator: Any, theta: np.ndarray, tau_d: np.ndarray,
     p1, p2, f = (np.empty(theta.size) for _ in range(3))
     for i in range(theta.size):
         th = float(theta[i])
-        grid_values(coef, tt, tp, th, 0, g, out)
+        grid_values(*tables, th, 0, g, out)
         c1, d1 = out[0].copy(), out[1].copy()
-        grid_values(coef, tt, tp, th, 1, g, out)
+        grid_values(*tables, th, 1, g, out)
         c2, d2 = out[0], out[1]
         bt = bk = 0.0
         if once:
-            grid_values(coef, tt, tp, th, 0, zero, base)
+            grid_values(*tables, th, 0, zero, base)
             a0, a1 = base[0, 0], base[1, 0]
-            grid_values(coef, tt, tp, th, 1, zero, base)
+            grid_values(*tables, th, 1, zero, base)
             bt, bk = 0.5 * (base[0, 0] - a0), 0.5 * (base[1, 0] - a1)
         tau = c2[None, :] - c1[:, None] - bt
         k = -(d2[None, :] - d1[:, None] - bk)
@@ -76,7 +76,7 @@ def dense_grid_optimum(allocator: Any, theta: np.ndarray, tau_d: np.ndarray,
         a, b = np.unravel_index(int(np.argmin(obj)), obj.shape)
 
         def fun(x: np.ndarray, th: float = th, i: int = i) -> tuple[float, np.ndarray]:
-            v, g1, g2 = objective(coef, tt, tp, params, th, tau_d[i], k_d[i], x[0], x[1])
+            v, g1, g2 = objective(*tables, params, th, tau_d[i], k_d[i], x[0], x[1])
             return v, np.array([g1, g2])
 
         res = minimize(fun, np.array([g[a], g[b]]), jac=True, method="L-BFGS-B",

@@ -313,6 +313,9 @@ def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
     def row(values: Any) -> str:
         return "{" + ", ".join(repr(float(v)) for v in values) + "}"
 
+    def recips(t: Any) -> str:
+        return ",\n".join("    " + row(r) for r in nonlinear.reciprocals(np.asarray(t, float)))
+
     chambers = ",\n".join("    {\n" + ",\n".join("        " + row(r) for r in c) + "\n    }"
                            for c in coef)
     return f"""/* ---- the model: each chamber's cubic tensor-product B-spline c_i(theta, p) =
@@ -326,6 +329,13 @@ def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
 #define {pu}_PASSIVE_ONCE {int(model.passive == "once")}
 static const double {prefix}_tt[{n_t + 4}] = {row(model.knots_theta)};
 static const double {prefix}_tp[{n_p + 4}] = {row(model.knots_pressure)};
+/* reciprocals of the knot differences (recopt.allocation.nonlinear.reciprocals) */
+static const double {prefix}_rt[{n_t + 4}][6] = {{
+{recips(model.knots_theta)}
+}};
+static const double {prefix}_rp[{n_p + 4}][6] = {{
+{recips(model.knots_pressure)}
+}};
 static const double {prefix}_coef[2][{n_t}][{n_p}] = {{
 {chambers}
 }};

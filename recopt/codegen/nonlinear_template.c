@@ -16,30 +16,30 @@ static int @P@_span(const double *t, int n_basis, double x) {
     return lo;
 }
 
-/* the four cubic B-splines nonzero on span i at x and their derivatives */
-static void @P@_basis(const double *t, int i, double x, double b[8]) {
+/* the four cubic B-splines nonzero on span i at x and their derivatives, with the
+ * reciprocals r[i] of the knot differences (nonlinear.reciprocals) */
+static void @P@_basis(const double *t, const double r[][6], int i, double x, double b[8]) {
     double left1 = x - t[i], left2 = x - t[i - 1], left3 = x - t[i - 2];
     double right1 = t[i + 1] - x, right2 = t[i + 2] - x, right3 = t[i + 3] - x;
     double temp, a0, a1, b0, b1, b2, saved, q0, q1, q2;
-    temp = 1.0 / (right1 + left1);
-    a0 = right1 * temp;
-    a1 = left1 * temp;
-    temp = a0 / (right1 + left2);
+    a0 = right1 * r[i][0];
+    a1 = left1 * r[i][0];
+    temp = a0 * r[i][1];
     b0 = right1 * temp;
     saved = left2 * temp;
-    temp = a1 / (right2 + left1);
+    temp = a1 * r[i][2];
     b1 = saved + right2 * temp;
     b2 = left1 * temp;
-    q0 = 3.0 * b0 / (t[i + 1] - t[i - 2]);
-    q1 = 3.0 * b1 / (t[i + 2] - t[i - 1]);
-    q2 = 3.0 * b2 / (t[i + 3] - t[i]);
-    temp = b0 / (right1 + left3);
+    q0 = 3.0 * b0 * r[i][3];
+    q1 = 3.0 * b1 * r[i][4];
+    q2 = 3.0 * b2 * r[i][5];
+    temp = b0 * r[i][3];
     b[0] = right1 * temp;
     saved = left3 * temp;
-    temp = b1 / (right2 + left2);
+    temp = b1 * r[i][4];
     b[1] = saved + right2 * temp;
     saved = left2 * temp;
-    temp = b2 / (right3 + left1);
+    temp = b2 * r[i][5];
     b[2] = saved + right3 * temp;
     b[3] = left1 * temp;
     b[4] = -q0;
@@ -48,22 +48,39 @@ static void @P@_basis(const double *t, int i, double x, double b[8]) {
     b[7] = q2;
 }
 
-/* chamber c's value, d/dp, d/dtheta and d2/dtheta dp at p (theta basis bt on span it) */
-static void @P@_chamber(int c, int it, const double bt[8], double p, double out[4]) {
-    double bp[8], v = 0.0, dp = 0.0, dt = 0.0, dtp = 0.0, nj, dj, ck;
-    int ip = @P@_span(@P@_tp, @PU@_NP, p), j, k, row;
-    @P@_basis(@P@_tp, ip, p, bp);
-    for (j = 0; j < 4; ++j) {
-        nj = bt[j];
-        dj = bt[4 + j];
-        row = it - 3 + j;
-        for (k = 0; k < 4; ++k) {
-            ck = @P@_coef[c][row][ip - 3 + k];
-            v += ck * nj * bp[k];
-            dp += ck * nj * bp[4 + k];
-            dt += ck * dj * bp[k];
-            dtp += ck * dj * bp[4 + k];
+/* the angle's part, once per demand: the pressure-spline coefficients of chamber 1's
+ * value, its d/dtheta, chamber 2's value and its d/dtheta at theta */
+static void @P@_angle(double theta, double rows[4][@PU@_NP]) {
+    double bt[8], v, d, ck;
+    int it = @P@_span(@P@_tt, @PU@_NT, theta), c, j, k;
+    @P@_basis(@P@_tt, @P@_rt, it, theta, bt);
+    for (c = 0; c < 2; ++c) {
+        for (k = 0; k < @PU@_NP; ++k) {
+            v = 0.0;
+            d = 0.0;
+            for (j = 0; j < 4; ++j) {
+                ck = @P@_coef[c][it - 3 + j][k];
+                v += ck * bt[j];
+                d += ck * bt[4 + j];
+            }
+            rows[2 * c][k] = v;
+            rows[2 * c + 1][k] = d;
         }
+    }
+}
+
+/* chamber c's value, d/dp, d/dtheta and d2/dtheta dp at p, from the angle's rows */
+static void @P@_chamber(const double rows[4][@PU@_NP], int c, double p, double out[4]) {
+    double bp[8], v = 0.0, dp = 0.0, dt = 0.0, dtp = 0.0, a, d;
+    int ip = @P@_span(@P@_tp, @PU@_NP, p), k;
+    @P@_basis(@P@_tp, @P@_rp, ip, p, bp);
+    for (k = 0; k < 4; ++k) {
+        a = rows[2 * c][ip - 3 + k];
+        d = rows[2 * c + 1][ip - 3 + k];
+        v += a * bp[k];
+        dp += a * bp[4 + k];
+        dt += d * bp[k];
+        dtp += d * bp[4 + k];
     }
     out[0] = v;
     out[1] = dp;
@@ -71,33 +88,52 @@ static void @P@_chamber(int c, int it, const double bt[8], double p, double out[
     out[3] = dtp;
 }
 
-/* the angle's part: span, basis and the passive terms counted once */
-static void @P@_prepare(double theta, int *it, double bt[8], double *base_t, double *base_k) {
+/* the passive terms counted once (nonlinear._passive) */
+static void @P@_passive(const double rows[4][@PU@_NP], double *base_t, double *base_k) {
     double w1[4], w2[4];
-    *it = @P@_span(@P@_tt, @PU@_NT, theta);
-    @P@_basis(@P@_tt, *it, theta, bt);
     *base_t = 0.0;
     *base_k = 0.0;
     if (@PU@_PASSIVE_ONCE) {
-        @P@_chamber(0, *it, bt, 0.0, w1);
-        @P@_chamber(1, *it, bt, 0.0, w2);
+        @P@_chamber(rows, 0, 0.0, w1);
+        @P@_chamber(rows, 1, 0.0, w2);
         *base_t = 0.5 * (w2[0] - w1[0]);
         *base_k = 0.5 * (w2[2] - w1[2]);
     }
 }
 
 /* m = (tau, K, E11, E12, E21, E22) at (p1, p2) */
-static void @P@_model(int it, const double bt[8], double base_t, double base_k, double p1,
+static void @P@_model(const double rows[4][@PU@_NP], double base_t, double base_k, double p1,
                       double p2, double m[6]) {
     double c1[4], c2[4];
-    @P@_chamber(0, it, bt, p1, c1);
-    @P@_chamber(1, it, bt, p2, c2);
+    @P@_chamber(rows, 0, p1, c1);
+    @P@_chamber(rows, 1, p2, c2);
     m[0] = c2[0] - c1[0] - base_t;
     m[1] = -(c2[2] - c1[2] - base_k);
     m[2] = -c1[1];
     m[3] = c2[1];
     m[4] = c1[3];
     m[5] = -c2[3];
+}
+
+/* _model with each chamber's last evaluation remembered (nonlinear._pair): memo = (p,
+ * value, d/dp, d/dtheta, d2/dtheta dp) */
+static void @P@_pair(const double rows[4][@PU@_NP], double base_t, double base_k, double p1,
+                     double p2, double n1[5], double n2[5], double m[6]) {
+    double c[4];
+    if (!(p1 == n1[0])) {
+        @P@_chamber(rows, 0, p1, c);
+        n1[0] = p1; n1[1] = c[0]; n1[2] = c[1]; n1[3] = c[2]; n1[4] = c[3];
+    }
+    if (!(p2 == n2[0])) {
+        @P@_chamber(rows, 1, p2, c);
+        n2[0] = p2; n2[1] = c[0]; n2[2] = c[1]; n2[3] = c[2]; n2[4] = c[3];
+    }
+    m[0] = n2[1] - n1[1] - base_t;
+    m[1] = -(n2[3] - n1[3] - base_k);
+    m[2] = -n1[2];
+    m[3] = n2[2];
+    m[4] = n1[4];
+    m[5] = -n2[4];
 }
 
 static void @P@_merit(double tau, double k, double tau_d, double k_d, double *f0,
@@ -137,18 +173,19 @@ static int @P@_qp(const double e[4], double d1, double d2, const double box[4], 
 /* recopt.allocation.nonlinear.solve: returns the code; p and the linearisation there */
 static int @P@_solve_nl(double theta, double tau_d, double k_d, const double box[4],
                         double *p1_out, double *p2_out, double e[4], double r[2]) {
-    int it, a, b, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted;
-    double bt[8], base_t, base_k, vals[4][@PU@_GRID], c[4], m[6], mc[6], ee[4];
+    int a, b, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted;
+    double rows[4][@PU@_NP], base_t, base_k, vals[4][@PU@_GRID], c[4], m[6], mc[6], ee[4];
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
     double p1 = lo1, p2 = lo2, m0 = HUGE_VAL, m1 = HUGE_VAL, f0, f1, q, q1, q2, s1, s2, step;
-    double c1, c2, r1, r2;
-    @P@_prepare(theta, &it, bt, &base_t, &base_k);
+    double c1, c2, r1, r2, n1[5] = {NAN, 0.0, 0.0, 0.0, 0.0}, n2[5] = {NAN, 0.0, 0.0, 0.0, 0.0};
+    @P@_angle(theta, rows);
+    @P@_passive((const double (*)[@PU@_NP])rows, &base_t, &base_k);
     for (a = 0; a < @PU@_GRID; ++a) {
         q = (double)a / (@PU@_GRID - 1);
-        @P@_chamber(0, it, bt, lo1 + (hi1 - lo1) * q, c);
+        @P@_chamber((const double (*)[@PU@_NP])rows, 0, lo1 + (hi1 - lo1) * q, c);
         vals[0][a] = c[0];
         vals[1][a] = c[2];
-        @P@_chamber(1, it, bt, lo2 + (hi2 - lo2) * q, c);
+        @P@_chamber((const double (*)[@PU@_NP])rows, 1, lo2 + (hi2 - lo2) * q, c);
         vals[2][a] = c[0];
         vals[3][a] = c[2];
     }
@@ -164,7 +201,7 @@ static int @P@_solve_nl(double theta, double tau_d, double k_d, const double box
             }
         }
     }
-    @P@_model(it, bt, base_t, base_k, p1, p2, m);
+    @P@_pair((const double (*)[@PU@_NP])rows, base_t, base_k, p1, p2, n1, n2, m);
     for (iter = 0; iter < @PU@_MAX_ITER; ++iter) {
         r1 = m[0] - (m[2] * p1 + m[3] * p2);
         r2 = m[1] - (m[4] * p1 + m[5] * p2);
@@ -182,7 +219,7 @@ static int @P@_solve_nl(double theta, double tau_d, double k_d, const double box
         for (h = 0; h < @PU@_NL_HALVINGS + 1; ++h) {
             c1 = @P@_clip(p1 + step * s1, lo1, hi1);
             c2 = @P@_clip(p2 + step * s2, lo2, hi2);
-            @P@_model(it, bt, base_t, base_k, c1, c2, mc);
+            @P@_pair((const double (*)[@PU@_NP])rows, base_t, base_k, c1, c2, n1, n2, mc);
 #if @PU@_PRIORITY != @PU@_PRIORITY_NONE
             {
 #if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
@@ -194,7 +231,8 @@ static int @P@_solve_nl(double theta, double tau_d, double k_d, const double box
                 if (gg > 0.0) {
                     c1 = @P@_clip(c1 - err * g1 / gg, lo1, hi1);
                     c2 = @P@_clip(c2 - err * g2 / gg, lo2, hi2);
-                    @P@_model(it, bt, base_t, base_k, c1, c2, mc);
+                    @P@_pair((const double (*)[@PU@_NP])rows, base_t, base_k, c1, c2, n1,
+                             n2, mc);
                 }
             }
 #endif
@@ -223,21 +261,24 @@ static int @P@_solve_nl(double theta, double tau_d, double k_d, const double box
     return converged ? code : @PU@_CODE_ITERATION_CAP;
 }
 
+static void @P@_linearisation(double theta, double p1, double p2, double m[6]) {
+    double rows[4][@PU@_NP], base_t, base_k;
+    @P@_angle(theta, rows);
+    @P@_passive((const double (*)[@PU@_NP])rows, &base_t, &base_k);
+    @P@_model((const double (*)[@PU@_NP])rows, base_t, base_k, p1, p2, m);
+}
+
 void @P@_matrices(double theta, double p1, double p2, double E[4], double r[2]) {
-    int it;
-    double bt[8], base_t, base_k, m[6];
-    @P@_prepare(@P@_clip(theta, @PU@_THETA_LO, @PU@_THETA_HI), &it, bt, &base_t, &base_k);
-    @P@_model(it, bt, base_t, base_k, p1, p2, m);
+    double m[6];
+    @P@_linearisation(@P@_clip(theta, @PU@_THETA_LO, @PU@_THETA_HI), p1, p2, m);
     E[0] = m[2]; E[1] = m[3]; E[2] = m[4]; E[3] = m[5];
     r[0] = m[0] - (m[2] * p1 + m[3] * p2);
     r[1] = m[1] - (m[4] * p1 + m[5] * p2);
 }
 
 static void @P@_evaluate(double theta, double p1, double p2, double *tau, double *k) {
-    int it;
-    double bt[8], base_t, base_k, m[6];
-    @P@_prepare(theta, &it, bt, &base_t, &base_k);
-    @P@_model(it, bt, base_t, base_k, p1, p2, m);
+    double m[6];
+    @P@_linearisation(theta, p1, p2, m);
     *tau = m[0];
     *k = m[1];
 }

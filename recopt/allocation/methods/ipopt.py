@@ -61,6 +61,8 @@ class IpoptAllocator:
         self.coef = np.ascontiguousarray(model.coefficients, dtype=float)
         self.tt = np.ascontiguousarray(model.knots_theta, dtype=float)
         self.tp = np.ascontiguousarray(model.knots_pressure, dtype=float)
+        self.tables = (self.coef, self.tt, self.tp, nonlinear.reciprocals(self.tt),
+                       nonlinear.reciprocals(self.tp))
         self.params = np.array([wt, wk, 0.0, 1.0 if model.passive == "once" else 0.0,
                                 float(nonlinear.GRID), float(nonlinear.MAX_ITER)])
         self.model = model
@@ -87,9 +89,8 @@ class IpoptAllocator:
         ok, th, oor, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2 = P._enter(
             theta, tau_d, k_d, has_prev, prev1, prev2, theta_lo, theta_hi, p_min, p_max, rate)
         if not ok:
-            return nonlinear._invalid(self.coef, self.tt, self.tp, self.params, theta,
-                                      theta_lo, theta_hi, has_prev, prev1, prev2, p_min, p_max,
-                                      hold)
+            return nonlinear._invalid(*self.tables, self.params, theta, theta_lo, theta_hi,
+                                      has_prev, prev1, prev2, p_min, p_max, hold)
         p1, p2, code = self._solve(th, tau_d, k_d, lo1, hi1, lo2, hi2)
         e: tuple[float, ...] = (0.0,) * 6
         if code != P.CODE_FAILED:
@@ -106,8 +107,7 @@ class IpoptAllocator:
         r = P._leave(e, p1, p2, code, True, th, oor, has_prev, prev1, prev2, p_min, hold, lo1,
                      hi1, lo2, hi2, rl1, rh1, rl2, rh2)
         if r[5] == P.FAILED:  # the fallback pressures: their torque from the model
-            tau, k = nonlinear.evaluate(self.coef, self.tt, self.tp, self.params, th, r[0],
-                                        r[1])
+            tau, k = nonlinear.evaluate(*self.tables, self.params, th, r[0], r[1])
             return r[0], r[1], tau, k, r[4], r[5], r[6], r[7], r[8]
         return r
 

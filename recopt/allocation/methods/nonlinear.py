@@ -37,23 +37,29 @@ class NonlinearAllocator:
         self.coef = np.ascontiguousarray(model.coefficients, dtype=float)
         self.tt = np.ascontiguousarray(model.knots_theta, dtype=float)
         self.tp = np.ascontiguousarray(model.knots_pressure, dtype=float)
+        self.rt = nonlinear.reciprocals(self.tt)
+        self.rp = nonlinear.reciprocals(self.tp)
         self.params = np.ascontiguousarray(params, dtype=float)
+
+    @property
+    def tables(self) -> tuple[np.ndarray, ...]:
+        """(coef, tt, tp, rt, rp): what the kernels read of the model."""
+        return self.coef, self.tt, self.tp, self.rt, self.rp
 
     def one(self, coef: Any, params: Any, center: float, scale: float, theta_lo: float,
             theta_hi: float, theta: float, tau_d: float, k_d: float, has_prev: bool,
             prev1: float, prev2: float, p_min: float, p_max: float, rate: float,
             hold: bool) -> tuple:
-        return self._one(self.coef, self.tt, self.tp, self.params, theta_lo, theta_hi, theta,
-                         tau_d, k_d, has_prev, prev1, prev2, p_min, p_max, rate, hold)
+        return self._one(*self.tables, self.params, theta_lo, theta_hi, theta, tau_d, k_d,
+                         has_prev, prev1, prev2, p_min, p_max, rate, hold)
 
     def batch(self, coef: Any, params: Any, center: float, scale: float, theta_lo: float,
               theta_hi: float, theta: np.ndarray, tau_d: np.ndarray, k_d: np.ndarray,
               has_prev: bool, prev1: np.ndarray, prev2: np.ndarray, p_min: float,
               p_max: float, rate: float, hold: bool, out_f: np.ndarray,
               out_i: np.ndarray) -> None:
-        self._batch(self.coef, self.tt, self.tp, self.params, theta_lo, theta_hi, theta,
-                    tau_d, k_d, has_prev, prev1, prev2, p_min, p_max, rate, hold, out_f,
-                    out_i)
+        self._batch(*self.tables, self.params, theta_lo, theta_hi, theta, tau_d, k_d,
+                    has_prev, prev1, prev2, p_min, p_max, rate, hold, out_f, out_i)
 
 
 def _positive_int(options: Any, name: str, default: int, low: int) -> int:
