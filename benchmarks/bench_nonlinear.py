@@ -23,7 +23,8 @@ import numpy as np
 import recopt
 from recopt import Status
 from recopt.allocation.reference import dense_grid_optimum
-from recopt.bench import _machine, demand_set, plant_tracking
+from recopt.bench import _machine, c_driver_ns_per_call, demand_set, plant_tracking
+from recopt.codegen import find_c_compiler
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -89,6 +90,11 @@ def main(argv: list[str] | None = None) -> int:
             "ipopt (spline model)": _per_call(ipopt, th[:50], tq[:50], kk[:50], repeats=1)}
     batch = {"exact (linear model)": _per_demand_batch(exact, th, tq, kk),
              "nonlinear (spline model)": _per_demand_batch(nonlinear, th, tq, kk)}
+    c_ns: dict[str, float] = {}
+    if find_c_compiler() is not None:  # the exported C of each, in a C driver (-O2)
+        demands = (th[:4000], tq[:4000], kk[:4000], None)
+        c_ns = {"exact (linear model)": c_driver_ns_per_call(linear, demands, reps=100),
+                "nonlinear (spline model)": c_driver_ns_per_call(spline, demands, reps=10)}
 
     # accuracy, judged by the plant
     track = {name: plant_tracking(plant, mdl, n=n, seed=2)
@@ -130,13 +136,15 @@ def main(argv: list[str] | None = None) -> int:
         "",
         "## Cost",
         "",
-        "| method | µs per Python call | × exact | µs per demand in a batch |",
-        "|---|---:|---:|---:|",
+        "| method | µs per Python call | × exact | µs per demand in a batch | ns per C call |",
+        "|---|---:|---:|---:|---:|",
     ]
     for name, t in cost.items():
         b = batch.get(name)
+        c = c_ns.get(name)
         lines.append(f"| {name} | {t * 1e6:.2f} | {t / base:.1f} | "
-                     f"{'' if b is None else f'{b * 1e6:.2f}'} |")
+                     f"{'' if b is None else f'{b * 1e6:.2f}'} | "
+                     f"{'' if c is None else f'{c:.0f}'} |")
     lines.append("")
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "nonlinear.md").write_text("\n".join(lines), encoding="utf-8")

@@ -8,6 +8,7 @@ import sys
 
 import pytest
 
+import recopt
 from recopt.cli import main
 
 
@@ -254,3 +255,14 @@ def test_cli_fit_warnings_are_one_line_each(tmp_path):
     warnings = [line for line in proc.stderr.splitlines() if line]
     assert len(warnings) == 2 and all(w.startswith("recopt fit: warning: ") and
                                       "fits poorly" in w for w in warnings), proc.stderr
+
+
+def test_demo_on_the_muscle_pair_shows_linear_beside_spline(tmp_path, capsys):
+    assert main(["demo", "--plant", "pam", "--out", str(tmp_path / "pam"),
+                 "--no-figures"]) == 0
+    out = capsys.readouterr().out
+    assert "virtual pneumatic-muscle pair" in out
+    rows = {line.split()[0]: line.split() for line in out.splitlines()
+            if line.strip().startswith(("linear ", "spline "))}
+    assert float(rows["spline"][2]) < 0.3 < float(rows["linear"][2])  # torque RMS, N·m
+    assert recopt.model.load(tmp_path / "pam" / "model_spline.json").pressure_model == "spline"
