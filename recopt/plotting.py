@@ -470,7 +470,10 @@ def plot_experiment(result: Any, free: bool = False) -> Figure:
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time [s]")
     axes[0].legend(fontsize=7, ncols=3)
-    fig.suptitle(f"{result.name}: {result.description}", fontsize=9)
+    import textwrap
+
+    # wrapped: a description is a sentence or two, wider than the canvas on one line
+    fig.suptitle(textwrap.fill(f"{result.name}: {result.description}", 150), fontsize=9)
     return fig
 
 

@@ -168,3 +168,13 @@ def test_the_loop_runs_with_a_mass_flow_valve(model, plant):
                   2.0, valve=MassFlowValve())
     assert abs(tr.torque[-1] + 15.0) < 0.5
     assert tr.p1[100] < tr.p1[-1]  # it took time to fill
+
+
+def test_the_muscle_pair_experiment_shows_what_the_spline_model_buys():
+    """pam-torque-stiffness on half its duration: the spline model's allocation tracks the
+    torque demand much better than the linear model's; both stay in the box."""
+    res = run_experiment("pam-torque-stiffness", None, None, time_scale=0.5)
+    lin, spl = res.metrics["exact/linear"], res.metrics["nonlinear/spline"]
+    assert spl["rms_torque_error_nm"] < 0.6 * lin["rms_torque_error_nm"]  # full run 0.44/1.14
+    assert spl["max_torque_error_nm"] < lin["max_torque_error_nm"]
+    assert lin["max_pressure_bound_violation_bar"] == spl["max_pressure_bound_violation_bar"] == 0

@@ -48,6 +48,9 @@ class _Spec:
     demand: Callable[[str, Any, Any], Callable[[float, float], tuple[float, float]]]
     free: bool = False
     extra_configs: tuple[tuple[str, str], ...] = ()
+    #: An experiment on its own plant and models: seed -> (plant, {config: Allocator}),
+    #: instead of the sREC model's CONFIGS.
+    setup: Callable[[int], tuple[Any, dict[str, Allocator]]] | None = None
 
 
 def _sine(mean: float, amp: float, f: float) -> Callable[[float], float]:
@@ -98,6 +101,19 @@ def _drift_demand(method: str, plant: Any, model: Any) -> Callable:
     return lambda t, th: (tau_hold, k_of_t(t))
 
 
+def _pam_setup(seed: int) -> tuple[Any, dict[str, Allocator]]:
+    """The virtual muscle pair, measured on the rig, with the exact QP on its linear model
+    and the nonlinear allocator on its spline model."""
+    from ..model import fit
+    from ..plant import VirtualRig, pam_rig_protocol, virtual_muscle_pair
+
+    plant = virtual_muscle_pair()
+    tm = VirtualRig(plant, pam_rig_protocol(), seed=seed).measure().torque_map
+    linear, spline = fit(tm), fit(tm, pressure_model="spline")
+    linear.extrapolation = spline.extrapolation = "clamp"
+    return plant, {"exact/linear": Allocator(linear), "nonlinear/spline": Allocator(spline)}
+
+
 EXPERIMENTS: dict[str, _Spec] = {
     "fixed-stiffness-sine": _Spec(
         "§4.1, Fig. 13a: lever locked at 35°, τ_d = −15 N·m, σ_d = 0.4 ± 0.1 N·m/deg at 0.3 Hz "
@@ -135,6 +151,13 @@ EXPERIMENTS: dict[str, _Spec] = {
         10.0, lambda plant: FixedLoad(35 * DEG),
         _const_demand(lambda t: -10.0 - 25.0 * min(1.0, t / 8.0), lambda t: 0.4 / DEG),
         extra_configs=(("inverse", "once"),)),
+    "pam-torque-stiffness": _Spec(
+        "the virtual pneumatic-muscle pair, lever locked at 15°: τ_d = 8 ± 8 N·m at 0.2 Hz, "
+        "K_d = 25 ± 8 N·m/rad at 0.3 Hz; the linear model with the exact QP against the spline "
+        "model with the nonlinear allocator (the linear model misses the muscles' slack knee)",
+        10.0, lambda plant: FixedLoad(15 * DEG),
+        _const_demand(_sine(8.0, 8.0, 0.2), _sine(25.0, 8.0, 0.3)),
+        setup=_pam_setup),
 }
 
 
@@ -166,8 +189,9 @@ def run_experiment(name: str, model: RECModel, plant: Any, out_dir: str | os.Pat
         One of :data:`EXPERIMENTS`.
     model : RECModel
         The fitted model (``passive="once"``; the ``paper`` variant is derived from it).
+        Not used by an experiment with its own plant and models (``pam-torque-stiffness``).
     plant : Plant
-        The simulated actuator.
+        The simulated actuator (likewise).
     out_dir : path, optional
         Writes ``traces.csv``, ``<name>.png`` and ``metrics.json`` there.
     time_scale : float
@@ -182,14 +206,19 @@ def run_experiment(name: str, model: RECModel, plant: Any, out_dir: str | os.Pat
         raise ConfigurationError(f"time_scale must be in (0, 1], got {time_scale!r}")
     duration = spec.duration * time_scale
     traces, metrics = {}, {}
-    for method, passive in (*CONFIGS, *spec.extra_configs):
-        m = model.with_passive(passive)
-        m.extrapolation = "clamp"
-        alloc = Allocator(m, method=method)
+    if spec.setup is not None:  # its own plant and models
+        plant, allocators = spec.setup(seed)
+    else:
+        allocators = {}
+        for method, passive in (*CONFIGS, *spec.extra_configs):
+            m = model.with_passive(passive)
+            m.extrapolation = "clamp"
+            allocators[f"{method}/{passive}"] = Allocator(m, method=method)
+    for key, alloc in allocators.items():
+        method, m = alloc.method, alloc.model
         load = spec.load(plant)
         theta0 = load.theta0 if isinstance(load, FreeLoad) else 0.0
         tr = simulate(plant, alloc, load, spec.demand(method, plant, m), duration, seed=seed)
-        key = f"{method}/{passive}"
         traces[key] = tr
         metrics[key] = _metrics(tr, spec.free, alloc.settings.p_min, alloc.settings.p_max,
                                 theta0)
