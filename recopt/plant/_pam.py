@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import ConfigurationError
 from ._rig import RigProtocol
-from ._srec import _check_chamber
+from ._srec import _check_chamber, rig_reading, seal_friction
 
 __all__ = ["VirtualMusclePair", "pam_rig_protocol", "virtual_muscle_pair"]
 
@@ -200,9 +200,8 @@ class VirtualMusclePair:
         p1, p2 : array_like
             Muscle pressures in bar (the braid's friction grows with them).
         """
-        load = self.friction_coulomb + self.friction_pressure * (
-            np.asarray(p1, dtype=float) + np.asarray(p2, dtype=float))
-        return -np.tanh(np.asarray(theta_dot, dtype=float) / self.friction_velocity) * load
+        return seal_friction(theta_dot, p1, p2, self.friction_coulomb,
+                             self.friction_pressure, self.friction_velocity)
 
     def joint_torque(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike,
                      theta_dot: ArrayLike = 0.0) -> np.ndarray:
@@ -237,10 +236,7 @@ class VirtualMusclePair:
         theta_dot : array_like
             Angular velocity in rad/s (friction opposes it).
         """
-        _check_chamber(chamber)
-        if chamber == 2:
-            return self.joint_torque(theta, 0.0, pressure, theta_dot)
-        return -self.joint_torque(theta, pressure, 0.0, theta_dot)
+        return rig_reading(self, chamber, theta, pressure, theta_dot)
 
     def joint_stiffness(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray:
         """True static joint stiffness K = −∂T/∂θ in N·m/rad (friction-free).

@@ -224,10 +224,8 @@ class VirtualSREC:
         p1, p2 : array_like
             Chamber pressures in bar (the friction grows with them).
         """
-        load = self.friction_coulomb + self.friction_pressure * (
-            np.asarray(p1, dtype=float) + np.asarray(p2, dtype=float)
-        )
-        return -np.tanh(np.asarray(theta_dot, dtype=float) / self.friction_velocity) * load
+        return seal_friction(theta_dot, p1, p2, self.friction_coulomb,
+                             self.friction_pressure, self.friction_velocity)
 
     # -- the plant interface -------------------------------------------------------------
     def joint_torque(
@@ -271,10 +269,7 @@ class VirtualSREC:
         theta_dot : array_like
             Angular velocity in rad/s (friction opposes it).
         """
-        _check_chamber(chamber)
-        if chamber == 2:
-            return self.joint_torque(theta, 0.0, pressure, theta_dot)
-        return -self.joint_torque(theta, pressure, 0.0, theta_dot)
+        return rig_reading(self, chamber, theta, pressure, theta_dot)
 
     def joint_stiffness(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray:
         """True static joint stiffness K = −∂T/∂θ in N·m/rad (friction-free); broadcasting.
@@ -314,6 +309,26 @@ def virtual_srec(**overrides: float) -> VirtualSREC:
             f"virtual_srec() got unknown parameter(s) {unknown}; known: {sorted(names)}"
         )
     return VirtualSREC(**overrides)
+
+
+def seal_friction(theta_dot: ArrayLike, p1: ArrayLike, p2: ArrayLike, coulomb: float,
+                  per_bar: float, velocity: float) -> np.ndarray:
+    """Coulomb friction plus a part growing with the pressures on the seals or braid,
+    ``−tanh(θ̇/ω_ε)(F_c + F_p (p₁ + p₂))`` in N·m (θ̇ rad/s, p bar, F_c N·m, F_p N·m/bar,
+    ω_ε rad/s): the friction model of both virtual plants."""
+    load = coulomb + per_bar * (np.asarray(p1, dtype=float) + np.asarray(p2, dtype=float))
+    return -np.tanh(np.asarray(theta_dot, dtype=float) / velocity) * load
+
+
+def rig_reading(plant: Plant, chamber: int, theta: ArrayLike, pressure: ArrayLike,
+                theta_dot: ArrayLike = 0.0) -> np.ndarray:
+    """What the rig reads with only ``chamber`` pressurised and the other vented, in that
+    chamber's working direction (the CSV convention): chamber 2 the joint torque, chamber 1
+    its negation, N·m. Both thus hold the whole passive torque, with opposite signs."""
+    _check_chamber(chamber)
+    if chamber == 2:
+        return plant.joint_torque(theta, 0.0, pressure, theta_dot)
+    return -plant.joint_torque(theta, pressure, 0.0, theta_dot)
 
 
 def _check_chamber(chamber: int) -> None:

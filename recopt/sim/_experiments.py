@@ -179,7 +179,7 @@ def _metrics(tr: Trace, free: bool, p_min: float, p_max: float,
     }
 
 
-def run_experiment(name: str, model: RECModel, plant: Any, out_dir: str | os.PathLike[str]
+def run_experiment(name: str, model: RECModel | None, plant: Any, out_dir: str | os.PathLike[str]
                    | None = None, time_scale: float = 1.0, seed: int = 0) -> ExperimentResult:
     """Run one named experiment for every configuration; optionally write its files.
 
@@ -209,16 +209,18 @@ def run_experiment(name: str, model: RECModel, plant: Any, out_dir: str | os.Pat
     if spec.setup is not None:  # its own plant and models
         plant, allocators = spec.setup(seed)
     else:
+        if model is None:
+            raise ConfigurationError(f"experiment {name!r} needs a fitted model and its plant")
         allocators = {}
         for method, passive in (*CONFIGS, *spec.extra_configs):
-            m = model.with_passive(passive)
-            m.extrapolation = "clamp"
-            allocators[f"{method}/{passive}"] = Allocator(m, method=method)
+            variant = model.with_passive(passive)
+            variant.extrapolation = "clamp"
+            allocators[f"{method}/{passive}"] = Allocator(variant, method=method)
     for key, alloc in allocators.items():
-        method, m = alloc.method, alloc.model
         load = spec.load(plant)
         theta0 = load.theta0 if isinstance(load, FreeLoad) else 0.0
-        tr = simulate(plant, alloc, load, spec.demand(method, plant, m), duration, seed=seed)
+        tr = simulate(plant, alloc, load, spec.demand(alloc.method, plant, alloc.model),
+                      duration, seed=seed)
         traces[key] = tr
         metrics[key] = _metrics(tr, spec.free, alloc.settings.p_min, alloc.settings.p_max,
                                 theta0)
