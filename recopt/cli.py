@@ -248,7 +248,8 @@ def _cmd_allocate(args: argparse.Namespace) -> int:
 def _cmd_feasibility(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from .feasibility import envelopes, feasible_region
+    from .feasibility import envelopes
+    from .feasibility import linear_region as feasible_region
     from .model import RECModel
 
     model = RECModel.load(args.model)

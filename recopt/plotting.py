@@ -320,7 +320,8 @@ def plot_region(
     from matplotlib.patches import Ellipse, Polygon
 
     from .allocation import Allocator
-    from .feasibility import feasible_region, vertex_covariance
+    from .feasibility import linear_region as feasible_region
+    from .feasibility import vertex_covariance
 
     fig, axes = _figure(ncols=1, width=7.5, height=5.6)
     ax = axes[0]

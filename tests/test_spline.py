@@ -288,3 +288,45 @@ def test_the_spline_header_and_what_the_export_refuses(spline_model):
     with pytest.raises(ConfigurationError, match="a spline model is exported in double "
                        "precision only"):
         generate_c(spline_model, Allocator(spline_model).settings, precision="single")
+
+
+# -- feasibility ----------------------------------------------------------------------------
+
+
+def test_the_attainable_set_of_a_nonlinear_model(spline_model):
+    """Images of in-box pressures are inside; far demands outside at the allocator's
+    distance; the ranges agree with a brute-force 801 × 801 grid."""
+    theta = 0.2
+    reg = recopt.feasible_region(spline_model, theta)
+    assert len(reg.boundary) >= 4 and all(c.shape[1] == 2 for c in reg.boundary)
+    rng = np.random.default_rng(7)
+    p = rng.uniform(0.4, 6.0, (200, 2))
+    tau = spline_model.torque(theta, p[:, 0], p[:, 1])
+    k = spline_model.stiffness(theta, p[:, 0], p[:, 1])
+    assert np.all(reg.contains(tau, k)) and np.all(reg.distance(tau, k) >= 0)
+    far_t, far_k = tau[:20] + 40.0, k[:20] + 60.0
+    d = reg.distance(far_t, far_k)
+    alloc = Allocator(spline_model)
+    res = alloc.allocate_batch(np.full(20, theta), far_t, far_k)
+    wt, wk = alloc.settings.weights
+    np.testing.assert_allclose(-d, np.sqrt(wt * res.torque_error ** 2
+                                           + wk * res.stiffness_error ** 2), rtol=1e-12)
+    pt, pk = reg.project(far_t, far_k)
+    np.testing.assert_array_equal(pt, res.torque)
+    g = np.linspace(0.4, 6.0, 801)
+    P1, P2 = np.meshgrid(g, g, indexing="ij")
+    T, K = spline_model.torque(theta, P1, P2), spline_model.stiffness(theta, P1, P2)
+    lo, hi = reg.torque_range(k[:5])
+    for i in range(5):
+        sel = np.abs(K - k[i]) < 0.05  # the grid's band around the level set
+        assert lo[i] <= tau[i] <= hi[i]
+        assert abs(lo[i] - T[sel].min()) < 0.2 and abs(hi[i] - T[sel].max()) < 0.2
+    assert np.isnan(reg.stiffness_range(500.0)[0])  # no pressure gives 500 N·m
+
+
+def test_studies_of_parallelograms_refuse_a_nonlinear_model(spline_model):
+    with pytest.raises(ConfigurationError, match="one angle at a time"):
+        recopt.feasible_region(spline_model, [0.1, 0.2])
+    with pytest.raises(ConfigurationError, match="this study needs a model linear in "
+                       "pressure"):
+        recopt.envelopes(spline_model)

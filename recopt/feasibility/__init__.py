@@ -5,7 +5,8 @@ At an angle the pressure box maps onto a parallelogram in the (τ, K) plane
 uncertainty and large sweeps build on it.
 """
 
-from ._region import CORNERS, FeasibleRegion, feasible_region, feasible_regions
+from ._nonlinear import NonlinearRegion, nonlinear_region
+from ._region import CORNERS, FeasibleRegion, feasible_region, feasible_regions, linear_region
 from ._studies import (
     Envelopes,
     TrajectoryCheck,
@@ -21,12 +22,15 @@ __all__ = [
     "CORNERS",
     "Envelopes",
     "FeasibleRegion",
+    "NonlinearRegion",
     "TrajectoryCheck",
     "check_trajectory",
     "envelopes",
     "feasible_region",
     "feasible_regions",
     "floor_sensitivity",
+    "linear_region",
+    "nonlinear_region",
     "supply_sensitivity",
     "sweep",
     "vertex_covariance",

@@ -11,11 +11,12 @@ from numpy.typing import ArrayLike
 from ..allocation import DEFAULT_WEIGHTS
 from ..errors import ConfigurationError
 from ..model import ModelLike
+from ._nonlinear import NonlinearRegion, nonlinear_region
 
 #: A result that is an array for array input and a Python scalar for scalar input.
 Out = np.ndarray | float | bool
 
-__all__ = ["CORNERS", "FeasibleRegion", "feasible_region", "feasible_regions"]
+__all__ = ["CORNERS", "FeasibleRegion", "feasible_region", "feasible_regions", "linear_region"]
 
 #: The box corners in p-space order (counter-clockwise in (p₁, p₂)): as (lower?, lower?).
 CORNERS: tuple[str, ...] = ("p_min,p_min", "p_max,p_min", "p_max,p_max", "p_min,p_max")
@@ -182,22 +183,49 @@ class FeasibleRegion:
 
 
 def feasible_region(model: ModelLike, theta: ArrayLike, p_min: float = 0.4,
-                    p_max: float = 6.0) -> FeasibleRegion:
+                    p_max: float = 6.0) -> FeasibleRegion | NonlinearRegion:
     """The attainable (τ, K) set at angle(s) ``theta`` (rad) for pressures in [p_min, p_max].
 
     Parameters
     ----------
     model : ModelLike
-        The model (an RECModel, or any ``recopt.model.ModelLike``).
+        The model (an RECModel, a SplineModel, or any ``recopt.model.ModelLike``).
     theta : float or array_like
-        Angle(s) in rad; an array gives all regions at once (vectorised).
+        Angle(s) in rad; an array gives all regions at once (vectorised; a model
+        nonlinear in pressure takes one angle).
     p_min, p_max : float
         Pressure box in bar (0.4 bar floor, supply pressure).
 
     Returns
     -------
-    FeasibleRegion
+    FeasibleRegion or NonlinearRegion
+        The parallelogram of a linear model; for a nonlinear one its boundary curves
+        (images of the box edges and of the critical set) with the same ``contains``,
+        ``distance``, ``project``, ``torque_range`` and ``stiffness_range``.
     """
+    if model.pressure_model != "linear":
+        return nonlinear_region(model, theta, p_min, p_max)  # type: ignore[arg-type]
+    return linear_region(model, theta, p_min, p_max)
+
+
+def linear_region(model: ModelLike, theta: ArrayLike, p_min: float = 0.4,
+                  p_max: float = 6.0) -> FeasibleRegion:
+    """:func:`feasible_region` of a model linear in pressure: the parallelogram.
+
+    Parameters
+    ----------
+    model : ModelLike
+        A model with ``pressure_model == "linear"``.
+    theta : float or array_like
+        Angle(s) in rad.
+    p_min, p_max : float
+        Pressure box in bar.
+    """
+    if model.pressure_model != "linear":
+        raise ConfigurationError(
+            f"this study needs a model linear in pressure (its region is a parallelogram); "
+            f"this model is {model.pressure_model!r}: use feasible_region one angle at a "
+            "time")
     if not (math.isfinite(p_min) and math.isfinite(p_max) and 0 <= p_min < p_max):
         raise ConfigurationError(f"need 0 <= p_min < p_max (bar), got {p_min!r}, {p_max!r}")
     th = np.asarray(theta, dtype=float)
@@ -215,7 +243,8 @@ def feasible_region(model: ModelLike, theta: ArrayLike, p_min: float = 0.4,
 
 def feasible_regions(model: ModelLike, thetas: ArrayLike, p_min: float = 0.4,
                      p_max: float = 6.0) -> FeasibleRegion:
-    """All regions along an array of angles at once (same as :func:`feasible_region`).
+    """All regions along an array of angles at once (same as :func:`feasible_region`;
+    linear models).
 
     Parameters
     ----------
@@ -226,7 +255,7 @@ def feasible_regions(model: ModelLike, thetas: ArrayLike, p_min: float = 0.4,
     p_min, p_max : float
         The pressure box in bar.
     """
-    return feasible_region(model, np.atleast_1d(np.asarray(thetas, float)), p_min, p_max)
+    return linear_region(model, np.atleast_1d(np.asarray(thetas, float)), p_min, p_max)
 
 
 # -- polygon geometry (convex, counter-clockwise) ----------------------------------------------

@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike
 from ..allocation import DEFAULT_WEIGHTS
 from ..errors import ConfigurationError
 from ..model import ModelLike, RECModel
-from ._region import feasible_region
+from ._region import linear_region as feasible_region
 
 __all__ = ["Envelopes", "TrajectoryCheck", "check_trajectory", "envelopes",
            "floor_sensitivity", "supply_sensitivity", "sweep", "vertex_covariance"]
