@@ -313,6 +313,7 @@ def test_the_attainable_set_of_a_nonlinear_model(spline_model):
                                            + wk * res.stiffness_error ** 2), rtol=1e-12)
     pt, pk = reg.project(far_t, far_k)
     np.testing.assert_array_equal(pt, res.torque)
+    np.testing.assert_array_equal(pk, res.stiffness)
     g = np.linspace(0.4, 6.0, 801)
     P1, P2 = np.meshgrid(g, g, indexing="ij")
     T, K = spline_model.torque(theta, P1, P2), spline_model.stiffness(theta, P1, P2)
