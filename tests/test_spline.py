@@ -325,9 +325,30 @@ def test_the_attainable_set_of_a_nonlinear_model(spline_model):
     assert np.isnan(reg.stiffness_range(500.0)[0])  # no pressure gives 500 N·m
 
 
-def test_studies_of_parallelograms_refuse_a_nonlinear_model(spline_model):
+def test_envelopes_and_trajectory_checks_follow_for_a_nonlinear_model(spline_model):
+    th = np.linspace(-0.4, 0.4, 5)
+    env = recopt.envelopes(spline_model, th)
+    reg = recopt.feasible_region(spline_model, float(th[2]))
+    lo, hi = reg.torque_range(env.stiffness_levels)
+    np.testing.assert_array_equal(env.torque_min[:, 2], lo)
+    np.testing.assert_array_equal(env.torque_max[:, 2], hi)
+    assert env.floor_torque[2] == pytest.approx(spline_model.torque(th[2], 0.4, 0.4))
+    t = np.linspace(0.0, 1.0, 40)
+    tq = np.linspace(-45.0, 45.0, 40)  # sweeps through and beyond the attainable torques
+    chk = recopt.check_trajectory(spline_model, t, np.full(40, 0.2), tq, np.full(40, 25.0))
+    assert 0.2 < chk.reachable_fraction < 0.95 and chk.first_violation == 0
+    inside = chk.reachable
+    assert np.all(chk.margin[inside] >= 0) and np.all(chk.margin[~inside] < 0)
+    at = recopt.feasible_region(spline_model, 0.2)
+    outside = at.distance(tq[~inside], np.full(int((~inside).sum()), 25.0))
+    np.testing.assert_allclose(chk.margin[~inside], outside, rtol=1e-12)
+    np.testing.assert_allclose(chk.margin[inside],
+                               at.distance(tq[inside], np.full(int(inside.sum()), 25.0)))
+
+
+def test_what_still_needs_a_parallelogram_says_so(spline_model):
     with pytest.raises(ConfigurationError, match="one angle at a time"):
         recopt.feasible_region(spline_model, [0.1, 0.2])
     with pytest.raises(ConfigurationError, match="this study needs a model linear in "
                        "pressure"):
-        recopt.envelopes(spline_model)
+        recopt.feasibility.feasible_regions(spline_model, [0.1, 0.2])

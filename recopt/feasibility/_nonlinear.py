@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike
 from ..allocation import DEFAULT_WEIGHTS, Allocator, Status
 from ..errors import ConfigurationError
 
-__all__ = ["NonlinearRegion", "nonlinear_region"]
+__all__ = ["NonlinearRegion", "extremes", "margins", "nonlinear_region"]
 
 #: Samples per box edge and grid points per axis for the critical set.
 EDGE_SAMPLES = 400
@@ -225,3 +225,78 @@ def nonlinear_region(model: Any, theta: float, p_min: float = 0.4,
             curves.append(np.stack([model.torque(th_f, q1, q2),
                                     model.stiffness(th_f, q1, q2)], -1))
     return NonlinearRegion(model, th_f, float(p_min), float(p_max), curves)
+
+
+def extremes(model: Any, theta: np.ndarray, levels: np.ndarray, along: int, p_min: float,
+             p_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """Attainable (min, max) of torque (``along=0``, at stiffness ``levels``) or of
+    stiffness (``along=1``, at torque ``levels``) at each angle, shape (n_levels, n_theta);
+    NaN where the level is not attainable. The prioritised nonlinear allocator, pushed to
+    ±1e6 in the free quantity, gives them (as :meth:`NonlinearRegion.torque_range`).
+
+    Parameters
+    ----------
+    model : ModelLike
+        A model nonlinear in pressure.
+    theta : ndarray
+        Angles in rad.
+    levels : ndarray
+        Stiffness (N·m/rad) or torque (N·m) levels.
+    along : {0, 1}
+        0: torque limits at fixed stiffness; 1: stiffness limits at fixed torque.
+    p_min, p_max : float
+        The pressure box in bar.
+    """
+    alloc = Allocator(model, p_min=p_min, p_max=p_max,
+                      priority="stiffness" if along == 0 else "torque")
+    th = np.broadcast_to(theta[None, :], (levels.size, theta.size)).ravel()
+    c = np.broadcast_to(levels[:, None], (levels.size, theta.size)).ravel()
+    ends = []
+    for sign in (-1.0, 1.0):
+        far = np.full(c.size, sign * _FAR)
+        res = alloc.allocate_batch(th, far, c) if along == 0 else alloc.allocate_batch(th, c, far)
+        got = res.stiffness if along == 0 else res.torque
+        val = res.torque if along == 0 else res.stiffness
+        met = np.abs(got - c) <= 1e-7 * (1.0 + np.abs(c))
+        ends.append(np.where(met, val, np.nan).reshape(levels.size, theta.size))
+    return ends[0], ends[1]
+
+
+def margins(model: Any, theta: np.ndarray, torque: np.ndarray, stiffness: np.ndarray,
+            p_min: float, p_max: float,
+            weights: tuple[float, float] = DEFAULT_WEIGHTS) -> np.ndarray:
+    """Signed weighted distance of each demand (θᵢ, τᵢ, Kᵢ) from its angle's attainable
+    set (> 0 inside), N·m-equivalent: exact outside (the nonlinear allocator's optimum),
+    inside the distance to the boundary curves of each distinct angle's region.
+
+    Parameters
+    ----------
+    model : ModelLike
+        A model nonlinear in pressure.
+    theta : ndarray
+        Angles in rad (within the model's range).
+    torque : ndarray
+        Demanded torques in N·m.
+    stiffness : ndarray
+        Demanded stiffnesses in N·m/rad.
+    p_min, p_max : float
+        The pressure box in bar.
+    weights : (float, float)
+        The metric, as the allocator's weights.
+    """
+    alloc = Allocator(model, p_min=p_min, p_max=p_max,
+                      weights=(float(weights[0]), float(weights[1])))
+    res = alloc.allocate_batch(theta, torque, stiffness)
+    wt, wk = alloc.settings.weights
+    dist = np.sqrt(wt * res.torque_error ** 2 + wk * res.stiffness_error ** 2)
+    inside = (res.status == Status.FEASIBLE) | (dist <= MET_TOL)
+    out = -dist
+    s = np.sqrt(np.asarray(weights, float))
+    for angle in np.unique(theta[inside]):
+        sel = np.flatnonzero(inside & (theta == angle))
+        curves = np.concatenate(nonlinear_region(model, float(angle), p_min,
+                                                 p_max).boundary) * s
+        for i in sel:
+            out[i] = float(np.min(np.hypot(curves[:, 0] - torque[i] * s[0],
+                                           curves[:, 1] - stiffness[i] * s[1])))
+    return out

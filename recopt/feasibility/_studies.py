@@ -76,15 +76,23 @@ def envelopes(model: ModelLike, theta: ArrayLike | None = None,
     """
     th = (np.linspace(*model.theta_range, 181) if theta is None
           else np.asarray(theta, float).ravel())
-    reg = feasible_region(model, th, p_min, p_max)
     ks = np.asarray(stiffness_levels, float).ravel()
     ts = np.asarray(torque_levels, float).ravel()
-    tmin, tmax = reg.torque_range(ks[:, None])
-    kmin, kmax = reg.stiffness_range(ts[:, None])
+    if model.pressure_model != "linear":  # the prioritised allocator's extremes
+        from ._nonlinear import extremes
+
+        tmin, tmax = extremes(model, th, ks, 0, p_min, p_max)
+        kmin, kmax = extremes(model, th, ts, 1, p_min, p_max)
+        floor_t = np.asarray(model.torque(th, p_min, p_min), float)
+        floor_k = np.asarray(model.stiffness(th, p_min, p_min), float)
+        return Envelopes(th, ks, tmin, tmax, ts, kmin, kmax, floor_k, floor_t)
+    reg = feasible_region(model, th, p_min, p_max)
+    t_lo, t_hi = reg.torque_range(ks[:, None])
+    k_lo, k_hi = reg.stiffness_range(ts[:, None])
     floor_t = reg.E[:, 0, 0] * p_min + reg.E[:, 0, 1] * p_min + reg.r[:, 0]
     floor_k = reg.E[:, 1, 0] * p_min + reg.E[:, 1, 1] * p_min + reg.r[:, 1]
-    return Envelopes(th, ks, np.asarray(tmin), np.asarray(tmax), ts, np.asarray(kmin),
-                     np.asarray(kmax), floor_k, floor_t)
+    return Envelopes(th, ks, np.asarray(t_lo), np.asarray(t_hi), ts, np.asarray(k_lo),
+                     np.asarray(k_hi), floor_k, floor_t)
 
 
 @dataclass(frozen=True)
@@ -130,7 +138,9 @@ def check_trajectory(model: ModelLike, time: ArrayLike, theta: ArrayLike, torque
 
     Tells what will saturate before it does: per-sample reachability and margin, the first
     violation and its size. Angles outside the model's range are clamped, as the allocator
-    does.
+    does. For a model nonlinear in pressure reachability and the distance outside are the
+    nonlinear allocator's (exact); the margin inside is the distance to the boundary
+    curves of :func:`~recopt.feasibility.nonlinear_region` at each distinct angle.
 
     Parameters
     ----------
@@ -150,8 +160,13 @@ def check_trajectory(model: ModelLike, time: ArrayLike, theta: ArrayLike, torque
         np.asarray(time, float), np.asarray(theta, float), np.asarray(torque, float),
         np.asarray(stiffness, float)))
     lo, hi = model.theta_range
-    reg = feasible_region(model, np.clip(th, lo, hi), p_min, p_max)
-    margin = np.asarray(reg.distance(tq, kk, weights))
+    if model.pressure_model != "linear":
+        from ._nonlinear import margins
+
+        margin = margins(model, np.clip(th, lo, hi), tq, kk, p_min, p_max, weights)
+    else:
+        reg = feasible_region(model, np.clip(th, lo, hi), p_min, p_max)
+        margin = np.asarray(reg.distance(tq, kk, weights))
     ok = margin >= -tol
     bad = np.flatnonzero(~ok)
     first = int(bad[0]) if bad.size else None
