@@ -99,16 +99,9 @@ class NonlinearRegion:
             N·m-equivalent (√(w_τ Δτ² + w_K ΔK²)). Outside: exact (the allocator's
             optimum); inside: the distance to the sampled boundary curves.
         """
-        res, dist, shape = self._solve(torque, stiffness, weights)
-        inside = (res.status == Status.FEASIBLE) | (dist <= MET_TOL)
-        s = np.sqrt(np.asarray(weights, float))
-        y = np.stack([np.asarray(torque, float).ravel() * np.ones(dist.size),
-                      np.asarray(stiffness, float).ravel() * np.ones(dist.size)], -1) * s
-        curves = np.concatenate(self.boundary) * s
-        d_in = np.empty(dist.size)
-        for i in np.flatnonzero(inside):
-            d_in[i] = float(np.min(np.hypot(curves[:, 0] - y[i, 0], curves[:, 1] - y[i, 1])))
-        out = np.where(inside, d_in, -dist).reshape(shape)
+        t, k = np.broadcast_arrays(np.asarray(torque, float), np.asarray(stiffness, float))
+        out = _margins(self._alloc(weights), np.full(t.size, self.theta), t.ravel(),
+                       k.ravel(), weights, {self.theta: self.boundary}).reshape(t.shape)
         return float(out) if out.ndim == 0 else out
 
     def contains(self, torque: ArrayLike, stiffness: ArrayLike, tol: float = 1e-9) -> Out:
@@ -146,19 +139,7 @@ class NonlinearRegion:
 
     def _extreme(self, value: ArrayLike, along: int) -> tuple[Out, Out]:
         c = np.atleast_1d(np.asarray(value, float)).ravel()
-        priority = "stiffness" if along == 0 else "torque"
-        alloc = self._alloc(priority=priority)
-        th = np.full(c.size, self.theta)
-        ends = []
-        for sign in (-1.0, 1.0):
-            far = np.full(c.size, sign * _FAR)
-            res = (alloc.allocate_batch(th, far, c) if along == 0
-                   else alloc.allocate_batch(th, c, far))
-            got = res.stiffness if along == 0 else res.torque
-            val = res.torque if along == 0 else res.stiffness
-            met = np.abs(got - c) <= 1e-7 * (1.0 + np.abs(c))
-            ends.append(np.where(met, val, np.nan))
-        lo, hi = ends
+        lo, hi = extremes(self.model, np.array([self.theta]), c, along, self.p_min, self.p_max)
         shape = np.shape(value)
         lo, hi = lo.reshape(shape), hi.reshape(shape)
         return (float(lo), float(hi)) if lo.ndim == 0 else (lo, hi)
@@ -286,17 +267,26 @@ def margins(model: Any, theta: np.ndarray, torque: np.ndarray, stiffness: np.nda
     """
     alloc = Allocator(model, p_min=p_min, p_max=p_max,
                       weights=(float(weights[0]), float(weights[1])))
+    return _margins(alloc, theta, torque, stiffness, weights, {})
+
+
+def _margins(alloc: Allocator, theta: np.ndarray, torque: np.ndarray, stiffness: np.ndarray,
+             weights: tuple[float, float], boundaries: dict[float, list[np.ndarray]]
+             ) -> np.ndarray:
+    """:func:`margins` with an allocator and the boundary curves known so far (by angle)."""
     res = alloc.allocate_batch(theta, torque, stiffness)
     wt, wk = alloc.settings.weights
     dist = np.sqrt(wt * res.torque_error ** 2 + wk * res.stiffness_error ** 2)
     inside = (res.status == Status.FEASIBLE) | (dist <= MET_TOL)
     out = -dist
     s = np.sqrt(np.asarray(weights, float))
+    s_ = alloc.settings
     for angle in np.unique(theta[inside]):
-        sel = np.flatnonzero(inside & (theta == angle))
-        curves = np.concatenate(nonlinear_region(model, float(angle), p_min,
-                                                 p_max).boundary) * s
-        for i in sel:
+        key = float(angle)
+        if key not in boundaries:
+            boundaries[key] = nonlinear_region(alloc.model, key, s_.p_min, s_.p_max).boundary
+        curves = np.concatenate(boundaries[key]) * s
+        for i in np.flatnonzero(inside & (theta == angle)):
             out[i] = float(np.min(np.hypot(curves[:, 0] - torque[i] * s[0],
                                            curves[:, 1] - stiffness[i] * s[1])))
     return out
