@@ -382,7 +382,7 @@ int main(void) {
 """
 
 
-def c_driver_ns_per_call(model: RECModel, demands: tuple, reps: int = 200,
+def c_driver_ns_per_call(model: ModelLike, demands: tuple, reps: int = 200,
                          precision: str = "double") -> float:
     """ns per ``recopt_allocate`` call in a C program compiled with -O2, on ``demands``.
 
@@ -502,3 +502,141 @@ def plant_tracking(plant: Any, model: ModelLike, n: int = 10_000, seed: int = 0,
             "stiffness_rms": rms_k, "stiffness_p95": float(np.percentile(np.abs(ek), 95)),
             "stiffness_range": k_range, "stiffness_rms_pct": 100.0 * rms_k / k_range,
             "feasible": float(np.mean(res.status == Status.FEASIBLE))}
+
+
+def _per_call(alloc: Allocator, th: np.ndarray, tq: np.ndarray, kk: np.ndarray,
+              repeats: int = 5) -> float:
+    """Median over passes of the mean time of one Python ``allocate`` call, s."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for i in range(th.size):
+            alloc.allocate(th[i], tq[i], kk[i])
+        times.append((time.perf_counter() - t0) / th.size)
+    return float(np.median(times))
+
+
+def _per_demand_batch(alloc: Allocator, th: np.ndarray, tq: np.ndarray, kk: np.ndarray,
+                      repeats: int = 5) -> float:
+    """Median over passes of the batch time per demand, s."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        alloc.allocate_batch(th, tq, kk)
+        times.append((time.perf_counter() - t0) / th.size)
+    return float(np.median(times))
+
+
+def run_nonlinear_benchmark(n: int = 10_000, quick: bool = False) -> str:
+    """The muscle-pair benchmark: accuracy judged by the plant, optimality of ``nonlinear``
+    against the dense-grid reference and IPOPT, and the cost of ``nonlinear`` beside the
+    linear ``exact`` and IPOPT (Python call, batch, C call) — one process, same demands.
+
+    Parameters
+    ----------
+    n : int
+        Benchmark demands (IPOPT runs on the first 200 only, ≈ 30 ms a call).
+    quick : bool
+        Noted in the report's first line (a smaller ``n``).
+
+    Returns
+    -------
+    str
+        The report in Markdown.
+    """
+    from .allocation.reference import dense_grid_optimum
+    from .codegen import find_c_compiler
+    from .model import fit
+    from .plant import VirtualRig, pam_rig_protocol, virtual_muscle_pair
+
+    plant = virtual_muscle_pair()
+    tm = VirtualRig(plant, pam_rig_protocol(), seed=0).measure().torque_map
+    linear = fit(tm)
+    spline = fit(tm, pressure_model="spline")
+    exact, nonlinear = Allocator(linear), Allocator(spline)
+    ipopt = Allocator(spline, method="ipopt")
+    th, tq, kk, _ = demand_set(spline, n, seed=1)
+
+    # optimality: against the dense grid + L-BFGS-B, and against IPOPT
+    res = nonlinear.allocate_batch(th, tq, kk)
+    _, _, f_ref = dense_grid_optimum(nonlinear, th, tq, kk)
+    wt, wk = nonlinear.settings.weights
+    f = wt * res.torque_error ** 2 + wk * res.stiffness_error ** 2
+    gap = (f - f_ref) / (f_ref + 1e-12)
+    worse = int(np.sum(f > f_ref * (1 + 1e-9) + 1e-12))
+    big = f_ref > 1e-6  # where a relative gap means something
+    gap_big = float(gap[big].max()) if np.any(big) else 0.0
+    m = min(200, n)
+    ri = ipopt.allocate_batch(th[:m], tq[:m], kk[:m])
+    fi = wt * ri.torque_error ** 2 + wk * ri.stiffness_error ** 2
+    ok = ri.status != Status.FAILED
+    worse_ipopt = int(np.sum(f[:m][ok] > fi[ok] * (1 + 1e-9) + 1e-12))
+    better_ipopt = int(np.sum(fi[ok] > f[:m][ok] * (1 + 1e-6) + 1e-9))
+    statuses = {s.name: int(np.sum(res.status == s)) for s in Status
+                if np.any(res.status == s)}
+
+    # cost, side by side on the same demands
+    k = min(2000, n)
+    cost = {"exact (linear model)": _per_call(exact, th[:k], tq[:k], kk[:k]),
+            "nonlinear (spline model)": _per_call(nonlinear, th[:k], tq[:k], kk[:k]),
+            "ipopt (spline model)": _per_call(ipopt, th[:50], tq[:50], kk[:50], repeats=1)}
+    batch = {"exact (linear model)": _per_demand_batch(exact, th, tq, kk),
+             "nonlinear (spline model)": _per_demand_batch(nonlinear, th, tq, kk)}
+    c_ns: dict[str, float] = {}
+    if find_c_compiler() is not None:  # the exported C of each, in a C driver (-O2)
+        demands = (th[:4000], tq[:4000], kk[:4000], None)
+        c_ns = {"exact (linear model)": c_driver_ns_per_call(linear, demands, reps=100),
+                "nonlinear (spline model)": c_driver_ns_per_call(spline, demands, reps=10)}
+
+    # accuracy, judged by the plant
+    track = {name: plant_tracking(plant, mdl, n=n, seed=2)
+             for name, mdl in (("linear", linear), ("spline", spline))}
+
+    mach = _machine()
+    base = cost["exact (linear model)"]
+    lines = [
+        "# Models nonlinear in pressure: the virtual muscle pair",
+        "",
+        f"`recopt bench --plant pam{' --quick' if quick else ''}` (also "
+        f"`python benchmarks/bench_nonlinear.py`), {n:,} benchmark demands. Machine: "
+        f"{mach['cpu']}, {mach['cores']} cores, Python {platform.python_version()}, numpy "
+        f"{mach['numpy']}, numba {mach['numba']}; {mach['date']}.",
+        "",
+        "## Accuracy, judged by the plant",
+        "",
+        "Demands from the plant's own attainable set (random in-box pressures → the plant's "
+        "τ and K); each model's default allocator; the plant's torque and stiffness at the "
+        "allocated pressures minus the demand.",
+        "",
+        "| model | torque RMS N·m | p95 | max | stiffness RMS N·m/rad | % of range |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for name, tr in track.items():
+        lines.append(f"| {name} | {tr['torque_rms']:.3f} | {tr['torque_p95']:.3f} | "
+                     f"{tr['torque_max']:.3f} | {tr['stiffness_rms']:.3f} | "
+                     f"{tr['stiffness_rms_pct']:.2f} |")
+    lines += [
+        "",
+        "## Optimality of `nonlinear`",
+        "",
+        f"- Against a dense 201 × 201 grid polished by L-BFGS-B: worse than 1e-9 relative "
+        f"+ 1e-12 absolute on **{worse}** of {n:,} demands (largest relative gap where the "
+        f"optimum exceeds 1e-6: {gap_big:.2g}; the reference is itself worse on "
+        f"{int(np.sum(gap < -1e-9))}).",
+        f"- Against IPOPT (first {m} demands; IPOPT failed on {int(np.sum(~ok))}): worse on "
+        f"{worse_ipopt}, better by more than 1e-6 relative on {better_ipopt}.",
+        f"- Statuses: {statuses}.",
+        "",
+        "## Cost",
+        "",
+        "| method | µs per Python call | × exact | µs per demand in a batch | ns per C call |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for name, t in cost.items():
+        b = batch.get(name)
+        c = c_ns.get(name)
+        lines.append(f"| {name} | {t * 1e6:.2f} | {t / base:.1f} | "
+                     f"{'' if b is None else f'{b * 1e6:.2f}'} | "
+                     f"{'' if c is None else f'{c:.0f}'} |")
+    lines.append("")
+    return "\n".join(lines)

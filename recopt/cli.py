@@ -351,9 +351,19 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     import json
 
     from . import plotting
-    from .bench import ALL_METHODS, run_benchmark
+    from .bench import ALL_METHODS, run_benchmark, run_nonlinear_benchmark
     from .model import fit
     from .plant import VirtualRig, virtual_srec
+
+    if args.plant == "pam":
+        report = run_nonlinear_benchmark(500 if args.quick else 10_000, quick=args.quick)
+        print(report)
+        if args.out:
+            out = Path(args.out)
+            out.mkdir(parents=True, exist_ok=True)
+            (out / "nonlinear.md").write_text(report, encoding="utf-8")
+            print(f"\nwrote nonlinear.md to {out}/")
+        return 0
 
     tm = VirtualRig(virtual_srec(), seed=0).measure().torque_map
     model = fit(tm)
@@ -498,6 +508,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", metavar="DIR", type=_output_dir,
                    help="write allocation.md/.json/.png into DIR")
     b.add_argument("--methods", nargs="+", metavar="METHOD", help="subset of methods")
+    b.add_argument("--plant", choices=("srec", "pam"), default="srec",
+                   help="srec: every method on the sREC model (default); pam: the muscle "
+                   "pair's spline model with 'nonlinear' beside 'exact' on its linear model "
+                   "and IPOPT, optimality against a dense grid, accuracy judged by the plant")
     b.set_defaults(func=_cmd_bench)
     return parser
 

@@ -266,3 +266,11 @@ def test_demo_on_the_muscle_pair_shows_linear_beside_spline(tmp_path, capsys):
             if line.strip().startswith(("linear ", "spline "))}
     assert float(rows["spline"][2]) < 0.3 < float(rows["linear"][2])  # torque RMS, N·m
     assert recopt.model.load(tmp_path / "pam" / "model_spline.json").pressure_model == "spline"
+
+
+def test_bench_on_the_muscle_pair_runs_end_to_end(tmp_path, capsys):
+    assert main(["bench", "--plant", "pam", "--quick", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "worse than 1e-9 relative + 1e-12 absolute on **0** of 500 demands" in out
+    assert "| nonlinear (spline model) |" in out and "| ipopt (spline model) |" in out
+    assert (tmp_path / "nonlinear.md").read_text().startswith("# Models nonlinear")
