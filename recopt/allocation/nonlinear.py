@@ -63,13 +63,15 @@ from .exact import solve as qp_solve
 __all__ = ["CODE_ITERATION_CAP", "GRID", "HALVINGS", "MAX_ITER", "MERIT_FLOOR", "MERIT_TOL",
            "STEP_TOL", "solve"]
 
-#: Points per axis of the start grid.
+#: Points per axis of the start grid (3 already found the global optimum on 10,000
+#: benchmark demands of the muscle pair; 5 leaves a margin for maps with more structure).
 GRID = 5
 #: Most Gauss–Newton iterations.
 MAX_ITER = 50
 #: Most halvings of a step that does not lower the objective.
 HALVINGS = 8
-#: A step shorter than this (bar) ends the iteration: converged.
+#: A step shorter than this times (1 + |p|) in both pressures ends the iteration:
+#: converged.
 STEP_TOL = 1e-10
 #: Result code: the iteration cap ended the iteration (status ITERATION_LIMIT).
 CODE_ITERATION_CAP = 4
