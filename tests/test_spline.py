@@ -284,7 +284,7 @@ def test_the_spline_header_and_what_the_export_refuses(spline_model):
     assert ("void recopt_matrices(double theta, double p1, double p2, double E[4], double "
             "r[2]);") in header
     assert "#define RECOPT_STATUS_ITERATION_LIMIT 6" in header
-    assert "#define RECOPT_NONLINEAR 1" in source and "recopt_solve_nl" in source
+    assert "#define RECOPT_NONLINEAR 1" in source and "recopt_chamber(" in source
     with pytest.raises(ConfigurationError, match="a spline model is exported in double "
                        "precision only"):
         generate_c(spline_model, Allocator(spline_model).settings, precision="single")

@@ -166,13 +166,44 @@ static void @P@_rate_box(double prev, double rate, double *lo, double *hi) {
     *hi = h;
 }
 
+/* The model family's two hooks: the model at a point (for the fallback's torque and
+ * stiffness) and the solve at an angle, returning the code and the linearisation at the
+ * pressures (torque = E p + r there). The linear family's follow; a nonlinear family's come
+ * with its own part of the source. */
+static void @P@_model_at(double theta, double p1, double p2, double *tau, double *k);
+static int @P@_solve_at(double th, double torque_d, double stiffness_d, const double box[4],
+                        double *p1, double *p2, double e[4], double r[2]);
+
 #if !@PU@_NONLINEAR
+static void @P@_model_at(double theta, double p1, double p2, double *tau, double *k) {
+    double e[4], r[2];
+    @P@_matrices(theta, e, r);
+    *tau = e[0] * p1 + e[1] * p2 + r[0];
+    *k = e[2] * p1 + e[3] * p2 + r[1];
+}
+
+static int @P@_solve_at(double th, double torque_d, double stiffness_d, const double box[4],
+                        double *p1, double *p2, double e[4], double r[2]) {
+    @P@_matrices(th, e, r);
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+    return @P@_solve_weighted(e, torque_d - r[0], stiffness_d - r[1], @PU@_W_TAU, @PU@_W_K,
+                              box, p1, p2);
+#elif @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
+    return @P@_on_segment(e[0], e[1], torque_d - r[0], e[2], e[3], stiffness_d - r[1], box,
+                          p1, p2);
+#else
+    return @P@_on_segment(e[2], e[3], stiffness_d - r[1], e[0], e[1], torque_d - r[0], box,
+                          p1, p2);
+#endif
+}
+#endif
+
 /* The pipeline (recopt/allocation/_pipeline.py: _enter, _invalid, the solve, _leave) with an
  * optional previous allocation: the rate limit and the hold fallback act on it. */
 int @P@_allocate_prev(double theta, double torque_d, double stiffness_d, int has_prev,
                       double prev1, double prev2, @P@_allocation *out) {
     double th, e[4], r[2], box[4], p1, p2;
-    int code, status, ok, out_of_range = 0, failed = 0;
+    int code, status, ok, out_of_range = 0, failed = 0, capped = 0;
     if (out == 0) return @PU@_STATUS_INVALID;
     ok = @P@_valid(theta) && @P@_valid(torque_d) && @P@_valid(stiffness_d);
     if (has_prev && !(@P@_valid(prev1) && @P@_valid(prev2))) ok = 0;
@@ -189,9 +220,8 @@ int @P@_allocate_prev(double theta, double torque_d, double stiffness_d, int has
         out->p1 = p1;
         out->p2 = p2;
         if (@P@_valid(theta)) {
-            @P@_matrices(@P@_clip(theta, @PU@_THETA_LO, @PU@_THETA_HI), e, r);
-            out->torque = e[0] * p1 + e[1] * p2 + r[0];
-            out->stiffness = e[2] * p1 + e[3] * p2 + r[1];
+            @P@_model_at(@P@_clip(theta, @PU@_THETA_LO, @PU@_THETA_HI), p1, p2, &out->torque,
+                         &out->stiffness);
         } else {
             out->torque = NAN;
             out->stiffness = NAN;
@@ -206,16 +236,11 @@ int @P@_allocate_prev(double theta, double torque_d, double stiffness_d, int has
         @P@_rate_box(prev1, @PU@_RATE, &box[0], &box[1]);
         @P@_rate_box(prev2, @PU@_RATE, &box[2], &box[3]);
     }
-    @P@_matrices(th, e, r);
-#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
-    code = @P@_solve_weighted(e, torque_d - r[0], stiffness_d - r[1], @PU@_W_TAU, @PU@_W_K, box,
-                              &p1, &p2);
-#elif @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
-    code = @P@_on_segment(e[0], e[1], torque_d - r[0], e[2], e[3], stiffness_d - r[1], box,
-                          &p1, &p2);
-#else
-    code = @P@_on_segment(e[2], e[3], stiffness_d - r[1], e[0], e[1], torque_d - r[0], box,
-                          &p1, &p2);
+    code = @P@_solve_at(th, torque_d, stiffness_d, box, &p1, &p2, e, r);
+#if @PU@_NONLINEAR
+    /* the iteration cap: a saturated result that is not certified */
+    capped = code == @PU@_CODE_ITERATION_CAP;
+    if (capped) code = @PU@_CODE_SATURATED;
 #endif
     if (!(@P@_valid(p1) && @P@_valid(p2))) {
         /* the solver failed: the fallback of invalid input, within the box */
@@ -232,12 +257,12 @@ int @P@_allocate_prev(double theta, double torque_d, double stiffness_d, int has
     if (failed) status = @PU@_STATUS_FAILED;
     else if (out_of_range) status = @PU@_STATUS_OUT_OF_RANGE;
     else if (code == @PU@_CODE_NOT_UNIQUE) status = @PU@_STATUS_SINGULAR;
-    else if (code == @PU@_CODE_SATURATED) status = @PU@_STATUS_SATURATED;
+    else if (code == @PU@_CODE_SATURATED) status = capped ? @PU@_STATUS_ITERATION_LIMIT
+                                                          : @PU@_STATUS_SATURATED;
     else status = @PU@_STATUS_FEASIBLE;
     out->status = status;
     return status;
 }
-#endif
 
 int @P@_allocate(double theta, double torque_d, double stiffness_d, @P@_allocation *out) {
     return @P@_allocate_prev(theta, torque_d, stiffness_d, 0, 0.0, 0.0, out);

@@ -1,6 +1,7 @@
 /* ---- the nonlinear allocation: a line-by-line port of recopt/allocation/nonlinear.py
  * (start grid, Gauss-Newton with the exact box QP above as its step, halving line
- * search, second-order correction with a priority) and of its pipeline. Bounded loops:
+ * search, second-order correction with a priority), as the pipeline's model and solve
+ * hooks. Bounded loops:
  * @PU@_GRID^2 start sums, at most @PU@_MAX_ITER iterations of at most @PU@_NL_HALVINGS + 1
  * trial points. ---- */
 
@@ -170,8 +171,9 @@ static int @P@_qp(const double e[4], double d1, double d2, const double box[4], 
 #endif
 }
 
-/* recopt.allocation.nonlinear.solve: returns the code; p and the linearisation there */
-static int @P@_solve_nl(double theta, double tau_d, double k_d, const double box[4],
+/* recopt.allocation.nonlinear.solve, the family's solve hook: returns the code; p and
+ * the linearisation there */
+static int @P@_solve_at(double theta, double tau_d, double k_d, const double box[4],
                         double *p1_out, double *p2_out, double e[4], double r[2]) {
     int a, b, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted;
     double rows[4][@PU@_NP], base_t, base_k, vals[4][@PU@_GRID], c[4], m[6], mc[6], ee[4];
@@ -276,7 +278,8 @@ void @P@_matrices(double theta, double p1, double p2, double E[4], double r[2]) 
     r[1] = m[1] - (m[4] * p1 + m[5] * p2);
 }
 
-static void @P@_evaluate(double theta, double p1, double p2, double *tau, double *k) {
+/* the family's model hook: torque and stiffness at a point */
+static void @P@_model_at(double theta, double p1, double p2, double *tau, double *k) {
     double m[6];
     @P@_linearisation(theta, p1, p2, m);
     *tau = m[0];
@@ -285,72 +288,12 @@ static void @P@_evaluate(double theta, double p1, double p2, double *tau, double
 
 double @P@_torque(double theta, double p1, double p2) {
     double tau, k;
-    @P@_evaluate(@P@_clip(theta, @PU@_THETA_LO, @PU@_THETA_HI), p1, p2, &tau, &k);
+    @P@_model_at(@P@_clip(theta, @PU@_THETA_LO, @PU@_THETA_HI), p1, p2, &tau, &k);
     return tau;
 }
 
 double @P@_stiffness(double theta, double p1, double p2) {
     double tau, k;
-    @P@_evaluate(@P@_clip(theta, @PU@_THETA_LO, @PU@_THETA_HI), p1, p2, &tau, &k);
+    @P@_model_at(@P@_clip(theta, @PU@_THETA_LO, @PU@_THETA_HI), p1, p2, &tau, &k);
     return k;
-}
-
-/* the pipeline (nonlinear.allocate_one) with an optional previous allocation */
-int @P@_allocate_prev(double theta, double torque_d, double stiffness_d, int has_prev,
-                      double prev1, double prev2, @P@_allocation *out) {
-    double th, e[4], r[2], box[4], p1, p2;
-    int code, status, ok, out_of_range = 0, failed = 0, capped;
-    if (out == 0) return @PU@_STATUS_INVALID;
-    ok = @P@_valid(theta) && @P@_valid(torque_d) && @P@_valid(stiffness_d);
-    if (has_prev && !(@P@_valid(prev1) && @P@_valid(prev2))) ok = 0;
-    box[0] = @PU@_P_MIN; box[1] = @PU@_P_MAX; box[2] = @PU@_P_MIN; box[3] = @PU@_P_MAX;
-    if (!ok) {
-        if (@PU@_HOLD && has_prev && @P@_valid(prev1) && @P@_valid(prev2)) {
-            p1 = @P@_clip(prev1, @PU@_P_MIN, @PU@_P_MAX);
-            p2 = @P@_clip(prev2, @PU@_P_MIN, @PU@_P_MAX);
-        } else {
-            p1 = @PU@_P_MIN;
-            p2 = @PU@_P_MIN;
-        }
-        out->p1 = p1;
-        out->p2 = p2;
-        if (@P@_valid(theta)) {
-            @P@_evaluate(@P@_clip(theta, @PU@_THETA_LO, @PU@_THETA_HI), p1, p2, &out->torque,
-                         &out->stiffness);
-        } else {
-            out->torque = NAN;
-            out->stiffness = NAN;
-        }
-        out->status = @PU@_STATUS_INVALID;
-        return @PU@_STATUS_INVALID;
-    }
-    th = theta;
-    if (th < @PU@_THETA_LO - @PU@_RANGE_SLACK) { th = @PU@_THETA_LO; out_of_range = 1; }
-    else if (th > @PU@_THETA_HI + @PU@_RANGE_SLACK) { th = @PU@_THETA_HI; out_of_range = 1; }
-    if (has_prev && @PU@_RATE < HUGE_VAL) {
-        @P@_rate_box(prev1, @PU@_RATE, &box[0], &box[1]);
-        @P@_rate_box(prev2, @PU@_RATE, &box[2], &box[3]);
-    }
-    code = @P@_solve_nl(th, torque_d, stiffness_d, box, &p1, &p2, e, r);
-    capped = code == @PU@_CODE_ITERATION_CAP;
-    if (capped) code = @PU@_CODE_SATURATED;
-    if (!(@P@_valid(p1) && @P@_valid(p2))) {
-        failed = 1;
-        if (@PU@_HOLD && has_prev) { p1 = prev1; p2 = prev2; }
-        else { p1 = @PU@_P_MIN; p2 = @PU@_P_MIN; }
-    }
-    p1 = @P@_clip(p1, box[0], box[1]);
-    p2 = @P@_clip(p2, box[2], box[3]);
-    out->p1 = p1;
-    out->p2 = p2;
-    out->torque = e[0] * p1 + e[1] * p2 + r[0];
-    out->stiffness = e[2] * p1 + e[3] * p2 + r[1];
-    if (failed) status = @PU@_STATUS_FAILED;
-    else if (out_of_range) status = @PU@_STATUS_OUT_OF_RANGE;
-    else if (code == @PU@_CODE_NOT_UNIQUE) status = @PU@_STATUS_SINGULAR;
-    else if (code == @PU@_CODE_SATURATED) status = capped ? @PU@_STATUS_ITERATION_LIMIT
-                                                          : @PU@_STATUS_SATURATED;
-    else status = @PU@_STATUS_FEASIBLE;
-    out->status = status;
-    return status;
 }
