@@ -219,19 +219,25 @@ def make_allocate_batch(solve: Callable, clip_output: bool = True) -> Callable:
                                      tau_d[n], k_d[n], lo1, hi1, lo2, hi2)
                 r = _leave(e, p1, p2, code, clip_output, th, oor, has_prev, prev1[n],
                            prev2[n], p_min, hold, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2)
-            out_f[ROW_P1, n] = r[0]
-            out_f[ROW_P2, n] = r[1]
-            out_f[ROW_TORQUE, n] = r[2]
-            out_f[ROW_STIFFNESS, n] = r[3]
-            out_f[ROW_THETA, n] = r[4]
-            out_f[ROW_VIOLATION, n] = r[8]
-            out_f[ROW_TORQUE_ERROR, n] = r[2] - tau_d[n]
-            out_f[ROW_STIFFNESS_ERROR, n] = r[3] - k_d[n]
-            out_i[ROW_STATUS, n] = r[5]
-            out_i[ROW_BOUND1, n] = r[6]
-            out_i[ROW_BOUND2, n] = r[7]
+            _store(out_f, out_i, n, r, tau_d[n], k_d[n])
 
     return allocate_batch
+
+
+def _store(out_f, out_i, n: int, r: tuple, tau_d: float, k_d: float) -> None:
+    """Step 4 of a batch: the pipeline's 9-tuple ``r`` into column ``n`` of the result
+    buffers (see :data:`FLOAT_ROWS`, :data:`INT_ROWS`)."""
+    out_f[ROW_P1, n] = r[0]
+    out_f[ROW_P2, n] = r[1]
+    out_f[ROW_TORQUE, n] = r[2]
+    out_f[ROW_STIFFNESS, n] = r[3]
+    out_f[ROW_THETA, n] = r[4]
+    out_f[ROW_VIOLATION, n] = r[8]
+    out_f[ROW_TORQUE_ERROR, n] = r[2] - tau_d
+    out_f[ROW_STIFFNESS_ERROR, n] = r[3] - k_d
+    out_i[ROW_STATUS, n] = r[5]
+    out_i[ROW_BOUND1, n] = r[6]
+    out_i[ROW_BOUND2, n] = r[7]
 
 
 def _horner6(c, x: float) -> tuple[float, float, float, float, float, float]:

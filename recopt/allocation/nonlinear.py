@@ -39,21 +39,11 @@ import numpy as np
 from ._pipeline import (
     INVALID,
     ITERATION_LIMIT,
-    ROW_BOUND1,
-    ROW_BOUND2,
-    ROW_P1,
-    ROW_P2,
-    ROW_STATUS,
-    ROW_STIFFNESS,
-    ROW_STIFFNESS_ERROR,
-    ROW_THETA,
-    ROW_TORQUE,
-    ROW_TORQUE_ERROR,
-    ROW_VIOLATION,
     _bound,
     _enter,
     _invalid_theta,
     _leave,
+    _store,
     _valid,
 )
 from ._pipeline import SATURATED as STATUS_SATURATED
@@ -398,17 +388,7 @@ def allocate_batch(coef, tt, tp, rt, rp, params, theta_lo: float, theta_hi: floa
         r = allocate_one(coef, tt, tp, rt, rp, params, theta_lo, theta_hi, theta[n],
                          tau_d[n], k_d[n], has_prev, prev1[n], prev2[n], p_min, p_max, rate,
                          hold)
-        out_f[ROW_P1, n] = r[0]
-        out_f[ROW_P2, n] = r[1]
-        out_f[ROW_TORQUE, n] = r[2]
-        out_f[ROW_STIFFNESS, n] = r[3]
-        out_f[ROW_THETA, n] = r[4]
-        out_f[ROW_VIOLATION, n] = r[8]
-        out_f[ROW_TORQUE_ERROR, n] = r[2] - tau_d[n]
-        out_f[ROW_STIFFNESS_ERROR, n] = r[3] - k_d[n]
-        out_i[ROW_STATUS, n] = r[5]
-        out_i[ROW_BOUND1, n] = r[6]
-        out_i[ROW_BOUND2, n] = r[7]
+        _store(out_f, out_i, n, r, tau_d[n], k_d[n])
 
 
 def objective(coef, tt, tp, rt, rp, params, theta: float, tau_d: float, k_d: float,

@@ -4,14 +4,14 @@ threshold pressure — a plant that is far from linear in pressure."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ConfigurationError
 from ._rig import RigProtocol
-from ._srec import _check_chamber, rig_reading, seal_friction
+from ._srec import _check_chamber, check_finite, make_plant, rig_reading, seal_friction
 
 __all__ = ["VirtualMusclePair", "pam_rig_protocol", "virtual_muscle_pair"]
 
@@ -100,11 +100,7 @@ class VirtualMusclePair:
     friction_velocity: float = 1e-3
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not math.isfinite(value):
-                raise ConfigurationError(
-                    f"VirtualMusclePair.{f.name} must be finite, got {value!r}")
+        check_finite(self)
         if not self.theta_hi > self.theta_lo:
             raise ConfigurationError(f"VirtualMusclePair needs theta_hi > theta_lo, got "
                                      f"{self.theta_lo!r}..{self.theta_hi!r}")
@@ -265,12 +261,7 @@ def virtual_muscle_pair(**overrides: float) -> VirtualMusclePair:
     -------
     VirtualMusclePair
     """
-    names = {f.name for f in fields(VirtualMusclePair)}
-    unknown = sorted(set(overrides) - names)
-    if unknown:
-        raise ConfigurationError(f"virtual_muscle_pair() got unknown parameter(s) {unknown}; "
-                                 f"known: {sorted(names)}")
-    return VirtualMusclePair(**overrides)
+    return make_plant(VirtualMusclePair, "virtual_muscle_pair", overrides)
 
 
 def pam_rig_protocol(**overrides: float | str) -> RigProtocol:

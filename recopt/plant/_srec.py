@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -12,6 +12,8 @@ from numpy.typing import ArrayLike
 from ..errors import ConfigurationError
 
 __all__ = ["Plant", "VirtualSREC", "virtual_srec"]
+
+P = TypeVar("P")
 
 
 @runtime_checkable
@@ -149,10 +151,7 @@ class VirtualSREC:
     friction_velocity: float = 1e-3
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not math.isfinite(value):
-                raise ConfigurationError(f"VirtualSREC.{f.name} must be finite, got {value!r}")
+        check_finite(self)
         if not self.theta_hi > self.theta_lo:
             raise ConfigurationError(
                 f"VirtualSREC needs theta_hi > theta_lo, got {self.theta_lo!r}..{self.theta_hi!r}"
@@ -302,13 +301,27 @@ def virtual_srec(**overrides: float) -> VirtualSREC:
     VirtualSREC
         The ground-truth plant.
     """
-    names = {f.name for f in fields(VirtualSREC)}
+    return make_plant(VirtualSREC, "virtual_srec", overrides)
+
+
+def check_finite(plant: Any) -> None:
+    """Refuse a virtual plant with a non-finite parameter, naming it."""
+    for f in fields(plant):
+        value = getattr(plant, f.name)
+        if not math.isfinite(value):
+            raise ConfigurationError(f"{type(plant).__name__}.{f.name} must be finite, got "
+                                     f"{value!r}")
+
+
+def make_plant(cls: type[P], factory: str, overrides: dict[str, float]) -> P:
+    """``cls(**overrides)`` after refusing unknown parameters (named, with the known
+    ones): what the ``virtual_*`` factories do."""
+    names = {f.name for f in fields(cls)}  # type: ignore[arg-type]
     unknown = sorted(set(overrides) - names)
     if unknown:
         raise ConfigurationError(
-            f"virtual_srec() got unknown parameter(s) {unknown}; known: {sorted(names)}"
-        )
-    return VirtualSREC(**overrides)
+            f"{factory}() got unknown parameter(s) {unknown}; known: {sorted(names)}")
+    return cls(**overrides)
 
 
 def seal_friction(theta_dot: ArrayLike, p1: ArrayLike, p2: ArrayLike, coulomb: float,

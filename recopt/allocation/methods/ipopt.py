@@ -120,14 +120,7 @@ class IpoptAllocator:
         for n in range(theta.shape[0]):
             r = self.one(coef, params, center, scale, theta_lo, theta_hi, theta[n], tau_d[n],
                          k_d[n], has_prev, prev1[n], prev2[n], p_min, p_max, rate, hold)
-            for row, j in ((P.ROW_P1, 0), (P.ROW_P2, 1), (P.ROW_TORQUE, 2),
-                           (P.ROW_STIFFNESS, 3), (P.ROW_THETA, 4), (P.ROW_VIOLATION, 8)):
-                out_f[row, n] = r[j]
-            out_f[P.ROW_TORQUE_ERROR, n] = r[2] - tau_d[n]
-            out_f[P.ROW_STIFFNESS_ERROR, n] = r[3] - k_d[n]
-            out_i[P.ROW_STATUS, n] = r[5]
-            out_i[P.ROW_BOUND1, n] = r[6]
-            out_i[P.ROW_BOUND2, n] = r[7]
+            P._store(out_f, out_i, n, r, tau_d[n], k_d[n])
 
 
 def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
