@@ -139,7 +139,9 @@ class NonlinearRegion:
 
     def _extreme(self, value: ArrayLike, along: int) -> tuple[Out, Out]:
         c = np.atleast_1d(np.asarray(value, float)).ravel()
-        lo, hi = extremes(self.model, np.array([self.theta]), c, along, self.p_min, self.p_max)
+        alloc = self._alloc(priority="stiffness" if along == 0 else "torque")
+        lo, hi = extremes(self.model, np.array([self.theta]), c, along, self.p_min, self.p_max,
+                          alloc)
         shape = np.shape(value)
         lo, hi = lo.reshape(shape), hi.reshape(shape)
         return (float(lo), float(hi)) if lo.ndim == 0 else (lo, hi)
@@ -209,7 +211,8 @@ def nonlinear_region(model: Any, theta: float, p_min: float = 0.4,
 
 
 def extremes(model: Any, theta: np.ndarray, levels: np.ndarray, along: int, p_min: float,
-             p_max: float) -> tuple[np.ndarray, np.ndarray]:
+             p_max: float, allocator: Allocator | None = None
+             ) -> tuple[np.ndarray, np.ndarray]:
     """Attainable (min, max) of torque (``along=0``, at stiffness ``levels``) or of
     stiffness (``along=1``, at torque ``levels``) at each angle, shape (n_levels, n_theta);
     NaN where the level is not attainable. The prioritised nonlinear allocator, pushed to
@@ -227,9 +230,11 @@ def extremes(model: Any, theta: np.ndarray, levels: np.ndarray, along: int, p_mi
         0: torque limits at fixed stiffness; 1: stiffness limits at fixed torque.
     p_min, p_max : float
         The pressure box in bar.
+    allocator : Allocator, optional
+        The prioritised allocator to use (built from the arguments if not given).
     """
-    alloc = Allocator(model, p_min=p_min, p_max=p_max,
-                      priority="stiffness" if along == 0 else "torque")
+    alloc = allocator or Allocator(model, p_min=p_min, p_max=p_max,
+                                   priority="stiffness" if along == 0 else "torque")
     th = np.broadcast_to(theta[None, :], (levels.size, theta.size)).ravel()
     c = np.broadcast_to(levels[:, None], (levels.size, theta.size)).ravel()
     ends = []
