@@ -4,12 +4,14 @@ threshold pressure — a plant that is far from linear in pressure."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ConfigurationError
+from ._hysteresis import MaxwellSlip
 from ._rig import RigProtocol
 from ._srec import _check_chamber, check_finite, make_plant, rig_reading, seal_friction
 
@@ -81,6 +83,9 @@ class VirtualMusclePair:
         ``F_p``: pressure-proportional friction, N·m/bar.
     friction_velocity : float
         ``ω_ε``: velocity scale of the smoothed sign, rad/s.
+    hysteresis : MaxwellSlip or None
+        The friction's memory (see :class:`~recopt.plant.VirtualSREC`); None: the smoothed
+        velocity sign everywhere.
     """
 
     theta_lo: float = math.radians(-30.0)
@@ -98,6 +103,7 @@ class VirtualMusclePair:
     friction_coulomb: float = 0.30
     friction_pressure: float = 0.06
     friction_velocity: float = 1e-3
+    hysteresis: MaxwellSlip | None = field(default_factory=MaxwellSlip)
 
     def __post_init__(self) -> None:
         check_finite(self)
@@ -186,7 +192,7 @@ class VirtualMusclePair:
         return self.pulley_radius * self.muscle_force(chamber, theta, pressure)[0]
 
     def friction_torque(self, theta_dot: ArrayLike, p1: ArrayLike = 0.0,
-                        p2: ArrayLike = 0.0) -> np.ndarray:
+                        p2: ArrayLike = 0.0, slip: ArrayLike | None = None) -> np.ndarray:
         """Friction torque in N·m; broadcasting.
 
         Parameters
@@ -195,12 +201,15 @@ class VirtualMusclePair:
             Angular velocity in rad/s (friction opposes it).
         p1, p2 : array_like
             Muscle pressures in bar (the braid's friction grows with them).
+        slip : array_like, optional
+            The hysteresis state s ∈ [−1, 1]; given, it replaces the velocity's sign.
         """
         return seal_friction(theta_dot, p1, p2, self.friction_coulomb,
-                             self.friction_pressure, self.friction_velocity)
+                             self.friction_pressure, self.friction_velocity, slip)
 
     def joint_torque(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike,
-                     theta_dot: ArrayLike = 0.0) -> np.ndarray:
+                     theta_dot: ArrayLike = 0.0, slip: ArrayLike | None = None
+                     ) -> np.ndarray:
         """Joint torque T(θ, p₁, p₂, θ̇) in N·m; broadcasting.
 
         Parameters
@@ -211,10 +220,13 @@ class VirtualMusclePair:
             Muscle pressures in bar (gauge).
         theta_dot : array_like
             Angular velocity in rad/s (friction opposes it).
+        slip : array_like, optional
+            The hysteresis element's state s ∈ [−1, 1] (friction −s·L); default: the
+            velocity's smoothed sign.
         """
         theta = np.asarray(theta, dtype=float)
         return (self.active_torque(2, theta, p2) - self.active_torque(1, theta, p1)
-                - self.k_passive * theta + self.friction_torque(theta_dot, p1, p2))
+                - self.k_passive * theta + self.friction_torque(theta_dot, p1, p2, slip))
 
     def chamber_torque(self, chamber: int, theta: ArrayLike, pressure: ArrayLike,
                        theta_dot: ArrayLike = 0.0) -> np.ndarray:
@@ -249,7 +261,7 @@ class VirtualMusclePair:
         return -self.pulley_radius * (d2 - d1) + self.k_passive
 
 
-def virtual_muscle_pair(**overrides: float) -> VirtualMusclePair:
+def virtual_muscle_pair(**overrides: Any) -> VirtualMusclePair:
     """The virtual pneumatic-muscle pair with its documented defaults.
 
     Parameters

@@ -12,7 +12,8 @@ from ..data import TorqueMap
 from ..errors import ConfigurationError
 from ._srec import Plant
 
-__all__ = ["JointMeasurement", "RigMeasurement", "RigProtocol", "VirtualRig"]
+__all__ = ["JointMeasurement", "ReversalMeasurement", "RigMeasurement", "RigProtocol",
+           "VirtualRig"]
 
 
 @dataclass(frozen=True)
@@ -156,6 +157,29 @@ class JointMeasurement:
     def torque(self) -> np.ndarray:
         """Sweep-averaged joint torque in N·m (friction cancels)."""
         return 0.5 * (self.torque_up + self.torque_down)
+
+
+@dataclass(frozen=True)
+class ReversalMeasurement:
+    """Joint torque after a reversal of the motion, at fixed chamber pressures: the
+    presliding curve a hysteresis observer's width is fitted to
+    (:meth:`recopt.HysteresisObserver.fit`).
+
+    Attributes
+    ----------
+    theta : ndarray
+        Angles of the captures in rad, in measurement order: increasing from the reversal
+        point ``theta[0]``, which the joint reached sliding down.
+    torque : ndarray
+        Steady-state joint torque at each angle, N·m.
+    p1, p2 : float
+        The chamber pressures held throughout, bar.
+    """
+
+    theta: np.ndarray
+    torque: np.ndarray
+    p1: float
+    p2: float
 
 
 class VirtualRig:
@@ -317,6 +341,58 @@ class VirtualRig:
                 target = np.array([q1[i], q2[i]])
                 out[sweep][i] = self._settle(rng, torque_of, np.zeros(2), target)[0]
         return JointMeasurement(th, q1, q2, out["up"], out["down"])
+
+    def measure_reversal(self, theta: float, p1: float, p2: float,
+                         travel: float = math.radians(4.0),
+                         step: float = math.radians(0.05)) -> ReversalMeasurement:
+        """Measure the presliding curve: with both chambers held at (p1, p2), the motor
+        slides the joint down by ``travel`` onto ``theta`` and then steps it back up by
+        ``step`` at a time, capturing the steady-state joint torque at each step (the
+        valve, noise and tolerance model of :meth:`measure`). A plant with a
+        ``hysteresis`` element carries its friction state along the path; one without
+        turns its friction over at once.
+
+        Parameters
+        ----------
+        theta : float
+            The reversal angle, rad; θ + travel must stay in the plant's range.
+        p1, p2 : float
+            Chamber pressures, bar.
+        travel : float
+            How far the joint slides before and after the reversal, rad (default 4°: past
+            every presliding element of a typical seal).
+        step : float
+            Angle step after the reversal, rad (default 0.05°).
+        """
+        lo, hi = self.plant.theta_range
+        if not (lo - 1e-12 <= theta and theta + travel <= hi + 1e-12 and travel > 0
+                and 0 < step <= travel):
+            raise ConfigurationError(
+                f"a reversal at {math.degrees(theta):g} deg with travel "
+                f"{math.degrees(travel):g} deg (step {math.degrees(step):g} deg) must lie in "
+                f"the plant's range {math.degrees(lo):g}..{math.degrees(hi):g} deg, with "
+                "0 < step <= travel")
+        pr = self.protocol
+        rng = self._rng
+        angles = theta + step * np.arange(round(travel / step) + 1)
+        slip = getattr(self.plant, "hysteresis", None)
+        state = None if slip is None else slip.state(theta + travel, -1.0)
+        if state is not None:
+            state.update(theta)  # slid down onto the reversal point
+        torque = np.empty(angles.size)
+        target = np.array([p1, p2], dtype=float)
+        for i, t in enumerate(angles):
+            v = pr.motor_speed if i > 0 else -pr.motor_speed
+            s = None if state is None else state.update(float(t))
+
+            def torque_of(a: ArrayLike, b: ArrayLike, t: float = t, v: float = v,
+                          s: float | None = s) -> np.ndarray:
+                if s is None:  # memoryless friction: the sign of the last motion
+                    return self.plant.joint_torque(t, a, b, v)
+                return self.plant.joint_torque(t, a, b, 0.0, slip=s)  # type: ignore[call-arg]
+
+            torque[i] = self._settle(rng, torque_of, target, target)[0]
+        return ReversalMeasurement(angles, torque, float(p1), float(p2))
 
     def measure_joint_stiffness(
         self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike, delta: float = math.radians(1.0)

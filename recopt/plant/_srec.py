@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from typing import Any, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ConfigurationError
+from ._hysteresis import MaxwellSlip
 
 __all__ = ["Plant", "VirtualSREC", "virtual_srec"]
 
@@ -94,11 +95,16 @@ class VirtualSREC:
 
     **Friction** (Coulomb plus a part growing with the pressure on the seals)::
 
-        τ_f = −tanh(θ̇/ω_ε) · (F_c + F_p (p₁ + p₂))
+        τ_f = −s · (F_c + F_p (p₁ + p₂)),   s ∈ [−1, 1]
 
-    The rig approaches each capture from the sweep direction and holds it with a brake, so
-    the friction of that direction stays in the reading; up and down sweeps differ by
-    ``2 (F_c + F_p p)``, about 1–2 N·m (seed §4.3).
+    In steady sliding ``s = tanh(θ̇/ω_ε)``, a smoothed sign of the velocity (what
+    :meth:`joint_torque` uses when it is given no ``slip``). With memory, ``s`` is the
+    state of the ``hysteresis`` element (:class:`MaxwellSlip`, advanced by the closed-loop
+    simulator): at rest it holds what the last motion left, and around a reversal it turns
+    over within about a degree with a finite presliding stiffness. The rig approaches each
+    capture from the sweep direction and holds it with a brake, so the friction of that
+    direction stays in the reading (every element slides: s = ±1); up and down sweeps
+    differ by ``2 (F_c + F_p p)``, about 1–2 N·m (seed §4.3).
 
     Parameters
     ----------
@@ -129,6 +135,9 @@ class VirtualSREC:
         ``F_p``: pressure-proportional friction, N·m/bar.
     friction_velocity : float
         ``ω_ε``: velocity scale of the smoothed sign, rad/s.
+    hysteresis : MaxwellSlip or None
+        The friction's memory (presliding and what rest holds); None: friction is the
+        smoothed velocity sign everywhere, also in simulation.
     """
 
     theta_lo: float = 0.0
@@ -149,6 +158,7 @@ class VirtualSREC:
     friction_coulomb: float = 0.45
     friction_pressure: float = 0.08
     friction_velocity: float = 1e-3
+    hysteresis: MaxwellSlip | None = field(default_factory=MaxwellSlip)
 
     def __post_init__(self) -> None:
         check_finite(self)
@@ -212,7 +222,8 @@ class VirtualSREC:
         return self.k_linear + self.k_edge * c / np.cos(0.5 * np.pi * x) ** 2
 
     def friction_torque(
-        self, theta_dot: ArrayLike, p1: ArrayLike = 0.0, p2: ArrayLike = 0.0
+        self, theta_dot: ArrayLike, p1: ArrayLike = 0.0, p2: ArrayLike = 0.0,
+        slip: ArrayLike | None = None
     ) -> np.ndarray:
         """Friction torque in N·m; broadcasting.
 
@@ -222,13 +233,17 @@ class VirtualSREC:
             Angular velocity in rad/s (friction opposes it).
         p1, p2 : array_like
             Chamber pressures in bar (the friction grows with them).
+        slip : array_like, optional
+            The friction state s ∈ [−1, 1] (:class:`SlipState` ``value``); given, it
+            replaces the velocity's smoothed sign.
         """
         return seal_friction(theta_dot, p1, p2, self.friction_coulomb,
-                             self.friction_pressure, self.friction_velocity)
+                             self.friction_pressure, self.friction_velocity, slip)
 
     # -- the plant interface -------------------------------------------------------------
     def joint_torque(
-        self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike, theta_dot: ArrayLike = 0.0
+        self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike, theta_dot: ArrayLike = 0.0,
+        slip: ArrayLike | None = None
     ) -> np.ndarray:
         """Joint torque T(θ, p₁, p₂, θ̇) in N·m; broadcasting.
 
@@ -240,12 +255,15 @@ class VirtualSREC:
             Chamber pressures in bar (gauge).
         theta_dot : array_like
             Angular velocity in rad/s (friction opposes it).
+        slip : array_like, optional
+            The hysteresis element's state s ∈ [−1, 1] (friction −s·L); default: the
+            velocity's smoothed sign.
         """
         return (
             self.active_torque(2, theta, p2)
             - self.active_torque(1, theta, p1)
             + self.passive_torque(theta)
-            + self.friction_torque(theta_dot, p1, p2)
+            + self.friction_torque(theta_dot, p1, p2, slip)
         )
 
     def chamber_torque(
@@ -288,7 +306,7 @@ class VirtualSREC:
         return -(dg2 * f2 - dg1 * f1) + self.passive_stiffness(theta)
 
 
-def virtual_srec(**overrides: float) -> VirtualSREC:
+def virtual_srec(**overrides: Any) -> VirtualSREC:
     """Return the embedded default plant, the virtual sREC (0–45°, 0–6 bar).
 
     Parameters
@@ -305,15 +323,21 @@ def virtual_srec(**overrides: float) -> VirtualSREC:
 
 
 def check_finite(plant: Any) -> None:
-    """Refuse a virtual plant with a non-finite parameter, naming it."""
+    """Refuse a virtual plant with a non-finite parameter, naming it (and a hysteresis
+    element that is not a :class:`MaxwellSlip` or None)."""
     for f in fields(plant):
         value = getattr(plant, f.name)
+        if f.name == "hysteresis":
+            if value is not None and not isinstance(value, MaxwellSlip):
+                raise ConfigurationError(f"{type(plant).__name__}.hysteresis must be a "
+                                         f"MaxwellSlip or None, got {value!r}")
+            continue
         if not math.isfinite(value):
             raise ConfigurationError(f"{type(plant).__name__}.{f.name} must be finite, got "
                                      f"{value!r}")
 
 
-def make_plant(cls: type[P], factory: str, overrides: dict[str, float]) -> P:
+def make_plant(cls: type[P], factory: str, overrides: dict[str, Any]) -> P:
     """``cls(**overrides)`` after refusing unknown parameters (named, with the known
     ones): what the ``virtual_*`` factories do."""
     names = {f.name for f in fields(cls)}  # type: ignore[arg-type]
@@ -325,12 +349,16 @@ def make_plant(cls: type[P], factory: str, overrides: dict[str, float]) -> P:
 
 
 def seal_friction(theta_dot: ArrayLike, p1: ArrayLike, p2: ArrayLike, coulomb: float,
-                  per_bar: float, velocity: float) -> np.ndarray:
+                  per_bar: float, velocity: float, slip: ArrayLike | None = None
+                  ) -> np.ndarray:
     """Coulomb friction plus a part growing with the pressures on the seals or braid,
-    ``−tanh(θ̇/ω_ε)(F_c + F_p (p₁ + p₂))`` in N·m (θ̇ rad/s, p bar, F_c N·m, F_p N·m/bar,
-    ω_ε rad/s): the friction model of both virtual plants."""
+    ``−s (F_c + F_p (p₁ + p₂))`` in N·m (θ̇ rad/s, p bar, F_c N·m, F_p N·m/bar, ω_ε rad/s)
+    with s the hysteresis state ``slip`` if given, else ``tanh(θ̇/ω_ε)``: the friction
+    model of both virtual plants."""
     load = coulomb + per_bar * (np.asarray(p1, dtype=float) + np.asarray(p2, dtype=float))
-    return -np.tanh(np.asarray(theta_dot, dtype=float) / velocity) * load
+    if slip is None:
+        return -np.tanh(np.asarray(theta_dot, dtype=float) / velocity) * load
+    return -np.asarray(slip, dtype=float) * load
 
 
 def rig_reading(plant: Plant, chamber: int, theta: ArrayLike, pressure: ArrayLike,

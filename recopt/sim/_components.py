@@ -170,10 +170,13 @@ class FixedLoad:
 
 @dataclass(frozen=True)
 class DrivenLoad:
-    """The rig motor imposes θ(t) (rad); a torque sensor reads the joint torque."""
+    """The rig motor imposes θ(t) (rad); a torque sensor reads the joint torque, an angle
+    sensor with noise of standard deviation ``angle_noise`` (rad) the angle the controller
+    sees (default 0: the motor's encoder)."""
 
     theta_of_t: Callable[[float], float]
     torque_noise: float = 0.02
+    angle_noise: float = 0.0
 
 
 @dataclass(frozen=True)
