@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ._fit import ChamberFit, FitReport, fit
+from ._fit import BandFit, ChamberFit, FitReport, fit
 from ._model import (
     EXTRAPOLATION_MODES,
     MAX_COEFFICIENTS,
@@ -20,7 +20,7 @@ from ._spline import SplineChamberFit, SplineFitReport, SplineModel, fit_spline
 from ._validate import Validation, validate
 
 __all__ = ["EXTRAPOLATION_MODES", "MAX_COEFFICIENTS", "MAX_FILE_BYTES", "MAX_TABLE_VALUE",
-           "PASSIVE_MODES", "ChamberFit", "FitReport", "ModelLike", "RECModel",
+           "PASSIVE_MODES", "BandFit", "ChamberFit", "FitReport", "ModelLike", "RECModel",
            "SplineChamberFit", "SplineFitReport", "SplineModel", "Validation", "fit",
            "fit_spline", "load", "validate"]
 

@@ -78,15 +78,55 @@ class ChamberFit:
 
 
 @dataclass(frozen=True)
+class BandFit:
+    """How well one chamber's hysteresis band ``h = a(x) p + b(x)`` fits the half gaps
+    between its down and up sweeps (``TorqueMap.hysteresis``).
+
+    Attributes
+    ----------
+    chamber : int
+        1 or 2.
+    n_points : int
+        Points measured in both sweeps.
+    rmse, max_error : float
+        Root-mean-square and largest absolute residual, N·m.
+    mean_half_gap : float
+        Mean measured half gap, N·m (the band's typical amplitude).
+    theta, pressure, residual : ndarray
+        Angle (rad), pressure (bar) and residual measured − fitted half gap (N·m).
+    """
+
+    chamber: int
+    n_points: int
+    rmse: float
+    max_error: float
+    mean_half_gap: float
+    theta: np.ndarray
+    pressure: np.ndarray
+    residual: np.ndarray
+
+
+@dataclass(frozen=True)
 class FitReport:
-    """Fit quality of both chambers; ``chambers[0]`` is chamber 1."""
+    """Fit quality of both chambers; ``chambers[0]`` is chamber 1; ``band`` the hysteresis
+    band's fits (``hysteresis=True``) or None."""
 
     chambers: tuple[ChamberFit, ChamberFit]
     alpha_degree: int
     beta_degree: int
+    band: tuple[BandFit, BandFit] | None = None
+    band_degrees: tuple[int, int] | None = None
 
     def summary(self) -> dict[str, dict[str, float]]:
-        """Per chamber RMSE, max error (N·m), R² and condition numbers, as plain floats."""
+        """Per chamber RMSE, max error (N·m), R² and condition numbers (and the band's
+        RMSE, max error and mean half gap, N·m), as plain floats."""
+        out = self._chamber_summary()
+        for b in self.band or ():
+            out[f"chamber{b.chamber}"].update(band_rmse_nm=b.rmse, band_max_error_nm=b.max_error,
+                                               band_mean_half_gap_nm=b.mean_half_gap)
+        return out
+
+    def _chamber_summary(self) -> dict[str, dict[str, float]]:
         return {
             f"chamber{c.chamber}": {
                 "n_points": c.n_points,
@@ -112,21 +152,24 @@ def design_matrix(x: np.ndarray, p: np.ndarray, alpha_degree: int, beta_degree: 
 def fit(torque_map: TorqueMap, alpha_degree: int = ..., beta_degree: int = ...,
         passive: str = ..., *, extrapolation: str = ..., source_name: str | None = ...,
         pressure_model: Literal["linear"] = ..., knots: None = ...,
-        monotone: bool = ...) -> RECModel: ...
+        monotone: bool = ..., hysteresis: bool = ...,
+        band_degrees: tuple[int, int] = ...) -> RECModel: ...
 
 
 @overload
 def fit(torque_map: TorqueMap, alpha_degree: int = ..., beta_degree: int = ...,
         passive: str = ..., *, extrapolation: str = ..., source_name: str | None = ...,
         pressure_model: Literal["spline"], knots: tuple[int, int] | None = ...,
-        monotone: bool = ...) -> SplineModel: ...
+        monotone: bool = ..., hysteresis: Literal[False] = ...,
+        band_degrees: tuple[int, int] = ...) -> SplineModel: ...
 
 
 @overload
 def fit(torque_map: TorqueMap, alpha_degree: int = ..., beta_degree: int = ...,
         passive: str = ..., *, extrapolation: str = ..., source_name: str | None = ...,
         pressure_model: str = ..., knots: tuple[int, int] | None = ...,
-        monotone: bool = ...) -> RECModel | SplineModel: ...
+        monotone: bool = ..., hysteresis: bool = ...,
+        band_degrees: tuple[int, int] = ...) -> RECModel | SplineModel: ...
 
 
 def fit(
@@ -140,6 +183,8 @@ def fit(
     pressure_model: str = "linear",
     knots: tuple[int, int] | None = None,
     monotone: bool = True,
+    hysteresis: bool = False,
+    band_degrees: tuple[int, int] = (2, 2),
 ) -> RECModel | SplineModel:
     r"""Fit ``τᵢ = αᵢ(θ) pᵢ + βᵢ(θ)`` to each chamber's map by linear least squares
     (``pressure_model="linear"``, the default, the seed's model), or a cubic B-spline in
@@ -177,6 +222,14 @@ def fit(
     monotone : bool
         ``"spline"`` only: impose that a chamber's torque does not fall with its own
         pressure.
+    hysteresis : bool
+        ``"linear"`` only: also fit each chamber's hysteresis band, half the gap between
+        its down and up sweeps, as ``hᵢ = aᵢ(x) pᵢ + bᵢ(x)`` by least squares (the model's
+        branches, see :class:`RECModel`). Needs both sweeps at every captured angle and
+        pressure. The centre model is the same as without it, bit for bit.
+    band_degrees : (int, int)
+        Degrees of aᵢ and bᵢ of the band (default 2 and 2: friction changes slowly with
+        angle; the fit report's band RMSE says whether that holds).
 
     Returns
     -------
@@ -195,6 +248,9 @@ def fit(
     import scipy.linalg  # here, not at the top: loading a model needs no scipy
 
     if pressure_model == "spline":
+        if hysteresis:
+            raise ModelError("hysteresis=True fits a band to the linear model; a spline model "
+                             "has no hysteresis band yet (use pressure_model='linear')")
         if (alpha_degree, beta_degree) != (4, 5):
             raise ModelError("alpha_degree and beta_degree belong to the linear model; a "
                              "spline model's resolution is set by knots=(n_theta, n_p)")
@@ -290,7 +346,11 @@ def fit(
             condition_deg=float(np.linalg.cond(design_matrix(np.rad2deg(theta), p,
                                                              alpha_degree, beta_degree))),
         ))
-    report = FitReport((reports[0], reports[1]), alpha_degree, beta_degree)
+    band = bands = None
+    if hysteresis:
+        band, bands = _fit_band(torque_map, name, center, scale, band_degrees)
+    report = FitReport((reports[0], reports[1]), alpha_degree, beta_degree, bands,
+                       band_degrees if hysteresis else None)
     for ch in report.chambers:
         _warn_about(ch, name)
     from .. import __version__
@@ -305,10 +365,68 @@ def fit(
             "alpha_degree": alpha_degree,
             "beta_degree": beta_degree,
             "fit": report.summary(),
+            **({"band_degrees": list(band_degrees)} if hysteresis else {}),
         },
+        band=band,
     )
     model.fit_report = report
     return model
+
+
+def _fit_band(tm: TorqueMap, name: str, center: float, scale: float,
+              degrees: tuple[int, int]) -> tuple[tuple, tuple[BandFit, BandFit]]:
+    """Each chamber's half gap h = a(x)·p + b(x) by least squares; ((a1, a2, b1, b2), fits)."""
+    import scipy.linalg
+
+    try:
+        da, db = (int(d) for d in degrees)
+        if any(isinstance(d, bool) or int(d) != d for d in degrees):
+            raise ValueError
+    except (TypeError, ValueError):
+        raise ModelError(f"band_degrees must be two non-negative integers, got "
+                         f"{degrees!r}") from None
+    if not (0 <= da < MAX_COEFFICIENTS and 0 <= db < MAX_COEFFICIENTS):
+        raise ModelError(f"band_degrees must lie in 0..{MAX_COEFFICIENTS - 1}, got {degrees!r}")
+    if not tm.has_sweeps:
+        raise TorqueMapError(f"{name}: hysteresis=True needs both an 'up' and a 'down' sweep "
+                             "(the 'sweep' column); this map has no sweep column or one "
+                             "direction only")
+    sweep = np.asarray(tm.sweep)
+    for c in (1, 2):
+        rows = tm.chamber == c
+        points = {s: {(float(t), float(p)) for t, p in zip(tm.theta[rows & (sweep == s)],
+                                                           tm.pressure[rows & (sweep == s)])}
+                  for s in ("up", "down")}
+        for have, lack in (("up", "down"), ("down", "up")):
+            missing = sorted(points[have] - points[lack])
+            if missing:
+                t, p = missing[0]
+                raise TorqueMapError(
+                    f"{name}: hysteresis=True needs both sweeps at every point; chamber {c} "
+                    f"has {len(missing)} point(s) measured '{have}' but not '{lack}', the "
+                    f"first at theta = {math.degrees(t):g} deg, pressure = {p:g} bar")
+    est = tm.hysteresis()
+    coef: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    fits = []
+    for c in (1, 2):
+        sel = est.chamber == c
+        theta, p, h = est.theta[sel], est.pressure[sel], est.half_width[sel]
+        A = design_matrix((theta - center) / scale, p, da, db)
+        if np.unique(theta).size <= max(da, db) or np.unique(p).size < 2 or h.size <= A.shape[1]:
+            raise TorqueMapError(
+                f"{name}: chamber {c}'s {h.size} points in both sweeps "
+                f"({np.unique(theta).size} angle(s), {np.unique(p).size} pressure(s)) do not "
+                f"determine a band of degrees {(da, db)}; measure more or lower band_degrees")
+        sol, _, rank, _ = scipy.linalg.lstsq(A, h, lapack_driver="gelsd")
+        if rank < A.shape[1]:
+            raise TorqueMapError(f"{name}: chamber {c}: the sweeps do not determine the band's "
+                                 f"{A.shape[1]} coefficients (rank {rank})")
+        coef[c] = (sol[: da + 1], sol[da + 1:])
+        resid = h - A @ sol
+        fits.append(BandFit(c, int(h.size), float(np.sqrt(np.mean(resid**2))),
+                            float(np.max(np.abs(resid))), float(np.mean(h)), theta, p, resid))
+    band = (coef[1][0], coef[2][0], coef[1][1], coef[2][1])
+    return band, (fits[0], fits[1])
 
 
 def _check_plausible(tm: TorqueMap, name: str) -> None:

@@ -78,6 +78,26 @@ class RECModel:
         nearest range end. Polynomials of degree 5 extrapolate badly, so the default raises.
     metadata : mapping, optional
         Free-form JSON-serialisable information (source file, fit date, fit summary).
+    band : (a1, a2, b1, b2), optional
+        The hysteresis band (``recopt.fit(..., hysteresis=True)``): each chamber's half gap
+        between the down and up sweeps, ``hᵢ = aᵢ(x) pᵢ + bᵢ(x)`` (N·m; aᵢ in N·m/bar),
+        ascending powers of the same scaled angle. With it the model has branches
+        z ∈ [−1, 1] (see :meth:`torque`); without it every branch is the centre model.
+
+    Notes
+    -----
+    **Branches.** The centre model (z = 0, the sweep average) is the seed's. The branch
+    z = +1 is the increasing-angle sweep, −1 the decreasing one; in between, the
+    presliding state after a reversal (:class:`recopt.HysteresisObserver`)::
+
+        τ_z = τ − z·H,   H = a₁p₁ + a₂p₂ + (b₁ + b₂)/2,   K_z = −∂τ_z/∂θ (z fixed)
+
+    H is the joint's friction band: each chamber's map was measured with the other vented,
+    so each bᵢ holds the friction of the unpressurised actuator, and their mean counts it
+    once (as ``passive="once"`` counts the passive torque; in either passive mode). K_z is
+    the stiffness along a branch in steady sliding; right after a reversal the joint is
+    stiffer than that by the presliding stiffness of its friction (≈ 2H/w for an observer of
+    width w), which no pressure controls and no branch includes.
     """
 
     def __init__(
@@ -93,9 +113,21 @@ class RECModel:
         passive: str = "once",
         extrapolation: str = "raise",
         metadata: Mapping[str, Any] | None = None,
+        band: tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike] | None = None,
     ) -> None:
         self.alpha = (_coefficients(alpha1, "alpha1"), _coefficients(alpha2, "alpha2"))
         self.beta = (_coefficients(beta1, "beta1"), _coefficients(beta2, "beta2"))
+        self.band: tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]] | None
+        if band is None:
+            self.band = None
+        else:
+            try:
+                ba1, ba2, bb1, bb2 = band
+            except (TypeError, ValueError):
+                raise ModelError("band must be four coefficient lists (a1, a2, b1, b2), got "
+                                 f"{band!r}"[:200]) from None
+            self.band = ((_coefficients(ba1, "band a1"), _coefficients(bb1, "band b1")),
+                         (_coefficients(ba2, "band a2"), _coefficients(bb2, "band b2")))
         try:
             lo, hi = (float(v) for v in theta_range)
         except (TypeError, ValueError):
@@ -118,6 +150,8 @@ class RECModel:
         self.metadata: dict[str, Any] = dict(metadata or {})
         self.fit_report: Any = None  # set by recopt.fit
         _check_bounded(self.matrix_coefficients, self.theta_range, self.center, self.scale)
+        if self.band is not None:
+            _check_bounded(self.band_coefficients, self.theta_range, self.center, self.scale)
 
     @classmethod
     def from_polynomials(
@@ -165,6 +199,26 @@ class RECModel:
         """The same fitted chambers with the passive torque counted another way."""
         m = RECModel(*self.alpha, *self.beta, self.theta_range, center=self.center,
                      scale=self.scale, passive=passive, extrapolation=self.extrapolation,
+                     metadata=self.metadata, band=self.band_polynomials)
+        m.fit_report = self.fit_report
+        return m
+
+    @property
+    def has_band(self) -> bool:
+        """Whether the model has a hysteresis band (branches other than the centre)."""
+        return self.band is not None
+
+    @property
+    def band_polynomials(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """The band's (a1, a2, b1, b2) as given to the constructor, or None."""
+        if self.band is None:
+            return None
+        return (self.band[0][0], self.band[1][0], self.band[0][1], self.band[1][1])
+
+    def without_band(self) -> RECModel:
+        """The centre model alone (what every branch is without a band)."""
+        m = RECModel(*self.alpha, *self.beta, self.theta_range, center=self.center,
+                     scale=self.scale, passive=self.passive, extrapolation=self.extrapolation,
                      metadata=self.metadata)
         m.fit_report = self.fit_report
         return m
@@ -254,6 +308,39 @@ class RECModel:
         """
         return _matrix_coefficients(self.alpha, self.beta, self.scale, self.passive)
 
+    @cached_property
+    def band_coefficients(self) -> np.ndarray:
+        """What one unit of branch z adds to E and r: (6, n) coefficients in the scaled
+        angle, like :attr:`matrix_coefficients` (zeros without a band)::
+
+            ΔE = [[−a₁, −a₂], [a₁′/scale, a₂′/scale]],
+            Δr = [−(b₁ + b₂)/2, (b₁′ + b₂′)/(2·scale)]
+
+        so that the branch model is [τ_z, K_z] = (E + z ΔE)·p + (r + z Δr). Read-only.
+        """
+        if self.band is None:
+            out = np.zeros((6, 1))
+        else:
+            der = np.polynomial.polynomial.polyder
+            (a1, b1), (a2, b2) = self.band
+            n = max(a1.size, a2.size, b1.size, b2.size)
+            sb = 0.5 * (_pad(b1, n) + _pad(b2, n))
+            rows = [-a1, -a2, der(a1) / self.scale, der(a2) / self.scale, -sb,
+                    der(sb) / self.scale]
+            out = np.vstack([_pad(r, n) for r in rows])
+        out.setflags(write=False)
+        return out
+
+    def branch_coefficients(self) -> np.ndarray:
+        """(12, n): :attr:`matrix_coefficients` then :attr:`band_coefficients`, padded to
+        one length (what the allocation pipeline evaluates)."""
+        c, b = self.matrix_coefficients, self.band_coefficients
+        n = max(c.shape[1], b.shape[1])
+        out = np.zeros((12, n))
+        out[:6, : c.shape[1]] = c
+        out[6:, : b.shape[1]] = b
+        return out
+
     # -- range handling ----------------------------------------------------------------------
     def _angle(self, theta: ArrayLike) -> np.ndarray:
         """Check θ against the valid range by the extrapolation setting; return x."""
@@ -277,13 +364,30 @@ class RECModel:
         return (t - self.center) / self.scale
 
     # -- fast NumPy evaluators ---------------------------------------------------------------
-    def _entries(self, theta: ArrayLike) -> np.ndarray:
+    def _entries(self, theta: ArrayLike, branch: ArrayLike = 0.0) -> np.ndarray:
         x = self._angle(theta)
-        c = self.matrix_coefficients
-        acc = np.multiply.outer(c[:, -1], np.ones_like(x))
-        for k in range(c.shape[1] - 2, -1, -1):
-            acc = acc * x + c[:, k].reshape((6,) + (1,) * x.ndim)
-        return acc
+        z = _branch(branch)
+        if self.band is None or (z.ndim == 0 and z == 0.0):
+            return _horner_rows(self.matrix_coefficients, x)  # the centre model, exactly
+        x, z = np.broadcast_arrays(x, z)
+        return (_horner_rows(self.matrix_coefficients, x)
+                + z * _horner_rows(self.band_coefficients, x))
+
+    def band_torque(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike
+                    ) -> np.ndarray | float:
+        """The joint's friction band H = a₁p₁ + a₂p₂ + (b₁ + b₂)/2 in N·m (0 without a
+        band): half the gap between the decreasing- and increasing-angle branches.
+
+        Parameters
+        ----------
+        theta : float or array_like
+            Joint angle in rad.
+        p1, p2 : array_like
+            Chamber pressures in bar (gauge).
+        """
+        x = self._angle(theta)
+        b = _horner_rows(self.band_coefficients, x)
+        return _out(-(b[0] * np.asarray(p1, float) + b[1] * np.asarray(p2, float) + b[4]))
 
     @property
     def pressure_model(self) -> str:
@@ -291,8 +395,9 @@ class RECModel:
         return "linear"
 
     def matrices(self, theta: ArrayLike, p1: ArrayLike | None = None,
-                 p2: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """E(θ) and r(θ) with [τ, K] = E·[p₁, p₂] + r (seed Eqs. 11–12).
+                 p2: ArrayLike | None = None, branch: ArrayLike = 0.0
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """E(θ) and r(θ) with [τ, K] = E·[p₁, p₂] + r (seed Eqs. 11–12), of branch z.
 
         Parameters
         ----------
@@ -302,6 +407,9 @@ class RECModel:
             Pressures (bar) to linearise at. The linear family is affine in the pressures,
             so E and r do not depend on them; they are accepted so that every model family
             has the same signature (:class:`~recopt.model.ModelLike`).
+        branch : float or array_like
+            z ∈ [−1, 1]: 0 the centre model (default), +1 the increasing-angle branch, −1
+            the decreasing one (see the class notes); without a band all are the centre.
 
         Returns
         -------
@@ -310,12 +418,13 @@ class RECModel:
         r : ndarray, shape (..., 2)
             Torque (N·m) and stiffness (N·m/rad) with both chambers at 0 bar.
         """
-        e = self._entries(theta)
+        e = self._entries(theta, branch)
         E = np.moveaxis(e[:4], 0, -1).reshape((*e.shape[1:], 2, 2))
         r = np.moveaxis(e[4:], 0, -1)
         return E, r
 
-    def torque(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray | float:
+    def torque(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike,
+               branch: ArrayLike = 0.0) -> np.ndarray | float:
         """Joint torque τ in N·m; broadcasting.
 
         Parameters
@@ -324,12 +433,15 @@ class RECModel:
             Joint angle in rad.
         p1, p2 : array_like
             Chamber pressures in bar (gauge).
+        branch : float or array_like
+            Hysteresis branch z ∈ [−1, 1] (0: the centre model; see the class notes).
         """
-        e = self._entries(theta)
+        e = self._entries(theta, branch)
         return _out(e[0] * np.asarray(p1, float) + e[1] * np.asarray(p2, float) + e[4])
 
-    def stiffness(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray | float:
-        """Joint stiffness K = −∂τ/∂θ in N·m/rad; broadcasting.
+    def stiffness(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike,
+                  branch: ArrayLike = 0.0) -> np.ndarray | float:
+        """Joint stiffness K = −∂τ/∂θ in N·m/rad (along branch z); broadcasting.
 
         Parameters
         ----------
@@ -337,8 +449,10 @@ class RECModel:
             Joint angle in rad.
         p1, p2 : array_like
             Chamber pressures in bar (gauge).
+        branch : float or array_like
+            Hysteresis branch z ∈ [−1, 1] (0: the centre model; see the class notes).
         """
-        e = self._entries(theta)
+        e = self._entries(theta, branch)
         return _out(e[2] * np.asarray(p1, float) + e[3] * np.asarray(p2, float) + e[5])
 
     def passive_torque(self, theta: ArrayLike) -> np.ndarray | float:
@@ -418,6 +532,10 @@ class RECModel:
             and self.theta_range == other.theta_range
             and (self.center, self.scale, self.passive, self.extrapolation)
             == (other.center, other.scale, other.passive, other.extrapolation)
+            and (self.band is None) == (other.band is None)
+            and (self.band is None or all(
+                np.array_equal(a, b) for a, b in zip(self.band_polynomials or (),
+                                                     other.band_polynomials or ())))
         )
 
     __hash__ = None  # type: ignore[assignment]
@@ -425,7 +543,7 @@ class RECModel:
     #: Derived caches that are rebuilt on demand and not transferred (CasADi objects
     #: cannot be pickled): a model sent to another process (dask, multiprocessing) carries
     #: its coefficients and settings only. Model *files* are JSON, see :meth:`save`.
-    _CACHES = ("expressions", "functions", "matrix_coefficients")
+    _CACHES = ("expressions", "functions", "matrix_coefficients", "band_coefficients")
 
     def __getstate__(self) -> dict[str, Any]:
         return {k: v for k, v in self.__dict__.items() if k not in self._CACHES}
@@ -451,6 +569,27 @@ def _matrix_coefficients(alpha: tuple[np.ndarray, np.ndarray],
     out = np.vstack([_pad(r, n) for r in rows])
     out.setflags(write=False)
     return out
+
+
+def _horner_rows(c: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Each row of ``c`` (ascending powers) at x: shape (rows, *x.shape)."""
+    acc = np.multiply.outer(c[:, -1], np.ones_like(x))
+    for k in range(c.shape[1] - 2, -1, -1):
+        acc = acc * x + c[:, k].reshape((c.shape[0],) + (1,) * x.ndim)
+    return acc
+
+
+def _branch(branch: ArrayLike) -> np.ndarray:
+    """The branch z as an array, checked: finite and in [−1, 1]."""
+    try:
+        z = np.asarray(branch, dtype=float)
+    except (TypeError, ValueError):
+        raise ModelError(f"branch must be a number in [-1, 1], got {branch!r}") from None
+    if not np.all((z >= -1.0) & (z <= 1.0)):
+        bad = z[~((z >= -1.0) & (z <= 1.0))].flat[0] if z.ndim else float(z)
+        raise ModelError(f"branch must lie in [-1, 1] (-1 decreasing angle, +1 increasing, "
+                         f"0 the centre), got {float(bad)!r}")
+    return z
 
 
 def _pad(c: np.ndarray, n: int) -> np.ndarray:

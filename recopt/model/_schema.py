@@ -36,7 +36,11 @@ __all__ = [
 ]
 
 FORMAT = "recopt.RECModel"
-VERSION = 1
+#: Version written for a model with a hysteresis band (chambers gain ``band_alpha`` and
+#: ``band_beta``); a model without one is written as version 1, which every recopt reads.
+VERSION = 2
+#: The versions this recopt reads.
+VERSIONS = (1, 2)
 #: The spline family's files (see :class:`recopt.model.SplineModel`).
 SPLINE_FORMAT = "recopt.SplineModel"
 SPLINE_VERSION = 1
@@ -71,22 +75,30 @@ _UNITS = {
     "alpha": "N·m/bar, ascending powers of x = (theta - center_rad) / scale_rad",
     "beta": "N·m, ascending powers of x = (theta - center_rad) / scale_rad",
 }
+_BAND_UNITS = {
+    "band_alpha": "N·m/bar, half gap between the down and up sweeps, ascending powers of x",
+    "band_beta": "N·m, half gap between the down and up sweeps, ascending powers of x",
+}
 
 
 def model_to_dict(model: RECModel) -> dict[str, Any]:
-    """The JSON document of a model (plain Python types)."""
+    """The JSON document of a model (plain Python types): version 2 with a band, else 1."""
+    chambers: dict[str, dict[str, list[float]]] = {
+        str(i + 1): {"alpha": model.alpha[i].tolist(), "beta": model.beta[i].tolist()}
+        for i in range(2)}
+    if model.band is not None:
+        for i in range(2):
+            chambers[str(i + 1)].update(band_alpha=model.band[i][0].tolist(),
+                                        band_beta=model.band[i][1].tolist())
     return {
         "format": FORMAT,
-        "version": VERSION,
-        "units": _UNITS,
+        "version": VERSION if model.band is not None else 1,
+        "units": {**_UNITS, **_BAND_UNITS} if model.band is not None else _UNITS,
         "theta_range_rad": list(model.theta_range),
         "angle_scaling": {"center_rad": model.center, "scale_rad": model.scale},
         "passive": model.passive,
         "extrapolation": model.extrapolation,
-        "chambers": {
-            str(i + 1): {"alpha": model.alpha[i].tolist(), "beta": model.beta[i].tolist()}
-            for i in range(2)
-        },
+        "chambers": chambers,
         "metadata": model.metadata,
     }
 
@@ -140,15 +152,15 @@ def load_model(path: Path) -> RECModel | SplineModel:
             f"{SPLINE_FORMAT!r}; this is not a recopt model file"
         )
     version = doc.get("version")
-    if isinstance(version, bool) or not isinstance(version, int) or version != VERSION:
+    if isinstance(version, bool) or not isinstance(version, int) or version not in VERSIONS:
         raise ModelFileError(
             f"{name}: model file version {_show(version)} is not supported by this recopt "
-            f"(it reads version {VERSION})"
+            f"(it reads versions {', '.join(map(str, VERSIONS))})"
         )
     unknown = sorted(set(doc) - set(_TOP_FIELDS))
     if unknown:
         raise ModelFileError(f"{name}: unknown field(s) {[k[:40] for k in unknown]}; a "
-                             f"version-{VERSION} model file has {list(_TOP_FIELDS)}")
+                             f"version-{version} model file has {list(_TOP_FIELDS)}")
     f = _Fields(name, doc)
     units = f.object("units")
     for key in _PHYSICAL_UNITS:
@@ -167,11 +179,16 @@ def load_model(path: Path) -> RECModel | SplineModel:
     chambers = _Fields(name, f.object("chambers"), "chambers.")
     chambers.only(("1", "2"))
     coef = {}
+    band = {}
     for c in ("1", "2"):
         if c not in chambers.obj:
             raise ModelFileError(f"{name}: field 'chambers' has no chamber {c!r}")
         ch = _Fields(name, chambers.object(c), f"chambers.{c}.")
-        ch.only(("alpha", "beta"))
+        if version == 1:
+            ch.only(("alpha", "beta"))
+        else:
+            ch.only(("alpha", "beta", "band_alpha", "band_beta"))
+            band[c] = (ch.numbers("band_alpha"), ch.numbers("band_beta"))
         coef[c] = (ch.numbers("alpha"), ch.numbers("beta"))
     metadata = doc.get("metadata", {})
     if not isinstance(metadata, dict):
@@ -180,7 +197,9 @@ def load_model(path: Path) -> RECModel | SplineModel:
     try:
         return RECModel(coef["1"][0], coef["2"][0], coef["1"][1], coef["2"][1], (lo, hi),
                         center=center, scale=scale, passive=passive,
-                        extrapolation=extrapolation, metadata=metadata)
+                        extrapolation=extrapolation, metadata=metadata,
+                        band=(band["1"][0], band["2"][0], band["1"][1], band["2"][1])
+                        if band else None)
     except ModelError as e:
         raise ModelFileError(f"{name}: {e}") from e
 
