@@ -23,7 +23,8 @@ COLS = (("max_torque_error_nm", "max τ err [N·m]"), ("rms_torque_error_nm", "R
 def main() -> None:
     out = Path(__file__).parent / "results" / "experiments"
     plant = virtual_srec()
-    model = fit(VirtualRig(plant, seed=0).measure().torque_map)
+    # with the hysteresis band (the centre model is the seed's, bit for bit)
+    model = fit(VirtualRig(plant, seed=0).measure().torque_map, hysteresis=True)
     lines = ["| experiment | config | " + " | ".join(c[1] for c in COLS) + " |",
              "|---|---|" + "---:|" * len(COLS)]
     t0 = time.perf_counter()

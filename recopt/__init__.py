@@ -18,6 +18,7 @@ from .allocation import (
     AllocationBatch,
     Allocator,
     Bound,
+    HysteresisObserver,
     Status,
     weights_for_deflection,
 )
@@ -69,6 +70,7 @@ __all__ = [
     "FitReport",
     "FitWarning",
     "HysteresisEstimate",
+    "HysteresisObserver",
     "InvalidDemandError",
     "JointMeasurement",
     "ModelError",

@@ -331,7 +331,9 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             print(f"{name:22s} {spec.description}")
         return 0
     plant = virtual_srec()
-    model = fit(VirtualRig(plant, seed=args.seed).measure().torque_map)
+    # with the hysteresis band: its centre is the seed's model bit for bit, and the
+    # compensated configuration of the hri-* experiments uses the band
+    model = fit(VirtualRig(plant, seed=args.seed).measure().torque_map, hysteresis=True)
     out = Path(args.out) if args.out else Path("recopt-experiments") / args.name
     res = run_experiment(args.name, model, plant, out_dir=out, time_scale=args.time_scale,
                          seed=args.seed)

@@ -440,10 +440,14 @@ def plot_regions_along_theta(model: RECModel, n: int = 10, p_min: float = 0.4,
 
 
 def plot_experiment(result: Any, free: bool = False) -> Figure:
-    """Traces of a simulated experiment: torque, stiffness, pressures (and angle if free)."""
+    """Traces of a simulated experiment: torque, stiffness, pressures (and angle if free;
+    and, with a hysteresis-compensated configuration, each configuration's torque error
+    with the observer's branch z)."""
     from matplotlib.figure import Figure
 
-    n = 4 if free else 3
+    compensated = any(tr.meta.get("compensated") for tr in result.traces.values())
+    err_span = 0.0
+    n = 3 + int(free) + int(compensated)
     fig = Figure(figsize=(11, 2.6 * n), layout="constrained")
     axes = [fig.add_subplot(n, 1, i + 1) for i in range(n)]
     first = next(iter(result.traces.values()))
@@ -460,6 +464,27 @@ def plot_experiment(result: Any, free: bool = False) -> Figure:
         axes[2].plot(tr.t, tr.p2, color=c, lw=1, ls=":")
         if free:
             axes[3].plot(tr.t, tr.theta * _DEG_PER_RAD, color=c, lw=1, label=key)
+        if compensated and (tr.meta.get("compensated") or key == "exact/once"):
+            label = f"{key} ({'compensated' if tr.meta.get('compensated') else 'centre model'})"
+            err = tr.torque - tr.tau_d
+            axes[-1].plot(tr.t, err, color=c, lw=1, label=label)
+            settled = np.abs(err[tr.t >= 1.0])  # after the valves' start from 0.4 bar
+            if settled.size:
+                err_span = max(err_span, float(settled.max()))
+    if compensated:  # the comparison that matters: the same QP with and without the branch
+        ax = axes[-1]
+        ax.set_ylabel("torque error [N·m]\n(from 1 s: valves start at 0.4 bar)", fontsize=8)
+        ax.axhline(0.0, color="k", lw=0.6)
+        if err_span > 0:
+            ax.set_ylim(-1.3 * err_span, 1.3 * err_span)
+        twin = ax.twinx()
+        for tr in result.traces.values():
+            if tr.meta.get("compensated"):
+                twin.plot(tr.t, tr.branch, color="0.4", lw=0.8, ls="--", label="branch z")
+        twin.set_ylabel("observer branch z")
+        twin.set_ylim(-1.1, 1.1)
+        twin.legend(fontsize=7, loc="lower right")
+        ax.legend(fontsize=7, ncols=2, loc="lower left")
     axes[0].set_ylabel("joint torque [N·m]")
     axes[1].set_ylabel("stiffness [N·m/deg]")
     axes[2].set_ylabel("pressure [bar] (p₂ dotted)")

@@ -232,8 +232,9 @@ def _doc(model):
 @pytest.mark.parametrize(
     ("mutate", "expected"),
     [
-        (lambda d: d.update(version=2), "model file version 2 is not supported by this recopt "
-         "(it reads version 1)"),
+        (lambda d: d.update(version=3), "model file version 3 is not supported by this recopt "
+         "(it reads versions 1, 2)"),
+        (lambda d: d.update(version=2), "missing field 'chambers.1.band_alpha'"),
         (lambda d: d.update(format="other"), "field 'format' is 'other', expected "
          "'recopt.RECModel'"),
         (lambda d: d.pop("theta_range_rad"), "missing field 'theta_range_rad'"),

@@ -56,8 +56,10 @@ def test_delta_pressure_drifts_away_from_a_non_natural_equilibrium(model, plant)
     res = run_experiment("delta-pressure-drift", model, plant, time_scale=0.7)
     m = res.metrics
     assert m["delta_pressure/once"]["max_position_deviation_deg"] > 1.0
+    # (1.5 ×, not more: the exact QP's own deviation is its model error against the
+    # presliding friction of the plant, ≈ 0.9°; delta-pressure keeps drifting)
     assert (m["delta_pressure/once"]["max_position_deviation_deg"]
-            > 2 * m["exact/once"]["max_position_deviation_deg"])
+            > 1.5 * m["exact/once"]["max_position_deviation_deg"])
     drift = res.traces["delta_pressure/once"].theta
     natural = EXPERIMENTS["free-stiffness-steps"].load(plant).theta0
     # it moves toward the natural equilibrium (below 30°)
@@ -69,13 +71,18 @@ def test_torque_error_under_deflection_is_of_the_order_of_friction(model, plant)
     res = run_experiment("hri-deflection", model, plant, time_scale=1.0)
     tr = res.traces["exact/once"]
     friction = plant.friction_coulomb + plant.friction_pressure * (tr.p1 + tr.p2)
-    err = np.abs(tr.torque - tr.tau_d)[tr.t > 1.0]
-    assert np.median(err) < 2.5 * np.median(friction[tr.t > 1.0])
-    assert np.max(err) > 0.5 * np.min(friction)
-    # the torque jumps by about twice the friction when the motion reverses at 15 s
-    i = np.searchsorted(tr.t, 15.0)
-    jump = tr.torque[i + 2] - tr.torque[i - 2]
-    assert jump == pytest.approx(2 * friction[i], rel=0.3)
+    err = (tr.torque - tr.tau_d)
+    keep = tr.t > 1.0
+    assert np.median(np.abs(err[keep])) < 2.5 * np.median(friction[keep])
+    assert np.max(np.abs(err[keep])) > 0.5 * np.min(friction)
+    # the friction turns over when the motion reverses at 15 s: by about twice the friction
+    # in all, gradually over the presliding (less than half of it in the first 0.05 s)
+    i0, i1, i2 = (np.searchsorted(tr.t, t) for t in (14.5, 15.05, 18.0))
+    turn = err[i2] - err[i0]
+    assert turn == pytest.approx(2 * friction[i0], rel=0.3)
+    assert 0 < err[i1] - err[i0] < 0.5 * turn
+    # the model without a band has no compensated configuration
+    assert "exact/once+hysteresis" not in res.metrics
 
 
 def test_qp_pressures_never_leave_the_box_while_inversion_does(model, plant):

@@ -17,6 +17,7 @@ from ._settings import (
 )
 from ._shared import SINGLE_PRECISION_TOLERANCES, shared_constants
 from ._types import Allocation, AllocationBatch, Bound, Status
+from .observer import HysteresisObserver
 
 __all__ = [
     "DEFAULT_DEFLECTION",
@@ -29,6 +30,7 @@ __all__ = [
     "Allocator",
     "AllocatorSettings",
     "Bound",
+    "HysteresisObserver",
     "Kind",
     "MethodImpl",
     "MethodInfo",

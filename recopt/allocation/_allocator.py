@@ -123,6 +123,7 @@ class Allocator:
         # the previous allocation, remembered where a setting needs it
         self._stateful = math.isfinite(self.settings.rate_limit) or on_invalid == "hold"
         self._last: tuple[float, float] | None = None
+        self._zeros = np.zeros(1)  # the branch of batches given none
         self.model = model
         module = load_method(method)
         unknown = sorted(set(self.settings.options) - set(module.OPTIONS))
@@ -141,8 +142,9 @@ class Allocator:
         impl: MethodImpl = module.build(self.settings, model)
         self._impl = impl
         # plain tuples for the Python pipeline, contiguous arrays for the compiled one
-        coef: Any = (np.ascontiguousarray(model.matrix_coefficients, dtype=float)
-                     if family == "linear" else np.zeros((6, 1)))  # nonlinear: own tables
+        # the centre model's E/r tables and the hysteresis band's (zeros without one)
+        coef: Any = (np.ascontiguousarray(_branch_tables(model), dtype=float)
+                     if family == "linear" else np.zeros((12, 1)))  # nonlinear: own tables
         params: Any
         lo, hi = model.theta_range
         s = self.settings
@@ -174,7 +176,8 @@ class Allocator:
         self._tail = (s.p_min, s.p_max, s.rate_limit, hold)
         self._raise = s.on_invalid == "raise"
         # compile now, so that no call on the real-time path pays for it
-        self._one(*self._head, 0.5 * (lo + hi), 0.0, 0.0, False, 0.0, 0.0, *self._tail)
+        self._one(*self._head, 0.5 * (lo + hi), 0.0, 0.0, 0.0, False, 0.0, 0.0, *self._tail)
+        self._one(*self._head, 0.5 * (lo + hi), 0.0, 0.0, 0.5, False, 0.0, 0.0, *self._tail)
         # (with contiguous arrays: the types a real batch brings, so that its first call
         # does not compile another specialisation)
         self.allocate_batch(np.array([0.5 * (lo + hi)]), np.zeros(1), np.zeros(1))
@@ -273,7 +276,8 @@ class Allocator:
                 f"on_invalid={s.on_invalid!r})")
 
     def allocate(self, theta: float, tau_d: float, K_d: float,
-                 p_prev: tuple[float, float] | None = None) -> Allocation:
+                 p_prev: tuple[float, float] | None = None, branch: float = 0.0
+                 ) -> Allocation:
         """Pressures for torque ``tau_d`` (N·m) and stiffness ``K_d`` (N·m/rad) at ``theta``.
 
         Parameters
@@ -290,6 +294,12 @@ class Allocator:
             ``p_prev ± rate_limit`` (per call); with ``on_invalid="hold"`` it is the
             fallback. Without it, a rate-limited or holding Allocator uses its last
             allocation (see :meth:`reset`).
+        branch : float
+            Hysteresis branch z (from a :class:`~recopt.HysteresisObserver`): allocate
+            against the model's branch torque and stiffness (:meth:`RECModel.torque`);
+            clipped to [−1, 1]; not a number: status INVALID. 0 (default) is the centre
+            model, bit for bit the allocation without it; a model without a hysteresis band
+            has only the centre.
 
         Returns
         -------
@@ -297,9 +307,9 @@ class Allocator:
         """
         t0 = time.perf_counter()
         try:
-            th, tq, k = float(theta), float(tau_d), float(K_d)
+            th, tq, k, z = float(theta), float(tau_d), float(K_d), float(branch)
         except (TypeError, ValueError):
-            th = tq = k = math.nan
+            th = tq = k = z = math.nan
         if p_prev is None:
             last = self._last
             if last is None:
@@ -312,21 +322,24 @@ class Allocator:
                 a, b = float(p_prev[0]), float(p_prev[1])
             except (TypeError, ValueError, IndexError):
                 a = b = math.nan
-        r = self._one(*self._head, th, tq, k, has_prev, a, b, *self._tail)
+        r = self._one(*self._head, th, tq, k, z, has_prev, a, b, *self._tail)
         if self._stateful:
             self._last = (r[0], r[1])
         elapsed = time.perf_counter() - t0
         if r[5] == _pipeline.INVALID and self._raise:
+            extra = "" if isinstance(branch, (int, float)) and branch == 0 else (
+                f", branch={branch!r}")
             raise InvalidDemandError(
                 f"invalid allocation input: theta={theta!r}, tau_d={tau_d!r}, K_d={K_d!r}, "
-                f"p_prev={p_prev!r} (each must be a finite number with |x| <= 1e9)")
+                f"p_prev={p_prev!r}{extra} (each must be a finite number with |x| <= 1e9)")
         return Allocation(r[0], r[1], r[2], r[3], r[2] - tq, r[3] - k, _STATUS[r[5]],
                           _BOUND[r[6]], _BOUND[r[7]], r[8], r[4], self.settings.method,
                           elapsed)
 
     def allocate_batch(self, theta: ArrayLike, tau_d: ArrayLike, K_d: ArrayLike,
                        p_prev: ArrayLike | None = None,
-                       out: AllocationBatch | None = None) -> AllocationBatch:
+                       out: AllocationBatch | None = None,
+                       branch: ArrayLike | None = None) -> AllocationBatch:
         """Allocate many demands at once; identical to :meth:`allocate` element by element.
 
         Stateless: the rate limit applies to the ``p_prev`` given here, never to an
@@ -342,13 +355,22 @@ class Allocator:
         out : AllocationBatch, optional
             An earlier result of the same size whose arrays are overwritten (no new
             memory is allocated for the results); the returned batch shares them.
+        branch : array_like, optional
+            Hysteresis branch z of each demand, broadcast with the demands (see
+            :meth:`allocate`); default the centre model.
 
         Returns
         -------
         AllocationBatch
         """
         t0 = time.perf_counter()
-        th, tq, k = _columns(theta, tau_d, K_d)
+        if branch is None:
+            th, tq, k = _columns(theta, tau_d, K_d)
+            if self._zeros.size < th.size:  # grown once, reused: no per-batch allocation
+                self._zeros = np.zeros(th.size)
+            z = self._zeros[: th.size]
+        else:
+            th, tq, k, z = _columns(theta, tau_d, K_d, branch)
         n = th.size
         if p_prev is None:
             has_prev = False
@@ -369,7 +391,7 @@ class Allocator:
             if out_f.shape[1:] != (n,) or out_i.shape[1:] != (n,):
                 raise ConfigurationError(f"out holds {len(out)} allocations, the demands are "
                                          f"{n}")
-        self._batch(*self._head, th, tq, k, has_prev, prev[0], prev[1], *self._tail,
+        self._batch(*self._head, th, tq, k, z, has_prev, prev[0], prev[1], *self._tail,
                     out_f, out_i)
         elapsed = time.perf_counter() - t0
         if self._raise:
@@ -380,6 +402,15 @@ class Allocator:
                     f"invalid allocation input at index {i}: theta={float(th[i])!r}, "
                     f"tau_d={float(tq[i])!r}, K_d={float(k[i])!r} ({bad.size} invalid of {n})")
         return AllocationBatch.from_buffers(out_f, out_i, self.settings.method, elapsed)
+
+
+def _branch_tables(model: Any) -> np.ndarray:
+    """(12, n): the model's E/r coefficient rows and its band's (zeros for a model that
+    has no band, or a third-party linear model without ``branch_coefficients``)."""
+    if hasattr(model, "branch_coefficients"):
+        return model.branch_coefficients()
+    c = np.asarray(model.matrix_coefficients, dtype=float)
+    return np.vstack([c, np.zeros_like(c)])
 
 
 def _rebuild(model: ModelLike, s: AllocatorSettings) -> Allocator:

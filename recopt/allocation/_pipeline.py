@@ -2,9 +2,10 @@
 
 ``make_allocate_one(solve)`` returns the function that turns one demand into one
 allocation: input checks and fallback, angle clamping, model evaluation (Horner on the
-E/r polynomials the model's CasADi expressions yield), the pressure box with its rate
-limit, the method's ``solve``, the safety clip, achieved torque and stiffness, status and
-bound flags. Every method runs through it, so every method is judged the same way.
+E/r polynomials the model's CasADi expressions yield, plus branch z times the hysteresis
+band's, see ``RECModel.branch_coefficients``), the pressure box with its rate limit, the
+method's ``solve``, the safety clip, achieved torque and stiffness, status and bound
+flags. Every method runs through it, so every method is judged the same way.
 numba compiles the same source for the fast methods (see ``_jit``); the others run it as
 Python.
 
@@ -124,7 +125,7 @@ def _invalid(coef, center: float, scale: float, theta: float, theta_lo: float,
     th = _invalid_theta(theta, theta_lo, theta_hi)
     tau = k = math.nan
     if th == th:
-        e = _horner6(coef, (th - center) / scale)
+        e = _horner6(coef, 0, (th - center) / scale)
         tau = e[0] * p1 + e[1] * p2 + e[4]
         k = e[2] * p1 + e[3] * p2 + e[5]
     b1 = _bound(p1, p_min, p_max, False, False)
@@ -176,15 +177,15 @@ def make_allocate_one(solve: Callable, clip_output: bool = True) -> Callable:
     """
 
     def allocate_one(coef, params, center, scale, theta_lo, theta_hi, theta, tau_d, k_d,
-                     has_prev, prev1, prev2, p_min, p_max, rate, hold):
+                     branch, has_prev, prev1, prev2, p_min, p_max, rate, hold):
         """One allocation. Returns (p1, p2, torque, stiffness, theta_used, status,
         bound1, bound2, violation)."""
         ok, th, oor, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2 = _enter(
             theta, tau_d, k_d, has_prev, prev1, prev2, theta_lo, theta_hi, p_min, p_max, rate)
-        if not ok:
+        if not (ok and _valid(branch)):
             return _invalid(coef, center, scale, theta, theta_lo, theta_hi, has_prev, prev1,
                             prev2, p_min, p_max, hold)
-        e = _horner6(coef, (th - center) / scale)
+        e = _model(coef, (th - center) / scale, branch)
         p1, p2, code = solve(params, th, e[0], e[1], e[2], e[3], e[4], e[5], tau_d, k_d,
                              lo1, hi1, lo2, hi2)
         return _leave(e, p1, p2, code, clip_output, th, oor, has_prev, prev1, prev2, p_min,
@@ -205,16 +206,16 @@ def make_allocate_batch(solve: Callable, clip_output: bool = True) -> Callable:
     """
 
     def allocate_batch(coef, params, center, scale, theta_lo, theta_hi, theta, tau_d, k_d,
-                       has_prev, prev1, prev2, p_min, p_max, rate, hold, out_f, out_i):
+                       branch, has_prev, prev1, prev2, p_min, p_max, rate, hold, out_f, out_i):
         for n in range(theta.shape[0]):
             ok, th, oor, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2 = _enter(
                 theta[n], tau_d[n], k_d[n], has_prev, prev1[n], prev2[n], theta_lo,
                 theta_hi, p_min, p_max, rate)
-            if not ok:
+            if not (ok and _valid(branch[n])):
                 r = _invalid(coef, center, scale, theta[n], theta_lo, theta_hi, has_prev,
                              prev1[n], prev2[n], p_min, p_max, hold)
             else:
-                e = _horner6(coef, (th - center) / scale)
+                e = _model(coef, (th - center) / scale, branch[n])
                 p1, p2, code = solve(params, th, e[0], e[1], e[2], e[3], e[4], e[5],
                                      tau_d[n], k_d[n], lo1, hi1, lo2, hi2)
                 r = _leave(e, p1, p2, code, clip_output, th, oor, has_prev, prev1[n],
@@ -240,20 +241,34 @@ def _store(out_f, out_i, n: int, r: tuple, tau_d: float, k_d: float) -> None:
     out_i[ROW_BOUND2, n] = r[7]
 
 
-def _horner6(c, x: float) -> tuple[float, float, float, float, float, float]:
-    """E₁₁, E₁₂, E₂₁, E₂₂, r₁, r₂ at scaled angle x; ``c[i][k]`` is the x^k coefficient."""
+def _model(c, x: float, branch: float) -> tuple[float, float, float, float, float, float]:
+    """E₁₁, E₁₂, E₂₁, E₂₂, r₁, r₂ of branch z = ``branch`` clipped to [−1, 1] at scaled
+    angle x: rows 0–5 of ``c`` (the centre model) plus z times rows 6–11 (the band). z = 0
+    evaluates the centre rows only, so the centre model's numbers are exactly today's."""
+    e = _horner6(c, 0, x)
+    z = min(max(branch, -1.0), 1.0)
+    if z == 0.0:
+        return e
+    b = _horner6(c, 6, x)
+    return (e[0] + z * b[0], e[1] + z * b[1], e[2] + z * b[2], e[3] + z * b[3],
+            e[4] + z * b[4], e[5] + z * b[5])
+
+
+def _horner6(c, o: int, x: float) -> tuple[float, float, float, float, float, float]:
+    """Rows o … o+5 of ``c`` at scaled angle x (``c[i][k]`` is the x^k coefficient): E₁₁,
+    E₁₂, E₂₁, E₂₂, r₁, r₂ of the centre model for o = 0, their band terms for o = 6."""
     n = len(c[0])
-    a0 = c[0][n - 1]
-    a1 = c[1][n - 1]
-    a2 = c[2][n - 1]
-    a3 = c[3][n - 1]
-    a4 = c[4][n - 1]
-    a5 = c[5][n - 1]
+    a0 = c[o][n - 1]
+    a1 = c[o + 1][n - 1]
+    a2 = c[o + 2][n - 1]
+    a3 = c[o + 3][n - 1]
+    a4 = c[o + 4][n - 1]
+    a5 = c[o + 5][n - 1]
     for k in range(n - 2, -1, -1):
-        a0 = a0 * x + c[0][k]
-        a1 = a1 * x + c[1][k]
-        a2 = a2 * x + c[2][k]
-        a3 = a3 * x + c[3][k]
-        a4 = a4 * x + c[4][k]
-        a5 = a5 * x + c[5][k]
+        a0 = a0 * x + c[o][k]
+        a1 = a1 * x + c[o + 1][k]
+        a2 = a2 * x + c[o + 2][k]
+        a3 = a3 * x + c[o + 3][k]
+        a4 = a4 * x + c[o + 4][k]
+        a5 = a5 * x + c[o + 5][k]
     return a0, a1, a2, a3, a4, a5

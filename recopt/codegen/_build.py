@@ -29,14 +29,15 @@ _DRIVER = """
 /* batch driver for Python (not part of the generated API) */
 #include "@P@.h"
 void @P@_allocate_batch(int n, const @R@ *theta, const @R@ *torque_d,
-                        const @R@ *stiffness_d, int has_prev, const @R@ *prev1,
-                        const @R@ *prev2, @R@ *p1, @R@ *p2, @R@ *torque,
-                        @R@ *stiffness, int *status) {
+                        const @R@ *stiffness_d, const @R@ *branch, int has_prev,
+                        const @R@ *prev1, const @R@ *prev2, @R@ *p1, @R@ *p2,
+                        @R@ *torque, @R@ *stiffness, int *status) {
     int i;
     @P@_allocation a;
     for (i = 0; i < n; ++i) {
-        @P@_allocate_prev(theta[i], torque_d[i], stiffness_d[i], has_prev,
-                          has_prev ? prev1[i] : 0, has_prev ? prev2[i] : 0, &a);
+        @P@_allocate_prev_branch(theta[i], torque_d[i], stiffness_d[i],
+                                 branch ? branch[i] : 0, has_prev,
+                                 has_prev ? prev1[i] : 0, has_prev ? prev2[i] : 0, &a);
         p1[i] = a.p1; p2[i] = a.p2; torque[i] = a.torque; stiffness[i] = a.stiffness;
         status[i] = a.status;
     }
@@ -123,9 +124,15 @@ class CompiledLibrary:
         self._allocate = getattr(lib, f"{prefix}_allocate")
         self._allocate.argtypes = [d, d, d, ctypes.POINTER(struct)]
         self._allocate.restype = ctypes.c_int
-        self._allocate_prev = getattr(lib, f"{prefix}_allocate_prev")
-        self._allocate_prev.argtypes = [d, d, d, ctypes.c_int, d, d, ctypes.POINTER(struct)]
+        self._allocate_prev = getattr(lib, f"{prefix}_allocate_prev_branch")
+        self._allocate_prev.argtypes = [d, d, d, d, ctypes.c_int, d, d, ctypes.POINTER(struct)]
         self._allocate_prev.restype = ctypes.c_int
+        self._observer_init = getattr(lib, f"{prefix}_observer_init")
+        self._observer_init.argtypes = [ctypes.c_void_p, d, d, d]
+        self._observer_init.restype = ctypes.c_int
+        self._observer_update = getattr(lib, f"{prefix}_observer_update")
+        self._observer_update.argtypes = [ctypes.c_void_p, d]
+        self._observer_update.restype = d
         self.torque = getattr(lib, f"{prefix}_torque")
         self.torque.argtypes = [d, d, d]
         self.torque.restype = d
@@ -136,8 +143,8 @@ class CompiledLibrary:
         self._matrices.argtypes = [d, d, d, dp, dp] if nonlinear else [d, dp, dp]
         self._matrices.restype = None
         self._batch = getattr(lib, f"{prefix}_allocate_batch")
-        self._batch.argtypes = [ctypes.c_int, dp, dp, dp, ctypes.c_int, dp, dp, dp, dp, dp, dp,
-                                ip]
+        self._batch.argtypes = [ctypes.c_int, dp, dp, dp, dp, ctypes.c_int, dp, dp, dp, dp, dp,
+                                dp, ip]
         self._batch.restype = None
 
     def allocate(self, theta: float, torque_d: float,
@@ -157,9 +164,10 @@ class CompiledLibrary:
         return self.allocate_prev(theta, torque_d, stiffness_d, False, 0.0, 0.0)
 
     def allocate_prev(self, theta: float, torque_d: float, stiffness_d: float,
-                      has_prev: bool, prev1: float,
-                      prev2: float) -> tuple[float, float, float, float, int]:
-        """(p1, p2, torque, stiffness, status) of ``<prefix>_allocate_prev``.
+                      has_prev: bool, prev1: float, prev2: float,
+                      branch: float = 0.0) -> tuple[float, float, float, float, int]:
+        """(p1, p2, torque, stiffness, status) of ``<prefix>_allocate_prev_branch``
+        (``branch`` 0: what ``<prefix>_allocate_prev`` computes).
 
         Parameters
         ----------
@@ -173,9 +181,12 @@ class CompiledLibrary:
             Whether ``prev1``, ``prev2`` are a previous allocation.
         prev1, prev2 : float
             The previous pressures in bar.
+        branch : float
+            Hysteresis branch z.
         """
         b = self._buffers
-        self._allocate_prev(theta, torque_d, stiffness_d, int(has_prev), prev1, prev2, b.ref)
+        self._allocate_prev(theta, torque_d, stiffness_d, branch, int(has_prev), prev1, prev2,
+                            b.ref)
         o = b.out
         return o.p1, o.p2, o.torque, o.stiffness, o.status
 
@@ -212,9 +223,29 @@ class CompiledLibrary:
         self._matrices(*args, E.ctypes.data_as(self._dp), r.ctypes.data_as(self._dp))
         return E.reshape(2, 2).astype(float), r.astype(float)
 
+    def observer_run(self, width: float, deadband: float, theta: np.ndarray,
+                     branch: float = 0.0) -> tuple[int, np.ndarray]:
+        """``<prefix>_observer_init`` then ``<prefix>_observer_update`` over the angle
+        samples ``theta`` (rad): (init's return value, the branch after each sample).
+
+        Parameters
+        ----------
+        width, deadband : float
+            The observer's presliding width and deadband, rad.
+        theta : ndarray
+            Measured angles in rad, in time order.
+        branch : float
+            Initial branch.
+        """
+        obs = ctypes.create_string_buffer(64)  # larger than the struct in either precision
+        ret = self._observer_init(obs, width, deadband, branch)
+        z = np.array([self._observer_update(obs, float(t)) for t in theta], dtype=float)
+        return int(ret), z
+
     def allocate_batch(self, theta: np.ndarray, torque_d: np.ndarray,
                        stiffness_d: np.ndarray, prev1: np.ndarray | None = None,
-                       prev2: np.ndarray | None = None) -> dict[str, np.ndarray]:
+                       prev2: np.ndarray | None = None,
+                       branch: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """The batch driver over contiguous arrays (float64, or float32 for a
         single-precision library: the inputs are rounded to float first).
 
@@ -228,6 +259,8 @@ class CompiledLibrary:
             Desired stiffnesses in N·m/rad.
         prev1, prev2 : ndarray, optional
             Previous pressures in bar, one per demand (both or neither).
+        branch : ndarray, optional
+            Hysteresis branch of each demand (default: the centre model).
 
         Returns
         -------
@@ -245,7 +278,9 @@ class CompiledLibrary:
         has_prev = prev1 is not None and prev2 is not None
         prev = [np.ascontiguousarray(a, dtype=self.dtype) for a in
                 ((prev1, prev2) if has_prev else (args[0], args[0]))]
-        self._batch(n, *(a.ctypes.data_as(dp) for a in args), int(has_prev),
+        z = None if branch is None else np.ascontiguousarray(branch, dtype=self.dtype)
+        self._batch(n, *(a.ctypes.data_as(dp) for a in args),
+                    None if z is None else z.ctypes.data_as(dp), int(has_prev),
                     *(a.ctypes.data_as(dp) for a in prev),
                     *(out[k].ctypes.data_as(dp) for k in ("p1", "p2", "torque", "stiffness")),
                     status.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))

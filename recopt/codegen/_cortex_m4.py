@@ -332,9 +332,11 @@ def _build_and_run(model: Any, settings: Any, theta: np.ndarray, torque_d: np.nd
                                  encoding="utf-8")
     gcc = _TOOLS["gcc"]
     extra = SINGLE_FLAGS if precision == "single" else ()
-    _run([gcc, *TARGET_FLAGS, *extra, "-fstack-usage", "-fcallgraph-info=su", "-c",
-          str(work / "allocator.c"), "-o", str(work / "allocator.o")],
-         "cross-compiling the allocator", cwd=work)
+    # the allocator alone: the hysteresis observer (the export's only libm call, exp) is
+    # left out, as a controller without compensation builds it
+    _run([gcc, *TARGET_FLAGS, *extra, "-fstack-usage", "-fcallgraph-info=su",
+          f"-D{prefix.upper()}_NO_OBSERVER", "-c", str(work / "allocator.c"), "-o",
+          str(work / "allocator.o")], "cross-compiling the allocator", cwd=work)
     # (the harness is ours, not the export: built without the strict flags' -pedantic)
     _run([gcc, *CPU_FLAGS, "-std=c99", "-O2", "-c", str(work / "harness.c"), "-o",
           str(work / "harness.o"), f"-I{work}"], "cross-compiling the harness")

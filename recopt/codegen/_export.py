@@ -58,13 +58,16 @@ _COMMENT = re.compile(r"(/\*.*?\*/)", re.DOTALL)
 #: A decimal floating-point literal of the template (``0.5``, ``1.0``, ``1e-12``).
 _LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][-+]?\d+)?|\d+[eE][-+]?\d+)(?![\w.])")
 #: The template is written in double; single precision renames these.
-_SINGLE_NAMES = {"double": "float", "fabs": "fabsf", "sqrt": "sqrtf", "HUGE_VAL": "HUGE_VALF"}
+_SINGLE_NAMES = {"double": "float", "fabs": "fabsf", "sqrt": "sqrtf", "exp": "expf",
+                 "HUGE_VAL": "HUGE_VALF"}
 _NAME = re.compile(r"\b(" + "|".join(_SINGLE_NAMES) + r")\b")
 
 
 def _to_single(code: str) -> str:
     """The double-precision C ``code`` in single precision: ``float`` for ``double``,
-    ``fabsf``/``sqrtf``/``HUGE_VALF`` for their double forms, ``f``-suffixed literals.
+    ``fabsf``/``sqrtf``/``expf``/``HUGE_VALF`` for their double forms, ``f``-suffixed
+    literals (``expf`` is only in the hysteresis observer, which is not part of the
+    allocator's bit-for-bit guarantee across C libraries).
     Comments are left alone. The generated code is compiled with ``-Wdouble-promotion``
     (tested), so anything this misses would be an error, not a silent promotion."""
     parts = _COMMENT.split(code)
@@ -226,6 +229,14 @@ int {prefix}_allocate(double theta, double torque_d, double stiffness_d,
  * allocator was exported with on_invalid="hold". An invalid prev is invalid input. */
 int {prefix}_allocate_prev(double theta, double torque_d, double stiffness_d, int has_prev,
                            double prev1, double prev2, {prefix}_allocation *out);
+/* Hysteresis compensation: allocate against the model's branch z (from the observer
+ * below; clipped to [-1, 1], NaN is invalid input; 0 is the centre model, as the
+ * functions without a branch). A model without a hysteresis band has only the centre. */
+int {prefix}_allocate_branch(double theta, double torque_d, double stiffness_d,
+                             double branch, {prefix}_allocation *out);
+int {prefix}_allocate_prev_branch(double theta, double torque_d, double stiffness_d,
+                                  double branch, int has_prev, double prev1, double prev2,
+                                  {prefix}_allocation *out);
 /* Stateful use, as recopt.Allocator with a rate limit: init once (no previous
  * allocation, so the first call is not limited), or reset to the measured pressures
  * (bar; non-finite ones forget); every allocate_rate call limits its step from the
@@ -234,6 +245,20 @@ void {prefix}_init({prefix}_state *state);
 void {prefix}_reset({prefix}_state *state, double p1, double p2);
 int {prefix}_allocate_rate({prefix}_state *state, double theta, double torque_d,
                            double stiffness_d, {prefix}_allocation *out);
+int {prefix}_allocate_rate_branch({prefix}_state *state, double theta, double torque_d,
+                                  double stiffness_d, double branch,
+                                  {prefix}_allocation *out);
+
+/* The hysteresis observer (recopt.HysteresisObserver), caller-owned: init with the
+ * presliding width and the deadband (rad, width > 0, deadband >= 0) and the initial
+ * branch in [-1, 1] (returns 0, or {pu}_STATUS_INVALID for invalid parameters: the
+ * observer then stays at the centre, 0); update once per angle sample (rad) returns the
+ * branch z in [-1, 1] (a non-finite angle is ignored). Compiled out by defining
+ * {pu}_NO_OBSERVER (its exp is the export's only libm call). */
+typedef struct {{ double width, deadband, y, z; int dir, started; }} {prefix}_observer;
+int {prefix}_observer_init({prefix}_observer *obs, double width, double deadband,
+                          double branch);
+double {prefix}_observer_update({prefix}_observer *obs, double theta);
 /* joint torque in N m and stiffness in N m/rad at theta (rad), pressures in bar */
 double {prefix}_torque(double theta, double p1, double p2);
 double {prefix}_stiffness(double theta, double p1, double p2);
@@ -343,13 +368,42 @@ static const double {prefix}_coef[2][{n_t}][{n_p}] = {{
 
 
 def _model_functions(model: Any, prefix: str, precision: str) -> str:
-    """The model in C from its E/r tables, evaluated as ``_pipeline._horner6`` does
-    (written in double; :func:`_to_single` turns it into float)."""
+    """The model in C from its E/r tables (and its hysteresis band's), evaluated as
+    ``_pipeline._model`` does (written in double; :func:`_to_single` turns it into float)."""
     pu = prefix.upper()
-    table = model.matrix_coefficients
-    n = table.shape[1]
-    rows = ",\n".join("    {" + ", ".join(_number(v, precision) for v in row) + "}"
-                       for row in table)
+
+    def table(rows: np.ndarray) -> str:
+        return ",\n".join("    {" + ", ".join(_number(v, precision) for v in row) + "}"
+                          for row in rows)
+
+    centre = model.matrix_coefficients
+    if getattr(model, "has_band", False):
+        band = model.band_coefficients
+        band_part = f"""
+/* the hysteresis band: what one unit of branch z adds to E11 ... r2
+ * (RECModel.band_coefficients), same powers of x */
+#define {pu}_NBAND {band.shape[1]}
+static const double {prefix}_band[6][{pu}_NBAND] = {{
+{table(band)}
+}};
+"""
+        branch_body = f"""    double b[6], zc;
+    int i, k;
+    {prefix}_matrices(theta, E, r);
+    zc = {prefix}_clip(z, -1.0, 1.0);
+    if (!(zc < 0.0) && !(zc > 0.0)) return;  /* zero: the centre model, exactly */
+    for (i = 0; i < 6; ++i) b[i] = {prefix}_band[i][{pu}_NBAND - 1];
+    for (k = {pu}_NBAND - 2; k >= 0; --k)
+        for (i = 0; i < 6; ++i) b[i] = b[i] * x + {prefix}_band[i][k];
+    E[0] = E[0] + zc * b[0]; E[1] = E[1] + zc * b[1];
+    E[2] = E[2] + zc * b[2]; E[3] = E[3] + zc * b[3];
+    r[0] = r[0] + zc * b[4]; r[1] = r[1] + zc * b[5];"""
+        x_line = f"    const double x = (theta - {pu}_CENTER) / {pu}_SCALE;\n"
+    else:
+        band_part = ""
+        branch_body = f"""    (void)z;  /* no hysteresis band: every branch is the centre model */
+    {prefix}_matrices(theta, E, r);"""
+        x_line = ""
     return f"""/* ---- the model: the coefficient tables of E11, E12, E21, E22, r1, r2 in ascending
  * powers of x = (theta - center)/scale, as recopt's hot path evaluates them
  * (RECModel.matrix_coefficients: the entries of RECModel.expressions["E"] and ["r"],
@@ -357,11 +411,11 @@ def _model_functions(model: Any, prefix: str, precision: str) -> str:
  * written out by polynomial algebra and tested against those CasADi expressions) ---- */
 #define {pu}_CENTER ({_number(model.center, precision)})
 #define {pu}_SCALE ({_number(model.scale, precision)})
-#define {pu}_NCOEF {n}
+#define {pu}_NCOEF {centre.shape[1]}
 static const double {prefix}_table[6][{pu}_NCOEF] = {{
-{rows}
+{table(centre)}
 }};
-
+{band_part}
 void {prefix}_matrices(double theta, double E[4], double r[2]) {{
     const double x = (theta - {pu}_CENTER) / {pu}_SCALE;
     double a[6];
@@ -371,6 +425,13 @@ void {prefix}_matrices(double theta, double E[4], double r[2]) {{
         for (i = 0; i < 6; ++i) a[i] = a[i] * x + {prefix}_table[i][k];
     E[0] = a[0]; E[1] = a[1]; E[2] = a[2]; E[3] = a[3];
     r[0] = a[4]; r[1] = a[5];
+}}
+
+static double {prefix}_clip(double v, double lo, double hi);
+
+/* E and r of hysteresis branch z (clipped to [-1, 1]): E + z dE, r + z dr */
+static void {prefix}_branch_matrices(double theta, double z, double E[4], double r[2]) {{
+{x_line}{branch_body}
 }}
 
 double {prefix}_torque(double theta, double p1, double p2) {{

@@ -166,13 +166,14 @@ static void @P@_rate_box(double prev, double rate, double *lo, double *hi) {
     *hi = h;
 }
 
-/* The model family's two hooks: the model at a point (for the fallback's torque and
- * stiffness) and the solve at an angle, returning the code and the linearisation at the
- * pressures (torque = E p + r there). The linear family's follow; a nonlinear family's come
- * with its own part of the source. */
+/* The model family's two hooks: the (centre) model at a point (for the fallback's torque
+ * and stiffness) and the solve at an angle on hysteresis branch z, returning the code and
+ * the linearisation at the pressures (torque = E p + r there). The linear family's follow;
+ * a nonlinear family's come with its own part of the source (it has no branches). */
 static void @P@_model_at(double theta, double p1, double p2, double *tau, double *k);
-static int @P@_solve_at(double th, double torque_d, double stiffness_d, const double box[4],
-                        double *p1, double *p2, double e[4], double r[2]);
+static int @P@_solve_at(double th, double z, double torque_d, double stiffness_d,
+                        const double box[4], double *p1, double *p2, double e[4],
+                        double r[2]);
 
 #if !@PU@_NONLINEAR
 static void @P@_model_at(double theta, double p1, double p2, double *tau, double *k) {
@@ -182,9 +183,10 @@ static void @P@_model_at(double theta, double p1, double p2, double *tau, double
     *k = e[2] * p1 + e[3] * p2 + r[1];
 }
 
-static int @P@_solve_at(double th, double torque_d, double stiffness_d, const double box[4],
-                        double *p1, double *p2, double e[4], double r[2]) {
-    @P@_matrices(th, e, r);
+static int @P@_solve_at(double th, double z, double torque_d, double stiffness_d,
+                        const double box[4], double *p1, double *p2, double e[4],
+                        double r[2]) {
+    @P@_branch_matrices(th, z, e, r);
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
     return @P@_solve_weighted(e, torque_d - r[0], stiffness_d - r[1], @PU@_W_TAU, @PU@_W_K,
                               box, p1, p2);
@@ -199,13 +201,16 @@ static int @P@_solve_at(double th, double torque_d, double stiffness_d, const do
 #endif
 
 /* The pipeline (recopt/allocation/_pipeline.py: _enter, _invalid, the solve, _leave) with an
- * optional previous allocation: the rate limit and the hold fallback act on it. */
-int @P@_allocate_prev(double theta, double torque_d, double stiffness_d, int has_prev,
-                      double prev1, double prev2, @P@_allocation *out) {
+ * optional previous allocation (the rate limit and the hold fallback act on it) and the
+ * hysteresis branch (clipped to [-1, 1]; not a number: invalid input). */
+int @P@_allocate_prev_branch(double theta, double torque_d, double stiffness_d,
+                             double branch, int has_prev, double prev1, double prev2,
+                             @P@_allocation *out) {
     double th, e[4], r[2], box[4], p1, p2;
     int code, status, ok, out_of_range = 0, failed = 0, capped = 0;
     if (out == 0) return @PU@_STATUS_INVALID;
-    ok = @P@_valid(theta) && @P@_valid(torque_d) && @P@_valid(stiffness_d);
+    ok = @P@_valid(theta) && @P@_valid(torque_d) && @P@_valid(stiffness_d) &&
+         @P@_valid(branch);
     if (has_prev && !(@P@_valid(prev1) && @P@_valid(prev2))) ok = 0;
     box[0] = @PU@_P_MIN; box[1] = @PU@_P_MAX; box[2] = @PU@_P_MIN; box[3] = @PU@_P_MAX;
     if (!ok) {
@@ -236,7 +241,7 @@ int @P@_allocate_prev(double theta, double torque_d, double stiffness_d, int has
         @P@_rate_box(prev1, @PU@_RATE, &box[0], &box[1]);
         @P@_rate_box(prev2, @PU@_RATE, &box[2], &box[3]);
     }
-    code = @P@_solve_at(th, torque_d, stiffness_d, box, &p1, &p2, e, r);
+    code = @P@_solve_at(th, branch, torque_d, stiffness_d, box, &p1, &p2, e, r);
 #if @PU@_NONLINEAR
     /* the iteration cap: a saturated result that is not certified */
     capped = code == @PU@_CODE_ITERATION_CAP;
@@ -264,8 +269,19 @@ int @P@_allocate_prev(double theta, double torque_d, double stiffness_d, int has
     return status;
 }
 
+int @P@_allocate_prev(double theta, double torque_d, double stiffness_d, int has_prev,
+                      double prev1, double prev2, @P@_allocation *out) {
+    return @P@_allocate_prev_branch(theta, torque_d, stiffness_d, 0.0, has_prev, prev1, prev2,
+                                    out);
+}
+
 int @P@_allocate(double theta, double torque_d, double stiffness_d, @P@_allocation *out) {
-    return @P@_allocate_prev(theta, torque_d, stiffness_d, 0, 0.0, 0.0, out);
+    return @P@_allocate_prev_branch(theta, torque_d, stiffness_d, 0.0, 0, 0.0, 0.0, out);
+}
+
+int @P@_allocate_branch(double theta, double torque_d, double stiffness_d, double branch,
+                        @P@_allocation *out) {
+    return @P@_allocate_prev_branch(theta, torque_d, stiffness_d, branch, 0, 0.0, 0.0, out);
 }
 
 void @P@_init(@P@_state *state) {
@@ -282,12 +298,12 @@ void @P@_reset(@P@_state *state, double p1, double p2) {
     state->has_prev = @P@_valid(p1) && @P@_valid(p2);  /* invalid: forget instead */
 }
 
-int @P@_allocate_rate(@P@_state *state, double theta, double torque_d, double stiffness_d,
-                      @P@_allocation *out) {
+int @P@_allocate_rate_branch(@P@_state *state, double theta, double torque_d,
+                             double stiffness_d, double branch, @P@_allocation *out) {
     int status;
-    if (state == 0) return @P@_allocate(theta, torque_d, stiffness_d, out);
-    status = @P@_allocate_prev(theta, torque_d, stiffness_d, state->has_prev, state->p1,
-                               state->p2, out);
+    if (state == 0) return @P@_allocate_branch(theta, torque_d, stiffness_d, branch, out);
+    status = @P@_allocate_prev_branch(theta, torque_d, stiffness_d, branch, state->has_prev,
+                                      state->p1, state->p2, out);
     if (out != 0) {
         state->p1 = out->p1;
         state->p2 = out->p2;
@@ -295,3 +311,53 @@ int @P@_allocate_rate(@P@_state *state, double theta, double torque_d, double st
     }
     return status;
 }
+
+int @P@_allocate_rate(@P@_state *state, double theta, double torque_d, double stiffness_d,
+                      @P@_allocation *out) {
+    return @P@_allocate_rate_branch(state, theta, torque_d, stiffness_d, 0.0, out);
+}
+
+/* The hysteresis observer (recopt.allocation.observer.HysteresisObserver): a play operator
+ * of half-width deadband (rad) on the measured angle, then a Dahl state of presliding
+ * width (rad) integrated exactly over each step's travel (with the travel the deadband
+ * held back added when a reversal is confirmed). Define @PU@_NO_OBSERVER to leave it out
+ * (it is the only code that calls a libm function, exp). */
+#ifndef @PU@_NO_OBSERVER
+int @P@_observer_init(@P@_observer *obs, double width, double deadband, double branch) {
+    int ok = width > 0.0 && width <= @PU@_ABSURD && deadband >= 0.0 &&
+             deadband <= @PU@_ABSURD && branch >= -1.0 && branch <= 1.0;
+    if (obs == 0) return @PU@_STATUS_INVALID;
+    /* invalid parameters: an observer that stays at the centre */
+    obs->width = ok ? width : HUGE_VAL;
+    obs->deadband = ok ? deadband : 0.0;
+    obs->z = ok ? branch : 0.0;
+    obs->y = 0.0;
+    obs->dir = 0;
+    obs->started = 0;
+    return ok ? 0 : @PU@_STATUS_INVALID;
+}
+
+double @P@_observer_update(@P@_observer *obs, double theta) {
+    double d, s;
+    int dir;
+    if (obs == 0) return 0.0;
+    if (!@P@_valid(theta)) return obs->z;
+    if (!obs->started) {
+        obs->y = theta;
+        obs->started = 1;
+        return obs->z;
+    }
+    if (theta > obs->y + obs->deadband) d = theta - obs->deadband - obs->y;
+    else if (theta < obs->y - obs->deadband) d = theta + obs->deadband - obs->y;
+    else return obs->z;
+    obs->y += d;
+    dir = d > 0.0 ? 1 : -1;
+    s = d > 0.0 ? 1.0 : -1.0;
+    if (dir != obs->dir) {  /* a reversal (or the first move) confirmed: add the held travel */
+        d += (obs->dir == 0 ? obs->deadband : 2.0 * obs->deadband) * s;
+        obs->dir = dir;
+    }
+    obs->z = s - (s - obs->z) * exp(-fabs(d) / obs->width);
+    return obs->z;
+}
+#endif /* @PU@_NO_OBSERVER */

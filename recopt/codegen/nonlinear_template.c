@@ -173,13 +173,15 @@ static int @P@_qp(const double e[4], double d1, double d2, const double box[4], 
 
 /* recopt.allocation.nonlinear.solve, the family's solve hook: returns the code; p and
  * the linearisation there */
-static int @P@_solve_at(double theta, double tau_d, double k_d, const double box[4],
-                        double *p1_out, double *p2_out, double e[4], double r[2]) {
+static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
+                        const double box[4], double *p1_out, double *p2_out, double e[4],
+                        double r[2]) {
     int a, b, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted;
     double rows[4][@PU@_NP], base_t, base_k, vals[4][@PU@_GRID], c[4], m[6], mc[6], ee[4];
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
     double p1 = lo1, p2 = lo2, m0 = HUGE_VAL, m1 = HUGE_VAL, f0, f1, q, q1, q2, s1, s2, step;
     double c1, c2, r1, r2, n1[5] = {NAN, 0.0, 0.0, 0.0, 0.0}, n2[5] = {NAN, 0.0, 0.0, 0.0, 0.0};
+    (void)z; /* a spline model has no hysteresis branches */
     @P@_angle(theta, rows);
     @P@_passive((const double (*)[@PU@_NP])rows, &base_t, &base_k);
     for (a = 0; a < @PU@_GRID; ++a) {

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..allocation import Allocator, Status
+from ..allocation.observer import HysteresisObserver
 from ..errors import ConfigurationError
 from ..model import RECModel
 from ._components import DrivenLoad, FixedLoad, FreeLoad
@@ -27,6 +28,15 @@ CONFIGS: tuple[tuple[str, str], ...] = (("exact", "once"), ("exact", "paper"),
                                         ("inverse_clip", "once"), ("delta_pressure", "once"))
 #: Error metrics skip the first second: the valves start from 0.4 bar.
 SETTLE = 1.0
+#: The hysteresis-compensated configuration (the exact QP on the model's branch from a
+#: HysteresisObserver), run beside CONFIGS where a spec asks for it and the model has a band.
+COMPENSATED = "exact/once+hysteresis"
+#: Angle sensor noise of the hysteresis experiments' rig encoder, rad (standard deviation).
+ANGLE_NOISE = 0.02 * math.pi / 180
+#: The observer's deadband: 4 standard deviations of the angle noise.
+DEADBAND = 4 * ANGLE_NOISE
+#: A rest: the true angle unchanged for this long (s) before a sample (ripple metric).
+REST = 0.5
 
 
 @dataclass
@@ -38,6 +48,8 @@ class ExperimentResult:
     traces: dict[str, Trace]
     metrics: dict[str, dict[str, float | None]]
     files: dict[str, Path] = field(default_factory=dict)
+    #: The hysteresis observer of the compensated configuration, if one ran.
+    observer: HysteresisObserver | None = None
 
 
 @dataclass(frozen=True)
@@ -51,6 +63,8 @@ class _Spec:
     #: An experiment on its own plant and models: seed -> (plant, {config: Allocator}),
     #: instead of the sREC model's CONFIGS.
     setup: Callable[[int], tuple[Any, dict[str, Allocator]]] | None = None
+    #: Also run COMPENSATED (needs a model with a hysteresis band).
+    compensate: bool = False
 
 
 def _sine(mean: float, amp: float, f: float) -> Callable[[float], float]:
@@ -70,6 +84,18 @@ def _natural_equilibrium(plant: Any, p: float = 1.0) -> float:
     return brentq(lambda th: float(plant.joint_torque(th, p, p)), lo + 1e-6, hi - 1e-6)
 
 
+
+
+def _waypoints(points: tuple[tuple[float, float], ...]) -> Callable[[float], float]:
+    """θ(t) in rad through (time s, angle deg) points, linear between them."""
+    t = np.array([p[0] for p in points])
+    a = np.radians([p[1] for p in points])
+    return lambda time: float(np.interp(time, t, a))
+
+
+#: hri-reversals: 10° → 30° → 15° → 25° → 10° at 4 deg/s with 2–3 s rests in between.
+_REVERSALS = ((0.0, 10.0), (2.0, 10.0), (7.0, 30.0), (10.0, 30.0), (13.75, 15.0),
+              (16.75, 15.0), (19.25, 25.0), (22.25, 25.0), (26.0, 10.0), (30.0, 10.0))
 
 
 def _drift_stiffness(t: float) -> float:
@@ -137,9 +163,17 @@ EXPERIMENTS: dict[str, _Spec] = {
         free=True),
     "hri-deflection": _Spec(
         "§4.3, Fig. 16: the rig motor drives 5° → 35° → 5° at 2 deg/s, τ_d = 5 N·m, "
-        "σ_d = 0.15 N·m/deg (the seed saw up to 2 N·m torque error from hysteresis)",
-        30.0, lambda plant: DrivenLoad(lambda t: (5.0 + 2.0 * (t if t < 15 else 30 - t)) * DEG),
-        _const_demand(lambda t: 5.0, lambda t: 0.15 / DEG)),
+        "σ_d = 0.15 N·m/deg (the seed saw up to 2 N·m torque error from hysteresis); "
+        "with and without hysteresis compensation",
+        30.0, lambda plant: DrivenLoad(lambda t: (5.0 + 2.0 * (t if t < 15 else 30 - t)) * DEG,
+                                       angle_noise=ANGLE_NOISE),
+        _const_demand(lambda t: 5.0, lambda t: 0.15 / DEG), compensate=True),
+    "hri-reversals": _Spec(
+        "the rig motor drives 10° → 30° → 15° → 25° → 10° at 4 deg/s with rests of 2–3 s, "
+        "τ_d = 5 N·m, σ_d = 0.15 N·m/deg, a noisy angle sensor (0.02°): reversals and what "
+        "rest holds, with and without hysteresis compensation",
+        30.0, lambda plant: DrivenLoad(_waypoints(_REVERSALS), angle_noise=ANGLE_NOISE),
+        _const_demand(lambda t: 5.0, lambda t: 0.15 / DEG), compensate=True),
     "delta-pressure-drift": _Spec(
         "§3.1, Figs. 7–8: free joint at 30°, the stiffness demand raised from 0.15 to "
         "0.5 N·m/deg; delta-pressure raises p₀ with a constant Δp and the joint drifts toward "
@@ -161,6 +195,27 @@ EXPERIMENTS: dict[str, _Spec] = {
 }
 
 
+def _rest_ripple(tr: Trace) -> float | None:
+    """RMS of the commanded pressures about their mean over each rest (the true angle
+    unchanged for ``REST`` s), bar; None without a rest. What chatter of a hysteresis
+    observer at rest would show."""
+    n = max(1, round(REST * tr.meta["rate_hz"]))
+    if tr.t.size <= n:
+        return None
+    moved = np.abs(np.diff(tr.theta)) > 0
+    last_move = np.maximum.accumulate(np.where(np.r_[True, moved], np.arange(tr.t.size), 0))
+    still = (np.arange(tr.t.size) - last_move >= n) & (tr.t >= SETTLE)
+    if not np.any(still):
+        return None
+    seg = np.cumsum(np.r_[True, ~still[:-1] & still[1:]])  # a new id at each rest's start
+    dev = []
+    for p in (tr.p1_cmd, tr.p2_cmd):
+        for k in np.unique(seg[still]):
+            sel = still & (seg == k)
+            dev.append(p[sel] - p[sel].mean())
+    return float(np.sqrt(np.mean(np.concatenate(dev) ** 2)))
+
+
 def _metrics(tr: Trace, free: bool, p_min: float, p_max: float,
              theta0: float) -> dict[str, float | None]:
     keep = tr.t >= min(SETTLE, tr.t[-1] / 2)
@@ -168,6 +223,7 @@ def _metrics(tr: Trace, free: bool, p_min: float, p_max: float,
     kerr = (tr.stiffness - tr.k_d)[keep]
     viol = np.maximum(np.maximum(p_min - tr.p1_cmd, tr.p1_cmd - p_max),
                       np.maximum(p_min - tr.p2_cmd, tr.p2_cmd - p_max))
+    true_err = (tr.torque - tr.tau_d)[keep]
     return {
         "max_torque_error_nm": None if free else float(np.max(np.abs(terr))),
         "rms_torque_error_nm": None if free else float(np.sqrt(np.mean(terr**2))),
@@ -176,6 +232,10 @@ def _metrics(tr: Trace, free: bool, p_min: float, p_max: float,
                                        if free else None),
         "max_pressure_bound_violation_bar": float(max(0.0, np.max(viol))),
         "saturated_fraction": float(np.mean(tr.status == int(Status.SATURATED))),
+        # the plant's torque without the torque sensor's noise (hysteresis comparisons)
+        "max_true_torque_error_nm": None if free else float(np.max(np.abs(true_err))),
+        "rms_true_torque_error_nm": None if free else float(np.sqrt(np.mean(true_err**2))),
+        "rest_pressure_ripple_bar": _rest_ripple(tr),
     }
 
 
@@ -216,18 +276,35 @@ def run_experiment(name: str, model: RECModel | None, plant: Any, out_dir: str |
             variant = model.with_passive(passive)
             variant.extrapolation = "clamp"
             allocators[f"{method}/{passive}"] = Allocator(variant, method=method)
+        if spec.compensate and getattr(model, "has_band", False):
+            allocators[COMPENSATED] = allocators["exact/once"]
+    observer = None
     for key, alloc in allocators.items():
         load = spec.load(plant)
         theta0 = load.theta0 if isinstance(load, FreeLoad) else 0.0
+        if key == COMPENSATED and model is not None:
+            observer = _observer(model, plant, seed)
         tr = simulate(plant, alloc, load, spec.demand(alloc.method, plant, alloc.model),
-                      duration, seed=seed)
+                      duration, seed=seed, observer=observer if key == COMPENSATED else None)
         traces[key] = tr
         metrics[key] = _metrics(tr, spec.free, alloc.settings.p_min, alloc.settings.p_max,
                                 theta0)
     result = ExperimentResult(name, spec.description, traces, metrics)
+    if observer is not None:
+        result.observer = observer
     if out_dir is not None:
         _write(result, Path(out_dir), spec.free)
     return result
+
+
+def _observer(model: RECModel, plant: Any, seed: int) -> HysteresisObserver:
+    """The compensated configuration's observer: its width fitted to a reversal the rig
+    measures mid-range at 2 bar in both chambers, its deadband 4σ of the angle noise."""
+    from ..plant import VirtualRig
+
+    lo, hi = model.theta_range
+    rev = VirtualRig(plant, seed=seed).measure_reversal(0.5 * (lo + hi) - 0.03, 2.0, 2.0)
+    return HysteresisObserver.fit(model, rev, deadband=DEADBAND)
 
 
 def _write(result: ExperimentResult, out: Path, free: bool) -> None:
@@ -247,9 +324,13 @@ def _write(result: ExperimentResult, out: Path, free: bool) -> None:
                 w.writerow([key, *(f"{c[k][i]:.6g}" for k in cols)])
     result.files["traces"] = path
     mpath = out / "metrics.json"
-    mpath.write_text(json.dumps({"experiment": result.name, "description": result.description,
-                                 "metrics": result.metrics}, indent=2) + "\n",
-                     encoding="utf-8")
+    doc: dict[str, Any] = {"experiment": result.name, "description": result.description,
+                           "metrics": result.metrics}
+    if result.observer is not None:
+        o = result.observer
+        doc["observer"] = {"width_rad": o.width, "deadband_rad": o.deadband,
+                           **(o.fit_info or {})}
+    mpath.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     result.files["metrics"] = mpath
     fig = plotting.plot_experiment(result, free=free)
     ppath = out / f"{result.name}.png"

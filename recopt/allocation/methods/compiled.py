@@ -39,15 +39,15 @@ class NativeAllocator:
         self.library = library
 
     def one(self, coef: Any, params: Any, center: float, scale: float, theta_lo: float,
-            theta_hi: float, theta: float, tau_d: float, k_d: float, has_prev: bool,
-            prev1: float, prev2: float, p_min: float, p_max: float, rate: float,
-            hold: bool) -> tuple:
+            theta_hi: float, theta: float, tau_d: float, k_d: float, branch: float,
+            has_prev: bool, prev1: float, prev2: float, p_min: float, p_max: float,
+            rate: float, hold: bool) -> tuple:
         P = _pipeline
         p1, p2, tau, k, status = self.library.allocate_prev(theta, tau_d, k_d, has_prev,
-                                                            prev1, prev2)
+                                                            prev1, prev2, branch)
         ok, th, _, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2 = P._enter(
             theta, tau_d, k_d, has_prev, prev1, prev2, theta_lo, theta_hi, p_min, p_max, rate)
-        if not ok:  # as _pipeline._invalid
+        if not (ok and P._valid(branch)):  # as _pipeline._invalid
             th = P._invalid_theta(theta, theta_lo, theta_hi)
             return (p1, p2, tau, k, th, status, P._bound(p1, p_min, p_max, False, False),
                     P._bound(p2, p_min, p_max, False, False), 0.0)
@@ -56,12 +56,12 @@ class NativeAllocator:
 
     def batch(self, coef: Any, params: Any, center: float, scale: float, theta_lo: float,
               theta_hi: float, theta: np.ndarray, tau_d: np.ndarray, k_d: np.ndarray,
-              has_prev: bool, prev1: np.ndarray, prev2: np.ndarray, p_min: float,
-              p_max: float, rate: float, hold: bool, out_f: np.ndarray,
+              branch: np.ndarray, has_prev: bool, prev1: np.ndarray, prev2: np.ndarray,
+              p_min: float, p_max: float, rate: float, hold: bool, out_f: np.ndarray,
               out_i: np.ndarray) -> None:
         P = _pipeline
-        r = (self.library.allocate_batch(theta, tau_d, k_d, prev1, prev2) if has_prev
-             else self.library.allocate_batch(theta, tau_d, k_d))
+        r = (self.library.allocate_batch(theta, tau_d, k_d, prev1, prev2, branch=branch)
+             if has_prev else self.library.allocate_batch(theta, tau_d, k_d, branch=branch))
         for name in ("p1", "p2", "torque", "stiffness"):
             out_f[P.FLOAT_ROWS.index(name)] = r[name]
         invalid = r["status"] == P.INVALID

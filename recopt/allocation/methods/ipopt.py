@@ -82,9 +82,9 @@ class IpoptAllocator:
         return float(x[0]), float(x[1]), exact.MET
 
     def one(self, coef: Any, params: Any, center: float, scale: float, theta_lo: float,
-            theta_hi: float, theta: float, tau_d: float, k_d: float, has_prev: bool,
-            prev1: float, prev2: float, p_min: float, p_max: float, rate: float,
-            hold: bool) -> tuple:
+            theta_hi: float, theta: float, tau_d: float, k_d: float, branch: float,
+            has_prev: bool, prev1: float, prev2: float, p_min: float, p_max: float,
+            rate: float, hold: bool) -> tuple:
         P = _pipeline
         ok, th, oor, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2 = P._enter(
             theta, tau_d, k_d, has_prev, prev1, prev2, theta_lo, theta_hi, p_min, p_max, rate)
@@ -113,13 +113,14 @@ class IpoptAllocator:
 
     def batch(self, coef: Any, params: Any, center: float, scale: float, theta_lo: float,
               theta_hi: float, theta: np.ndarray, tau_d: np.ndarray, k_d: np.ndarray,
-              has_prev: bool, prev1: np.ndarray, prev2: np.ndarray, p_min: float,
-              p_max: float, rate: float, hold: bool, out_f: np.ndarray,
+              branch: np.ndarray, has_prev: bool, prev1: np.ndarray, prev2: np.ndarray,
+              p_min: float, p_max: float, rate: float, hold: bool, out_f: np.ndarray,
               out_i: np.ndarray) -> None:
         P = _pipeline
         for n in range(theta.shape[0]):
             r = self.one(coef, params, center, scale, theta_lo, theta_hi, theta[n], tau_d[n],
-                         k_d[n], has_prev, prev1[n], prev2[n], p_min, p_max, rate, hold)
+                         k_d[n], branch[n], has_prev, prev1[n], prev2[n], p_min, p_max, rate,
+                         hold)
             P._store(out_f, out_i, n, r, tau_d[n], k_d[n])
 
 

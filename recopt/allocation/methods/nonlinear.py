@@ -47,16 +47,16 @@ class NonlinearAllocator:
         return self.coef, self.tt, self.tp, self.rt, self.rp
 
     def one(self, coef: Any, params: Any, center: float, scale: float, theta_lo: float,
-            theta_hi: float, theta: float, tau_d: float, k_d: float, has_prev: bool,
-            prev1: float, prev2: float, p_min: float, p_max: float, rate: float,
-            hold: bool) -> tuple:
+            theta_hi: float, theta: float, tau_d: float, k_d: float, branch: float,
+            has_prev: bool, prev1: float, prev2: float, p_min: float, p_max: float,
+            rate: float, hold: bool) -> tuple:
         return self._one(*self.tables, self.params, theta_lo, theta_hi, theta, tau_d, k_d,
                          has_prev, prev1, prev2, p_min, p_max, rate, hold)
 
     def batch(self, coef: Any, params: Any, center: float, scale: float, theta_lo: float,
               theta_hi: float, theta: np.ndarray, tau_d: np.ndarray, k_d: np.ndarray,
-              has_prev: bool, prev1: np.ndarray, prev2: np.ndarray, p_min: float,
-              p_max: float, rate: float, hold: bool, out_f: np.ndarray,
+              branch: np.ndarray, has_prev: bool, prev1: np.ndarray, prev2: np.ndarray,
+              p_min: float, p_max: float, rate: float, hold: bool, out_f: np.ndarray,
               out_i: np.ndarray) -> None:
         self._batch(*self.tables, self.params, theta_lo, theta_hi, theta, tau_d, k_d,
                     has_prev, prev1, prev2, p_min, p_max, rate, hold, out_f, out_i)
