@@ -320,7 +320,7 @@ def _bare_loop(coef, center, scale, wt, wk, p_min, p_max, theta, tau_d, k_d, p1,
     """The bare kernel: Horner on the E/r tables and the weighted closed form, writing
     p₁ and p₂ only — no checks, statuses, bounds or achieved values."""
     for n in range(theta.shape[0]):
-        e = _horner6(coef, 0, (theta[n] - center) / scale)
+        e = _horner6(coef, (theta[n] - center) / scale)
         q1, q2, _ = solve_weighted(e[0], e[1], e[2], e[3], tau_d[n] - e[4], k_d[n] - e[5],
                                    wt, wk, p_min, p_max, p_min, p_max)
         p1[n] = q1

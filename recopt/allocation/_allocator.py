@@ -149,17 +149,19 @@ class Allocator:
         lo, hi = model.theta_range
         s = self.settings
         hold = s.on_invalid == "hold"
+        branches = bool(getattr(model, "has_band", False))  # compile the band code or not
         if impl.kind is Kind.NATIVE:
             one, batch = impl.native.one, impl.native.batch
             params = tuple(float(v) for v in impl.params)
         elif impl.kind is Kind.NUMBA:
             from ._jit import compile_pipeline
 
-            one, batch = compile_pipeline(impl.module, impl.solve_name, impl.clip_output)
+            one, batch = compile_pipeline(impl.module, impl.solve_name, impl.clip_output,
+                                          branches)
             params = np.ascontiguousarray(impl.params, dtype=float)
         else:
-            one = _pipeline.make_allocate_one(impl.solve, impl.clip_output)
-            batch = _pipeline.make_allocate_batch(impl.solve, impl.clip_output)
+            one = _pipeline.make_allocate_one(impl.solve, impl.clip_output, branches)
+            batch = _pipeline.make_allocate_batch(impl.solve, impl.clip_output, branches)
             coef = tuple(tuple(float(v) for v in row) for row in coef)  # fast in Python
             params = tuple(float(v) for v in impl.params)
         self._one = one

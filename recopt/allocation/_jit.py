@@ -51,7 +51,7 @@ def compiled_namespace(module: types.ModuleType) -> dict[str, Any]:
 
 @cache
 def compile_pipeline(solve_module: types.ModuleType, solve_name: str,
-                     clip_output: bool) -> tuple[Callable, Callable]:
+                     clip_output: bool, branches: bool = False) -> tuple[Callable, Callable]:
     """Compiled ``allocate_one`` and ``allocate_batch`` around ``solve_module.solve_name``.
 
     Cached per process: every allocator of a method shares one compiled pipeline (model
@@ -61,6 +61,6 @@ def compile_pipeline(solve_module: types.ModuleType, solve_name: str,
 
     solve = compiled_namespace(solve_module)[solve_name]
     kernel = compiled_namespace(_pipeline)
-    one = _njit(rebind(_pipeline.make_allocate_one(solve, clip_output), kernel))
-    batch = _njit(rebind(_pipeline.make_allocate_batch(solve, clip_output), kernel))
+    one = _njit(rebind(_pipeline.make_allocate_one(solve, clip_output, branches), kernel))
+    batch = _njit(rebind(_pipeline.make_allocate_batch(solve, clip_output, branches), kernel))
     return one, batch

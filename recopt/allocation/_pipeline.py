@@ -125,7 +125,7 @@ def _invalid(coef, center: float, scale: float, theta: float, theta_lo: float,
     th = _invalid_theta(theta, theta_lo, theta_hi)
     tau = k = math.nan
     if th == th:
-        e = _horner6(coef, 0, (th - center) / scale)
+        e = _horner6(coef, (th - center) / scale)
         tau = e[0] * p1 + e[1] * p2 + e[4]
         k = e[2] * p1 + e[3] * p2 + e[5]
     b1 = _bound(p1, p_min, p_max, False, False)
@@ -169,11 +169,16 @@ def _leave(e: tuple, p1: float, p2: float, code: int, clip_output: bool, th: flo
     return p1, p2, tau, k, th, status, b1, b2, violation
 
 
-def make_allocate_one(solve: Callable, clip_output: bool = True) -> Callable:
+def make_allocate_one(solve: Callable, clip_output: bool = True,
+                      branches: bool = False) -> Callable:
     """Build the one-demand pipeline around a method's ``solve``.
 
     With ``clip_output=False`` (the ``inverse`` baseline only) the method's pressures are
-    returned as they are, so that users see how far they leave the box.
+    returned as they are, so that users see how far they leave the box. With
+    ``branches=True`` (a model with a hysteresis band) it evaluates the model of the
+    demand's branch; without, the centre model whatever the branch (the compiler drops the
+    band code: a model without a band runs the pipeline of before, as fast). Either way a
+    branch that is not a number is invalid input.
     """
 
     def allocate_one(coef, params, center, scale, theta_lo, theta_hi, theta, tau_d, k_d,
@@ -185,7 +190,10 @@ def make_allocate_one(solve: Callable, clip_output: bool = True) -> Callable:
         if not (ok and _valid(branch)):
             return _invalid(coef, center, scale, theta, theta_lo, theta_hi, has_prev, prev1,
                             prev2, p_min, p_max, hold)
-        e = _model(coef, (th - center) / scale, branch)
+        if branches:
+            e = _model(coef, (th - center) / scale, branch)
+        else:
+            e = _horner6(coef, (th - center) / scale)
         p1, p2, code = solve(params, th, e[0], e[1], e[2], e[3], e[4], e[5], tau_d, k_d,
                              lo1, hi1, lo2, hi2)
         return _leave(e, p1, p2, code, clip_output, th, oor, has_prev, prev1, prev2, p_min,
@@ -194,7 +202,8 @@ def make_allocate_one(solve: Callable, clip_output: bool = True) -> Callable:
     return allocate_one
 
 
-def make_allocate_batch(solve: Callable, clip_output: bool = True) -> Callable:
+def make_allocate_batch(solve: Callable, clip_output: bool = True,
+                        branches: bool = False) -> Callable:
     """Build the batch loop writing into preallocated outputs (see :data:`FLOAT_ROWS`,
     :data:`INT_ROWS`).
 
@@ -215,7 +224,10 @@ def make_allocate_batch(solve: Callable, clip_output: bool = True) -> Callable:
                 r = _invalid(coef, center, scale, theta[n], theta_lo, theta_hi, has_prev,
                              prev1[n], prev2[n], p_min, p_max, hold)
             else:
-                e = _model(coef, (th - center) / scale, branch[n])
+                if branches:
+                    e = _model(coef, (th - center) / scale, branch[n])
+                else:
+                    e = _horner6(coef, (th - center) / scale)
                 p1, p2, code = solve(params, th, e[0], e[1], e[2], e[3], e[4], e[5],
                                      tau_d[n], k_d[n], lo1, hi1, lo2, hi2)
                 r = _leave(e, p1, p2, code, clip_output, th, oor, has_prev, prev1[n],
@@ -245,30 +257,45 @@ def _model(c, x: float, branch: float) -> tuple[float, float, float, float, floa
     """E₁₁, E₁₂, E₂₁, E₂₂, r₁, r₂ of branch z = ``branch`` clipped to [−1, 1] at scaled
     angle x: rows 0–5 of ``c`` (the centre model) plus z times rows 6–11 (the band). z = 0
     evaluates the centre rows only, so the centre model's numbers are exactly today's."""
-    e = _horner6(c, 0, x)
-    z = min(max(branch, -1.0), 1.0)
-    if z == 0.0:
-        return e
-    b = _horner6(c, 6, x)
+    e = _horner6(c, x)
+    if branch != 0.0:
+        e = _off_centre(e, c, x, min(max(branch, -1.0), 1.0))
+    return e
+
+
+def _off_centre(e: tuple, c, x: float, z: float) -> tuple[float, float, float, float, float,
+                                                            float]:
+    """The centre model's ``e`` plus z times the band's rows (z ≠ 0, clipped)."""
+    b = _horner6_band(c, x)
     return (e[0] + z * b[0], e[1] + z * b[1], e[2] + z * b[2], e[3] + z * b[3],
             e[4] + z * b[4], e[5] + z * b[5])
 
 
-def _horner6(c, o: int, x: float) -> tuple[float, float, float, float, float, float]:
-    """Rows o … o+5 of ``c`` at scaled angle x (``c[i][k]`` is the x^k coefficient): E₁₁,
-    E₁₂, E₂₁, E₂₂, r₁, r₂ of the centre model for o = 0, their band terms for o = 6."""
-    n = len(c[0])
-    a0 = c[o][n - 1]
-    a1 = c[o + 1][n - 1]
-    a2 = c[o + 2][n - 1]
-    a3 = c[o + 3][n - 1]
-    a4 = c[o + 4][n - 1]
-    a5 = c[o + 5][n - 1]
-    for k in range(n - 2, -1, -1):
-        a0 = a0 * x + c[o][k]
-        a1 = a1 * x + c[o + 1][k]
-        a2 = a2 * x + c[o + 2][k]
-        a3 = a3 * x + c[o + 3][k]
-        a4 = a4 * x + c[o + 4][k]
-        a5 = a5 * x + c[o + 5][k]
-    return a0, a1, a2, a3, a4, a5
+def _make_horner6(o: int) -> Callable:
+    """Horner on rows o … o+5 of a coefficient table (the offset is a constant of the
+    returned function: the compiler unrolls the six rows as with literal indices)."""
+
+    def horner6(c, x: float) -> tuple[float, float, float, float, float, float]:
+        n = len(c[0])
+        a0 = c[o][n - 1]
+        a1 = c[o + 1][n - 1]
+        a2 = c[o + 2][n - 1]
+        a3 = c[o + 3][n - 1]
+        a4 = c[o + 4][n - 1]
+        a5 = c[o + 5][n - 1]
+        for k in range(n - 2, -1, -1):
+            a0 = a0 * x + c[o][k]
+            a1 = a1 * x + c[o + 1][k]
+            a2 = a2 * x + c[o + 2][k]
+            a3 = a3 * x + c[o + 3][k]
+            a4 = a4 * x + c[o + 4][k]
+            a5 = a5 * x + c[o + 5][k]
+        return a0, a1, a2, a3, a4, a5
+
+    return horner6
+
+
+#: E₁₁, E₁₂, E₂₁, E₂₂, r₁, r₂ of the centre model at scaled angle x (rows 0–5; ``c[i][k]``
+#: is the x^k coefficient), and their band terms (rows 6–11).
+_horner6 = _make_horner6(0)
+_horner6_band = _make_horner6(6)
