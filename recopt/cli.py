@@ -186,12 +186,15 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 
     tm = TorqueMap.from_csv(args.csv)
     model = fit(tm, alpha_degree=args.alpha_degree, beta_degree=args.beta_degree,
-                passive=args.passive)
+                passive=args.passive, hysteresis=args.hysteresis)
     path = model.save(args.output)
     lo, hi = (math.degrees(v) for v in model.theta_range)
     print(f"recopt fit: {len(tm)} rows from {args.csv}, valid {lo:g}..{hi:g} deg, "
           f"passive={model.passive!r}")
     print(_table(_fit_rows(model.fit_report), _FIT_HEADER))
+    for b in model.fit_report.band or ():
+        print(f"  hysteresis band, chamber {b.chamber}: mean half gap {b.mean_half_gap:.3g} "
+              f"N·m, RMSE {b.rmse:.3g} N·m, max {b.max_error:.3g} N·m ({b.n_points} points)")
     print(f"  model written to {path}")
     if args.report:
         from . import plotting
@@ -220,7 +223,10 @@ def _cmd_allocate(args: argparse.Namespace) -> int:
     alloc = Allocator(model, method=args.method, **_allocator_kwargs(args))
     theta = math.radians(args.theta_deg)
     k = math.degrees(args.stiffness_nm_per_deg)  # N·m/deg → N·m/rad
-    res = alloc.allocate(theta, args.torque, k)
+    if args.branch != 0.0 and not getattr(model, "has_band", False):
+        print(f"recopt allocate: warning: {args.model} has no hysteresis band (fit it with "
+              "--hysteresis); --branch is ignored, the centre model is used", file=sys.stderr)
+    res = alloc.allocate(theta, args.torque, k, branch=args.branch)
     out = {
         "method": res.method,
         "status": res.status.name.lower(),
@@ -236,7 +242,7 @@ def _cmd_allocate(args: argparse.Namespace) -> int:
         "violation_bar": res.violation,
         "theta_rad": res.theta,
         "demand": {"theta_deg": args.theta_deg, "torque_nm": args.torque,
-                   "stiffness_nm_per_deg": args.stiffness_nm_per_deg},
+                   "stiffness_nm_per_deg": args.stiffness_nm_per_deg, "branch": args.branch},
         "settings": {"p_min_bar": alloc.settings.p_min, "p_max_bar": alloc.settings.p_max,
                      "weights": list(alloc.settings.weights),
                      "priority": alloc.settings.priority},
@@ -445,6 +451,9 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--beta-degree", type=int, default=5, help="degree of β (default: 5)")
     f.add_argument("--passive", choices=("once", "paper"), default="once",
                    help="count the passive torque once (default) or as seed Eq. 8")
+    f.add_argument("--hysteresis", action="store_true",
+                   help="also fit each chamber's hysteresis band from the up and down sweeps "
+                   "(the model's branches; needs both sweeps at every point)")
     f.set_defaults(func=_cmd_fit)
 
     a = sub.add_parser("allocate", help="chamber pressures for one torque/stiffness demand",
@@ -456,6 +465,9 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--stiffness-nm-per-deg", type=float, required=True,
                    help="desired stiffness in N·m/deg (the seed's unit)")
     a.add_argument("--method", default="exact", help="allocation method (default: exact)")
+    a.add_argument("--branch", type=float, default=0.0,
+                   help="hysteresis branch z in [-1, 1] (+1 increasing angle, -1 decreasing; "
+                   "default 0, the centre model; needs a model fitted with --hysteresis)")
     _add_allocator_arguments(a)
     a.set_defaults(func=_cmd_allocate)
 

@@ -351,3 +351,28 @@ def test_compensation_does_no_harm_when_nothing_moves(band_model, plant, observe
     noisy = DrivenLoad(lambda t: 35 * DEG, angle_noise=0.02 * DEG)
     comp = simulate(plant, a, noisy, demand, 1.0, observer=observer)
     assert np.max(np.abs(comp.branch)) < 0.1
+
+
+def test_cli_fits_a_band_and_allocates_on_a_branch(tmp_path, capsys, torque_map):
+    from recopt.cli import main
+
+    csv = torque_map.to_csv(tmp_path / "rig.csv")
+    path = tmp_path / "band.json"
+    assert main(["fit", str(csv), "-o", str(path), "--hysteresis"]) == 0
+    text = capsys.readouterr().out
+    assert "hysteresis band, chamber 1: mean half gap 0.69 N·m" in text
+    assert json.loads(path.read_text())["version"] == 2
+    args = ["allocate", str(path), "--theta-deg", "20", "--torque", "5",
+            "--stiffness-nm-per-deg", "0.3"]
+    assert main([*args, "--branch", "1"]) == 0
+    up = json.loads(capsys.readouterr().out)
+    assert main(args) == 0
+    centre = json.loads(capsys.readouterr().out)
+    assert up["demand"]["branch"] == 1.0 and up["p1_bar"] != centre["p1_bar"]
+    plain = tmp_path / "plain.json"
+    assert main(["fit", str(csv), "-o", str(plain)]) == 0
+    capsys.readouterr()
+    assert main(["allocate", str(plain), *args[2:], "--branch", "1"]) == 0
+    assert capsys.readouterr().err.strip() == (
+        f"recopt allocate: warning: {plain} has no hysteresis band (fit it with --hysteresis); "
+        "--branch is ignored, the centre model is used")
