@@ -152,9 +152,11 @@ EXPERIMENTS: dict[str, _Spec] = {
         _const_demand(_sine(-15.0, 5.0, 0.2), lambda t: 0.5 / DEG)),
     "fixed-superposition": _Spec(
         "§4.1, Fig. 14: lever locked at 10°, 20°, 30° in turn; τ_d = −5 ± 5 N·m at 0.1 Hz and "
-        "σ_d = 0.3 ± 0.1 N·m/deg at 0.2 Hz",
+        "σ_d = 0.3 ± 0.1 N·m/deg at 0.2 Hz (the moves leave friction held at rest: also "
+        "with hysteresis compensation)",
         30.0, lambda plant: DrivenLoad(_three_angles),
-        _const_demand(_sine(-5.0, 5.0, 0.1), _sine(0.3 / DEG, 0.1 / DEG, 0.2))),
+        _const_demand(_sine(-5.0, 5.0, 0.1), _sine(0.3 / DEG, 0.1 / DEG, 0.2)),
+        compensate=True),
     "free-stiffness-steps": _Spec(
         "§4.2, Fig. 15: free joint from its natural equilibrium, τ_d = 0, σ_d stepped from 0.1 "
         "to 0.5 N·m/deg by 0.05 N·m/deg every 3 s (the seed saw ±1.8° from model error)",
@@ -196,9 +198,12 @@ EXPERIMENTS: dict[str, _Spec] = {
 
 
 def _rest_ripple(tr: Trace) -> float | None:
-    """RMS of the commanded pressures about their mean over each rest (the true angle
-    unchanged for ``REST`` s), bar; None without a rest. What chatter of a hysteresis
-    observer at rest would show."""
+    """Chatter at rest: the RMS of the commanded pressures about their 51-sample (51 ms)
+    moving average, over the samples where the true angle has not changed for ``REST`` s,
+    bar; None without a rest. A smooth change of the demand hardly shows; an observer's
+    (or allocator's) sample-to-sample jitter does."""
+    from scipy.ndimage import uniform_filter1d
+
     n = max(1, round(REST * tr.meta["rate_hz"]))
     if tr.t.size <= n:
         return None
@@ -207,12 +212,7 @@ def _rest_ripple(tr: Trace) -> float | None:
     still = (np.arange(tr.t.size) - last_move >= n) & (tr.t >= SETTLE)
     if not np.any(still):
         return None
-    seg = np.cumsum(np.r_[True, ~still[:-1] & still[1:]])  # a new id at each rest's start
-    dev = []
-    for p in (tr.p1_cmd, tr.p2_cmd):
-        for k in np.unique(seg[still]):
-            sel = still & (seg == k)
-            dev.append(p[sel] - p[sel].mean())
+    dev = [(p - uniform_filter1d(p, 51, mode="nearest"))[still] for p in (tr.p1_cmd, tr.p2_cmd)]
     return float(np.sqrt(np.mean(np.concatenate(dev) ** 2)))
 
 
