@@ -186,7 +186,8 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 
     tm = TorqueMap.from_csv(args.csv)
     model = fit(tm, alpha_degree=args.alpha_degree, beta_degree=args.beta_degree,
-                passive=args.passive, hysteresis=args.hysteresis)
+                passive=args.passive, hysteresis=args.hysteresis,
+                check_semantics=not args.no_semantic_checks)
     path = model.save(args.output)
     lo, hi = (math.degrees(v) for v in model.theta_range)
     print(f"recopt fit: {len(tm)} rows from {args.csv}, valid {lo:g}..{hi:g} deg, "
@@ -451,6 +452,10 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--beta-degree", type=int, default=5, help="degree of β (default: 5)")
     f.add_argument("--passive", choices=("once", "paper"), default="once",
                    help="count the passive torque once (default) or as seed Eq. 8")
+    f.add_argument("--no-semantic-checks", action="store_true",
+                   help="fit even a map whose physics looks implausible (a chamber's torque "
+                   "falling with its own pressure, swapped chambers); by default such a map "
+                   "is refused with the evidence")
     f.add_argument("--hysteresis", action="store_true",
                    help="also fit each chamber's hysteresis band from the up and down sweeps "
                    "(the model's branches; needs both sweeps at every point)")

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ._fit import BandFit, ChamberFit, FitReport, fit
+from ._fit import BandFit, ChamberFit, FitReport, check_map_semantics, fit
 from ._model import (
     EXTRAPOLATION_MODES,
     MAX_COEFFICIENTS,
@@ -21,8 +21,8 @@ from ._validate import Validation, validate
 
 __all__ = ["EXTRAPOLATION_MODES", "MAX_COEFFICIENTS", "MAX_FILE_BYTES", "MAX_TABLE_VALUE",
            "PASSIVE_MODES", "BandFit", "ChamberFit", "FitReport", "ModelLike", "RECModel",
-           "SplineChamberFit", "SplineFitReport", "SplineModel", "Validation", "fit",
-           "fit_spline", "load", "validate"]
+           "SplineChamberFit", "SplineFitReport", "SplineModel", "Validation",
+           "check_map_semantics", "fit", "fit_spline", "load", "validate"]
 
 
 def load(path: str | os.PathLike[str]) -> RECModel | SplineModel:

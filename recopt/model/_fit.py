@@ -153,7 +153,7 @@ def fit(torque_map: TorqueMap, alpha_degree: int = ..., beta_degree: int = ...,
         passive: str = ..., *, extrapolation: str = ..., source_name: str | None = ...,
         pressure_model: Literal["linear"] = ..., knots: None = ...,
         monotone: bool = ..., hysteresis: bool = ...,
-        band_degrees: tuple[int, int] = ...) -> RECModel: ...
+        band_degrees: tuple[int, int] = ..., check_semantics: bool = ...) -> RECModel: ...
 
 
 @overload
@@ -161,7 +161,7 @@ def fit(torque_map: TorqueMap, alpha_degree: int = ..., beta_degree: int = ...,
         passive: str = ..., *, extrapolation: str = ..., source_name: str | None = ...,
         pressure_model: Literal["spline"], knots: tuple[int, int] | None = ...,
         monotone: bool = ..., hysteresis: Literal[False] = ...,
-        band_degrees: tuple[int, int] = ...) -> SplineModel: ...
+        band_degrees: tuple[int, int] = ..., check_semantics: bool = ...) -> SplineModel: ...
 
 
 @overload
@@ -169,7 +169,8 @@ def fit(torque_map: TorqueMap, alpha_degree: int = ..., beta_degree: int = ...,
         passive: str = ..., *, extrapolation: str = ..., source_name: str | None = ...,
         pressure_model: str = ..., knots: tuple[int, int] | None = ...,
         monotone: bool = ..., hysteresis: bool = ...,
-        band_degrees: tuple[int, int] = ...) -> RECModel | SplineModel: ...
+        band_degrees: tuple[int, int] = ...,
+        check_semantics: bool = ...) -> RECModel | SplineModel: ...
 
 
 def fit(
@@ -185,6 +186,7 @@ def fit(
     monotone: bool = True,
     hysteresis: bool = False,
     band_degrees: tuple[int, int] = (2, 2),
+    check_semantics: bool = True,
 ) -> RECModel | SplineModel:
     r"""Fit ``τᵢ = αᵢ(θ) pᵢ + βᵢ(θ)`` to each chamber's map by linear least squares
     (``pressure_model="linear"``, the default, the seed's model), or a cubic B-spline in
@@ -230,6 +232,10 @@ def fit(
     band_degrees : (int, int)
         Degrees of aᵢ and bᵢ of the band (default 2 and 2: friction changes slowly with
         angle; the fit report's band RMSE says whether that holds).
+    check_semantics : bool
+        Refuse maps whose physics is implausible (a chamber's torque falling with its own
+        pressure: the sign-convention mistake; swapped chambers), see
+        :func:`check_map_semantics`. False only for an actuator that really behaves so.
 
     Returns
     -------
@@ -254,6 +260,8 @@ def fit(
         if (alpha_degree, beta_degree) != (4, 5):
             raise ModelError("alpha_degree and beta_degree belong to the linear model; a "
                              "spline model's resolution is set by knots=(n_theta, n_p)")
+        if check_semantics:
+            check_map_semantics(torque_map, torque_map.source or "torque map")
         return fit_spline(torque_map, knots, passive, monotone=monotone,
                           extrapolation=extrapolation, source_name=source_name)
     if pressure_model != "linear":
@@ -272,6 +280,8 @@ def fit(
         raise ModelError(f"passive must be one of {PASSIVE_MODES}, got {passive!r}")
     name = torque_map.source or "torque map"
     _check_plausible(torque_map, name)
+    if check_semantics:
+        check_map_semantics(torque_map, name)
     avg = torque_map.averaged()
     lo, hi = torque_map.theta_range
     if not hi > lo:
@@ -452,6 +462,86 @@ def _check_plausible(tm: TorqueMap, name: str) -> None:
         warnings.warn(
             f"{name}: pressures reach {p_max:.6g} bar; were kPa or psi written into the "
             "pressure_bar column? (1 bar = 100 kPa = 14.5 psi)", FitWarning, stacklevel=3)
+
+
+def check_map_semantics(tm: TorqueMap, name: str | None = None) -> None:
+    """Refuse a torque map whose physics is implausible for an antagonistic actuator, with
+    the evidence and the fix (``recopt.fit(..., check_semantics=False)`` skips this for the
+    rare real case).
+
+    * **Sign convention**: each chamber's torque must rise with its own pressure (the CSV
+      holds it in the chamber's working direction; chamber 1's column is the negated joint
+      torque). A chamber whose torque per bar (the least-squares slope over the pressures
+      at each angle) is negative at more than half of its angles, with a mean 3 standard
+      errors below zero, was written with the wrong sign — typically chamber 1 left as the
+      raw joint torque.
+    * **Swapped chambers or a reversed angle**: a chamber weakens as it expands (an REC
+      chamber unfolds, a muscle shortens), so chamber 2's torque per bar falls with the
+      angle and chamber 1's rises — what gives the joint its positive, pressure-adjustable
+      stiffness. Both trends reversed, each by 3 standard errors, means the chambers'
+      labels are swapped or the angle's sign is.
+
+    Parameters
+    ----------
+    tm : TorqueMap
+        The measured map (sweeps are averaged here).
+    name : str, optional
+        The map's name in messages (default its ``source``).
+
+    Raises
+    ------
+    TorqueMapError
+        Naming the chamber and the evidence.
+    """
+    name = name or tm.source or "torque map"
+    avg = tm.averaged()
+    slopes: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    for c in (1, 2):
+        idx = avg.rows(c)
+        th, p, y = avg.theta[idx], avg.pressure[idx], avg.torque[idx]
+        angles, per = [], []
+        for t in np.unique(th):
+            sel = th == t
+            if np.unique(p[sel]).size >= 2:
+                angles.append(t)
+                per.append(np.polyfit(p[sel], y[sel], 1)[0])
+        slopes[c] = (np.array(angles), np.array(per))
+        a, k = slopes[c]
+        falling = int(np.sum(k < 0))
+        # most angles falling, and clearly (the mean slope 3 standard errors below zero),
+        # so that a map of noise is left to the fit's own R² warning
+        clear = k.size >= 2 and float(np.mean(k)) < -3.0 * float(np.std(k, ddof=1)) / math.sqrt(
+            k.size)
+        if k.size and falling > k.size / 2 and (clear or k.size == 1):
+            raise TorqueMapError(
+                f"{name}: chamber {c}'s torque falls with its own pressure at {falling} of "
+                f"{k.size} angles (median {float(np.median(k)):.3g} N·m/bar): the CSV holds "
+                f"each chamber's torque in its own working direction, so chamber {c}'s "
+                "must rise with its pressure"
+                + (" — chamber 1's column is the joint torque negated; was it left as the raw "
+                   "joint torque?" if c == 1 else "")
+                + f" Negate chamber {c}'s torque_nm, or pass check_semantics=False (CLI: "
+                "--no-semantic-checks) if this chamber really weakens with pressure")
+    from scipy.stats import linregress
+
+    trends, t_stats = {}, {}
+    for c in (1, 2):
+        a, k = slopes[c]
+        if a.size >= 4 and np.ptp(a) > 0:
+            fit_c = linregress(a, k)  # d(torque per bar)/dθ, N·m/(bar·rad), with its error
+            trends[c] = float(fit_c.slope)
+            t_stats[c] = (float(fit_c.slope / fit_c.stderr) if fit_c.stderr > 0
+                          else math.copysign(math.inf, fit_c.slope))
+    # both trends reversed, each clearly (3 standard errors): not a map of noise
+    if len(trends) == 2 and t_stats[2] > 3.0 and t_stats[1] < -3.0:
+        raise TorqueMapError(
+            f"{name}: the chambers look swapped (or the angle's sign reversed): chamber 2's "
+            f"torque per bar rises with the angle ({trends[2]:+.3g} N·m/(bar·rad)) and "
+            f"chamber 1's falls ({trends[1]:+.3g}); a chamber weakens as it expands, so "
+            "chamber 2 (which drives the angle up) must weaken as the angle grows and chamber "
+            "1 as it shrinks, else the joint's stiffness is negative. Swap the chamber "
+            "labels or negate theta_deg, or pass check_semantics=False (CLI: "
+            "--no-semantic-checks) if this actuator really stiffens as it expands")
 
 
 def _warn_about(ch: ChamberFit, name: str) -> None:
