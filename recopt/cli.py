@@ -1,11 +1,14 @@
 """Command line: ``recopt demo | fit | allocate | feasibility | export-c | experiment |
 bench``.
 
-Every sub-command has ``--help``. Exit status: 0 on success (``allocate`` also when the
-allocation is not FEASIBLE: its status is in the JSON); 2 for wrong arguments, unreadable
-or invalid input files and unwritable outputs, each reported in one line on stderr
+Every sub-command has ``--help``; options are never abbreviated. Exit status: 0 on
+success (``allocate`` also when the allocation is not FEASIBLE: its status is in the JSON;
+with ``--strict`` such an allocation exits 3); 2 for wrong arguments, unreadable or
+invalid input files and unwritable outputs, each reported in one line on stderr
 (``recopt COMMAND: error: ...``). Output paths are checked before any work starts.
 Warnings (e.g. a poor fit) are one line each on stderr (``recopt COMMAND: warning: ...``).
+A reader that closes the pipe early (``recopt experiment list | head -1``) ends the command
+quietly with status 0.
 """
 
 from __future__ import annotations
@@ -23,7 +26,10 @@ from .errors import RecoptError
 __all__ = ["main"]
 
 _EXIT_CODES = ("exit status: 0 success; 2 wrong arguments, invalid input files or "
-               "unwritable outputs (one line on stderr)")
+               "unwritable outputs (one line on stderr); 3 'allocate --strict' with an "
+               "allocation that is not FEASIBLE")
+#: ``allocate --strict``: the allocation was computed but is not FEASIBLE.
+EXIT_NOT_FEASIBLE = 3
 
 
 def _nonnegative_int(text: str) -> int:
@@ -92,6 +98,13 @@ def _json_safe(value: Any) -> Any:
 
 
 class _Parser(argparse.ArgumentParser):
+    """No abbreviations (``--stiffness`` must not mean ``--stiffness-nm-per-deg``: a 57×
+    unit error); errors in one line."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs["allow_abbrev"] = False
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
@@ -249,6 +262,8 @@ def _cmd_allocate(args: argparse.Namespace) -> int:
                      "priority": alloc.settings.priority},
     }
     print(json.dumps(_json_safe(out), indent=2, allow_nan=False))
+    if args.strict and res.status.name != "FEASIBLE":
+        return EXIT_NOT_FEASIBLE
     return 0
 
 
@@ -470,6 +485,10 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--stiffness-nm-per-deg", type=float, required=True,
                    help="desired stiffness in N·m/deg (the seed's unit)")
     a.add_argument("--method", default="exact", help="allocation method (default: exact)")
+    a.add_argument("--strict", action="store_true",
+                   help=f"exit with status {EXIT_NOT_FEASIBLE} when the allocation is not "
+                   "FEASIBLE (saturated, singular, out of range, invalid; the JSON is printed "
+                   "either way)")
     a.add_argument("--branch", type=float, default=0.0,
                    help="hysteresis branch z in [-1, 1] (+1 increasing angle, -1 decreasing; "
                    "default 0, the centre model; needs a model fitted with --hysteresis)")
@@ -555,10 +574,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RecoptError as e:
         print(f"{command}: error: {_one_line(str(e))}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader closed the pipe: stop quietly
+        _silence_stdout()
+        return 0
     except OSError as e:  # unreadable input, unwritable output, a full disk
         what = f"{e.strerror or e}: {e.filename}" if e.filename else str(e)
         print(f"{command}: error: {_one_line(what)}", file=sys.stderr)
         return 2
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so that the interpreter's last flush at exit does not
+    raise a second BrokenPipeError (the recipe of Python's signal documentation)."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # stdout without a file descriptor (captured in tests)
+        pass
 
 
 if __name__ == "__main__":  # pragma: no cover

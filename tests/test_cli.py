@@ -274,3 +274,31 @@ def test_bench_on_the_muscle_pair_runs_end_to_end(tmp_path, capsys):
     assert "worse than 1e-9 relative + 1e-12 absolute on **0** of 500 demands" in out
     assert "| nonlinear (spline model) |" in out and "| ipopt (spline model) |" in out
     assert (tmp_path / "nonlinear.md").read_text().startswith("# Models nonlinear")
+
+
+def test_options_are_never_abbreviated(tmp_path, model):
+    """`--stiffness 20` once meant --stiffness-nm-per-deg 20, a 57× unit error."""
+    path = model.save(tmp_path / "m.json")
+    proc = _run("allocate", str(path), "--theta-deg", "20", "--torque", "5", "--stiffness",
+                "20")
+    _one_error_line(proc, "recopt allocate: error: the following arguments are required: "
+                    "--stiffness-nm-per-deg")
+
+
+def test_strict_allocation_exit_code(tmp_path, model):
+    path = model.save(tmp_path / "m.json")
+    base = ("allocate", str(path), "--theta-deg", "20", "--stiffness-nm-per-deg", "0.3")
+    ok = _run(*base, "--torque", "2", "--strict")
+    assert ok.returncode == 0 and json.loads(ok.stdout)["status"] == "feasible"
+    far = _run(*base, "--torque", "500", "--strict")
+    assert far.returncode == 3 and json.loads(far.stdout)["status"] == "saturated"
+    assert _run(*base, "--torque", "500").returncode == 0  # without --strict: 0
+
+
+def test_a_closed_pipe_ends_quietly():
+    proc = subprocess.Popen(["recopt", "experiment", "list"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # the reader is gone before the command writes
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 0 and err == ""
