@@ -379,6 +379,17 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from .model import fit
     from .plant import VirtualRig, virtual_srec
 
+    if args.startup:
+        from .bench import run_startup_benchmark
+
+        report = run_startup_benchmark(2 if args.quick else 5)
+        print(report)
+        if args.out:
+            out = Path(args.out)
+            out.mkdir(parents=True, exist_ok=True)
+            (out / "startup.md").write_text(report, encoding="utf-8")
+            print(f"\nwrote startup.md to {out}/")
+        return 0
     if args.plant == "pam":
         report = run_nonlinear_benchmark(500 if args.quick else 10_000, quick=args.quick)
         print(report)
@@ -550,6 +561,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="srec: every method on the sREC model (default); pam: the muscle "
                    "pair's spline model with 'nonlinear' beside 'exact' on its linear model "
                    "and IPOPT, optimality against a dense grid, accuracy judged by the plant")
+    b.add_argument("--startup", action="store_true",
+                   help="instead: fresh processes to their first allocation, with and "
+                   "without numba's on-disk cache, and 'recopt allocate' wall clock")
     b.set_defaults(func=_cmd_bench)
     return parser
 

@@ -3,8 +3,17 @@
 A plain-Python function calls its helpers through its module's globals; numba needs those
 helpers compiled too. ``compiled_namespace`` copies a module's functions into a fresh
 globals dict in which each one is a numba dispatcher, and ``rebind`` gives any function
-(including the closures the kernel factories return) that namespace. Nothing here changes
-what the code computes; it only changes who runs it.
+that namespace. Nothing here changes what the code computes; it only changes who runs it.
+
+**On-disk cache.** Compiling the pipeline takes seconds; numba keeps what it compiled in
+``$RECOPT_CACHE_DIR/numba`` (default ``~/.cache/recopt/numba``, the same root as the
+compiled C), so a new process loads it instead. Every cached function's name carries a hash
+of the allocation package's source (:data:`SOURCE_HASH`) and, for a pipeline, its variant
+(method, clipping, branches): numba's cache does not notice a change in a function that a
+cached one calls from another file, so any change of the source, or another variant, gets
+new entries rather than stale code. Where that directory cannot be written (a read-only
+home, a locked-down controller), nothing is cached and each process compiles, as without a
+cache; ``RECOPT_NUMBA_CACHE=0`` turns the cache off.
 """
 
 from __future__ import annotations
@@ -17,12 +26,66 @@ from typing import Any
 __all__ = ["compile_pipeline"]
 
 
-def _njit(func: Callable) -> Callable:
-    """numba.njit with the numpy error model: a division by zero gives inf/NaN (which the
-    pipeline then catches) instead of raising, so the compiled hot path cannot raise."""
-    import numba
+def _source_hash() -> str:
+    """A hash of the allocation package's source files (and the benchmark's bare kernel)."""
+    import hashlib
+    from pathlib import Path
 
-    return numba.njit(func, error_model="numpy")
+    here = Path(__file__).parent
+    h = hashlib.sha256()
+    for path in sorted([*here.rglob("*.py"), here.parent / "bench.py"]):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+SOURCE_HASH = _source_hash()
+
+
+@cache
+def cache_dir() -> str | None:
+    """The directory numba caches the compiled pipeline in, or None if there is none that
+    can be written (or ``RECOPT_NUMBA_CACHE=0``)."""
+    import os
+    import tempfile
+    from pathlib import Path
+
+    if os.environ.get("RECOPT_NUMBA_CACHE", "1") == "0":
+        return None
+    base = os.environ.get("RECOPT_CACHE_DIR")
+    if base:
+        root = Path(base)
+    else:
+        xdg = os.environ.get("XDG_CACHE_HOME")
+        root = Path(xdg) / "recopt" if xdg else Path.home() / ".cache" / "recopt"
+    path = root / "numba"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path):
+            pass
+    except OSError:
+        return None
+    return str(path)
+
+
+def _njit(func: Callable, name: str | None = None) -> Callable:
+    """numba.njit with the numpy error model: a division by zero gives inf/NaN (which the
+    pipeline then catches) instead of raising, so the compiled hot path cannot raise.
+    Cached on disk (see the module docstring) under ``name`` (default the function's),
+    suffixed with :data:`SOURCE_HASH`."""
+    import numba
+    from numba.core import config
+
+    where = cache_dir()
+    if where is None:
+        return numba.njit(func, error_model="numpy")
+    func.__qualname__ = f"{name or func.__qualname__}@{SOURCE_HASH}"
+    saved = config.CACHE_DIR  # type: ignore[attr-defined]
+    config.CACHE_DIR = where  # type: ignore[attr-defined]  # read when the cache is picked
+    try:
+        return numba.njit(func, error_model="numpy", cache=True)
+    finally:
+        config.CACHE_DIR = saved  # type: ignore[attr-defined]
 
 
 def rebind(func: Callable, namespace: dict[str, Any]) -> Callable:
@@ -61,6 +124,9 @@ def compile_pipeline(solve_module: types.ModuleType, solve_name: str,
 
     solve = compiled_namespace(solve_module)[solve_name]
     kernel = compiled_namespace(_pipeline)
-    one = _njit(rebind(_pipeline.make_allocate_one(solve, clip_output, branches), kernel))
-    batch = _njit(rebind(_pipeline.make_allocate_batch(solve, clip_output, branches), kernel))
+    tag = f"{solve_module.__name__}.{solve_name},clip={clip_output},branches={branches}"
+    one = _njit(_pipeline.variant(_pipeline._allocate_one, kernel, solve, clip_output,
+                                  branches), f"allocate_one[{tag}]")
+    batch = _njit(_pipeline.variant(_pipeline._allocate_batch, kernel, solve, clip_output,
+                                    branches), f"allocate_batch[{tag}]")
     return one, batch

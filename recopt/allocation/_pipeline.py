@@ -169,6 +169,32 @@ def _leave(e: tuple, p1: float, p2: float, code: int, clip_output: bool, th: flo
     return p1, p2, tau, k, th, status, b1, b2, violation
 
 
+def _no_solve(*args: object) -> tuple[float, float, int]:
+    """Placeholder of ``_SOLVE`` in this module's own globals: every kernel is a
+    :func:`variant` with its method's solve in its place."""
+    raise TypeError("the pipeline templates run only as variant(...) with a solve")
+
+
+#: A kernel variant's constants (set per variant by :func:`variant`).
+_SOLVE: Callable[..., tuple[float, float, int]] = _no_solve
+_CLIP_OUTPUT = True
+_BRANCHES = False
+
+
+def variant(template: Callable, namespace: dict, solve: Callable, clip_output: bool,
+            branches: bool) -> Callable:
+    """``template`` (:func:`_allocate_one` or :func:`_allocate_batch`) with its variant's
+    constants as globals: the method's ``solve``, ``clip_output`` and ``branches``, over
+    ``namespace`` (this module's globals, or their compiled versions). Globals, not a
+    closure: a compiler treats them as constants of the function (and prunes the branch
+    they decide), and the function's code alone identifies it in numba's on-disk cache."""
+    import types
+
+    ns = dict(namespace)
+    ns.update(_SOLVE=solve, _CLIP_OUTPUT=clip_output, _BRANCHES=branches)
+    return types.FunctionType(template.__code__, ns, template.__name__)
+
+
 def make_allocate_one(solve: Callable, clip_output: bool = True,
                       branches: bool = False) -> Callable:
     """Build the one-demand pipeline around a method's ``solve``.
@@ -180,26 +206,7 @@ def make_allocate_one(solve: Callable, clip_output: bool = True,
     band code: a model without a band runs the pipeline of before, as fast). Either way a
     branch that is not a number is invalid input.
     """
-
-    def allocate_one(coef, params, center, scale, theta_lo, theta_hi, theta, tau_d, k_d,
-                     branch, has_prev, prev1, prev2, p_min, p_max, rate, hold):
-        """One allocation. Returns (p1, p2, torque, stiffness, theta_used, status,
-        bound1, bound2, violation)."""
-        ok, th, oor, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2 = _enter(
-            theta, tau_d, k_d, has_prev, prev1, prev2, theta_lo, theta_hi, p_min, p_max, rate)
-        if not (ok and _valid(branch)):
-            return _invalid(coef, center, scale, theta, theta_lo, theta_hi, has_prev, prev1,
-                            prev2, p_min, p_max, hold)
-        if branches:
-            e = _model(coef, (th - center) / scale, branch)
-        else:
-            e = _horner6(coef, (th - center) / scale)
-        p1, p2, code = solve(params, th, e[0], e[1], e[2], e[3], e[4], e[5], tau_d, k_d,
-                             lo1, hi1, lo2, hi2)
-        return _leave(e, p1, p2, code, clip_output, th, oor, has_prev, prev1, prev2, p_min,
-                      hold, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2)
-
-    return allocate_one
+    return variant(_allocate_one, globals(), solve, clip_output, branches)
 
 
 def make_allocate_batch(solve: Callable, clip_output: bool = True,
@@ -213,28 +220,48 @@ def make_allocate_batch(solve: Callable, clip_output: bool = True,
     bare-kernel row). The steps are the same functions, so scalar and batch results are
     identical bit for bit (tested).
     """
+    return variant(_allocate_batch, globals(), solve, clip_output, branches)
 
-    def allocate_batch(coef, params, center, scale, theta_lo, theta_hi, theta, tau_d, k_d,
-                       branch, has_prev, prev1, prev2, p_min, p_max, rate, hold, out_f, out_i):
-        for n in range(theta.shape[0]):
-            ok, th, oor, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2 = _enter(
-                theta[n], tau_d[n], k_d[n], has_prev, prev1[n], prev2[n], theta_lo,
-                theta_hi, p_min, p_max, rate)
-            if not (ok and _valid(branch[n])):
-                r = _invalid(coef, center, scale, theta[n], theta_lo, theta_hi, has_prev,
-                             prev1[n], prev2[n], p_min, p_max, hold)
+
+def _allocate_one(coef, params, center, scale, theta_lo, theta_hi, theta, tau_d, k_d,
+                  branch, has_prev, prev1, prev2, p_min, p_max, rate, hold):
+    """One allocation (the template of :func:`make_allocate_one`). Returns (p1, p2,
+    torque, stiffness, theta_used, status, bound1, bound2, violation)."""
+    ok, th, oor, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2 = _enter(
+        theta, tau_d, k_d, has_prev, prev1, prev2, theta_lo, theta_hi, p_min, p_max, rate)
+    if not (ok and _valid(branch)):
+        return _invalid(coef, center, scale, theta, theta_lo, theta_hi, has_prev, prev1,
+                        prev2, p_min, p_max, hold)
+    if _BRANCHES:
+        e = _model(coef, (th - center) / scale, branch)
+    else:
+        e = _horner6(coef, (th - center) / scale)
+    p1, p2, code = _SOLVE(params, th, e[0], e[1], e[2], e[3], e[4], e[5], tau_d, k_d,
+                          lo1, hi1, lo2, hi2)
+    return _leave(e, p1, p2, code, _CLIP_OUTPUT, th, oor, has_prev, prev1, prev2, p_min,
+                  hold, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2)
+
+
+def _allocate_batch(coef, params, center, scale, theta_lo, theta_hi, theta, tau_d, k_d,
+                    branch, has_prev, prev1, prev2, p_min, p_max, rate, hold, out_f, out_i):
+    """The batch loop (the template of :func:`make_allocate_batch`)."""
+    for n in range(theta.shape[0]):
+        ok, th, oor, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2 = _enter(
+            theta[n], tau_d[n], k_d[n], has_prev, prev1[n], prev2[n], theta_lo,
+            theta_hi, p_min, p_max, rate)
+        if not (ok and _valid(branch[n])):
+            r = _invalid(coef, center, scale, theta[n], theta_lo, theta_hi, has_prev,
+                         prev1[n], prev2[n], p_min, p_max, hold)
+        else:
+            if _BRANCHES:
+                e = _model(coef, (th - center) / scale, branch[n])
             else:
-                if branches:
-                    e = _model(coef, (th - center) / scale, branch[n])
-                else:
-                    e = _horner6(coef, (th - center) / scale)
-                p1, p2, code = solve(params, th, e[0], e[1], e[2], e[3], e[4], e[5],
-                                     tau_d[n], k_d[n], lo1, hi1, lo2, hi2)
-                r = _leave(e, p1, p2, code, clip_output, th, oor, has_prev, prev1[n],
-                           prev2[n], p_min, hold, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2)
-            _store(out_f, out_i, n, r, tau_d[n], k_d[n])
-
-    return allocate_batch
+                e = _horner6(coef, (th - center) / scale)
+            p1, p2, code = _SOLVE(params, th, e[0], e[1], e[2], e[3], e[4], e[5],
+                                  tau_d[n], k_d[n], lo1, hi1, lo2, hi2)
+            r = _leave(e, p1, p2, code, _CLIP_OUTPUT, th, oor, has_prev, prev1[n],
+                       prev2[n], p_min, hold, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2)
+        _store(out_f, out_i, n, r, tau_d[n], k_d[n])
 
 
 def _store(out_f, out_i, n: int, r: tuple, tau_d: float, k_d: float) -> None:
