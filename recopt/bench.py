@@ -334,7 +334,8 @@ def bare_kernel() -> Any:
     from .allocation._jit import _njit, compiled_namespace, rebind
 
     # the same names as in _bare_loop's module, bound to their compiled versions
-    namespace = {"_horner6": compiled_namespace(_pipeline)["_horner6"],
+    namespace = {"__name__": __name__,  # (numba's cache rebuilds a function's module by it)
+                 "_horner6": compiled_namespace(_pipeline)["_horner6"],
                  "solve_weighted": compiled_namespace(exact)["solve_weighted"]}
     return _njit(rebind(_bare_loop, namespace))
 

@@ -12,6 +12,8 @@ import sys
 
 import pytest
 
+import recopt
+
 _SCRIPT = """
 import json, sys
 import numpy as np
@@ -23,27 +25,37 @@ for method in ("exact", "inverse_clip", "delta_pressure"):
     a = recopt.Allocator(m, method=method)
     b = a.allocate_batch(np.linspace(0.05, 0.7, 7), np.linspace(-30, 30, 7), 20.0)
     out[method] = [b.p1.tolist(), b.p2.tolist(), b.status.tolist()]
+if len(sys.argv) > 2:  # a spline model: the nonlinear kernel
+    s = recopt.model.load(sys.argv[2])
+    b = recopt.Allocator(s).allocate_batch(np.linspace(-0.4, 0.4, 7), np.linspace(-9, 9, 7), 20.0)
+    out["nonlinear"] = [b.p1.tolist(), b.p2.tolist(), b.status.tolist()]
 print(json.dumps(out))
 """
 
 
-def _run(path, env) -> dict:
-    r = subprocess.run([sys.executable, "-c", _SCRIPT, str(path)], capture_output=True,
+def _run(path, env, spline=None) -> dict:
+    extra = [] if spline is None else [str(spline)]
+    r = subprocess.run([sys.executable, "-c", _SCRIPT, str(path), *extra], capture_output=True,
                        text=True, env=env, timeout=600, check=False)
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
 
 
 def test_a_second_process_loads_the_cache_and_each_variant_its_own_code(tmp_path, model):
+    from recopt.plant import VirtualRig, pam_rig_protocol, virtual_muscle_pair
+
     path = model.save(tmp_path / "m.json")
+    spline = recopt.fit(VirtualRig(virtual_muscle_pair(), pam_rig_protocol(), seed=0)
+                        .measure().torque_map, pressure_model="spline")
+    spath = spline.save(tmp_path / "s.json")
     env = {**os.environ, "RECOPT_CACHE_DIR": str(tmp_path / "cache")}
     env.pop("RECOPT_NUMBA_CACHE", None)
-    first = _run(path, env)
+    first = _run(path, env, spath)
     assert first["cache_dir"] == str(tmp_path / "cache" / "numba")
     cached = list((tmp_path / "cache" / "numba").rglob("*.nbi"))
     assert any("allocate_one" in p.name for p in cached)
-    second = _run(path, env)  # from the cache
-    assert second == first
+    second = _run(path, env, spath)  # from the cache
+    assert second == first and len(first["nonlinear"][0]) == 7
     # the methods differ (the cache did not hand one method's kernel to another)
     assert first["exact"] != first["inverse_clip"] != first["delta_pressure"]
     # and each is what this process computes

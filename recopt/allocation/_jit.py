@@ -77,8 +77,8 @@ def _njit(func: Callable, name: str | None = None) -> Callable:
     from numba.core import config
 
     where = cache_dir()
-    if where is None:
-        return numba.njit(func, error_model="numpy")
+    if where is None or "__name__" not in func.__globals__:  # (a cached function's module
+        return numba.njit(func, error_model="numpy")       # is re-imported by that name)
     func.__qualname__ = f"{name or func.__qualname__}@{SOURCE_HASH}"
     saved = config.CACHE_DIR  # type: ignore[attr-defined]
     config.CACHE_DIR = where  # type: ignore[attr-defined]  # read when the cache is picked
