@@ -130,8 +130,8 @@ def plot_residuals(report: FitReport) -> Figure:
             ax.plot(ch.theta[sel][order] * _DEG_PER_RAD, ch.residual[sel][order], "o-",
                     ms=3, lw=0.8, color=colors[p], label=f"{p:g} bar")
         ax.axhline(0, color="k", lw=0.8)
-        ax.set_title(f"chamber {ch.chamber}: RMSE {ch.rmse:.3f} N·m, max {ch.max_error:.3f} "
-                     f"N·m, R² {ch.r2:.5f}")
+        ax.set_title(f"chamber {ch.chamber}\nRMSE {ch.rmse:.3f} N·m, max {ch.max_error:.3f} "
+                     f"N·m, R² {ch.r2:.5f}", fontsize=10)
         ax.set_xlabel("joint angle θ [deg]")
         ax.set_ylabel("residual [N·m]")
         ax.grid(alpha=0.3)
@@ -249,6 +249,7 @@ def plot_benchmark(result: BenchResult) -> Figure:
                          " bar)", va="center", fontsize=8)
     axes[1].set_yticks(y, names)
     axes[1].invert_yaxis()
+    axes[1].set_xlabel("RMS error on unreachable demands [N·m; N·m/deg]")
     axes[1].set_title("Errors left on unreachable demands")
     axes[1].legend(fontsize=8)
     axes[1].grid(alpha=0.3, axis="x")
@@ -481,7 +482,7 @@ def plot_experiment(result: Any, free: bool = False) -> Figure:
         for tr in result.traces.values():
             if tr.meta.get("compensated"):
                 twin.plot(tr.t, tr.branch, color="0.4", lw=0.8, ls="--", label="branch z")
-        twin.set_ylabel("observer branch z")
+        twin.set_ylabel("observer branch z [1]")
         twin.set_ylim(-1.1, 1.1)
         twin.legend(fontsize=7, loc="lower right")
         ax.legend(fontsize=7, ncols=2, loc="lower left")
@@ -564,7 +565,7 @@ def plot_tracking(results: dict[str, dict[str, np.ndarray]]) -> Figure:
     axes[0].set_xlabel("plant torque − demand [N·m]")
     axes[1].set_xlabel("plant stiffness − demand [N·m/rad]")
     for ax in axes:
-        ax.set_ylabel("demands")
+        ax.set_ylabel("demands per bin [count]")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle("What the plant delivers for demands from its own attainable set")

@@ -1,0 +1,100 @@
+"""Every figure renders with labelled axes (with units) and no text outside the canvas."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+from recopt import plotting
+from recopt.model import validate
+
+#: A unit in an axis label: "[N·m]", "[bar]", "[deg]", "[N·m/rad]", "[1]", ...
+_UNIT = re.compile(r"\[[^\]]+\]")
+#: A tick label that is a number (matplotlib writes minus as U+2212).
+_NUMBER = re.compile(r"^[−\-+]?[\d.,]+(e[−\-+]?\d+)?$|^\$.*\$$")
+
+
+def _check(fig) -> None:
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    # everything drawn lies on the canvas (1 px of slack for anti-aliasing)
+    tight = fig.get_tightbbox(renderer).transformed(fig.dpi_scale_trans)
+    box = fig.bbox
+    assert (tight.x0 >= -1 and tight.y0 >= -1 and tight.x1 <= box.x1 + 1
+            and tight.y1 <= box.y1 + 1), f"text outside the canvas: {tight} vs {box}"
+    for ax in fig.axes:
+        if not ax.get_visible() or not (ax.lines or ax.collections or ax.patches
+                                        or ax.images):
+            continue
+        x, y = ax.get_xlabel(), ax.get_ylabel()
+        # a stacked panel may leave its x label to the panel below with the same x axis
+        stacked = any(o is not ax and o.get_xlim() == ax.get_xlim()
+                      and _UNIT.search(o.get_xlabel()) for o in fig.axes)
+        categories = any(t.get_text() and not _NUMBER.match(t.get_text())
+                         for t in ax.get_yticklabels())  # e.g. one bar per method
+        assert (y and _UNIT.search(y)) or categories, f"y label without a unit: {y!r}"
+        assert (x and _UNIT.search(x)) or stacked, f"x label without a unit: {x!r}"
+
+
+@pytest.fixture(scope="module")
+def figures(plant, model, torque_map):
+    from recopt.plant import VirtualRig
+
+    rig = VirtualRig(plant, seed=9)
+    th = np.radians(np.linspace(5, 40, 6))
+    jm = rig.measure_joint(th, 2.0, 3.0)
+    v = validate(model, jm.theta, jm.p1, jm.p2, jm.torque)
+    return {
+        "torque_map": lambda: plotting.plot_torque_map(torque_map),
+        "fit": lambda: plotting.plot_fit(model, torque_map),
+        "residuals": lambda: plotting.plot_residuals(model.fit_report),
+        "stiffness": lambda: plotting.plot_stiffness(model, plant=plant),
+        "hysteresis": lambda: plotting.plot_hysteresis(torque_map),
+        "validation": lambda: plotting.plot_validation([v]),
+        "required_pressures": lambda: plotting.plot_required_pressures(model),
+        "region": lambda: plotting.plot_region(model, math.radians(35),
+                                               demands=[(-15.0, 20.0)]),
+        "envelopes": lambda: plotting.plot_envelopes(model),
+    }
+
+
+@pytest.mark.parametrize("name", ["torque_map", "fit", "residuals", "stiffness", "hysteresis",
+                                  "validation", "required_pressures", "region", "envelopes"])
+def test_model_figures(figures, name):
+    _check(figures[name]())
+
+
+def test_experiment_figures(model, plant):
+    from recopt import fit
+    from recopt.plant import VirtualRig
+    from recopt.sim import run_experiment
+
+    band = fit(VirtualRig(plant, seed=0).measure().torque_map, hysteresis=True)
+    for name in ("fixed-torque-sine", "free-stiffness-steps", "hri-reversals"):
+        res = run_experiment(name, band, plant, time_scale=0.1)
+        _check(plotting.plot_experiment(res, free=name.startswith("free")))
+
+
+def test_muscle_pair_and_benchmark_figures(model, torque_map):
+    from recopt import fit
+    from recopt.bench import plant_tracking, run_benchmark
+    from recopt.plant import VirtualRig, pam_rig_protocol, virtual_muscle_pair
+
+    pam = virtual_muscle_pair()
+    tm = VirtualRig(pam, pam_rig_protocol(), seed=0).measure().torque_map
+    models = {"linear": fit(tm), "spline": fit(tm, pressure_model="spline")}
+    errors: dict = {name: {} for name in models}
+    for name, m in models.items():
+        plant_tracking(pam, m, n=200, errors=errors[name])
+    _check(plotting.plot_torque_map(tm, "Virtual muscle pair"))
+    _check(plotting.plot_pressure_fits(tm, models))
+    _check(plotting.plot_tracking(errors))
+    _check(plotting.plot_regions_along_theta(model, n=4))
+    result = run_benchmark(model, torque_map, methods=("exact", "inverse_clip"), n_calls=50,
+                           n_slow=10, batch_size=2000)
+    _check(plotting.plot_benchmark(result))
