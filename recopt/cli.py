@@ -200,7 +200,8 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     tm = TorqueMap.from_csv(args.csv)
     model = fit(tm, alpha_degree=args.alpha_degree, beta_degree=args.beta_degree,
                 passive=args.passive, hysteresis=args.hysteresis,
-                check_semantics=not args.no_semantic_checks)
+                check_semantics=not args.no_semantic_checks,
+                extrapolation=args.extrapolation)
     path = model.save(args.output)
     lo, hi = (math.degrees(v) for v in model.theta_range)
     print(f"recopt fit: {len(tm)} rows from {args.csv}, valid {lo:g}..{hi:g} deg, "
@@ -231,9 +232,9 @@ def _cmd_allocate(args: argparse.Namespace) -> int:
     import json
 
     from .allocation import Allocator
-    from .model import RECModel
+    from .model import load
 
-    model = RECModel.load(args.model)
+    model = load(args.model)  # either family
     alloc = Allocator(model, method=args.method, **_allocator_kwargs(args))
     theta = math.radians(args.theta_deg)
     k = math.degrees(args.stiffness_nm_per_deg)  # N·m/deg → N·m/rad
@@ -275,15 +276,15 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
     from .model import RECModel
 
     model = RECModel.load(args.model)
-    if args.supply <= args.p_min:
-        print(f"recopt feasibility: error: --supply ({args.supply:g} bar) must exceed "
+    if args.p_max <= args.p_min:
+        print(f"recopt feasibility: error: --p-max ({args.p_max:g} bar) must exceed "
               f"--p-min ({args.p_min:g} bar)", file=sys.stderr)
         return 2
     if args.theta_deg is not None:
         theta = math.radians(args.theta_deg)
-        reg = feasible_region(model, theta, args.p_min, args.supply)
+        reg = feasible_region(model, theta, args.p_min, args.p_max)
         print(f"recopt feasibility: attainable set at θ = {args.theta_deg:g}° for "
-              f"{args.p_min:g}–{args.supply:g} bar (area {reg.area:.1f} N·m·N·m/rad)")
+              f"{args.p_min:g}–{args.p_max:g} bar (area {reg.area:.1f} N·m·N·m/rad)")
         rows = [[f"({c[0]:g}, {c[1]:g})", f"{v[0]:.3f}", f"{v[1]:.3f}",
                  f"{math.radians(v[1]):.4f}"] for v, c in zip(reg.vertices, reg.corners)]
         print(_table(rows, ["p1, p2 [bar]", "τ [N·m]", "K [N·m/rad]", "K [N·m/deg]"]))
@@ -295,15 +296,15 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
             from . import plotting
 
             plotting.plot_region(model, theta, p_min=args.p_min,
-                                 supplies=[args.supply] if args.supply != 6.0 else [],
+                                 supplies=[args.p_max] if args.p_max != 6.0 else [],
                                  uncertainty=model.fit_report is not None).savefig(
                 args.plot, dpi=110)
             print(f"  figure written to {args.plot}")
         return 0
     env = envelopes(model, theta=np.linspace(*model.theta_range, 10), p_min=args.p_min,
-                    p_max=args.supply)
+                    p_max=args.p_max)
     print(f"recopt feasibility: envelopes over {math.degrees(model.theta_range[0]):g}–"
-          f"{math.degrees(model.theta_range[1]):g}° for {args.p_min:g}–{args.supply:g} bar")
+          f"{math.degrees(model.theta_range[1]):g}° for {args.p_min:g}–{args.p_max:g} bar")
     header = ["θ [deg]"] + [f"τ at K={math.radians(k):.2g} N·m/deg [N·m]"
                             for k in env.stiffness_levels] + ["floor K [N·m/deg]"]
     rows = []
@@ -318,7 +319,7 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
     if args.plot:
         from . import plotting
 
-        plotting.plot_envelopes(model, p_min=args.p_min, p_max=args.supply).savefig(
+        plotting.plot_envelopes(model, p_min=args.p_min, p_max=args.p_max).savefig(
             args.plot, dpi=110)
         print(f"  figure written to {args.plot}")
     return 0
@@ -327,9 +328,9 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
 def _cmd_export_c(args: argparse.Namespace) -> int:
     from .allocation import Allocator
     from .codegen import export_c
-    from .model import RECModel
+    from .model import load
 
-    model = RECModel.load(args.model)
+    model = load(args.model)  # either family
     alloc = Allocator(model, **_allocator_kwargs(args), rate_limit=args.rate_limit,
                       on_invalid=args.on_invalid)
     paths = export_c(model, alloc.settings, args.out, prefix=args.prefix,
@@ -478,6 +479,10 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--beta-degree", type=int, default=5, help="degree of β (default: 5)")
     f.add_argument("--passive", choices=("once", "paper"), default="once",
                    help="count the passive torque once (default) or as seed Eq. 8")
+    f.add_argument("--extrapolation", choices=("raise", "warn", "clamp"), default="raise",
+                   help="what the model does outside the measured angle range, stored in the "
+                   "model file: raise an error (default), evaluate with a warning, or clamp "
+                   "to the range end (the allocator always clamps, with status OUT_OF_RANGE)")
     f.add_argument("--no-semantic-checks", action="store_true",
                    help="fit even a map whose physics looks implausible (a chamber's torque "
                    "falling with its own pressure, swapped chambers); by default such a map "
@@ -495,7 +500,12 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--torque", type=float, required=True, help="desired torque in N·m")
     a.add_argument("--stiffness-nm-per-deg", type=float, required=True,
                    help="desired stiffness in N·m/deg (the seed's unit)")
-    a.add_argument("--method", default="exact", help="allocation method (default: exact)")
+    from .allocation import METHODS
+
+    a.add_argument("--method", default=None, choices=sorted(METHODS), metavar="METHOD",
+                   help="allocation method, one of: " + ", ".join(sorted(METHODS))
+                   + " (default: exact for a model linear in pressure, nonlinear for a spline "
+                   "model)")
     a.add_argument("--strict", action="store_true",
                    help=f"exit with status {EXIT_NOT_FEASIBLE} when the allocation is not "
                    "FEASIBLE (saturated, singular, out of range, invalid; the JSON is printed "
@@ -511,7 +521,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "envelopes over the working range without --theta-deg.")
     fz.add_argument("model", help="model JSON file")
     fz.add_argument("--theta-deg", type=float, help="joint angle in deg")
-    fz.add_argument("--supply", type=float, default=6.0, help="supply pressure, bar (6)")
+    fz.add_argument("--p-max", type=float, default=6.0, help="supply pressure, bar (6)")
     fz.add_argument("--p-min", type=float, default=0.4, help="pressure floor, bar (0.4)")
     fz.add_argument("--plot", metavar="PNG", type=_figure_path, help="also write a figure")
     fz.set_defaults(func=_cmd_feasibility)

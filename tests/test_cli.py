@@ -10,6 +10,7 @@ import pytest
 
 import recopt
 from recopt.cli import main
+from recopt.codegen import find_c_compiler
 
 
 def test_demo_writes_files_and_prints_the_summary(tmp_path, capsys):
@@ -100,9 +101,12 @@ def test_allocate_errors_are_one_line(tmp_path, capsys, model):
                  "0", "--stiffness-nm-per-deg", "0.3"]) == 2
     err = capsys.readouterr().err
     assert err.strip() == f"recopt allocate: error: {tmp_path / 'none.json'}: no such model file"
-    assert main(["allocate", str(path), "--theta-deg", "35", "--torque", "0",
-                 "--stiffness-nm-per-deg", "0.3", "--method", "magic"]) == 2
-    assert "unknown allocation method 'magic'" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:  # an argument error: argparse's exit, status 2
+        main(["allocate", str(path), "--theta-deg", "35", "--torque", "0",
+              "--stiffness-nm-per-deg", "0.3", "--method", "magic"])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "argument --method: invalid choice: 'magic'" in err
 
 
 def test_bench_quick_writes_table_json_and_chart(tmp_path, capsys):
@@ -141,12 +145,12 @@ def test_feasibility_at_an_angle_and_over_the_range(tmp_path, capsys, model):
     text = capsys.readouterr().out
     assert "attainable set at θ = 35°" in text and "(6, 0.4)" in text
     assert (tmp_path / "region.png").stat().st_size > 0
-    assert main(["feasibility", str(path), "--supply", "5", "--plot",
+    assert main(["feasibility", str(path), "--p-max", "5", "--plot",
                  str(tmp_path / "env.png")]) == 0
     text = capsys.readouterr().out
     assert "envelopes over 0–45°" in text and "floor K" in text
-    assert main(["feasibility", str(path), "--supply", "0.3"]) == 2
-    assert "--supply (0.3 bar) must exceed --p-min" in capsys.readouterr().err
+    assert main(["feasibility", str(path), "--p-max", "0.3"]) == 2
+    assert "--p-max (0.3 bar) must exceed --p-min" in capsys.readouterr().err
 
 
 def test_export_c_writes_header_and_source(tmp_path, capsys, model):
@@ -302,3 +306,29 @@ def test_a_closed_pipe_ends_quietly():
     proc.stdout.close()  # the reader is gone before the command writes
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=120) == 0 and err == ""
+
+
+def test_one_name_per_concept_and_both_model_families(tmp_path, capsys, torque_map):
+    """--p-max everywhere (feasibility's --supply is gone); allocate and export-c read a
+    spline model file as well; fit stores --extrapolation in the model."""
+    from recopt import fit
+    from recopt.model import load
+    from recopt.plant import VirtualRig, pam_rig_protocol, virtual_muscle_pair
+
+    csv = torque_map.to_csv(tmp_path / "rig.csv")
+    path = tmp_path / "m.json"
+    assert main(["fit", str(csv), "-o", str(path), "--extrapolation", "clamp"]) == 0
+    assert load(path).extrapolation == "clamp"
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exit_:
+        main(["feasibility", str(path), "--supply", "5"])
+    assert exit_.value.code == 2
+    assert "unrecognized arguments: --supply" in capsys.readouterr().err
+    tm = VirtualRig(virtual_muscle_pair(), pam_rig_protocol(), seed=0).measure().torque_map
+    spath = fit(tm, pressure_model="spline").save(tmp_path / "s.json")
+    assert main(["allocate", str(spath), "--theta-deg", "5", "--torque", "3",
+                 "--stiffness-nm-per-deg", "0.4"]) == 0
+    assert json.loads(capsys.readouterr().out)["method"] == "nonlinear"
+    if find_c_compiler() is not None:
+        assert main(["export-c", str(spath), "--out", str(tmp_path / "c")]) == 0
+        assert (tmp_path / "c" / "recopt.c").exists()
