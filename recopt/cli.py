@@ -5,10 +5,10 @@ Every sub-command has ``--help``; options are never abbreviated. Exit status: 0 
 success (``allocate`` also when the allocation is not FEASIBLE: its status is in the JSON;
 with ``--strict`` such an allocation exits 3); 2 for wrong arguments, unreadable or
 invalid input files and unwritable outputs, each reported in one line on stderr
-(``recopt COMMAND: error: ...``). Output paths are checked before any work starts.
-Warnings (e.g. a poor fit) are one line each on stderr (``recopt COMMAND: warning: ...``).
-A reader that closes the pipe early (``recopt experiment list | head -1``) ends the command
-quietly with status 0.
+(``recopt COMMAND: error: ...``). Output paths are checked before any work starts;
+existing output files are refused unless ``--force``. Warnings (e.g. a poor fit) are one
+line each on stderr (``recopt COMMAND: warning: ...``). A reader that closes the pipe
+early (``recopt experiment list | head -1``) ends the command quietly with status 0.
 """
 
 from __future__ import annotations
@@ -425,6 +425,42 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_force(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--force", action="store_true",
+                        help="overwrite existing output files (default: refuse, before any "
+                        "work)")
+
+
+def _outputs(args: argparse.Namespace) -> list[Path]:
+    """The files a command would overwrite (a folder of many outputs counts as one entry if
+    it holds anything): checked before the work starts unless ``--force``."""
+    c = args.command
+    files: list[Path] = []
+    folders: list[Path] = []
+    if c == "fit":
+        files.append(Path(args.output))
+        if args.report:
+            folders.append(Path(args.report))
+    elif c == "feasibility" and args.plot:
+        files.append(Path(args.plot))
+    elif c == "export-c":
+        files += [Path(args.out) / f"{args.prefix}.{ext}" for ext in ("h", "c")]
+    elif c == "demo" and not args.no_figures:
+        folders.append(Path(args.out))
+    elif c == "demo":
+        files += [Path(args.out) / n for n in ("torque_map.csv", "model.json")]
+    elif c == "experiment" and args.name != "list":
+        out = Path(args.out) if args.out else Path("recopt-experiments") / args.name
+        files += [out / n for n in ("traces.csv", "metrics.json", f"{args.name}.png")]
+    elif c == "bench" and args.out:
+        names = (("startup.md",) if args.startup else ("nonlinear.md",) if args.plant == "pam"
+                 else ("allocation.md", "allocation.json", "allocation.png"))
+        files += [Path(args.out) / n for n in names]
+    taken = [p for p in files if p.is_file()]
+    taken += [p for p in folders if p.is_dir() and any(p.iterdir())]
+    return taken
+
+
 def _add_allocator_arguments(parser: argparse.ArgumentParser) -> None:
     """The allocator settings shared by ``allocate`` and ``export-c``."""
     parser.add_argument("--p-min", type=float, default=0.4, help="pressure floor, bar (0.4)")
@@ -456,6 +492,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo = sub.add_parser("demo", help="run the whole pipeline on the embedded virtual sREC",
                           description="Measure the virtual sREC on the virtual test rig, fit "
                           "the model, validate it and write figures.")
+    _add_force(demo)
     demo.add_argument("--out", default="recopt-demo", type=_output_dir,
                       help="output folder (default: %(default)s)")
     demo.add_argument("--seed", type=_nonnegative_int, default=0,
@@ -471,6 +508,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Fit τᵢ = αᵢ(θ)pᵢ + βᵢ(θ) to a torque-map CSV (columns "
                        "chamber, theta_deg, pressure_bar, torque_nm[, sweep]).")
     f.add_argument("csv", help="torque-map CSV file")
+    _add_force(f)
     f.add_argument("-o", "--output", required=True, type=_output_file,
                    help="model JSON file to write")
     f.add_argument("--report", metavar="DIR", type=_output_dir,
@@ -523,6 +561,7 @@ def build_parser() -> argparse.ArgumentParser:
     fz.add_argument("--theta-deg", type=float, help="joint angle in deg")
     fz.add_argument("--p-max", type=float, default=6.0, help="supply pressure, bar (6)")
     fz.add_argument("--p-min", type=float, default=0.4, help="pressure floor, bar (0.4)")
+    _add_force(fz)
     fz.add_argument("--plot", metavar="PNG", type=_figure_path, help="also write a figure")
     fz.set_defaults(func=_cmd_feasibility)
 
@@ -531,6 +570,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "allocator with bounds, weights and priority baked in; C99, <math.h> "
                        "only, no allocation.")
     x.add_argument("model", help="model JSON file")
+    _add_force(x)
     x.add_argument("--out", required=True, metavar="DIR", type=_output_dir,
                    help="output folder")
     x.add_argument("--prefix", default="recopt", help="C prefix (default: recopt)")
@@ -552,6 +592,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "passive-once and paper models; writes traces.csv, a PNG and "
                        "metrics.json.")
     e.add_argument("name", help="experiment name, or 'list'")
+    _add_force(e)
     e.add_argument("--out", metavar="DIR", type=_output_dir, help="output folder (default: "
                    "recopt-experiments/NAME)")
     e.add_argument("--seed", type=_nonnegative_int, default=0,
@@ -564,6 +605,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Run every allocation method on the same demands in one "
                        "process: time per call, batch throughput, accuracy vs exact.")
     b.add_argument("--quick", action="store_true", help="small sizes (seconds, for smoke tests)")
+    _add_force(b)
     b.add_argument("--out", metavar="DIR", type=_output_dir,
                    help="write allocation.md/.json/.png into DIR")
     b.add_argument("--methods", nargs="+", metavar="METHOD", help="subset of methods")
@@ -591,6 +633,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     def show(message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> None:
         print(f"{command}: warning: {_one_line(str(message))}", file=sys.stderr)
 
+    if not getattr(args, "force", True):
+        taken = _outputs(args)
+        if taken:
+            what = (f"{taken[0]} exists" if taken[0].is_file()
+                    else f"{taken[0]}/ already holds files")
+            print(f"{command}: error: {what}; pass --force to overwrite", file=sys.stderr)
+            return 2
     try:
         with warnings.catch_warnings():
             warnings.showwarning = show  # one line per warning, no source excerpt

@@ -212,8 +212,11 @@ def plot_validation(validations: Sequence[Validation]) -> Figure:
     for ax in axes:
         ax.set_xlabel("joint angle θ [deg]")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-        ax.set_yscale("log")
+        if ax.lines:
+            ax.legend(fontsize=8)
+            ax.set_yscale("log")
+        else:
+            ax.text(0.5, 0.5, "no stiffness measured", transform=ax.transAxes, ha="center")
     fig.suptitle("Model vs. both-chambers measurement on the virtual rig")
     return fig
 

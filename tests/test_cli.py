@@ -332,3 +332,23 @@ def test_one_name_per_concept_and_both_model_families(tmp_path, capsys, torque_m
     if find_c_compiler() is not None:
         assert main(["export-c", str(spath), "--out", str(tmp_path / "c")]) == 0
         assert (tmp_path / "c" / "recopt.c").exists()
+
+
+def test_existing_outputs_are_refused_before_the_work_unless_force(tmp_path, torque_map):
+    csv = str(torque_map.to_csv(tmp_path / "rig.csv"))
+    out = tmp_path / "m.json"
+    assert _run("fit", csv, "-o", str(out)).returncode == 0
+    first = out.read_text()
+    _one_error_line(_run("fit", csv, "-o", str(out)),
+                    f"recopt fit: error: {out} exists; pass --force to overwrite")
+    assert out.read_text() == first  # untouched
+    assert _run("fit", csv, "-o", str(out), "--force").returncode == 0
+    rep = tmp_path / "rep"
+    rep.mkdir()
+    (rep / "notes.txt").write_text("mine")
+    _one_error_line(_run("fit", csv, "-o", str(tmp_path / "n.json"), "--report", str(rep)),
+                    f"recopt fit: error: {rep}/ already holds files; pass --force to overwrite")
+    (tmp_path / "c").mkdir()
+    (tmp_path / "c" / "recopt.h").write_text("/* mine */")
+    _one_error_line(_run("export-c", str(out), "--out", str(tmp_path / "c")),
+                    f"recopt export-c: error: {tmp_path / 'c' / 'recopt.h'} exists; pass --force")
