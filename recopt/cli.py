@@ -158,7 +158,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     if args.plant == "pam":
         return _cmd_demo_pam(args)
-    res = run_demo(args.out, seed=args.seed, figures=not args.no_figures)
+    res = run_demo(args.out, seed=args.seed, figures=not args.no_figures,
+                   progress=_progress(args))
     tm = res.torque_map
     n_angles = [tm.distinct(c)[0].size for c in (1, 2)]
     n_press = [tm.distinct(c)[1].size for c in (1, 2)]
@@ -354,12 +355,15 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             print(f"{name:22s} {spec.description}")
         return 0
     plant = virtual_srec()
+    say = _progress(args)
+    if say is not None:
+        say("measuring the virtual sREC on the rig and fitting its model")
     # with the hysteresis band: its centre is the seed's model bit for bit, and the
     # compensated configuration of the hri-* experiments uses the band
     model = fit(VirtualRig(plant, seed=args.seed).measure().torque_map, hysteresis=True)
     out = Path(args.out) if args.out else Path("recopt-experiments") / args.name
     res = run_experiment(args.name, model, plant, out_dir=out, time_scale=args.time_scale,
-                         seed=args.seed)
+                         seed=args.seed, progress=_progress(args))
     print(f"recopt experiment {args.name}: {res.description}")
     keys = ["max_torque_error_nm", "rms_torque_error_nm", "rms_stiffness_error_nm_per_rad",
             "max_position_deviation_deg", "max_pressure_bound_violation_bar",
@@ -493,6 +497,7 @@ def build_parser() -> argparse.ArgumentParser:
                           description="Measure the virtual sREC on the virtual test rig, fit "
                           "the model, validate it and write figures.")
     _add_force(demo)
+    _add_quiet(demo)
     demo.add_argument("--out", default="recopt-demo", type=_output_dir,
                       help="output folder (default: %(default)s)")
     demo.add_argument("--seed", type=_nonnegative_int, default=0,
@@ -593,6 +598,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "metrics.json.")
     e.add_argument("name", help="experiment name, or 'list'")
     _add_force(e)
+    _add_quiet(e)
     e.add_argument("--out", metavar="DIR", type=_output_dir, help="output folder (default: "
                    "recopt-experiments/NAME)")
     e.add_argument("--seed", type=_nonnegative_int, default=0,
@@ -618,6 +624,24 @@ def build_parser() -> argparse.ArgumentParser:
                    "without numba's on-disk cache, and 'recopt allocate' wall clock")
     b.set_defaults(func=_cmd_bench)
     return parser
+
+
+def _progress(args: argparse.Namespace) -> Any:
+    """A step printer for long commands: one line on stderr per step (``recopt COMMAND:
+    ...``), nothing with ``-q``."""
+    if getattr(args, "quiet", False):
+        return None
+    command = f"recopt {args.command}"
+
+    def say(line: str) -> None:
+        print(f"{command}: {line} …", file=sys.stderr, flush=True)
+
+    return say
+
+
+def _add_quiet(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="no progress lines on stderr")
 
 
 def _one_line(text: str) -> str:

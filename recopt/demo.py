@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -103,6 +104,7 @@ def run_demo(
     out_dir: str | os.PathLike[str] | None = "recopt-demo",
     seed: int = 0,
     figures: bool = True,
+    progress: Callable[[str], None] | None = None,
 ) -> DemoResult:
     """Measure the virtual sREC on the virtual rig, fit the model and validate it.
 
@@ -114,17 +116,23 @@ def run_demo(
         Seed of the rig's sensor noise.
     figures : bool
         Whether to draw the PNG figures (needs ``out_dir``).
+    progress : callable, optional
+        Called with a short line before each step (the CLI prints them on stderr).
 
     Returns
     -------
     DemoResult
     """
+    say = progress or (lambda line: None)
     start = time.perf_counter()
     plant = virtual_srec()
     rig = VirtualRig(plant, seed=seed)
+    say("measuring the torque maps on the virtual rig")
     measurement = rig.measure()
     tm = measurement.torque_map
+    say("fitting the model")
     model = fit(tm, source_name="virtual sREC rig")
+    say("validating against both-chambers measurements")
     th, p1, p2 = validation_grid(plant)
     joint = rig.measure_joint(th, p1, p2)
     stiffness = rig.measure_joint_stiffness(th, p1, p2)
@@ -142,6 +150,7 @@ def run_demo(
         if figures:
             from . import plotting
 
+            say("drawing the figures")
             figs = {
                 "fig_torque_map": plotting.plot_torque_map(tm),
                 "fig_hysteresis": plotting.plot_hysteresis(tm),

@@ -352,3 +352,15 @@ def test_existing_outputs_are_refused_before_the_work_unless_force(tmp_path, tor
     (tmp_path / "c" / "recopt.h").write_text("/* mine */")
     _one_error_line(_run("export-c", str(out), "--out", str(tmp_path / "c")),
                     f"recopt export-c: error: {tmp_path / 'c' / 'recopt.h'} exists; pass --force")
+
+
+def test_long_commands_report_progress_on_stderr_unless_quiet(tmp_path, capsys):
+    args = ["experiment", "fixed-torque-sine", "--time-scale", "0.05", "--out",
+            str(tmp_path / "e")]
+    assert main(args) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == ("recopt experiment: measuring the virtual sREC on the rig and fitting "
+                      "its model …")
+    assert "recopt experiment: simulating exact/once (1/4, 0.5 s at 1 kHz) …" in err
+    assert main([*args, "--force", "-q"]) == 0
+    assert capsys.readouterr().err == ""

@@ -240,7 +240,8 @@ def _metrics(tr: Trace, free: bool, p_min: float, p_max: float,
 
 
 def run_experiment(name: str, model: RECModel | None, plant: Any, out_dir: str | os.PathLike[str]
-                   | None = None, time_scale: float = 1.0, seed: int = 0) -> ExperimentResult:
+                   | None = None, time_scale: float = 1.0, seed: int = 0,
+                   progress: Callable[[str], None] | None = None) -> ExperimentResult:
     """Run one named experiment for every configuration; optionally write its files.
 
     Parameters
@@ -258,6 +259,9 @@ def run_experiment(name: str, model: RECModel | None, plant: Any, out_dir: str |
         Fraction of the experiment's duration to simulate (tests use less than 1).
     seed : int
         Sensor-noise seed.
+    progress : callable, optional
+        Called with a short line before each configuration's run (the CLI prints them on
+        stderr).
     """
     spec = EXPERIMENTS.get(name)
     if spec is None:
@@ -279,7 +283,9 @@ def run_experiment(name: str, model: RECModel | None, plant: Any, out_dir: str |
         if spec.compensate and getattr(model, "has_band", False):
             allocators[COMPENSATED] = allocators["exact/once"]
     observer = None
-    for key, alloc in allocators.items():
+    for i, (key, alloc) in enumerate(allocators.items()):
+        if progress is not None:
+            progress(f"simulating {key} ({i + 1}/{len(allocators)}, {duration:g} s at 1 kHz)")
         load = spec.load(plant)
         theta0 = load.theta0 if isinstance(load, FreeLoad) else 0.0
         if key == COMPENSATED and model is not None:
