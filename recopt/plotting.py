@@ -50,6 +50,43 @@ def _figure(ncols: int = 2, width: float = 11.0, height: float = 4.2) -> tuple[F
     return fig, axes
 
 
+#: More distinct pressures than this (measured rather than nominally stepped ones) are
+#: drawn as points coloured by pressure with a colour bar instead of one legend entry each.
+MAX_PRESSURE_LEVELS = 16
+
+
+def _stepped(pressures: ArrayLike) -> bool:
+    return np.unique(np.asarray(pressures, float)).size <= MAX_PRESSURE_LEVELS
+
+
+def _pressure_scatter(fig: Figure, axes: list, theta: list, values: list,
+                      pressures: list) -> Any:
+    """Points (θ in deg, value) coloured by their pressure on each axes, one colour bar."""
+    from matplotlib.colors import Normalize
+
+    p_all = np.concatenate([np.asarray(p, float) for p in pressures])
+    norm = Normalize(float(p_all.min()), float(p_all.max()))
+    sc = None
+    for ax, th, v, p in zip(axes, theta, values, pressures):
+        sc = ax.scatter(np.asarray(th) * _DEG_PER_RAD, v, c=p, cmap="viridis", norm=norm, s=7)
+    assert sc is not None
+    fig.colorbar(sc, ax=axes, label="measured pressure [bar]", shrink=0.9)
+    return norm
+
+
+def _levels(pressures: ArrayLike) -> np.ndarray:
+    """Pressures to draw a fit at, for measured pressures: the means of the clusters the
+    readings form around their set points (split where a gap is 10 × the median gap), or
+    six evenly spaced ones if they form no more than one or more than the legend limit."""
+    u = np.unique(np.asarray(pressures, float))
+    gaps = np.diff(u)
+    cut = np.flatnonzero(gaps > 10 * np.median(gaps)) + 1 if gaps.size else np.array([], int)
+    clusters = np.split(u, cut)
+    if 2 <= len(clusters) <= MAX_PRESSURE_LEVELS:
+        return np.array([c.mean() for c in clusters])
+    return np.linspace(u.min(), u.max(), 6)
+
+
 def _pressure_colors(pressures: ArrayLike) -> dict[float, tuple]:
     from matplotlib import colormaps
 
@@ -67,6 +104,18 @@ def plot_torque_map(torque_map: TorqueMap, title: str | None = None) -> Figure:
     """
     fig, axes = _figure()
     avg = torque_map.averaged()
+    if not _stepped(avg.pressure):  # measured pressures: points with a colour bar
+        rows = [avg.rows(c) for c in (1, 2)]
+        _pressure_scatter(fig, axes, [avg.theta[r] for r in rows], [avg.torque[r] for r in rows],
+                          [avg.pressure[r] for r in rows])
+        for ax, c in zip(axes, (1, 2)):
+            ax.set_title(f"chamber {c}" + (" (drives θ up)" if c == 2 else " (drives θ down)"))
+            ax.set_xlabel("joint angle θ [deg]")
+            ax.set_ylabel(f"torque τ{c} [N·m]")
+            ax.grid(alpha=0.3)
+        fig.suptitle(title or "Measured torque maps (pressures as measured; up and down "
+                     "sweeps apart)")
+        return fig
     for ax, c in zip(axes, (1, 2)):
         pressures = np.unique(avg.pressure[avg.rows(c)])
         colors = _pressure_colors(pressures)
@@ -99,6 +148,24 @@ def plot_fit(model: RECModel, torque_map: TorqueMap) -> Figure:
     avg = torque_map.averaged()
     lo, hi = model.theta_range
     th = np.linspace(lo, hi, 200)
+    if not _stepped(avg.pressure):  # measured pressures: the fit at six levels
+        from matplotlib import colormaps
+
+        rows = [avg.rows(c) for c in (1, 2)]
+        norm = _pressure_scatter(fig, axes, [avg.theta[r] for r in rows],
+                                 [avg.torque[r] for r in rows], [avg.pressure[r] for r in rows])
+        levels = _levels(avg.pressure)
+        for ax, c in zip(axes, (1, 2)):
+            for p in levels:
+                ax.plot(th * _DEG_PER_RAD, model.chamber_torque(c, th, p), lw=1.4,
+                        color=colormaps["viridis"](norm(p)))
+            ax.set_title(f"chamber {c}: fit at {levels.size} pressures (lines)")
+            ax.set_xlabel("joint angle θ [deg]")
+            ax.set_ylabel(f"torque τ{c} [N·m]")
+            ax.grid(alpha=0.3)
+        fig.suptitle("Fit (lines) of the captures (points by measured pressure; up and down "
+                     "sweeps apart: no two share a pressure)")
+        return fig
     for ax, c in zip(axes, (1, 2)):
         pressures = np.unique(avg.pressure[avg.rows(c)])
         colors = _pressure_colors(pressures)
@@ -121,6 +188,19 @@ def plot_fit(model: RECModel, torque_map: TorqueMap) -> Figure:
 def plot_residuals(report: FitReport) -> Figure:
     """Fit residuals (measured − fitted) over angle, coloured by pressure."""
     fig, axes = _figure()
+    if not _stepped(np.concatenate([ch.pressure for ch in report.chambers])):
+        _pressure_scatter(fig, axes, [ch.theta for ch in report.chambers],
+                          [ch.residual for ch in report.chambers],
+                          [ch.pressure for ch in report.chambers])
+        for ax, ch in zip(axes, report.chambers):
+            ax.axhline(0, color="k", lw=0.8)
+            ax.set_title(f"chamber {ch.chamber}\nRMSE {ch.rmse:.3f} N·m, max "
+                         f"{ch.max_error:.3f} N·m, R² {ch.r2:.5f}", fontsize=10)
+            ax.set_xlabel("joint angle θ [deg]")
+            ax.set_ylabel("residual [N·m]")
+            ax.grid(alpha=0.3)
+        fig.suptitle("Fit residuals: what the polynomial form does not capture")
+        return fig
     for ax, ch in zip(axes, report.chambers):
         pressures = np.unique(ch.pressure)
         colors = _pressure_colors(pressures)

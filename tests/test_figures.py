@@ -31,6 +31,9 @@ def _check(fig) -> None:
         if not ax.get_visible() or not (ax.lines or ax.collections or ax.patches
                                         or ax.images):
             continue
+        if ax.get_label() == "<colorbar>":  # labelled along its long side only
+            assert _UNIT.search(ax.get_ylabel() or ax.get_xlabel()), "colour bar unlabelled"
+            continue
         x, y = ax.get_xlabel(), ax.get_ylabel()
         # a stacked panel may leave its x label to the panel below with the same x axis
         stacked = any(o is not ax and o.get_xlim() == ax.get_xlim()
@@ -98,3 +101,16 @@ def test_muscle_pair_and_benchmark_figures(model, torque_map):
     result = run_benchmark(model, torque_map, methods=("exact", "inverse_clip"), n_calls=50,
                            n_slow=10, batch_size=2000)
     _check(plotting.plot_benchmark(result))
+
+
+def test_measured_pressure_figures(torque_map):
+    """Maps at measured pressures are drawn with a colour bar (tests/test_measured_...)."""
+    from recopt import TorqueMap, fit
+
+    p = np.array(torque_map.extra["pressure_measured_bar"], float)
+    tm = TorqueMap(torque_map.chamber, torque_map.theta, p, torque_map.torque,
+                   sweep=list(torque_map.sweep), source="measured.csv")
+    m = fit(tm)
+    for fig in (plotting.plot_torque_map(tm), plotting.plot_fit(m, tm),
+                plotting.plot_residuals(m.fit_report)):
+        _check(fig)

@@ -21,17 +21,24 @@ class TorqueLookup:
     nothing to say beyond its data). This is the data-map model the seed uses for
     torque-only control; it knows nothing about stiffness.
 
+    **Measured pressures.** A map whose pressures are the sensor's readings rather than
+    the nominal steps (every capture a little off its set point) is no grid. Then each
+    angle's captures are resampled onto common pressure levels — as many as the median
+    angle has captures, evenly spaced over the pressures every angle covers — by linear
+    interpolation in pressure at that angle (which is what the bilinear table assumes
+    between its nodes anyway); :attr:`resampled` says so.
+
     Parameters
     ----------
     torque_map : TorqueMap
-        Measured map; sweeps are averaged first. Each chamber must be measured on a full
-        grid of its distinct angles × distinct pressures.
+        Measured map; sweeps are averaged first. Each chamber is measured on a full grid of
+        its distinct angles × distinct pressures, or at measured pressures (≥ 2 per angle).
 
     Raises
     ------
     TorqueMapError
-        If a chamber's captures do not form a full grid, or it has fewer than two angles or
-        pressures.
+        If a chamber's captures form neither a full grid nor ≥ 2 pressures at each of ≥ 2
+        angles over a common pressure range.
     """
 
     def __init__(self, torque_map: TorqueMap) -> None:
@@ -40,6 +47,8 @@ class TorqueLookup:
         avg = torque_map.averaged()
         self._grids: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._interp: dict[int, Any] = {}
+        #: Whether measured (non-stepped) pressures were resampled onto common levels.
+        self.resampled = False
         name = torque_map.source or "torque map"
         for c in (1, 2):
             idx = avg.rows(c)
@@ -53,6 +62,13 @@ class TorqueLookup:
             ti = np.searchsorted(thetas, avg.theta[idx])
             pi = np.searchsorted(pressures, avg.pressure[idx])
             table[ti, pi] = avg.torque[idx]
+            per_angle = np.bincount(ti, minlength=thetas.size)
+            if np.isnan(table).any() and pressures.size > 2 * np.median(per_angle):
+                # measured pressures: each sweep's captures resampled onto common levels at
+                # each angle, then the sweeps averaged (their pressures differ, so the map's
+                # own averaging could not pair them)
+                pressures, table = _resample_sweeps(name, c, torque_map)
+                self.resampled = True
             holes = np.argwhere(np.isnan(table))
             if holes.size:
                 t, p = holes[0]
@@ -153,3 +169,47 @@ def _chamber(chamber: int) -> int:
     if chamber not in (1, 2):
         raise TorqueMapError(f"chamber must be 1 or 2, got {chamber!r}")
     return chamber
+
+
+def _resample_sweeps(name: str, chamber: int, tm: TorqueMap) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_resample` per sweep (all captures as one without a sweep column), on the
+    levels every sweep covers, averaged over the sweeps."""
+    rows = tm.chamber == chamber
+    sweeps = [rows] if tm.sweep is None else [rows & (np.asarray(tm.sweep) == s)
+                                              for s in np.unique(np.asarray(tm.sweep)[rows])]
+    thetas = np.unique(tm.theta[rows])
+    parts = [_resample(name, chamber, thetas, tm.theta[sel], tm.pressure[sel], tm.torque[sel])
+             for sel in sweeps]
+    lo = max(p[0][0] for p in parts)
+    hi = min(p[0][-1] for p in parts)
+    levels = np.linspace(lo, hi, min(p[0].size for p in parts))
+    tables = [np.array([np.interp(levels, lv, row) for row in tab]) for lv, tab in parts]
+    return levels, np.mean(tables, axis=0)
+
+
+def _resample(name: str, chamber: int, thetas: np.ndarray, theta: np.ndarray,
+              pressure: np.ndarray, torque: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each angle's (pressure, torque) captures interpolated linearly onto common pressure
+    levels: (levels, table angle × level)."""
+    lows, highs, counts = [], [], []
+    for t in thetas:
+        sel = theta == t
+        if np.unique(pressure[sel]).size < 2:
+            raise TorqueMapError(
+                f"{name}: chamber {chamber} has fewer than 2 pressures at "
+                f"{np.rad2deg(t):g} deg; a look-up table needs two or more at every angle")
+        lows.append(pressure[sel].min())
+        highs.append(pressure[sel].max())
+        counts.append(sel.sum())
+    lo, hi = max(lows), min(highs)
+    if not hi > lo:
+        raise TorqueMapError(
+            f"{name}: chamber {chamber}'s angles share no pressure range (the highest lowest "
+            f"pressure is {lo:g} bar, the lowest highest {hi:g} bar)")
+    levels = np.linspace(lo, hi, max(2, int(np.median(counts))))
+    table = np.empty((thetas.size, levels.size))
+    for i, t in enumerate(thetas):
+        sel = theta == t
+        order = np.argsort(pressure[sel])
+        table[i] = np.interp(levels, pressure[sel][order], torque[sel][order])
+    return levels, table

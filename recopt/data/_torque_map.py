@@ -29,6 +29,9 @@ _NUMERIC = ("theta_deg", "pressure_bar", "torque_nm")
 #: Largest torque-map CSV read, bytes (a rig's map is tens of KiB; 32 MiB is ≈ 800,000
 #: captures). Reading one costs ≈ 1 s and ≈ 20 bytes of memory per byte of file at most.
 MAX_CSV_BYTES = 32 << 20
+#: A measured gauge pressure down to this (bar) is a vented chamber read with sensor noise
+#: and counts as 0 bar; below it a pressure is refused as negative.
+PRESSURE_NOISE_FLOOR = -0.05
 #: Longest cell, characters.
 MAX_FIELD_CHARS = 4096
 #: Most columns in the header.
@@ -171,11 +174,14 @@ class TorqueMap:
             raise TorqueMapError(
                 where.cell(bad[0], "chamber", cols["chamber"][bad[0]], "must be 1 or 2")
             )
-        bad = np.flatnonzero(cols["pressure"] < 0)
+        bad = np.flatnonzero(cols["pressure"] < PRESSURE_NOISE_FLOOR)
         if bad.size:
             raise TorqueMapError(
-                where.cell(bad[0], "pressure", cols["pressure"][bad[0]], "is negative (bar gauge)")
-            )
+                where.cell(bad[0], "pressure", cols["pressure"][bad[0]],
+                           f"is negative (bar gauge; a measured vented chamber may read down to "
+                           f"{PRESSURE_NOISE_FLOOR:g} bar)"))
+        # a vented chamber's measured pressure, read with sensor noise: 0 bar
+        cols["pressure"] = np.maximum(cols["pressure"], 0.0)
         if sw is not None:
             sw = np.array(["" if s is None else str(s).strip().lower() for s in sw], dtype=object)
             bad = np.flatnonzero(~np.isin(sw, ("", *SWEEPS)))
