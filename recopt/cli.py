@@ -384,25 +384,20 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from .model import fit
     from .plant import VirtualRig, virtual_srec
 
-    if args.startup:
-        from .bench import run_startup_benchmark
+    if args.startup or args.plant == "pam":  # a Markdown report
+        if args.startup:
+            from .bench import run_startup_benchmark
 
-        report = run_startup_benchmark(2 if args.quick else 5)
+            name, report = "startup.md", run_startup_benchmark(2 if args.quick else 5)
+        else:
+            name = "nonlinear.md"
+            report = run_nonlinear_benchmark(500 if args.quick else 10_000, quick=args.quick)
         print(report)
         if args.out:
             out = Path(args.out)
             out.mkdir(parents=True, exist_ok=True)
-            (out / "startup.md").write_text(report, encoding="utf-8")
-            print(f"\nwrote startup.md to {out}/")
-        return 0
-    if args.plant == "pam":
-        report = run_nonlinear_benchmark(500 if args.quick else 10_000, quick=args.quick)
-        print(report)
-        if args.out:
-            out = Path(args.out)
-            out.mkdir(parents=True, exist_ok=True)
-            (out / "nonlinear.md").write_text(report, encoding="utf-8")
-            print(f"\nwrote nonlinear.md to {out}/")
+            (out / name).write_text(report, encoding="utf-8")
+            print(f"\nwrote {name} to {out}/")
         return 0
 
     tm = VirtualRig(virtual_srec(), seed=0).measure().torque_map

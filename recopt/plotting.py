@@ -188,34 +188,28 @@ def plot_fit(model: RECModel, torque_map: TorqueMap) -> Figure:
 def plot_residuals(report: FitReport) -> Figure:
     """Fit residuals (measured − fitted) over angle, coloured by pressure."""
     fig, axes = _figure()
-    if not _stepped(np.concatenate([ch.pressure for ch in report.chambers])):
+    measured = not _stepped(np.concatenate([ch.pressure for ch in report.chambers]))
+    if measured:  # points with a colour bar
         _pressure_scatter(fig, axes, [ch.theta for ch in report.chambers],
                           [ch.residual for ch in report.chambers],
                           [ch.pressure for ch in report.chambers])
-        for ax, ch in zip(axes, report.chambers):
-            ax.axhline(0, color="k", lw=0.8)
-            ax.set_title(f"chamber {ch.chamber}\nRMSE {ch.rmse:.3f} N·m, max "
-                         f"{ch.max_error:.3f} N·m, R² {ch.r2:.5f}", fontsize=10)
-            ax.set_xlabel("joint angle θ [deg]")
-            ax.set_ylabel("residual [N·m]")
-            ax.grid(alpha=0.3)
-        fig.suptitle("Fit residuals: what the polynomial form does not capture")
-        return fig
     for ax, ch in zip(axes, report.chambers):
-        pressures = np.unique(ch.pressure)
-        colors = _pressure_colors(pressures)
-        for p in pressures:
-            sel = ch.pressure == p
-            order = np.argsort(ch.theta[sel])
-            ax.plot(ch.theta[sel][order] * _DEG_PER_RAD, ch.residual[sel][order], "o-",
-                    ms=3, lw=0.8, color=colors[p], label=f"{p:g} bar")
+        if not measured:  # one line per nominal pressure
+            pressures = np.unique(ch.pressure)
+            colors = _pressure_colors(pressures)
+            for p in pressures:
+                sel = ch.pressure == p
+                order = np.argsort(ch.theta[sel])
+                ax.plot(ch.theta[sel][order] * _DEG_PER_RAD, ch.residual[sel][order], "o-",
+                        ms=3, lw=0.8, color=colors[p], label=f"{p:g} bar")
         ax.axhline(0, color="k", lw=0.8)
         ax.set_title(f"chamber {ch.chamber}\nRMSE {ch.rmse:.3f} N·m, max {ch.max_error:.3f} "
                      f"N·m, R² {ch.r2:.5f}", fontsize=10)
         ax.set_xlabel("joint angle θ [deg]")
         ax.set_ylabel("residual [N·m]")
         ax.grid(alpha=0.3)
-    axes[1].legend(title="pressure", fontsize=8, ncols=2)
+    if not measured:
+        axes[1].legend(title="pressure", fontsize=8, ncols=2)
     fig.suptitle("Fit residuals: what the polynomial form does not capture")
     return fig
 
