@@ -465,7 +465,10 @@ def _add_allocator_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--p-min", type=float, default=0.4, help="pressure floor, bar (0.4)")
     parser.add_argument("--p-max", type=float, default=6.0, help="supply pressure, bar (6)")
     parser.add_argument("--weights", type=float, nargs=2, metavar=("WT", "WK"),
-                        help="w_τ in 1/(N·m)², w_K in 1/(N·m/rad)² (default: 5° deflection)")
+                        help="w_τ in 1/(N·m)², w_K in 1/(N·m/rad)² for demands that cannot "
+                        "both be met (default: 1 and (5°)² = 0.0076: a stiffness error is "
+                        "priced as the torque error it causes at a 5° deflection, so 1 "
+                        "N·m/rad of it costs as much as 0.087 N·m of torque error)")
     parser.add_argument("--priority", choices=("torque", "stiffness"), default=None,
                         help="lexicographic priority instead of weights")
 
