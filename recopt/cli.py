@@ -594,7 +594,10 @@ def build_parser() -> argparse.ArgumentParser:
                        "comparing the exact QP, clipped inversion and delta-pressure, and the "
                        "passive-once and paper models; writes traces.csv, a PNG and "
                        "metrics.json.")
-    e.add_argument("name", help="experiment name, or 'list'")
+    from .sim._experiments import EXPERIMENTS
+
+    e.add_argument("name", help="experiment name, or 'list' (with descriptions): "
+                   + ", ".join(EXPERIMENTS))
     _add_force(e)
     _add_quiet(e)
     e.add_argument("--out", metavar="DIR", type=_output_dir, help="output folder (default: "
