@@ -360,7 +360,13 @@ def plot_required_pressures(
         b = qp.allocate_batch(th, tau, k)
         deg = th * _DEG_PER_RAD
         out = a.violation > 0
-        ax.fill_between(deg, -1, 8, where=out, color="#fddbc7", step="mid",
+        # the whole of what the inversion asks for, negative pressures included (bounded,
+        # so that a singular angle's huge values do not flatten the rest)
+        finite = np.concatenate([a.p1, a.p2])
+        finite = finite[np.isfinite(finite)]
+        lo = max(-10.0, min(-0.5, float(finite.min()) - 0.5)) if finite.size else -1.0
+        hi = min(16.0, max(p_max + 1.5, float(finite.max()) + 0.5)) if finite.size else 7.5
+        ax.fill_between(deg, lo, hi, where=out, color="#fddbc7", step="mid",
                         label="unreachable: inversion leaves the box")
         ax.axhspan(p_min, p_max, color="#f0f0f0", zorder=0)
         ax.axhline(p_min, color="k", lw=0.8, ls=":")
@@ -370,13 +376,13 @@ def plot_required_pressures(
         ax.plot(deg, b.p1, color="#2166ac", lw=2.0, label="p₁ bounded QP")
         ax.plot(deg, b.p2, color="#b2182b", lw=2.0, label="p₂ bounded QP")
         sat = b.status == int(Status.SATURATED)
-        ax.set_ylim(-1.0, 7.5)  # inversion can ask for far more (or negative) pressure
+        ax.set_ylim(lo, hi)
         ax.set_title(f"τ_d = {tau:g} N·m, σ_d = {sigma:g} N·m/deg: reachable at "
                      f"{100 * (1 - np.mean(sat)):.0f} % of angles", fontsize=10)
         ax.set_xlabel("joint angle θ [deg]")
         ax.set_ylabel("chamber pressure [bar]")
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7, loc="upper left")
+    axes[0].legend(fontsize=7, loc="lower center", ncols=2)
     fig.suptitle("Required pressures over angle (seed Fig. 12): inversion vs bounded QP")
     return fig
 

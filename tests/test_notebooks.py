@@ -15,13 +15,26 @@ def test_there_are_the_three_notebooks():
                                            "allocation_tour"}
 
 
-def test_notebooks_are_stored_without_outputs():
+def test_notebooks_are_stored_with_current_outputs():
+    """Stored executed (they read on the repository page), by notebooks/regenerate.py,
+    whose stamp of the code cells must match the code: outputs from older code fail."""
+    import importlib.util
+
     nbformat = pytest.importorskip("nbformat")
+    spec = importlib.util.spec_from_file_location("regenerate", NOTEBOOKS[0].parent /
+                                                  "regenerate.py")
+    assert spec is not None and spec.loader is not None
+    regenerate = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(regenerate)
     for path in NOTEBOOKS:
         nb = nbformat.read(path, as_version=4)
-        for cell in nb.cells:
-            if cell.cell_type == "code":
-                assert not cell.outputs and cell.execution_count is None, path.name
+        code = [c for c in nb.cells if c.cell_type == "code"]
+        assert all(c.execution_count is not None for c in code), path.name
+        assert any(c.outputs for c in code), path.name
+        stamp = nb.metadata.get("recopt", {}).get("code_sha256")
+        assert stamp == regenerate.code_hash(nb), (
+            f"{path.name}: its outputs are older than its code; run "
+            "python notebooks/regenerate.py")
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
