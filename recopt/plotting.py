@@ -540,14 +540,22 @@ def plot_experiment(result: Any, free: bool = False) -> Figure:
     from matplotlib import colormaps
 
     cmap = colormaps["tab10"]
+    styles = ("-", "--", "-.", ":", (0, (5, 1, 1, 1)), (0, (3, 1)))
     for i, (key, tr) in enumerate(result.traces.items()):
         c = cmap(i)
-        axes[0].plot(tr.t, tr.torque, color=c, lw=1, label=key)
-        axes[1].plot(tr.t, tr.stiffness / _DEG_PER_RAD, color=c, lw=1, label=key)
-        axes[2].plot(tr.t, tr.p1, color=c, lw=1, label=f"{key} p₁")
-        axes[2].plot(tr.t, tr.p2, color=c, lw=1, ls=":")
+        # a distinct line style each, the first configuration on top: configurations
+        # that agree (exact and the clipped inversion when nothing saturates) stay visible
+        ls, z = styles[i % len(styles)], 3 if i == 0 else 2
+        axes[0].plot(tr.t, tr.torque, color=c, lw=1.4 if i == 0 else 1, ls=ls, zorder=z,
+                     label=key)
+        axes[1].plot(tr.t, tr.stiffness / _DEG_PER_RAD, color=c, lw=1.4 if i == 0 else 1,
+                     ls=ls, zorder=z, label=key)
+        axes[2].plot(tr.t, tr.p1, color=c, lw=1.4 if i == 0 else 1, zorder=z,
+                     label=f"{key} p₁")
+        axes[2].plot(tr.t, tr.p2, color=c, lw=1.4 if i == 0 else 1, ls=":", zorder=z)
         if free:
-            axes[3].plot(tr.t, tr.theta * _DEG_PER_RAD, color=c, lw=1, label=key)
+            axes[3].plot(tr.t, tr.theta * _DEG_PER_RAD, color=c, lw=1.4 if i == 0 else 1,
+                         ls=ls, zorder=z, label=key)
         if compensated and (tr.meta.get("compensated") or key == "exact/once"):
             label = f"{key} ({'compensated' if tr.meta.get('compensated') else 'centre model'})"
             err = tr.torque - tr.tau_d

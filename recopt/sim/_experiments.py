@@ -179,7 +179,8 @@ EXPERIMENTS: dict[str, _Spec] = {
     "delta-pressure-drift": _Spec(
         "§3.1, Figs. 7–8: free joint at 30°, the stiffness demand raised from 0.15 to "
         "0.5 N·m/deg; delta-pressure raises p₀ with a constant Δp and the joint drifts toward "
-        "the natural equilibrium, the QP keeps zero torque at the current angle",
+        "the natural equilibrium; the QP (passive torque once) keeps zero torque at the "
+        "current angle, with the paper's Eq. 8 it pushes the joint into its end stop",
         16.0, lambda plant: FreeLoad(30 * DEG), _drift_demand, free=True),
     "saturation": _Spec(
         "lever locked at 35°, σ_d = 0.4 N·m/deg, τ_d ramped from −10 to −35 N·m: the demand "
