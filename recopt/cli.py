@@ -363,7 +363,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     model = fit(VirtualRig(plant, seed=args.seed).measure().torque_map, hysteresis=True)
     out = Path(args.out) if args.out else Path("recopt-experiments") / args.name
     res = run_experiment(args.name, model, plant, out_dir=out, time_scale=args.time_scale,
-                         seed=args.seed, progress=_progress(args))
+                         seed=args.seed, progress=say)
     print(f"recopt experiment {args.name}: {res.description}")
     keys = ["max_torque_error_nm", "rms_torque_error_nm", "rms_stiffness_error_nm_per_rad",
             "max_position_deviation_deg", "max_pressure_bound_violation_bar",

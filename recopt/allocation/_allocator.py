@@ -179,7 +179,6 @@ class Allocator:
         self._raise = s.on_invalid == "raise"
         # compile now, so that no call on the real-time path pays for it
         self._one(*self._head, 0.5 * (lo + hi), 0.0, 0.0, 0.0, False, 0.0, 0.0, *self._tail)
-        self._one(*self._head, 0.5 * (lo + hi), 0.0, 0.0, 0.5, False, 0.0, 0.0, *self._tail)
         # (with contiguous arrays: the types a real batch brings, so that its first call
         # does not compile another specialisation)
         self.allocate_batch(np.array([0.5 * (lo + hi)]), np.zeros(1), np.zeros(1))

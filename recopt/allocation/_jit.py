@@ -48,17 +48,12 @@ def cache_dir() -> str | None:
     can be written (or ``RECOPT_NUMBA_CACHE=0``)."""
     import os
     import tempfile
-    from pathlib import Path
+
+    from .._cache import cache_root
 
     if os.environ.get("RECOPT_NUMBA_CACHE", "1") == "0":
         return None
-    base = os.environ.get("RECOPT_CACHE_DIR")
-    if base:
-        root = Path(base)
-    else:
-        xdg = os.environ.get("XDG_CACHE_HOME")
-        root = Path(xdg) / "recopt" if xdg else Path.home() / ".cache" / "recopt"
-    path = root / "numba"
+    path = cache_root() / "numba"
     try:
         path.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=path):

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from .._cache import cache_root
 from ..errors import BackendUnavailableError, ConfigurationError
 
 __all__ = ["CompiledLibrary", "compile_library", "find_c_compiler"]
@@ -68,14 +69,6 @@ def _compiler_identity(cc: str) -> str:
     except (OSError, subprocess.SubprocessError):
         banner = ""
     return f"{os.path.realpath(cc)}\n{banner}"
-
-
-def _cache_dir() -> Path:
-    base = os.environ.get("RECOPT_CACHE_DIR")
-    if base:
-        return Path(base)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return Path(xdg) / "recopt" if xdg else Path.home() / ".cache" / "recopt"
 
 
 def _allocation_struct(real: type) -> type[ctypes.Structure]:
@@ -346,7 +339,7 @@ def _compile(header: str, source: str, prefix: str,
     # the key covers exactly what is compiled: the three sources, the flags, the compiler
     key = hashlib.sha256("\0".join((header, source, driver, *flags, _compiler_identity(cc))
                                    ).encode()).hexdigest()[:32]
-    root = Path(cache_dir) if cache_dir is not None else _cache_dir()
+    root = Path(cache_dir) if cache_dir is not None else cache_root()
     lib_path = root / f"{prefix}_{key}.so"
     if not lib_path.exists():
         root.mkdir(parents=True, exist_ok=True)
