@@ -164,10 +164,7 @@ def run_demo(
                     supplies=[4.0, 5.0], uncertainty=True),
                 "fig_envelopes": plotting.plot_envelopes(model),
             }
-            for name, fig in figs.items():
-                path = out / f"{name.removeprefix('fig_')}.png"
-                fig.savefig(path, dpi=110)
-                result.files[name] = path
+            result.files.update(_save_figures(figs, out))
     result.elapsed = time.perf_counter() - start
     return result
 
@@ -257,9 +254,16 @@ def run_pam_demo(out_dir: str | os.PathLike[str] | None = "recopt-demo-pam", see
                 "fig_tracking": plotting.plot_tracking(
                     {labels[k]: e for k, e in errors.items()}),
             }
-            for name, fig in figs.items():
-                path = out / f"{name.removeprefix('fig_')}.png"
-                fig.savefig(path, dpi=110)
-                result.files[name] = path
+            result.files.update(_save_figures(figs, out))
     result.elapsed = time.perf_counter() - start
     return result
+
+
+def _save_figures(figs: dict[str, Any], out: Path) -> dict[str, Path]:
+    """Each ``fig_NAME`` figure as ``out/NAME.png`` (110 dpi); the paths by role."""
+    files = {}
+    for name, fig in figs.items():
+        path = out / f"{name.removeprefix('fig_')}.png"
+        fig.savefig(path, dpi=110)
+        files[name] = path
+    return files

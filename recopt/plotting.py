@@ -104,84 +104,82 @@ def plot_torque_map(torque_map: TorqueMap, title: str | None = None) -> Figure:
     """
     fig, axes = _figure()
     avg = torque_map.averaged()
-    if not _stepped(avg.pressure):  # measured pressures: points with a colour bar
+    measured = not _stepped(avg.pressure)
+    if measured:  # points with a colour bar
         rows = [avg.rows(c) for c in (1, 2)]
         _pressure_scatter(fig, axes, [avg.theta[r] for r in rows], [avg.torque[r] for r in rows],
                           [avg.pressure[r] for r in rows])
-        for ax, c in zip(axes, (1, 2)):
-            ax.set_title(f"chamber {c}" + (" (drives θ up)" if c == 2 else " (drives θ down)"))
-            ax.set_xlabel("joint angle θ [deg]")
-            ax.set_ylabel(f"torque τ{c} [N·m]")
-            ax.grid(alpha=0.3)
-        fig.suptitle(title or "Measured torque maps (pressures as measured; up and down "
-                     "sweeps apart)")
-        return fig
     for ax, c in zip(axes, (1, 2)):
-        pressures = np.unique(avg.pressure[avg.rows(c)])
-        colors = _pressure_colors(pressures)
-        for p in pressures:
-            col = colors[p]
-            if torque_map.sweep is not None:
-                for s, marker in (("up", "^"), ("down", "v")):
-                    sel = (torque_map.chamber == c) & (torque_map.pressure == p) & (
-                        torque_map.sweep == s)
-                    order = np.argsort(torque_map.theta[sel])
-                    ax.plot(torque_map.theta[sel][order] * _DEG_PER_RAD,
-                            torque_map.torque[sel][order], marker=marker, ms=3, lw=0.6,
-                            color=col, alpha=0.6)
-            sel = (avg.chamber == c) & (avg.pressure == p)
-            order = np.argsort(avg.theta[sel])
-            ax.plot(avg.theta[sel][order] * _DEG_PER_RAD, avg.torque[sel][order], lw=2,
-                    color=col, label=f"{p:g} bar")
+        if not measured:  # one line per nominal pressure, with both sweeps
+            pressures = np.unique(avg.pressure[avg.rows(c)])
+            colors = _pressure_colors(pressures)
+            for p in pressures:
+                col = colors[p]
+                if torque_map.sweep is not None:
+                    for s, marker in (("up", "^"), ("down", "v")):
+                        sel = (torque_map.chamber == c) & (torque_map.pressure == p) & (
+                            torque_map.sweep == s)
+                        order = np.argsort(torque_map.theta[sel])
+                        ax.plot(torque_map.theta[sel][order] * _DEG_PER_RAD,
+                                torque_map.torque[sel][order], marker=marker, ms=3, lw=0.6,
+                                color=col, alpha=0.6)
+                sel = (avg.chamber == c) & (avg.pressure == p)
+                order = np.argsort(avg.theta[sel])
+                ax.plot(avg.theta[sel][order] * _DEG_PER_RAD, avg.torque[sel][order], lw=2,
+                        color=col, label=f"{p:g} bar")
         ax.set_title(f"chamber {c}" + (" (drives θ up)" if c == 2 else " (drives θ down)"))
         ax.set_xlabel("joint angle θ [deg]")
         ax.set_ylabel(f"torque τ{c} [N·m]")
         ax.grid(alpha=0.3)
-    axes[1].legend(title="pressure", fontsize=8, ncols=2)
-    fig.suptitle(title or "Measured torque maps: up ▲ / down ▼ sweeps and their average")
+    if measured:
+        fig.suptitle(title or "Measured torque maps (pressures as measured; up and down "
+                     "sweeps apart)")
+    else:
+        axes[1].legend(title="pressure", fontsize=8, ncols=2)
+        fig.suptitle(title or "Measured torque maps: up ▲ / down ▼ sweeps and their average")
     return fig
 
 
 def plot_fit(model: RECModel, torque_map: TorqueMap) -> Figure:
     """Fitted chamber polynomials over the averaged measurements (seed Fig. 9)."""
+    from matplotlib import colormaps
+
     fig, axes = _figure()
     avg = torque_map.averaged()
     lo, hi = model.theta_range
     th = np.linspace(lo, hi, 200)
-    if not _stepped(avg.pressure):  # measured pressures: the fit at six levels
-        from matplotlib import colormaps
-
+    measured = not _stepped(avg.pressure)
+    if measured:  # points with a colour bar, the fit at the readings' clusters
         rows = [avg.rows(c) for c in (1, 2)]
         norm = _pressure_scatter(fig, axes, [avg.theta[r] for r in rows],
                                  [avg.torque[r] for r in rows], [avg.pressure[r] for r in rows])
         levels = _levels(avg.pressure)
-        for ax, c in zip(axes, (1, 2)):
+    for ax, c in zip(axes, (1, 2)):
+        if measured:
             for p in levels:
                 ax.plot(th * _DEG_PER_RAD, model.chamber_torque(c, th, p), lw=1.4,
                         color=colormaps["viridis"](norm(p)))
             ax.set_title(f"chamber {c}: fit at {levels.size} pressures (lines)")
-            ax.set_xlabel("joint angle θ [deg]")
-            ax.set_ylabel(f"torque τ{c} [N·m]")
-            ax.grid(alpha=0.3)
-        fig.suptitle("Fit (lines) of the captures (points by measured pressure; up and down "
-                     "sweeps apart: no two share a pressure)")
-        return fig
-    for ax, c in zip(axes, (1, 2)):
-        pressures = np.unique(avg.pressure[avg.rows(c)])
-        colors = _pressure_colors(pressures)
-        for p in pressures:
-            sel = (avg.chamber == c) & (avg.pressure == p)
-            ax.plot(avg.theta[sel] * _DEG_PER_RAD, avg.torque[sel], "o", ms=3.5,
-                    color=colors[p])
-            ax.plot(th * _DEG_PER_RAD, model.chamber_torque(c, th, p), lw=1.6,
-                    color=colors[p], label=f"{p:g} bar")
-        ax.set_title(f"chamber {c}: α{c}(θ)·p + β{c}(θ), "
-                     f"degrees {model.alpha[c - 1].size - 1}/{model.beta[c - 1].size - 1}")
+        else:  # dots and the fit at each nominal pressure
+            pressures = np.unique(avg.pressure[avg.rows(c)])
+            colors = _pressure_colors(pressures)
+            for p in pressures:
+                sel = (avg.chamber == c) & (avg.pressure == p)
+                ax.plot(avg.theta[sel] * _DEG_PER_RAD, avg.torque[sel], "o", ms=3.5,
+                        color=colors[p])
+                ax.plot(th * _DEG_PER_RAD, model.chamber_torque(c, th, p), lw=1.6,
+                        color=colors[p], label=f"{p:g} bar")
+            ax.set_title(f"chamber {c}: α{c}(θ)·p + β{c}(θ), degrees "
+                         f"{model.alpha[c - 1].size - 1}/{model.beta[c - 1].size - 1}")
         ax.set_xlabel("joint angle θ [deg]")
         ax.set_ylabel(f"torque τ{c} [N·m]")
         ax.grid(alpha=0.3)
-    axes[1].legend(title="pressure", fontsize=8, ncols=2)
-    fig.suptitle("Polynomial fit (lines) of the sweep-averaged maps (dots)")
+    if measured:
+        fig.suptitle("Fit (lines) of the captures (points by measured pressure; up and down "
+                     "sweeps apart: no two share a pressure)")
+    else:
+        axes[1].legend(title="pressure", fontsize=8, ncols=2)
+        fig.suptitle("Polynomial fit (lines) of the sweep-averaged maps (dots)")
     return fig
 
 

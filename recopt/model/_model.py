@@ -197,9 +197,14 @@ class RECModel:
 
     def with_passive(self, passive: str) -> RECModel:
         """The same fitted chambers with the passive torque counted another way."""
+        return self._variant(passive, self.band_polynomials)
+
+    def _variant(self, passive: str, band: tuple | None) -> RECModel:
+        """The same chambers, range, scaling, settings and fit report, with ``passive``
+        and ``band``."""
         m = RECModel(*self.alpha, *self.beta, self.theta_range, center=self.center,
                      scale=self.scale, passive=passive, extrapolation=self.extrapolation,
-                     metadata=self.metadata, band=self.band_polynomials)
+                     metadata=self.metadata, band=band)
         m.fit_report = self.fit_report
         return m
 
@@ -217,11 +222,7 @@ class RECModel:
 
     def without_band(self) -> RECModel:
         """The centre model alone (what every branch is without a band)."""
-        m = RECModel(*self.alpha, *self.beta, self.theta_range, center=self.center,
-                     scale=self.scale, passive=self.passive, extrapolation=self.extrapolation,
-                     metadata=self.metadata)
-        m.fit_report = self.fit_report
-        return m
+        return self._variant(self.passive, None)
 
     @property
     def alpha_degree(self) -> int:
