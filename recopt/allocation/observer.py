@@ -28,11 +28,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigurationError
+from ._pipeline import ABSURD  # as the allocator (and the C, which generates it from there)
 
 __all__ = ["HysteresisObserver"]
-
-#: Angles beyond this (rad) are not measurements: the observer ignores them.
-_ABSURD = 1e9
 
 
 class HysteresisObserver:
@@ -185,7 +183,7 @@ class HysteresisObserver:
             th = float(theta)
         except (TypeError, ValueError):
             return self._z
-        if not -_ABSURD <= th <= _ABSURD:
+        if not -ABSURD <= th <= ABSURD:  # not a measurement: ignored
             return self._z
         if not self._started:
             self._y = th
