@@ -526,8 +526,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "to the range end (the allocator always clamps, with status OUT_OF_RANGE)")
     f.add_argument("--no-semantic-checks", action="store_true",
                    help="fit even a map whose physics looks implausible (a chamber's torque "
-                   "falling with its own pressure, swapped chambers); by default such a map "
-                   "is refused with the evidence")
+                   "falling with its own pressure, swapped chambers, pressures that look like "
+                   "kPa or psi, angles that look like radians in theta_deg); by default such "
+                   "a map is refused with the evidence and the fix")
     f.add_argument("--hysteresis", action="store_true",
                    help="also fit each chamber's hysteresis band from the up and down sweeps "
                    "(the model's branches; needs both sweeps at every point)")

@@ -390,15 +390,27 @@ def test_an_absurd_value_is_refused_and_an_outlier_warns():
                                   "standard deviations; the worst at 5 deg, 3 bar, residual 4.9")
 
 
-def test_suspected_unit_mistakes_warn():
-    with pytest.warns(FitWarning, match=r"the angles span only 0.785 deg; were radians written "
-                      r"into the theta_deg column"):
-        recopt.fit(_grid_map(_good, theta_deg=np.linspace(0, 0.785, 19)))
-    with pytest.warns(FitWarning, match=r"pressures reach 600 bar; were kPa or psi written"):
-        recopt.fit(_grid_map(lambda c, t, p: _good(c, t, p / 100), pressure=np.arange(7) * 100.0))
+def test_suspected_unit_mistakes_are_refused_with_the_fix_unless_overridden():
+    radians = _grid_map(_good, theta_deg=np.linspace(0, 0.785, 19))
+    with pytest.raises(TorqueMapError, match=r"rig.csv: the angles span only 0.785 deg, under "
+                       r"6.28 deg: that looks like radians written into the theta_deg column "
+                       r"\(0.785 rad would be 45 deg\). Write theta_deg in degrees"):
+        recopt.fit(radians)
+    kpa = _grid_map(lambda c, t, p: _good(c, t, p / 100), pressure=np.arange(7) * 100.0)
+    with pytest.raises(TorqueMapError, match=r"rig.csv: pressures reach 600 bar \(data row "
+                       r"\d+\), beyond the 16 bar of any pneumatic actuator: in kPa that would "
+                       r"be 6 bar, in psi 41.4 bar. Write pressure_bar in bar \(kPa ÷ 100"):
+        recopt.fit(kpa)
+    wide = _grid_map(_good, theta_deg=np.linspace(-100, 100, 19))
+    with pytest.raises(TorqueMapError, match=r"the angles span 200 deg, over 180 deg, more than "
+                       r"an antagonistic joint's range: were degrees given where radians"):
+        recopt.fit(wide)
+    for tm in (radians, kpa, wide):  # the rare real case: the override fits it
+        assert recopt.fit(tm, check_semantics=False).fit_report is not None
     with pytest.raises(TorqueMapError, match=r"the angles span 2578.31 deg, more than a full "
-                       r"turn"):
-        recopt.fit(_grid_map(_good, theta_deg=np.rad2deg(np.arange(0, 45.01, 2.5))))
+                       r"turn"):  # no override for what no actuator can be
+        recopt.fit(_grid_map(_good, theta_deg=np.rad2deg(np.arange(0, 45.01, 2.5))),
+                   check_semantics=False)
 
 
 def test_ill_conditioning_warns():

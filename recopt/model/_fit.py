@@ -29,9 +29,13 @@ CONDITION_WARN = 1e8
 #: refuses the data (N·m, bar, rad of angle span).
 TORQUE_LIMIT = 1e5
 PRESSURE_LIMIT = 1e3
-#: Largest pressure (bar) of a pneumatic map that raises no unit warning; kPa or psi
-#: values written as bar exceed it.
-PRESSURE_WARN = 16.0
+#: Largest pressure (bar) a pneumatic map may hold before the semantic checks take its
+#: pressures for kPa or psi written as bar (industrial supplies are ≤ 10 bar).
+PRESSURE_UNIT_LIMIT = 16.0
+#: Angle spans (deg) outside which the semantic checks take the angles for radians written
+#: as degrees (below: 0.11 rad = 6.3°) or for degrees given as radians (above: an
+#: antagonistic joint's range is under half a turn).
+ANGLE_SPAN_UNIT_LIMITS = (math.degrees(2 * math.pi / 57.3), 180.0)
 
 
 @dataclass(frozen=True)
@@ -260,6 +264,7 @@ def fit(
         if (alpha_degree, beta_degree) != (4, 5):
             raise ModelError("alpha_degree and beta_degree belong to the linear model; a "
                              "spline model's resolution is set by knots=(n_theta, n_p)")
+        _check_plausible(torque_map, torque_map.source or "torque map")
         if check_semantics:
             check_map_semantics(torque_map, torque_map.source or "torque map")
         return fit_spline(torque_map, knots, passive, monotone=monotone,
@@ -440,7 +445,7 @@ def _fit_band(tm: TorqueMap, name: str, center: float, scale: float,
 
 
 def _check_plausible(tm: TorqueMap, name: str) -> None:
-    """Refuse what cannot be a torque map; warn about what looks like a unit mistake."""
+    """Refuse what cannot be a torque map of any actuator (no override)."""
     for label, values, limit, unit in (("torque", np.abs(tm.torque), TORQUE_LIMIT, "N·m"),
                                        ("pressure", tm.pressure, PRESSURE_LIMIT, "bar")):
         i = int(np.argmax(values))
@@ -453,15 +458,6 @@ def _check_plausible(tm: TorqueMap, name: str) -> None:
         raise TorqueMapError(
             f"{name}: the angles span {math.degrees(span):.6g} deg, more than a full turn; "
             "were degrees given where radians are expected?")
-    if span < math.radians(2 * math.pi):  # a span of < 6.3° looks like radians in degrees
-        warnings.warn(
-            f"{name}: the angles span only {math.degrees(span):.3g} deg; were radians written "
-            "into the theta_deg column?", FitWarning, stacklevel=3)
-    p_max = float(tm.pressure.max())
-    if p_max > PRESSURE_WARN:
-        warnings.warn(
-            f"{name}: pressures reach {p_max:.6g} bar; were kPa or psi written into the "
-            "pressure_bar column? (1 bar = 100 kPa = 14.5 psi)", FitWarning, stacklevel=3)
 
 
 def check_map_semantics(tm: TorqueMap, name: str | None = None) -> None:
@@ -480,6 +476,9 @@ def check_map_semantics(tm: TorqueMap, name: str | None = None) -> None:
       angle and chamber 1's rises — what gives the joint its positive, pressure-adjustable
       stiffness. Both trends reversed, each by 3 standard errors, means the chambers'
       labels are swapped or the angle's sign is.
+    * **Units**: pressures above 16 bar (``PRESSURE_UNIT_LIMIT``) are kPa or psi written
+      as bar; an angle span under 6.3° is radians written into the ``theta_deg`` column, one
+      over 180° (``ANGLE_SPAN_UNIT_LIMITS``) degrees given where radians are expected.
 
     Parameters
     ----------
@@ -494,6 +493,30 @@ def check_map_semantics(tm: TorqueMap, name: str | None = None) -> None:
         Naming the chamber and the evidence.
     """
     name = name or tm.source or "torque map"
+    override = ("or pass check_semantics=False (CLI: --no-semantic-checks) if the map really "
+                "is")
+    p_max = float(tm.pressure.max())
+    if p_max > PRESSURE_UNIT_LIMIT:
+        row = int(np.argmax(tm.pressure)) + 1
+        raise TorqueMapError(
+            f"{name}: pressures reach {p_max:.6g} bar (data row {row}), beyond the "
+            f"{PRESSURE_UNIT_LIMIT:g} bar of any pneumatic actuator: in kPa that would be "
+            f"{p_max / 100:.3g} bar, in psi {p_max / 14.5038:.3g} bar. Write pressure_bar in "
+            f"bar (kPa ÷ 100, psi ÷ 14.5038), {override} in bar")
+    span = math.degrees(float(np.ptp(tm.theta)))
+    low, high = ANGLE_SPAN_UNIT_LIMITS
+    if 0 < span < low:
+        raise TorqueMapError(
+            f"{name}: the angles span only {span:.3g} deg, under {low:.3g} deg: that looks like "
+            f"radians written into the theta_deg column ({span:.3g} rad would be "
+            f"{math.degrees(span):.3g} deg). Write theta_deg in degrees (rad × 180/π), "
+            f"{override} that narrow")
+    if span > high:
+        raise TorqueMapError(
+            f"{name}: the angles span {span:.6g} deg, over {high:g} deg, more than an "
+            "antagonistic joint's range: were degrees given where radians are expected "
+            "(TorqueMap takes theta in rad; the CSV's theta_deg column is in degrees)? "
+            f"Give the angles in the unit expected, {override} that wide")
     avg = tm.averaged()
     slopes: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     for c in (1, 2):
