@@ -129,7 +129,8 @@ def _cmd_demo_pam(args: argparse.Namespace) -> int:
     from .demo import run_pam_demo
 
     out = args.out if args.out != "recopt-demo" else "recopt-demo-pam"
-    res = run_pam_demo(out, seed=args.seed, figures=not args.no_figures)
+    res = run_pam_demo(out, seed=args.seed, figures=not args.no_figures,
+                       progress=_progress(args))
     tm = res.torque_map
     print(f"recopt demo --plant pam: virtual pneumatic-muscle pair (two McKibben muscles, "
           f"20 mm × 300 mm, on a 30 mm pulley) measured on the virtual rig (seed {args.seed})")

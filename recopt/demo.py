@@ -199,7 +199,8 @@ class PamDemoResult:
 
 
 def run_pam_demo(out_dir: str | os.PathLike[str] | None = "recopt-demo-pam", seed: int = 0,
-                 figures: bool = True, n_demands: int = 10_000) -> PamDemoResult:
+                 figures: bool = True, n_demands: int = 10_000,
+                 progress: Callable[[str], None] | None = None) -> PamDemoResult:
     """The whole pipeline on the virtual pneumatic-muscle pair, linear beside spline.
 
     The rig measures the muscle pair (±30°, 0–6 bar in 0.5 bar steps), both model
@@ -218,6 +219,8 @@ def run_pam_demo(out_dir: str | os.PathLike[str] | None = "recopt-demo-pam", see
         Whether to draw the PNG figures.
     n_demands : int
         Demands for the tracking comparison.
+    progress : callable, optional
+        Called with a short line before each step (the CLI prints them on stderr).
 
     Returns
     -------
@@ -226,13 +229,17 @@ def run_pam_demo(out_dir: str | os.PathLike[str] | None = "recopt-demo-pam", see
     from .bench import plant_tracking
     from .plant import pam_rig_protocol, virtual_muscle_pair
 
+    say = progress or (lambda line: None)
     start = time.perf_counter()
     plant = virtual_muscle_pair()
+    say("measuring the virtual muscle pair on the rig")
     tm = VirtualRig(plant, pam_rig_protocol(), seed=seed).measure().torque_map
+    say("fitting the linear and the spline model")
     models: dict[str, Any] = {
         "linear": fit(tm, source_name="virtual muscle pair rig"),
         "spline": fit(tm, pressure_model="spline", source_name="virtual muscle pair rig")}
     errors: dict[str, dict[str, np.ndarray]] = {name: {} for name in models}
+    say(f"allocating {n_demands:,} demands with each model and judging them on the plant")
     tracking = {name: plant_tracking(plant, m, n=n_demands, seed=seed, errors=errors[name])
                 for name, m in models.items()}
     result = PamDemoResult(plant, tm, models, tracking)
@@ -245,6 +252,7 @@ def run_pam_demo(out_dir: str | os.PathLike[str] | None = "recopt-demo-pam", see
         if figures:
             from . import plotting
 
+            say("drawing the figures")
             labels = {"linear": "linear in pressure", "spline": "spline"}
             figs = {
                 "fig_torque_map": plotting.plot_torque_map(tm, "Virtual muscle pair: "

@@ -264,8 +264,14 @@ def test_cli_fit_warnings_are_one_line_each(tmp_path):
 def test_demo_on_the_muscle_pair_shows_linear_beside_spline(tmp_path, capsys):
     assert main(["demo", "--plant", "pam", "--out", str(tmp_path / "pam"),
                  "--no-figures"]) == 0
-    out = capsys.readouterr().out
+    captured = capsys.readouterr()
+    out = captured.out
     assert "virtual pneumatic-muscle pair" in out
+    assert captured.err.splitlines() == [  # its steps on stderr, as the sREC demo's
+        "recopt demo: measuring the virtual muscle pair on the rig …",
+        "recopt demo: fitting the linear and the spline model …",
+        "recopt demo: allocating 10,000 demands with each model and judging them on the "
+        "plant …"]
     rows = {line.split()[0]: line.split() for line in out.splitlines()
             if line.strip().startswith(("linear ", "spline "))}
     assert float(rows["spline"][2]) < 0.3 < float(rows["linear"][2])  # torque RMS, N·m
