@@ -1,8 +1,12 @@
 """Figures: torque maps, fits, residuals, stiffness maps, validation.
 
 Every function returns a :class:`matplotlib.figure.Figure` built without pyplot (no global
-state, no display needed); save it with ``fig.savefig(path)``. Axes show degrees and
-N·m/deg, the units the seed's figures use; the data stay SI.
+state, no display needed); save it with ``fig.savefig(path)``. Angles are drawn in
+degrees. Stiffness: the figures that reproduce the seed's (model, feasibility, validation)
+draw it in the seed's N·m/deg with a second axis in N·m/rad, the unit of the API and of
+every table; the others (experiments, benchmarks, muscle pair) in N·m/rad, with the seed's
+N·m/deg on a second axis where an experiment reproduces one of its figures. The data stay
+SI.
 """
 
 from __future__ import annotations
@@ -40,6 +44,17 @@ __all__ = [
 ]
 
 _DEG_PER_RAD = 180.0 / math.pi
+
+
+def _n(value: float, spec: str = "g") -> str:
+    """A number for a figure's text, with a true minus sign (U+2212) as on the ticks."""
+    return format(value, spec).replace("-", "\u2212")
+
+
+def _rad_axis(ax: Any, label: str = "[N·m/rad]") -> None:
+    """A second y axis on the right reading a N·m/deg stiffness axis in N·m/rad."""
+    ax.secondary_yaxis("right", functions=(lambda s: s * _DEG_PER_RAD,
+                                           lambda k: k / _DEG_PER_RAD)).set_ylabel(label)
 
 
 def _figure(ncols: int = 2, width: float = 11.0, height: float = 4.2) -> tuple[Figure, list]:
@@ -237,6 +252,7 @@ def plot_stiffness(
                     color=cmap(i), lw=1, ls="--")
     ax.set_xlabel("joint angle θ [deg]")
     ax.set_ylabel("joint stiffness K = −∂τ/∂θ [N·m/deg]")
+    _rad_axis(ax)
     ax.set_title(f"Model stiffness (passive={model.passive!r})"
                  + (", plant truth dashed" if plant is not None else ""))
     ax.grid(alpha=0.3)
@@ -281,6 +297,7 @@ def plot_validation(validations: Sequence[Validation]) -> Figure:
                          f"{v.stiffness_rmse / _DEG_PER_RAD:.3f} N·m/deg")
     axes[0].set_ylabel("max |torque error| over pressures [N·m]")
     axes[1].set_ylabel("max |stiffness error| over pressures [N·m/deg]")
+    _rad_axis(axes[1])
     for ax in axes:
         ax.set_xlabel("joint angle θ [deg]")
         ax.grid(alpha=0.3)
@@ -314,9 +331,9 @@ def plot_benchmark(result: BenchResult) -> Figure:
     axes[0].set_title("Speed (model evaluation included)")
     axes[0].grid(alpha=0.3, axis="x")
     t = [r.unreachable_torque_rms_nm for r in rs]
-    k = [r.unreachable_stiffness_rms_nm_per_rad * math.pi / 180 for r in rs]
+    k = [r.unreachable_stiffness_rms_nm_per_rad for r in rs]
     axes[1].barh(y - 0.2, t, height=0.4, label="torque RMS error [N·m]", color="#762a83")
-    axes[1].barh(y + 0.2, k, height=0.4, label="stiffness RMS error [N·m/deg]",
+    axes[1].barh(y + 0.2, k, height=0.4, label="stiffness RMS error [N·m/rad]",
                  color="#e08214")
     for i, r in enumerate(rs):
         if r.max_violation_bar > 0:
@@ -324,7 +341,7 @@ def plot_benchmark(result: BenchResult) -> Figure:
                          " bar)", va="center", fontsize=8)
     axes[1].set_yticks(y, names)
     axes[1].invert_yaxis()
-    axes[1].set_xlabel("RMS error on unreachable demands [N·m; N·m/deg]")
+    axes[1].set_xlabel("RMS error on unreachable demands [N·m; N·m/rad]")
     axes[1].set_title("Errors left on unreachable demands")
     axes[1].legend(fontsize=8)
     axes[1].grid(alpha=0.3, axis="x")
@@ -375,7 +392,7 @@ def plot_required_pressures(
         ax.plot(deg, b.p2, color="#b2182b", lw=2.0, label="p₂ bounded QP")
         sat = b.status == int(Status.SATURATED)
         ax.set_ylim(lo, hi)
-        ax.set_title(f"τ_d = {tau:g} N·m, σ_d = {sigma:g} N·m/deg: reachable at "
+        ax.set_title(f"τ_d = {_n(tau)} N·m, σ_d = {_n(sigma)} N·m/deg: reachable at "
                      f"{100 * (1 - np.mean(sat)):.0f} % of angles", fontsize=10)
         ax.set_xlabel("joint angle θ [deg]")
         ax.set_ylabel("chamber pressure [bar]")
@@ -419,7 +436,7 @@ def plot_region(
                              label=f"attainable, {p_min:g}–{supply:g} bar"))
         if main:
             for (t, k), c in zip(v, reg.corners):
-                ax.annotate(f"p=({c[0]:g}, {c[1]:g})", (t, k), fontsize=7,
+                ax.annotate(f"p = ({_n(c[0])}, {_n(c[1])})", (t, k), fontsize=7,
                             textcoords="offset points", xytext=(4, 4))
     if uncertainty and getattr(model, "fit_report", None) is not None:
         reg = feasible_region(model, theta, p_min, p_max_main)
@@ -450,10 +467,12 @@ def plot_region(
     ax.autoscale_view()
     ax.set_xlabel("joint torque τ [N·m]")
     ax.set_ylabel("joint stiffness K [N·m/deg]")
-    ax.set_title(f"Attainable torque–stiffness set at θ = {math.degrees(theta):.1f}°"
+    _rad_axis(ax)
+    ax.set_title(f"Attainable torque–stiffness set at θ = {_n(math.degrees(theta), '.1f')}°"
                  + (" (2σ fit uncertainty of the corners)" if uncertainty else ""))
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    # below the axes: demands outside the set would hide under a legend inside it
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncols=3)
     return fig
 
 
@@ -471,7 +490,7 @@ def plot_envelopes(model: RECModel, p_min: float = 0.4, p_max: float = 6.0) -> F
         c = cmap(0.85 * j / max(1, env.stiffness_levels.size - 1))
         axes[0].fill_between(deg, env.torque_min[j], env.torque_max[j], color=c, alpha=0.15)
         axes[0].plot(deg, env.torque_min[j], color=c, lw=1.5,
-                     label=f"K = {k / _DEG_PER_RAD:.2g} N·m/deg")
+                     label=f"K = {k / _DEG_PER_RAD:.2g} N·m/deg ({k:.3g} N·m/rad)")
         axes[0].plot(deg, env.torque_max[j], color=c, lw=1.5)
     axes[0].set_ylabel("attainable joint torque [N·m]")
     axes[0].set_title("Torque range at fixed stiffness")
@@ -480,16 +499,18 @@ def plot_envelopes(model: RECModel, p_min: float = 0.4, p_max: float = 6.0) -> F
         axes[1].fill_between(deg, env.stiffness_min[j] / _DEG_PER_RAD,
                              env.stiffness_max[j] / _DEG_PER_RAD, color=c, alpha=0.15)
         axes[1].plot(deg, env.stiffness_min[j] / _DEG_PER_RAD, color=c, lw=1.5,
-                     label=f"τ = {t:g} N·m")
+                     label=f"τ = {_n(t)} N·m")
         axes[1].plot(deg, env.stiffness_max[j] / _DEG_PER_RAD, color=c, lw=1.5)
     axes[1].plot(deg, env.floor_stiffness / _DEG_PER_RAD, "k--", lw=1,
                  label=f"both chambers at {p_min:g} bar")
     axes[1].set_ylabel("attainable joint stiffness [N·m/deg]")
+    _rad_axis(axes[1])
     axes[1].set_title("Stiffness range at fixed torque")
     for ax in axes:
         ax.set_xlabel("joint angle θ [deg]")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        # below the axes: the bands fill the whole plot area
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.15), ncols=2)
     fig.suptitle(f"Envelopes over the working range, {p_min:g}–{p_max:g} bar")
     return fig
 
@@ -511,7 +532,7 @@ def plot_regions_along_theta(model: RECModel, n: int = 10, p_min: float = 0.4,
         v = regs.vertices[i].copy()
         v[:, 1] /= _DEG_PER_RAD
         ax.add_patch(Polygon(v, closed=True, fill=False, ec=cmap(0.9 * i / max(1, n - 1)),
-                             lw=1.6, label=f"{math.degrees(th[i]):.0f}°"))
+                             lw=1.6, label=f"{_n(math.degrees(th[i]), '.0f')}°"))
     ax.autoscale_view()
     ax.set_xlabel("joint torque τ [N·m]")
     ax.set_ylabel("joint stiffness K [N·m/deg]")
@@ -521,39 +542,52 @@ def plot_regions_along_theta(model: RECModel, n: int = 10, p_min: float = 0.4,
     return fig
 
 
+#: Colours of the non-FEASIBLE statuses in an experiment's status strip.
+_STATUS_COLORS = {"SATURATED": "tab:orange", "SINGULAR": "0.55", "ITERATION_LIMIT": "tab:brown",
+                  "OUT_OF_RANGE": "tab:purple", "FAILED": "tab:red", "INVALID": "black"}
+
+
 def plot_experiment(result: Any, free: bool = False) -> Figure:
     """Traces of a simulated experiment: torque, stiffness, pressures (and angle if free;
     and, with a hysteresis-compensated configuration, each configuration's torque error
-    with the observer's branch z)."""
+    with the observer's branch z), and a strip of each configuration's allocation status.
+
+    Stiffness is drawn in N·m/rad, as the API and the metrics give it; where the
+    experiment reproduces one of the seed's figures (its description quotes N·m/deg) a
+    second axis on the right reads it in the seed's N·m/deg.
+    """
+    from matplotlib import colormaps
     from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    from .allocation import Status
 
     compensated = any(tr.meta.get("compensated") for tr in result.traces.values())
     err_span = 0.0
     n = 3 + int(free) + int(compensated)
-    fig = Figure(figsize=(11, 2.6 * n), layout="constrained")
-    axes = [fig.add_subplot(n, 1, i + 1) for i in range(n)]
+    keys = list(result.traces)
+    fig = Figure(figsize=(11, 2.6 * n + 0.2 * len(keys) + 1.2), layout="constrained")
+    axes = fig.subplots(n + 1, 1, sharex=True,
+                        height_ratios=[1.0] * n + [0.07 * len(keys) + 0.08])
+    axes, strip = list(axes[:-1]), axes[-1]
     first = next(iter(result.traces.values()))
     axes[0].plot(first.t, first.tau_d, "k--", lw=1.2, label="demand")
-    axes[1].plot(first.t, first.k_d / _DEG_PER_RAD, "k--", lw=1.2, label="demand")
-    from matplotlib import colormaps
-
+    axes[1].plot(first.t, first.k_d, "k--", lw=1.2, label="demand")
     cmap = colormaps["tab10"]
     styles = ("-", "--", "-.", ":", (0, (5, 1, 1, 1)), (0, (3, 1)))
+    seen: list[str] = []
     for i, (key, tr) in enumerate(result.traces.items()):
         c = cmap(i)
         # a distinct line style each, the first configuration on top: configurations
         # that agree (exact and the clipped inversion when nothing saturates) stay visible
-        ls, z = styles[i % len(styles)], 3 if i == 0 else 2
-        axes[0].plot(tr.t, tr.torque, color=c, lw=1.4 if i == 0 else 1, ls=ls, zorder=z,
-                     label=key)
-        axes[1].plot(tr.t, tr.stiffness / _DEG_PER_RAD, color=c, lw=1.4 if i == 0 else 1,
-                     ls=ls, zorder=z, label=key)
-        axes[2].plot(tr.t, tr.p1, color=c, lw=1.4 if i == 0 else 1, zorder=z,
-                     label=f"{key} p₁")
-        axes[2].plot(tr.t, tr.p2, color=c, lw=1.4 if i == 0 else 1, ls=":", zorder=z)
+        ls, z, lw = styles[i % len(styles)], 3 if i == 0 else 2, 1.4 if i == 0 else 1.0
+        axes[0].plot(tr.t, tr.torque, color=c, lw=lw, ls=ls, zorder=z, label=key)
+        axes[1].plot(tr.t, tr.stiffness, color=c, lw=lw, ls=ls, zorder=z)
+        axes[2].plot(tr.t, tr.p1, color=c, lw=lw, zorder=z)
+        axes[2].plot(tr.t, tr.p2, color=c, lw=lw, ls=":", zorder=z)
         if free:
-            axes[3].plot(tr.t, tr.theta * _DEG_PER_RAD, color=c, lw=1.4 if i == 0 else 1,
-                         ls=ls, zorder=z, label=key)
+            axes[3].plot(tr.t, tr.theta * _DEG_PER_RAD, color=c, lw=lw, ls=ls, zorder=z)
         if compensated and (tr.meta.get("compensated") or key == "exact/once"):
             label = f"{key} ({'compensated' if tr.meta.get('compensated') else 'centre model'})"
             err = tr.torque - tr.tau_d
@@ -561,6 +595,22 @@ def plot_experiment(result: Any, free: bool = False) -> Figure:
             settled = np.abs(err[tr.t >= 1.0])  # after the valves' start from 0.4 bar
             if settled.size:
                 err_span = max(err_span, float(settled.max()))
+        # the status strip: where this configuration's allocation was not FEASIBLE
+        row = len(keys) - 1 - i
+        dt = float(np.median(np.diff(tr.t))) if tr.t.size > 1 else 1.0
+        for status in Status:
+            if status is Status.FEASIBLE:
+                continue
+            on = np.asarray(tr.status) == int(status)
+            if not on.any():
+                continue
+            edges = np.flatnonzero(np.diff(np.concatenate(([0], on.view(np.int8), [0]))))
+            spans = [(float(tr.t[s]), float(tr.t[e - 1] - tr.t[s] + dt))
+                     for s, e in zip(edges[::2], edges[1::2])]
+            strip.broken_barh(spans, (row - 0.4, 0.8), color=_STATUS_COLORS[status.name],
+                              lw=0)
+            if status.name not in seen:
+                seen.append(status.name)
     if compensated:  # the comparison that matters: the same QP with and without the branch
         ax = axes[-1]
         ax.set_ylabel("torque error [N·m]\n(from 1 s: valves start at 0.4 bar)", fontsize=8)
@@ -573,19 +623,44 @@ def plot_experiment(result: Any, free: bool = False) -> Figure:
                 twin.plot(tr.t, tr.branch, color="0.4", lw=0.8, ls="--", label="branch z")
         twin.set_ylabel("observer branch z [1]")
         twin.set_ylim(-1.1, 1.1)
-        twin.legend(fontsize=7, loc="lower right")
-        ax.legend(fontsize=7, ncols=2, loc="lower left")
+        handles = ax.get_legend_handles_labels()[0] + twin.get_legend_handles_labels()[0]
+        ax.legend(handles=handles, fontsize=7, ncols=3, loc="lower center",
+                  bbox_to_anchor=(0.5, 1.0), frameon=False)
     axes[0].set_ylabel("joint torque [N·m]")
-    axes[1].set_ylabel("stiffness [N·m/deg]")
-    axes[2].set_ylabel("pressure [bar] (p₂ dotted)")
-    axes[2].axhline(0.4, color="k", lw=0.6, ls=":")
-    axes[2].axhline(6.0, color="k", lw=0.6, ls=":")
+    axes[1].set_ylabel("stiffness K [N·m/rad]")
+    if "N·m/deg" in result.description:  # the seed's figures give σ in N·m/deg
+        right = axes[1].secondary_yaxis("right", functions=(lambda k: k / _DEG_PER_RAD,
+                                                            lambda s: s * _DEG_PER_RAD))
+        right.set_ylabel("σ [N·m/deg] (seed's unit)")
+    axes[2].set_ylabel("pressure [bar]")
+    bounds = sorted({(tr.meta.get("p_min_bar", 0.4), tr.meta.get("p_max_bar", 6.0))
+                     for tr in result.traces.values()})
+    for lo, hi in bounds:
+        for v in (lo, hi):
+            axes[2].axhline(v, color="0.3", lw=0.7, ls=(0, (6, 3)), zorder=1)
     if free:
         axes[3].set_ylabel("joint angle [deg]")
     for ax in axes:
         ax.grid(alpha=0.3)
-    axes[-1].set_xlabel("time [s]")
-    axes[0].legend(fontsize=7, ncols=3)
+    strip.set_yticks(range(len(keys)), labels=keys[::-1], fontsize=7)
+    strip.set_ylim(-0.6, len(keys) - 0.4)
+    strip.set_ylabel("status", fontsize=8)
+    strip.set_xlabel("time [s]")
+    status_handles = [Patch(color=_STATUS_COLORS[name], label=name) for name in seen]
+    strip.legend(handles=status_handles or [Patch(color="none", label="every allocation "
+                                                   "FEASIBLE")],
+                 fontsize=7, ncols=max(1, len(status_handles)), loc="lower center",
+                 bbox_to_anchor=(0.5, 1.0), frameon=False)
+    # one legend for all panels, above them, where it covers no data
+    bound_text = ", ".join(f"{lo:g} and {hi:g} bar" for lo, hi in bounds)
+    key_handles = [Line2D([], [], color="0.2", lw=1.2, label="p₁ (pressure panel)"),
+                   Line2D([], [], color="0.2", lw=1.2, ls=":", label="p₂"),
+                   Line2D([], [], color="0.3", lw=0.7, ls=(0, (6, 3)),
+                          label=f"pressure bounds ({bound_text})")]
+    handles = axes[0].get_legend_handles_labels()[0]
+    axes[0].legend(handles=handles + key_handles, fontsize=8, loc="lower center",
+                   bbox_to_anchor=(0.5, 1.0), ncols=min(5, len(handles) + len(key_handles)),
+                   frameon=False)
     import textwrap
 
     # wrapped: a description is a sentence or two, wider than the canvas on one line
@@ -619,7 +694,7 @@ def plot_pressure_fits(torque_map: TorqueMap, models: dict[str, Any],
             sel = rows[np.isclose(avg.theta[rows], th)]
             order = np.argsort(avg.pressure[sel])
             ax.plot(avg.pressure[sel][order], avg.torque[sel][order], "o", ms=4,
-                    color=colors[j % 4], label=f"measured, θ = {math.degrees(th):.3g}°")
+                    color=colors[j % 4], label=f"measured, θ = {_n(math.degrees(th), '.3g')}°")
             p = np.linspace(0.0, float(avg.pressure[sel].max()), 200)
             for k, (label, model) in enumerate(models.items()):
                 ax.plot(p, model.chamber_torque(c, th, p), styles[k % 3], lw=1.4,

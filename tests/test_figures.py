@@ -16,6 +16,8 @@ from recopt.model import validate
 _UNIT = re.compile(r"\[[^\]]+\]")
 #: A tick label that is a number (matplotlib writes minus as U+2212).
 _NUMBER = re.compile(r"^[−\-+]?[\d.,]+(e[−\-+]?\d+)?$|^\$.*\$$")
+#: A hyphen standing for a minus sign ("-5", " -0.4"), not in "1e-9" or "sine-sweep".
+_HYPHEN_MINUS = re.compile(r"(?<![\w)\]])-\d")
 
 
 def _check(fig) -> None:
@@ -27,6 +29,12 @@ def _check(fig) -> None:
     box = fig.bbox
     assert (tight.x0 >= -1 and tight.y0 >= -1 and tight.x1 <= box.x1 + 1
             and tight.y1 <= box.y1 + 1), f"text outside the canvas: {tight} vs {box}"
+    from matplotlib.text import Text
+
+    for text in fig.findobj(Text):
+        plain = re.sub(r"\$[^$]*\$", "", text.get_text())  # mathtext sets its own minus
+        assert not _HYPHEN_MINUS.search(plain), (
+            f"a hyphen for a minus sign: {text.get_text()!r}")
     for ax in fig.axes:
         if not ax.get_visible() or not (ax.lines or ax.collections or ax.patches
                                         or ax.images):
@@ -81,6 +89,30 @@ def test_experiment_figures(model, plant):
     for name in ("fixed-torque-sine", "free-stiffness-steps", "hri-reversals"):
         res = run_experiment(name, band, plant, time_scale=0.1)
         _check(plotting.plot_experiment(res, free=name.startswith("free")))
+
+
+def test_experiment_figures_show_the_status_and_stiffness_in_both_units(model, plant):
+    from recopt.sim import run_experiment
+
+    res = run_experiment("saturation", model, plant, time_scale=0.5)  # saturates from 1.9 s
+    fig = plotting.plot_experiment(res)
+    _check(fig)
+    strip = next(ax for ax in fig.axes if ax.get_ylabel() == "status")
+    assert [t.get_text() for t in strip.get_yticklabels()] == list(res.traces)[::-1]
+    assert [t.get_text() for t in strip.get_legend().get_texts()] == ["SATURATED"]
+    saturated = {key: float(np.mean(tr.status == 1)) for key, tr in res.traces.items()}
+    assert saturated["exact/paper"] > 0  # the strip draws what the traces hold
+    drawn = {}  # config -> fraction of the time its bars cover
+    for coll in strip.collections:
+        (y0, _), = {(round(p.vertices[:, 1].min(), 6), 0) for p in coll.get_paths()[:1]}
+        width = sum(float(np.ptp(p.vertices[:, 0])) for p in coll.get_paths())
+        drawn[list(res.traces)[::-1][round(y0 + 0.4)]] = width / res.traces["exact/once"].t[-1]
+    for key, frac in saturated.items():
+        assert drawn.get(key, 0.0) == pytest.approx(frac, abs=0.01), key
+    labels = [ax.get_ylabel() for ax in fig.axes]
+    assert "stiffness K [N·m/rad]" in labels  # the API's unit; the seed's on the right
+    assert any(ax.get_ylabel() == "σ [N·m/deg] (seed's unit)" for ax in fig.findobj(
+        lambda o: hasattr(o, "get_ylabel")))
 
 
 def test_muscle_pair_and_benchmark_figures(model, torque_map):

@@ -164,7 +164,8 @@ def simulate(plant: Any, allocator: Allocator, load: FixedLoad | DrivenLoad | Fr
                     slip = friction.update(theta)
     return Trace(**out, status=status, branch=branch, slip=slips, meta={
         "rate_hz": rate, "duration_s": duration, "method": allocator.method, "seed": seed,
-        "load": type(load).__name__, "compensated": observer is not None})
+        "load": type(load).__name__, "compensated": observer is not None,
+        "p_min_bar": allocator.settings.p_min, "p_max_bar": allocator.settings.p_max})
 
 
 def _torque(plant: Any, theta: float, p1: float, p2: float, omega: float,
