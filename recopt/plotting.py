@@ -343,7 +343,8 @@ def plot_benchmark(result: BenchResult) -> Figure:
     axes[1].invert_yaxis()
     axes[1].set_xlabel("RMS error on unreachable demands [N·m; N·m/rad]")
     axes[1].set_title("Errors left on unreachable demands")
-    axes[1].legend(fontsize=8)
+    # below the axes: inside, it would cover the longest bars
+    axes[1].legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncols=2)
     axes[1].grid(alpha=0.3, axis="x")
     m = result.machine
     fig.suptitle(f"Allocation benchmark — {m['cpu']}, {m['cores']} cores, Python "
