@@ -322,7 +322,8 @@ def main(argv: list[str] | None = None) -> int:
     print(text)
     if args.examples >= 10_000:
         args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "fuzz.md").write_text(text + "\n", encoding="utf-8")
+        (args.out / "fuzz.md").write_text("# Fuzzing the file readers\n\n" + text + "\n",
+                                          encoding="utf-8")
     return 0
 
 

@@ -35,7 +35,8 @@ def main() -> None:
             lines.append(f"| {name} | `{cfg}` | " + " | ".join(cells) + " |")
     table = "\n".join(lines)
     elapsed = time.perf_counter() - t0
-    (out / "experiments.md").write_text(table + f"\n\nAll experiments: {elapsed:.0f} s "
+    (out / "experiments.md").write_text("# Closed-loop experiments: metrics\n\n" + table
+                                        + f"\n\nAll experiments: {elapsed:.0f} s "
                                         "wall clock.\n", encoding="utf-8")
     print(table)
     print(f"\n{elapsed:.0f} s")

@@ -192,7 +192,9 @@ def main(argv: list[str] | None = None) -> int:
                   f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}; "
                   f"{m['date']}."]
         args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "concurrency.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+        (args.out / "concurrency.md").write_text(
+            "# Threads and processes sharing an Allocator\n\n" + "\n".join(lines) + "\n",
+            encoding="utf-8")
     return 1 if failed else 0
 
 

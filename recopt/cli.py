@@ -25,6 +25,9 @@ from .errors import RecoptError
 
 __all__ = ["main"]
 
+#: The first line of the allocation benchmark's allocation.md.
+ALLOCATION_TITLE = "# Allocation benchmark: every method on the same demands"
+
 _EXIT_CODES = ("exit status: 0 success; 2 wrong arguments, invalid input files or "
                "unwritable outputs (one line on stderr); 3 'allocate --strict' with an "
                "allocation that is not FEASIBLE")
@@ -417,7 +420,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        (out / "allocation.md").write_text(table + "\n", encoding="utf-8")
+        (out / "allocation.md").write_text(f"{ALLOCATION_TITLE}\n\n{table}\n",
+                                            encoding="utf-8")
         (out / "allocation.json").write_text(json.dumps(result.as_dict(), indent=2) + "\n",
                                              encoding="utf-8")
         plotting.plot_benchmark(result).savefig(out / "allocation.png", dpi=110)

@@ -1,5 +1,5 @@
-"""Every Python block of the README runs as written (in a folder where `recopt demo` has
-run, as its Quickstart says)."""
+"""Every Python block of the README and of the docs/ pages runs as written (in a folder
+where `recopt demo` has run, as the Quickstart says)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,11 @@ from pathlib import Path
 
 import pytest
 
-README = Path(__file__).resolve().parents[1] / "README.md"
-BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(encoding="utf-8"), re.S)
+ROOT = Path(__file__).resolve().parents[1]
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+BLOCKS = [(page.relative_to(ROOT).as_posix(), i, code) for page in PAGES
+          for i, code in enumerate(re.findall(r"```python\n(.*?)```",
+                                              page.read_text(encoding="utf-8"), re.S))]
 
 
 @pytest.fixture(scope="module")
@@ -21,11 +24,11 @@ def demo_folder(tmp_path_factory, model):
     return root
 
 
-def test_the_readme_has_python_blocks():
-    assert len(BLOCKS) >= 3
+def test_the_readme_has_its_complete_example():
+    assert [b for b in BLOCKS if b[0] == "README.md"], "the README lost its example"
 
 
-@pytest.mark.parametrize("index", range(len(BLOCKS)))
-def test_readme_block_runs(index, demo_folder, monkeypatch):
+@pytest.mark.parametrize("page, index, code", BLOCKS, ids=[f"{p}:{i}" for p, i, _ in BLOCKS])
+def test_block_runs(page, index, code, demo_folder, monkeypatch):
     monkeypatch.chdir(demo_folder)
-    exec(compile(BLOCKS[index], f"README.md block {index}", "exec"), {"__name__": "readme"})
+    exec(compile(code, f"{page} block {index}", "exec"), {"__name__": "readme"})

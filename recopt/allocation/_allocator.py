@@ -84,7 +84,7 @@ class Allocator:
     dt : float, optional
         Control period in s; makes ``rate_limit`` a rate in bar/s.
     on_invalid : {"floor", "hold", "raise"}
-        For NaN/inf or absurd (|x| > 1e9) input: both chambers at ``p_min`` (default: the
+        For NaN/inf or absurd (``|x| > 1e9``) input: both chambers at ``p_min`` (default: the
         most compliant state for a person attached to the joint), ``p_prev`` clipped to the
         box, or raise :class:`InvalidDemandError`.
     options : mapping, optional

@@ -33,7 +33,7 @@ class Status(IntEnum):
     SINGULAR = _pipeline.SINGULAR
     #: The angle was outside the model's valid range and was clamped to it.
     OUT_OF_RANGE = _pipeline.OUT_OF_RANGE
-    #: Non-finite or absurd input (|x| > 1e9 in SI units); the configured fallback
+    #: Non-finite or absurd input (``|x| > 1e9`` in SI units); the configured fallback
     #: (``on_invalid``) was returned.
     INVALID = _pipeline.INVALID
     #: The solver failed (an exception, a non-finite answer, or a solver status other than

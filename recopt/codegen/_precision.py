@@ -42,7 +42,7 @@ class PrecisionComparison:
         The two builds' results (``p1``, ``p2`` bar; ``torque`` N·m; ``stiffness``
         N·m/rad; ``status``).
     pressure_error : ndarray
-        max(|Δp1|, |Δp2|) / (p_max − p_min), relative to the box (NaN where invalid).
+        ``max(|Δp1|, |Δp2|)`` / (p_max − p_min), relative to the box (NaN where invalid).
     bound : ndarray
         The stated bound of ``pressure_error``: PRESSURE_FACTOR · κ · ε_f · (1 + ‖x‖∞ /
         (p_max − p_min)), κ as in :data:`PRESSURE_FACTOR`.
@@ -98,8 +98,8 @@ def compare_precisions(model: Any, settings: Any, theta: np.ndarray, torque_d: n
     A demand is *borderline* when float rounding may decide its status: (a) the double
     allocator's own status changes when the demand is moved so that its optimum shifts by
     ±δ in p1 or p2 (d ± E·δ·eⱼ), δ the stated pressure agreement (``bound`` times the
-    box); (b) E is nearly singular for float, |det E| ≤ 2 ·
-    RANK_TOL_single · (|E₁₁E₂₂| + |E₁₂E₂₁|); or (c) θ lies within 2 · RANGE_SLACK_single of
+    box); (b) E is nearly singular for float, ``|det E| ≤ 2 ·
+    RANK_TOL_single · (|E₁₁E₂₂| + |E₁₂E₂₁|)``; or (c) θ lies within 2 · RANGE_SLACK_single of
     an end of the valid range.
 
     Parameters

@@ -62,7 +62,7 @@ class FeasibleRegion:
 
     @property
     def area(self) -> np.ndarray | float:
-        """Area of the region in N·m · N·m/rad (|det E| · (p_max − p_min)²)."""
+        """Area of the region in N·m · N·m/rad (``|det E| · (p_max − p_min)²``)."""
         det = self.E[..., 0, 0] * self.E[..., 1, 1] - self.E[..., 0, 1] * self.E[..., 1, 0]
         return _out(np.abs(det) * (self.p_max - self.p_min) ** 2)
 

@@ -1,0 +1,75 @@
+"""The documentation says what the code does: the CLI reference is the parser's help, the
+CSV excerpt is a real map, the quoted messages are the real messages. (The pages' Python
+blocks run in test_readme.py; CI builds the pages with Sphinx, warnings as errors.)"""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+import recopt
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+
+
+def _text_blocks(page: str) -> list[str]:
+    return re.findall(r"```text\n(.*?)```", (DOCS / page).read_text(encoding="utf-8"), re.S)
+
+
+def test_the_cli_reference_is_the_parsers_help():
+    spec = importlib.util.spec_from_file_location("regenerate_cli", DOCS / "regenerate_cli.py")
+    regen = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(regen)
+    text = (DOCS / "cli.md").read_text(encoding="utf-8")
+    commands = [m.group("cmd") for m in regen.BLOCK.finditer(text)]
+    assert commands == ["recopt", "demo", "fit", "allocate", "feasibility", "export-c",
+                        "experiment", "bench"]
+    if sys.version_info[:2] <= (3, 12):  # argparse's layout changed in 3.13 (and colour)
+        assert regen.regenerate(text) == text, (
+            "docs/cli.md differs from the commands' --help: run python docs/regenerate_cli.py")
+    else:  # every option of every command is documented
+        for cmd in commands:
+            for option in re.findall(r"--[\w-]+", regen.help_text(cmd)):
+                assert option in text, (cmd, option)
+
+
+def test_the_csv_excerpt_is_the_demo_map(tmp_path, torque_map):
+    """The excerpt's rows are rows of the map `recopt demo` writes (the rig at seed 0)."""
+    path = torque_map.to_csv(tmp_path / "torque_map.csv")
+    written = path.read_text(encoding="utf-8").splitlines()
+    excerpt = _text_blocks("csv-format.md")[0].splitlines()
+    assert excerpt[0] == written[0]  # the header
+    missing = [line for line in excerpt[1:] if line not in written]
+    assert not missing and len(excerpt) >= 6, missing
+
+
+def test_the_quoted_messages_are_the_real_ones(tmp_path, torque_map, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # messages name the file as it was given: rig.csv
+    quoted = _text_blocks("csv-format.md")
+    rows = list(csv.DictReader(torque_map.to_csv(tmp_path / "m.csv").open(encoding="utf-8")))
+    bad = [dict(r) for r in rows]
+    bad[5]["pressure_bar"] = "-0.2"
+    _write(Path("rig.csv"), bad)
+    with pytest.raises(recopt.TorqueMapError) as err:
+        recopt.TorqueMap.from_csv("rig.csv")
+    assert str(err.value) == quoted[1].strip()
+    for r in rows:  # chamber 1 left as the raw joint torque
+        if r["chamber"] == "1":
+            r["torque_nm"] = repr(-float(r["torque_nm"]))
+    _write(Path("rig.csv"), rows)
+    with pytest.raises(recopt.TorqueMapError) as err:
+        recopt.fit(recopt.TorqueMap.from_csv("rig.csv"))
+    assert str(err.value) == quoted[2].strip()
+
+
+def _write(path: Path, rows: list[dict]) -> None:
+    with path.open("w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
