@@ -643,15 +643,16 @@ def run_nonlinear_benchmark(n: int = 10_000, quick: bool = False) -> str:
     return "\n".join(lines)
 
 
-#: What a fresh process runs for :func:`run_startup_benchmark`: load a model file, build the
-#: default Allocator, allocate once; it prints the seconds from interpreter start to the
-#: first allocation (and the part before ``import recopt``).
+#: What a fresh process runs for :func:`run_startup_benchmark`: load a model file, build an
+#: Allocator with the method given as argv[1], allocate once; it prints the seconds from
+#: interpreter start to the first allocation.
 _STARTUP_SCRIPT = """
+import sys
 import time
 t0 = time.perf_counter()
 import recopt
 m = recopt.RECModel.load({path!r})
-a = recopt.Allocator(m)
+a = recopt.Allocator(m, method=sys.argv[1])
 r = a.allocate(0.3, 5.0, 20.0)
 t1 = time.perf_counter()
 print(t1 - t0, r.status.name)
@@ -661,7 +662,9 @@ print(t1 - t0, r.status.name)
 def run_startup_benchmark(runs: int = 5) -> str:
     """Fresh processes from start to their first allocation: with numba's on-disk cache of
     the compiled pipeline (warm: after one run on the machine) and without it
-    (``RECOPT_NUMBA_CACHE=0``), and ``recopt allocate`` for one demand, wall clock.
+    (``RECOPT_NUMBA_CACHE=0``); with ``method="compiled"`` (the exported C, compiled ahead
+    of time into a cached shared library: no numba in the process); and ``recopt
+    allocate`` for one demand, wall clock.
 
     Parameters
     ----------
@@ -691,8 +694,8 @@ def run_startup_benchmark(runs: int = 5) -> str:
         fit(VirtualRig(virtual_srec(), seed=0).measure().torque_map).save(path)
         script = _STARTUP_SCRIPT.format(path=str(path))
 
-        def first_allocation(env: dict[str, str]) -> float:
-            out = subprocess.run([sys.executable, "-c", script], capture_output=True,
+        def first_allocation(env: dict[str, str], method: str = "exact") -> float:
+            out = subprocess.run([sys.executable, "-c", script, method], capture_output=True,
                                  text=True, check=True, env=env).stdout.split()
             return float(out[0])
 
@@ -701,6 +704,12 @@ def run_startup_benchmark(runs: int = 5) -> str:
         first_allocation(base)  # the first run on the machine fills the cache
         warm = [first_allocation(base) for _ in range(runs)]
         uncached = [first_allocation(cold) for _ in range(max(2, runs // 2))]
+        aot: list[float] = []
+        from .codegen import find_c_compiler
+
+        if find_c_compiler() is not None:
+            first_allocation(base, "compiled")  # builds and caches the shared library
+            aot = [first_allocation(base, "compiled") for _ in range(runs)]
         cli = []
         for _ in range(runs):
             t0 = time.perf_counter()
@@ -718,6 +727,11 @@ def run_startup_benchmark(runs: int = 5) -> str:
         f"| import, load the model, `Allocator(model)`, first `allocate` — numba's cache "
         f"warm | {median_range(warm)} |",
         f"| the same without the cache (`RECOPT_NUMBA_CACHE=0`) | {median_range(uncached)} |",
+        "| the same with `Allocator(model, method=\"compiled\")` (the exported C, compiled "
+        "once into a cached library; no numba) | "
+        + (median_range(aot) if aot else "no C compiler here") + " |",
         f"| `recopt allocate` for one demand, wall clock (cache warm) | {median_range(cli)} |",
-        "", "Most of the warm time is importing and initialising numba itself (≈ 0.25 s "
-        "import, its typing registries on the first dispatch).", ""])
+        "", "Most of the warm time with numba is importing and initialising numba itself "
+        "(≈ 0.25 s import, its typing registries on the first dispatch); `compiled` "
+        "computes what `exact` computes (to ≤ 3e-15 bar: the allocation benchmark's max "
+        "Δp vs exact), so a process that must start fast can use it.", ""])
