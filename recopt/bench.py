@@ -710,13 +710,16 @@ def run_startup_benchmark(runs: int = 5) -> str:
         if find_c_compiler() is not None:
             first_allocation(base, "compiled")  # builds and caches the shared library
             aot = [first_allocation(base, "compiled") for _ in range(runs)]
-        cli = []
-        for _ in range(runs):
+        def cli_wall(*extra: str) -> float:
             t0 = time.perf_counter()
             subprocess.run([sys.executable, "-m", "recopt.cli", "allocate", str(path),
                             "--theta-deg", "20", "--torque", "5",
-                            "--stiffness-nm-per-deg", "0.3"], capture_output=True, check=True)
-            cli.append(time.perf_counter() - t0)
+                            "--stiffness-nm-per-deg", "0.3", *extra], capture_output=True,
+                           check=True)
+            return time.perf_counter() - t0
+
+        cli = [cli_wall() for _ in range(runs)]
+        cli_exact = [cli_wall("--method", "exact") for _ in range(runs)]
     m = _machine()
     return "\n".join([
         "# Start-up: a fresh process to its first allocation", "",
@@ -730,7 +733,9 @@ def run_startup_benchmark(runs: int = 5) -> str:
         "| the same with `Allocator(model, method=\"compiled\")` (the exported C, compiled "
         "once into a cached library; no numba) | "
         + (median_range(aot) if aot else "no C compiler here") + " |",
-        f"| `recopt allocate` for one demand, wall clock (cache warm) | {median_range(cli)} |",
+        f"| `recopt allocate` for one demand, wall clock (its default: `compiled` where a C "
+        f"compiler is found) | {median_range(cli)} |",
+        f"| the same with `--method exact` (numba, cache warm) | {median_range(cli_exact)} |",
         "", "Most of the warm time with numba is importing and initialising numba itself "
         "(≈ 0.25 s import, its typing registries on the first dispatch); `compiled` "
         "computes what `exact` computes (to ≤ 3e-15 bar: the allocation benchmark's max "

@@ -240,7 +240,19 @@ def _cmd_allocate(args: argparse.Namespace) -> int:
     from .model import load
 
     model = load(args.model)  # either family
-    alloc = Allocator(model, method=args.method, **_allocator_kwargs(args))
+    alloc = None
+    if args.method is None and getattr(model, "pressure_model", "linear") == "linear":
+        # a one-shot process: the exact QP's C port (compiled once into a cached library)
+        # starts in a third of the time numba needs and gives the same answers
+        from .codegen._build import find_c_compiler
+
+        if find_c_compiler() is not None:
+            try:
+                alloc = Allocator(model, method="compiled", **_allocator_kwargs(args))
+            except RecoptError:  # a compiler that cannot build it: the numba path
+                alloc = None
+    if alloc is None:
+        alloc = Allocator(model, method=args.method, **_allocator_kwargs(args))
     theta = math.radians(args.theta_deg)
     k = math.degrees(args.stiffness_nm_per_deg)  # N·m/deg → N·m/rad
     if args.branch != 0.0 and not getattr(model, "has_band", False):
@@ -551,8 +563,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     a.add_argument("--method", default=None, choices=sorted(METHODS), metavar="METHOD",
                    help="allocation method, one of: " + ", ".join(sorted(METHODS))
-                   + " (default: exact for a model linear in pressure, nonlinear for a spline "
-                   "model)")
+                   + " (default for a model linear in pressure: compiled — the exact QP's C "
+                   "port, the same answers as exact in a third of its start-up — where a C "
+                   "compiler is found, else exact; nonlinear for a spline model)")
     a.add_argument("--strict", action="store_true",
                    help=f"exit with status {EXIT_NOT_FEASIBLE} when the allocation is not "
                    "FEASIBLE (saturated, singular, out of range, invalid; the JSON is printed "

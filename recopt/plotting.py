@@ -265,15 +265,16 @@ def plot_hysteresis(torque_map: TorqueMap) -> Figure:
     est = torque_map.hysteresis()
     fig, axes = _figure(ncols=1, width=7.0, height=4.0)
     ax = axes[0]
-    for c in (1, 2):
+    for c, style in ((1, "o-"), (2, "s--")):  # two styles: equal gaps stay both visible
         th, hw = est.by_angle(c)
-        ax.plot(th * _DEG_PER_RAD, hw, "o-", ms=3, label=f"chamber {c}")
+        ax.plot(th * _DEG_PER_RAD, hw, style, ms=4 if c == 1 else 3, label=f"chamber {c}")
     ax.set_xlabel("joint angle θ [deg]")
     ax.set_ylabel("hysteresis half-width [N·m]")
     ax.set_title("Friction estimate from the up/down sweep gap (mean over pressure)")
-    ax.set_ylim(bottom=0)
+    top = max(float(np.max(est.by_angle(c)[1])) for c in (1, 2))
+    ax.set_ylim(0.0, 1.35 * top if top > 0 else 1.0)  # room above the curves for the legend
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(loc="upper center", ncols=2)
     return fig
 
 
@@ -537,9 +538,11 @@ def plot_regions_along_theta(model: RECModel, n: int = 10, p_min: float = 0.4,
     ax.autoscale_view()
     ax.set_xlabel("joint torque τ [N·m]")
     ax.set_ylabel("joint stiffness K [N·m/deg]")
+    _rad_axis(ax)
     ax.set_title(f"Attainable sets along the working range ({p_min:g}–{p_max:g} bar)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncols=2, title="θ")
+    # beside the axes: the sets fill the plot area
+    ax.legend(fontsize=7, ncols=1, title="θ", loc="upper left", bbox_to_anchor=(1.13, 1.0))
     return fig
 
 

@@ -83,8 +83,19 @@ def test_allocate_prints_the_allocation_as_json(tmp_path, capsys, model):
             "--stiffness-nm-per-deg", "0.4"]
     assert main(argv) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["status"] == "feasible" and out["method"] == "exact"
+    from recopt.codegen import find_c_compiler
+
+    # the default: the exact QP's C port where a C compiler is found (a fast start)
+    assert out["status"] == "feasible"
+    assert out["method"] == ("compiled" if find_c_compiler() else "exact")
     assert out["p1_bar"] > out["p2_bar"]
+    assert main([*argv, "--method", "exact"]) == 0  # the same answer from numba's path
+    exact = json.loads(capsys.readouterr().out)
+    assert exact["method"] == "exact"
+    # the allocation benchmark measures ≤ 3e-15 bar between them; 1e-12 leaves room for
+    # another compiler's rounding of the same operations
+    assert abs(exact["p1_bar"] - out["p1_bar"]) <= 1e-12
+    assert abs(exact["p2_bar"] - out["p2_bar"]) <= 1e-12
     assert abs(out["torque_nm"] + 15) < 1e-9
     assert abs(out["stiffness_nm_per_deg"] - 0.4) < 1e-9
     assert main([*argv, "--method", "osqp", "--p-max", "4"]) == 0
