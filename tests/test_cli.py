@@ -98,6 +98,12 @@ def test_allocate_prints_the_allocation_as_json(tmp_path, capsys, model):
     assert abs(exact["p2_bar"] - out["p2_bar"]) <= 1e-12
     assert abs(out["torque_nm"] + 15) < 1e-9
     assert abs(out["stiffness_nm_per_deg"] - 0.4) < 1e-9
+    # a compiler that cannot build the library: the numba path, silently the same answer
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("CC", "/bin/false")
+        assert main(argv) == 0
+    fallback = json.loads(capsys.readouterr().out)
+    assert fallback["method"] == "exact" and fallback["p1_bar"] == exact["p1_bar"]
     assert main([*argv, "--method", "osqp", "--p-max", "4"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["method"] == "osqp" and out["p1_bar"] <= 4.0
