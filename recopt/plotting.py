@@ -150,7 +150,7 @@ def plot_torque_map(torque_map: TorqueMap, title: str | None = None) -> Figure:
         fig.suptitle(title or "Measured torque maps (pressures as measured; up and down "
                      "sweeps apart)")
     else:
-        axes[1].legend(title="pressure", fontsize=8, ncols=2)
+        axes[1].legend(title="pressure", fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0))
         fig.suptitle(title or "Measured torque maps: up ▲ / down ▼ sweeps and their average")
     return fig
 
@@ -193,7 +193,7 @@ def plot_fit(model: RECModel, torque_map: TorqueMap) -> Figure:
         fig.suptitle("Fit (lines) of the captures (points by measured pressure; up and down "
                      "sweeps apart: no two share a pressure)")
     else:
-        axes[1].legend(title="pressure", fontsize=8, ncols=2)
+        axes[1].legend(title="pressure", fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0))
         fig.suptitle("Polynomial fit (lines) of the sweep-averaged maps (dots)")
     return fig
 
@@ -222,7 +222,7 @@ def plot_residuals(report: FitReport) -> Figure:
         ax.set_ylabel("residual [N·m]")
         ax.grid(alpha=0.3)
     if not measured:
-        axes[1].legend(title="pressure", fontsize=8, ncols=2)
+        axes[1].legend(title="pressure", fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     fig.suptitle("Fit residuals: what the polynomial form does not capture")
     return fig
 

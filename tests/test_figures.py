@@ -50,6 +50,33 @@ def _check(fig) -> None:
                          for t in ax.get_yticklabels())  # e.g. one bar per method
         assert (y and _UNIT.search(y)) or categories, f"y label without a unit: {y!r}"
         assert (x and _UNIT.search(x)) or stacked, f"x label without a unit: {x!r}"
+        _assert_legend_covers_no_data(ax, renderer)
+
+
+def _assert_legend_covers_no_data(ax, renderer) -> None:
+    """No plotted point of the axes (line vertices, scatter points, bar ends) lies under
+    its legend."""
+    legend = ax.get_legend()
+    if legend is None or not legend.get_visible():
+        return
+    box = legend.get_window_extent(renderer)
+    points = [line.get_transform().transform(line.get_xydata()) for line in ax.lines
+              if line.get_visible() and len(line.get_xydata())]
+    points += [c.get_offset_transform().transform(c.get_offsets()) for c in ax.collections
+               if len(c.get_offsets()) and c.get_offsets().shape[-1] == 2
+               and type(c).__name__ == "PathCollection"]  # scatter
+    points += [ax.transData.transform([[r.get_x() + r.get_width(), r.get_y()
+                                        + r.get_height() / 2]]) for r in ax.patches
+               if type(r).__name__ == "Rectangle" and r.get_width() > 0]  # bar ends
+    if not points:
+        return
+    xy = np.vstack(points)
+    xy = xy[np.isfinite(xy).all(axis=1)]
+    inside = ((xy[:, 0] > box.x0) & (xy[:, 0] < box.x1) & (xy[:, 1] > box.y0)
+              & (xy[:, 1] < box.y1))
+    assert not inside.any(), (
+        f"the legend of {ax.get_title() or ax.get_ylabel()!r} covers {int(inside.sum())} "
+        f"plotted point(s), e.g. at {xy[inside][0]} px")
 
 
 @pytest.fixture(scope="module")
