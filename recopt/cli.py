@@ -181,10 +181,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print(f"  model vs. both-chambers joint measurement ({v0.theta.size} points, "
           "0.4–6 bar, sweep-averaged):")
     rows = [[mode, f"{v.torque_rmse:.3f}", f"{v.torque_max:.3f}",
-             f"{math.radians(v.stiffness_rmse):.4f}", f"{math.radians(v.stiffness_max):.4f}"]
+             f"{v.stiffness_rmse:.3f}", f"{v.stiffness_max:.3f}"]
             for mode, v in res.validations.items()]
-    print(_table(rows, ["passive", "τ RMSE [N·m]", "τ max [N·m]", "K RMSE [N·m/deg]",
-                        "K max [N·m/deg]"]))
+    print(_table(rows, ["passive", "τ RMSE [N·m]", "τ max [N·m]", "K RMSE [N·m/rad]",
+                        "K max [N·m/rad]"]))
     print("  seed Fig. 12 demands over the range: the inversion E⁻¹(d − r) vs the bounded QP")
     rows = [[f"{tau:g} N·m, {sigma:g} N·m/deg", f"{100 * v['inverse_out_of_box']:.0f} %",
              f"{v['inverse_max_violation_bar']:.2f}", f"{100 * v['qp_feasible']:.0f} %"]
