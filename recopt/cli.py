@@ -322,15 +322,16 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
                     p_max=args.p_max)
     print(f"recopt feasibility: envelopes over {math.degrees(model.theta_range[0]):g}–"
           f"{math.degrees(model.theta_range[1]):g}° for {args.p_min:g}–{args.p_max:g} bar")
-    header = ["θ [deg]"] + [f"τ at K={math.radians(k):.2g} N·m/deg [N·m]"
-                            for k in env.stiffness_levels] + ["floor K [N·m/deg]"]
+    # stiffness in N·m/rad; the levels are the seed's, so their N·m/deg is kept beside
+    header = ["θ [deg]"] + [f"τ at K={k:.3g} N·m/rad ({math.radians(k):.2g} N·m/deg) [N·m]"
+                            for k in env.stiffness_levels] + ["floor K [N·m/rad]"]
     rows = []
     for i, t in enumerate(env.theta):
         cells = [f"{math.degrees(t):.1f}"]
         for j in range(env.stiffness_levels.size):
             lo, hi = env.torque_min[j, i], env.torque_max[j, i]
             cells.append("—" if not np.isfinite(lo) else f"{lo:.1f} … {hi:.1f}")
-        cells.append(f"{math.radians(env.floor_stiffness[i]):.3f}")
+        cells.append(f"{env.floor_stiffness[i]:.2f}")
         rows.append(cells)
     print(_table(rows, header))
     if args.plot:
