@@ -219,6 +219,9 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     if args.report:
         from . import plotting
 
+        say = _progress(args)
+        if say is not None:  # five figures take a few seconds
+            say("drawing the report figures")
         out = Path(args.report)
         out.mkdir(parents=True, exist_ok=True)
         figs = {"torque_map.png": plotting.plot_torque_map(tm),
@@ -530,6 +533,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "chamber, theta_deg, pressure_bar, torque_nm[, sweep]).")
     f.add_argument("csv", help="torque-map CSV file")
     _add_force(f)
+    _add_quiet(f)
     f.add_argument("-o", "--output", required=True, type=_output_file,
                    help="model JSON file to write")
     f.add_argument("--report", metavar="DIR", type=_output_dir,

@@ -387,3 +387,15 @@ def test_long_commands_report_progress_on_stderr_unless_quiet(tmp_path, capsys):
     assert "recopt experiment: simulating exact/once (1/4, 0.5 s at 1 kHz) …" in err
     assert main([*args, "--force", "-q"]) == 0
     assert capsys.readouterr().err == ""
+
+
+def test_fit_with_a_report_reports_its_figures_step_unless_quiet(tmp_path, capsys,
+                                                                  torque_map):
+    csv_path = torque_map.to_csv(tmp_path / "rig.csv")
+    args = ["fit", str(csv_path), "-o", str(tmp_path / "m.json"), "--report",
+            str(tmp_path / "report")]
+    assert main(args) == 0
+    assert capsys.readouterr().err.splitlines() == [
+        "recopt fit: drawing the report figures …"]
+    assert main([*args, "--force", "-q"]) == 0
+    assert capsys.readouterr().err == ""
