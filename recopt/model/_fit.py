@@ -33,9 +33,10 @@ PRESSURE_LIMIT = 1e3
 #: pressures for kPa or psi written as bar (industrial supplies are ≤ 10 bar).
 PRESSURE_UNIT_LIMIT = 16.0
 #: Angle spans (deg) outside which the semantic checks take the angles for radians written
-#: as degrees (below: 0.11 rad = 6.3°) or for degrees given as radians (above: an
-#: antagonistic joint's range is under half a turn).
-ANGLE_SPAN_UNIT_LIMITS = (math.degrees(2 * math.pi / 57.3), 180.0)
+#: as degrees (below 2π = 6.28: any span up to a full turn, in radians, read as degrees)
+#: or for degrees given as radians (above 180: an antagonistic joint's range is under
+#: half a turn).
+ANGLE_SPAN_UNIT_LIMITS = (2 * math.pi, 180.0)
 
 
 @dataclass(frozen=True)
