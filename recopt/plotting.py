@@ -57,6 +57,11 @@ def _rad_axis(ax: Any, label: str = "[N·m/rad]") -> None:
                                            lambda k: k / _DEG_PER_RAD)).set_ylabel(label)
 
 
+def _pressure_legend(ax: Any) -> None:
+    """The stepped pressures' legend, beside the axes (inside, it covers the curves)."""
+    ax.legend(title="pressure", fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+
+
 def _figure(ncols: int = 2, width: float = 11.0, height: float = 4.2) -> tuple[Figure, list]:
     from matplotlib.figure import Figure
 
@@ -150,7 +155,7 @@ def plot_torque_map(torque_map: TorqueMap, title: str | None = None) -> Figure:
         fig.suptitle(title or "Measured torque maps (pressures as measured; up and down "
                      "sweeps apart)")
     else:
-        axes[1].legend(title="pressure", fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+        _pressure_legend(axes[1])
         fig.suptitle(title or "Measured torque maps: up ▲ / down ▼ sweeps and their average")
     return fig
 
@@ -193,7 +198,7 @@ def plot_fit(model: RECModel, torque_map: TorqueMap) -> Figure:
         fig.suptitle("Fit (lines) of the captures (points by measured pressure; up and down "
                      "sweeps apart: no two share a pressure)")
     else:
-        axes[1].legend(title="pressure", fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+        _pressure_legend(axes[1])
         fig.suptitle("Polynomial fit (lines) of the sweep-averaged maps (dots)")
     return fig
 
@@ -222,7 +227,7 @@ def plot_residuals(report: FitReport) -> Figure:
         ax.set_ylabel("residual [N·m]")
         ax.grid(alpha=0.3)
     if not measured:
-        axes[1].legend(title="pressure", fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+        _pressure_legend(axes[1])
     fig.suptitle("Fit residuals: what the polynomial form does not capture")
     return fig
 
