@@ -70,6 +70,7 @@ class BenchResult:
     settings: dict[str, Any] = field(default_factory=dict)
 
     def by_method(self) -> dict[str, MethodResult]:
+        """The results keyed by method name."""
         return {r.method: r for r in self.results}
 
     def ratios(self) -> dict[str, float]:
@@ -78,6 +79,7 @@ class BenchResult:
         return {r.method: r.median_us / ref for r in self.results}
 
     def as_dict(self) -> dict[str, Any]:
+        """Machine, settings, per-method results and ratios as JSON-ready dicts."""
         return {"machine": self.machine, "settings": self.settings,
                 "results": [asdict(r) for r in self.results], "ratios": self.ratios()}
 

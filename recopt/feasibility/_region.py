@@ -58,6 +58,7 @@ class FeasibleRegion:
 
     @property
     def shape(self) -> tuple[int, ...]:
+        """Shape of the angle array the regions were computed for."""
         return self.theta.shape
 
     @property

@@ -127,6 +127,7 @@ class TrajectoryCheck:
 
     @property
     def reachable_fraction(self) -> float:
+        """Fraction of the trajectory's points whose demand is attainable."""
         return float(np.mean(self.reachable))
 
 

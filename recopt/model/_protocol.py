@@ -41,22 +41,34 @@ class ModelLike(Protocol):
     """
 
     @property
-    def theta_range(self) -> tuple[float, float]: ...
+    def theta_range(self) -> tuple[float, float]:
+        """The valid angle range (rad) the model was fitted on."""
+        ...
 
     @property
-    def center(self) -> float: ...
+    def center(self) -> float:
+        """Centre of the scaled angle ``x = (θ − center)/scale``, rad."""
+        ...
 
     @property
-    def scale(self) -> float: ...
+    def scale(self) -> float:
+        """Scale of the scaled angle ``x = (θ − center)/scale``, rad."""
+        ...
 
     @property
-    def metadata(self) -> Mapping[str, Any]: ...
+    def metadata(self) -> Mapping[str, Any]:
+        """Free-form information (source, fit date); untrusted when read from a file."""
+        ...
 
     @property
-    def pressure_model(self) -> str: ...
+    def pressure_model(self) -> str:
+        """The family: ``"linear"`` (affine in pressure) or ``"spline"``."""
+        ...
 
     @property
-    def matrix_coefficients(self) -> np.ndarray: ...
+    def matrix_coefficients(self) -> np.ndarray:
+        """E and r as polynomials in the scaled angle, shape (6, n); linear family only."""
+        ...
 
     def matrices(self, theta: ArrayLike, p1: ArrayLike | None = None,
                  p2: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
