@@ -332,6 +332,7 @@ def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
     pu = prefix.upper()
     coef = model.coefficients
     n_t, n_p = coef.shape[1], coef.shape[2]
+    s_p_min, s_p_max = float(settings.p_min), float(settings.p_max)
     grid = int(settings.options.get("grid", nonlinear.GRID))
     max_iter = int(settings.options.get("max_iter", nonlinear.MAX_ITER))
 
@@ -343,6 +344,17 @@ def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
 
     chambers = ",\n".join("    {\n" + ",\n".join("        " + row(r) for r in c) + "\n    }"
                            for c in coef)
+    # the pressures every demand of the full box evaluates at: the start grid's (as
+    # nonlinear.solve computes them) and 0 bar (the passive terms); their knot spans and
+    # basis values, computed by nonlinear's own functions, so that the C's sums with them
+    # are bit for bit the evaluations they replace
+    tp = np.asarray(model.knots_pressure, float)
+    rp = nonlinear.reciprocals(tp)
+    fixed = [s_p_min + (s_p_max - s_p_min) * (a / (grid - 1)) for a in range(grid)] + [0.0]
+    spans = [nonlinear._span(tp, n_p, p) for p in fixed]
+    bases = [nonlinear._basis(tp, rp, i, p)[:4] for i, p in zip(spans, fixed)]
+    fixed_spans = ", ".join(str(int(i)) for i in spans)
+    fixed_basis = ",\n".join("    " + row(b) for b in bases)
     return f"""/* ---- the model: each chamber's cubic tensor-product B-spline c_i(theta, p) =
  * sum_j sum_k coef[i][j][k] B_j(theta) N_k(p) on the knots tt (rad) and tp (bar)
  * (SplineModel.coefficients, knots_theta, knots_pressure; the CasADi expressions of
@@ -363,6 +375,12 @@ static const double {prefix}_rp[{n_p + 4}][6] = {{
 }};
 static const double {prefix}_coef[2][{n_t}][{n_p}] = {{
 {chambers}
+}};
+/* the start grid's pressures over the full box [P_MIN, P_MAX] and, last, 0 bar: their
+ * pressure-knot spans and cubic basis values (nonlinear._span, nonlinear._basis) */
+static const int {prefix}_fixed_span[{grid + 1}] = {{{fixed_spans}}};
+static const double {prefix}_fixed_basis[{grid + 1}][4] = {{
+{fixed_basis}
 }};
 """
 

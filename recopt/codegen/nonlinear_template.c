@@ -89,16 +89,30 @@ static void @P@_chamber(const double rows[4][@PU@_NP], int c, double p, double o
     out[3] = dtp;
 }
 
-/* the passive terms counted once (nonlinear._passive) */
+/* chamber c's value and d/dtheta at the fixed pressure a (@P@_fixed_basis): the same sums
+ * as @P@_chamber there, without finding the span and the basis again */
+static void @P@_fixed(const double rows[4][@PU@_NP], int c, int a, double *v, double *dt) {
+    double vv = 0.0, dd = 0.0;
+    int ip = @P@_fixed_span[a], k;
+    for (k = 0; k < 4; ++k) {
+        vv += rows[2 * c][ip - 3 + k] * @P@_fixed_basis[a][k];
+        dd += rows[2 * c + 1][ip - 3 + k] * @P@_fixed_basis[a][k];
+    }
+    *v = vv;
+    *dt = dd;
+}
+
+/* the passive terms counted once (nonlinear._passive): the chambers at 0 bar, the fixed
+ * pressure after the grid's */
 static void @P@_passive(const double rows[4][@PU@_NP], double *base_t, double *base_k) {
-    double w1[4], w2[4];
+    double w1, d1, w2, d2;
     *base_t = 0.0;
     *base_k = 0.0;
     if (@PU@_PASSIVE_ONCE) {
-        @P@_chamber(rows, 0, 0.0, w1);
-        @P@_chamber(rows, 1, 0.0, w2);
-        *base_t = 0.5 * (w2[0] - w1[0]);
-        *base_k = 0.5 * (w2[2] - w1[2]);
+        @P@_fixed(rows, 0, @PU@_GRID, &w1, &d1);
+        @P@_fixed(rows, 1, @PU@_GRID, &w2, &d2);
+        *base_t = 0.5 * (w2 - w1);
+        *base_k = 0.5 * (d2 - d1);
     }
 }
 
@@ -176,7 +190,7 @@ static int @P@_qp(const double e[4], double d1, double d2, const double box[4], 
 static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
                         const double box[4], double *p1_out, double *p2_out, double e[4],
                         double r[2]) {
-    int a, b, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted;
+    int a, b, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted, full1, full2;
     double rows[4][@PU@_NP], base_t, base_k, vals[4][@PU@_GRID], c[4], m[6], mc[6], ee[4];
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
     double p1 = lo1, p2 = lo2, m0 = HUGE_VAL, m1 = HUGE_VAL, f0, f1, q, q1, q2, s1, s2, step;
@@ -184,14 +198,26 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
     (void)z; /* a spline model has no hysteresis branches */
     @P@_angle(theta, rows);
     @P@_passive((const double (*)[@PU@_NP])rows, &base_t, &base_k);
+    /* the start grid; on the full box (no rate limit this call) its pressures are the
+     * fixed ones, whose spans and basis values are tables */
+    full1 = lo1 == @PU@_P_MIN && hi1 == @PU@_P_MAX;
+    full2 = lo2 == @PU@_P_MIN && hi2 == @PU@_P_MAX;
     for (a = 0; a < @PU@_GRID; ++a) {
         q = (double)a / (@PU@_GRID - 1);
-        @P@_chamber((const double (*)[@PU@_NP])rows, 0, lo1 + (hi1 - lo1) * q, c);
-        vals[0][a] = c[0];
-        vals[1][a] = c[2];
-        @P@_chamber((const double (*)[@PU@_NP])rows, 1, lo2 + (hi2 - lo2) * q, c);
-        vals[2][a] = c[0];
-        vals[3][a] = c[2];
+        if (full1) {
+            @P@_fixed((const double (*)[@PU@_NP])rows, 0, a, &vals[0][a], &vals[1][a]);
+        } else {
+            @P@_chamber((const double (*)[@PU@_NP])rows, 0, lo1 + (hi1 - lo1) * q, c);
+            vals[0][a] = c[0];
+            vals[1][a] = c[2];
+        }
+        if (full2) {
+            @P@_fixed((const double (*)[@PU@_NP])rows, 1, a, &vals[2][a], &vals[3][a]);
+        } else {
+            @P@_chamber((const double (*)[@PU@_NP])rows, 1, lo2 + (hi2 - lo2) * q, c);
+            vals[2][a] = c[0];
+            vals[3][a] = c[2];
+        }
     }
     for (a = 0; a < @PU@_GRID; ++a) {
         for (b = 0; b < @PU@_GRID; ++b) {
