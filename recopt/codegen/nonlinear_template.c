@@ -190,7 +190,7 @@ static int @P@_qp(const double e[4], double d1, double d2, const double box[4], 
 static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
                         const double box[4], double *p1_out, double *p2_out, double e[4],
                         double r[2]) {
-    int a, b, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted, full1, full2;
+    int a, b, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted, ch;
     double rows[4][@PU@_NP], base_t, base_k, vals[4][@PU@_GRID], c[4], m[6], mc[6], ee[4];
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
     double p1 = lo1, p2 = lo2, m0 = HUGE_VAL, m1 = HUGE_VAL, f0, f1, q, q1, q2, s1, s2, step;
@@ -198,25 +198,22 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
     (void)z; /* a spline model has no hysteresis branches */
     @P@_angle(theta, rows);
     @P@_passive((const double (*)[@PU@_NP])rows, &base_t, &base_k);
-    /* the start grid; on the full box (no rate limit this call) its pressures are the
-     * fixed ones, whose spans and basis values are tables */
-    full1 = lo1 == @PU@_P_MIN && hi1 == @PU@_P_MAX;
-    full2 = lo2 == @PU@_P_MIN && hi2 == @PU@_P_MAX;
-    for (a = 0; a < @PU@_GRID; ++a) {
-        q = (double)a / (@PU@_GRID - 1);
-        if (full1) {
-            @P@_fixed((const double (*)[@PU@_NP])rows, 0, a, &vals[0][a], &vals[1][a]);
-        } else {
-            @P@_chamber((const double (*)[@PU@_NP])rows, 0, lo1 + (hi1 - lo1) * q, c);
-            vals[0][a] = c[0];
-            vals[1][a] = c[2];
-        }
-        if (full2) {
-            @P@_fixed((const double (*)[@PU@_NP])rows, 1, a, &vals[2][a], &vals[3][a]);
-        } else {
-            @P@_chamber((const double (*)[@PU@_NP])rows, 1, lo2 + (hi2 - lo2) * q, c);
-            vals[2][a] = c[0];
-            vals[3][a] = c[2];
+    /* the start grid, each chamber on its side of the box; on the full side (no rate
+     * limit this call) its pressures are the fixed ones, whose spans and basis values are
+     * tables */
+    for (ch = 0; ch < 2; ++ch) {
+        double lo = box[2 * ch], hi = box[2 * ch + 1];
+        int full = lo == @PU@_P_MIN && hi == @PU@_P_MAX;
+        for (a = 0; a < @PU@_GRID; ++a) {
+            q = (double)a / (@PU@_GRID - 1);
+            if (full) {
+                @P@_fixed((const double (*)[@PU@_NP])rows, ch, a, &vals[2 * ch][a],
+                          &vals[2 * ch + 1][a]);
+            } else {
+                @P@_chamber((const double (*)[@PU@_NP])rows, ch, lo + (hi - lo) * q, c);
+                vals[2 * ch][a] = c[0];
+                vals[2 * ch + 1][a] = c[2];
+            }
         }
     }
     for (a = 0; a < @PU@_GRID; ++a) {
