@@ -213,6 +213,13 @@ def _pair(rows, tp, rp, base_t: float, base_k: float, p1: float, p2: float, m1: 
     return tau, k, -m1[2], m2[2], m1[4], -m2[4], m1, m2
 
 
+def _grid_pressure(lo: float, hi: float, a: int, grid: int) -> float:
+    """The a-th of the start grid's ``grid`` pressures from lo to hi, both included (bar).
+    The C export tabulates the spline's basis at these for the full box, so that its grid
+    sums are bit for bit these evaluations (``codegen._export._spline_tables``)."""
+    return lo + (hi - lo) * (a / (grid - 1))
+
+
 def _merit(params, tau: float, k: float, tau_d: float, k_d: float) -> tuple[float, float]:
     """(primary, secondary) objective: weighted → (w_τ e_τ² + w_K e_K², 0); with a priority
     the prioritised term first."""
@@ -255,9 +262,10 @@ def solve(coef, tt, tp, rt, rp, params, theta: float, tau_d: float, k_d: float,
     # per grid pressure (one small scratch array: 2·grid evaluations instead of grid²)
     vals = np.empty((4, grid))
     for a in range(grid):
-        q = a / (grid - 1)
-        vals[0, a], _, vals[1, a], _ = _chamber(rows, 0, tp, rp, lo1 + (hi1 - lo1) * q)
-        vals[2, a], _, vals[3, a], _ = _chamber(rows, 1, tp, rp, lo2 + (hi2 - lo2) * q)
+        g1 = _grid_pressure(lo1, hi1, a, grid)
+        g2 = _grid_pressure(lo2, hi2, a, grid)
+        vals[0, a], _, vals[1, a], _ = _chamber(rows, 0, tp, rp, g1)
+        vals[2, a], _, vals[3, a], _ = _chamber(rows, 1, tp, rp, g2)
     p1 = lo1
     p2 = lo2
     m0 = math.inf
@@ -267,8 +275,8 @@ def solve(coef, tt, tp, rt, rp, params, theta: float, tau_d: float, k_d: float,
             f0, f1 = _merit(params, vals[2, b] - vals[0, a] - base_t,
                             -(vals[3, b] - vals[1, a] - base_k), tau_d, k_d)
             if _better(f0, f1, m0, m1):
-                p1 = lo1 + (hi1 - lo1) * (a / (grid - 1))
-                p2 = lo2 + (hi2 - lo2) * (b / (grid - 1))
+                p1 = _grid_pressure(lo1, hi1, a, grid)
+                p2 = _grid_pressure(lo2, hi2, b, grid)
                 m0, m1 = f0, f1
     # 2. Gauss–Newton with the exact box QP as the step
     n1 = (math.nan, 0.0, 0.0, 0.0, 0.0)

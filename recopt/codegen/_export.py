@@ -350,7 +350,7 @@ def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
     # are bit for bit the evaluations they replace
     tp = np.asarray(model.knots_pressure, float)
     rp = nonlinear.reciprocals(tp)
-    fixed = [s_p_min + (s_p_max - s_p_min) * (a / (grid - 1)) for a in range(grid)] + [0.0]
+    fixed = [nonlinear._grid_pressure(s_p_min, s_p_max, a, grid) for a in range(grid)] + [0.0]
     spans = [nonlinear._span(tp, n_p, p) for p in fixed]
     bases = [nonlinear._basis(tp, rp, i, p)[:4] for i, p in zip(spans, fixed)]
     fixed_spans = ", ".join(str(int(i)) for i in spans)

@@ -89,6 +89,11 @@ static void @P@_chamber(const double rows[4][@PU@_NP], int c, double p, double o
     out[3] = dtp;
 }
 
+/* the a-th start-grid pressure from lo to hi (nonlinear._grid_pressure) */
+static double @P@_grid_pressure(double lo, double hi, int a) {
+    return lo + (hi - lo) * ((double)a / (@PU@_GRID - 1));
+}
+
 /* chamber c's value and d/dtheta at the fixed pressure a (@P@_fixed_basis): the same sums
  * as @P@_chamber there, without finding the span and the basis again */
 static void @P@_fixed(const double rows[4][@PU@_NP], int c, int a, double *v, double *dt) {
@@ -193,7 +198,7 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
     int a, b, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted, ch;
     double rows[4][@PU@_NP], base_t, base_k, vals[4][@PU@_GRID], c[4], m[6], mc[6], ee[4];
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
-    double p1 = lo1, p2 = lo2, m0 = HUGE_VAL, m1 = HUGE_VAL, f0, f1, q, q1, q2, s1, s2, step;
+    double p1 = lo1, p2 = lo2, m0 = HUGE_VAL, m1 = HUGE_VAL, f0, f1, q1, q2, s1, s2, step;
     double c1, c2, r1, r2, n1[5] = {NAN, 0.0, 0.0, 0.0, 0.0}, n2[5] = {NAN, 0.0, 0.0, 0.0, 0.0};
     (void)z; /* a spline model has no hysteresis branches */
     @P@_angle(theta, rows);
@@ -205,12 +210,12 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
         double lo = box[2 * ch], hi = box[2 * ch + 1];
         int full = lo == @PU@_P_MIN && hi == @PU@_P_MAX;
         for (a = 0; a < @PU@_GRID; ++a) {
-            q = (double)a / (@PU@_GRID - 1);
             if (full) {
                 @P@_fixed((const double (*)[@PU@_NP])rows, ch, a, &vals[2 * ch][a],
                           &vals[2 * ch + 1][a]);
             } else {
-                @P@_chamber((const double (*)[@PU@_NP])rows, ch, lo + (hi - lo) * q, c);
+                @P@_chamber((const double (*)[@PU@_NP])rows, ch,
+                            @P@_grid_pressure(lo, hi, a), c);
                 vals[2 * ch][a] = c[0];
                 vals[2 * ch + 1][a] = c[2];
             }
@@ -221,8 +226,8 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
             @P@_merit(vals[2][b] - vals[0][a] - base_t, -(vals[3][b] - vals[1][a] - base_k),
                       tau_d, k_d, &f0, &f1);
             if (@P@_better(f0, f1, m0, m1)) {
-                p1 = lo1 + (hi1 - lo1) * ((double)a / (@PU@_GRID - 1));
-                p2 = lo2 + (hi2 - lo2) * ((double)b / (@PU@_GRID - 1));
+                p1 = @P@_grid_pressure(lo1, hi1, a);
+                p2 = @P@_grid_pressure(lo2, hi2, b);
                 m0 = f0;
                 m1 = f1;
             }
