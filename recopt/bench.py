@@ -684,6 +684,7 @@ def run_startup_benchmark(runs: int = 5) -> str:
     import tempfile
     from pathlib import Path
 
+    from .codegen import find_c_compiler
     from .model import fit
     from .plant import VirtualRig, virtual_srec
 
@@ -707,11 +708,10 @@ def run_startup_benchmark(runs: int = 5) -> str:
         warm = [first_allocation(base) for _ in range(runs)]
         uncached = [first_allocation(cold) for _ in range(max(2, runs // 2))]
         aot: list[float] = []
-        from .codegen import find_c_compiler
-
         if find_c_compiler() is not None:
             first_allocation(base, "compiled")  # builds and caches the shared library
             aot = [first_allocation(base, "compiled") for _ in range(runs)]
+
         def cli_wall(*extra: str) -> float:
             t0 = time.perf_counter()
             subprocess.run([sys.executable, "-m", "recopt.cli", "allocate", str(path),

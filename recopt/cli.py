@@ -244,10 +244,10 @@ def _cmd_allocate(args: argparse.Namespace) -> int:
 
     model = load(args.model)  # either family
     alloc = None
-    if args.method is None and getattr(model, "pressure_model", "linear") == "linear":
+    if args.method is None and model.pressure_model == "linear":
         # a one-shot process: the exact QP's C port (compiled once into a cached library)
         # starts in a third of the time numba needs and gives the same answers
-        from .codegen._build import find_c_compiler
+        from .codegen import find_c_compiler
 
         if find_c_compiler() is not None:
             try:
@@ -405,12 +405,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from .plant import VirtualRig, virtual_srec
 
     if args.startup or args.plant == "pam":  # a Markdown report
+        (name,) = _bench_files(args)
         if args.startup:
             from .bench import run_startup_benchmark
 
-            name, report = "startup.md", run_startup_benchmark(2 if args.quick else 5)
+            report = run_startup_benchmark(2 if args.quick else 5)
         else:
-            name = "nonlinear.md"
             report = run_nonlinear_benchmark(500 if args.quick else 10_000, quick=args.quick)
         print(report)
         if args.out:
@@ -441,7 +441,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         (out / "allocation.json").write_text(json.dumps(result.as_dict(), indent=2) + "\n",
                                              encoding="utf-8")
         plotting.plot_benchmark(result).savefig(out / "allocation.png", dpi=110)
-        print(f"\nwrote allocation.md, allocation.json, allocation.png to {out}/")
+        print(f"\nwrote {', '.join(_bench_files(args))} to {out}/")
     return 0
 
 
@@ -449,6 +449,15 @@ def _add_force(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true",
                         help="overwrite existing output files (default: refuse, before any "
                         "work)")
+
+
+def _bench_files(args: argparse.Namespace) -> tuple[str, ...]:
+    """The files ``recopt bench`` writes into ``--out``, by what it runs."""
+    if args.startup:
+        return ("startup.md",)
+    if args.plant == "pam":
+        return ("nonlinear.md",)
+    return ("allocation.md", "allocation.json", "allocation.png")
 
 
 def _outputs(args: argparse.Namespace) -> list[Path]:
@@ -473,9 +482,7 @@ def _outputs(args: argparse.Namespace) -> list[Path]:
         out = Path(args.out) if args.out else Path("recopt-experiments") / args.name
         files += [out / n for n in ("traces.csv", "metrics.json", f"{args.name}.png")]
     elif c == "bench" and args.out:
-        names = (("startup.md",) if args.startup else ("nonlinear.md",) if args.plant == "pam"
-                 else ("allocation.md", "allocation.json", "allocation.png"))
-        files += [Path(args.out) / n for n in names]
+        files += [Path(args.out) / n for n in _bench_files(args)]
     taken = [p for p in files if p.is_file()]
     taken += [p for p in folders if p.is_dir() and any(p.iterdir())]
     return taken
