@@ -642,7 +642,7 @@ def plot_experiment(result: Any, free: bool = False) -> Figure:
                                                             lambda s: s * _DEG_PER_RAD))
         right.set_ylabel("σ [N·m/deg] (seed's unit)")
     axes[2].set_ylabel("pressure [bar]")
-    bounds = sorted({(tr.meta.get("p_min_bar", 0.4), tr.meta.get("p_max_bar", 6.0))
+    bounds = sorted({(tr.meta["p_min_bar"], tr.meta["p_max_bar"])
                      for tr in result.traces.values()})
     for lo, hi in bounds:
         for v in (lo, hi):
