@@ -178,6 +178,18 @@ static int @P@_better(double a0, double a1, double b0, double b1) {
     return a0 <= b0 + tol && a1 < b1;
 }
 
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+/* whether the full step to q is predicted to lower the weighted merit m0 by no more than
+ * its tolerance (nonlinear._no_gain): the line search would then find no lower point */
+static int @P@_no_gain(const double e[4], double r1, double r2, double q1, double q2,
+                       double tau_d, double k_d, double m0) {
+    double f0, f1;
+    @P@_merit(e[0] * q1 + e[1] * q2 + r1, e[2] * q1 + e[3] * q2 + r2, tau_d, k_d, &f0, &f1);
+    (void)f1;
+    return !@P@_better(f0, 0.0, m0, 0.0);
+}
+#endif
+
 /* the exact box QP of a linearisation (the linear pipeline's call) */
 static int @P@_qp(const double e[4], double d1, double d2, const double box[4], double *p1,
                   double *p2) {
@@ -246,6 +258,12 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
             converged = 1;
             break;
         }
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+        if (@P@_no_gain(ee, r1, r2, q1, q2, tau_d, k_d, m0)) {
+            converged = code != @PU@_CODE_MET;
+            break;
+        }
+#endif
         step = 1.0;
         accepted = 0;
         for (h = 0; h < @PU@_NL_HALVINGS + 1; ++h) {
