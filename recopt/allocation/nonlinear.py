@@ -89,20 +89,13 @@ def reciprocals(t):
 
 def _span(t, n_basis: int, x: float) -> int:
     """Index i (3 ≤ i < n_basis) of the knot interval t[i] ≤ x < t[i+1]; the end
-    intervals take what lies beyond them."""
-    lo = 3
-    hi = n_basis
-    if x >= t[hi]:
-        return hi - 1
-    if x <= t[lo]:
-        return lo
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if x < t[mid]:
-            hi = mid
-        else:
-            lo = mid
-    return lo
+    intervals take what lies beyond them. Counts the interior knots at or below x: the
+    same comparisons whatever x is, no search (a NaN x gets span 3)."""
+    i = 3
+    for m in range(4, n_basis):
+        if x >= t[m]:
+            i += 1
+    return i
 
 
 def _basis(t, r, i: int, x: float) -> tuple:
@@ -234,13 +227,18 @@ def _merit(params, tau: float, k: float, tau_d: float, k_d: float) -> tuple[floa
     return ft + fk, 0.0
 
 
+def _limits(b0: float) -> tuple[float, float]:
+    """The primaries below which a merit is lower than one of primary b0, and at or below
+    which the secondary decides: b0 ∓ its tolerance (NaN, inf for b0 = inf)."""
+    tol = MERIT_TOL * (abs(b0) + MERIT_FLOOR)
+    return b0 - tol, b0 + tol
+
+
 def _better(a0: float, a1: float, b0: float, b1: float) -> bool:
     """Whether merit (a0, a1) is lower than (b0, b1): the primary decides unless the two
     are equal to rounding, then the secondary."""
-    tol = MERIT_TOL * (abs(b0) + MERIT_FLOOR)
-    if a0 < b0 - tol:
-        return True
-    return a0 <= b0 + tol and a1 < b1
+    below, upto = _limits(b0)
+    return a0 < below or (a0 <= upto and a1 < b1)
 
 
 def _no_gain(params, e11: float, e12: float, e21: float, e22: float, r1: float, r2: float,
@@ -283,14 +281,16 @@ def solve(coef, tt, tp, rt, rp, params, theta: float, tau_d: float, k_d: float,
     p2 = lo2
     m0 = math.inf
     m1 = math.inf
+    below, upto = _limits(m0)  # _better against the best so far, its limits kept
     for a in range(grid):
         for b in range(grid):
             f0, f1 = _merit(params, vals[2, b] - vals[0, a] - base_t,
                             -(vals[3, b] - vals[1, a] - base_k), tau_d, k_d)
-            if _better(f0, f1, m0, m1):
+            if f0 < below or (f0 <= upto and f1 < m1):
                 p1 = _grid_pressure(lo1, hi1, a, grid)
                 p2 = _grid_pressure(lo2, hi2, b, grid)
                 m0, m1 = f0, f1
+                below, upto = _limits(m0)
     # 2. Gauss–Newton with the exact box QP as the step
     n1 = (math.nan, 0.0, 0.0, 0.0, 0.0)
     n2 = (math.nan, 0.0, 0.0, 0.0, 0.0)

@@ -5,16 +5,12 @@
  * @PU@_GRID^2 start sums, at most @PU@_MAX_ITER iterations of at most @PU@_NL_HALVINGS + 1
  * trial points. ---- */
 
+/* the knot interval t[i] <= x < t[i+1] (3 <= i < n_basis), ends extended: the number of
+ * interior knots at or below x (nonlinear._span) */
 static int @P@_span(const double *t, int n_basis, double x) {
-    int lo = 3, hi = n_basis, mid;
-    if (x >= t[hi]) return hi - 1;
-    if (x <= t[lo]) return lo;
-    while (hi - lo > 1) {
-        mid = (lo + hi) / 2;
-        if (x < t[mid]) hi = mid;
-        else lo = mid;
-    }
-    return lo;
+    int i = 3, m;
+    for (m = 4; m < n_basis; ++m) i += x >= t[m];
+    return i;
 }
 
 /* the four cubic B-splines nonzero on span i at x and their derivatives, with the
@@ -172,10 +168,17 @@ static void @P@_merit(double tau, double k, double tau_d, double k_d, double *f0
 #endif
 }
 
-static int @P@_better(double a0, double a1, double b0, double b1) {
+/* b0 -/+ its merit tolerance (nonlinear._limits) */
+static void @P@_limits(double b0, double *below, double *upto) {
     double tol = @PU@_NL_MERIT_TOL * (fabs(b0) + @PU@_NL_MERIT_FLOOR);
-    if (a0 < b0 - tol) return 1;
-    return a0 <= b0 + tol && a1 < b1;
+    *below = b0 - tol;
+    *upto = b0 + tol;
+}
+
+static int @P@_better(double a0, double a1, double b0, double b1) {
+    double below, upto;
+    @P@_limits(b0, &below, &upto);
+    return a0 < below || (a0 <= upto && a1 < b1);
 }
 
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
@@ -211,6 +214,7 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
     double rows[4][@PU@_NP], base_t, base_k, vals[4][@PU@_GRID], c[4], m[6], mc[6], ee[4];
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
     double p1 = lo1, p2 = lo2, m0 = HUGE_VAL, m1 = HUGE_VAL, f0, f1, q1, q2, s1, s2, step;
+    double below, upto;
     double c1, c2, r1, r2, n1[5] = {NAN, 0.0, 0.0, 0.0, 0.0}, n2[5] = {NAN, 0.0, 0.0, 0.0, 0.0};
     (void)z; /* a spline model has no hysteresis branches */
     @P@_angle(theta, rows);
@@ -233,15 +237,17 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
             }
         }
     }
+    @P@_limits(m0, &below, &upto);
     for (a = 0; a < @PU@_GRID; ++a) {
         for (b = 0; b < @PU@_GRID; ++b) {
             @P@_merit(vals[2][b] - vals[0][a] - base_t, -(vals[3][b] - vals[1][a] - base_k),
                       tau_d, k_d, &f0, &f1);
-            if (@P@_better(f0, f1, m0, m1)) {
+            if (f0 < below || (f0 <= upto && f1 < m1)) {
                 p1 = @P@_grid_pressure(lo1, hi1, a);
                 p2 = @P@_grid_pressure(lo2, hi2, b);
                 m0 = f0;
                 m1 = f1;
+                @P@_limits(m0, &below, &upto);
             }
         }
     }
