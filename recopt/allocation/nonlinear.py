@@ -71,19 +71,42 @@ MERIT_TOL = 1e-12
 MERIT_FLOOR = 1e-300
 
 
-def reciprocals(t):
-    """Per knot span i: the reciprocals of the six knot differences the cubic basis on
-    span i divides by (t[i+1]−t[i], t[i+1]−t[i−1], t[i+2]−t[i], t[i+1]−t[i−2],
-    t[i+2]−t[i−1], t[i+3]−t[i]), so that evaluating a basis divides by nothing. Built once
-    per model (rows outside the valid spans are 0)."""
-    out = np.zeros((t.shape[0], 6))
-    for i in range(3, t.shape[0] - 4):
-        out[i, 0] = 1.0 / (t[i + 1] - t[i])
-        out[i, 1] = 1.0 / (t[i + 1] - t[i - 1])
-        out[i, 2] = 1.0 / (t[i + 2] - t[i])
-        out[i, 3] = 1.0 / (t[i + 1] - t[i - 2])
-        out[i, 4] = 1.0 / (t[i + 2] - t[i - 1])
-        out[i, 5] = 1.0 / (t[i + 3] - t[i])
+def cells(coef, tt, tp) -> np.ndarray:
+    """Each chamber's spline as one polynomial per knot cell, the form the hot path
+    evaluates: ``out[c, i, j, m, n]`` is the coefficient of v^m·u^n on the cell of angle
+    span i + 3 and pressure span j + 3 (see :func:`_span`), v = θ − tt[i + 3] (rad),
+    u = p − tp[j + 3] (bar). The same tensor-product B-spline in the power basis, by
+    scipy's ``PPoly.from_spline`` along each axis in turn; built once per model, in Python.
+
+    ``coef`` (2, n_θ, n_p): the chambers' B-spline coefficients (N·m); ``tt``, ``tp``: the
+    knot vectors."""
+    from scipy.interpolate import PPoly
+
+    n_t, n_p = coef.shape[1], coef.shape[2]
+    out = np.empty((2, n_t - 3, n_p - 3, 4, 4))
+    for c in range(2):
+        # along p, each angle coefficient's spline: [i, 3 − n, j] is u^n on interval j
+        along_p = np.array([PPoly.from_spline((tp, coef[c, i], 3)).c for i in range(n_t)])
+        for j in range(3, n_p):
+            for n in range(4):  # along θ, each of those coefficients' spline
+                along_t = PPoly.from_spline((tt, along_p[:, 3 - n, j], 3)).c
+                out[c, :, j - 3, :, n] = along_t[::-1, 3:n_t].T
+    return out
+
+
+def fixed(cl, tt, tp, p_min: float, p_max: float, grid: int) -> np.ndarray:
+    """Each chamber at the pressures every demand of the full box [p_min, p_max] evaluates
+    at — the start grid's (:func:`_grid_pressure`) and, last, 0 bar (the passive terms) —
+    as cubics in the angle: ``out[c, a, i, m]`` multiplies v^m on angle span i + 3 (from
+    :func:`cells`, Horner in u). Built once per allocator, in Python."""
+    n_p = tp.shape[0] - 4
+    out = np.empty((2, grid + 1, cl.shape[1], 4))
+    for a in range(grid + 1):
+        p = _grid_pressure(p_min, p_max, a, grid) if a < grid else 0.0
+        ip = _span(tp, n_p, p)
+        u = p - tp[ip]
+        w = cl[:, :, ip - 3]  # (2, angle spans, m, n)
+        out[:, a] = ((w[..., 3] * u + w[..., 2]) * u + w[..., 1]) * u + w[..., 0]
     return out
 
 
@@ -98,109 +121,75 @@ def _span(t, n_basis: int, x: float) -> int:
     return i
 
 
-def _basis(t, r, i: int, x: float) -> tuple:
-    """The four cubic B-splines nonzero on span i at x, and their derivatives (Cox–de Boor,
-    Piegl & Tiller A2.2, unrolled, with the knot differences' reciprocals ``r[i]``):
-    (N0, N1, N2, N3, D0, D1, D2, D3) for basis i−3 … i."""
-    left1 = x - t[i]
-    left2 = x - t[i - 1]
-    left3 = x - t[i - 2]
-    right1 = t[i + 1] - x
-    right2 = t[i + 2] - x
-    right3 = t[i + 3] - x
-    # degree 1
-    a0 = right1 * r[i, 0]
-    a1 = left1 * r[i, 0]
-    # degree 2
-    temp = a0 * r[i, 1]
-    b0 = right1 * temp
-    saved = left2 * temp
-    temp = a1 * r[i, 2]
-    b1 = saved + right2 * temp
-    b2 = left1 * temp
-    # derivatives of the cubic ones from the quadratic ones
-    q0 = 3.0 * b0 * r[i, 3]
-    q1 = 3.0 * b1 * r[i, 4]
-    q2 = 3.0 * b2 * r[i, 5]
-    # degree 3
-    temp = b0 * r[i, 3]
-    n0 = right1 * temp
-    saved = left3 * temp
-    temp = b1 * r[i, 4]
-    n1 = saved + right2 * temp
-    saved = left2 * temp
-    temp = b2 * r[i, 5]
-    n2 = saved + right3 * temp
-    n3 = left1 * temp
-    return n0, n1, n2, n3, -q0, q0 - q1, q1 - q2, q2
+def _demand(cl, tt, theta: float) -> tuple:
+    """A demand's evaluation state: an empty cell cache (see :func:`_chamber`; the one
+    allocation of a demand) and the angle's span and offset into it (rad)."""
+    it = _span(tt, tt.shape[0] - 4, theta)
+    return np.zeros((2, cl.shape[2], 9)), it, theta - tt[it]
 
 
-def _angle(coef, tt, rt, theta: float, rows) -> None:
-    """The angle's part of a model evaluation, once per demand: into ``rows`` (4, n_p) the
-    pressure-spline coefficients of chamber 1's value, its ∂/∂θ, chamber 2's value and its
-    ∂/∂θ at θ."""
-    n_t = tt.shape[0] - 4
-    it = _span(tt, n_t, theta)
-    bt = _basis(tt, rt, it, theta)
-    for c in range(2):
-        for k in range(coef.shape[2]):
-            v = 0.0
-            d = 0.0
-            for j in range(4):
-                ck = coef[c, it - 3 + j, k]
-                v += ck * bt[j]
-                d += ck * bt[4 + j]
-            rows[2 * c, k] = v
-            rows[2 * c + 1, k] = d
+def _fixed(fx, it: int, v: float, c: int, a: int) -> tuple[float, float]:
+    """Chamber c's value and ∂/∂θ at the a-th of the :func:`fixed` pressures and the
+    demand's angle (span ``it``, offset v): Horner in v."""
+    f = fx[c, a, it - 3]
+    return (((f[3] * v + f[2]) * v + f[1]) * v + f[0],
+            (3.0 * f[3] * v + 2.0 * f[2]) * v + f[1])
 
 
-def _passive(rows, tp, rp, params) -> tuple[float, float]:
-    """The passive terms counted once: half of c₂ − c₁ and of their ∂/∂θ at 0 bar (zero
-    with ``passive="paper"``)."""
+def _passive(fx, it: int, v: float, params) -> tuple[float, float]:
+    """The passive terms counted once: half of c₂ − c₁ and of their ∂/∂θ at 0 bar (the
+    last :func:`fixed` pressure; zero with ``passive="paper"``)."""
     if params[3] > 0.5:
-        w1, _, d1, _ = _chamber(rows, 0, tp, rp, 0.0)
-        w2, _, d2, _ = _chamber(rows, 1, tp, rp, 0.0)
+        a = fx.shape[1] - 1
+        w1, d1 = _fixed(fx, it, v, 0, a)
+        w2, d2 = _fixed(fx, it, v, 1, a)
         return 0.5 * (w2 - w1), 0.5 * (d2 - d1)
     return 0.0, 0.0
 
 
-def _chamber(rows, c: int, tp, rp, p: float) -> tuple:
-    """Chamber c's value, ∂/∂p, ∂/∂θ and ∂²/∂θ∂p at p, from the angle's ``rows``."""
-    n_p = tp.shape[0] - 4
-    ip = _span(tp, n_p, p)
-    bp = _basis(tp, rp, ip, p)
-    v = dp = dt = dtp = 0.0
-    for k in range(4):
-        a = rows[2 * c, ip - 3 + k]
-        d = rows[2 * c + 1, ip - 3 + k]
-        v += a * bp[k]
-        dp += a * bp[4 + k]
-        dt += d * bp[k]
-        dtp += d * bp[4 + k]
-    return v, dp, dt, dtp
+def _chamber(cl, tp, cache, it: int, v: float, c: int, p: float) -> tuple:
+    """Chamber c's value, ∂/∂p, ∂/∂θ and ∂²/∂θ∂p at p and the demand's angle (span
+    ``it``, offset v). The cell's cubic in u at this angle — its value's and its ∂/∂θ's
+    coefficients, Horner in v — is computed on the cell's first use in the demand and
+    kept in ``cache[c, j]`` (its last entry 1 once filled); the point is Horner in u."""
+    ip = _span(tp, tp.shape[0] - 4, p)
+    w = cache[c, ip - 3]
+    if w[8] == 0.0:
+        a = cl[c, it - 3, ip - 3]
+        for n in range(4):
+            w[n] = ((a[3, n] * v + a[2, n]) * v + a[1, n]) * v + a[0, n]
+            w[4 + n] = (3.0 * a[3, n] * v + 2.0 * a[2, n]) * v + a[1, n]
+        w[8] = 1.0
+    u = p - tp[ip]
+    val = ((w[3] * u + w[2]) * u + w[1]) * u + w[0]
+    dp = (3.0 * w[3] * u + 2.0 * w[2]) * u + w[1]
+    dt = ((w[7] * u + w[6]) * u + w[5]) * u + w[4]
+    dtp = (3.0 * w[7] * u + 2.0 * w[6]) * u + w[5]
+    return val, dp, dt, dtp
 
 
-def _model(rows, tp, rp, base_t: float, base_k: float, p1: float, p2: float) -> tuple:
+def _model(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, p1: float,
+           p2: float) -> tuple:
     """τ, K and E at (p1, p2): τ = c₂ − c₁ − base_t, K = −(∂c₂/∂θ − ∂c₁/∂θ − base_k)."""
-    v1, dp1, dt1, dtp1 = _chamber(rows, 0, tp, rp, p1)
-    v2, dp2, dt2, dtp2 = _chamber(rows, 1, tp, rp, p2)
+    v1, dp1, dt1, dtp1 = _chamber(cl, tp, cache, it, v, 0, p1)
+    v2, dp2, dt2, dtp2 = _chamber(cl, tp, cache, it, v, 1, p2)
     tau = v2 - v1 - base_t
     k = -(dt2 - dt1 - base_k)
     return tau, k, -dp1, dp2, dtp1, -dtp2
 
 
-def _pair(rows, tp, rp, base_t: float, base_k: float, p1: float, p2: float, m1: tuple,
-          m2: tuple) -> tuple:
+def _pair(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, p1: float,
+          p2: float, m1: tuple, m2: tuple) -> tuple:
     """:func:`_model` with each chamber's last evaluation remembered (``m1``, ``m2``: its
     pressure, value, ∂/∂p, ∂/∂θ, ∂²/∂θ∂p): on a box edge one pressure stays put, and its
     chamber is not evaluated again. Returns (τ, K, E₁₁, E₁₂, E₂₁, E₂₂, m1, m2), the same
     numbers as :func:`_model`."""
     if p1 != m1[0]:
-        v, dp, dt, dtp = _chamber(rows, 0, tp, rp, p1)
-        m1 = (p1, v, dp, dt, dtp)
+        a, dp, dt, dtp = _chamber(cl, tp, cache, it, v, 0, p1)
+        m1 = (p1, a, dp, dt, dtp)
     if p2 != m2[0]:
-        v, dp, dt, dtp = _chamber(rows, 1, tp, rp, p2)
-        m2 = (p2, v, dp, dt, dtp)
+        a, dp, dt, dtp = _chamber(cl, tp, cache, it, v, 1, p2)
+        m2 = (p2, a, dp, dt, dtp)
     tau = m2[1] - m1[1] - base_t
     k = -(m2[3] - m1[3] - base_k)
     return tau, k, -m1[2], m2[2], m1[4], -m2[4], m1, m2
@@ -254,7 +243,7 @@ def _no_gain(params, e11: float, e12: float, e21: float, e22: float, r1: float, 
     return not _better(f0, 0.0, m0, 0.0)
 
 
-def solve(coef, tt, tp, rt, rp, params, theta: float, tau_d: float, k_d: float,
+def solve(cl, tt, tp, fx, params, theta: float, tau_d: float, k_d: float,
           lo1: float, hi1: float, lo2: float, hi2: float) -> tuple:
     """The nonlinear allocation at one angle.
 
@@ -264,19 +253,24 @@ def solve(coef, tt, tp, rt, rp, params, theta: float, tau_d: float, k_d: float,
     code, e11, e12, e21, e22, r1, r2): the pressures, the result code and the
     linearisation at them ([τ, K] = E·p + r there).
     """
-    rows = np.empty((4, coef.shape[2]))
-    _angle(coef, tt, rt, theta, rows)
-    base_t, base_k = _passive(rows, tp, rp, params)
+    cache, it, v = _demand(cl, tt, theta)
+    base_t, base_k = _passive(fx, it, v, params)
     grid = int(params[4])
     max_iter = int(params[5])
     # 1. the start: the best point of a grid over the box. Each chamber is evaluated once
-    # per grid pressure (one small scratch array: 2·grid evaluations instead of grid²)
+    # per grid pressure (one small scratch array: 2·grid evaluations instead of grid²); on
+    # a side of the box that is the full [p_min, p_max] (no rate limit this call), from
+    # the fixed tables
     vals = np.empty((4, grid))
-    for a in range(grid):
-        g1 = _grid_pressure(lo1, hi1, a, grid)
-        g2 = _grid_pressure(lo2, hi2, a, grid)
-        vals[0, a], _, vals[1, a], _ = _chamber(rows, 0, tp, rp, g1)
-        vals[2, a], _, vals[3, a], _ = _chamber(rows, 1, tp, rp, g2)
+    for c in range(2):
+        lo, hi = (lo1, hi1) if c == 0 else (lo2, hi2)
+        full = lo == params[6] and hi == params[7]
+        for a in range(grid):
+            if full:
+                vals[2 * c, a], vals[2 * c + 1, a] = _fixed(fx, it, v, c, a)
+            else:
+                vals[2 * c, a], _, vals[2 * c + 1, a], _ = _chamber(
+                    cl, tp, cache, it, v, c, _grid_pressure(lo, hi, a, grid))
     p1 = lo1
     p2 = lo2
     m0 = math.inf
@@ -294,7 +288,8 @@ def solve(coef, tt, tp, rt, rp, params, theta: float, tau_d: float, k_d: float,
     # 2. Gauss–Newton with the exact box QP as the step
     n1 = (math.nan, 0.0, 0.0, 0.0, 0.0)
     n2 = (math.nan, 0.0, 0.0, 0.0, 0.0)
-    tau, k, e11, e12, e21, e22, n1, n2 = _pair(rows, tp, rp, base_t, base_k, p1, p2, n1, n2)
+    tau, k, e11, e12, e21, e22, n1, n2 = _pair(cl, tp, cache, it, v, base_t, base_k, p1, p2,
+                                                n1, n2)
     code = SATURATED
     converged = False
     for _ in range(max_iter):
@@ -316,8 +311,8 @@ def solve(coef, tt, tp, rt, rp, params, theta: float, tau_d: float, k_d: float,
         for _h in range(HALVINGS + 1):
             c1 = min(max(p1 + step * s1, lo1), hi1)
             c2 = min(max(p2 + step * s2, lo2), hi2)
-            t_c, k_c, f11, f12, f21, f22, n1, n2 = _pair(rows, tp, rp, base_t, base_k, c1, c2,
-                                                         n1, n2)
+            t_c, k_c, f11, f12, f21, f22, n1, n2 = _pair(cl, tp, cache, it, v, base_t, base_k,
+                                                         c1, c2, n1, n2)
             if params[2] != 0:
                 # with a priority the prioritised error acts as a constraint: a second-order
                 # correction (one Newton step back onto it, least norm) keeps the curvature
@@ -330,8 +325,9 @@ def solve(coef, tt, tp, rt, rp, params, theta: float, tau_d: float, k_d: float,
                 if gg > 0.0:
                     c1 = min(max(c1 - err * g1 / gg, lo1), hi1)
                     c2 = min(max(c2 - err * g2 / gg, lo2), hi2)
-                    t_c, k_c, f11, f12, f21, f22, n1, n2 = _pair(rows, tp, rp, base_t,
-                                                                 base_k, c1, c2, n1, n2)
+                    t_c, k_c, f11, f12, f21, f22, n1, n2 = _pair(cl, tp, cache, it, v,
+                                                                 base_t, base_k, c1, c2,
+                                                                 n1, n2)
             f0, f1 = _merit(params, t_c, k_c, tau_d, k_d)
             if _better(f0, f1, m0, m1):
                 p1, p2, m0, m1 = c1, c2, f0, f1
@@ -350,7 +346,7 @@ def solve(coef, tt, tp, rt, rp, params, theta: float, tau_d: float, k_d: float,
     return p1, p2, code, e11, e12, e21, e22, r1, r2
 
 
-def _invalid(coef, tt, tp, rt, rp, params, theta: float, theta_lo: float, theta_hi: float,
+def _invalid(cl, tt, tp, fx, params, theta: float, theta_lo: float, theta_hi: float,
              has_prev: bool, prev1: float, prev2: float, p_min: float, p_max: float,
              hold: bool) -> tuple:
     """The fallback of invalid input, as the linear pipeline's, with this model."""
@@ -362,27 +358,26 @@ def _invalid(coef, tt, tp, rt, rp, params, theta: float, theta_lo: float, theta_
     th = _invalid_theta(theta, theta_lo, theta_hi)
     tau = k = math.nan
     if th == th:
-        tau, k = evaluate(coef, tt, tp, rt, rp, params, th, p1, p2)
+        tau, k = evaluate(cl, tt, tp, fx, params, th, p1, p2)
     b1 = _bound(p1, p_min, p_max, False, False)
     b2 = _bound(p2, p_min, p_max, False, False)
     return p1, p2, tau, k, th, INVALID, b1, b2, 0.0
 
 
-def linearisation(coef, tt, tp, rt, rp, params, theta: float, p1: float, p2: float) -> tuple:
+def linearisation(cl, tt, tp, fx, params, theta: float, p1: float, p2: float) -> tuple:
     """(τ, K, E₁₁, E₁₂, E₂₁, E₂₂) of the tables at one point (θ in the valid range)."""
-    rows = np.empty((4, coef.shape[2]))
-    _angle(coef, tt, rt, theta, rows)
-    base_t, base_k = _passive(rows, tp, rp, params)
-    return _model(rows, tp, rp, base_t, base_k, p1, p2)
+    cache, it, v = _demand(cl, tt, theta)
+    base_t, base_k = _passive(fx, it, v, params)
+    return _model(cl, tp, cache, it, v, base_t, base_k, p1, p2)
 
 
-def evaluate(coef, tt, tp, rt, rp, params, theta: float, p1: float, p2: float) -> tuple:
+def evaluate(cl, tt, tp, fx, params, theta: float, p1: float, p2: float) -> tuple:
     """(τ, K) of the tables at one point (θ in the valid range)."""
-    m = linearisation(coef, tt, tp, rt, rp, params, theta, p1, p2)
+    m = linearisation(cl, tt, tp, fx, params, theta, p1, p2)
     return m[0], m[1]
 
 
-def allocate_one(coef, tt, tp, rt, rp, params, theta_lo: float, theta_hi: float,
+def allocate_one(cl, tt, tp, fx, params, theta_lo: float, theta_hi: float,
                  theta: float, tau_d: float, k_d: float, has_prev: bool, prev1: float,
                  prev2: float, p_min: float, p_max: float, rate: float, hold: bool) -> tuple:
     """The pipeline (``_pipeline``'s steps) around :func:`solve`; the 9-tuple of
@@ -391,9 +386,9 @@ def allocate_one(coef, tt, tp, rt, rp, params, theta_lo: float, theta_hi: float,
     ok, th, oor, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2 = _enter(
         theta, tau_d, k_d, has_prev, prev1, prev2, theta_lo, theta_hi, p_min, p_max, rate)
     if not ok:
-        return _invalid(coef, tt, tp, rt, rp, params, theta, theta_lo, theta_hi, has_prev,
+        return _invalid(cl, tt, tp, fx, params, theta, theta_lo, theta_hi, has_prev,
                         prev1, prev2, p_min, p_max, hold)
-    p1, p2, code, e11, e12, e21, e22, r1, r2 = solve(coef, tt, tp, rt, rp, params, th, tau_d,
+    p1, p2, code, e11, e12, e21, e22, r1, r2 = solve(cl, tt, tp, fx, params, th, tau_d,
                                                      k_d, lo1, hi1, lo2, hi2)
     capped = code == CODE_ITERATION_CAP
     if capped:
@@ -405,34 +400,33 @@ def allocate_one(coef, tt, tp, rt, rp, params, theta_lo: float, theta_hi: float,
     return r
 
 
-def allocate_batch(coef, tt, tp, rt, rp, params, theta_lo: float, theta_hi: float, theta,
+def allocate_batch(cl, tt, tp, fx, params, theta_lo: float, theta_hi: float, theta,
                    tau_d, k_d, has_prev: bool, prev1, prev2, p_min: float, p_max: float,
                    rate: float, hold: bool, out_f, out_i) -> None:
     """:func:`allocate_one` over arrays into the pipeline's result buffers."""
     for n in range(theta.shape[0]):
-        r = allocate_one(coef, tt, tp, rt, rp, params, theta_lo, theta_hi, theta[n],
+        r = allocate_one(cl, tt, tp, fx, params, theta_lo, theta_hi, theta[n],
                          tau_d[n], k_d[n], has_prev, prev1[n], prev2[n], p_min, p_max, rate,
                          hold)
         _store(out_f, out_i, n, r, tau_d[n], k_d[n])
 
 
-def objective(coef, tt, tp, rt, rp, params, theta: float, tau_d: float, k_d: float,
+def objective(cl, tt, tp, fx, params, theta: float, tau_d: float, k_d: float,
               p1: float, p2: float) -> tuple:
     """The weighted objective w_τ(τ − τ_d)² + w_K(K − K_d)² at (p1, p2) and its gradient
     (for references and cross-checks; not on the hot path)."""
-    tau, k, e11, e12, e21, e22 = linearisation(coef, tt, tp, rt, rp, params, theta, p1, p2)
+    tau, k, e11, e12, e21, e22 = linearisation(cl, tt, tp, fx, params, theta, p1, p2)
     et = params[0] * (tau - tau_d)
     ek = params[1] * (k - k_d)
     f = et * (tau - tau_d) + ek * (k - k_d)
     return f, 2.0 * (et * e11 + ek * e21), 2.0 * (et * e12 + ek * e22)
 
 
-def chamber_grid(coef, tt, tp, rt, rp, theta: float, chamber: int, pressures, out) -> None:
+def chamber_grid(cl, tt, tp, fx, theta: float, chamber: int, pressures, out) -> None:
     """Chamber ``chamber`` (0 or 1) at ``theta`` and each of ``pressures``: value into
     ``out[0]``, ∂/∂θ into ``out[1]`` (for the dense-grid reference)."""
-    rows = np.empty((4, coef.shape[2]))
-    _angle(coef, tt, rt, theta, rows)
+    cache, it, v = _demand(cl, tt, theta)
     for i in range(pressures.shape[0]):
-        v, _, dt, _ = _chamber(rows, chamber, tp, rp, pressures[i])
-        out[0, i] = v
+        a, _, dt, _ = _chamber(cl, tp, cache, it, v, chamber, pressures[i])
+        out[0, i] = a
         out[1, i] = dt

@@ -325,63 +325,40 @@ double {prefix}_stiffness(double theta, double p1, double p2);
 
 
 def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
-    """A spline model's knots and coefficients in C, as ``recopt.allocation.nonlinear``
-    reads them, with the iteration's settings."""
+    """A spline model's knots and polynomial cells in C, as ``recopt.allocation.nonlinear``
+    reads them (the same tables, from the same function), with the iteration's settings."""
     from ..allocation import nonlinear
+    from ..allocation.methods.nonlinear import nonlinear_params, nonlinear_tables
 
     pu = prefix.upper()
-    coef = model.coefficients
-    n_t, n_p = coef.shape[1], coef.shape[2]
-    s_p_min, s_p_max = float(settings.p_min), float(settings.p_max)
     grid = int(settings.options.get("grid", nonlinear.GRID))
     max_iter = int(settings.options.get("max_iter", nonlinear.MAX_ITER))
+    cl, tt, tp, fx = nonlinear_tables(model, nonlinear_params(settings, model, grid, max_iter))
+    n_t, n_p = len(tt) - 4, len(tp) - 4
 
-    def row(values: Any) -> str:
-        return "{" + ", ".join(repr(float(v)) for v in values) + "}"
+    def nested(a: Any, indent: str = "    ") -> str:
+        if a.ndim == 1:
+            return "{" + ", ".join(repr(float(v)) for v in a) + "}"
+        inner = indent + "    "
+        return ("{\n" + ",\n".join(inner + nested(x, inner) for x in a) + "\n" + indent
+                + "}")
 
-    def recips(t: Any) -> str:
-        return ",\n".join("    " + row(r) for r in nonlinear.reciprocals(np.asarray(t, float)))
-
-    chambers = ",\n".join("    {\n" + ",\n".join("        " + row(r) for r in c) + "\n    }"
-                           for c in coef)
-    # the pressures every demand of the full box evaluates at: the start grid's (as
-    # nonlinear.solve computes them) and 0 bar (the passive terms); their knot spans and
-    # basis values, computed by nonlinear's own functions, so that the C's sums with them
-    # are bit for bit the evaluations they replace
-    tp = np.asarray(model.knots_pressure, float)
-    rp = nonlinear.reciprocals(tp)
-    fixed = [nonlinear._grid_pressure(s_p_min, s_p_max, a, grid) for a in range(grid)] + [0.0]
-    spans = [nonlinear._span(tp, n_p, p) for p in fixed]
-    bases = [nonlinear._basis(tp, rp, i, p)[:4] for i, p in zip(spans, fixed)]
-    fixed_spans = ", ".join(str(int(i)) for i in spans)
-    fixed_basis = ",\n".join("    " + row(b) for b in bases)
-    return f"""/* ---- the model: each chamber's cubic tensor-product B-spline c_i(theta, p) =
- * sum_j sum_k coef[i][j][k] B_j(theta) N_k(p) on the knots tt (rad) and tp (bar)
- * (SplineModel.coefficients, knots_theta, knots_pressure; the CasADi expressions of
- * SplineModel.expressions are bspline nodes on the same tables) ---- */
+    return f"""/* ---- the model: each chamber's cubic tensor-product B-spline c_i(theta, p)
+ * (SplineModel.coefficients on the knots tt, rad, and tp, bar; the CasADi expressions of
+ * SplineModel.expressions are bspline nodes on the same tables) as one polynomial per
+ * knot cell: cells[i][a][b][m][n] multiplies v^m u^n on angle span a + 3 and pressure span
+ * b + 3, v = theta - tt[a + 3], u = p - tp[b + 3] (recopt.allocation.nonlinear.cells) ---- */
 #define {pu}_NT {n_t}
 #define {pu}_NP {n_p}
 #define {pu}_GRID {grid}
 #define {pu}_MAX_ITER {max_iter}
 #define {pu}_PASSIVE_ONCE {int(model.passive == "once")}
-static const double {prefix}_tt[{n_t + 4}] = {row(model.knots_theta)};
-static const double {prefix}_tp[{n_p + 4}] = {row(model.knots_pressure)};
-/* reciprocals of the knot differences (recopt.allocation.nonlinear.reciprocals) */
-static const double {prefix}_rt[{n_t + 4}][6] = {{
-{recips(model.knots_theta)}
-}};
-static const double {prefix}_rp[{n_p + 4}][6] = {{
-{recips(model.knots_pressure)}
-}};
-static const double {prefix}_coef[2][{n_t}][{n_p}] = {{
-{chambers}
-}};
-/* the start grid's pressures over the full box [P_MIN, P_MAX] and, last, 0 bar: their
- * pressure-knot spans and cubic basis values (nonlinear._span, nonlinear._basis) */
-static const int {prefix}_fixed_span[{grid + 1}] = {{{fixed_spans}}};
-static const double {prefix}_fixed_basis[{grid + 1}][4] = {{
-{fixed_basis}
-}};
+static const double {prefix}_tt[{n_t + 4}] = {nested(tt)};
+static const double {prefix}_tp[{n_p + 4}] = {nested(tp)};
+static const double {prefix}_cells[2][{n_t - 3}][{n_p - 3}][4][4] = {nested(cl, "")};
+/* the chambers at the start grid's pressures over the full box [P_MIN, P_MAX] and, last,
+ * 0 bar, as cubics in v: fixed[i][a][s][m] (recopt.allocation.nonlinear.fixed) */
+static const double {prefix}_fixed[2][{grid + 1}][{n_t - 3}][4] = {nested(fx, "")};
 """
 
 

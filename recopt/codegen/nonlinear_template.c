@@ -13,76 +13,40 @@ static int @P@_span(const double *t, int n_basis, double x) {
     return i;
 }
 
-/* the four cubic B-splines nonzero on span i at x and their derivatives, with the
- * reciprocals r[i] of the knot differences (nonlinear.reciprocals) */
-static void @P@_basis(const double *t, const double r[][6], int i, double x, double b[8]) {
-    double left1 = x - t[i], left2 = x - t[i - 1], left3 = x - t[i - 2];
-    double right1 = t[i + 1] - x, right2 = t[i + 2] - x, right3 = t[i + 3] - x;
-    double temp, a0, a1, b0, b1, b2, saved, q0, q1, q2;
-    a0 = right1 * r[i][0];
-    a1 = left1 * r[i][0];
-    temp = a0 * r[i][1];
-    b0 = right1 * temp;
-    saved = left2 * temp;
-    temp = a1 * r[i][2];
-    b1 = saved + right2 * temp;
-    b2 = left1 * temp;
-    q0 = 3.0 * b0 * r[i][3];
-    q1 = 3.0 * b1 * r[i][4];
-    q2 = 3.0 * b2 * r[i][5];
-    temp = b0 * r[i][3];
-    b[0] = right1 * temp;
-    saved = left3 * temp;
-    temp = b1 * r[i][4];
-    b[1] = saved + right2 * temp;
-    saved = left2 * temp;
-    temp = b2 * r[i][5];
-    b[2] = saved + right3 * temp;
-    b[3] = left1 * temp;
-    b[4] = -q0;
-    b[5] = q0 - q1;
-    b[6] = q1 - q2;
-    b[7] = q2;
+/* a demand's evaluation state (nonlinear._demand): the angle's span and offset, and the
+ * cells' cubics in u at that angle, each computed on its first use (filled) */
+typedef struct {
+    int it;
+    double v;
+    int filled[2][@PU@_NP - 3];
+    double w[2][@PU@_NP - 3][8];
+} @P@_demand;
+
+static void @P@_start(double theta, @P@_demand *d) {
+    int c, j;
+    d->it = @P@_span(@P@_tt, @PU@_NT, theta);
+    d->v = theta - @P@_tt[d->it];
+    for (c = 0; c < 2; ++c)
+        for (j = 0; j < @PU@_NP - 3; ++j) d->filled[c][j] = 0;
 }
 
-/* the angle's part, once per demand: the pressure-spline coefficients of chamber 1's
- * value, its d/dtheta, chamber 2's value and its d/dtheta at theta */
-static void @P@_angle(double theta, double rows[4][@PU@_NP]) {
-    double bt[8], v, d, ck;
-    int it = @P@_span(@P@_tt, @PU@_NT, theta), c, j, k;
-    @P@_basis(@P@_tt, @P@_rt, it, theta, bt);
-    for (c = 0; c < 2; ++c) {
-        for (k = 0; k < @PU@_NP; ++k) {
-            v = 0.0;
-            d = 0.0;
-            for (j = 0; j < 4; ++j) {
-                ck = @P@_coef[c][it - 3 + j][k];
-                v += ck * bt[j];
-                d += ck * bt[4 + j];
-            }
-            rows[2 * c][k] = v;
-            rows[2 * c + 1][k] = d;
+/* chamber c's value, d/dp, d/dtheta and d2/dtheta dp at p (nonlinear._chamber) */
+static void @P@_chamber(@P@_demand *d, int c, double p, double out[4]) {
+    int ip = @P@_span(@P@_tp, @PU@_NP, p), n;
+    double *w = d->w[c][ip - 3], u, v = d->v;
+    if (!d->filled[c][ip - 3]) {
+        const double (*a)[4] = @P@_cells[c][d->it - 3][ip - 3];
+        for (n = 0; n < 4; ++n) {
+            w[n] = ((a[3][n] * v + a[2][n]) * v + a[1][n]) * v + a[0][n];
+            w[4 + n] = (3.0 * a[3][n] * v + 2.0 * a[2][n]) * v + a[1][n];
         }
+        d->filled[c][ip - 3] = 1;
     }
-}
-
-/* chamber c's value, d/dp, d/dtheta and d2/dtheta dp at p, from the angle's rows */
-static void @P@_chamber(const double rows[4][@PU@_NP], int c, double p, double out[4]) {
-    double bp[8], v = 0.0, dp = 0.0, dt = 0.0, dtp = 0.0, a, d;
-    int ip = @P@_span(@P@_tp, @PU@_NP, p), k;
-    @P@_basis(@P@_tp, @P@_rp, ip, p, bp);
-    for (k = 0; k < 4; ++k) {
-        a = rows[2 * c][ip - 3 + k];
-        d = rows[2 * c + 1][ip - 3 + k];
-        v += a * bp[k];
-        dp += a * bp[4 + k];
-        dt += d * bp[k];
-        dtp += d * bp[4 + k];
-    }
-    out[0] = v;
-    out[1] = dp;
-    out[2] = dt;
-    out[3] = dtp;
+    u = p - @P@_tp[ip];
+    out[0] = ((w[3] * u + w[2]) * u + w[1]) * u + w[0];
+    out[1] = (3.0 * w[3] * u + 2.0 * w[2]) * u + w[1];
+    out[2] = ((w[7] * u + w[6]) * u + w[5]) * u + w[4];
+    out[3] = (3.0 * w[7] * u + 2.0 * w[6]) * u + w[5];
 }
 
 /* the a-th start-grid pressure from lo to hi (nonlinear._grid_pressure) */
@@ -90,39 +54,34 @@ static double @P@_grid_pressure(double lo, double hi, int a) {
     return lo + (hi - lo) * ((double)a / (@PU@_GRID - 1));
 }
 
-/* chamber c's value and d/dtheta at the fixed pressure a (@P@_fixed_basis): the same sums
- * as @P@_chamber there, without finding the span and the basis again */
-static void @P@_fixed(const double rows[4][@PU@_NP], int c, int a, double *v, double *dt) {
-    double vv = 0.0, dd = 0.0;
-    int ip = @P@_fixed_span[a], k;
-    for (k = 0; k < 4; ++k) {
-        vv += rows[2 * c][ip - 3 + k] * @P@_fixed_basis[a][k];
-        dd += rows[2 * c + 1][ip - 3 + k] * @P@_fixed_basis[a][k];
-    }
-    *v = vv;
-    *dt = dd;
+/* chamber c's value and d/dtheta at the a-th fixed pressure (nonlinear._fixed) */
+static void @P@_fixed_at(const @P@_demand *d, int c, int a, double *value, double *dt) {
+    const double *f = @P@_fixed[c][a][d->it - 3];
+    double v = d->v;
+    *value = ((f[3] * v + f[2]) * v + f[1]) * v + f[0];
+    *dt = (3.0 * f[3] * v + 2.0 * f[2]) * v + f[1];
 }
 
-/* the passive terms counted once (nonlinear._passive): the chambers at 0 bar, the fixed
- * pressure after the grid's */
-static void @P@_passive(const double rows[4][@PU@_NP], double *base_t, double *base_k) {
+/* the passive terms counted once (nonlinear._passive): the chambers at 0 bar, the last
+ * fixed pressure */
+static void @P@_passive(const @P@_demand *d, double *base_t, double *base_k) {
     double w1, d1, w2, d2;
     *base_t = 0.0;
     *base_k = 0.0;
     if (@PU@_PASSIVE_ONCE) {
-        @P@_fixed(rows, 0, @PU@_GRID, &w1, &d1);
-        @P@_fixed(rows, 1, @PU@_GRID, &w2, &d2);
+        @P@_fixed_at(d, 0, @PU@_GRID, &w1, &d1);
+        @P@_fixed_at(d, 1, @PU@_GRID, &w2, &d2);
         *base_t = 0.5 * (w2 - w1);
         *base_k = 0.5 * (d2 - d1);
     }
 }
 
 /* m = (tau, K, E11, E12, E21, E22) at (p1, p2) */
-static void @P@_model(const double rows[4][@PU@_NP], double base_t, double base_k, double p1,
-                      double p2, double m[6]) {
+static void @P@_model(@P@_demand *d, double base_t, double base_k, double p1, double p2,
+                      double m[6]) {
     double c1[4], c2[4];
-    @P@_chamber(rows, 0, p1, c1);
-    @P@_chamber(rows, 1, p2, c2);
+    @P@_chamber(d, 0, p1, c1);
+    @P@_chamber(d, 1, p2, c2);
     m[0] = c2[0] - c1[0] - base_t;
     m[1] = -(c2[2] - c1[2] - base_k);
     m[2] = -c1[1];
@@ -133,15 +92,15 @@ static void @P@_model(const double rows[4][@PU@_NP], double base_t, double base_
 
 /* _model with each chamber's last evaluation remembered (nonlinear._pair): memo = (p,
  * value, d/dp, d/dtheta, d2/dtheta dp) */
-static void @P@_pair(const double rows[4][@PU@_NP], double base_t, double base_k, double p1,
-                     double p2, double n1[5], double n2[5], double m[6]) {
+static void @P@_pair(@P@_demand *d, double base_t, double base_k, double p1, double p2,
+                     double n1[5], double n2[5], double m[6]) {
     double c[4];
     if (!(p1 == n1[0])) {
-        @P@_chamber(rows, 0, p1, c);
+        @P@_chamber(d, 0, p1, c);
         n1[0] = p1; n1[1] = c[0]; n1[2] = c[1]; n1[3] = c[2]; n1[4] = c[3];
     }
     if (!(p2 == n2[0])) {
-        @P@_chamber(rows, 1, p2, c);
+        @P@_chamber(d, 1, p2, c);
         n2[0] = p2; n2[1] = c[0]; n2[2] = c[1]; n2[3] = c[2]; n2[4] = c[3];
     }
     m[0] = n2[1] - n1[1] - base_t;
@@ -211,27 +170,25 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
                         const double box[4], double *p1_out, double *p2_out, double e[4],
                         double r[2]) {
     int a, b, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted, ch;
-    double rows[4][@PU@_NP], base_t, base_k, vals[4][@PU@_GRID], c[4], m[6], mc[6], ee[4];
+    double base_t, base_k, vals[4][@PU@_GRID], c[4], m[6], mc[6], ee[4];
+    @P@_demand d;
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
     double p1 = lo1, p2 = lo2, m0 = HUGE_VAL, m1 = HUGE_VAL, f0, f1, q1, q2, s1, s2, step;
     double below, upto;
     double c1, c2, r1, r2, n1[5] = {NAN, 0.0, 0.0, 0.0, 0.0}, n2[5] = {NAN, 0.0, 0.0, 0.0, 0.0};
     (void)z; /* a spline model has no hysteresis branches */
-    @P@_angle(theta, rows);
-    @P@_passive((const double (*)[@PU@_NP])rows, &base_t, &base_k);
+    @P@_start(theta, &d);
+    @P@_passive(&d, &base_t, &base_k);
     /* the start grid, each chamber on its side of the box; on the full side (no rate
-     * limit this call) its pressures are the fixed ones, whose spans and basis values are
-     * tables */
+     * limit this call) from the fixed tables */
     for (ch = 0; ch < 2; ++ch) {
         double lo = box[2 * ch], hi = box[2 * ch + 1];
         int full = lo == @PU@_P_MIN && hi == @PU@_P_MAX;
         for (a = 0; a < @PU@_GRID; ++a) {
             if (full) {
-                @P@_fixed((const double (*)[@PU@_NP])rows, ch, a, &vals[2 * ch][a],
-                          &vals[2 * ch + 1][a]);
+                @P@_fixed_at(&d, ch, a, &vals[2 * ch][a], &vals[2 * ch + 1][a]);
             } else {
-                @P@_chamber((const double (*)[@PU@_NP])rows, ch,
-                            @P@_grid_pressure(lo, hi, a), c);
+                @P@_chamber(&d, ch, @P@_grid_pressure(lo, hi, a), c);
                 vals[2 * ch][a] = c[0];
                 vals[2 * ch + 1][a] = c[2];
             }
@@ -251,7 +208,7 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
             }
         }
     }
-    @P@_pair((const double (*)[@PU@_NP])rows, base_t, base_k, p1, p2, n1, n2, m);
+    @P@_pair(&d, base_t, base_k, p1, p2, n1, n2, m);
     for (iter = 0; iter < @PU@_MAX_ITER; ++iter) {
         r1 = m[0] - (m[2] * p1 + m[3] * p2);
         r2 = m[1] - (m[4] * p1 + m[5] * p2);
@@ -275,7 +232,7 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
         for (h = 0; h < @PU@_NL_HALVINGS + 1; ++h) {
             c1 = @P@_clip(p1 + step * s1, lo1, hi1);
             c2 = @P@_clip(p2 + step * s2, lo2, hi2);
-            @P@_pair((const double (*)[@PU@_NP])rows, base_t, base_k, c1, c2, n1, n2, mc);
+            @P@_pair(&d, base_t, base_k, c1, c2, n1, n2, mc);
 #if @PU@_PRIORITY != @PU@_PRIORITY_NONE
             {
 #if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
@@ -287,8 +244,7 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
                 if (gg > 0.0) {
                     c1 = @P@_clip(c1 - err * g1 / gg, lo1, hi1);
                     c2 = @P@_clip(c2 - err * g2 / gg, lo2, hi2);
-                    @P@_pair((const double (*)[@PU@_NP])rows, base_t, base_k, c1, c2, n1,
-                             n2, mc);
+                    @P@_pair(&d, base_t, base_k, c1, c2, n1, n2, mc);
                 }
             }
 #endif
@@ -318,10 +274,11 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
 }
 
 static void @P@_linearisation(double theta, double p1, double p2, double m[6]) {
-    double rows[4][@PU@_NP], base_t, base_k;
-    @P@_angle(theta, rows);
-    @P@_passive((const double (*)[@PU@_NP])rows, &base_t, &base_k);
-    @P@_model((const double (*)[@PU@_NP])rows, base_t, base_k, p1, p2, m);
+    double base_t, base_k;
+    @P@_demand d;
+    @P@_start(theta, &d);
+    @P@_passive(&d, &base_t, &base_k);
+    @P@_model(&d, base_t, base_k, p1, p2, m);
 }
 
 void @P@_matrices(double theta, double p1, double p2, double E[4], double r[2]) {

@@ -24,7 +24,7 @@ import numpy as np
 from .. import _pipeline, exact, nonlinear
 from .._method import Kind, MethodImpl
 from ._quiet import c_stdout_silenced
-from .nonlinear import check_pressure_box
+from .nonlinear import check_pressure_box, nonlinear_params, nonlinear_tables
 
 if TYPE_CHECKING:
     from ...model import ModelLike
@@ -58,13 +58,8 @@ class IpoptAllocator:
             self.solver = ca.nlpsol("recopt_nonlinear", "ipopt", {"x": p, "p": par, "f": obj},
                                     opts)
         self._lock = threading.Lock()
-        self.coef = np.ascontiguousarray(model.coefficients, dtype=float)
-        self.tt = np.ascontiguousarray(model.knots_theta, dtype=float)
-        self.tp = np.ascontiguousarray(model.knots_pressure, dtype=float)
-        self.tables = (self.coef, self.tt, self.tp, nonlinear.reciprocals(self.tt),
-                       nonlinear.reciprocals(self.tp))
-        self.params = np.array([wt, wk, 0.0, 1.0 if model.passive == "once" else 0.0,
-                                float(nonlinear.GRID), float(nonlinear.MAX_ITER)])
+        self.params = nonlinear_params(settings, model)  # (for evaluating the model)
+        self.tables = nonlinear_tables(model, self.params)
         self.model = model
 
     def _solve(self, th: float, tau_d: float, k_d: float, lo1: float, hi1: float, lo2: float,

@@ -34,17 +34,8 @@ class NonlinearAllocator:
         ns = compiled_namespace(nonlinear)
         self._one = ns["allocate_one"]
         self._batch = ns["allocate_batch"]
-        self.coef = np.ascontiguousarray(model.coefficients, dtype=float)
-        self.tt = np.ascontiguousarray(model.knots_theta, dtype=float)
-        self.tp = np.ascontiguousarray(model.knots_pressure, dtype=float)
-        self.rt = nonlinear.reciprocals(self.tt)
-        self.rp = nonlinear.reciprocals(self.tp)
+        self.tables = nonlinear_tables(model, params)
         self.params = np.ascontiguousarray(params, dtype=float)
-
-    @property
-    def tables(self) -> tuple[np.ndarray, ...]:
-        """(coef, tt, tp, rt, rp): what the kernels read of the model."""
-        return self.coef, self.tt, self.tp, self.rt, self.rp
 
     def one(self, coef: Any, params: Any, center: float, scale: float, theta_lo: float,
             theta_hi: float, theta: float, tau_d: float, k_d: float, branch: float,
@@ -60,6 +51,30 @@ class NonlinearAllocator:
               out_i: np.ndarray) -> None:
         self._batch(*self.tables, self.params, theta_lo, theta_hi, theta, tau_d, k_d,
                     has_prev, prev1, prev2, p_min, p_max, rate, hold, out_f, out_i)
+
+
+def nonlinear_tables(model: Any, params: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(cells, tt, tp, fixed): what the kernels of :mod:`recopt.allocation.nonlinear` read
+    of a spline model — its polynomial cells (:func:`~recopt.allocation.nonlinear.cells`),
+    its two knot vectors and the cells at the fixed pressures of the box and grid in
+    ``params`` (:func:`~recopt.allocation.nonlinear.fixed`)."""
+    tt = np.ascontiguousarray(model.knots_theta, dtype=float)
+    tp = np.ascontiguousarray(model.knots_pressure, dtype=float)
+    cl = nonlinear.cells(np.asarray(model.coefficients, dtype=float), tt, tp)
+    fx = nonlinear.fixed(cl, tt, tp, float(params[6]), float(params[7]), int(params[4]))
+    return cl, tt, tp, fx
+
+
+def nonlinear_params(settings: Any, model: Any, grid: int = nonlinear.GRID,
+                     max_iter: int = nonlinear.MAX_ITER) -> np.ndarray:
+    """The kernels' ``params`` (:func:`recopt.allocation.nonlinear.solve`): w_τ, w_K,
+    priority code, passive counted once (1) or not (0), grid points, iteration cap, the
+    box p_min, p_max (bar)."""
+    priority = {None: exact.PRIORITY_NONE, "torque": exact.PRIORITY_TORQUE,
+                "stiffness": exact.PRIORITY_STIFFNESS}[settings.priority]
+    return np.array([settings.weights[0], settings.weights[1], float(priority),
+                     1.0 if model.passive == "once" else 0.0, float(grid), float(max_iter),
+                     float(settings.p_min), float(settings.p_max)])
 
 
 def _positive_int(options: Any, name: str, default: int, low: int) -> int:
@@ -86,10 +101,6 @@ def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
     options = settings.options
     grid = _positive_int(options, "grid", nonlinear.GRID, 2)
     max_iter = _positive_int(options, "max_iter", nonlinear.MAX_ITER, 1)
-    priority = {None: exact.PRIORITY_NONE, "torque": exact.PRIORITY_TORQUE,
-                "stiffness": exact.PRIORITY_STIFFNESS}[settings.priority]
-    params = np.array([settings.weights[0], settings.weights[1], float(priority),
-                       1.0 if model.passive == "once" else 0.0,  # type: ignore[attr-defined]
-                       float(grid), float(max_iter)])
+    params = nonlinear_params(settings, model, grid, max_iter)
     native = NonlinearAllocator(model, params)
     return MethodImpl(Kind.NATIVE, exact.pipeline_solve, params, native=native)
