@@ -13,6 +13,14 @@ static int @P@_span(const double *t, int n_basis, double x) {
     return i;
 }
 
+/* the same for a pressure, its loop bound a constant (the compiler unrolls it: the hot
+ * path finds a pressure's span about ten times a demand) */
+static int @P@_span_pressure(double p) {
+    int i = 3, m;
+    for (m = 4; m < @PU@_NP; ++m) i += p >= @P@_tp[m];
+    return i;
+}
+
 /* a demand's evaluation state (nonlinear._demand): the angle's span and offset, and the
  * cells' cubics in u at that angle, each computed on its first use (filled) */
 typedef struct {
@@ -32,7 +40,7 @@ static void @P@_start(double theta, @P@_demand *d) {
 
 /* chamber c's value, d/dp, d/dtheta and d2/dtheta dp at p (nonlinear._chamber) */
 static void @P@_chamber(@P@_demand *d, int c, double p, double out[4]) {
-    int ip = @P@_span(@P@_tp, @PU@_NP, p), n;
+    int ip = @P@_span_pressure(p), n;
     double *w = d->w[c][ip - 3], u, v = d->v;
     if (!d->filled[c][ip - 3]) {
         const double (*a)[4] = @P@_cells[c][d->it - 3][ip - 3];
@@ -55,8 +63,8 @@ static double @P@_grid_pressure(double lo, double hi, int a) {
 }
 
 /* chamber c's value and d/dtheta at the a-th fixed pressure (nonlinear._fixed) */
-static void @P@_fixed_at(const @P@_demand *d, int c, int a, double *value, double *dt) {
-    const double *f = @P@_fixed[c][a][d->it - 3];
+static inline void @P@_fixed_at(const @P@_demand *d, int c, int a, double *value, double *dt) {
+    const double *f = @P@_fixed[d->it - 3][c][a];
     double v = d->v;
     *value = ((f[3] * v + f[2]) * v + f[1]) * v + f[0];
     *dt = (3.0 * f[3] * v + 2.0 * f[2]) * v + f[1];
@@ -94,14 +102,13 @@ static void @P@_model(@P@_demand *d, double base_t, double base_k, double p1, do
  * value, d/dp, d/dtheta, d2/dtheta dp) */
 static void @P@_pair(@P@_demand *d, double base_t, double base_k, double p1, double p2,
                      double n1[5], double n2[5], double m[6]) {
-    double c[4];
     if (!(p1 == n1[0])) {
-        @P@_chamber(d, 0, p1, c);
-        n1[0] = p1; n1[1] = c[0]; n1[2] = c[1]; n1[3] = c[2]; n1[4] = c[3];
+        @P@_chamber(d, 0, p1, n1 + 1);
+        n1[0] = p1;
     }
     if (!(p2 == n2[0])) {
-        @P@_chamber(d, 1, p2, c);
-        n2[0] = p2; n2[1] = c[0]; n2[2] = c[1]; n2[3] = c[2]; n2[4] = c[3];
+        @P@_chamber(d, 1, p2, n2 + 1);
+        n2[0] = p2;
     }
     m[0] = n2[1] - n1[1] - base_t;
     m[1] = -(n2[3] - n1[3] - base_k);
