@@ -97,18 +97,18 @@ def cells(coef, tt, tp) -> np.ndarray:
 def fixed(cl, tt, tp, p_min: float, p_max: float, grid: int) -> np.ndarray:
     """Each chamber at the pressures every demand of the full box [p_min, p_max] evaluates
     at — the start grid's (:func:`_grid_pressure`) and, last, 0 bar (the passive terms) —
-    as cubics in the angle: ``out[i, c, a, m]`` multiplies v^m on angle span i + 3 (from
+    as cubics in the angle: ``out[i, c, m, a]`` multiplies v^m on angle span i + 3 (from
     :func:`cells`, Horner in u; a demand reads one row i). Built once per allocator, in
     Python."""
     n_p = tp.shape[0] - 4
-    out = np.empty((cl.shape[1], 2, grid + 1, 4))
+    out = np.empty((cl.shape[1], 2, 4, grid + 1))
     for a in range(grid + 1):
         p = _grid_pressure(p_min, p_max, a, grid) if a < grid else 0.0
         ip = _span(tp, n_p, p)
         u = p - tp[ip]
         w = cl[:, :, ip - 3]  # (2, angle spans, m, n)
-        out[:, :, a] = (((w[..., 3] * u + w[..., 2]) * u + w[..., 1]) * u
-                        + w[..., 0]).transpose(1, 0, 2)
+        out[..., a] = (((w[..., 3] * u + w[..., 2]) * u + w[..., 1]) * u
+                       + w[..., 0]).transpose(1, 0, 2)
     return out
 
 
@@ -133,16 +133,16 @@ def _demand(cl, tt, theta: float) -> tuple:
 def _fixed(fx, it: int, v: float, c: int, a: int) -> tuple[float, float]:
     """Chamber c's value and ∂/∂θ at the a-th of the :func:`fixed` pressures and the
     demand's angle (span ``it``, offset v): Horner in v."""
-    f = fx[it - 3, c, a]
-    return (((f[3] * v + f[2]) * v + f[1]) * v + f[0],
-            (3.0 * f[3] * v + 2.0 * f[2]) * v + f[1])
+    f = fx[it - 3, c]
+    return (((f[3, a] * v + f[2, a]) * v + f[1, a]) * v + f[0, a],
+            (3.0 * f[3, a] * v + 2.0 * f[2, a]) * v + f[1, a])
 
 
 def _passive(fx, it: int, v: float, params) -> tuple[float, float]:
     """The passive terms counted once: half of c₂ − c₁ and of their ∂/∂θ at 0 bar (the
     last :func:`fixed` pressure; zero with ``passive="paper"``)."""
     if params[3] > 0.5:
-        a = fx.shape[2] - 1
+        a = fx.shape[3] - 1
         w1, d1 = _fixed(fx, it, v, 0, a)
         w2, d2 = _fixed(fx, it, v, 1, a)
         return 0.5 * (w2 - w1), 0.5 * (d2 - d1)

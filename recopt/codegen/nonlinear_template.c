@@ -62,25 +62,30 @@ static double @P@_grid_pressure(double lo, double hi, int a) {
     return lo + (hi - lo) * ((double)a / (@PU@_GRID - 1));
 }
 
-/* chamber c's value and d/dtheta at the a-th fixed pressure (nonlinear._fixed) */
-static inline void @P@_fixed_at(const @P@_demand *d, int c, int a, double *value, double *dt) {
-    const double *f = @P@_fixed[d->it - 3][c][a];
+/* both chambers' value fv[c][a] and d/dtheta fd[c][a] at every fixed pressure a
+ * (nonlinear._fixed, the loop over a vectorised) */
+static void @P@_fixed_all(const @P@_demand *d, double fv[2][@PU@_GRID + 1],
+                          double fd[2][@PU@_GRID + 1]) {
     double v = d->v;
-    *value = ((f[3] * v + f[2]) * v + f[1]) * v + f[0];
-    *dt = (3.0 * f[3] * v + 2.0 * f[2]) * v + f[1];
+    int c, a;
+    for (c = 0; c < 2; ++c) {
+        const double (*f)[@PU@_GRID + 1] = @P@_fixed[d->it - 3][c];
+        for (a = 0; a < @PU@_GRID + 1; ++a) {
+            fv[c][a] = ((f[3][a] * v + f[2][a]) * v + f[1][a]) * v + f[0][a];
+            fd[c][a] = (3.0 * f[3][a] * v + 2.0 * f[2][a]) * v + f[1][a];
+        }
+    }
 }
 
 /* the passive terms counted once (nonlinear._passive): the chambers at 0 bar, the last
  * fixed pressure */
-static void @P@_passive(const @P@_demand *d, double *base_t, double *base_k) {
-    double w1, d1, w2, d2;
+static void @P@_passive(const double fv[2][@PU@_GRID + 1], const double fd[2][@PU@_GRID + 1],
+                        double *base_t, double *base_k) {
     *base_t = 0.0;
     *base_k = 0.0;
     if (@PU@_PASSIVE_ONCE) {
-        @P@_fixed_at(d, 0, @PU@_GRID, &w1, &d1);
-        @P@_fixed_at(d, 1, @PU@_GRID, &w2, &d2);
-        *base_t = 0.5 * (w2 - w1);
-        *base_k = 0.5 * (d2 - d1);
+        *base_t = 0.5 * (fv[1][@PU@_GRID] - fv[0][@PU@_GRID]);
+        *base_k = 0.5 * (fd[1][@PU@_GRID] - fd[0][@PU@_GRID]);
     }
 }
 
@@ -177,7 +182,8 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
                         const double box[4], double *p1_out, double *p2_out, double e[4],
                         double r[2]) {
     int a, b, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted, ch;
-    double base_t, base_k, vals[4][@PU@_GRID], c[4], m[6], mc[6], ee[4];
+    double base_t, base_k, fv[2][@PU@_GRID + 1], fd[2][@PU@_GRID + 1], c[4], m[6], mc[6];
+    double ee[4];
     @P@_demand d;
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
     double p1 = lo1, p2 = lo2, m0 = HUGE_VAL, m1 = HUGE_VAL, f0, f1, q1, q2, s1, s2, step;
@@ -185,26 +191,24 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
     double c1, c2, r1, r2, n1[5] = {NAN, 0.0, 0.0, 0.0, 0.0}, n2[5] = {NAN, 0.0, 0.0, 0.0, 0.0};
     (void)z; /* a spline model has no hysteresis branches */
     @P@_start(theta, &d);
-    @P@_passive(&d, &base_t, &base_k);
-    /* the start grid, each chamber on its side of the box; on the full side (no rate
-     * limit this call) from the fixed tables */
+    @P@_fixed_all(&d, fv, fd);
+    @P@_passive((const double (*)[@PU@_GRID + 1])fv, (const double (*)[@PU@_GRID + 1])fd,
+                &base_t, &base_k);
+    /* the start grid, each chamber on its side of the box: on the full side (no rate limit
+     * this call) the fixed pressures' values, else the chamber at the side's own grid */
     for (ch = 0; ch < 2; ++ch) {
         double lo = box[2 * ch], hi = box[2 * ch + 1];
-        int full = lo == @PU@_P_MIN && hi == @PU@_P_MAX;
+        if (lo == @PU@_P_MIN && hi == @PU@_P_MAX) continue;
         for (a = 0; a < @PU@_GRID; ++a) {
-            if (full) {
-                @P@_fixed_at(&d, ch, a, &vals[2 * ch][a], &vals[2 * ch + 1][a]);
-            } else {
-                @P@_chamber(&d, ch, @P@_grid_pressure(lo, hi, a), c);
-                vals[2 * ch][a] = c[0];
-                vals[2 * ch + 1][a] = c[2];
-            }
+            @P@_chamber(&d, ch, @P@_grid_pressure(lo, hi, a), c);
+            fv[ch][a] = c[0];
+            fd[ch][a] = c[2];
         }
     }
     @P@_limits(m0, &below, &upto);
     for (a = 0; a < @PU@_GRID; ++a) {
         for (b = 0; b < @PU@_GRID; ++b) {
-            @P@_merit(vals[2][b] - vals[0][a] - base_t, -(vals[3][b] - vals[1][a] - base_k),
+            @P@_merit(fv[1][b] - fv[0][a] - base_t, -(fd[1][b] - fd[0][a] - base_k),
                       tau_d, k_d, &f0, &f1);
             if (f0 < below || (f0 <= upto && f1 < m1)) {
                 p1 = @P@_grid_pressure(lo1, hi1, a);
@@ -281,10 +285,12 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
 }
 
 static void @P@_linearisation(double theta, double p1, double p2, double m[6]) {
-    double base_t, base_k;
+    double base_t, base_k, fv[2][@PU@_GRID + 1], fd[2][@PU@_GRID + 1];
     @P@_demand d;
     @P@_start(theta, &d);
-    @P@_passive(&d, &base_t, &base_k);
+    @P@_fixed_all(&d, fv, fd);
+    @P@_passive((const double (*)[@PU@_GRID + 1])fv, (const double (*)[@PU@_GRID + 1])fd,
+                &base_t, &base_k);
     @P@_model(&d, base_t, base_k, p1, p2, m);
 }
 
