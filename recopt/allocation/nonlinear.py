@@ -207,8 +207,11 @@ def _grid_pressure(lo: float, hi: float, a: int, grid: int) -> float:
 def _merit(params, tau: float, k: float, tau_d: float, k_d: float) -> tuple[float, float]:
     """(primary, secondary) objective: weighted → (w_τ e_τ² + w_K e_K², 0); with a priority
     the prioritised term first."""
-    et = tau - tau_d
-    ek = k - k_d
+    return _merit_of(params, tau - tau_d, k - k_d)
+
+
+def _merit_of(params, et: float, ek: float) -> tuple[float, float]:
+    """:func:`_merit` of the errors e_τ = τ − τ_d and e_K = K − K_d."""
     ft = params[0] * et * et
     fk = params[1] * ek * ek
     if params[2] == PRIORITY_TORQUE:
@@ -279,9 +282,12 @@ def solve(cl, tt, tp, fx, params, theta: float, tau_d: float, k_d: float,
     m1 = math.inf
     below, upto = _limits(m0)  # _better against the best so far, its limits kept
     for a in range(grid):
+        # e_τ = c₂ − (c₁ + base_t + τ_d), e_K = (∂c₁/∂θ + base_k − K_d) − ∂c₂/∂θ: per grid
+        # point two differences with what is fixed along the row
+        xa = vals[0, a] + base_t + tau_d
+        ya = vals[1, a] + base_k - k_d
         for b in range(grid):
-            f0, f1 = _merit(params, vals[2, b] - vals[0, a] - base_t,
-                            -(vals[3, b] - vals[1, a] - base_k), tau_d, k_d)
+            f0, f1 = _merit_of(params, vals[2, b] - xa, ya - vals[3, b])
             if f0 < below or (f0 <= upto and f1 < m1):
                 p1 = _grid_pressure(lo1, hi1, a, grid)
                 p2 = _grid_pressure(lo2, hi2, b, grid)

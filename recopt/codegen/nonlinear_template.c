@@ -123,9 +123,8 @@ static void @P@_pair(@P@_demand *d, double base_t, double base_k, double p1, dou
     m[5] = -n2[4];
 }
 
-static void @P@_merit(double tau, double k, double tau_d, double k_d, double *f0,
-                      double *f1) {
-    double et = tau - tau_d, ek = k - k_d;
+/* nonlinear._merit_of: the merit of the errors e_tau and e_K */
+static void @P@_merit_of(double et, double ek, double *f0, double *f1) {
     double ft = @PU@_W_TAU * et * et, fk = @PU@_W_K * ek * ek;
 #if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
     *f0 = ft;
@@ -137,6 +136,11 @@ static void @P@_merit(double tau, double k, double tau_d, double k_d, double *f0
     *f0 = ft + fk;
     *f1 = 0.0;
 #endif
+}
+
+static void @P@_merit(double tau, double k, double tau_d, double k_d, double *f0,
+                      double *f1) {
+    @P@_merit_of(tau - tau_d, k - k_d, f0, f1);
 }
 
 /* b0 -/+ its merit tolerance (nonlinear._limits) */
@@ -207,9 +211,9 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
     }
     @P@_limits(m0, &below, &upto);
     for (a = 0; a < @PU@_GRID; ++a) {
+        double xa = fv[0][a] + base_t + tau_d, ya = fd[0][a] + base_k - k_d;
         for (b = 0; b < @PU@_GRID; ++b) {
-            @P@_merit(fv[1][b] - fv[0][a] - base_t, -(fd[1][b] - fd[0][a] - base_k),
-                      tau_d, k_d, &f0, &f1);
+            @P@_merit_of(fv[1][b] - xa, ya - fd[1][b], &f0, &f1);
             if (f0 < below || (f0 <= upto && f1 < m1)) {
                 p1 = @P@_grid_pressure(lo1, hi1, a);
                 p2 = @P@_grid_pressure(lo2, hi2, b);
