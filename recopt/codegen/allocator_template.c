@@ -104,15 +104,11 @@ static double @P@_objective(const double e[4], double d1, double d2, double wt, 
 
 static int @P@_solve_weighted(const double e[4], double d1, double d2, double wt, double wk,
                               const double box[4], double *p1, double *p2) {
-    double q11 = wt * e[0] * e[0] + wk * e[2] * e[2];
-    double q12 = wt * e[0] * e[1] + wk * e[2] * e[3];
-    double q22 = wt * e[1] * e[1] + wk * e[3] * e[3];
-    double b1 = wt * e[0] * d1 + wk * e[2] * d2;
-    double b2 = wt * e[1] * d1 + wk * e[3] * d2;
     double det = e[0] * e[3] - e[1] * e[2];
-    double best = HUGE_VAL, c1, c2, f;
-    int edge;
-    if (wt > 0.0 && wk > 0.0 && fabs(det) > @PU@_RANK_TOL * (fabs(e[0] * e[3]) + fabs(e[1] * e[2]))) {
+    double q11, q12, q22, b1, b2, best = HUGE_VAL, c1, c2, f;
+    int edge, full_rank = wt > 0.0 && wk > 0.0 &&
+        fabs(det) > @PU@_RANK_TOL * (fabs(e[0] * e[3]) + fabs(e[1] * e[2]));
+    if (full_rank) {
         double x1 = (e[3] * d1 - e[1] * d2) / det;
         double x2 = (e[0] * d2 - e[2] * d1) / det;
         if (box[0] - @PU@_BOX_SLACK <= x1 && x1 <= box[1] + @PU@_BOX_SLACK &&
@@ -121,7 +117,14 @@ static int @P@_solve_weighted(const double e[4], double d1, double d2, double wt
             *p2 = @P@_clip(x2, box[2], box[3]);
             return @PU@_CODE_MET;
         }
-    } else {
+    }
+    /* the normal equations, which the interior solution above does not need */
+    q11 = wt * e[0] * e[0] + wk * e[2] * e[2];
+    q12 = wt * e[0] * e[1] + wk * e[2] * e[3];
+    q22 = wt * e[1] * e[1] + wk * e[3] * e[3];
+    b1 = wt * e[0] * d1 + wk * e[2] * d2;
+    b2 = wt * e[1] * d1 + wk * e[3] * d2;
+    if (!full_rank) {
         double tr = q11 + q22, half, lam, x1, x2, y1, y2, n, u1, u2;
         int code;
         if (tr <= 0.0) {
