@@ -101,6 +101,43 @@ def test_derivatives_against_finite_differences_and_casadi(spline_model):
         np.testing.assert_allclose(np.array(rc).ravel(), r[i], atol=1e-8)
 
 
+def test_the_allocators_polynomial_cells_are_the_models_spline(spline_model):
+    """The hot path's power form per knot cell (scipy's PPoly.from_spline along each axis)
+    against the model's own B-spline evaluation, on random points, on every knot and at the
+    box ends; and the fixed-pressure cubics against a chamber evaluation there. Tolerance
+    1e-11: the two forms round differently (measured ≤ 3.3e-13 on values up to ~100)."""
+    from recopt.allocation import nonlinear as nl
+    from recopt.allocation.methods.nonlinear import nonlinear_params, nonlinear_tables
+
+    m = spline_model
+    alloc = Allocator(m)
+    params = nonlinear_params(alloc.settings, m)
+    cl, tt, tp, fx = nonlinear_tables(m, params)
+    assert cl.shape == (2, tt.size - 7, tp.size - 7, 4, 4)
+    rng = np.random.default_rng(7)
+    lo, hi = m.theta_range
+    th = np.concatenate([rng.uniform(lo, hi, 300), np.clip(tt, lo, hi)[:300]])
+    p1 = np.concatenate([rng.uniform(0.4, 6.0, 300), np.resize(tp, th.size - 300)])
+    p2 = np.concatenate([rng.uniform(0.4, 6.0, 300), np.resize(tp[::-1], th.size - 300)])
+    p1[:2], p2[:2] = (0.4, 6.0), (6.0, 0.4)
+    E, _ = m.matrices(th, p1, p2)
+    tau, k = m.torque(th, p1, p2), m.stiffness(th, p1, p2)
+    for i in range(th.size):
+        t_i, k_i, e11, e12, e21, e22 = nl.linearisation(cl, tt, tp, fx, params, th[i], p1[i],
+                                                        p2[i])
+        assert t_i == pytest.approx(tau[i], abs=1e-11)
+        assert k_i == pytest.approx(k[i], abs=1e-11)
+        np.testing.assert_allclose([[e11, e12], [e21, e22]], E[i], atol=1e-11)
+    g = np.array([nl._grid_pressure(0.4, 6.0, a, nl.GRID) for a in range(nl.GRID)] + [0.0])
+    out = np.empty((2, g.size))
+    for t in th[:50]:
+        _, it, v = nl._demand(cl, tt, t)
+        for c in range(2):
+            nl.chamber_grid(cl, tt, tp, fx, t, c, g, out)
+            np.testing.assert_allclose([nl._fixed(fx, it, v, c, a) for a in range(g.size)],
+                                       out.T, rtol=0, atol=1e-11)
+
+
 def test_the_fit_imposes_that_more_air_never_pulls_back(spline_model, pam_measurement):
     th = np.linspace(*spline_model.theta_range, 61)
     p = np.linspace(0, 6, 241)

@@ -13,7 +13,9 @@ lexicographic version with a priority. τ and K are sums of one-pressure functio
    box QP of the linearisation (:func:`recopt.allocation.exact.solve`) gives the step's
    target q. A step is taken only if it lowers the objective, halving it up to
    ``HALVINGS`` times; the iteration stops when a step moves less than ``STEP_TOL`` or
-   cannot lower the objective, or after ``MAX_ITER`` iterations.
+   cannot lower the objective (weighted: already when the linearisation predicts no
+   decrease above the merit tolerance, :func:`_no_gain`), or after ``MAX_ITER``
+   iterations.
 3. **Result**: the last point (in the box, never worse than the grid start) and the code
    of the QP at its linearisation: MET, SATURATED, NOT_UNIQUE — or ITERATION_CAP if the
    cap ended the iteration while steps still moved more than ``STEP_TOL``, or if no step
@@ -21,13 +23,19 @@ lexicographic version with a priority. τ and K are sums of one-pressure functio
    result is then not certified). With a priority, each trial point gets a second-order
    correction back onto the prioritised error's level set.
 
-Cost is bounded and deterministic: 2·G chamber evaluations and G² sums for the start (one
-scratch array of 4·G floats, the only allocation), and at most ``MAX_ITER`` × (1 +
-``HALVINGS``) model evaluations and ``MAX_ITER`` QPs after it.
+Cost is bounded and deterministic: 2·G chamber evaluations and G² sums for the start, and
+at most ``MAX_ITER`` × (1 + ``HALVINGS``) model evaluations and ``MAX_ITER`` QPs after it;
+two scratch arrays per demand (the cell cache and the grid's 4·G values) are the only
+allocations (the C port keeps both on the stack).
 
-The model is given as tables: each chamber's cubic tensor-product B-spline coefficients
-and the two knot vectors (``SplineModel.coefficients``, ``knots_theta``,
-``knots_pressure``).
+The model is given as tables built once (``methods.nonlinear.nonlinear_tables``): each
+chamber's tensor-product B-spline in the power basis per knot cell (:func:`cells`), the
+two knot vectors, and the chambers at the fixed pressures of the full box's start grid
+and of the passive terms as cubics in the angle (:func:`fixed`). A chamber evaluation is
+then a knot span (a count of knots, no search), Horner's rule in the pressure, and —
+once per cell and demand — Horner's rule in the angle for that cell's cubic. The same
+source is compiled by numba and ported line by line to C (``recopt.codegen``), the two
+bit for bit alike.
 """
 
 from __future__ import annotations
@@ -51,7 +59,7 @@ from .exact import MET, PRIORITY_STIFFNESS, PRIORITY_TORQUE, SATURATED
 from .exact import solve as qp_solve
 
 __all__ = ["CODE_ITERATION_CAP", "GRID", "HALVINGS", "MAX_ITER", "MERIT_FLOOR", "MERIT_TOL",
-           "STEP_TOL", "solve"]
+           "STEP_TOL", "cells", "fixed", "solve"]
 
 #: Points per axis of the start grid (3 already found the global optimum on 10,000
 #: benchmark demands of the muscle pair; 5 leaves a margin for maps with more structure).
@@ -198,9 +206,8 @@ def _pair(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, p1: fl
 
 
 def _grid_pressure(lo: float, hi: float, a: int, grid: int) -> float:
-    """The a-th of the start grid's ``grid`` pressures from lo to hi, both included (bar).
-    The C export tabulates the spline's basis at these for the full box, so that its grid
-    sums are bit for bit these evaluations (``codegen._export._spline_tables``)."""
+    """The a-th of the start grid's ``grid`` pressures from lo to hi, both included (bar);
+    :func:`fixed` tabulates the chambers at these for the full box."""
     return lo + (hi - lo) * (a / (grid - 1))
 
 
@@ -252,11 +259,12 @@ def solve(cl, tt, tp, fx, params, theta: float, tau_d: float, k_d: float,
           lo1: float, hi1: float, lo2: float, hi2: float) -> tuple:
     """The nonlinear allocation at one angle.
 
-    ``coef`` (2, n_θ, n_p): the chambers' B-spline coefficients (N·m); ``tt``, ``tp``: knot
-    vectors (rad, bar); ``rt``, ``rp``: their :func:`reciprocals`; ``params``: w_τ, w_K,
-    priority code, passive (1: counted once), grid points, iteration cap. Returns (p1, p2,
-    code, e11, e12, e21, e22, r1, r2): the pressures, the result code and the
-    linearisation at them ([τ, K] = E·p + r there).
+    ``cl``: the chambers' polynomial cells (:func:`cells`, N·m); ``tt``, ``tp``: knot
+    vectors (rad, bar); ``fx``: the fixed-pressure cubics (:func:`fixed`); ``params``:
+    w_τ, w_K, priority code, passive (1: counted once), grid points, iteration cap, and
+    the box ``fx`` was built for, p_min, p_max (bar). Returns (p1, p2, code, e11, e12,
+    e21, e22, r1, r2): the pressures, the result code and the linearisation at them
+    ([τ, K] = E·p + r there).
     """
     cache, it, v = _demand(cl, tt, theta)
     base_t, base_k = _passive(fx, it, v, params)
