@@ -53,7 +53,8 @@ class NonlinearAllocator:
                     has_prev, prev1, prev2, p_min, p_max, rate, hold, out_f, out_i)
 
 
-def nonlinear_tables(model: Any, params: np.ndarray) -> tuple[np.ndarray, ...]:
+def nonlinear_tables(model: Any,
+                     params: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(cells, tt, tp, fixed): what the kernels of :mod:`recopt.allocation.nonlinear` read
     of a spline model — its polynomial cells (:func:`~recopt.allocation.nonlinear.cells`),
     its two knot vectors and the cells at the fixed pressures of the box and grid in
