@@ -132,8 +132,8 @@ def _span(t, n_basis: int, x: float) -> int:
 
 
 def _demand(cl, tt, theta: float) -> tuple:
-    """A demand's evaluation state: an empty cell cache (see :func:`_chamber`; the one
-    allocation of a demand) and the angle's span and offset into it (rad)."""
+    """A demand's evaluation state: an empty cell cache (see :func:`_chamber`) and the
+    angle's span and offset into it (rad)."""
     it = _span(tt, tt.shape[0] - 4, theta)
     return np.zeros((2, cl.shape[2], 9)), it, theta - tt[it]
 

@@ -63,7 +63,7 @@ static double @P@_grid_pressure(double lo, double hi, int a) {
 }
 
 /* both chambers' value fv[c][a] and d/dtheta fd[c][a] at every fixed pressure a
- * (nonlinear._fixed, the loop over a vectorised) */
+ * (nonlinear._fixed), in one sweep over the demand's row of the table */
 static void @P@_fixed_all(const @P@_demand *d, double fv[2][@PU@_GRID + 1],
                           double fd[2][@PU@_GRID + 1]) {
     double v = d->v;
