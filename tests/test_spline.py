@@ -238,6 +238,25 @@ def test_nonlinear_allocation_reaches_the_global_optimum(spline_model):
     assert np.sum(res.status == Status.ITERATION_LIMIT) <= 5  # measured 0-3 in 20,000
 
 
+def test_a_chamber_left_slack_gets_a_restart(pam_measurement):
+    """With finer knots (14 × 12) the fit's slack region is exactly flat: a chamber at 0.4
+    bar there has a zero column of E, and Gauss–Newton cannot see that more air would
+    engage it. The restart from its next grid pressure reaches what the dense grid finds:
+    on 500 benchmark demands 27 ended worse than it before the restart, 9 now (the rest
+    stop early where this spline wiggles near 6 bar; see docs/pneumatic-muscles.md)."""
+    fine = recopt.fit(pam_measurement.torque_map, pressure_model="spline", knots=(14, 12))
+    alloc = Allocator(fine)
+    th, tq, kk, _ = demand_set(fine, 500, seed=4)
+    res = alloc.allocate_batch(th, tq, kk)
+    # demand 2: the grid's best start (6, 0.4) leaves chamber 2 slack; the optimum engages
+    # it at 1.12 bar and meets the demand
+    assert res.status[2] == Status.FEASIBLE and abs(res.torque_error[2]) < 1e-6
+    assert res.p2[2] > 1.0
+    _, _, f_ref = dense_grid_optimum(alloc, th, tq, kk)
+    f = _objective(alloc, res)
+    assert np.sum(f > f_ref * (1 + 1e-9) + 1e-12) <= 12
+
+
 def test_nonlinear_is_never_worse_than_ipopt(spline_model):
     alloc, ipopt = Allocator(spline_model), Allocator(spline_model, method="ipopt")
     th, tq, kk, _ = demand_set(spline_model, 60, seed=4)

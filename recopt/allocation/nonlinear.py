@@ -16,7 +16,11 @@ lexicographic version with a priority. τ and K are sums of one-pressure functio
    cannot lower the objective (weighted: already when the linearisation predicts no
    decrease above the merit tolerance, :func:`_no_gain`), or after ``MAX_ITER``
    iterations.
-3. **Result**: the last point (in the box, never worse than the grid start) and the code
+3. **Restart**: if the end's linearisation is singular because a chamber's column of E is
+   zero (to ``RANK_TOL`` relative) — a muscle left slack, where the model is flat in its
+   pressure and no step can see that more air would engage it — Gauss–Newton runs once
+   more from that chamber's next grid pressure up, and the better end is kept.
+4. **Result**: the last point (in the box, never worse than the grid start) and the code
    of the QP at its linearisation: MET, SATURATED, NOT_UNIQUE — or ITERATION_CAP if the
    cap ended the iteration while steps still moved more than ``STEP_TOL``, or if no step
    could lower the objective although the linearisation says the demand can be met (the
@@ -24,7 +28,8 @@ lexicographic version with a priority. τ and K are sums of one-pressure functio
    correction back onto the prioritised error's level set.
 
 Cost is bounded and deterministic: 2·G chamber evaluations and G² sums for the start, and
-at most ``MAX_ITER`` × (1 + ``HALVINGS``) model evaluations and ``MAX_ITER`` QPs after it;
+at most 2 × ``MAX_ITER`` × (1 + ``HALVINGS``) model evaluations and 2 × ``MAX_ITER`` QPs
+after it (the restart included);
 two scratch arrays per demand (the cell cache and the grid's 4·G values) are the only
 allocations (the C port keeps both on the stack).
 
@@ -55,7 +60,7 @@ from ._pipeline import (
     _valid,
 )
 from ._pipeline import SATURATED as STATUS_SATURATED
-from .exact import MET, PRIORITY_STIFFNESS, PRIORITY_TORQUE, SATURATED
+from .exact import MET, NOT_UNIQUE, PRIORITY_STIFFNESS, PRIORITY_TORQUE, RANK_TOL, SATURATED
 from .exact import solve as qp_solve
 
 __all__ = ["CODE_ITERATION_CAP", "GRID", "HALVINGS", "MAX_ITER", "MERIT_FLOOR", "MERIT_TOL",
@@ -269,7 +274,6 @@ def solve(cl, tt, tp, fx, params, theta: float, tau_d: float, k_d: float,
     cache, it, v = _demand(cl, tt, theta)
     base_t, base_k = _passive(fx, it, v, params)
     grid = int(params[4])
-    max_iter = int(params[5])
     # 1. the start: the best point of a grid over the box. Each chamber is evaluated once
     # per grid pressure (one small scratch array: 2·grid evaluations instead of grid²); on
     # a side of the box that is the full [p_min, p_max] (no rate limit this call), from
@@ -302,6 +306,52 @@ def solve(cl, tt, tp, fx, params, theta: float, tau_d: float, k_d: float,
                 m0, m1 = f0, f1
                 below, upto = _limits(m0)
     # 2. Gauss–Newton with the exact box QP as the step
+    p1, p2, m0, m1, code, converged, tau, k, e11, e12, e21, e22 = _descend(
+        cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, lo1, hi1, lo2, hi2, p1, p2,
+        m0, m1)
+    # 3. a chamber left slack (its column of E zero to RANK_TOL relative: the iteration
+    # cannot see that more air would engage it) gets one restart, from its next grid
+    # pressure up; the better of the two ends is the result
+    if code == NOT_UNIQUE:
+        up = s1 = s2 = math.nan
+        flat = RANK_TOL * max(abs(e11), abs(e12), abs(e21), abs(e22))
+        if abs(e11) + abs(e21) <= flat:
+            up = _grid_above(lo1, hi1, grid, p1)
+            s1, s2 = up, p2
+        elif abs(e12) + abs(e22) <= flat:
+            up = _grid_above(lo2, hi2, grid, p2)
+            s1, s2 = p1, up
+        if up == up:
+            t_s, k_s, _, _, _, _ = _model(cl, tp, cache, it, v, base_t, base_k, s1, s2)
+            f0, f1 = _merit(params, t_s, k_s, tau_d, k_d)
+            q = _descend(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, lo1, hi1,
+                         lo2, hi2, s1, s2, f0, f1)
+            if _better(q[2], q[3], m0, m1):
+                p1, p2, m0, m1, code, converged, tau, k, e11, e12, e21, e22 = q
+    r1 = tau - (e11 * p1 + e12 * p2)
+    r2 = k - (e21 * p1 + e22 * p2)
+    if not converged:
+        code = CODE_ITERATION_CAP
+    return p1, p2, code, e11, e12, e21, e22, r1, r2
+
+
+def _grid_above(lo: float, hi: float, grid: int, p: float) -> float:
+    """The least of the start grid's pressures from lo to hi above p (NaN if none)."""
+    for a in range(grid):
+        g = _grid_pressure(lo, hi, a, grid)
+        if g > p:
+            return g
+    return math.nan
+
+
+def _descend(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, params,
+             tau_d: float, k_d: float, lo1: float, hi1: float, lo2: float, hi2: float,
+             p1: float, p2: float, m0: float, m1: float) -> tuple:
+    """Gauss–Newton from (p1, p2), whose merit is (m0, m1): the exact box QP of the
+    linearisation as the step, a halving line search (with a priority, a second-order
+    correction), at most ``params[5]`` iterations. Returns (p1, p2, m0, m1, code,
+    converged, τ, K, E₁₁, E₁₂, E₂₁, E₂₂) at the end."""
+    max_iter = int(params[5])
     n1 = (math.nan, 0.0, 0.0, 0.0, 0.0)
     n2 = (math.nan, 0.0, 0.0, 0.0, 0.0)
     tau, k, e11, e12, e21, e22, n1, n2 = _pair(cl, tp, cache, it, v, base_t, base_k, p1, p2,
@@ -355,11 +405,7 @@ def solve(cl, tt, tp, fx, params, theta: float, tau_d: float, k_d: float,
             # linearisation claims the demand is met — then it is merely uncertified
             converged = code != MET
             break
-    r1 = tau - (e11 * p1 + e12 * p2)
-    r2 = k - (e21 * p1 + e22 * p2)
-    if not converged:
-        code = CODE_ITERATION_CAP
-    return p1, p2, code, e11, e12, e21, e22, r1, r2
+    return p1, p2, m0, m1, code, converged, tau, k, e11, e12, e21, e22
 
 
 def _invalid(cl, tt, tp, fx, params, theta: float, theta_lo: float, theta_hi: float,

@@ -1,9 +1,8 @@
 /* ---- the nonlinear allocation: a line-by-line port of recopt/allocation/nonlinear.py
  * (start grid, Gauss-Newton with the exact box QP above as its step, halving line
- * search, second-order correction with a priority), as the pipeline's model and solve
- * hooks. Bounded loops:
- * @PU@_GRID^2 start sums, at most @PU@_MAX_ITER iterations of at most @PU@_NL_HALVINGS + 1
- * trial points. ---- */
+ * search, second-order correction with a priority, one restart for a slack chamber), as
+ * the pipeline's model and solve hooks. Bounded loops: @PU@_GRID^2 start sums, at most
+ * 2 x @PU@_MAX_ITER iterations of at most @PU@_NL_HALVINGS + 1 trial points. ---- */
 
 /* the knot interval t[i] <= x < t[i+1] (3 <= i < n_basis), ends extended: the number of
  * interior knots at or below x (nonlinear._span) */
@@ -180,19 +179,107 @@ static int @P@_qp(const double e[4], double d1, double d2, const double box[4], 
 #endif
 }
 
+/* nonlinear._descend: Gauss-Newton from (p1, p2), whose merit is (m0, m1); its end */
+typedef struct {
+    double p1, p2, m0, m1, m[6];
+    int code, converged;
+} @P@_end;
+
+static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_d,
+                        double k_d, const double box[4], double p1, double p2, double m0,
+                        double m1, @P@_end *out) {
+    int a, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted;
+    double m[6], mc[6], ee[4], f0, f1, q1, q2, s1, s2, step, c1, c2, r1, r2;
+    double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
+    double n1[5] = {NAN, 0.0, 0.0, 0.0, 0.0}, n2[5] = {NAN, 0.0, 0.0, 0.0, 0.0};
+    @P@_pair(d, base_t, base_k, p1, p2, n1, n2, m);
+    for (iter = 0; iter < @PU@_MAX_ITER; ++iter) {
+        r1 = m[0] - (m[2] * p1 + m[3] * p2);
+        r2 = m[1] - (m[4] * p1 + m[5] * p2);
+        ee[0] = m[2]; ee[1] = m[3]; ee[2] = m[4]; ee[3] = m[5];
+        code = @P@_qp(ee, tau_d - r1, k_d - r2, box, &q1, &q2);
+        s1 = q1 - p1;
+        s2 = q2 - p2;
+        if (fabs(s1) <= @PU@_NL_STEP_TOL * (1.0 + fabs(p1)) &&
+            fabs(s2) <= @PU@_NL_STEP_TOL * (1.0 + fabs(p2))) {
+            converged = 1;
+            break;
+        }
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+        if (@P@_no_gain(ee, r1, r2, q1, q2, tau_d, k_d, m0)) {
+            converged = code != @PU@_CODE_MET;
+            break;
+        }
+#endif
+        step = 1.0;
+        accepted = 0;
+        for (h = 0; h < @PU@_NL_HALVINGS + 1; ++h) {
+            c1 = @P@_clip(p1 + step * s1, lo1, hi1);
+            c2 = @P@_clip(p2 + step * s2, lo2, hi2);
+            @P@_pair(d, base_t, base_k, c1, c2, n1, n2, mc);
+#if @PU@_PRIORITY != @PU@_PRIORITY_NONE
+            {
+#if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
+                double g1 = mc[2], g2 = mc[3], err = mc[0] - tau_d;
+#else
+                double g1 = mc[4], g2 = mc[5], err = mc[1] - k_d;
+#endif
+                double gg = g1 * g1 + g2 * g2;
+                if (gg > 0.0) {
+                    c1 = @P@_clip(c1 - err * g1 / gg, lo1, hi1);
+                    c2 = @P@_clip(c2 - err * g2 / gg, lo2, hi2);
+                    @P@_pair(d, base_t, base_k, c1, c2, n1, n2, mc);
+                }
+            }
+#endif
+            @P@_merit(mc[0], mc[1], tau_d, k_d, &f0, &f1);
+            if (@P@_better(f0, f1, m0, m1)) {
+                p1 = c1;
+                p2 = c2;
+                m0 = f0;
+                m1 = f1;
+                for (a = 0; a < 6; ++a) m[a] = mc[a];
+                accepted = 1;
+                break;
+            }
+            step *= 0.5;
+        }
+        if (!accepted) {
+            converged = code != @PU@_CODE_MET;
+            break;
+        }
+    }
+    out->p1 = p1;
+    out->p2 = p2;
+    out->m0 = m0;
+    out->m1 = m1;
+    for (a = 0; a < 6; ++a) out->m[a] = m[a];
+    out->code = code;
+    out->converged = converged;
+}
+
+/* the least start-grid pressure from lo to hi above p, NaN if none (nonlinear._grid_above) */
+static double @P@_grid_above(double lo, double hi, double p) {
+    int a;
+    double g;
+    for (a = 0; a < @PU@_GRID; ++a) {
+        g = @P@_grid_pressure(lo, hi, a);
+        if (g > p) return g;
+    }
+    return NAN;
+}
+
 /* recopt.allocation.nonlinear.solve, the family's solve hook: returns the code; p and
  * the linearisation there */
 static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
                         const double box[4], double *p1_out, double *p2_out, double e[4],
                         double r[2]) {
-    int a, b, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted, ch;
-    double base_t, base_k, fv[2][@PU@_GRID + 1], fd[2][@PU@_GRID + 1], c[4], m[6], mc[6];
-    double ee[4];
-    @P@_demand d;
+    int a, b, ch;
+    double base_t, base_k, fv[2][@PU@_GRID + 1], fd[2][@PU@_GRID + 1], c[4];
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
-    double p1 = lo1, p2 = lo2, m0 = HUGE_VAL, m1 = HUGE_VAL, f0, f1, q1, q2, s1, s2, step;
-    double below, upto;
-    double c1, c2, r1, r2, n1[5] = {NAN, 0.0, 0.0, 0.0, 0.0}, n2[5] = {NAN, 0.0, 0.0, 0.0, 0.0};
+    double p1 = lo1, p2 = lo2, m0 = HUGE_VAL, m1 = HUGE_VAL, f0, f1, below, upto;
+    @P@_demand d;
+    @P@_end g, q;
     (void)z; /* a spline model has no hysteresis branches */
     @P@_start(theta, &d);
     @P@_fixed_all(&d, fv, fd);
@@ -223,69 +310,35 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
             }
         }
     }
-    @P@_pair(&d, base_t, base_k, p1, p2, n1, n2, m);
-    for (iter = 0; iter < @PU@_MAX_ITER; ++iter) {
-        r1 = m[0] - (m[2] * p1 + m[3] * p2);
-        r2 = m[1] - (m[4] * p1 + m[5] * p2);
-        ee[0] = m[2]; ee[1] = m[3]; ee[2] = m[4]; ee[3] = m[5];
-        code = @P@_qp(ee, tau_d - r1, k_d - r2, box, &q1, &q2);
-        s1 = q1 - p1;
-        s2 = q2 - p2;
-        if (fabs(s1) <= @PU@_NL_STEP_TOL * (1.0 + fabs(p1)) &&
-            fabs(s2) <= @PU@_NL_STEP_TOL * (1.0 + fabs(p2))) {
-            converged = 1;
-            break;
+    @P@_descend(&d, base_t, base_k, tau_d, k_d, box, p1, p2, m0, m1, &g);
+    /* a chamber left slack (its column of E zero to RANK_TOL relative): one restart from
+     * its next grid pressure up, the better end kept */
+    if (g.code == @PU@_CODE_NOT_UNIQUE) {
+        double up = NAN, s1 = NAN, s2 = NAN, ms[6];
+        double flat = @PU@_RANK_TOL * @P@_max(@P@_max(fabs(g.m[2]), fabs(g.m[3])),
+                                              @P@_max(fabs(g.m[4]), fabs(g.m[5])));
+        if (fabs(g.m[2]) + fabs(g.m[4]) <= flat) {
+            up = @P@_grid_above(lo1, hi1, g.p1);
+            s1 = up;
+            s2 = g.p2;
+        } else if (fabs(g.m[3]) + fabs(g.m[5]) <= flat) {
+            up = @P@_grid_above(lo2, hi2, g.p2);
+            s1 = g.p1;
+            s2 = up;
         }
-#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
-        if (@P@_no_gain(ee, r1, r2, q1, q2, tau_d, k_d, m0)) {
-            converged = code != @PU@_CODE_MET;
-            break;
-        }
-#endif
-        step = 1.0;
-        accepted = 0;
-        for (h = 0; h < @PU@_NL_HALVINGS + 1; ++h) {
-            c1 = @P@_clip(p1 + step * s1, lo1, hi1);
-            c2 = @P@_clip(p2 + step * s2, lo2, hi2);
-            @P@_pair(&d, base_t, base_k, c1, c2, n1, n2, mc);
-#if @PU@_PRIORITY != @PU@_PRIORITY_NONE
-            {
-#if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
-                double g1 = mc[2], g2 = mc[3], err = mc[0] - tau_d;
-#else
-                double g1 = mc[4], g2 = mc[5], err = mc[1] - k_d;
-#endif
-                double gg = g1 * g1 + g2 * g2;
-                if (gg > 0.0) {
-                    c1 = @P@_clip(c1 - err * g1 / gg, lo1, hi1);
-                    c2 = @P@_clip(c2 - err * g2 / gg, lo2, hi2);
-                    @P@_pair(&d, base_t, base_k, c1, c2, n1, n2, mc);
-                }
-            }
-#endif
-            @P@_merit(mc[0], mc[1], tau_d, k_d, &f0, &f1);
-            if (@P@_better(f0, f1, m0, m1)) {
-                p1 = c1;
-                p2 = c2;
-                m0 = f0;
-                m1 = f1;
-                for (a = 0; a < 6; ++a) m[a] = mc[a];
-                accepted = 1;
-                break;
-            }
-            step *= 0.5;
-        }
-        if (!accepted) {
-            converged = code != @PU@_CODE_MET;
-            break;
+        if (up == up) {
+            @P@_model(&d, base_t, base_k, s1, s2, ms);
+            @P@_merit(ms[0], ms[1], tau_d, k_d, &f0, &f1);
+            @P@_descend(&d, base_t, base_k, tau_d, k_d, box, s1, s2, f0, f1, &q);
+            if (@P@_better(q.m0, q.m1, g.m0, g.m1)) g = q;
         }
     }
-    e[0] = m[2]; e[1] = m[3]; e[2] = m[4]; e[3] = m[5];
-    r[0] = m[0] - (m[2] * p1 + m[3] * p2);
-    r[1] = m[1] - (m[4] * p1 + m[5] * p2);
-    *p1_out = p1;
-    *p2_out = p2;
-    return converged ? code : @PU@_CODE_ITERATION_CAP;
+    e[0] = g.m[2]; e[1] = g.m[3]; e[2] = g.m[4]; e[3] = g.m[5];
+    r[0] = g.m[0] - (g.m[2] * g.p1 + g.m[3] * g.p2);
+    r[1] = g.m[1] - (g.m[4] * g.p1 + g.m[5] * g.p2);
+    *p1_out = g.p1;
+    *p2_out = g.p2;
+    return g.converged ? g.code : @PU@_CODE_ITERATION_CAP;
 }
 
 static void @P@_linearisation(double theta, double p1, double p2, double m[6]) {
