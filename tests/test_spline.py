@@ -238,12 +238,14 @@ def test_nonlinear_allocation_reaches_the_global_optimum(spline_model):
     assert np.sum(res.status == Status.ITERATION_LIMIT) <= 5  # measured 0-3 in 20,000
 
 
-def test_a_chamber_left_slack_gets_a_restart(pam_measurement):
-    """With finer knots (14 × 12) the fit's slack region is exactly flat: a chamber at 0.4
-    bar there has a zero column of E, and Gauss–Newton cannot see that more air would
-    engage it. The restart from its next grid pressure reaches what the dense grid finds:
-    on 500 benchmark demands 27 ended worse than it before the restart, 9 now (the rest
-    stop early where this spline wiggles near 6 bar; see docs/pneumatic-muscles.md)."""
+def test_finer_knots_a_slack_chamber_and_a_misleading_linearisation(pam_measurement):
+    """With finer knots (14 × 12) the fit's slack region is exactly flat (a chamber at 0.4
+    bar there has a zero column of E: Gauss–Newton cannot see that more air engages it)
+    and E22 changes sign within 0.13 bar near 6 bar (the Gauss–Newton target is far off
+    and no halving of the step lowers the objective). The restart from the slack chamber's
+    next grid pressure and the Levenberg–Marquardt steps reach what the dense grid finds:
+    on these 500 benchmark demands 27 ended worse than it before them, 3 now (two start in
+    the wrong basin, one ends at the iteration cap 8e-4 short)."""
     fine = recopt.fit(pam_measurement.torque_map, pressure_model="spline", knots=(14, 12))
     alloc = Allocator(fine)
     th, tq, kk, _ = demand_set(fine, 500, seed=4)
@@ -254,7 +256,9 @@ def test_a_chamber_left_slack_gets_a_restart(pam_measurement):
     assert res.p2[2] > 1.0
     _, _, f_ref = dense_grid_optimum(alloc, th, tq, kk)
     f = _objective(alloc, res)
-    assert np.sum(f > f_ref * (1 + 1e-9) + 1e-12) <= 12
+    # demand 145: Gauss-Newton stopped 0.25 % short at (3.178, 5.918) without the damping
+    assert f[145] <= f_ref[145] * (1 + 1e-9) + 1e-12
+    assert np.sum(f > f_ref * (1 + 1e-9) + 1e-12) <= 6
 
 
 def test_nonlinear_is_never_worse_than_ipopt(spline_model):

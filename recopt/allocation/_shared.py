@@ -80,6 +80,8 @@ def shared_constants(precision: str = "double") -> dict[str, int | float]:
         "NL_STEP_TOL": nonlinear.STEP_TOL,
         "NL_MERIT_TOL": nonlinear.MERIT_TOL,
         "NL_MERIT_FLOOR": nonlinear.MERIT_FLOOR,
+        "NL_DAMPINGS": nonlinear.DAMPINGS,
+        "NL_DAMPING_START": nonlinear.DAMPING_START,
     }
     if precision == "single":
         constants.update(SINGLE_PRECISION_TOLERANCES)

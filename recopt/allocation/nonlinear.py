@@ -12,10 +12,11 @@ lexicographic version with a priority. τ and K are sums of one-pressure functio
 2. **Gauss–Newton**: at p, the model is linearised ([τ, K] ≈ E(p)·q + r(p)) and the exact
    box QP of the linearisation (:func:`recopt.allocation.exact.solve`) gives the step's
    target q. A step is taken only if it lowers the objective, halving it up to
-   ``HALVINGS`` times; the iteration stops when a step moves less than ``STEP_TOL`` or
-   cannot lower the objective (weighted: already when the linearisation predicts no
-   decrease above the merit tolerance, :func:`_no_gain`), or after ``MAX_ITER``
-   iterations.
+   ``HALVINGS`` times; where none does although the demand is not met (weighted), up to
+   ``DAMPINGS`` Levenberg–Marquardt steps, ever more damped (:func:`_damped`), are tried
+   instead. The iteration stops when a step moves less than ``STEP_TOL`` or cannot lower
+   the objective (weighted: already when the linearisation predicts no decrease above the
+   merit tolerance, :func:`_no_gain`), or after ``MAX_ITER`` iterations.
 3. **Restart**: if the end's linearisation is singular because a chamber's column of E is
    zero (to ``RANK_TOL`` relative) — a muscle left slack, where the model is flat in its
    pressure and no step can see that more air would engage it — Gauss–Newton runs once
@@ -28,8 +29,8 @@ lexicographic version with a priority. τ and K are sums of one-pressure functio
    correction back onto the prioritised error's level set.
 
 Cost is bounded and deterministic: 2·G chamber evaluations and G² sums for the start, and
-at most 2 × ``MAX_ITER`` × (1 + ``HALVINGS``) model evaluations and 2 × ``MAX_ITER`` QPs
-after it (the restart included);
+at most 2 × ``MAX_ITER`` × (1 + ``HALVINGS`` + ``DAMPINGS``) model evaluations and as
+many QPs after it (the restart included);
 two scratch arrays per demand (the cell cache and the grid's 4·G values) are the only
 allocations (the C port keeps both on the stack).
 
@@ -63,8 +64,8 @@ from ._pipeline import SATURATED as STATUS_SATURATED
 from .exact import MET, NOT_UNIQUE, PRIORITY_STIFFNESS, PRIORITY_TORQUE, RANK_TOL, SATURATED
 from .exact import solve as qp_solve
 
-__all__ = ["CODE_ITERATION_CAP", "GRID", "HALVINGS", "MAX_ITER", "MERIT_FLOOR", "MERIT_TOL",
-           "STEP_TOL", "cells", "fixed", "solve"]
+__all__ = ["CODE_ITERATION_CAP", "DAMPINGS", "DAMPING_START", "GRID", "HALVINGS", "MAX_ITER",
+           "MERIT_FLOOR", "MERIT_TOL", "STEP_TOL", "cells", "fixed", "solve"]
 
 #: Points per axis of the start grid (3 already found the global optimum on 10,000
 #: benchmark demands of the muscle pair; 5 leaves a margin for maps with more structure).
@@ -73,6 +74,10 @@ GRID = 5
 MAX_ITER = 50
 #: Most halvings of a step that does not lower the objective.
 HALVINGS = 8
+#: Levenberg–Marquardt steps tried when the line search finds no lower point (weighted
+#: objective, demand not met), their damping λ from DAMPING_START × trace(EᵀWE), ×10 each.
+DAMPINGS = 6
+DAMPING_START = 1e-3
 #: A step shorter than this times (1 + |p|) in both pressures ends the iteration:
 #: converged.
 STEP_TOL = 1e-10
@@ -401,11 +406,50 @@ def _descend(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, par
                 accepted = True
                 break
             step *= 0.5
+        tr = params[0] * (e11 * e11 + e12 * e12) + params[1] * (e21 * e21 + e22 * e22)
+        if not accepted and code != MET and params[2] == 0 and tr > 0.0:
+            # the linearisation misleads (its target, far off, is no better even a
+            # 256th of the way): Levenberg–Marquardt steps, ever more damped, toward
+            # steepest descent
+            lam = DAMPING_START * tr
+            for _d in range(DAMPINGS):
+                c1, c2 = _damped(e11, e12, e21, e22, tau_d - r1, k_d - r2, params, p1, p2,
+                                 lam, lo1, hi1, lo2, hi2)
+                t_c, k_c, f11, f12, f21, f22, n1, n2 = _pair(cl, tp, cache, it, v, base_t,
+                                                             base_k, c1, c2, n1, n2)
+                f0, f1 = _merit(params, t_c, k_c, tau_d, k_d)
+                if _better(f0, f1, m0, m1):
+                    p1, p2, m0, m1 = c1, c2, f0, f1
+                    tau, k, e11, e12, e21, e22 = t_c, k_c, f11, f12, f21, f22
+                    accepted = True
+                    break
+                lam *= 10.0
         if not accepted:  # no step lowers the objective: a stationary point, unless the
             # linearisation claims the demand is met — then it is merely uncertified
             converged = code != MET
             break
     return p1, p2, m0, m1, code, converged, tau, k, e11, e12, e21, e22
+
+
+def _damped(e11: float, e12: float, e21: float, e22: float, d1: float, d2: float, params,
+            p1: float, p2: float, lam: float, lo1: float, hi1: float, lo2: float,
+            hi2: float) -> tuple[float, float]:
+    """The box QP of the linearisation with λ‖q − p‖² added (Levenberg–Marquardt), by the
+    exact QP: its normal matrix Q + λI = L·Lᵀ (Cholesky, λ > 0), so the objective is
+    ‖Lᵀq − y‖² with L·y = b + λp, a least squares with unit weights."""
+    wt, wk = params[0], params[1]
+    a = wt * e11 * e11 + wk * e21 * e21 + lam
+    b = wt * e11 * e12 + wk * e21 * e22
+    c = wt * e12 * e12 + wk * e22 * e22 + lam
+    g1 = wt * e11 * d1 + wk * e21 * d2 + lam * p1
+    g2 = wt * e12 * d1 + wk * e22 * d2 + lam * p2
+    l11 = math.sqrt(a)
+    l21 = b / l11
+    l22 = math.sqrt(c - l21 * l21)
+    y1 = g1 / l11
+    y2 = (g2 - l21 * y1) / l22
+    q1, q2, _ = qp_solve(l11, l21, 0.0, l22, y1, y2, 1.0, 1.0, 0, lo1, hi1, lo2, hi2)
+    return q1, q2
 
 
 def _invalid(cl, tt, tp, fx, params, theta: float, theta_lo: float, theta_hi: float,

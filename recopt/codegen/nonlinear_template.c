@@ -1,8 +1,9 @@
 /* ---- the nonlinear allocation: a line-by-line port of recopt/allocation/nonlinear.py
  * (start grid, Gauss-Newton with the exact box QP above as its step, halving line
- * search, second-order correction with a priority, one restart for a slack chamber), as
- * the pipeline's model and solve hooks. Bounded loops: @PU@_GRID^2 start sums, at most
- * 2 x @PU@_MAX_ITER iterations of at most @PU@_NL_HALVINGS + 1 trial points. ---- */
+ * search, Levenberg-Marquardt steps where it fails, second-order correction with a
+ * priority, one restart for a slack chamber), as the pipeline's model and solve hooks.
+ * Bounded loops: @PU@_GRID^2 start sums, at most 2 x @PU@_MAX_ITER iterations of at most
+ * @PU@_NL_HALVINGS + 1 + @PU@_NL_DAMPINGS trial points. ---- */
 
 /* the knot interval t[i] <= x < t[i+1] (3 <= i < n_basis), ends extended: the number of
  * interior knots at or below x (nonlinear._span) */
@@ -179,6 +180,27 @@ static int @P@_qp(const double e[4], double d1, double d2, const double box[4], 
 #endif
 }
 
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+/* the box QP of the linearisation with lam |q - p|^2 added, by the exact QP on the Cholesky
+ * factor of its normal matrix (nonlinear._damped) */
+static void @P@_damped(const double e[4], double d1, double d2, double p1, double p2,
+                       double lam, const double box[4], double *q1, double *q2) {
+    double a = @PU@_W_TAU * e[0] * e[0] + @PU@_W_K * e[2] * e[2] + lam;
+    double b = @PU@_W_TAU * e[0] * e[1] + @PU@_W_K * e[2] * e[3];
+    double c = @PU@_W_TAU * e[1] * e[1] + @PU@_W_K * e[3] * e[3] + lam;
+    double g1 = @PU@_W_TAU * e[0] * d1 + @PU@_W_K * e[2] * d2 + lam * p1;
+    double g2 = @PU@_W_TAU * e[1] * d1 + @PU@_W_K * e[3] * d2 + lam * p2;
+    double l[4], y1, y2;
+    l[0] = sqrt(a);
+    l[1] = b / l[0];
+    l[2] = 0.0;
+    l[3] = sqrt(c - l[1] * l[1]);
+    y1 = g1 / l[0];
+    y2 = (g2 - l[1] * y1) / l[3];
+    (void)@P@_solve_weighted(l, y1, y2, 1.0, 1.0, box, q1, q2);
+}
+#endif
+
 /* nonlinear._descend: Gauss-Newton from (p1, p2), whose merit is (m0, m1); its end */
 typedef struct {
     double p1, p2, m0, m1, m[6];
@@ -244,6 +266,32 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
             }
             step *= 0.5;
         }
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+        {
+            double tr = @PU@_W_TAU * (ee[0] * ee[0] + ee[1] * ee[1]) +
+                        @PU@_W_K * (ee[2] * ee[2] + ee[3] * ee[3]);
+            if (!accepted && code != @PU@_CODE_MET && tr > 0.0) {
+                /* Levenberg-Marquardt steps, ever more damped (nonlinear._descend) */
+                double lam = @PU@_NL_DAMPING_START * tr;
+                int dmp;
+                for (dmp = 0; dmp < @PU@_NL_DAMPINGS; ++dmp) {
+                    @P@_damped(ee, tau_d - r1, k_d - r2, p1, p2, lam, box, &c1, &c2);
+                    @P@_pair(d, base_t, base_k, c1, c2, n1, n2, mc);
+                    @P@_merit(mc[0], mc[1], tau_d, k_d, &f0, &f1);
+                    if (@P@_better(f0, f1, m0, m1)) {
+                        p1 = c1;
+                        p2 = c2;
+                        m0 = f0;
+                        m1 = f1;
+                        for (a = 0; a < 6; ++a) m[a] = mc[a];
+                        accepted = 1;
+                        break;
+                    }
+                    lam *= 10.0;
+                }
+            }
+        }
+#endif
         if (!accepted) {
             converged = code != @PU@_CODE_MET;
             break;
