@@ -377,11 +377,26 @@ def _descend(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, par
                                        m0):
             converged = code != MET
             break
+        # trial points: the step, halved up to HALVINGS times; then, if the demand is not
+        # met (weighted), Levenberg–Marquardt targets ever more damped: where the
+        # linearisation misleads (its target, far off, is no better a 256th of the way),
+        # they turn toward steepest descent
+        tr = params[0] * (e11 * e11 + e12 * e12) + params[1] * (e21 * e21 + e22 * e22)
+        damp = code != MET and params[2] == 0 and tr > 0.0
+        lam = DAMPING_START * tr
         step = 1.0
         accepted = False
-        for _h in range(HALVINGS + 1):
-            c1 = min(max(p1 + step * s1, lo1), hi1)
-            c2 = min(max(p2 + step * s2, lo2), hi2)
+        for h in range(HALVINGS + 1 + DAMPINGS):
+            if h <= HALVINGS:
+                c1 = min(max(p1 + step * s1, lo1), hi1)
+                c2 = min(max(p2 + step * s2, lo2), hi2)
+                step *= 0.5
+            elif damp:
+                c1, c2 = _damped(e11, e12, e21, e22, tau_d - r1, k_d - r2, params, p1, p2,
+                                 lam, lo1, hi1, lo2, hi2)
+                lam *= 10.0
+            else:
+                break
             t_c, k_c, f11, f12, f21, f22, n1, n2 = _pair(cl, tp, cache, it, v, base_t, base_k,
                                                          c1, c2, n1, n2)
             if params[2] != 0:
@@ -405,25 +420,6 @@ def _descend(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, par
                 tau, k, e11, e12, e21, e22 = t_c, k_c, f11, f12, f21, f22
                 accepted = True
                 break
-            step *= 0.5
-        tr = params[0] * (e11 * e11 + e12 * e12) + params[1] * (e21 * e21 + e22 * e22)
-        if not accepted and code != MET and params[2] == 0 and tr > 0.0:
-            # the linearisation misleads (its target, far off, is no better even a
-            # 256th of the way): Levenberg–Marquardt steps, ever more damped, toward
-            # steepest descent
-            lam = DAMPING_START * tr
-            for _d in range(DAMPINGS):
-                c1, c2 = _damped(e11, e12, e21, e22, tau_d - r1, k_d - r2, params, p1, p2,
-                                 lam, lo1, hi1, lo2, hi2)
-                t_c, k_c, f11, f12, f21, f22, n1, n2 = _pair(cl, tp, cache, it, v, base_t,
-                                                             base_k, c1, c2, n1, n2)
-                f0, f1 = _merit(params, t_c, k_c, tau_d, k_d)
-                if _better(f0, f1, m0, m1):
-                    p1, p2, m0, m1 = c1, c2, f0, f1
-                    tau, k, e11, e12, e21, e22 = t_c, k_c, f11, f12, f21, f22
-                    accepted = True
-                    break
-                lam *= 10.0
         if not accepted:  # no step lowers the objective: a stationary point, unless the
             # linearisation claims the demand is met — then it is merely uncertified
             converged = code != MET
@@ -434,22 +430,18 @@ def _descend(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, par
 def _damped(e11: float, e12: float, e21: float, e22: float, d1: float, d2: float, params,
             p1: float, p2: float, lam: float, lo1: float, hi1: float, lo2: float,
             hi2: float) -> tuple[float, float]:
-    """The box QP of the linearisation with λ‖q − p‖² added (Levenberg–Marquardt), by the
-    exact QP: its normal matrix Q + λI = L·Lᵀ (Cholesky, λ > 0), so the objective is
-    ‖Lᵀq − y‖² with L·y = b + λp, a least squares with unit weights."""
+    """The Levenberg–Marquardt target: the minimiser of the linearisation's objective plus
+    λ‖q − p‖² (λ > 0; (EᵀWE + λI)·q = EᵀW·d + λ·p by Cramer's rule), clipped to the box —
+    for λ large a short step down the gradient, projected onto the box."""
     wt, wk = params[0], params[1]
     a = wt * e11 * e11 + wk * e21 * e21 + lam
     b = wt * e11 * e12 + wk * e21 * e22
     c = wt * e12 * e12 + wk * e22 * e22 + lam
     g1 = wt * e11 * d1 + wk * e21 * d2 + lam * p1
     g2 = wt * e12 * d1 + wk * e22 * d2 + lam * p2
-    l11 = math.sqrt(a)
-    l21 = b / l11
-    l22 = math.sqrt(c - l21 * l21)
-    y1 = g1 / l11
-    y2 = (g2 - l21 * y1) / l22
-    q1, q2, _ = qp_solve(l11, l21, 0.0, l22, y1, y2, 1.0, 1.0, 0, lo1, hi1, lo2, hi2)
-    return q1, q2
+    det = a * c - b * b
+    return (min(max((c * g1 - b * g2) / det, lo1), hi1),
+            min(max((a * g2 - b * g1) / det, lo2), hi2))
 
 
 def _invalid(cl, tt, tp, fx, params, theta: float, theta_lo: float, theta_hi: float,

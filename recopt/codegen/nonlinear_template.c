@@ -181,8 +181,8 @@ static int @P@_qp(const double e[4], double d1, double d2, const double box[4], 
 }
 
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
-/* the box QP of the linearisation with lam |q - p|^2 added, by the exact QP on the Cholesky
- * factor of its normal matrix (nonlinear._damped) */
+/* the Levenberg-Marquardt target: the minimiser of the linearisation's objective plus
+ * lam |q - p|^2 (Cramer's rule), clipped to the box (nonlinear._damped) */
 static void @P@_damped(const double e[4], double d1, double d2, double p1, double p2,
                        double lam, const double box[4], double *q1, double *q2) {
     double a = @PU@_W_TAU * e[0] * e[0] + @PU@_W_K * e[2] * e[2] + lam;
@@ -190,14 +190,9 @@ static void @P@_damped(const double e[4], double d1, double d2, double p1, doubl
     double c = @PU@_W_TAU * e[1] * e[1] + @PU@_W_K * e[3] * e[3] + lam;
     double g1 = @PU@_W_TAU * e[0] * d1 + @PU@_W_K * e[2] * d2 + lam * p1;
     double g2 = @PU@_W_TAU * e[1] * d1 + @PU@_W_K * e[3] * d2 + lam * p2;
-    double l[4], y1, y2;
-    l[0] = sqrt(a);
-    l[1] = b / l[0];
-    l[2] = 0.0;
-    l[3] = sqrt(c - l[1] * l[1]);
-    y1 = g1 / l[0];
-    y2 = (g2 - l[1] * y1) / l[3];
-    (void)@P@_solve_weighted(l, y1, y2, 1.0, 1.0, box, q1, q2);
+    double det = a * c - b * b;
+    *q1 = @P@_clip((c * g1 - b * g2) / det, box[0], box[1]);
+    *q2 = @P@_clip((a * g2 - b * g1) / det, box[2], box[3]);
 }
 #endif
 
@@ -210,8 +205,11 @@ typedef struct {
 static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_d,
                         double k_d, const double box[4], double p1, double p2, double m0,
                         double m1, @P@_end *out) {
-    int a, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted;
+    int a, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted, damp = 0;
     double m[6], mc[6], ee[4], f0, f1, q1, q2, s1, s2, step, c1, c2, r1, r2;
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+    double tr, lam = 0.0;
+#endif
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
     double n1[5] = {NAN, 0.0, 0.0, 0.0, 0.0}, n2[5] = {NAN, 0.0, 0.0, 0.0, 0.0};
     @P@_pair(d, base_t, base_k, p1, p2, n1, n2, m);
@@ -233,11 +231,29 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
             break;
         }
 #endif
+        /* trial points: the step halved up to NL_HALVINGS times, then (weighted, demand
+         * not met) Levenberg-Marquardt targets ever more damped (nonlinear._descend) */
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+        tr = @PU@_W_TAU * (ee[0] * ee[0] + ee[1] * ee[1]) +
+             @PU@_W_K * (ee[2] * ee[2] + ee[3] * ee[3]);
+        damp = code != @PU@_CODE_MET && tr > 0.0;
+        lam = @PU@_NL_DAMPING_START * tr;
+#endif
         step = 1.0;
         accepted = 0;
-        for (h = 0; h < @PU@_NL_HALVINGS + 1; ++h) {
-            c1 = @P@_clip(p1 + step * s1, lo1, hi1);
-            c2 = @P@_clip(p2 + step * s2, lo2, hi2);
+        for (h = 0; h < @PU@_NL_HALVINGS + 1 + @PU@_NL_DAMPINGS; ++h) {
+            if (h <= @PU@_NL_HALVINGS) {
+                c1 = @P@_clip(p1 + step * s1, lo1, hi1);
+                c2 = @P@_clip(p2 + step * s2, lo2, hi2);
+                step *= 0.5;
+            } else if (damp) {
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+                @P@_damped(ee, tau_d - r1, k_d - r2, p1, p2, lam, box, &c1, &c2);
+                lam *= 10.0;
+#endif
+            } else {
+                break;
+            }
             @P@_pair(d, base_t, base_k, c1, c2, n1, n2, mc);
 #if @PU@_PRIORITY != @PU@_PRIORITY_NONE
             {
@@ -264,34 +280,7 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
                 accepted = 1;
                 break;
             }
-            step *= 0.5;
         }
-#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
-        {
-            double tr = @PU@_W_TAU * (ee[0] * ee[0] + ee[1] * ee[1]) +
-                        @PU@_W_K * (ee[2] * ee[2] + ee[3] * ee[3]);
-            if (!accepted && code != @PU@_CODE_MET && tr > 0.0) {
-                /* Levenberg-Marquardt steps, ever more damped (nonlinear._descend) */
-                double lam = @PU@_NL_DAMPING_START * tr;
-                int dmp;
-                for (dmp = 0; dmp < @PU@_NL_DAMPINGS; ++dmp) {
-                    @P@_damped(ee, tau_d - r1, k_d - r2, p1, p2, lam, box, &c1, &c2);
-                    @P@_pair(d, base_t, base_k, c1, c2, n1, n2, mc);
-                    @P@_merit(mc[0], mc[1], tau_d, k_d, &f0, &f1);
-                    if (@P@_better(f0, f1, m0, m1)) {
-                        p1 = c1;
-                        p2 = c2;
-                        m0 = f0;
-                        m1 = f1;
-                        for (a = 0; a < 6; ++a) m[a] = mc[a];
-                        accepted = 1;
-                        break;
-                    }
-                    lam *= 10.0;
-                }
-            }
-        }
-#endif
         if (!accepted) {
             converged = code != @PU@_CODE_MET;
             break;
