@@ -354,7 +354,8 @@ def _descend(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, par
              p1: float, p2: float, m0: float, m1: float) -> tuple:
     """Gauss–Newton from (p1, p2), whose merit is (m0, m1): the exact box QP of the
     linearisation as the step, a halving line search (with a priority, a second-order
-    correction), at most ``params[5]`` iterations. Returns (p1, p2, m0, m1, code,
+    correction; without one, damped steps where no halving helps), at most ``params[5]``
+    iterations. Returns (p1, p2, m0, m1, code,
     converged, τ, K, E₁₁, E₁₂, E₂₁, E₂₂) at the end."""
     max_iter = int(params[5])
     n1 = (math.nan, 0.0, 0.0, 0.0, 0.0)
@@ -381,22 +382,23 @@ def _descend(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, par
         # met (weighted), Levenberg–Marquardt targets ever more damped: where the
         # linearisation misleads (its target, far off, is no better a 256th of the way),
         # they turn toward steepest descent
-        tr = params[0] * (e11 * e11 + e12 * e12) + params[1] * (e21 * e21 + e22 * e22)
-        damp = code != MET and params[2] == 0 and tr > 0.0
-        lam = DAMPING_START * tr
         step = 1.0
+        lam = 0.0  # the damping, set once the halvings have failed (0: none to try)
         accepted = False
         for h in range(HALVINGS + 1 + DAMPINGS):
             if h <= HALVINGS:
                 c1 = min(max(p1 + step * s1, lo1), hi1)
                 c2 = min(max(p2 + step * s2, lo2), hi2)
                 step *= 0.5
-            elif damp:
+            else:
+                if h == HALVINGS + 1 and code != MET and params[2] == 0:
+                    lam = DAMPING_START * (params[0] * (e11 * e11 + e12 * e12)
+                                           + params[1] * (e21 * e21 + e22 * e22))
+                if not lam > 0.0:
+                    break
                 c1, c2 = _damped(e11, e12, e21, e22, tau_d - r1, k_d - r2, params, p1, p2,
                                  lam, lo1, hi1, lo2, hi2)
                 lam *= 10.0
-            else:
-                break
             t_c, k_c, f11, f12, f21, f22, n1, n2 = _pair(cl, tp, cache, it, v, base_t, base_k,
                                                          c1, c2, n1, n2)
             if params[2] != 0:

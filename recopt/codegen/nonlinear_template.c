@@ -205,10 +205,10 @@ typedef struct {
 static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_d,
                         double k_d, const double box[4], double p1, double p2, double m0,
                         double m1, @P@_end *out) {
-    int a, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted, damp = 0;
+    int a, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted;
     double m[6], mc[6], ee[4], f0, f1, q1, q2, s1, s2, step, c1, c2, r1, r2;
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
-    double tr, lam = 0.0;
+    double lam;
 #endif
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
     double n1[5] = {NAN, 0.0, 0.0, 0.0, 0.0}, n2[5] = {NAN, 0.0, 0.0, 0.0, 0.0};
@@ -233,26 +233,28 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
 #endif
         /* trial points: the step halved up to NL_HALVINGS times, then (weighted, demand
          * not met) Levenberg-Marquardt targets ever more damped (nonlinear._descend) */
-#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
-        tr = @PU@_W_TAU * (ee[0] * ee[0] + ee[1] * ee[1]) +
-             @PU@_W_K * (ee[2] * ee[2] + ee[3] * ee[3]);
-        damp = code != @PU@_CODE_MET && tr > 0.0;
-        lam = @PU@_NL_DAMPING_START * tr;
-#endif
         step = 1.0;
         accepted = 0;
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+        lam = 0.0; /* the damping, set once the halvings have failed (0: none to try) */
+#endif
         for (h = 0; h < @PU@_NL_HALVINGS + 1 + @PU@_NL_DAMPINGS; ++h) {
             if (h <= @PU@_NL_HALVINGS) {
                 c1 = @P@_clip(p1 + step * s1, lo1, hi1);
                 c2 = @P@_clip(p2 + step * s2, lo2, hi2);
                 step *= 0.5;
-            } else if (damp) {
+            } else {
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+                if (h == @PU@_NL_HALVINGS + 1 && code != @PU@_CODE_MET)
+                    lam = @PU@_NL_DAMPING_START *
+                          (@PU@_W_TAU * (ee[0] * ee[0] + ee[1] * ee[1]) +
+                           @PU@_W_K * (ee[2] * ee[2] + ee[3] * ee[3]));
+                if (!(lam > 0.0)) break;
                 @P@_damped(ee, tau_d - r1, k_d - r2, p1, p2, lam, box, &c1, &c2);
                 lam *= 10.0;
-#endif
-            } else {
+#else
                 break;
+#endif
             }
             @P@_pair(d, base_t, base_k, c1, c2, n1, n2, mc);
 #if @PU@_PRIORITY != @PU@_PRIORITY_NONE
