@@ -128,7 +128,8 @@ def test_the_allocators_polynomial_cells_are_the_models_spline(spline_model):
         assert t_i == pytest.approx(tau[i], abs=1e-11)
         assert k_i == pytest.approx(k[i], abs=1e-11)
         np.testing.assert_allclose([[e11, e12], [e21, e22]], E[i], atol=1e-11)
-    g = np.array([nl._grid_pressure(0.4, 6.0, a, nl.GRID) for a in range(nl.GRID)] + [0.0])
+    s = alloc.settings
+    g = np.array(nl.fixed_pressures(s.p_min, s.p_max, nl.GRID))
     out = np.empty((2, g.size))
     for t in th[:50]:
         _, it, v = nl._demand(cl, tt, t)

@@ -65,7 +65,7 @@ from .exact import MET, NOT_UNIQUE, PRIORITY_STIFFNESS, PRIORITY_TORQUE, RANK_TO
 from .exact import solve as qp_solve
 
 __all__ = ["CODE_ITERATION_CAP", "DAMPINGS", "DAMPING_START", "GRID", "HALVINGS", "MAX_ITER",
-           "MERIT_FLOOR", "MERIT_TOL", "STEP_TOL", "cells", "fixed", "solve"]
+           "MERIT_FLOOR", "MERIT_TOL", "STEP_TOL", "cells", "fixed", "fixed_pressures", "solve"]
 
 #: Points per axis of the start grid (3 already found the global optimum on 10,000
 #: benchmark demands of the muscle pair; 5 leaves a margin for maps with more structure).
@@ -114,20 +114,25 @@ def cells(coef, tt, tp) -> np.ndarray:
 
 def fixed(cl, tt, tp, p_min: float, p_max: float, grid: int) -> np.ndarray:
     """Each chamber at the pressures every demand of the full box [p_min, p_max] evaluates
-    at — the start grid's (:func:`_grid_pressure`) and, last, 0 bar (the passive terms) —
+    at (:func:`fixed_pressures`: the start grid's and, last, 0 bar for the passive terms)
     as cubics in the angle: ``out[i, c, m, a]`` multiplies v^m on angle span i + 3 (from
     :func:`cells`, Horner in u; a demand reads one row i). Built once per allocator, in
     Python."""
     n_p = tp.shape[0] - 4
     out = np.empty((cl.shape[1], 2, 4, grid + 1))
-    for a in range(grid + 1):
-        p = _grid_pressure(p_min, p_max, a, grid) if a < grid else 0.0
+    for a, p in enumerate(fixed_pressures(p_min, p_max, grid)):
         ip = _span(tp, n_p, p)
         u = p - tp[ip]
         w = cl[:, :, ip - 3]  # (2, angle spans, m, n)
         out[..., a] = (((w[..., 3] * u + w[..., 2]) * u + w[..., 1]) * u
                        + w[..., 0]).transpose(1, 0, 2)
     return out
+
+
+def fixed_pressures(p_min: float, p_max: float, grid: int) -> list[float]:
+    """The pressures (bar) :func:`fixed` tabulates: the start grid's over the full box
+    (:func:`_grid_pressure`) and, last, 0 bar (the passive terms)."""
+    return [_grid_pressure(p_min, p_max, a, grid) for a in range(grid)] + [0.0]
 
 
 def _span(t, n_basis: int, x: float) -> int:

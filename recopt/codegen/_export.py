@@ -338,7 +338,7 @@ def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
 
     def nested(a: Any, indent: str = "    ") -> str:
         if a.ndim == 1:
-            return "{" + ", ".join(repr(float(v)) for v in a) + "}"
+            return "{" + ", ".join(_number(v, "double") for v in a) + "}"
         inner = indent + "    "
         return ("{\n" + ",\n".join(inner + nested(x, inner) for x in a) + "\n" + indent
                 + "}")
