@@ -270,13 +270,14 @@ def plot_hysteresis(torque_map: TorqueMap) -> Figure:
     est = torque_map.hysteresis()
     fig, axes = _figure(ncols=1, width=7.0, height=4.0)
     ax = axes[0]
+    top = 0.0
     for c, style in ((1, "o-"), (2, "s--")):  # two styles: equal gaps stay both visible
         th, hw = est.by_angle(c)
         ax.plot(th * _DEG_PER_RAD, hw, style, ms=4 if c == 1 else 3, label=f"chamber {c}")
+        top = max(top, float(np.max(hw)))
     ax.set_xlabel("joint angle θ [deg]")
     ax.set_ylabel("hysteresis half-width [N·m]")
     ax.set_title("Friction estimate from the up/down sweep gap (mean over pressure)")
-    top = max(float(np.max(est.by_angle(c)[1])) for c in (1, 2))
     ax.set_ylim(0.0, 1.35 * top if top > 0 else 1.0)  # room above the curves for the legend
     ax.grid(alpha=0.3)
     ax.legend(loc="upper center", ncols=2)
