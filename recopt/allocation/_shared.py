@@ -82,6 +82,7 @@ def shared_constants(precision: str = "double") -> dict[str, int | float]:
         "NL_MERIT_FLOOR": nonlinear.MERIT_FLOOR,
         "NL_DAMPINGS": nonlinear.DAMPINGS,
         "NL_DAMPING_START": nonlinear.DAMPING_START,
+        "NL_DAMPING_GROWTH": nonlinear.DAMPING_GROWTH,
     }
     if precision == "single":
         constants.update(SINGLE_PRECISION_TOLERANCES)

@@ -64,8 +64,9 @@ from ._pipeline import SATURATED as STATUS_SATURATED
 from .exact import MET, NOT_UNIQUE, PRIORITY_STIFFNESS, PRIORITY_TORQUE, RANK_TOL, SATURATED
 from .exact import solve as qp_solve
 
-__all__ = ["CODE_ITERATION_CAP", "DAMPINGS", "DAMPING_START", "GRID", "HALVINGS", "MAX_ITER",
-           "MERIT_FLOOR", "MERIT_TOL", "STEP_TOL", "cells", "fixed", "fixed_pressures", "solve"]
+__all__ = ["CODE_ITERATION_CAP", "DAMPINGS", "DAMPING_GROWTH", "DAMPING_START", "GRID",
+           "HALVINGS", "MAX_ITER", "MERIT_FLOOR", "MERIT_TOL", "STEP_TOL", "cells", "fixed",
+           "fixed_pressures", "solve"]
 
 #: Points per axis of the start grid (3 already found the global optimum on 10,000
 #: benchmark demands of the muscle pair; 5 leaves a margin for maps with more structure).
@@ -75,9 +76,11 @@ MAX_ITER = 50
 #: Most halvings of a step that does not lower the objective.
 HALVINGS = 8
 #: Levenberg–Marquardt steps tried when the line search finds no lower point (weighted
-#: objective, demand not met), their damping λ from DAMPING_START × trace(EᵀWE), ×10 each.
+#: objective, demand not met), their damping λ (the merit's units per bar², as EᵀWE)
+#: from DAMPING_START × trace(EᵀWE), × DAMPING_GROWTH each.
 DAMPINGS = 6
 DAMPING_START = 1e-3
+DAMPING_GROWTH = 10.0
 #: A step shorter than this times (1 + |p|) in both pressures ends the iteration:
 #: converged.
 STEP_TOL = 1e-10
@@ -403,7 +406,7 @@ def _descend(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, par
                     break
                 c1, c2 = _damped(e11, e12, e21, e22, tau_d - r1, k_d - r2, params, p1, p2,
                                  lam, lo1, hi1, lo2, hi2)
-                lam *= 10.0
+                lam *= DAMPING_GROWTH
             t_c, k_c, f11, f12, f21, f22, n1, n2 = _pair(cl, tp, cache, it, v, base_t, base_k,
                                                          c1, c2, n1, n2)
             if params[2] != 0:

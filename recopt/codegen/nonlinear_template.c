@@ -251,7 +251,7 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
                            @PU@_W_K * (ee[2] * ee[2] + ee[3] * ee[3]));
                 if (!(lam > 0.0)) break;
                 @P@_damped(ee, tau_d - r1, k_d - r2, p1, p2, lam, box, &c1, &c2);
-                lam *= 10.0;
+                lam *= @PU@_NL_DAMPING_GROWTH;
 #else
                 break;
 #endif
