@@ -118,7 +118,7 @@ def cells(coef, tt, tp) -> np.ndarray:
 def fixed(cl, tt, tp, p_min: float, p_max: float, grid: int) -> np.ndarray:
     """Each chamber at the pressures every demand of the full box [p_min, p_max] evaluates
     at (:func:`fixed_pressures`: the start grid's and, last, 0 bar for the passive terms)
-    as cubics in the angle: ``out[i, c, m, a]`` multiplies v^m on angle span i + 3 (from
+    as cubics in the angle (N·m): ``out[i, c, m, a]`` multiplies v^m (rad^m) on span i + 3 (from
     :func:`cells`, Horner in u; a demand reads one row i). Built once per allocator, in
     Python."""
     n_p = tp.shape[0] - 4
