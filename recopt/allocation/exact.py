@@ -11,8 +11,10 @@ in closed form, in plain floats, without iterations:
 1. If E is nonsingular and both weights are positive, the unconstrained optimum is
    ``p* = E⁻¹d`` (seed Eq. 13), whatever the weights. Inside the box, it is the answer and
    the demand is met exactly.
-2. Otherwise the convex optimum lies on the box's boundary: each of the four edges is a
-   1-D quadratic whose minimiser is a clipped stationary point; the best of the four wins.
+2. Otherwise the convex optimum lies on the box's boundary, on an edge that p* lies
+   beyond (from a boundary point on no such edge, the segment toward p* enters the box
+   and descends): each of those one or two edges is a 1-D quadratic whose minimiser is a
+   clipped stationary point; the better wins.
 3. If Q is rank-one — E (nearly) singular, or a weight zero — the objective depends only on
    one direction u·p; the optimal set is the segment {u·p = s*} inside the box, and the
    least-pressure (least-norm: least air) point of that segment is returned.
@@ -208,9 +210,13 @@ def solve_weighted(e11: float, e12: float, e21: float, e22: float, d1: float, d2
         p1, p2, code = _least_on_box(u1, u2, (u1 * b1 + u2 * b2) / lam, True,
                                      lo1, hi1, lo2, hi2)
         return p1, p2, NOT_UNIQUE if code == NOT_UNIQUE else SATURATED
-    # the optimum is on an edge: minimise along each of the four, keep the best
+    # the optimum is on an edge that p* lies beyond (step 2 of the module docstring):
+    # minimise along each of those, keep the best
+    beyond = (p1 < lo1, p1 > hi1, p2 < lo2, p2 > hi2)
     best1, best2, best = lo1, lo2, math.inf
     for edge in range(4):
+        if not beyond[edge]:
+            continue
         if edge < 2:  # p1 fixed at lo1 / hi1, p2 free
             c1 = lo1 if edge == 0 else hi1
             c2 = _clip((b2 - q12 * c1) / q22, lo2, hi2)

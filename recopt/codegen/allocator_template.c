@@ -105,12 +105,12 @@ static double @P@_objective(const double e[4], double d1, double d2, double wt, 
 static int @P@_solve_weighted(const double e[4], double d1, double d2, double wt, double wk,
                               const double box[4], double *p1, double *p2) {
     double det = e[0] * e[3] - e[1] * e[2];
-    double q11, q12, q22, b1, b2, best = HUGE_VAL, c1, c2, f;
-    int edge, full_rank = wt > 0.0 && wk > 0.0 &&
+    double q11, q12, q22, b1, b2, best = HUGE_VAL, c1, c2, f, x1 = 0.0, x2 = 0.0;
+    int edge, beyond[4], full_rank = wt > 0.0 && wk > 0.0 &&
         fabs(det) > @PU@_RANK_TOL * (fabs(e[0] * e[3]) + fabs(e[1] * e[2]));
     if (full_rank) {
-        double x1 = (e[3] * d1 - e[1] * d2) / det;
-        double x2 = (e[0] * d2 - e[2] * d1) / det;
+        x1 = (e[3] * d1 - e[1] * d2) / det;
+        x2 = (e[0] * d2 - e[2] * d1) / det;
         if (box[0] - @PU@_BOX_SLACK <= x1 && x1 <= box[1] + @PU@_BOX_SLACK &&
             box[2] - @PU@_BOX_SLACK <= x2 && x2 <= box[3] + @PU@_BOX_SLACK) {
             *p1 = @P@_clip(x1, box[0], box[1]);
@@ -143,9 +143,15 @@ static int @P@_solve_weighted(const double e[4], double d1, double d2, double wt
         code = @P@_least_on_box(u1, u2, (u1 * b1 + u2 * b2) / lam, 1, box, p1, p2);
         return code == @PU@_CODE_NOT_UNIQUE ? @PU@_CODE_NOT_UNIQUE : @PU@_CODE_SATURATED;
     }
+    /* the optimum is on an edge that the unconstrained optimum lies beyond (exact.py) */
+    beyond[0] = x1 < box[0];
+    beyond[1] = x1 > box[1];
+    beyond[2] = x2 < box[2];
+    beyond[3] = x2 > box[3];
     *p1 = box[0];
     *p2 = box[2];
     for (edge = 0; edge < 4; ++edge) {
+        if (!beyond[edge]) continue;
         if (edge < 2) {
             c1 = edge == 0 ? box[0] : box[1];
             c2 = @P@_clip((b2 - q12 * c1) / q22, box[2], box[3]);
