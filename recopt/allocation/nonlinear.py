@@ -7,8 +7,9 @@ K(p): minimise w_τ(τ(p) − τ_d)² + w_K(K(p) − K_d)² over the (rate-limit
 lexicographic version with a priority. τ and K are sums of one-pressure functions, so:
 
 1. **Start**: the objective on a G × G grid over the box (both ends included); the best
-   grid point is the start. This is what keeps the iteration out of a poor local minimum:
-   a local minimum must beat every grid point to be chosen.
+   grid point is the start, its linearisation from the same values (on a side of the box
+   without a rate limit, tables). This is what keeps the iteration out of a poor local
+   minimum: a local minimum must beat every grid point to be chosen.
 2. **Gauss–Newton**: at p, the model is linearised ([τ, K] ≈ E(p)·q + r(p)) and the exact
    box QP of the linearisation (:func:`recopt.allocation.exact.solve`) gives the step's
    target q. A step is taken only if it lowers the objective, halving it up to
@@ -28,20 +29,20 @@ lexicographic version with a priority. τ and K are sums of one-pressure functio
    result is then not certified). With a priority, each trial point gets a second-order
    correction back onto the prioritised error's level set.
 
-Cost is bounded and deterministic: 2·G chamber evaluations and G² sums for the start, and
-at most 2 × ``MAX_ITER`` × (1 + ``HALVINGS`` + ``DAMPINGS``) model evaluations and as
-many QPs after it (the restart included);
-two scratch arrays per demand (the cell cache and the grid's 4·G values) are the only
-allocations (the C port keeps both on the stack).
+Cost is bounded and deterministic: at most 2·G chamber evaluations and G² sums for the
+start, and at most 2 × ``MAX_ITER`` × (1 + ``HALVINGS`` + ``DAMPINGS``) model evaluations
+and as many QPs after it (the restart included); two scratch arrays per demand (the cell
+cache and the grid's 8·G values) are the only allocations (the C port keeps both on the
+stack).
 
 The model is given as tables built once (``methods.nonlinear.nonlinear_tables``): each
 chamber's tensor-product B-spline in the power basis per knot cell (:func:`cells`), the
-two knot vectors, and the chambers at the fixed pressures of the full box's start grid
-and of the passive terms as cubics in the angle (:func:`fixed`). A chamber evaluation is
-then a knot span (a count of knots, no search), Horner's rule in the pressure, and —
-once per cell and demand — Horner's rule in the angle for that cell's cubic. The same
-source is compiled by numba and ported line by line to C (``recopt.codegen``), the two
-bit for bit alike.
+two knot vectors, and the chambers and their ∂/∂p at the fixed pressures of the full
+box's start grid and of the passive terms as cubics in the angle (:func:`fixed`). A
+chamber evaluation is then a knot span (a count of knots, no search), Horner's rule in
+the pressure, and — once per cell and demand — Horner's rule in the angle for that cell's
+cubic. The same source is compiled by numba and ported line by line to C
+(``recopt.codegen``), the two bit for bit alike.
 """
 
 from __future__ import annotations
@@ -116,19 +117,22 @@ def cells(coef, tt, tp) -> np.ndarray:
 
 
 def fixed(cl, tt, tp, p_min: float, p_max: float, grid: int) -> np.ndarray:
-    """Each chamber at the pressures every demand of the full box [p_min, p_max] evaluates
-    at (:func:`fixed_pressures`: the start grid's and, last, 0 bar for the passive terms)
-    as cubics in the angle (N·m): ``out[i, c, m, a]`` multiplies v^m (rad^m) on span i + 3 (from
-    :func:`cells`, Horner in u; a demand reads one row i). Built once per allocator, in
-    Python."""
+    """Each chamber and its ∂/∂p at the pressures every demand of the full box
+    [p_min, p_max] evaluates at (:func:`fixed_pressures`: the start grid's and, last, 0 bar
+    for the passive terms) as cubics in the angle: ``out[i, c, m, a]`` multiplies v^m
+    (rad^m) on span i + 3, in the chamber's value (N·m) for m < 4 and in its ∂/∂p
+    (N·m/bar) at v^(m − 4) for m ≥ 4 (from :func:`cells`, Horner in u; a demand reads one
+    row i). Built once per allocator, in Python."""
     n_p = tp.shape[0] - 4
-    out = np.empty((cl.shape[1], 2, 4, grid + 1))
+    out = np.empty((cl.shape[1], 2, 8, grid + 1))
     for a, p in enumerate(fixed_pressures(p_min, p_max, grid)):
         ip = _span(tp, n_p, p)
         u = p - tp[ip]
         w = cl[:, :, ip - 3]  # (2, angle spans, m, n)
-        out[..., a] = (((w[..., 3] * u + w[..., 2]) * u + w[..., 1]) * u
-                       + w[..., 0]).transpose(1, 0, 2)
+        out[:, :, :4, a] = (((w[..., 3] * u + w[..., 2]) * u + w[..., 1]) * u
+                            + w[..., 0]).transpose(1, 0, 2)
+        out[:, :, 4:, a] = ((3.0 * w[..., 3] * u + 2.0 * w[..., 2]) * u
+                            + w[..., 1]).transpose(1, 0, 2)
     return out
 
 
@@ -162,6 +166,13 @@ def _fixed(fx, it: int, v: float, c: int, a: int) -> tuple[float, float]:
     f = fx[it - 3, c]
     return (((f[3, a] * v + f[2, a]) * v + f[1, a]) * v + f[0, a],
             (3.0 * f[3, a] * v + 2.0 * f[2, a]) * v + f[1, a])
+
+
+def _fixed_slopes(fx, it: int, v: float, c: int, a: int) -> tuple[float, float]:
+    """:func:`_fixed` for chamber c's ∂/∂p: its ∂/∂p and ∂²/∂θ∂p there."""
+    f = fx[it - 3, c]
+    return (((f[7, a] * v + f[6, a]) * v + f[5, a]) * v + f[4, a],
+            (3.0 * f[7, a] * v + 2.0 * f[6, a]) * v + f[5, a])
 
 
 def _passive(fx, it: int, v: float, params) -> tuple[float, float]:
@@ -221,6 +232,10 @@ def _pair(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, p1: fl
     tau = m2[1] - m1[1] - base_t
     k = -(m2[3] - m1[3] - base_k)
     return tau, k, -m1[2], m2[2], m1[4], -m2[4], m1, m2
+
+
+#: A chamber memo of :func:`_pair` that matches no pressure.
+_NO_MEMO = (math.nan, 0.0, 0.0, 0.0, 0.0)
 
 
 def _grid_pressure(lo: float, hi: float, a: int, grid: int) -> float:
@@ -291,37 +306,48 @@ def solve(cl, tt, tp, fx, params, theta: float, tau_d: float, k_d: float,
     # per grid pressure (one small scratch array: 2·grid evaluations instead of grid²); on
     # a side of the box that is the full [p_min, p_max] (no rate limit this call), from
     # the fixed tables
-    vals = np.empty((4, grid))
+    vals = np.empty((8, grid))  # chamber c: value, ∂/∂θ, ∂/∂p, ∂²/∂θ∂p in rows 4c…4c + 3
+    full1 = lo1 == params[6] and hi1 == params[7]
+    full2 = lo2 == params[6] and hi2 == params[7]
     for c in range(2):
         lo, hi = (lo1, hi1) if c == 0 else (lo2, hi2)
-        full = lo == params[6] and hi == params[7]
         for a in range(grid):
-            if full:
-                vals[2 * c, a], vals[2 * c + 1, a] = _fixed(fx, it, v, c, a)
+            if full1 if c == 0 else full2:  # the slopes only at the start (below)
+                vals[4 * c, a], vals[4 * c + 1, a] = _fixed(fx, it, v, c, a)
             else:
-                vals[2 * c, a], _, vals[2 * c + 1, a], _ = _chamber(
-                    cl, tp, cache, it, v, c, _grid_pressure(lo, hi, a, grid))
-    p1 = lo1
-    p2 = lo2
-    m0 = math.inf
-    m1 = math.inf
-    below, upto = _limits(m0)  # _better against the best so far, its limits kept
+                (vals[4 * c, a], vals[4 * c + 2, a], vals[4 * c + 1, a],
+                 vals[4 * c + 3, a]) = _chamber(cl, tp, cache, it, v, c,
+                                                _grid_pressure(lo, hi, a, grid))
+    # e_τ = c₂ − (c₁ + base_t + τ_d), e_K = (∂c₁/∂θ + base_k − K_d) − ∂c₂/∂θ: per grid
+    # point two differences with what is fixed along the row. The best point so far is
+    # (ja, jb), at first the first; _better against it, its limits kept
+    ja = jb = 0
+    m0, m1 = _merit_of(params, vals[4, 0] - (vals[0, 0] + base_t + tau_d),
+                       (vals[1, 0] + base_k - k_d) - vals[5, 0])
+    below, upto = _limits(m0)
     for a in range(grid):
-        # e_τ = c₂ − (c₁ + base_t + τ_d), e_K = (∂c₁/∂θ + base_k − K_d) − ∂c₂/∂θ: per grid
-        # point two differences with what is fixed along the row
         xa = vals[0, a] + base_t + tau_d
         ya = vals[1, a] + base_k - k_d
         for b in range(grid):
-            f0, f1 = _merit_of(params, vals[2, b] - xa, ya - vals[3, b])
+            f0, f1 = _merit_of(params, vals[4, b] - xa, ya - vals[5, b])
             if f0 < below or (f0 <= upto and f1 < m1):
-                p1 = _grid_pressure(lo1, hi1, a, grid)
-                p2 = _grid_pressure(lo2, hi2, b, grid)
+                ja, jb = a, b
                 m0, m1 = f0, f1
                 below, upto = _limits(m0)
+    p1 = _grid_pressure(lo1, hi1, ja, grid)
+    p2 = _grid_pressure(lo2, hi2, jb, grid)
+    # the start's linearisation from the same values, a chamber's slopes on a full side
+    # from the fixed tables (its cells are often not needed again)
+    if full1:
+        vals[2, ja], vals[3, ja] = _fixed_slopes(fx, it, v, 0, ja)
+    if full2:
+        vals[6, jb], vals[7, jb] = _fixed_slopes(fx, it, v, 1, jb)
+    n1 = (p1, vals[0, ja], vals[2, ja], vals[1, ja], vals[3, ja])
+    n2 = (p2, vals[4, jb], vals[6, jb], vals[5, jb], vals[7, jb])
     # 2. Gauss–Newton with the exact box QP as the step
     p1, p2, m0, m1, code, converged, tau, k, e11, e12, e21, e22 = _descend(
         cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, lo1, hi1, lo2, hi2, p1, p2,
-        m0, m1)
+        m0, m1, n1, n2)
     # 3. a chamber left slack (its column of E zero to RANK_TOL relative: the iteration
     # cannot see that more air would engage it) gets one restart, from its next grid
     # pressure up; the better of the two ends is the result
@@ -338,7 +364,7 @@ def solve(cl, tt, tp, fx, params, theta: float, tau_d: float, k_d: float,
             t_s, k_s, _, _, _, _ = _model(cl, tp, cache, it, v, base_t, base_k, s1, s2)
             f0, f1 = _merit(params, t_s, k_s, tau_d, k_d)
             q = _descend(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, lo1, hi1,
-                         lo2, hi2, s1, s2, f0, f1)
+                         lo2, hi2, s1, s2, f0, f1, _NO_MEMO, _NO_MEMO)
             if _better(q[2], q[3], m0, m1):
                 p1, p2, m0, m1, code, converged, tau, k, e11, e12, e21, e22 = q
     r1 = tau - (e11 * p1 + e12 * p2)
@@ -359,15 +385,14 @@ def _grid_above(lo: float, hi: float, grid: int, p: float) -> float:
 
 def _descend(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, params,
              tau_d: float, k_d: float, lo1: float, hi1: float, lo2: float, hi2: float,
-             p1: float, p2: float, m0: float, m1: float) -> tuple:
+             p1: float, p2: float, m0: float, m1: float, n1: tuple, n2: tuple) -> tuple:
     """Gauss–Newton from (p1, p2), whose merit is (m0, m1): the exact box QP of the
     linearisation as the step, a halving line search (with a priority, a second-order
     correction; without one, damped steps where no halving helps), at most ``params[5]``
-    iterations. Returns (p1, p2, m0, m1, code,
-    converged, τ, K, E₁₁, E₁₂, E₂₁, E₂₂) at the end."""
+    iterations. ``n1``, ``n2``: the chambers' memos of :func:`_pair` to start with (the
+    start's values, or ``_NO_MEMO``). Returns (p1, p2, m0, m1, code, converged, τ, K, E₁₁,
+    E₁₂, E₂₁, E₂₂) at the end."""
     max_iter = int(params[5])
-    n1 = (math.nan, 0.0, 0.0, 0.0, 0.0)
-    n2 = (math.nan, 0.0, 0.0, 0.0, 0.0)
     tau, k, e11, e12, e21, e22, n1, n2 = _pair(cl, tp, cache, it, v, base_t, base_k, p1, p2,
                                                 n1, n2)
     code = SATURATED

@@ -356,9 +356,10 @@ def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
 static const double {prefix}_tt[{n_t + 4}] = {nested(tt)};
 static const double {prefix}_tp[{n_p + 4}] = {nested(tp)};
 static const double {prefix}_cells[2][{n_t - 3}][{n_p - 3}][4][4] = {nested(cl, "")};
-/* the chambers at the start grid's pressures over the full box [P_MIN, P_MAX] and, last,
- * 0 bar, as cubics in v: fixed[s][i][m][a] (recopt.allocation.nonlinear.fixed) */
-static const double {prefix}_fixed[{n_t - 3}][2][4][{grid + 1}] = {nested(fx, "")};
+/* the chambers (m < 4) and their d/dp (m >= 4) at the start grid's pressures over the full
+ * box [P_MIN, P_MAX] and, last, 0 bar, as cubics in v: fixed[s][i][m][a]
+ * (recopt.allocation.nonlinear.fixed) */
+static const double {prefix}_fixed[{n_t - 3}][2][8][{grid + 1}] = {nested(fx, "")};
 """
 
 

@@ -63,7 +63,7 @@ static double @P@_grid_pressure(double lo, double hi, int a) {
 }
 
 /* both chambers' value fv[c][a] and d/dtheta fd[c][a] at every fixed pressure a
- * (nonlinear._fixed), in one sweep over the demand's row of the table */
+ * (nonlinear._fixed), in one sweep over the demand's row of the table (its rows m < 4) */
 static void @P@_fixed_all(const @P@_demand *d, double fv[2][@PU@_GRID + 1],
                           double fd[2][@PU@_GRID + 1]) {
     double v = d->v;
@@ -75,6 +75,14 @@ static void @P@_fixed_all(const @P@_demand *d, double fv[2][@PU@_GRID + 1],
             fd[c][a] = (3.0 * f[3][a] * v + 2.0 * f[2][a]) * v + f[1][a];
         }
     }
+}
+
+/* chamber c's d/dp and d2/dtheta dp at the a-th fixed pressure (nonlinear._fixed_slopes) */
+static void @P@_fixed_slopes(const @P@_demand *d, int c, int a, double *dp, double *dtp) {
+    const double (*f)[@PU@_GRID + 1] = @P@_fixed[d->it - 3][c];
+    double v = d->v;
+    *dp = ((f[7][a] * v + f[6][a]) * v + f[5][a]) * v + f[4][a];
+    *dtp = (3.0 * f[7][a] * v + 2.0 * f[6][a]) * v + f[5][a];
 }
 
 /* the passive terms counted once (nonlinear._passive): the chambers at 0 bar, the last
@@ -204,14 +212,19 @@ typedef struct {
 
 static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_d,
                         double k_d, const double box[4], double p1, double p2, double m0,
-                        double m1, @P@_end *out) {
+                        double m1, const double n1_start[5], const double n2_start[5],
+                        @P@_end *out) {
     int a, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted;
     double m[6], mc[6], ee[4], f0, f1, q1, q2, s1, s2, step, c1, c2, r1, r2;
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
     double lam;
 #endif
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
-    double n1[5] = {NAN, 0.0, 0.0, 0.0, 0.0}, n2[5] = {NAN, 0.0, 0.0, 0.0, 0.0};
+    double n1[5], n2[5];
+    for (a = 0; a < 5; ++a) {
+        n1[a] = n1_start[a];
+        n2[a] = n2_start[a];
+    }
     @P@_pair(d, base_t, base_k, p1, p2, n1, n2, m);
     for (iter = 0; iter < @PU@_MAX_ITER; ++iter) {
         r1 = m[0] - (m[2] * p1 + m[3] * p2);
@@ -297,6 +310,9 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
     out->converged = converged;
 }
 
+/* a chamber memo of _pair that matches no pressure (nonlinear._NO_MEMO) */
+static const double @P@_no_memo[5] = {NAN, 0.0, 0.0, 0.0, 0.0};
+
 /* the least start-grid pressure from lo to hi above p, NaN if none (nonlinear._grid_above) */
 static double @P@_grid_above(double lo, double hi, double p) {
     int a;
@@ -313,10 +329,12 @@ static double @P@_grid_above(double lo, double hi, double p) {
 static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
                         const double box[4], double *p1_out, double *p2_out, double e[4],
                         double r[2]) {
-    int a, b, ch;
-    double base_t, base_k, fv[2][@PU@_GRID + 1], fd[2][@PU@_GRID + 1], c[4];
+    int a, b, ch, ja = 0, jb = 0, full[2];
+    /* chamber c's value fv, d/dtheta fd, d/dp fp and d2/dtheta dp fq at each grid pressure */
+    double base_t, base_k, fv[2][@PU@_GRID + 1], fd[2][@PU@_GRID + 1], fp[2][@PU@_GRID],
+        fq[2][@PU@_GRID], c[4], n[2][5];
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
-    double p1 = lo1, p2 = lo2, m0 = HUGE_VAL, m1 = HUGE_VAL, f0, f1, below, upto;
+    double p1, p2, m0, m1, f0, f1, below, upto;
     @P@_demand d;
     @P@_end g, q;
     (void)z; /* a spline model has no hysteresis branches */
@@ -328,28 +346,47 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
      * this call) the fixed pressures' values, else the chamber at the side's own grid */
     for (ch = 0; ch < 2; ++ch) {
         double lo = box[2 * ch], hi = box[2 * ch + 1];
-        if (lo == @PU@_P_MIN && hi == @PU@_P_MAX) continue;
+        full[ch] = lo == @PU@_P_MIN && hi == @PU@_P_MAX;
+        if (full[ch]) continue; /* the slopes only at the start (below) */
         for (a = 0; a < @PU@_GRID; ++a) {
             @P@_chamber(&d, ch, @P@_grid_pressure(lo, hi, a), c);
             fv[ch][a] = c[0];
+            fp[ch][a] = c[1];
             fd[ch][a] = c[2];
+            fq[ch][a] = c[3];
         }
     }
+    /* the best grid point (ja, jb), at first the first */
+    @P@_merit_of(fv[1][0] - (fv[0][0] + base_t + tau_d), (fd[0][0] + base_k - k_d) - fd[1][0],
+                 &m0, &m1);
     @P@_limits(m0, &below, &upto);
     for (a = 0; a < @PU@_GRID; ++a) {
         double xa = fv[0][a] + base_t + tau_d, ya = fd[0][a] + base_k - k_d;
         for (b = 0; b < @PU@_GRID; ++b) {
             @P@_merit_of(fv[1][b] - xa, ya - fd[1][b], &f0, &f1);
             if (f0 < below || (f0 <= upto && f1 < m1)) {
-                p1 = @P@_grid_pressure(lo1, hi1, a);
-                p2 = @P@_grid_pressure(lo2, hi2, b);
+                ja = a;
+                jb = b;
                 m0 = f0;
                 m1 = f1;
                 @P@_limits(m0, &below, &upto);
             }
         }
     }
-    @P@_descend(&d, base_t, base_k, tau_d, k_d, box, p1, p2, m0, m1, &g);
+    p1 = @P@_grid_pressure(lo1, hi1, ja);
+    p2 = @P@_grid_pressure(lo2, hi2, jb);
+    /* the start's linearisation from the same values, a chamber's slopes on a full side from
+     * the fixed tables (its cells are often not needed again) */
+    for (ch = 0; ch < 2; ++ch) {
+        a = ch == 0 ? ja : jb;
+        if (full[ch]) @P@_fixed_slopes(&d, ch, a, &fp[ch][a], &fq[ch][a]);
+        n[ch][0] = ch == 0 ? p1 : p2;
+        n[ch][1] = fv[ch][a];
+        n[ch][2] = fp[ch][a];
+        n[ch][3] = fd[ch][a];
+        n[ch][4] = fq[ch][a];
+    }
+    @P@_descend(&d, base_t, base_k, tau_d, k_d, box, p1, p2, m0, m1, n[0], n[1], &g);
     /* a chamber left slack (its column of E zero to RANK_TOL relative): one restart from
      * its next grid pressure up, the better end kept */
     if (g.code == @PU@_CODE_NOT_UNIQUE) {
@@ -368,7 +405,8 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
         if (up == up) {
             @P@_model(&d, base_t, base_k, s1, s2, ms);
             @P@_merit(ms[0], ms[1], tau_d, k_d, &f0, &f1);
-            @P@_descend(&d, base_t, base_k, tau_d, k_d, box, s1, s2, f0, f1, &q);
+            @P@_descend(&d, base_t, base_k, tau_d, k_d, box, s1, s2, f0, f1, @P@_no_memo,
+                        @P@_no_memo, &q);
             if (@P@_better(q.m0, q.m1, g.m0, g.m1)) g = q;
         }
     }
