@@ -113,7 +113,10 @@ def test_the_allocators_polynomial_cells_are_the_models_spline(spline_model):
     alloc = Allocator(m)
     params = nonlinear_params(alloc.settings, m)
     cl, tt, tp, fx = nonlinear_tables(m, params)
-    assert cl.shape == (2, tt.size - 7, tp.size - 7, 4, 4)
+    assert cl.shape == (2, tt.size - 7, tp.size - 7, 6, 4)
+    # the ∂/∂θ cubic's rows: 3 f₃ and 2 f₂ of the value's, exactly
+    np.testing.assert_array_equal(cl[..., 4, :], 3.0 * cl[..., 3, :])
+    np.testing.assert_array_equal(cl[..., 5, :], 2.0 * cl[..., 2, :])
     rng = np.random.default_rng(7)
     lo, hi = m.theta_range
     th = np.concatenate([rng.uniform(lo, hi, 300), np.clip(tt, lo, hi)[:300]])

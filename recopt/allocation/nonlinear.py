@@ -95,10 +95,11 @@ MERIT_FLOOR = 1e-300
 
 def cells(coef, tt, tp) -> np.ndarray:
     """Each chamber's spline as one polynomial per knot cell, the form the hot path
-    evaluates: ``out[c, i, j, m, n]`` is the coefficient of v^m·u^n on the cell of angle
-    span i + 3 and pressure span j + 3 (see :func:`_span`), v = θ − tt[i + 3] (rad),
-    u = p − tp[j + 3] (bar). The same tensor-product B-spline in the power basis, by
-    scipy's ``PPoly.from_spline`` along each axis in turn; built once per model, in Python.
+    evaluates: ``out[c, i, j, m, n]`` (m < 4) is the coefficient of v^m·u^n on the cell of
+    angle span i + 3 and pressure span j + 3 (see :func:`_span`), v = θ − tt[i + 3] (rad),
+    u = p − tp[j + 3] (bar); rows m = 4, 5 are those of the ∂/∂θ cubic (:func:`_slope_rows`).
+    The same tensor-product B-spline in the power basis, by scipy's ``PPoly.from_spline``
+    along each axis in turn; built once per model, in Python.
 
     ``coef`` (2, n_θ, n_p): the chambers' B-spline coefficients (N·m); ``tt``, ``tp``: the
     knot vectors."""
@@ -113,7 +114,15 @@ def cells(coef, tt, tp) -> np.ndarray:
             for n in range(4):  # along θ, each of those coefficients' spline
                 along_t = PPoly.from_spline((tt, along_p[:, 3 - n, j], 3)).c
                 out[c, :, j - 3, :, n] = along_t[::-1, 3:n_t].T
-    return out
+    return _slope_rows(out, -2)
+
+
+def _slope_rows(cubic: np.ndarray, axis: int) -> np.ndarray:
+    """``cubic`` with two rows appended along ``axis``, which holds a cubic's coefficients
+    f₀…f₃: 3·f₃ and 2·f₂, so that its derivative is (3f₃·x + 2f₂)·x + f₁ without the two
+    products per evaluation (the same numbers: each product rounds once either way)."""
+    f = np.moveaxis(cubic, axis, 0)
+    return np.moveaxis(np.concatenate([f, [3.0 * f[3], 2.0 * f[2]]]), 0, axis)
 
 
 def fixed(cl, tt, tp, p_min: float, p_max: float, grid: int) -> np.ndarray:
@@ -121,19 +130,21 @@ def fixed(cl, tt, tp, p_min: float, p_max: float, grid: int) -> np.ndarray:
     [p_min, p_max] evaluates at (:func:`fixed_pressures`: the start grid's and, last, 0 bar
     for the passive terms) as cubics in the angle: ``out[i, c, m, a]`` multiplies v^m
     (rad^m) on span i + 3, in the chamber's value (N·m) for m < 4 and in its ∂/∂p
-    (N·m/bar) at v^(m − 4) for m ≥ 4 (from :func:`cells`, Horner in u; a demand reads one
-    row i). Built once per allocator, in Python."""
+    (N·m/bar) at v^(m − 6) for 6 ≤ m < 10; rows 4, 5 and 10, 11 are those of the cubics'
+    ∂/∂θ (:func:`_slope_rows`). From :func:`cells`, Horner in u; a demand reads one row i.
+    Built once per allocator, in Python."""
     n_p = tp.shape[0] - 4
     out = np.empty((cl.shape[1], 2, 8, grid + 1))
     for a, p in enumerate(fixed_pressures(p_min, p_max, grid)):
         ip = _span(tp, n_p, p)
         u = p - tp[ip]
-        w = cl[:, :, ip - 3]  # (2, angle spans, m, n)
+        w = cl[:, :, ip - 3, :4]  # (2, angle spans, m, n)
         out[:, :, :4, a] = (((w[..., 3] * u + w[..., 2]) * u + w[..., 1]) * u
                             + w[..., 0]).transpose(1, 0, 2)
         out[:, :, 4:, a] = ((3.0 * w[..., 3] * u + 2.0 * w[..., 2]) * u
                             + w[..., 1]).transpose(1, 0, 2)
-    return out
+    return np.concatenate([_slope_rows(out[:, :, :4], 2), _slope_rows(out[:, :, 4:], 2)],
+                          axis=2)
 
 
 def fixed_pressures(p_min: float, p_max: float, grid: int) -> list[float]:
@@ -157,7 +168,7 @@ def _demand(cl, tt, theta: float) -> tuple:
     """A demand's evaluation state: an empty cell cache (see :func:`_chamber`) and the
     angle's span and offset into it (rad)."""
     it = _span(tt, tt.shape[0] - 4, theta)
-    return np.zeros((2, cl.shape[2], 9)), it, theta - tt[it]
+    return np.zeros((2, cl.shape[2], 13)), it, theta - tt[it]
 
 
 def _fixed(fx, it: int, v: float, c: int, a: int) -> tuple[float, float]:
@@ -165,14 +176,14 @@ def _fixed(fx, it: int, v: float, c: int, a: int) -> tuple[float, float]:
     demand's angle (span ``it``, offset v): Horner in v."""
     f = fx[it - 3, c]
     return (((f[3, a] * v + f[2, a]) * v + f[1, a]) * v + f[0, a],
-            (3.0 * f[3, a] * v + 2.0 * f[2, a]) * v + f[1, a])
+            (f[4, a] * v + f[5, a]) * v + f[1, a])
 
 
 def _fixed_slopes(fx, it: int, v: float, c: int, a: int) -> tuple[float, float]:
     """:func:`_fixed` for chamber c's ∂/∂p: its ∂/∂p and ∂²/∂θ∂p there."""
     f = fx[it - 3, c]
-    return (((f[7, a] * v + f[6, a]) * v + f[5, a]) * v + f[4, a],
-            (3.0 * f[7, a] * v + 2.0 * f[6, a]) * v + f[5, a])
+    return (((f[9, a] * v + f[8, a]) * v + f[7, a]) * v + f[6, a],
+            (f[10, a] * v + f[11, a]) * v + f[7, a])
 
 
 def _passive(fx, it: int, v: float, params) -> tuple[float, float]:
@@ -189,21 +200,26 @@ def _passive(fx, it: int, v: float, params) -> tuple[float, float]:
 def _chamber(cl, tp, cache, it: int, v: float, c: int, p: float) -> tuple:
     """Chamber c's value, ∂/∂p, ∂/∂θ and ∂²/∂θ∂p at p and the demand's angle (span
     ``it``, offset v). The cell's cubic in u at this angle — its value's and its ∂/∂θ's
-    coefficients, Horner in v — is computed on the cell's first use in the demand and
-    kept in ``cache[c, j]`` (its last entry 1 once filled); the point is Horner in u."""
+    coefficients, Horner in v, and each one's :func:`_slope_rows` — is computed on the
+    cell's first use in the demand and kept in ``cache[c, j]`` (its last entry 1 once
+    filled); the point is Horner in u."""
     ip = _span(tp, tp.shape[0] - 4, p)
     w = cache[c, ip - 3]
-    if w[8] == 0.0:
+    if w[12] == 0.0:
         a = cl[c, it - 3, ip - 3]
         for n in range(4):
             w[n] = ((a[3, n] * v + a[2, n]) * v + a[1, n]) * v + a[0, n]
-            w[4 + n] = (3.0 * a[3, n] * v + 2.0 * a[2, n]) * v + a[1, n]
-        w[8] = 1.0
+            w[4 + n] = (a[4, n] * v + a[5, n]) * v + a[1, n]
+        w[8] = 3.0 * w[3]
+        w[9] = 2.0 * w[2]
+        w[10] = 3.0 * w[7]
+        w[11] = 2.0 * w[6]
+        w[12] = 1.0
     u = p - tp[ip]
     val = ((w[3] * u + w[2]) * u + w[1]) * u + w[0]
-    dp = (3.0 * w[3] * u + 2.0 * w[2]) * u + w[1]
+    dp = (w[8] * u + w[9]) * u + w[1]
     dt = ((w[7] * u + w[6]) * u + w[5]) * u + w[4]
-    dtp = (3.0 * w[7] * u + 2.0 * w[6]) * u + w[5]
+    dtp = (w[10] * u + w[11]) * u + w[5]
     return val, dp, dt, dtp
 
 

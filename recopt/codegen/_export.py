@@ -346,8 +346,9 @@ def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
     return f"""/* ---- the model: each chamber's cubic tensor-product B-spline c_i(theta, p)
  * (SplineModel.coefficients on the knots tt, rad, and tp, bar; the CasADi expressions of
  * SplineModel.expressions are bspline nodes on the same tables) as one polynomial per
- * knot cell: cells[i][a][b][m][n] multiplies v^m u^n on angle span a + 3 and pressure span
- * b + 3, v = theta - tt[a + 3], u = p - tp[b + 3] (recopt.allocation.nonlinear.cells) ---- */
+ * knot cell: cells[i][a][b][m][n] (m < 4) multiplies v^m u^n on angle span a + 3 and
+ * pressure span b + 3, v = theta - tt[a + 3], u = p - tp[b + 3]; m = 4, 5 hold 3 and 2 times
+ * rows 3 and 2, for the d/dtheta cubic (recopt.allocation.nonlinear.cells) ---- */
 #define {pu}_NT {n_t}
 #define {pu}_NP {n_p}
 #define {pu}_GRID {grid}
@@ -355,11 +356,11 @@ def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
 #define {pu}_PASSIVE_ONCE {int(model.passive == "once")}
 static const double {prefix}_tt[{n_t + 4}] = {nested(tt)};
 static const double {prefix}_tp[{n_p + 4}] = {nested(tp)};
-static const double {prefix}_cells[2][{n_t - 3}][{n_p - 3}][4][4] = {nested(cl, "")};
-/* the chambers (m < 4) and their d/dp (m >= 4) at the start grid's pressures over the full
- * box [P_MIN, P_MAX] and, last, 0 bar, as cubics in v: fixed[s][i][m][a]
- * (recopt.allocation.nonlinear.fixed) */
-static const double {prefix}_fixed[{n_t - 3}][2][8][{grid + 1}] = {nested(fx, "")};
+static const double {prefix}_cells[2][{n_t - 3}][{n_p - 3}][6][4] = {nested(cl, "")};
+/* the chambers (m < 6) and their d/dp (m >= 6) at the start grid's pressures over the full
+ * box [P_MIN, P_MAX] and, last, 0 bar, as cubics in v and those cubics' 3 f3, 2 f2:
+ * fixed[s][i][m][a] (recopt.allocation.nonlinear.fixed) */
+static const double {prefix}_fixed[{n_t - 3}][2][12][{grid + 1}] = {nested(fx, "")};
 """
 
 

@@ -27,7 +27,7 @@ typedef struct {
     int it;
     double v;
     int filled[2][@PU@_NP - 3];
-    double w[2][@PU@_NP - 3][8];
+    double w[2][@PU@_NP - 3][12];
 } @P@_demand;
 
 static void @P@_start(double theta, @P@_demand *d) {
@@ -46,15 +46,19 @@ static void @P@_chamber(@P@_demand *d, int c, double p, double out[4]) {
         const double (*a)[4] = @P@_cells[c][d->it - 3][ip - 3];
         for (n = 0; n < 4; ++n) {
             w[n] = ((a[3][n] * v + a[2][n]) * v + a[1][n]) * v + a[0][n];
-            w[4 + n] = (3.0 * a[3][n] * v + 2.0 * a[2][n]) * v + a[1][n];
+            w[4 + n] = (a[4][n] * v + a[5][n]) * v + a[1][n];
         }
+        w[8] = 3.0 * w[3];
+        w[9] = 2.0 * w[2];
+        w[10] = 3.0 * w[7];
+        w[11] = 2.0 * w[6];
         d->filled[c][ip - 3] = 1;
     }
     u = p - @P@_tp[ip];
     out[0] = ((w[3] * u + w[2]) * u + w[1]) * u + w[0];
-    out[1] = (3.0 * w[3] * u + 2.0 * w[2]) * u + w[1];
+    out[1] = (w[8] * u + w[9]) * u + w[1];
     out[2] = ((w[7] * u + w[6]) * u + w[5]) * u + w[4];
-    out[3] = (3.0 * w[7] * u + 2.0 * w[6]) * u + w[5];
+    out[3] = (w[10] * u + w[11]) * u + w[5];
 }
 
 /* the a-th start-grid pressure from lo to hi (nonlinear._grid_pressure) */
@@ -63,7 +67,7 @@ static double @P@_grid_pressure(double lo, double hi, int a) {
 }
 
 /* both chambers' value fv[c][a] and d/dtheta fd[c][a] at every fixed pressure a
- * (nonlinear._fixed), in one sweep over the demand's row of the table (its rows m < 4) */
+ * (nonlinear._fixed), in one sweep over the demand's row of the table (its rows m < 6) */
 static void @P@_fixed_all(const @P@_demand *d, double fv[2][@PU@_GRID + 1],
                           double fd[2][@PU@_GRID + 1]) {
     double v = d->v;
@@ -72,7 +76,7 @@ static void @P@_fixed_all(const @P@_demand *d, double fv[2][@PU@_GRID + 1],
         const double (*f)[@PU@_GRID + 1] = @P@_fixed[d->it - 3][c];
         for (a = 0; a < @PU@_GRID + 1; ++a) {
             fv[c][a] = ((f[3][a] * v + f[2][a]) * v + f[1][a]) * v + f[0][a];
-            fd[c][a] = (3.0 * f[3][a] * v + 2.0 * f[2][a]) * v + f[1][a];
+            fd[c][a] = (f[4][a] * v + f[5][a]) * v + f[1][a];
         }
     }
 }
@@ -81,8 +85,8 @@ static void @P@_fixed_all(const @P@_demand *d, double fv[2][@PU@_GRID + 1],
 static void @P@_fixed_slopes(const @P@_demand *d, int c, int a, double *dp, double *dtp) {
     const double (*f)[@PU@_GRID + 1] = @P@_fixed[d->it - 3][c];
     double v = d->v;
-    *dp = ((f[7][a] * v + f[6][a]) * v + f[5][a]) * v + f[4][a];
-    *dtp = (3.0 * f[7][a] * v + 2.0 * f[6][a]) * v + f[5][a];
+    *dp = ((f[9][a] * v + f[8][a]) * v + f[7][a]) * v + f[6][a];
+    *dtp = (f[10][a] * v + f[11][a]) * v + f[7][a];
 }
 
 /* the passive terms counted once (nonlinear._passive): the chambers at 0 bar, the last
