@@ -16,8 +16,9 @@ lexicographic version with a priority. τ and K are sums of one-pressure functio
    ``HALVINGS`` times; where none does although the demand is not met (weighted), up to
    ``DAMPINGS`` Levenberg–Marquardt steps, ever more damped (:func:`_damped`), are tried
    instead. The iteration stops when a step moves less than ``STEP_TOL`` or cannot lower
-   the objective (weighted: already when the linearisation predicts no decrease above the
-   merit tolerance, :func:`_no_gain`), or after ``MAX_ITER`` iterations.
+   the objective (weighted, where the QP does not meet the demand: already when the
+   linearisation predicts no decrease above the merit tolerance, :func:`_no_gain`), or
+   after ``MAX_ITER`` iterations.
 3. **Restart**: if the end's linearisation is singular because a chamber's column of E is
    zero (to ``RANK_TOL`` relative) — a muscle left slack, where the model is flat in its
    pressure and no step can see that more air would engage it — Gauss–Newton runs once
@@ -299,7 +300,8 @@ def _no_gain(params, e11: float, e12: float, e21: float, e22: float, r1: float, 
     predicted relative decrease under 1e-12 (the tolerance) and every one that succeeded
     one over it; the iteration ends as after a failed search, without the search's nine
     trial points. (Not with a priority: there the second-order correction moves the trial
-    points off the linearisation's prediction.)"""
+    points off the linearisation's prediction; nor where the QP meets the demand: its
+    prediction is zero to rounding, and the search decides.)"""
     f0, _ = _merit(params, e11 * q1 + e12 * q2 + r1, e21 * q1 + e22 * q2 + r2, tau_d, k_d)
     return not _better(f0, 0.0, m0, 0.0)
 
@@ -423,9 +425,9 @@ def _descend(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, par
         if abs(s1) <= STEP_TOL * (1.0 + abs(p1)) and abs(s2) <= STEP_TOL * (1.0 + abs(p2)):
             converged = True
             break
-        if params[2] == 0 and _no_gain(params, e11, e12, e21, e22, r1, r2, q1, q2, tau_d, k_d,
-                                       m0):
-            converged = code != MET
+        if params[2] == 0 and code != MET and _no_gain(params, e11, e12, e21, e22, r1, r2,
+                                                       q1, q2, tau_d, k_d, m0):
+            converged = True  # a stationary point on the box's boundary
             break
         # trial points: the step, halved up to HALVINGS times; then, if the demand is not
         # met (weighted), Levenberg–Marquardt targets ever more damped: where the

@@ -243,8 +243,8 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
             break;
         }
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
-        if (@P@_no_gain(ee, r1, r2, q1, q2, tau_d, k_d, m0)) {
-            converged = code != @PU@_CODE_MET;
+        if (code != @PU@_CODE_MET && @P@_no_gain(ee, r1, r2, q1, q2, tau_d, k_d, m0)) {
+            converged = 1; /* a stationary point on the box's boundary */
             break;
         }
 #endif
