@@ -67,9 +67,10 @@ static double @P@_grid_pressure(double lo, double hi, int a) {
 }
 
 /* both chambers' value fv[c][a] and d/dtheta fd[c][a] at every fixed pressure a
- * (nonlinear._fixed), in one sweep over the demand's row of the table (its rows m < 6) */
-static void @P@_fixed_all(const @P@_demand *d, double fv[2][@PU@_GRID + 1],
-                          double fd[2][@PU@_GRID + 1]) {
+ * (nonlinear._fixed), in one sweep over the demand's row of the table (its rows m < 6);
+ * restrict (the outputs overlap nothing) lets a compiler do two pressures per instruction */
+static void @P@_fixed_all(const @P@_demand *d, double (*restrict fv)[@PU@_GRID + 1],
+                          double (*restrict fd)[@PU@_GRID + 1]) {
     double v = d->v;
     int c, a;
     for (c = 0; c < 2; ++c) {
