@@ -292,17 +292,18 @@ def _better(a0: float, a1: float, b0: float, b1: float) -> bool:
     return a0 < below or (a0 <= upto and a1 < b1)
 
 
-def _no_gain(params, e11: float, e12: float, e21: float, e22: float, r1: float, r2: float,
-             q1: float, q2: float, tau_d: float, k_d: float, m0: float) -> bool:
-    """Whether the linearisation predicts that the full step to q lowers the weighted
-    merit m0 by no more than its tolerance (:func:`_better`). Gauss–Newton's line search
+def _no_gain(params, e11: float, e12: float, e21: float, e22: float, d1: float, d2: float,
+             s1: float, s2: float, m0: float) -> bool:
+    """Whether the linearisation predicts that the full step s lowers the weighted merit
+    m0 (of the residual d = demand − [τ, K]) by no more than its tolerance
+    (:func:`_better`). Gauss–Newton's line search
     then finds no lower point: on 2,000 benchmark demands every search that failed had a
     predicted relative decrease under 1e-12 (the tolerance) and every one that succeeded
     one over it; the iteration ends as after a failed search, without the search's nine
     trial points. (Not with a priority: there the second-order correction moves the trial
     points off the linearisation's prediction; nor where the QP meets the demand: its
     prediction is zero to rounding, and the search decides.)"""
-    f0, _ = _merit(params, e11 * q1 + e12 * q2 + r1, e21 * q1 + e22 * q2 + r2, tau_d, k_d)
+    f0, _ = _merit_of(params, e11 * s1 + e12 * s2 - d1, e21 * s1 + e22 * s2 - d2)
     return not _better(f0, 0.0, m0, 0.0)
 
 
@@ -416,17 +417,18 @@ def _descend(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, par
     code = SATURATED
     converged = False
     for _ in range(max_iter):
-        r1 = tau - (e11 * p1 + e12 * p2)
-        r2 = k - (e21 * p1 + e22 * p2)
-        q1, q2, code = qp_solve(e11, e12, e21, e22, tau_d - r1, k_d - r2, params[0],
-                                params[1], int(params[2]), lo1, hi1, lo2, hi2)
-        s1 = q1 - p1
-        s2 = q2 - p2
+        # the QP of the linearisation in the step s = q − p: the demand is the residual,
+        # the box shifted by p (the same problem as in q, without the cancellation of
+        # forming r = [τ, K] − E·p)
+        d1 = tau_d - tau
+        d2 = k_d - k
+        s1, s2, code = qp_solve(e11, e12, e21, e22, d1, d2, params[0], params[1],
+                                int(params[2]), lo1 - p1, hi1 - p1, lo2 - p2, hi2 - p2)
         if abs(s1) <= STEP_TOL * (1.0 + abs(p1)) and abs(s2) <= STEP_TOL * (1.0 + abs(p2)):
             converged = True
             break
-        if params[2] == 0 and code != MET and _no_gain(params, e11, e12, e21, e22, r1, r2,
-                                                       q1, q2, tau_d, k_d, m0):
+        if params[2] == 0 and code != MET and _no_gain(params, e11, e12, e21, e22, d1, d2,
+                                                       s1, s2, m0):
             converged = True  # a stationary point on the box's boundary
             break
         # trial points: the step, halved up to HALVINGS times; then, if the demand is not
@@ -447,8 +449,8 @@ def _descend(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, par
                                            + params[1] * (e21 * e21 + e22 * e22))
                 if not lam > 0.0:
                     break
-                c1, c2 = _damped(e11, e12, e21, e22, tau_d - r1, k_d - r2, params, p1, p2,
-                                 lam, lo1, hi1, lo2, hi2)
+                c1, c2 = _damped(e11, e12, e21, e22, d1, d2, params, p1, p2, lam, lo1, hi1,
+                                 lo2, hi2)
                 lam *= DAMPING_GROWTH
             t_c, k_c, f11, f12, f21, f22, n1, n2 = _pair(cl, tp, cache, it, v, base_t, base_k,
                                                          c1, c2, n1, n2)
@@ -483,18 +485,19 @@ def _descend(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, par
 def _damped(e11: float, e12: float, e21: float, e22: float, d1: float, d2: float, params,
             p1: float, p2: float, lam: float, lo1: float, hi1: float, lo2: float,
             hi2: float) -> tuple[float, float]:
-    """The Levenberg–Marquardt target: the minimiser of the linearisation's objective plus
-    λ‖q − p‖² (λ > 0; (EᵀWE + λI)·q = EᵀW·d + λ·p by Cramer's rule), clipped to the box —
-    for λ large a short step down the gradient, projected onto the box."""
+    """The Levenberg–Marquardt target p + s: s minimises the linearisation's objective in
+    the step (residual d) plus λ‖s‖² (λ > 0; (EᵀWE + λI)·s = EᵀW·d by Cramer's rule),
+    clipped to the box — for λ large a short step down the gradient, projected onto the
+    box."""
     wt, wk = params[0], params[1]
     a = wt * e11 * e11 + wk * e21 * e21 + lam
     b = wt * e11 * e12 + wk * e21 * e22
     c = wt * e12 * e12 + wk * e22 * e22 + lam
-    g1 = wt * e11 * d1 + wk * e21 * d2 + lam * p1
-    g2 = wt * e12 * d1 + wk * e22 * d2 + lam * p2
+    g1 = wt * e11 * d1 + wk * e21 * d2
+    g2 = wt * e12 * d1 + wk * e22 * d2
     det = a * c - b * b
-    return (min(max((c * g1 - b * g2) / det, lo1), hi1),
-            min(max((a * g2 - b * g1) / det, lo2), hi2))
+    return (min(max(p1 + (c * g1 - b * g2) / det, lo1), hi1),
+            min(max(p2 + (a * g2 - b * g1) / det, lo2), hi2))
 
 
 def _invalid(cl, tt, tp, fx, params, theta: float, theta_lo: float, theta_hi: float,

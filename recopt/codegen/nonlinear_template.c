@@ -170,12 +170,13 @@ static int @P@_better(double a0, double a1, double b0, double b1) {
 }
 
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
-/* whether the full step to q is predicted to lower the weighted merit m0 by no more than
- * its tolerance (nonlinear._no_gain): the line search would then find no lower point */
-static int @P@_no_gain(const double e[4], double r1, double r2, double q1, double q2,
-                       double tau_d, double k_d, double m0) {
+/* whether the full step s is predicted to lower the weighted merit m0 (of the residual d)
+ * by no more than its tolerance (nonlinear._no_gain): the line search would then find no
+ * lower point */
+static int @P@_no_gain(const double e[4], double d1, double d2, double s1, double s2,
+                       double m0) {
     double f0, f1;
-    @P@_merit(e[0] * q1 + e[1] * q2 + r1, e[2] * q1 + e[3] * q2 + r2, tau_d, k_d, &f0, &f1);
+    @P@_merit_of(e[0] * s1 + e[1] * s2 - d1, e[2] * s1 + e[3] * s2 - d2, &f0, &f1);
     (void)f1;
     return !@P@_better(f0, 0.0, m0, 0.0);
 }
@@ -194,18 +195,18 @@ static int @P@_qp(const double e[4], double d1, double d2, const double box[4], 
 }
 
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
-/* the Levenberg-Marquardt target: the minimiser of the linearisation's objective plus
- * lam |q - p|^2 (Cramer's rule), clipped to the box (nonlinear._damped) */
+/* the Levenberg-Marquardt target p + s: s minimises the linearisation's objective in the
+ * step (residual d) plus lam |s|^2 (Cramer's rule), clipped to the box (nonlinear._damped) */
 static void @P@_damped(const double e[4], double d1, double d2, double p1, double p2,
                        double lam, const double box[4], double *q1, double *q2) {
     double a = @PU@_W_TAU * e[0] * e[0] + @PU@_W_K * e[2] * e[2] + lam;
     double b = @PU@_W_TAU * e[0] * e[1] + @PU@_W_K * e[2] * e[3];
     double c = @PU@_W_TAU * e[1] * e[1] + @PU@_W_K * e[3] * e[3] + lam;
-    double g1 = @PU@_W_TAU * e[0] * d1 + @PU@_W_K * e[2] * d2 + lam * p1;
-    double g2 = @PU@_W_TAU * e[1] * d1 + @PU@_W_K * e[3] * d2 + lam * p2;
+    double g1 = @PU@_W_TAU * e[0] * d1 + @PU@_W_K * e[2] * d2;
+    double g2 = @PU@_W_TAU * e[1] * d1 + @PU@_W_K * e[3] * d2;
     double det = a * c - b * b;
-    *q1 = @P@_clip((c * g1 - b * g2) / det, box[0], box[1]);
-    *q2 = @P@_clip((a * g2 - b * g1) / det, box[2], box[3]);
+    *q1 = @P@_clip(p1 + (c * g1 - b * g2) / det, box[0], box[1]);
+    *q2 = @P@_clip(p2 + (a * g2 - b * g1) / det, box[2], box[3]);
 }
 #endif
 
@@ -220,7 +221,7 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
                         double m1, const double n1_start[5], const double n2_start[5],
                         @P@_end *out) {
     int a, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted;
-    double m[6], mc[6], ee[4], f0, f1, q1, q2, s1, s2, step, c1, c2, r1, r2;
+    double m[6], mc[6], ee[4], sbox[4], f0, f1, s1, s2, step, c1, c2, d1, d2;
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
     double lam;
 #endif
@@ -232,19 +233,20 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
     }
     @P@_pair(d, base_t, base_k, p1, p2, n1, n2, m);
     for (iter = 0; iter < @PU@_MAX_ITER; ++iter) {
-        r1 = m[0] - (m[2] * p1 + m[3] * p2);
-        r2 = m[1] - (m[4] * p1 + m[5] * p2);
+        /* the QP of the linearisation in the step s = q - p: the residual as the demand, the
+         * box shifted by p (nonlinear._descend) */
+        d1 = tau_d - m[0];
+        d2 = k_d - m[1];
         ee[0] = m[2]; ee[1] = m[3]; ee[2] = m[4]; ee[3] = m[5];
-        code = @P@_qp(ee, tau_d - r1, k_d - r2, box, &q1, &q2);
-        s1 = q1 - p1;
-        s2 = q2 - p2;
+        sbox[0] = lo1 - p1; sbox[1] = hi1 - p1; sbox[2] = lo2 - p2; sbox[3] = hi2 - p2;
+        code = @P@_qp(ee, d1, d2, sbox, &s1, &s2);
         if (fabs(s1) <= @PU@_NL_STEP_TOL * (1.0 + fabs(p1)) &&
             fabs(s2) <= @PU@_NL_STEP_TOL * (1.0 + fabs(p2))) {
             converged = 1;
             break;
         }
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
-        if (code != @PU@_CODE_MET && @P@_no_gain(ee, r1, r2, q1, q2, tau_d, k_d, m0)) {
+        if (code != @PU@_CODE_MET && @P@_no_gain(ee, d1, d2, s1, s2, m0)) {
             converged = 1; /* a stationary point on the box's boundary */
             break;
         }
@@ -268,7 +270,7 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
                           (@PU@_W_TAU * (ee[0] * ee[0] + ee[1] * ee[1]) +
                            @PU@_W_K * (ee[2] * ee[2] + ee[3] * ee[3]));
                 if (!(lam > 0.0)) break;
-                @P@_damped(ee, tau_d - r1, k_d - r2, p1, p2, lam, box, &c1, &c2);
+                @P@_damped(ee, d1, d2, p1, p2, lam, box, &c1, &c2);
                 lam *= @PU@_NL_DAMPING_GROWTH;
 #else
                 break;
