@@ -201,26 +201,30 @@ def _passive(fx, it: int, v: float, params) -> tuple[float, float]:
 def _chamber(cl, tp, cache, it: int, v: float, c: int, p: float) -> tuple:
     """Chamber c's value, ∂/∂p, ∂/∂θ and ∂²/∂θ∂p at p and the demand's angle (span
     ``it``, offset v). The cell's cubic in u at this angle — its value's and its ∂/∂θ's
-    coefficients, Horner in v, and each one's :func:`_slope_rows` — is computed on the
+    coefficients, cubics in v, and each one's :func:`_slope_rows` — is computed on the
     cell's first use in the demand and kept in ``cache[c, j]`` (its last entry 1 once
-    filled); the point is Horner in u."""
+    filled). Both polynomials are evaluated in Estrin's form, (f₃x + f₂)x² + (f₁x + f₀):
+    the hot path waits on them in every step, and this form's two halves run side by
+    side (two multiply-adds deep instead of Horner's three)."""
     ip = _span(tp, tp.shape[0] - 4, p)
     w = cache[c, ip - 3]
     if w[12] == 0.0:
         a = cl[c, it - 3, ip - 3]
+        v2 = v * v
         for n in range(4):
-            w[n] = ((a[3, n] * v + a[2, n]) * v + a[1, n]) * v + a[0, n]
-            w[4 + n] = (a[4, n] * v + a[5, n]) * v + a[1, n]
+            w[n] = (a[3, n] * v + a[2, n]) * v2 + (a[1, n] * v + a[0, n])
+            w[4 + n] = a[4, n] * v2 + (a[5, n] * v + a[1, n])
         w[8] = 3.0 * w[3]
         w[9] = 2.0 * w[2]
         w[10] = 3.0 * w[7]
         w[11] = 2.0 * w[6]
         w[12] = 1.0
     u = p - tp[ip]
-    val = ((w[3] * u + w[2]) * u + w[1]) * u + w[0]
-    dp = (w[8] * u + w[9]) * u + w[1]
-    dt = ((w[7] * u + w[6]) * u + w[5]) * u + w[4]
-    dtp = (w[10] * u + w[11]) * u + w[5]
+    u2 = u * u
+    val = (w[3] * u + w[2]) * u2 + (w[1] * u + w[0])
+    dp = w[8] * u2 + (w[9] * u + w[1])
+    dt = (w[7] * u + w[6]) * u2 + (w[5] * u + w[4])
+    dtp = w[10] * u2 + (w[11] * u + w[5])
     return val, dp, dt, dtp
 
 
@@ -435,14 +439,15 @@ def _descend(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, par
         # met (weighted), Levenberg–Marquardt targets ever more damped: where the
         # linearisation misleads (its target, far off, is no better a 256th of the way),
         # they turn toward steepest descent
-        step = 1.0
+        t1, t2 = s1, s2  # the step halved h times (exactly: by a power of two)
         lam = 0.0  # the damping, set once the halvings have failed (0: none to try)
         accepted = False
         for h in range(HALVINGS + 1 + DAMPINGS):
             if h <= HALVINGS:
-                c1 = min(max(p1 + step * s1, lo1), hi1)
-                c2 = min(max(p2 + step * s2, lo2), hi2)
-                step *= 0.5
+                c1 = min(max(p1 + t1, lo1), hi1)
+                c2 = min(max(p2 + t2, lo2), hi2)
+                t1 *= 0.5
+                t2 *= 0.5
             else:
                 if h == HALVINGS + 1 and code != MET and params[2] == 0:
                     lam = DAMPING_START * (params[0] * (e11 * e11 + e12 * e12)

@@ -41,12 +41,13 @@ static void @P@_start(double theta, @P@_demand *d) {
 /* chamber c's value, d/dp, d/dtheta and d2/dtheta dp at p (nonlinear._chamber) */
 static void @P@_chamber(@P@_demand *d, int c, double p, double out[4]) {
     int ip = @P@_span_pressure(p), n;
-    double *w = d->w[c][ip - 3], u, v = d->v;
+    double *w = d->w[c][ip - 3], u, u2, v = d->v, v2;
     if (!d->filled[c][ip - 3]) {
         const double (*a)[4] = @P@_cells[c][d->it - 3][ip - 3];
+        v2 = v * v;
         for (n = 0; n < 4; ++n) {
-            w[n] = ((a[3][n] * v + a[2][n]) * v + a[1][n]) * v + a[0][n];
-            w[4 + n] = (a[4][n] * v + a[5][n]) * v + a[1][n];
+            w[n] = (a[3][n] * v + a[2][n]) * v2 + (a[1][n] * v + a[0][n]);
+            w[4 + n] = a[4][n] * v2 + (a[5][n] * v + a[1][n]);
         }
         w[8] = 3.0 * w[3];
         w[9] = 2.0 * w[2];
@@ -55,10 +56,11 @@ static void @P@_chamber(@P@_demand *d, int c, double p, double out[4]) {
         d->filled[c][ip - 3] = 1;
     }
     u = p - @P@_tp[ip];
-    out[0] = ((w[3] * u + w[2]) * u + w[1]) * u + w[0];
-    out[1] = (w[8] * u + w[9]) * u + w[1];
-    out[2] = ((w[7] * u + w[6]) * u + w[5]) * u + w[4];
-    out[3] = (w[10] * u + w[11]) * u + w[5];
+    u2 = u * u; /* Estrin's form, as nonlinear._chamber */
+    out[0] = (w[3] * u + w[2]) * u2 + (w[1] * u + w[0]);
+    out[1] = w[8] * u2 + (w[9] * u + w[1]);
+    out[2] = (w[7] * u + w[6]) * u2 + (w[5] * u + w[4]);
+    out[3] = w[10] * u2 + (w[11] * u + w[5]);
 }
 
 /* the a-th start-grid pressure from lo to hi (nonlinear._grid_pressure) */
@@ -221,7 +223,7 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
                         double m1, const double n1_start[5], const double n2_start[5],
                         @P@_end *out) {
     int a, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted;
-    double m[6], mc[6], ee[4], sbox[4], f0, f1, s1, s2, step, c1, c2, d1, d2;
+    double m[6], mc[6], ee[4], sbox[4], f0, f1, s1, s2, t1, t2, c1, c2, d1, d2;
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
     double lam;
 #endif
@@ -253,16 +255,18 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
 #endif
         /* trial points: the step halved up to NL_HALVINGS times, then (weighted, demand
          * not met) Levenberg-Marquardt targets ever more damped (nonlinear._descend) */
-        step = 1.0;
+        t1 = s1; /* the step halved h times (exactly: by a power of two) */
+        t2 = s2;
         accepted = 0;
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
         lam = 0.0; /* the damping, set once the halvings have failed (0: none to try) */
 #endif
         for (h = 0; h < @PU@_NL_HALVINGS + 1 + @PU@_NL_DAMPINGS; ++h) {
             if (h <= @PU@_NL_HALVINGS) {
-                c1 = @P@_clip(p1 + step * s1, lo1, hi1);
-                c2 = @P@_clip(p2 + step * s2, lo2, hi2);
-                step *= 0.5;
+                c1 = @P@_clip(p1 + t1, lo1, hi1);
+                c2 = @P@_clip(p2 + t2, lo2, hi2);
+                t1 *= 0.5;
+                t2 *= 0.5;
             } else {
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
                 if (h == @PU@_NL_HALVINGS + 1 && code != @PU@_CODE_MET)
