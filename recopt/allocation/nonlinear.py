@@ -33,8 +33,8 @@ lexicographic version with a priority. τ and K are sums of one-pressure functio
 Cost is bounded and deterministic: at most 2·G chamber evaluations and G² sums for the
 start, and at most 2 × ``MAX_ITER`` × (1 + ``HALVINGS`` + ``DAMPINGS``) model evaluations
 and as many QPs after it (the restart included); two scratch arrays per demand (the cell
-cache and the grid's 8·G values) are the only allocations (the C port keeps both on the
-stack).
+cache, and the grid's 8·G values and G² merits) are the only allocations (the C port
+keeps both on the stack).
 
 The model is given as tables built once (``methods.nonlinear.nonlinear_tables``): each
 chamber's tensor-product B-spline in the power basis per knot cell (:func:`cells`), the
@@ -329,7 +329,9 @@ def solve(cl, tt, tp, fx, params, theta: float, tau_d: float, k_d: float,
     # per grid pressure (one small scratch array: 2·grid evaluations instead of grid²); on
     # a side of the box that is the full [p_min, p_max] (no rate limit this call), from
     # the fixed tables
-    vals = np.empty((8, grid))  # chamber c: value, ∂/∂θ, ∂/∂p, ∂²/∂θ∂p in rows 4c…4c + 3
+    # chamber c's value, ∂/∂θ, ∂/∂p, ∂²/∂θ∂p in rows 4c…4c + 3; rows 8 + a and
+    # 8 + grid + a: the merit's primary and secondary at the grid points (a, ·)
+    vals = np.empty((8 + 2 * grid, grid))
     full1 = lo1 == params[6] and hi1 == params[7]
     full2 = lo2 == params[6] and hi2 == params[7]
     for c in range(2):
@@ -342,21 +344,30 @@ def solve(cl, tt, tp, fx, params, theta: float, tau_d: float, k_d: float,
                  vals[4 * c + 3, a]) = _chamber(cl, tp, cache, it, v, c,
                                                 _grid_pressure(lo, hi, a, grid))
     # e_τ = c₂ − (c₁ + base_t + τ_d), e_K = (∂c₁/∂θ + base_k − K_d) − ∂c₂/∂θ: per grid
-    # point two differences with what is fixed along the row. The best point so far is
-    # (ja, jb), at first the first; _better against it, its limits kept
-    ja = jb = 0
-    m0, m1 = _merit_of(params, vals[4, 0] - (vals[0, 0] + base_t + tau_d),
-                       (vals[1, 0] + base_k - k_d) - vals[5, 0])
-    below, upto = _limits(m0)
+    # point two differences with what is fixed along the row. The start (ja, jb): of the
+    # points whose primary is the least to the merit tolerance (_limits), the one with
+    # the least secondary, the first of equals — found with one comparison each past the
+    # least primary, which is taken first (the C takes it row by row, in parallel chains
+    # without branches: the minimum is the same in any order)
+    m0 = math.inf
     for a in range(grid):
         xa = vals[0, a] + base_t + tau_d
         ya = vals[1, a] + base_k - k_d
         for b in range(grid):
-            f0, f1 = _merit_of(params, vals[4, b] - xa, ya - vals[5, b])
-            if f0 < below or (f0 <= upto and f1 < m1):
-                ja, jb = a, b
-                m0, m1 = f0, f1
-                below, upto = _limits(m0)
+            vals[8 + a, b], vals[8 + grid + a, b] = _merit_of(params, vals[4, b] - xa,
+                                                              ya - vals[5, b])
+            m0 = min(m0, vals[8 + a, b])
+    _, upto = _limits(m0)
+    best = 0
+    m1 = math.inf
+    for j in range(grid * grid):
+        a, b = j // grid, j % grid
+        if vals[8 + a, b] <= upto and vals[8 + grid + a, b] < m1:
+            best, m1 = j, vals[8 + grid + a, b]
+            if params[2] == 0:
+                break  # every secondary is 0: none after it is lower
+    ja, jb = best // grid, best % grid
+    m0 = vals[8 + ja, jb]
     p1 = _grid_pressure(lo1, hi1, ja, grid)
     p2 = _grid_pressure(lo2, hi2, jb, grid)
     # the start's linearisation from the same values, a chamber's slopes on a full side

@@ -340,11 +340,12 @@ static double @P@_grid_above(double lo, double hi, double p) {
 static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
                         const double box[4], double *p1_out, double *p2_out, double e[4],
                         double r[2]) {
-    int a, b, ch, ja = 0, jb = 0, full[2];
+    int a, b, j, ch, ja, jb, best = 0, full[2];
     /* chamber c's value fv, d/dtheta fd, d/dp fp and d2/dtheta dp fq at each grid pressure */
     double base_t, base_k, fv[2][@PU@_GRID + 1], fd[2][@PU@_GRID + 1], fp[2][@PU@_GRID],
         fq[2][@PU@_GRID], c[4], n[2][5];
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
+    double g0[@PU@_GRID * @PU@_GRID], g1[@PU@_GRID * @PU@_GRID], row[@PU@_GRID];
     double p1, p2, m0, m1, f0, f1, below, upto;
     @P@_demand d;
     @P@_end g, q;
@@ -367,23 +368,37 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
             fq[ch][a] = c[3];
         }
     }
-    /* the best grid point (ja, jb), at first the first */
-    @P@_merit_of(fv[1][0] - (fv[0][0] + base_t + tau_d), (fd[0][0] + base_k - k_d) - fd[1][0],
-                 &m0, &m1);
-    @P@_limits(m0, &below, &upto);
+    /* the start (ja, jb): of the grid points whose primary merit is the least one to the
+     * merit tolerance, the one with the least secondary, the first of equals
+     * (nonlinear.solve); the least primary row by row, in parallel chains without branches */
     for (a = 0; a < @PU@_GRID; ++a) {
-        double xa = fv[0][a] + base_t + tau_d, ya = fd[0][a] + base_k - k_d;
+        double xa = fv[0][a] + base_t + tau_d, ya = fd[0][a] + base_k - k_d, least = HUGE_VAL;
         for (b = 0; b < @PU@_GRID; ++b) {
-            @P@_merit_of(fv[1][b] - xa, ya - fd[1][b], &f0, &f1);
-            if (f0 < below || (f0 <= upto && f1 < m1)) {
-                ja = a;
-                jb = b;
-                m0 = f0;
-                m1 = f1;
-                @P@_limits(m0, &below, &upto);
-            }
+            j = a * @PU@_GRID + b;
+            @P@_merit_of(fv[1][b] - xa, ya - fd[1][b], &g0[j], &g1[j]);
+            least = g0[j] < least ? g0[j] : least;
         }
+        row[a] = least;
     }
+    m0 = row[0];
+    for (a = 1; a < @PU@_GRID; ++a) m0 = row[a] < m0 ? row[a] : m0;
+    @P@_limits(m0, &below, &upto);
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+    m1 = 0.0; /* every secondary is 0: the first point within the tolerance */
+    for (j = 0; j < @PU@_GRID * @PU@_GRID - 1; ++j)
+        if (g0[j] <= upto) break;
+    best = j;
+#else
+    m1 = HUGE_VAL;
+    for (j = 0; j < @PU@_GRID * @PU@_GRID; ++j)
+        if (g0[j] <= upto && g1[j] < m1) {
+            best = j;
+            m1 = g1[j];
+        }
+#endif
+    ja = best / @PU@_GRID;
+    jb = best % @PU@_GRID;
+    m0 = g0[best];
     p1 = @P@_grid_pressure(lo1, hi1, ja);
     p2 = @P@_grid_pressure(lo2, hi2, jb);
     /* the start's linearisation from the same values, a chamber's slopes on a full side from
