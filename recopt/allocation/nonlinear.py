@@ -10,15 +10,15 @@ lexicographic version with a priority. τ and K are sums of one-pressure functio
    grid point is the start, its linearisation from the same values (on a side of the box
    without a rate limit, tables). This is what keeps the iteration out of a poor local
    minimum: a local minimum must beat every grid point to be chosen.
-2. **Gauss–Newton**: at p, the model is linearised ([τ, K] ≈ E(p)·q + r(p)) and the exact
-   box QP of the linearisation (:func:`recopt.allocation.exact.solve`) gives the step's
-   target q. A step is taken only if it lowers the objective, halving it up to
-   ``HALVINGS`` times; where none does although the demand is not met (weighted), up to
-   ``DAMPINGS`` Levenberg–Marquardt steps, ever more damped (:func:`_damped`), are tried
-   instead. The iteration stops when a step moves less than ``STEP_TOL`` or cannot lower
-   the objective (weighted, where the QP does not meet the demand: already when the
-   linearisation predicts no decrease above the merit tolerance, :func:`_no_gain`), or
-   after ``MAX_ITER`` iterations.
+2. **Gauss–Newton**: at p, the model is linearised ([τ, K] ≈ [τ, K](p) + E(p)·s) and the
+   exact box QP of the linearisation (:func:`recopt.allocation.exact.solve`) in the step
+   s — the residual as its demand, the box shifted by p — gives the step. A step is taken
+   only if it lowers the objective, halving it up to ``HALVINGS`` times; where none does
+   although the demand is not met (weighted), up to ``DAMPINGS`` Levenberg–Marquardt
+   steps, ever more damped (:func:`_damped`), are tried instead. The iteration stops when
+   a step moves less than ``STEP_TOL`` or cannot lower the objective (weighted, where the
+   QP does not meet the demand: already when the linearisation predicts no decrease above
+   the merit tolerance, :func:`_no_gain`), or after ``MAX_ITER`` iterations.
 3. **Restart**: if the end's linearisation is singular because a chamber's column of E is
    zero (to ``RANK_TOL`` relative) — a muscle left slack, where the model is flat in its
    pressure and no step can see that more air would engage it — Gauss–Newton runs once
@@ -40,10 +40,10 @@ The model is given as tables built once (``methods.nonlinear.nonlinear_tables``)
 chamber's tensor-product B-spline in the power basis per knot cell (:func:`cells`), the
 two knot vectors, and the chambers and their ∂/∂p at the fixed pressures of the full
 box's start grid and of the passive terms as cubics in the angle (:func:`fixed`). A
-chamber evaluation is then a knot span (a count of knots, no search), Horner's rule in
-the pressure, and — once per cell and demand — Horner's rule in the angle for that cell's
-cubic. The same source is compiled by numba and ported line by line to C
-(``recopt.codegen``), the two bit for bit alike.
+chamber evaluation is then a knot span (a count of knots, no search), a cubic in the
+pressure, and — once per cell and demand — cubics in the angle for that cell's
+coefficients (both in Estrin's form, :func:`_chamber`). The same source is compiled by
+numba and ported line by line to C (``recopt.codegen``), the two bit for bit alike.
 """
 
 from __future__ import annotations
@@ -300,13 +300,13 @@ def _no_gain(params, e11: float, e12: float, e21: float, e22: float, d1: float, 
              s1: float, s2: float, m0: float) -> bool:
     """Whether the linearisation predicts that the full step s lowers the weighted merit
     m0 (of the residual d = demand − [τ, K]) by no more than its tolerance
-    (:func:`_better`). Gauss–Newton's line search
-    then finds no lower point: on 2,000 benchmark demands every search that failed had a
-    predicted relative decrease under 1e-12 (the tolerance) and every one that succeeded
-    one over it; the iteration ends as after a failed search, without the search's nine
-    trial points. (Not with a priority: there the second-order correction moves the trial
-    points off the linearisation's prediction; nor where the QP meets the demand: its
-    prediction is zero to rounding, and the search decides.)"""
+    (:func:`_better`). Gauss–Newton's line search then finds no lower point: on 2,000
+    benchmark demands every search that failed had a predicted relative decrease under
+    1e-12 (the tolerance) and every one that succeeded one over it; the iteration ends as
+    after a failed search, without the search's nine trial points. (Not with a priority:
+    there the second-order correction moves the trial points off the linearisation's
+    prediction; nor where the QP meets the demand: its prediction is zero to rounding, and
+    the search decides.)"""
     f0, _ = _merit_of(params, e11 * s1 + e12 * s2 - d1, e21 * s1 + e22 * s2 - d2)
     return not _better(f0, 0.0, m0, 0.0)
 
