@@ -385,6 +385,8 @@ int main(void) {
 }
 """
 
+#: Timed passes of every export in :func:`c_drivers_ns_per_call` (its figure: their median).
+C_PASSES = 31
 #: The C driver's code per export P, each pass timing reps passes over the demands.
 _C_TIMED = r"""        t0 = now();
         for (k = 0; k < @REPS@; ++k)
@@ -393,7 +395,7 @@ _C_TIMED = r"""        t0 = now();
 
 
 def c_drivers_ns_per_call(models: dict[str, ModelLike], demands: tuple,
-                          reps: dict[str, int] | None = None, passes: int = 31,
+                          reps: dict[str, int] | None = None, passes: int = C_PASSES,
                           precision: str = "double") -> dict[str, float]:
     """ns per ``<prefix>_allocate`` call of each model's export, side by side: one C program
     (-O2) holds every export and times them in turn, pass after pass, on ``demands``; each
@@ -623,11 +625,13 @@ def run_nonlinear_benchmark(n: int = 10_000, quick: bool = False) -> str:
     batch = {"exact (linear model)": _per_demand_batch(exact, th, tq, kk),
              "nonlinear (spline model)": _per_demand_batch(nonlinear, th, tq, kk)}
     c_ns: dict[str, float] = {}
+    n_c = min(4000, n)  # demands the C drivers run
+    linear_reps = 10  # the linear export is fast: ten sweeps of the demands per pass
     if find_c_compiler() is not None:  # the exported C of each, in a C driver (-O2)
-        demands = (th[:4000], tq[:4000], kk[:4000], None)
         c_ns = c_drivers_ns_per_call({"exact (linear model)": linear,
-                                      "nonlinear (spline model)": spline}, demands,
-                                     {"exact (linear model)": 10})
+                                      "nonlinear (spline model)": spline},
+                                     (th[:n_c], tq[:n_c], kk[:n_c], None),
+                                     {"exact (linear model)": linear_reps})
 
     # accuracy, judged by the plant
     track = {name: plant_tracking(plant, mdl, n=n, seed=2)
@@ -681,8 +685,8 @@ def run_nonlinear_benchmark(n: int = 10_000, quick: bool = False) -> str:
                      f"{'' if c is None else f'{c:.0f}'} |")
     if c_ns:
         lines += ["", "C: both exports in one C program (-O2), timed in turn on the first "
-                  f"{min(4000, n):,} demands, 31 passes each; the medians (the linear export "
-                  "10 times over the demands per pass)."]
+                  f"{n_c:,} demands, {C_PASSES} passes each; the medians (the linear "
+                  f"export {linear_reps} times over the demands per pass)."]
     lines.append("")
     return "\n".join(lines)
 
