@@ -39,3 +39,24 @@ numpydoc_validation_checks: set[str] = set()
 
 html_theme = "alabaster"
 html_title = f"recopt {release}"
+
+# The source root is the repository, so the pages land under docs/ in the output; a root
+# index.html sends a browser opening the build folder to the documentation's start page.
+ROOT_INDEX = """<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>recopt documentation</title>
+<meta http-equiv="refresh" content="0; url=docs/index.html">
+<link rel="canonical" href="docs/index.html"></head>
+<body><p><a href="docs/index.html">recopt documentation</a></p></body></html>
+"""
+
+
+def write_root_index(app, exception) -> None:  # type: ignore[no-untyped-def]
+    """Sphinx ``build-finished`` hook: write ``index.html`` at the HTML output's root."""
+    if exception is None and app.builder.format == "html":
+        from pathlib import Path
+
+        (Path(app.outdir) / "index.html").write_text(ROOT_INDEX, encoding="utf-8")
+
+
+def setup(app):  # type: ignore[no-untyped-def]
+    app.connect("build-finished", write_root_index)

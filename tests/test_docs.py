@@ -73,3 +73,19 @@ def _write(path: Path, rows: list[dict]) -> None:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
+
+
+def test_the_html_build_has_a_root_index(tmp_path):
+    """The built HTML opens at its root: docs/conf.py's build-finished hook writes an
+    index.html there that leads to the start page (root_doc) the build writes."""
+    from types import SimpleNamespace
+
+    spec = importlib.util.spec_from_file_location("docs_conf", DOCS / "conf.py")
+    conf = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(conf)
+    hooks = []
+    conf.setup(SimpleNamespace(connect=lambda event, fn: hooks.append((event, fn))))
+    assert [event for event, _ in hooks] == ["build-finished"]
+    hooks[0][1](SimpleNamespace(builder=SimpleNamespace(format="html"), outdir=tmp_path), None)
+    index = (tmp_path / "index.html").read_text(encoding="utf-8")
+    assert f'url={conf.root_doc}.html"' in index and f'href="{conf.root_doc}.html"' in index
