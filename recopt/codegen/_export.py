@@ -32,7 +32,8 @@ __all__ = ["PRECISIONS", "comment_text", "export_c", "generate_c"]
 #: The floating-point types the export can write: C ``double`` or ``float``.
 PRECISIONS = ("double", "single")
 
-_PREFIX = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+#: A C identifier, matched with fullmatch: ``$`` would also match before a trailing newline.
+_PREFIX = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 #: The only characters text from a model file (its source name, its fit date) may bring
 #: into a C comment: no '*' (so no '*/'), no backslash or '?' (no line splices, no
 #: trigraphs), no quotes, no line breaks (so no preprocessor lines), ASCII only.
@@ -128,6 +129,32 @@ def _unpack(model: Any, settings: Any) -> tuple[Any, Any]:
     return model, settings
 
 
+def check_prefix(prefix: object) -> str:
+    """``prefix`` if it is a C identifier (ASCII letters, digits and ``_``, not starting with
+    a digit), the only names that make valid C and plain file names.
+
+    Parameters
+    ----------
+    prefix : str
+        The prefix of every public C name and of the two file names.
+
+    Returns
+    -------
+    str
+        ``prefix`` unchanged.
+
+    Raises
+    ------
+    ConfigurationError
+        For anything else, e.g. ``"my-actuator"`` or ``"ab\\n"``.
+    """
+    if not isinstance(prefix, str) or _PREFIX.fullmatch(prefix) is None:
+        raise ConfigurationError(
+            f"prefix must be a C identifier (ASCII letters, digits and _, not starting with "
+            f"a digit), got {prefix!r}")
+    return prefix
+
+
 def generate_c(model: Any, settings: Any = None, prefix: str = "recopt",
                source: str | None = None, precision: str = "double") -> tuple[str, str]:
     """The text of ``<prefix>.h`` and ``<prefix>.c``.
@@ -166,8 +193,7 @@ def generate_c(model: Any, settings: Any = None, prefix: str = "recopt",
     if nonlinear and precision == "single":
         raise ConfigurationError("a spline model is exported in double precision only (its "
                                  "iteration's tolerances are not scaled to float yet)")
-    if not _PREFIX.match(prefix):
-        raise ConfigurationError(f"prefix must be a C identifier, got {prefix!r}")
+    check_prefix(prefix)
     if precision not in PRECISIONS:
         raise ConfigurationError(f"precision must be 'double' or 'single', got {precision!r}")
     pu = prefix.upper()
@@ -479,8 +505,9 @@ def export_c(model: Any, settings: Any = None,
     if directory is None:
         raise ConfigurationError("export_c needs an output directory")
     out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
+    # everything is validated (by generating the text) before the folder is created
     header, source_c = generate_c(model, settings, prefix, source, precision)
+    out.mkdir(parents=True, exist_ok=True)
     h, c = out / f"{prefix}.h", out / f"{prefix}.c"
     h.write_text(header, encoding="utf-8")
     c.write_text(source_c, encoding="utf-8")
