@@ -15,7 +15,7 @@ from ..errors import ConfigurationError
 from ..model import ModelLike, RECModel
 from ._region import linear_region as feasible_region
 
-__all__ = ["Envelopes", "TrajectoryCheck", "check_trajectory", "envelopes",
+__all__ = ["Envelopes", "TrajectoryCheck", "check_trajectory", "envelope_levels", "envelopes",
            "floor_sensitivity", "supply_sensitivity", "sweep", "vertex_covariance"]
 
 
@@ -93,6 +93,80 @@ def envelopes(model: ModelLike, theta: ArrayLike | None = None,
     floor_k = reg.E[:, 1, 0] * p_min + reg.E[:, 1, 1] * p_min + reg.r[:, 1]
     return Envelopes(th, ks, np.asarray(t_lo), np.asarray(t_hi), ts, np.asarray(k_lo),
                      np.asarray(k_hi), floor_k, floor_t)
+
+
+def envelope_levels(model: ModelLike, theta: ArrayLike | None = None, p_min: float = 0.4,
+                    p_max: float = 6.0, n_stiffness: int = 4,
+                    n_torque: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """Stiffness and torque levels for :func:`envelopes` that suit this model and box.
+
+    :func:`envelopes`' defaults are the seed actuator's; on another actuator most of them
+    may lie outside what it can do, leaving empty envelopes. Here the levels come from the
+    model's own attainable stiffness (and torque) interval at each angle: they are spread
+    over the values attainable at at least half as many angles as the best value is, so
+    every level has an envelope over a good part of the range. Each is rounded to a 1, 2 or
+    5 step of at most 1/20 of the attainable span where the rounded value is attainable at
+    that many angles too.
+
+    Parameters
+    ----------
+    model : ModelLike
+        The model (either family).
+    theta : array_like, optional
+        Angles in rad (default: 61 over the model's range).
+    p_min, p_max : float
+        The pressure box in bar.
+    n_stiffness, n_torque : int
+        How many levels of each (>= 1).
+
+    Returns
+    -------
+    stiffness_levels : ndarray
+        Stiffnesses in N·m/rad, increasing.
+    torque_levels : ndarray
+        Torques in N·m, increasing.
+    """
+    if not (np.isfinite(p_min) and np.isfinite(p_max) and 0 <= p_min < p_max):
+        raise ConfigurationError(f"need 0 <= p_min < p_max (bar), got {p_min!r}, {p_max!r}")
+    if min(n_stiffness, n_torque) < 1:
+        raise ConfigurationError(f"need at least one level of each, got {n_stiffness}, "
+                                 f"{n_torque}")
+    th = (np.linspace(*model.theta_range, 61) if theta is None
+          else np.asarray(theta, float).ravel())
+    # a pressure grid with the box's corners: exact extremes for a model linear in
+    # pressure, close ones for a spline model
+    p = np.linspace(p_min, p_max, 9)
+    t3, p1, p2 = th[:, None, None], p[None, :, None], p[None, None, :]
+    tau = np.asarray(model.torque(t3, p1, p2), float).reshape(th.size, -1)
+    k = np.asarray(model.stiffness(t3, p1, p2), float).reshape(th.size, -1)
+    return (_spread_levels(k.min(axis=1), k.max(axis=1), n_stiffness),
+            _spread_levels(tau.min(axis=1), tau.max(axis=1), n_torque))
+
+
+def _spread_levels(lo: np.ndarray, hi: np.ndarray, n: int) -> np.ndarray:
+    """``n`` values spread over those inside [lo(θ), hi(θ)] at the most angles."""
+    grid = np.linspace(float(np.min(lo)), float(np.max(hi)), 1001)
+    span = float(grid[-1] - grid[0])
+    if not span > 0:
+        return np.full(1, grid[0])
+
+    def coverage(v: np.ndarray) -> np.ndarray:
+        return np.mean((lo[:, None] <= v) & (v <= hi[:, None]), axis=0)
+
+    cover = coverage(grid)
+    if cover.max() == 0:  # every interval a point between grid nodes
+        return np.full(1, float(np.median(0.5 * (lo + hi))))
+    floor = 0.5 * cover.max()
+    weight = np.where(cover >= floor, cover, 0.0)
+    cdf = np.cumsum(weight) / np.sum(weight)
+    levels = grid[np.searchsorted(cdf, (np.arange(n) + 0.5) / n)]
+    # the largest 1-2-5 step within 1/20 of the span: round numbers, levels still distinct
+    exp = np.floor(np.log10(span / 20))
+    mantissa = span / 20 / 10.0**exp
+    step = (5.0 if mantissa >= 5 else 2.0 if mantissa >= 2 else 1.0) * 10.0**exp
+    rounded = np.round(levels / step) * step
+    keep = coverage(rounded) >= floor
+    return np.unique(np.where(keep, rounded, levels))
 
 
 @dataclass(frozen=True)
