@@ -242,7 +242,7 @@ def plot_stiffness(
 
     With ``plant``, the plant's true stiffness is drawn dashed beside the model's.
     """
-    fig, axes = _figure(ncols=1, width=7.5, height=4.6)
+    fig, axes = _figure(ncols=1, width=9.2, height=4.6)
     ax = axes[0]
     lo, hi = model.theta_range
     th = np.linspace(lo, hi, 200)
@@ -261,7 +261,9 @@ def plot_stiffness(
     ax.set_title(f"Model stiffness (passive={model.passive!r})"
                  + (", plant truth dashed" if plant is not None else ""))
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    # beside the axes, right of the N·m/rad axis: inside, wherever it sits, it covers one
+    # of the curves on some actuator (the 6/6 bar curve at 20–30° on the sREC)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.13, 1.0))
     return fig
 
 
@@ -484,11 +486,31 @@ def plot_region(
     return fig
 
 
-def plot_envelopes(model: RECModel, p_min: float = 0.4, p_max: float = 6.0) -> Figure:
-    """Torque limits at fixed stiffness and stiffness limits at fixed torque, over angle."""
-    from .feasibility import envelopes
+def plot_envelopes(model: RECModel, p_min: float = 0.4, p_max: float = 6.0,
+                   stiffness_levels: ArrayLike | None = None,
+                   torque_levels: ArrayLike | None = None) -> Figure:
+    """Torque limits at fixed stiffness and stiffness limits at fixed torque, over angle.
 
-    env = envelopes(model, p_min=p_min, p_max=p_max)
+    Parameters
+    ----------
+    model : RECModel
+        The model.
+    p_min, p_max : float
+        The pressure box in bar.
+    stiffness_levels : array_like, optional
+        Stiffnesses in N·m/rad of the torque envelopes (default: derived from the model's
+        attainable stiffness, :func:`recopt.feasibility.envelope_levels`).
+    torque_levels : array_like, optional
+        Torques in N·m of the stiffness envelopes (default: likewise derived).
+    """
+    from .feasibility import envelope_levels, envelopes
+
+    if stiffness_levels is None or torque_levels is None:
+        auto_k, auto_t = envelope_levels(model, p_min=p_min, p_max=p_max)
+        stiffness_levels = auto_k if stiffness_levels is None else stiffness_levels
+        torque_levels = auto_t if torque_levels is None else torque_levels
+    env = envelopes(model, p_min=p_min, p_max=p_max, stiffness_levels=stiffness_levels,
+                    torque_levels=torque_levels)
     fig, axes = _figure()
     deg = env.theta * _DEG_PER_RAD
     from matplotlib import colormaps
