@@ -65,6 +65,9 @@ class _Spec:
     setup: Callable[[int], tuple[Any, dict[str, Allocator]]] | None = None
     #: Also run COMPENSATED (needs a model with a hysteresis band).
     compensate: bool = False
+    #: The description of what a run actually did, from its traces (a shortened run may
+    #: not reach what ``description`` announces); None keeps ``description``.
+    describe: Callable[[dict[str, Trace]], str] | None = None
 
 
 def _sine(mean: float, amp: float, f: float) -> Callable[[float], float]:
@@ -127,6 +130,22 @@ def _drift_demand(method: str, plant: Any, model: Any) -> Callable:
     return lambda t, th: (tau_hold, k_of_t(t))
 
 
+def _signed(value: float) -> str:
+    """``value`` to 3 significant digits with a true minus sign, as the figures print it."""
+    return f"{value:.3g}".replace("-", "\u2212")
+
+
+def _saturation_description(traces: dict[str, Trace]) -> str:
+    """The saturation ramp as run: its end and whether the exact QP saturated at all."""
+    tau = next(iter(traces.values())).tau_d
+    saturated = bool(np.any(traces["exact/once"].status == int(Status.SATURATED)))
+    outcome = ("the demand leaves the attainable set part of the time and the bounds decide "
+               "the outcome" if saturated else "the demand stays inside the passive-once model's "
+               "attainable set (exact/once never saturates)")
+    return (f"lever locked at 35°, σ_d = 0.4 N·m/deg, τ_d ramped from {_signed(tau[0])} to "
+            f"{_signed(tau[-1])} N·m: {outcome}")
+
+
 def _pam_setup(seed: int) -> tuple[Any, dict[str, Allocator]]:
     """The virtual muscle pair, measured on the rig, with the exact QP on its linear model
     and the nonlinear allocator on its spline model."""
@@ -187,7 +206,7 @@ EXPERIMENTS: dict[str, _Spec] = {
         "leaves the attainable set part of the time and the bounds decide the outcome",
         10.0, lambda plant: FixedLoad(35 * DEG),
         _const_demand(lambda t: -10.0 - 25.0 * min(1.0, t / 8.0), lambda t: 0.4 / DEG),
-        extra_configs=(("inverse", "once"),)),
+        extra_configs=(("inverse", "once"),), describe=_saturation_description),
     "pam-torque-stiffness": _Spec(
         "the virtual pneumatic-muscle pair, lever locked at 15°: τ_d = 8 ± 8 N·m at 0.2 Hz, "
         "K_d = 25 ± 8 N·m/rad at 0.3 Hz; the linear model with the exact QP against the spline "
@@ -296,7 +315,10 @@ def run_experiment(name: str, model: RECModel | None, plant: Any, out_dir: str |
         traces[key] = tr
         metrics[key] = _metrics(tr, spec.free, alloc.settings.p_min, alloc.settings.p_max,
                                 theta0)
-    result = ExperimentResult(name, spec.description, traces, metrics)
+    description = spec.description if spec.describe is None else spec.describe(traces)
+    if time_scale < 1:
+        description += f" (the first {duration:g} s of {spec.duration:g} s)"
+    result = ExperimentResult(name, description, traces, metrics)
     if observer is not None:
         result.observer = observer
     if out_dir is not None:
