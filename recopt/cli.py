@@ -5,19 +5,23 @@ Every sub-command has ``--help``; options are never abbreviated. Exit status: 0 
 success (``allocate`` also when the allocation is not FEASIBLE: its status is in the JSON;
 with ``--strict`` such an allocation exits 3); 2 for wrong arguments, unreadable or
 invalid input files and unwritable outputs, each reported in one line on stderr
-(``recopt COMMAND: error: ...``). Output paths are checked before any work starts;
-existing output files are refused unless ``--force``. Warnings (e.g. a poor fit) are one
-line each on stderr (``recopt COMMAND: warning: ...``). A reader that closes the pipe
-early (``recopt experiment list | head -1``) ends the command quietly with status 0.
+(``recopt COMMAND: error: ...``); 1 for an internal error (a bug in recopt), also one line,
+never a traceback. Output paths are checked before any work starts (writable, not a
+folder where a file is written, not one of the inputs); existing output files are refused
+unless ``--force``. Warnings (e.g. a poor fit) are one line each on stderr (``recopt
+COMMAND: warning: ...``). A reader that closes the pipe early (``recopt experiment list |
+head -1``) ends the command quietly with status 0.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -30,9 +34,17 @@ ALLOCATION_TITLE = "# Allocation benchmark: every method on the same demands"
 
 _EXIT_CODES = ("exit status: 0 success; 2 wrong arguments, invalid input files or "
                "unwritable outputs (one line on stderr); 3 'allocate --strict' with an "
-               "allocation that is not FEASIBLE")
+               "allocation that is not FEASIBLE; 1 an internal error (a bug: one line, "
+               "please report it)")
 #: ``allocate --strict``: the allocation was computed but is not FEASIBLE.
 EXIT_NOT_FEASIBLE = 3
+#: An exception the command does not expect: a bug, reported in one line.
+EXIT_INTERNAL = 1
+#: The most envelope levels ``feasibility`` tabulates (the table stays within 100 columns).
+MAX_LEVELS = 5
+#: The files ``fit --report`` may write (hysteresis.png only for a map with sweeps).
+REPORT_FILES = ("torque_map.png", "fit.png", "residuals.png", "stiffness.png",
+                "hysteresis.png")
 
 
 def _nonnegative_int(text: str) -> int:
@@ -42,6 +54,23 @@ def _nonnegative_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
     if value < 0:
         raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {value}")
+    return value
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def _time_scale(text: str) -> float:
+    value = _finite_float(text)
+    if not 0 < value <= 1:
+        raise argparse.ArgumentTypeError(f"expected a fraction in (0, 1], got {text!r}")
     return value
 
 
@@ -240,9 +269,22 @@ def _cmd_allocate(args: argparse.Namespace) -> int:
     import json
 
     from .allocation import Allocator
+    from .errors import ConfigurationError
     from .model import load
 
+    if args.method == "lookup" and args.torque_map is None:
+        raise ConfigurationError("--method lookup inverts the rig's measured maps: pass "
+                                 "their CSV with --torque-map FILE")
+    if args.torque_map is not None and args.method != "lookup":
+        raise ConfigurationError("--torque-map is read by --method lookup only; drop it or "
+                                 "add --method lookup")
     model = load(args.model)  # either family
+    options = None
+    if args.method == "lookup":
+        from .data import TorqueMap
+
+        options = {"torque_map": TorqueMap.from_csv(args.torque_map)}
+    theta = _angle_in_range(args, model, "allocated at")
     alloc = None
     if args.method is None and model.pressure_model == "linear":
         # a one-shot process: the exact QP's C port (compiled once into a cached library)
@@ -255,8 +297,8 @@ def _cmd_allocate(args: argparse.Namespace) -> int:
             except RecoptError:  # a compiler that cannot build it: the numba path
                 alloc = None
     if alloc is None:
-        alloc = Allocator(model, method=args.method, **_allocator_kwargs(args))
-    theta = math.radians(args.theta_deg)
+        alloc = Allocator(model, method=args.method, options=options,
+                          **_allocator_kwargs(args))
     k = math.degrees(args.stiffness_nm_per_deg)  # N·m/deg → N·m/rad
     if args.branch != 0.0 and not getattr(model, "has_band", False):
         print(f"recopt allocate: warning: {args.model} has no hysteresis band (fit it with "
@@ -288,6 +330,42 @@ def _cmd_allocate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _angle_in_range(args: argparse.Namespace, model: Any, clamped: str) -> float:
+    """``--theta-deg`` in rad, checked against the model's valid range by
+    ``--extrapolation``: raise refuses an angle outside, clamp warns that the command works
+    at the range's nearest end (``clamped`` says what it does there) and returns the
+    angle as given (the allocator clamps it itself, with status OUT_OF_RANGE)."""
+    from .allocation._pipeline import RANGE_SLACK
+    from .errors import ConfigurationError
+
+    theta = math.radians(args.theta_deg)
+    lo, hi = (float(v) for v in model.theta_range)
+    if not math.isfinite(theta) or lo - RANGE_SLACK <= theta <= hi + RANGE_SLACK:
+        return theta  # a non-finite angle is the allocator's INVALID
+    end = math.degrees(lo if theta < lo else hi)
+    where = (f"θ = {args.theta_deg:g}° is outside the model's valid range "
+             f"{math.degrees(lo):g}–{math.degrees(hi):g}°")
+    if args.extrapolation == "raise":
+        raise ConfigurationError(f"{where}; pass --extrapolation clamp to work at its "
+                                 f"nearest end ({end:g}°)")
+    warnings.warn(f"{where}: {clamped} {end:g}° (--extrapolation raise makes this an error)",
+                  stacklevel=2)
+    return theta
+
+
+def _levels(values: Sequence[float] | None, option: str) -> Any:
+    from .errors import ConfigurationError
+
+    if values is not None and len(values) > MAX_LEVELS:
+        raise ConfigurationError(f"{option} takes at most {MAX_LEVELS} values, got "
+                                 f"{len(values)}")
+    return values
+
+
+def _range_cell(lo: float, hi: float, decimals: int) -> str:
+    return "—" if not math.isfinite(lo) else f"{lo:.{decimals}f} … {hi:.{decimals}f}"
+
+
 def _cmd_feasibility(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -301,9 +379,11 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
               f"--p-min ({args.p_min:g} bar)", file=sys.stderr)
         return 2
     if args.theta_deg is not None:
-        theta = math.radians(args.theta_deg)
+        theta = _angle_in_range(args, model, "the set shown is the one at")
+        lo, hi = model.theta_range
+        theta = min(max(theta, lo), hi)
         reg = feasible_region(model, theta, args.p_min, args.p_max)
-        print(f"recopt feasibility: attainable set at θ = {args.theta_deg:g}° for "
+        print(f"recopt feasibility: attainable set at θ = {math.degrees(theta):g}° for "
               f"{args.p_min:g}–{args.p_max:g} bar (area {reg.area:.1f} N·m·N·m/rad)")
         rows = [[f"({c[0]:g}, {c[1]:g})", f"{v[0]:.3f}", f"{v[1]:.3f}",
                  f"{math.radians(v[1]):.4f}"] for v, c in zip(reg.vertices, reg.corners)]
@@ -321,26 +401,45 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
                 args.plot, dpi=110)
             print(f"  figure written to {args.plot}")
         return 0
+    from .feasibility import envelope_levels
+
+    k_levels = _levels(args.stiffness_levels, "--stiffness-levels")
+    t_levels = _levels(args.torque_levels, "--torque-levels")
+    auto_k, auto_t = envelope_levels(model, p_min=args.p_min, p_max=args.p_max)
+    k_levels = auto_k if k_levels is None else np.asarray(k_levels, float)
+    t_levels = auto_t if t_levels is None else np.asarray(t_levels, float)
     env = envelopes(model, theta=np.linspace(*model.theta_range, 10), p_min=args.p_min,
-                    p_max=args.p_max)
+                    p_max=args.p_max, stiffness_levels=k_levels, torque_levels=t_levels)
     print(f"recopt feasibility: envelopes over {math.degrees(model.theta_range[0]):g}–"
           f"{math.degrees(model.theta_range[1]):g}° for {args.p_min:g}–{args.p_max:g} bar")
-    # stiffness in N·m/rad; the levels are the seed's, so their N·m/deg is kept beside
-    header = ["θ [deg]"] + [f"τ at K={k:.3g} N·m/rad ({math.radians(k):.2g} N·m/deg) [N·m]"
-                            for k in env.stiffness_levels] + ["floor K [N·m/rad]"]
+    import textwrap
+
+    source = ("as given" if args.stiffness_levels is not None
+              else "spread over what this model attains (--stiffness-levels sets them)")
+    print(textwrap.fill(
+        f"attainable torque [N·m] at each stiffness K [N·m/rad] (N·m/deg in parentheses), "
+        f"— where that K is out of reach; K levels {source}; floor K: the stiffness "
+        f"[N·m/rad] with both chambers at {args.p_min:g} bar", 96, initial_indent="  ",
+        subsequent_indent="  "))
+    header = (["θ [deg]"] + [f"K={k:.3g} ({math.radians(k):.2g})" for k in env.stiffness_levels]
+              + ["floor K"])
+    # about three significant digits for this actuator's torques, whatever its size
+    top = np.abs(np.concatenate([env.torque_min.ravel(), env.torque_max.ravel()]))
+    top = float(np.max(top[np.isfinite(top)], initial=0.0))
+    decimals = 2 if top < 10 else 1 if top < 1000 else 0
     rows = []
     for i, t in enumerate(env.theta):
         cells = [f"{math.degrees(t):.1f}"]
         for j in range(env.stiffness_levels.size):
-            lo, hi = env.torque_min[j, i], env.torque_max[j, i]
-            cells.append("—" if not np.isfinite(lo) else f"{lo:.1f} … {hi:.1f}")
+            cells.append(_range_cell(env.torque_min[j, i], env.torque_max[j, i], decimals))
         cells.append(f"{env.floor_stiffness[i]:.2f}")
         rows.append(cells)
     print(_table(rows, header))
     if args.plot:
         from . import plotting
 
-        plotting.plot_envelopes(model, p_min=args.p_min, p_max=args.p_max).savefig(
+        plotting.plot_envelopes(model, p_min=args.p_min, p_max=args.p_max,
+                                stiffness_levels=k_levels, torque_levels=t_levels).savefig(
             args.plot, dpi=110)
         print(f"  figure written to {args.plot}")
     return 0
@@ -460,32 +559,141 @@ def _bench_files(args: argparse.Namespace) -> tuple[str, ...]:
     return ("allocation.md", "allocation.json", "allocation.png")
 
 
-def _outputs(args: argparse.Namespace) -> list[Path]:
-    """The files a command would overwrite (a folder of many outputs counts as one entry if
-    it holds anything): checked before the work starts unless ``--force``."""
+@dataclass
+class _Plan:
+    """What a command would read and write, known from its arguments alone."""
+
+    #: Every file it writes.
+    files: list[Path] = field(default_factory=list)
+    #: Folders it writes into (created if missing).
+    folders: list[Path] = field(default_factory=list)
+    #: Folders of many outputs: refused without --force if they hold anything.
+    whole: list[Path] = field(default_factory=list)
+    #: Files it reads.
+    inputs: list[Path] = field(default_factory=list)
+
+
+def _demo_out(args: argparse.Namespace) -> Path:
+    return Path(args.out if args.plant != "pam" or args.out != "recopt-demo"
+                else "recopt-demo-pam")
+
+
+def _plan(args: argparse.Namespace) -> _Plan:
     c = args.command
-    files: list[Path] = []
-    folders: list[Path] = []
+    plan = _Plan()
     if c == "fit":
-        files.append(Path(args.output))
+        plan.inputs.append(Path(args.csv))
+        plan.files.append(Path(args.output))
         if args.report:
-            folders.append(Path(args.report))
-    elif c == "feasibility" and args.plot:
-        files.append(Path(args.plot))
+            rep = Path(args.report)
+            plan.whole.append(rep)
+            plan.folders.append(rep)
+            plan.files += [rep / n for n in REPORT_FILES]
+    elif c == "allocate":
+        plan.inputs.append(Path(args.model))
+        if args.torque_map is not None:
+            plan.inputs.append(Path(args.torque_map))
+    elif c == "feasibility":
+        plan.inputs.append(Path(args.model))
+        if args.plot:
+            plan.files.append(Path(args.plot))
     elif c == "export-c":
-        files += [Path(args.out) / f"{args.prefix}.{ext}" for ext in ("h", "c")]
-    elif c == "demo" and not args.no_figures:
-        folders.append(Path(args.out))
+        plan.inputs.append(Path(args.model))
+        plan.folders.append(Path(args.out))
+        plan.files += [Path(args.out) / f"{args.prefix}.{ext}" for ext in ("h", "c")]
     elif c == "demo":
-        files += [Path(args.out) / n for n in ("torque_map.csv", "model.json")]
+        out = _demo_out(args)
+        plan.folders.append(out)
+        if not args.no_figures:
+            plan.whole.append(out)
+        models = (("model_linear.json", "model_spline.json") if args.plant == "pam"
+                  else ("model.json",))
+        plan.files += [out / n for n in ("torque_map.csv", *models)]
     elif c == "experiment" and args.name != "list":
         out = Path(args.out) if args.out else Path("recopt-experiments") / args.name
-        files += [out / n for n in ("traces.csv", "metrics.json", f"{args.name}.png")]
+        plan.folders.append(out)
+        plan.files += [out / n for n in ("traces.csv", "metrics.json", f"{args.name}.png")]
     elif c == "bench" and args.out:
-        files += [Path(args.out) / n for n in _bench_files(args)]
-    taken = [p for p in files if p.is_file()]
-    taken += [p for p in folders if p.is_dir() and any(p.iterdir())]
-    return taken
+        plan.folders.append(Path(args.out))
+        plan.files += [Path(args.out) / n for n in _bench_files(args)]
+    return plan
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """Whether ``a`` and ``b`` name one file: the same inode (hard and symbolic links
+    included) or, if one does not exist yet, the same resolved path."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
+
+
+def _unwritable(folder: Path) -> str | None:
+    """Why files cannot be written into ``folder`` (created if missing), or None.
+
+    Permissions alone do not tell (root passes every permission check, and /proc or a
+    read-only mount refuse anyway): a file, or for a missing folder a folder, is created
+    there and removed again."""
+    import tempfile
+
+    existing = next(p for p in (folder, *folder.parents) if p.exists() or p == p.parent)
+    if not existing.is_dir():
+        return f"cannot write into '{folder}': '{existing}' exists and is not a folder"
+    try:
+        if existing == folder:
+            fd, probe = tempfile.mkstemp(prefix=".recopt-probe-", dir=folder)
+            os.close(fd)
+            os.unlink(probe)
+        else:
+            os.rmdir(tempfile.mkdtemp(prefix=".recopt-probe-", dir=existing))
+    except OSError as e:
+        what = (f"a file cannot be created there ({e.strerror or e})" if existing == folder
+                else f"no folder can be created in '{existing}' ({e.strerror or e})")
+        return f"cannot write into '{folder}': {what}"
+    return None
+
+
+def _check_outputs(args: argparse.Namespace) -> str | None:
+    """Why the command cannot write its outputs, or None; run before any work."""
+    if args.command == "export-c":  # the prefix names the output files
+        from .codegen._export import check_prefix
+
+        try:
+            check_prefix(args.prefix)
+        except RecoptError as e:
+            return str(e)
+    plan = _plan(args)
+    force = getattr(args, "force", False)
+    named: dict[str, Path] = {}
+    for f in plan.files:
+        for i in plan.inputs:
+            if _same_file(f, i):
+                return (f"the output {f} is the input {i}: refusing to overwrite it (with "
+                        "--force too); write it under another name")
+        key = os.path.realpath(f)
+        if key in named:
+            return f"the outputs {named[key]} and {f} are the same file"
+        named[key] = f
+    folders = list(plan.folders)
+    for f in plan.files:
+        if f.is_dir():
+            return f"'{f}' is a folder, expected a file name"
+        if f.exists() and not f.is_file():  # a device such as /dev/null: written in place
+            if not os.access(f, os.W_OK):
+                return f"cannot write '{f}': permission denied"
+            continue
+        if f.is_file() and not force:
+            return f"{f} exists; pass --force to overwrite"
+        if f.parent not in folders:
+            folders.append(f.parent)
+    for d in plan.whole:
+        if d.is_dir() and any(d.iterdir()) and not force:
+            return f"{d}/ already holds files; pass --force to overwrite"
+    for d in folders:
+        reason = _unwritable(d)
+        if reason is not None:
+            return reason
+    return None
 
 
 def _add_allocator_arguments(parser: argparse.ArgumentParser) -> None:
@@ -585,6 +793,10 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--branch", type=float, default=0.0,
                    help="hysteresis branch z in [-1, 1] (+1 increasing angle, -1 decreasing; "
                    "default 0, the centre model; needs a model fitted with --hysteresis)")
+    a.add_argument("--torque-map", metavar="CSV", default=None,
+                   help="the rig's torque-map CSV, which --method lookup inverts (required "
+                   "by it, used by no other method)")
+    _add_extrapolation(a, "allocate at the nearest end of the range, status out_of_range")
     _add_allocator_arguments(a)
     a.set_defaults(func=_cmd_allocate)
 
@@ -592,9 +804,20 @@ def build_parser() -> argparse.ArgumentParser:
                         description="Print the attainable (τ, K) set at one angle, or the "
                         "envelopes over the working range without --theta-deg.")
     fz.add_argument("model", help="model JSON file")
-    fz.add_argument("--theta-deg", type=float, help="joint angle in deg")
-    fz.add_argument("--p-max", type=float, default=6.0, help="supply pressure, bar (6)")
-    fz.add_argument("--p-min", type=float, default=0.4, help="pressure floor, bar (0.4)")
+    fz.add_argument("--theta-deg", type=_finite_float, help="joint angle in deg")
+    fz.add_argument("--p-max", type=_finite_float, default=6.0,
+                    help="supply pressure, bar (6)")
+    fz.add_argument("--p-min", type=_finite_float, default=0.4,
+                    help="pressure floor, bar (0.4)")
+    _add_extrapolation(fz, "show the set at the nearest end of the range")
+    fz.add_argument("--stiffness-levels", type=_finite_float, nargs="+", metavar="K",
+                    help="stiffnesses in N·m/rad at which the envelopes give the torque "
+                    f"range, at most {MAX_LEVELS} (default: spread over what this model "
+                    "attains)")
+    fz.add_argument("--torque-levels", type=_finite_float, nargs="+", metavar="T",
+                    help="torques in N·m at which the envelope figure gives the stiffness "
+                    f"range, at most {MAX_LEVELS} (default: spread over what this model "
+                    "attains)")
     _add_force(fz)
     fz.add_argument("--plot", metavar="PNG", type=_figure_path, help="also write a figure")
     fz.set_defaults(func=_cmd_feasibility)
@@ -635,8 +858,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "recopt-experiments/NAME)")
     e.add_argument("--seed", type=_nonnegative_int, default=0,
                    help="noise seed, >= 0 (default: 0)")
-    e.add_argument("--time-scale", type=float, default=1.0,
-                   help="fraction of the experiment's duration to simulate (default: 1)")
+    e.add_argument("--time-scale", type=_time_scale, default=1.0,
+                   help="fraction of the experiment's duration to simulate, in (0, 1] "
+                   "(default: 1)")
     e.set_defaults(func=_cmd_experiment)
 
     b = sub.add_parser("bench", help="benchmark every allocation method side by side",
@@ -671,6 +895,12 @@ def _progress(args: argparse.Namespace) -> Any:
     return say
 
 
+def _add_extrapolation(parser: argparse.ArgumentParser, clamp: str) -> None:
+    parser.add_argument("--extrapolation", choices=("clamp", "raise"), default="clamp",
+                        help="an angle outside the model's valid range: clamp (default; "
+                        f"{clamp}, with a warning) or raise (an error, exit status 2)")
+
+
 def _add_quiet(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-q", "--quiet", action="store_true",
                         help="no progress lines on stderr")
@@ -683,19 +913,18 @@ def _one_line(text: str) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``recopt`` command; returns the exit status (see the module)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        _unrecognized(parser, args.command, extra)
     command = f"recopt {args.command}"
 
     def show(message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> None:
         print(f"{command}: warning: {_one_line(str(message))}", file=sys.stderr)
 
-    if not getattr(args, "force", True):
-        taken = _outputs(args)
-        if taken:
-            what = (f"{taken[0]} exists" if taken[0].is_file()
-                    else f"{taken[0]}/ already holds files")
-            print(f"{command}: error: {what}; pass --force to overwrite", file=sys.stderr)
-            return 2
+    reason = _check_outputs(args)
+    if reason is not None:
+        print(f"{command}: error: {_one_line(reason)}", file=sys.stderr)
+        return 2
     try:
         with warnings.catch_warnings():
             warnings.showwarning = show  # one line per warning, no source excerpt
@@ -710,6 +939,44 @@ def main(argv: Sequence[str] | None = None) -> int:
         what = f"{e.strerror or e}: {e.filename}" if e.filename else str(e)
         print(f"{command}: error: {_one_line(what)}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"{command}: interrupted", file=sys.stderr)
+        return 130
+    except MemoryError:
+        print(f"{command}: error: out of memory", file=sys.stderr)
+        return 2
+    except OverflowError as e:  # e.g. a pressure of 1e300 bar squared
+        print(f"{command}: error: a number is too large to compute with ({_one_line(str(e))})",
+              file=sys.stderr)
+        return 2
+    except Exception as e:  # a bug: one line all the same, never a traceback
+        print(f"{command}: internal error: {type(e).__name__}: {_one_line(str(e))} (a bug "
+              "in recopt; please report it with the command line)", file=sys.stderr)
+        return EXIT_INTERNAL
+
+
+def _unrecognized(parser: argparse.ArgumentParser, command: str,
+                  extra: Sequence[str]) -> NoReturn:
+    """The sub-command's own error for arguments it does not know, with the nearest of its
+    options for each misspelt one (the main parser would only say ``recopt: error``)."""
+    import difflib
+
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    subparser: argparse.ArgumentParser = sub.choices[command]
+    options = [o for action in subparser._actions for o in action.option_strings]
+    hints = []
+    for token in extra:
+        name = token.split("=", 1)[0]
+        if name.startswith("-") and name not in options:
+            close = difflib.get_close_matches(name, options, n=1, cutoff=0.6)
+            if close:
+                hints.append(f"{close[0]} for {name}")
+    message = f"unrecognized arguments: {' '.join(extra)}"
+    if len(hints) == 1:
+        message += f"; did you mean {hints[0].split(' for ')[0]}?"
+    elif hints:
+        message += f"; did you mean {', '.join(hints)}?"
+    subparser.error(message)
 
 
 def _silence_stdout() -> None:
