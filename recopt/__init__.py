@@ -25,6 +25,7 @@ from .allocation import (
 from .data import HysteresisEstimate, TorqueLookup, TorqueMap
 from .errors import (
     BackendUnavailableError,
+    CacheWarning,
     ConfigurationError,
     ExtrapolationWarning,
     FitWarning,
@@ -63,6 +64,7 @@ __all__ = [
     "Allocator",
     "BackendUnavailableError",
     "Bound",
+    "CacheWarning",
     "ChamberFit",
     "ConfigurationError",
     "ExtrapolationWarning",

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 __all__ = [
     "BackendUnavailableError",
+    "CacheWarning",
     "ConfigurationError",
     "ExtrapolationWarning",
     "FitWarning",
@@ -52,6 +53,12 @@ class BackendUnavailableError(RecoptError, ImportError):
 
 class RecoptWarning(UserWarning):
     """Base class of every warning issued by recopt."""
+
+
+class CacheWarning(RecoptWarning):
+    """The cache of compiled code is not the user's own (another user owns or can write a
+    folder or file of it), so nothing is loaded from it and a private temporary cache is
+    used for the process. The message names the folder or file and why."""
 
 
 class ExtrapolationWarning(RecoptWarning):

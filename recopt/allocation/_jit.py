@@ -13,7 +13,9 @@ of the allocation package's source (:data:`SOURCE_HASH`) and, for a pipeline, it
 cached one calls from another file, so any change of the source, or another variant, gets
 new entries rather than stale code. Where that directory cannot be written (a read-only
 home, a locked-down controller), nothing is cached and each process compiles, as without a
-cache; ``RECOPT_NUMBA_CACHE=0`` turns the cache off.
+cache; ``RECOPT_NUMBA_CACHE=0`` turns the cache off. numba unpickles that directory's
+files, so it is used only if it and everything in it are the user's own; else a private
+temporary one is, with a warning (:mod:`recopt._cache`, which also caps its size).
 """
 
 from __future__ import annotations
@@ -45,42 +47,84 @@ SOURCE_HASH = _source_hash()
 @cache
 def cache_dir() -> str | None:
     """The directory numba caches the compiled pipeline in, or None if there is none that
-    can be written (or ``RECOPT_NUMBA_CACHE=0``)."""
+    can be written (or ``RECOPT_NUMBA_CACHE=0``). It is checked before numba is pointed at
+    it, since numba unpickles what it finds there: if it or anything in it is not the
+    user's own, a private temporary one is used (see :mod:`recopt._cache`)."""
     import os
-    import tempfile
 
-    from .._cache import cache_root
+    from .._cache import numba_dir
 
     if os.environ.get("RECOPT_NUMBA_CACHE", "1") == "0":
         return None
-    path = cache_root() / "numba"
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=path):
-            pass
-    except OSError:
-        return None
-    return str(path)
+    path = numba_dir()
+    return None if path is None else str(path)
+
+
+def _open_private(filepath: str) -> Any:
+    """numba's atomic write (a temporary beside the file, then ``os.replace``), with the
+    file created 0600 rather than by the umask."""
+    import contextlib
+    import os
+    import uuid
+
+    @contextlib.contextmanager
+    def opened() -> Any:
+        tmp = f"{filepath}.tmp.{uuid.uuid4().hex[:16]}"
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                yield f
+            os.replace(tmp, filepath)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            raise
+
+    return opened()
 
 
 def _njit(func: Callable, name: str | None = None) -> Callable:
     """numba.njit with the numpy error model: a division by zero gives inf/NaN (which the
     pipeline then catches) instead of raising, so the compiled hot path cannot raise.
     Cached on disk (see the module docstring) under ``name`` (default the function's),
-    suffixed with :data:`SOURCE_HASH`."""
+    suffixed with :data:`SOURCE_HASH`: in :func:`cache_dir` only (numba's own fallbacks,
+    ``__pycache__`` beside the source and ``~/.cache/numba``, are not checked), in a
+    folder made 0700, files written 0600, and the index marked as used."""
+    import inspect
+    import os
+
     import numba
     from numba.core import config
+    from numba.core.caching import UserProvidedCacheLocator
+
+    from .._cache import touch
 
     where = cache_dir()
     if where is None or "__name__" not in func.__globals__:  # (a cached function's module
         return numba.njit(func, error_model="numpy")       # is re-imported by that name)
     func.__qualname__ = f"{name or func.__qualname__}@{SOURCE_HASH}"
-    saved = config.CACHE_DIR  # type: ignore[attr-defined]
-    config.CACHE_DIR = where  # type: ignore[attr-defined]  # read when the cache is picked
+    sub = UserProvidedCacheLocator.get_suitable_cache_subpath(inspect.getfile(func))
     try:
-        return numba.njit(func, error_model="numpy", cache=True)
+        os.mkdir(os.path.join(where, sub), 0o700)
+    except FileExistsError:
+        pass
+    except OSError:
+        return numba.njit(func, error_model="numpy")
+    saved = (config.CACHE_DIR,  # type: ignore[attr-defined]
+             getattr(config, "CACHE_LOCATOR_CLASSES", None))
+    config.CACHE_DIR = where  # type: ignore[attr-defined]  # read when the cache is picked
+    config.CACHE_LOCATOR_CLASSES = "UserProvidedCacheLocator"  # type: ignore[attr-defined]
+    try:
+        disp = numba.njit(func, error_model="numpy", cache=True)
+    except RuntimeError:  # no locator would take it: compile in every process
+        return numba.njit(func, error_model="numpy")
     finally:
-        config.CACHE_DIR = saved  # type: ignore[attr-defined]
+        config.CACHE_DIR, config.CACHE_LOCATOR_CLASSES = saved  # type: ignore[attr-defined]
+    cache_file = getattr(getattr(disp, "_cache", None), "_cache_file", None)
+    if cache_file is not None and hasattr(cache_file, "_open_for_write"):
+        cache_file._open_for_write = _open_private
+        touch(cache_file._index_path)
+    return disp
 
 
 def rebind(func: Callable, namespace: dict[str, Any]) -> Callable:

@@ -15,10 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from .._cache import cache_root
+from .. import _cache
 from ..errors import BackendUnavailableError, ConfigurationError
 
-__all__ = ["CompiledLibrary", "compile_library", "find_c_compiler"]
+__all__ = ["CompiledLibrary", "compile_library", "find_c_compiler", "library_name"]
 
 #: Flags the generated code must compile cleanly with (and is tested with).
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror")
@@ -301,7 +301,10 @@ def compile_library(model: Any, settings: Any = None, prefix: str = "recopt",
         C identifier prefixing every public name.
     cache_dir : path, optional
         Where built libraries are kept (default: ``$RECOPT_CACHE_DIR`` or
-        ``~/.cache/recopt``).
+        ``~/.cache/recopt``). Used only if it is the user's own (see
+        :mod:`recopt._cache`), else a private temporary folder is, with a
+        :class:`~recopt.errors.CacheWarning`; kept to ``$RECOPT_CACHE_MAX_BYTES``
+        (default 256 MiB) by removing the least recently used entries.
     extra_flags : tuple of str
         Compiler flags beyond the strict ones.
     precision : {"double", "single"}
@@ -314,7 +317,8 @@ def compile_library(model: Any, settings: Any = None, prefix: str = "recopt",
     BackendUnavailableError
         Without a C compiler.
     ConfigurationError
-        If the compiler rejects the code (with its output).
+        If the compiler rejects the code (with its output), or
+        ``$RECOPT_CACHE_MAX_BYTES`` is not a whole number.
     """
     from ._export import generate_c
 
@@ -324,10 +328,31 @@ def compile_library(model: Any, settings: Any = None, prefix: str = "recopt",
     return _compile(header, source, prefix, cache_dir, extra_flags, precision, nonlinear)
 
 
-def _compile(header: str, source: str, prefix: str,
-             cache_dir: str | os.PathLike[str] | None,
-             extra_flags: tuple[str, ...], precision: str = "double",
-             nonlinear: bool = False) -> CompiledLibrary:
+def library_name(model: Any, settings: Any = None, prefix: str = "recopt",
+                 extra_flags: tuple[str, ...] = ("-O2",), precision: str = "double") -> str:
+    """The file name, ``<prefix>_<key>.so``, under which :func:`compile_library` keeps the
+    library of these arguments in the cache (the key is computable from public inputs,
+    which is why the cache is used only if it is the user's own).
+
+    Parameters
+    ----------
+    model, settings, prefix, extra_flags, precision
+        As for :func:`compile_library`.
+
+    Raises
+    ------
+    BackendUnavailableError
+        Without a C compiler.
+    """
+    from ._export import generate_c
+
+    header, source = generate_c(model, settings, prefix, precision=precision)
+    return _recipe(header, source, prefix, extra_flags, precision)[3]
+
+
+def _recipe(header: str, source: str, prefix: str, extra_flags: tuple[str, ...],
+            precision: str) -> tuple[str, str, tuple[str, ...], str]:
+    """(compiler, driver source, flags, library file name) of one build."""
     cc = find_c_compiler()
     if cc is None:
         raise BackendUnavailableError("method 'compiled' needs a C compiler (cc, gcc or "
@@ -339,21 +364,58 @@ def _compile(header: str, source: str, prefix: str,
     # the key covers exactly what is compiled: the three sources, the flags, the compiler
     key = hashlib.sha256("\0".join((header, source, driver, *flags, _compiler_identity(cc))
                                    ).encode()).hexdigest()[:32]
-    root = Path(cache_dir) if cache_dir is not None else cache_root()
-    lib_path = root / f"{prefix}_{key}.so"
-    if not lib_path.exists():
-        root.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=root) as tmp:
-            t = Path(tmp)
-            (t / f"{prefix}.h").write_text(header, encoding="utf-8")
-            (t / f"{prefix}.c").write_text(source, encoding="utf-8")
-            (t / "driver.c").write_text(driver, encoding="utf-8")
-            built = t / "lib.so"
-            cmd = [cc, *flags, "-o", str(built), str(t / f"{prefix}.c"), str(t / "driver.c"),
-                   "-lm"]
-            r = subprocess.run(cmd, capture_output=True, text=True, check=False)
-            if r.returncode != 0:
-                raise ConfigurationError(f"the C compiler rejected the generated code "
-                                         f"({' '.join(cmd)}):\n{r.stderr.strip()}")
-            os.replace(built, lib_path)  # atomic: concurrent builds do not clash
+    return cc, driver, flags, f"{prefix}_{key}.so"
+
+
+def _compile(header: str, source: str, prefix: str,
+             cache_dir: str | os.PathLike[str] | None,
+             extra_flags: tuple[str, ...], precision: str = "double",
+             nonlinear: bool = False) -> CompiledLibrary:
+    cc, driver, flags, name = _recipe(header, source, prefix, extra_flags, precision)
+    root = _cache.trusted_root(cache_dir) or _cache.private_dir()
+    lib_path = root / name
+    try:
+        found = _cache.check_file(lib_path)
+    except _cache.UntrustedCacheError as e:  # not loaded: built in the private cache
+        root = _cache.private_dir()
+        _cache.warn_once(lib_path, str(e), root)
+        lib_path = root / name
+        found = _cache.check_file(lib_path)
+    if found is not None:
+        _cache.touch(lib_path)
+        try:
+            return CompiledLibrary(lib_path, prefix, precision, nonlinear)
+        except OSError:
+            pass  # removed by another process's eviction since the check, or cut short
+            # by a crash: built again below
+    _build(cc, flags, header, source, driver, prefix, root, lib_path)
+    if not _cache.is_private(root):
+        _cache.evict(root, keep=lib_path)
     return CompiledLibrary(lib_path, prefix, precision, nonlinear)
+
+
+def _build(cc: str, flags: tuple[str, ...], header: str, source: str, driver: str,
+           prefix: str, root: Path, lib_path: Path) -> None:
+    """Compile into a private temporary folder inside ``root`` and move the library into
+    place atomically (mode 0600, flushed first), so no process ever loads half a file."""
+    with tempfile.TemporaryDirectory(dir=root, prefix=_cache.TEMP_PREFIX) as tmp:
+        t = Path(tmp)
+        for name, text in ((f"{prefix}.h", header), (f"{prefix}.c", source),
+                           ("driver.c", driver)):
+            fd = os.open(t / name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                f.write(text)
+        built = t / "lib.so"
+        cmd = [cc, *flags, "-o", str(built), str(t / f"{prefix}.c"), str(t / "driver.c"),
+               "-lm"]
+        r = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        if r.returncode != 0:
+            raise ConfigurationError(f"the C compiler rejected the generated code "
+                                     f"({' '.join(cmd)}):\n{r.stderr.strip()}")
+        fd = os.open(built, os.O_RDONLY)
+        try:
+            os.fchmod(fd, 0o600)
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(built, lib_path)  # atomic: concurrent builds do not clash
