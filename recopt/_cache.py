@@ -134,14 +134,13 @@ def _check_root(root: Path) -> Path:
     OSError
         If it cannot be created, is not a folder or cannot be written.
     """
-    try:
-        lst = os.lstat(root)
-    except FileNotFoundError:
-        _make_dirs(root)
-        lst = os.lstat(root)
-    if stat.S_ISLNK(lst.st_mode) and lst.st_uid != os.geteuid():
-        raise UntrustedCacheError(f"it is a symbolic link owned by uid {lst.st_uid}")
+    if os.path.islink(root):
+        owner = os.lstat(root).st_uid
+        if owner != os.geteuid():
+            raise UntrustedCacheError(f"it is a symbolic link owned by uid {owner}")
     real = Path(os.path.realpath(root))
+    if not os.path.lexists(real):
+        _make_dirs(real)
     st = os.stat(real)
     if not stat.S_ISDIR(st.st_mode):
         raise NotADirectoryError(f"{real} is not a folder")
@@ -243,17 +242,17 @@ def check_file(path: Path) -> os.stat_result | None:
         return None
     except OSError as e:
         if os.path.islink(path):
-            raise UntrustedCacheError(f"{path} is a symbolic link") from e
-        raise UntrustedCacheError(f"{path} cannot be opened ({e.strerror})") from e
+            raise UntrustedCacheError("it is a symbolic link") from e
+        raise UntrustedCacheError(f"it cannot be opened ({e.strerror})") from e
     try:
         st = os.fstat(fd)
     finally:
         os.close(fd)
     if not stat.S_ISREG(st.st_mode):
-        raise UntrustedCacheError(f"{path} is not a regular file")
+        raise UntrustedCacheError("it is not a regular file")
     problem = _owner_problem(st)
     if problem:
-        raise UntrustedCacheError(f"{path} {problem}")
+        raise UntrustedCacheError(f"it {problem}")
     return st
 
 

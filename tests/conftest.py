@@ -1,13 +1,26 @@
-"""Shared fixtures: the virtual sREC, one rig measurement and the model fitted to it."""
+"""Shared fixtures: the virtual sREC, one rig measurement and the model fitted to it.
+
+The suite never touches the user's cache (``~/.cache/recopt``): before recopt is imported,
+``RECOPT_CACHE_DIR`` is set to a temporary folder of this session (mode 0700, removed at
+exit), which the subprocesses the tests start inherit through ``os.environ``; numba's
+compiled pipeline is kept there, so only the session's first process compiles it."""
 
 from __future__ import annotations
 
+import atexit
 import math
+import os
+import shutil
+import tempfile
 
-import numpy as np
-import pytest
+SESSION_CACHE = tempfile.mkdtemp(prefix="recopt-test-cache-")
+os.environ["RECOPT_CACHE_DIR"] = SESSION_CACHE
+atexit.register(shutil.rmtree, SESSION_CACHE, ignore_errors=True)
 
-import recopt
+import numpy as np  # noqa: E402  (after the cache is set)
+import pytest  # noqa: E402
+
+import recopt  # noqa: E402
 
 
 @pytest.fixture(scope="session")

@@ -18,7 +18,7 @@ import numpy as np
 from .. import _cache
 from ..errors import BackendUnavailableError, ConfigurationError
 
-__all__ = ["CompiledLibrary", "compile_library", "find_c_compiler", "library_name"]
+__all__ = ["CompiledLibrary", "compile_library", "find_c_compiler"]
 
 #: Flags the generated code must compile cleanly with (and is tested with).
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror")
@@ -326,28 +326,6 @@ def compile_library(model: Any, settings: Any = None, prefix: str = "recopt",
     model_ = getattr(model, "model", model)  # an Allocator carries its model
     nonlinear = getattr(model_, "pressure_model", "linear") != "linear"
     return _compile(header, source, prefix, cache_dir, extra_flags, precision, nonlinear)
-
-
-def library_name(model: Any, settings: Any = None, prefix: str = "recopt",
-                 extra_flags: tuple[str, ...] = ("-O2",), precision: str = "double") -> str:
-    """The file name, ``<prefix>_<key>.so``, under which :func:`compile_library` keeps the
-    library of these arguments in the cache (the key is computable from public inputs,
-    which is why the cache is used only if it is the user's own).
-
-    Parameters
-    ----------
-    model, settings, prefix, extra_flags, precision
-        As for :func:`compile_library`.
-
-    Raises
-    ------
-    BackendUnavailableError
-        Without a C compiler.
-    """
-    from ._export import generate_c
-
-    header, source = generate_c(model, settings, prefix, precision=precision)
-    return _recipe(header, source, prefix, extra_flags, precision)[3]
 
 
 def _recipe(header: str, source: str, prefix: str, extra_flags: tuple[str, ...],
