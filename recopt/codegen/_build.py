@@ -367,8 +367,17 @@ def _compile(header: str, source: str, prefix: str,
             pass  # removed by another process's eviction since the check, or cut short
             # by a crash: built again below
     _build(cc, flags, header, source, driver, prefix, root, lib_path)
-    if not _cache.is_private(root):
-        _cache.evict(root, keep=lib_path)
+    if _cache.is_private(root):
+        return CompiledLibrary(lib_path, prefix, precision, nonlinear)
+    _cache.evict(root, keep=lib_path)
+    try:
+        return CompiledLibrary(lib_path, prefix, precision, nonlinear)
+    except OSError:
+        if lib_path.exists():
+            raise
+    # evicted by another process before it was loaded (a cap below a few libraries)
+    lib_path = _cache.private_dir() / name
+    _build(cc, flags, header, source, driver, prefix, lib_path.parent, lib_path)
     return CompiledLibrary(lib_path, prefix, precision, nonlinear)
 
 
