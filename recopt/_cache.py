@@ -321,14 +321,16 @@ def touch(path: Path | int) -> None:
         pass
 
 
-def _entries(root: Path) -> tuple[dict[str, list[tuple[Path, os.stat_result]]], list[Path]]:
-    """recopt's cache entries under ``root`` (key → files) and stale temporaries."""
+def _entries(root: Path) -> tuple[dict[str, list[tuple[str, os.stat_result]]], list[str]]:
+    """recopt's cache entries under ``root`` (key → files) and stale temporaries (plain
+    strings: a cache at its cap holds thousands of files, and pathlib would triple the
+    time of a scan)."""
     now = time.time()
-    entries: dict[str, list[tuple[Path, os.stat_result]]] = {}
-    stale: list[Path] = []
+    entries: dict[str, list[tuple[str, os.stat_result]]] = {}
+    stale: list[str] = []
     uid = os.geteuid()
 
-    def scan(d: Path, numba_sub: bool) -> None:
+    def scan(d: str, numba_sub: bool) -> None:
         try:
             it = list(os.scandir(d))
         except OSError:
@@ -341,26 +343,23 @@ def _entries(root: Path) -> tuple[dict[str, list[tuple[Path, os.stat_result]]], 
             if st.st_uid != uid:
                 continue  # never remove what is not the user's
             name = e.name
-            path = Path(e.path)
             if name.startswith(TEMP_PREFIX) or (numba_sub and _NUMBA_TEMP.search(name)):
                 if now - st.st_mtime > STALE_SECONDS:
-                    stale.append(path)
+                    stale.append(e.path)
                 continue
             if not stat.S_ISREG(st.st_mode):
                 continue
             if not numba_sub:
                 if _LIBRARY.match(name):
-                    entries[str(path)] = [(path, st)]
+                    entries[e.path] = [(e.path, st)]
                 continue
             m = _NUMBA_INDEX.match(name) or _NUMBA_DATA.match(name)
             if m:
-                entries.setdefault(str(d / m.group("base")), []).append((path, st))
+                entries.setdefault(os.path.join(d, m.group("base")), []).append((e.path, st))
 
-    scan(root, False)
-    numba = root / "numba"
+    scan(str(root), False)
     try:
-        subs = [Path(e.path) for e in os.scandir(numba)
-                if e.is_dir(follow_symlinks=False)]
+        subs = [e.path for e in os.scandir(root / "numba") if e.is_dir(follow_symlinks=False)]
     except OSError:
         subs = []
     for sub in subs:
@@ -395,11 +394,11 @@ def evict(root: Path, limit: int | None = None, keep: Path | None = None) -> lis
     limit = max_bytes() if limit is None else limit
     entries, stale = _entries(root)
     for path in stale:
-        if path.is_dir():
+        if os.path.isdir(path) and not os.path.islink(path):
             shutil.rmtree(path, ignore_errors=True)
         else:
             try:
-                path.unlink()
+                os.unlink(path)
             except OSError:
                 pass
     total = sum(st.st_size for files in entries.values() for _, st in files)
@@ -413,9 +412,9 @@ def evict(root: Path, limit: int | None = None, keep: Path | None = None) -> lis
             continue
         for path, st in entries[key]:
             try:
-                path.unlink()
+                os.unlink(path)
             except OSError:
                 continue
             total -= st.st_size
-            removed.append(path)
+            removed.append(Path(path))
     return removed
