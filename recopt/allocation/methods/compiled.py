@@ -3,7 +3,8 @@ through ctypes — a second route to the batch throughput, and the very code an 
 controller runs. Needs a C compiler; the library is cached by a hash of the code.
 
 Options: ``prefix`` (C prefix, default "recopt"), ``cache_dir`` (default
-``$RECOPT_CACHE_DIR`` or ``~/.cache/recopt``), ``precision`` ("double", the default, bit
+``$RECOPT_CACHE_DIR`` or ``~/.cache/recopt``; used only if it is the user's own, see
+:func:`recopt.codegen.compile_library`), ``precision`` ("double", the default, bit
 for bit ``exact``; or "single": the C ``float`` build a single-precision FPU runs, to
 simulate a microcontroller's allocator from Python); for a spline model, ``grid`` and
 ``max_iter`` as for ``nonlinear``, whose C port it then runs.
