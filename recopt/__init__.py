@@ -24,6 +24,7 @@ from .allocation import (
 )
 from .data import HysteresisEstimate, TorqueLookup, TorqueMap
 from .errors import (
+    ArgumentTypeError,
     BackendUnavailableError,
     ConfigurationError,
     ExtrapolationWarning,
@@ -61,6 +62,7 @@ __all__ = [
     "Allocation",
     "AllocationBatch",
     "Allocator",
+    "ArgumentTypeError",
     "BackendUnavailableError",
     "Bound",
     "ChamberFit",

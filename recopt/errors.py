@@ -8,6 +8,7 @@ the builtin exception a caller would naturally catch (``ValueError``, ``ImportEr
 from __future__ import annotations
 
 __all__ = [
+    "ArgumentTypeError",
     "BackendUnavailableError",
     "ConfigurationError",
     "ExtrapolationWarning",
@@ -66,3 +67,9 @@ class FitWarning(RecoptWarning):
     """A fit succeeded but its data or result look wrong: a low R², outliers, a suspected
     unit mistake or an ill-conditioned design. The message names the chamber and the
     evidence."""
+
+
+class ArgumentTypeError(RecoptError, TypeError):
+    """An argument that is not a number has the wrong type (e.g. ``out=`` of
+    ``allocate_batch`` that is not an AllocationBatch); the message names the argument and
+    what it must be."""

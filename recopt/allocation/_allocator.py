@@ -4,15 +4,17 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import ConfigurationError, InvalidDemandError
+from ..errors import ArgumentTypeError, ConfigurationError, InvalidDemandError, RecoptWarning
 from ..model._protocol import ModelLike, missing_members
 from . import _pipeline
+from ._input import invalid_reason, is_pair, real, real_array, real_pair
 from ._method import Kind, MethodImpl
 from ._registry import METHODS, load_method
 from ._settings import DEFAULT_WEIGHTS, AllocatorSettings, validate_settings
@@ -110,18 +112,26 @@ class Allocator:
         on_invalid: str = "floor",
         options: Mapping[str, Any] | None = None,
     ) -> None:
-        missing = missing_members(model)
-        if missing:
-            raise ConfigurationError(
-                f"Allocator needs a model with matrices (an RECModel, or any "
-                f"recopt.model.ModelLike); {type(model).__name__} has no {missing[0]!r}")
-        family = getattr(model, "pressure_model", "linear")
+        _require_model(model)
         if method is None:  # the right default for the model's family
-            method = "exact" if family == "linear" else "nonlinear"
-        self.settings = validate_settings(method, p_min, p_max, weights, priority, rate_limit,
-                                          dt, on_invalid, options)
+            method = ("exact" if getattr(model, "pressure_model", "linear") == "linear"
+                      else "nonlinear")
+        settings = validate_settings(method, p_min, p_max, weights, priority, rate_limit, dt,
+                                     on_invalid, options)
+        self._setup(model, settings)
+        # after the build, so that a setting the build refuses is reported as that error
+        for message in _setting_warnings(settings, model, rate_limit, dt):
+            warnings.warn(message, RecoptWarning, stacklevel=2)
+
+    def _setup(self, model: ModelLike, settings: AllocatorSettings) -> None:
+        """Build the allocator of validated ``settings`` (also the unpickling path, which
+        does not repeat the construction's warnings)."""
+        _require_model(model)
+        family = getattr(model, "pressure_model", "linear")
+        method = settings.method
+        self.settings = settings
         # the previous allocation, remembered where a setting needs it
-        self._stateful = math.isfinite(self.settings.rate_limit) or on_invalid == "hold"
+        self._stateful = math.isfinite(settings.rate_limit) or settings.on_invalid == "hold"
         self._last: tuple[float, float] | None = None
         self._zeros = np.zeros(1)  # the branch of batches given none
         self.model = model
@@ -183,8 +193,18 @@ class Allocator:
         # does not compile another specialisation)
         self.allocate_batch(np.array([0.5 * (lo + hi)]), np.zeros(1), np.zeros(1))
 
-    def reset(self, p: tuple[float, float] | None = None) -> None:
+    def reset(self, p: tuple[float, float] | None = None) -> Status:
         """Forget the remembered allocation, or set it.
+
+        The rule (:func:`recopt.allocation._pipeline.reset_state`, which the C export's
+        ``<prefix>_reset`` ports, call for call the same): two valid pressures (real
+        numbers, finite, ``|p| <= 1e9``) become the previous allocation, also outside
+        ``[p_min, p_max]`` (the next step then goes to the nearest bound, as from any
+        ``p_prev``). Anything else is invalid input, as in :meth:`allocate`: the
+        remembered allocation becomes the fallback, both chambers at ``p_min`` (so the
+        next steps are rate-limited up from the floor, never a free jump), or with
+        ``on_invalid="hold"`` it stays what it was; with ``on_invalid="raise"`` the
+        fallback is set and :class:`InvalidDemandError` raised.
 
         Parameters
         ----------
@@ -193,21 +213,34 @@ class Allocator:
             chamber pressures before a control loop starts); None forgets it, so that the
             next call is not rate-limited.
 
+        Returns
+        -------
+        Status
+            FEASIBLE if ``p`` (or None) was taken, INVALID if the fallback was.
+
         Raises
         ------
-        ConfigurationError
-            If ``p`` is not two finite pressures.
+        InvalidDemandError
+            With ``on_invalid="raise"``, for an invalid ``p``; the message names the
+            element and why.
         """
         if p is None:
             self._last = None
-            return
-        try:
-            a, b = float(p[0]), float(p[1])
-        except (TypeError, ValueError, IndexError):
-            raise ConfigurationError(f"reset: p must be two pressures in bar, got {p!r}") from None
-        if not (math.isfinite(a) and math.isfinite(b)):
-            raise ConfigurationError(f"reset: p must be finite pressures in bar, got {p!r}")
+            return Status.FEASIBLE
+        a, b = real_pair(p)
+        last = self._last
+        s = self.settings
+        _, a, b, ok = _pipeline.reset_state(a, b, last is not None,
+                                            *(last if last is not None else (0.0, 0.0)),
+                                            s.p_min, s.on_invalid == "hold")
         self._last = (a, b)
+        if ok:
+            return Status.FEASIBLE
+        if self._raise:
+            raise InvalidDemandError(f"reset: p={_show(p)} is not two pressures in bar ("
+                                     f"{_pair_reason(p)}); the previous allocation is now "
+                                     f"the floor ({s.p_min:g}, {s.p_min:g}) bar")
+        return Status.INVALID
 
     @property
     def last(self) -> tuple[float, float] | None:
@@ -307,10 +340,12 @@ class Allocator:
         Allocation
         """
         t0 = time.perf_counter()
-        try:
-            th, tq, k, z = float(theta), float(tau_d), float(K_d), float(branch)
-        except (TypeError, ValueError):
-            th = tq = k = z = math.nan
+        # an exact float as it is; anything else by the one rule (_input.real): NaN if it
+        # is not a real number, never an exception
+        th = theta if type(theta) is float else real(theta)
+        tq = tau_d if type(tau_d) is float else real(tau_d)
+        k = K_d if type(K_d) is float else real(K_d)
+        z = branch if type(branch) is float else real(branch)
         if p_prev is None:
             last = self._last
             if last is None:
@@ -319,23 +354,31 @@ class Allocator:
                 has_prev, (a, b) = True, last
         else:
             has_prev = True
-            try:
-                a, b = float(p_prev[0]), float(p_prev[1])
-            except (TypeError, ValueError, IndexError):
-                a = b = math.nan
+            a, b = real_pair(p_prev)
         r = self._one(*self._head, th, tq, k, z, has_prev, a, b, *self._tail)
         if self._stateful:
             self._last = (r[0], r[1])
         elapsed = time.perf_counter() - t0
         if r[5] == _pipeline.INVALID and self._raise:
-            extra = "" if isinstance(branch, (int, float)) and branch == 0 else (
-                f", branch={branch!r}")
-            raise InvalidDemandError(
-                f"invalid allocation input: theta={theta!r}, tau_d={tau_d!r}, K_d={K_d!r}, "
-                f"p_prev={p_prev!r}{extra} (each must be a finite number with |x| <= 1e9)")
+            self._raise_invalid(theta, tau_d, K_d, p_prev, branch)
         return Allocation(r[0], r[1], r[2], r[3], r[2] - tq, r[3] - k, _STATUS[r[5]],
                           _BOUND[r[6]], _BOUND[r[7]], r[8], r[4], self.settings.method,
                           elapsed)
+
+    def _raise_invalid(self, theta: object, tau_d: object, K_d: object, p_prev: object,
+                       branch: object) -> None:
+        """InvalidDemandError naming each invalid argument and why (the slow path)."""
+        plain = type(branch) in (int, float) and branch == 0
+        extra = "" if plain else f", branch={_show(branch)}"
+        why = [f"{name} is {reason}" for name, reason in (
+            ("theta", invalid_reason(theta)), ("tau_d", invalid_reason(tau_d)),
+            ("K_d", invalid_reason(K_d)), ("branch", invalid_reason(branch)),
+            ("p_prev", None if p_prev is None else _pair_reason(p_prev))) if reason]
+        raise InvalidDemandError(
+            f"invalid allocation input: theta={_show(theta)}, tau_d={_show(tau_d)}, "
+            f"K_d={_show(K_d)}, p_prev={_show(p_prev)}{extra} (each must be a finite number "
+            "with |x| <= 1e9): "
+            + "; ".join(why))
 
     def allocate_batch(self, theta: ArrayLike, tau_d: ArrayLike, K_d: ArrayLike,
                        p_prev: ArrayLike | None = None,
@@ -365,6 +408,10 @@ class Allocator:
         AllocationBatch
         """
         t0 = time.perf_counter()
+        if out is not None and not isinstance(out, AllocationBatch):
+            raise ArgumentTypeError(f"allocate_batch: out must be an AllocationBatch (an "
+                                    f"earlier result of the same size) or None, got "
+                                    f"{type(out).__name__} {out!r:.60}")
         if branch is None:
             th, tq, k = _columns(theta, tau_d, K_d)
             if self._zeros.size < th.size:  # grown once, reused: no per-batch allocation
@@ -378,7 +425,7 @@ class Allocator:
             prev = (th, th)  # not read without has_prev
         else:
             has_prev = True
-            pp = np.asarray(p_prev, dtype=float)
+            pp = real_array(p_prev, "p_prev")
             try:
                 both = np.ascontiguousarray(np.broadcast_to(pp, (n, 2)).T)
             except ValueError:
@@ -401,8 +448,74 @@ class Allocator:
                 i = int(bad[0])
                 raise InvalidDemandError(
                     f"invalid allocation input at index {i}: theta={float(th[i])!r}, "
-                    f"tau_d={float(tq[i])!r}, K_d={float(k[i])!r} ({bad.size} invalid of {n})")
+                    f"tau_d={float(tq[i])!r}, K_d={float(k[i])!r} ({bad.size} invalid of {n}; "
+                    "an element that is not a real number reads as nan)")
         return AllocationBatch.from_buffers(out_f, out_i, self.settings.method, elapsed)
+
+
+def _show(x: object, width: int = 40) -> str:
+    """``repr(x)``, cut to ``width`` characters (a 400-digit int is not a message)."""
+    text = repr(x)
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
+def _pair_reason(p: object) -> str:
+    """Why ``p`` is not two valid pressures (for error messages)."""
+    if not is_pair(p):
+        return f"a {type(p).__name__}, not a pair of numbers"
+    for i in (0, 1):
+        reason = invalid_reason(p[i])  # type: ignore[index]
+        if reason:
+            return f"p[{i}] is {reason}"
+    return "valid"
+
+
+def _require_model(model: Any) -> None:
+    missing = missing_members(model)
+    if missing:
+        raise ConfigurationError(
+            f"Allocator needs a model with matrices (an RECModel, or any "
+            f"recopt.model.ModelLike); {type(model).__name__} has no {missing[0]!r}")
+
+
+def _fitted_pressure_range(model: Any) -> tuple[float, float] | None:
+    """The pressures (bar) a linear model was fitted to (``metadata["pressure_range_bar"]``,
+    written by :func:`recopt.fit`), or None where the model does not say."""
+    meta = getattr(model, "metadata", None)
+    value = meta.get("pressure_range_bar") if isinstance(meta, Mapping) else None
+    try:
+        lo, hi = (float(v) for v in value)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        return None
+    return (lo, hi) if math.isfinite(lo) and math.isfinite(hi) and lo <= hi else None
+
+
+def _setting_warnings(s: AllocatorSettings, model: Any, rate_limit: float | None,
+                      dt: float | None) -> list[str]:
+    """What looks wrong in valid settings: a rate limit that can never bind, and (linear
+    models; a spline model refuses it) a pressure box beyond the model's fitted pressures,
+    where the affine model is extrapolated without any check."""
+    out = []
+    width = s.p_max - s.p_min
+    if math.isfinite(s.rate_limit) and s.rate_limit >= width:
+        given = (f"rate_limit={rate_limit!r} bar per call (no dt given)" if dt is None else
+                 f"rate_limit={rate_limit!r} bar/s with dt={dt!r} s, {s.rate_limit:g} bar per "
+                 "call,")
+        out.append(f"{given} is at least the whole pressure box ({s.p_min:g}..{s.p_max:g} "
+                   f"bar, {width:g} bar wide): it never limits a step. Without dt the rate "
+                   "limit is in bar per call; for a rate in bar/s pass dt, the control "
+                   "period in s (e.g. rate_limit=50, dt=1e-3: 0.05 bar per call)")
+    fitted = (_fitted_pressure_range(model)
+              if getattr(model, "pressure_model", "linear") == "linear" else None)
+    if fitted is not None:
+        lo, hi = fitted
+        slack = _pipeline.BOUND_TOL
+        if s.p_min < lo - slack or s.p_max > hi + slack:
+            out.append(f"the pressure box p_min={s.p_min:g}..p_max={s.p_max:g} bar leaves the "
+                       f"model's fitted pressure range {lo:g}..{hi:g} bar: allocations "
+                       "beyond it extrapolate the fitted map (measure the rig up to those "
+                       "pressures, or narrow the box)")
+    return out
 
 
 def _branch_tables(model: Any) -> np.ndarray:
@@ -415,16 +528,25 @@ def _branch_tables(model: Any) -> np.ndarray:
 
 
 def _rebuild(model: ModelLike, s: AllocatorSettings) -> Allocator:
-    rate = None if math.isinf(s.rate_limit) else s.rate_limit  # already in bar per call
-    return Allocator(model, method=s.method, p_min=s.p_min, p_max=s.p_max, weights=s.weights,
-                     priority=s.priority, rate_limit=rate, on_invalid=s.on_invalid,
-                     options=s.options)
+    # validated already (settings are immutable); warned about at construction
+    alloc = Allocator.__new__(Allocator)
+    alloc._setup(model, s)
+    return alloc
+
+
+_COLUMN_NAMES = ("theta", "tau_d", "K_d", "branch")
 
 
 def _columns(*values: ArrayLike) -> list[np.ndarray]:
-    """Broadcast to one shape and flatten to contiguous float arrays (copies only if needed)."""
-    arrays = [np.asarray(v, dtype=float) for v in values]
-    shape = np.broadcast_shapes(*(a.shape for a in arrays))
+    """Broadcast to one shape and flatten to contiguous float arrays (copies only if
+    needed); an element that is not a real number becomes NaN (:func:`real_array`)."""
+    arrays = [real_array(v, name) for v, name in zip(values, _COLUMN_NAMES)]
+    try:
+        shape = np.broadcast_shapes(*(a.shape for a in arrays))
+    except ValueError:
+        shapes = ", ".join(f"{name} {a.shape}" for name, a in zip(_COLUMN_NAMES, arrays))
+        raise ConfigurationError(f"allocate_batch: the demands do not broadcast to one "
+                                 f"shape: {shapes}") from None
     return [np.ascontiguousarray(a).ravel() if a.shape == shape
             else np.broadcast_to(a, shape).ravel() for a in arrays]
 

@@ -105,6 +105,27 @@ def _enter(theta: float, tau_d: float, k_d: float, has_prev: bool, prev1: float,
     return ok, th, out_of_range, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2
 
 
+def reset_state(p1: float, p2: float, has_prev: bool, prev1: float, prev2: float,
+                p_min: float, hold: bool) -> tuple[bool, float, float, bool]:
+    """The state after a reset to the pressures (p1, p2), bar: the one rule of
+    ``Allocator.reset`` and the C export's ``<prefix>_reset`` (a port of this function).
+
+    Valid pressures (finite, |p| <= ABSURD; outside the box too: the next step then goes
+    to the nearest bound, as from any ``p_prev``) become the state. Invalid ones are the
+    allocation's invalid input: the state becomes its fallback, both chambers at
+    ``p_min`` (the next steps are rate-limited from the floor, never a free jump), or
+    with ``hold`` the state it had (if any). Never "no previous allocation": that would
+    let the next call jump by any amount.
+
+    Returns (has_prev, state1, state2, ok).
+    """
+    if _valid(p1) and _valid(p2):
+        return True, p1, p2, True
+    if hold and has_prev:
+        return True, prev1, prev2, False
+    return True, p_min, p_min, False
+
+
 def _invalid_theta(theta: float, theta_lo: float, theta_hi: float) -> float:
     """The angle reported for invalid input: clamped to the range, or NaN if not finite."""
     if _valid(theta):

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigurationError
+from ._input import real  # the allocator's rule for what is a number
 from ._pipeline import ABSURD  # as the allocator (and the C, which generates it from there)
 
 __all__ = ["HysteresisObserver"]
@@ -172,17 +173,16 @@ class HysteresisObserver:
 
     def update(self, theta: float) -> float:
         """Advance by one measured angle and return z. Never raises: an angle that is not
-        a finite number (or beyond 1e9) is ignored and the last z returned.
+        a real number (text, complex, None, a number too large for a float; the rule of
+        :meth:`Allocator.allocate`), not finite or beyond 1e9 is ignored and the last z
+        returned.
 
         Parameters
         ----------
         theta : float
             The measured joint angle, rad.
         """
-        try:
-            th = float(theta)
-        except (TypeError, ValueError):
-            return self._z
+        th = theta if type(theta) is float else real(theta)
         if not -ABSURD <= th <= ABSURD:  # not a measurement: ignored
             return self._z
         if not self._started:

@@ -380,6 +380,9 @@ def fit(
             "recopt_version": __version__,
             "alpha_degree": alpha_degree,
             "beta_degree": beta_degree,
+            # the pressures the affine map was fitted on: an Allocator warns beyond them
+            "pressure_range_bar": [float(torque_map.pressure.min()),
+                                   float(torque_map.pressure.max())],
             "fit": report.summary(),
             **({"band_degrees": list(band_degrees)} if hysteresis else {}),
         },
