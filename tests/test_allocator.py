@@ -353,9 +353,14 @@ def test_reset_forgets_or_sets_the_previous_allocation(model):
     # an explicit p_prev wins over the memory
     r = a.allocate(20 * DEG, 5.0, 40.0, p_prev=(first.p1, first.p2))
     assert abs(r.p1 - first.p1) <= 0.05 + 1e-12
+    # not two valid pressures: refused as invalid input (issue 22 item 4), the state
+    # becoming the fallback (the floor), never the raw values, never forgotten
     for bad in [(math.nan, 1.0), "ab", (1.0,)]:
-        with pytest.raises(ConfigurationError, match="reset: p must be"):
-            a.reset(bad)
+        a.reset((3.0, 3.0))
+        assert a.reset(bad) is Status.INVALID and a.last == (0.4, 0.4)
+        strict = Allocator(model, rate_limit=0.05, on_invalid="raise")
+        with pytest.raises(InvalidDemandError, match=r"reset: p=.* is not two pressures"):
+            strict.reset(bad)
 
 
 def test_hold_without_p_prev_holds_the_last_allocation(model):

@@ -187,8 +187,9 @@ int main(void) {
     /* defined results for bad pointers: no write, INVALID; no state: stateless */
     if (rec_allocate(0.3, 1.0, 10.0, 0) != REC_STATUS_INVALID) bad = 1;
     if (rec_allocate_rate(0, 0.3, 1.0, 10.0, &a) != rec_allocate(0.3, 1.0, 10.0, &a)) bad = 1;
-    rec_reset(&s1, 0.0 / 0.0 * 0.0, 1.0);
-    if (s1.has_prev) bad = 1;
+    /* an invalid reset: the fallback (the floor), never forgotten (issue 22 item 4) */
+    if (rec_reset(&s1, 0.0 / 0.0 * 0.0, 1.0) != REC_STATUS_INVALID || !s1.has_prev ||
+        s1.p1 != REC_P_MIN || s1.p2 != REC_P_MIN) bad = 1;
     rec_init(0);
     rec_reset(0, 1.0, 1.0);
     return bad;

@@ -77,6 +77,39 @@ def _to_single(code: str) -> str:
     return "".join(parts)
 
 
+def _open_paren(line: str) -> int | None:
+    """The column just after the innermost parenthesis ``line`` leaves open, or None."""
+    stack = []
+    for i, ch in enumerate(line):
+        if ch == "(":
+            stack.append(i)
+        elif ch == ")" and stack:
+            stack.pop()
+    return stack[-1] + 1 if stack else None
+
+
+def _align_wrapped(code: str) -> str:
+    """``code`` with every wrapped argument or parameter list aligned under its opening
+    parenthesis (a line that ends in ``,`` inside an open parenthesis continues there).
+    The templates are aligned for the placeholder ``@P@``; the real prefix and single
+    precision's ``float`` for ``double`` shift the opening parenthesis. Whitespace only."""
+    out = []
+    col: int | None = None
+    for line in code.split("\n"):
+        text = line.lstrip()
+        comment = text.startswith(("/*", "*", "#"))
+        if col is not None and text and line[:1] == " " and not comment:
+            line = " " * col + text
+            closes = text.count(")") - text.count("(")
+            col = col if closes <= 0 and text.endswith(",") else None
+        else:
+            col = None
+            if not comment and line.rstrip().endswith(","):
+                col = _open_paren(line)
+        out.append(line)
+    return "\n".join(out)
+
+
 def _number(value: float, precision: str) -> str:
     """``value`` as a C literal of the precision: the shortest text that reads back as
     the same double, or as the nearest float (``f``-suffixed); ±inf as ``HUGE_VAL[F]``."""
@@ -202,9 +235,25 @@ def generate_c(model: Any, settings: Any = None, prefix: str = "recopt",
         f" * Rate limit: {comment_text(repr(s.rate_limit))} bar per call; on invalid input: "
         f"{comment_text(s.on_invalid)}.\n"
         f" * C99, <math.h> only, no allocation, no global state. */\n")
+    def num(value: float) -> str:
+        return _number(value, precision)
+
+    # what a caller needs of the settings, in the header (the .c reads the same macros)
+    settings_macros = "\n".join([
+        f"#define {pu}_P_MIN ({num(s.p_min)})  /* lower pressure bound, bar (gauge) */",
+        f"#define {pu}_P_MAX ({num(s.p_max)})  /* upper pressure bound, bar (gauge) */",
+        f"/* largest pressure step per call of {prefix}_allocate_rate, in bar PER CALL (not "
+        f"bar/s;\n * Allocator's rate_limit * dt); HUGE_VAL: no rate limit */",
+        f"#define {pu}_RATE ({num(s.rate_limit)})",
+        "/* the model's valid angle range, rad; an angle outside is clamped (OUT_OF_RANGE) */",
+        f"#define {pu}_THETA_MIN ({num(lo)})",
+        f"#define {pu}_THETA_MAX ({num(hi)})",
+    ])
     header = f"""{header_comment}
 #ifndef {pu}_H
 #define {pu}_H
+
+#include <math.h>  /* HUGE_VAL, which {pu}_RATE is without a rate limit */
 
 #ifdef __cplusplus
 extern "C" {{
@@ -212,6 +261,9 @@ extern "C" {{
 
 /* status codes, the same values as recopt.Status */
 {statuses}
+
+/* The settings baked into this export (the .c reads the same macros). */
+{settings_macros}
 
 typedef struct {{ double p1, p2, torque, stiffness; int status; }} {prefix}_allocation;
 
@@ -239,10 +291,13 @@ int {prefix}_allocate_prev_branch(double theta, double torque_d, double stiffnes
                                   {prefix}_allocation *out);
 /* Stateful use, as recopt.Allocator with a rate limit: init once (no previous
  * allocation, so the first call is not limited), or reset to the measured pressures
- * (bar; non-finite ones forget); every allocate_rate call limits its step from the
- * state's previous allocation and records the new one. state == NULL: as allocate. */
+ * (bar); every allocate_rate call limits its step from the state's previous allocation
+ * and records the new one. state == NULL: as allocate. reset returns 0, or
+ * {pu}_STATUS_INVALID for a pressure that is not finite or beyond +-1e9 bar: the
+ * state is then the invalid-input fallback, both at {pu}_P_MIN (on_invalid="hold": the
+ * state it had), so the next steps are rate-limited from there, as Allocator.reset. */
 void {prefix}_init({prefix}_state *state);
-void {prefix}_reset({prefix}_state *state, double p1, double p2);
+int {prefix}_reset({prefix}_state *state, double p1, double p2);
 int {prefix}_allocate_rate({prefix}_state *state, double theta, double torque_d,
                            double stiffness_d, {prefix}_allocation *out);
 int {prefix}_allocate_rate_branch({prefix}_state *state, double theta, double torque_d,
@@ -270,21 +325,16 @@ double {prefix}_stiffness(double theta, double p1, double p2);
 
 #endif /* {pu}_H */
 """
-    def num(value: float) -> str:
-        return _number(value, precision)
 
     consts = "\n".join(f"#define {pu}_{name} ({value if isinstance(value, int) else num(value)})"
                        for name, value in shared.items())
     consts += f"""
 #define {pu}_PRIORITY {priority}
-#define {pu}_RATE ({num(s.rate_limit)})
 #define {pu}_HOLD {int(s.on_invalid == "hold")}
-#define {pu}_P_MIN ({num(s.p_min)})
-#define {pu}_P_MAX ({num(s.p_max)})
 #define {pu}_W_TAU ({num(s.weights[0])})
 #define {pu}_W_K ({num(s.weights[1])})
-#define {pu}_THETA_LO ({num(lo)})
-#define {pu}_THETA_HI ({num(hi)})
+#define {pu}_THETA_LO ({pu}_THETA_MIN)
+#define {pu}_THETA_HI ({pu}_THETA_MAX)
 #define {pu}_NONLINEAR {int(nonlinear)}
 """
     template = resources.files(__package__).joinpath("allocator_template.c").read_text(
@@ -321,7 +371,7 @@ double {prefix}_stiffness(double theta, double p1, double p2);
                 + rounding + tolerances +
                 "/* shared with Python, generated from recopt.allocation.shared_constants */\n"
                 + consts + "\n" + code)
-    return header, source_c
+    return _align_wrapped(header), _align_wrapped(source_c)
 
 
 def _spline_tables(model: Any, prefix: str, settings: Any) -> str:

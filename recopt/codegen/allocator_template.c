@@ -300,11 +300,23 @@ void @P@_init(@P@_state *state) {
     state->has_prev = 0;
 }
 
-void @P@_reset(@P@_state *state, double p1, double p2) {
-    if (state == 0) return;
-    state->p1 = p1;
-    state->p2 = p2;
-    state->has_prev = @P@_valid(p1) && @P@_valid(p2);  /* invalid: forget instead */
+/* _pipeline.reset_state: valid pressures become the state; invalid ones give the fallback
+ * of invalid input (both at P_MIN, or with HOLD the state it had), never "no previous
+ * allocation", which would let the next call jump */
+int @P@_reset(@P@_state *state, double p1, double p2) {
+    if (state == 0) return @PU@_STATUS_INVALID;
+    if (@P@_valid(p1) && @P@_valid(p2)) {
+        state->p1 = p1;
+        state->p2 = p2;
+        state->has_prev = 1;
+        return 0;
+    }
+    if (!(@PU@_HOLD && state->has_prev)) {
+        state->p1 = @PU@_P_MIN;
+        state->p2 = @PU@_P_MIN;
+    }
+    state->has_prev = 1;
+    return @PU@_STATUS_INVALID;
 }
 
 int @P@_allocate_rate_branch(@P@_state *state, double theta, double torque_d,
