@@ -238,7 +238,7 @@ class Allocator:
             return Status.FEASIBLE
         if self._raise:
             raise InvalidDemandError(f"reset: p={_show(p)} is not two pressures in bar ("
-                                     f"{_pair_reason(p)}); the previous allocation is now "
+                                     f"{_pair_reason(p, 'p')}); the previous allocation is now "
                                      f"the floor ({s.p_min:g}, {s.p_min:g}) bar")
         return Status.INVALID
 
@@ -340,18 +340,28 @@ class Allocator:
         Allocation
         """
         t0 = time.perf_counter()
-        # an exact float as it is; anything else by the one rule (_input.real): NaN if it
-        # is not a real number, never an exception
-        th = theta if type(theta) is float else real(theta)
-        tq = tau_d if type(tau_d) is float else real(tau_d)
-        k = K_d if type(K_d) is float else real(K_d)
-        z = branch if type(branch) is float else real(branch)
+        # the one rule of _input.real (NaN for what is not a real number, never an
+        # exception), with a float taken as it is and an int converted inline first:
+        # the classification costs a call, which the common types do not pay
+        try:
+            th = theta if type(theta) is float else (
+                float(theta) if type(theta) is int else real(theta))
+            tq = tau_d if type(tau_d) is float else (
+                float(tau_d) if type(tau_d) is int else real(tau_d))
+            k = K_d if type(K_d) is float else float(K_d) if type(K_d) is int else real(K_d)
+            z = branch if type(branch) is float else (
+                float(branch) if type(branch) is int else real(branch))
+        except OverflowError:  # an int beyond the float range
+            th, tq, k, z = real(theta), real(tau_d), real(K_d), real(branch)
         if p_prev is None:
             last = self._last
             if last is None:
                 has_prev, a, b = False, 0.0, 0.0
             else:
                 has_prev, (a, b) = True, last
+        elif (type(p_prev) is tuple and len(p_prev) == 2 and type(p_prev[0]) is float
+              and type(p_prev[1]) is float):
+            has_prev, (a, b) = True, p_prev
         else:
             has_prev = True
             a, b = real_pair(p_prev)
@@ -372,8 +382,9 @@ class Allocator:
         extra = "" if plain else f", branch={_show(branch)}"
         why = [f"{name} is {reason}" for name, reason in (
             ("theta", invalid_reason(theta)), ("tau_d", invalid_reason(tau_d)),
-            ("K_d", invalid_reason(K_d)), ("branch", invalid_reason(branch)),
-            ("p_prev", None if p_prev is None else _pair_reason(p_prev))) if reason]
+            ("K_d", invalid_reason(K_d)), ("branch", invalid_reason(branch))) if reason]
+        if p_prev is not None:
+            why += [r for r in (_pair_reason(p_prev, "p_prev"),) if r]
         raise InvalidDemandError(
             f"invalid allocation input: theta={_show(theta)}, tau_d={_show(tau_d)}, "
             f"K_d={_show(K_d)}, p_prev={_show(p_prev)}{extra} (each must be a finite number "
@@ -459,15 +470,16 @@ def _show(x: object, width: int = 40) -> str:
     return text if len(text) <= width else text[: width - 3] + "..."
 
 
-def _pair_reason(p: object) -> str:
-    """Why ``p`` is not two valid pressures (for error messages)."""
+def _pair_reason(p: object, name: str) -> str | None:
+    """Why the argument ``name`` = ``p`` is not two valid pressures (for error messages),
+    or None."""
     if not is_pair(p):
-        return f"a {type(p).__name__}, not a pair of numbers"
+        return f"{name} is a {type(p).__name__}, not a pair of numbers"
     for i in (0, 1):
         reason = invalid_reason(p[i])  # type: ignore[index]
         if reason:
-            return f"p[{i}] is {reason}"
-    return "valid"
+            return f"{name}[{i}] is {reason}"
+    return None
 
 
 def _require_model(model: Any) -> None:

@@ -52,9 +52,12 @@ def real(x: object) -> float:
     -------
     float
     """
-    if type(x) is float:
+    t = type(x)
+    if t is float:
         return x
     try:
+        if t is int or t is np.float64:  # the common ones first (bool is not int)
+            return float(x)
         if isinstance(x, (bool, np.bool_)):
             return _NAN
         if isinstance(x, (int, float, np.integer, np.floating)):
