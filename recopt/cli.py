@@ -612,7 +612,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="C type: double (default; bit for bit Python) or single (float "
                    "throughout, for single-precision FPUs such as the Cortex-M4F)")
     x.add_argument("--rate-limit", type=float, default=None, metavar="BAR_PER_CALL",
-                   help="largest pressure step per call of <prefix>_allocate_rate, bar "
+                   help="largest pressure step per call of <prefix>_allocate_rate, in bar "
+                   "PER CALL, not bar/s (a rate of R bar/s at a control period of T s is "
+                   "R*T); a step as wide as the whole pressure box never binds and warns "
                    "(default: none)")
     x.add_argument("--on-invalid", choices=("floor", "hold"), default="floor",
                    help="invalid input: both chambers at --p-min (floor, default) or the "
