@@ -54,10 +54,10 @@ def real(x: object) -> float:
     """
     t = type(x)
     if t is float:
-        return x
+        return x  # type: ignore[return-value]  # (type() is float)
     try:
         if t is int or t is np.float64:  # the common ones first (bool is not int)
-            return float(x)
+            return float(x)  # type: ignore[arg-type]
         if isinstance(x, (bool, np.bool_)):
             return _NAN
         if isinstance(x, (int, float, np.integer, np.floating)):
