@@ -132,6 +132,11 @@ def test_the_observer_ignores_what_is_not_a_number(value):
     z, y = obs.update(0.2), obs.play_output
     assert obs.update(value) == z and obs.play_output == y  # ignored, no exception
     assert obs.update(0.3) != z  # and it keeps working
+    # reset is setup, not the real-time path: a clear error, not an OverflowError
+    if value is not None:  # (None: centre on the first angle update sees)
+        with pytest.raises(ConfigurationError, match="HysteresisObserver: theta must be "
+                           "finite"):
+            obs.reset(theta=value)  # type: ignore[arg-type]
 
 
 # -- item 4: reset with absurd values, the same rule in Python and C -------------------------

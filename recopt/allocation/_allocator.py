@@ -74,8 +74,11 @@ class Allocator:
         Lexicographic allocation (``exact`` and ``compiled``): the prioritised error first,
         the other one among those minimisers.
     rate_limit : float, optional
-        Largest pressure change per call in bar (bar per call); with ``dt``, a rate in
-        bar/s, the change per call then being ``rate_limit·dt`` bar. With a rate limit
+        Largest pressure change per call in **bar per call** without ``dt``; with ``dt``
+        a rate in **bar/s**, the change per call then being ``rate_limit·dt`` bar
+        (``settings.rate_limit`` holds the bar per call). A change per call at least
+        ``p_max − p_min`` never limits anything and gives a :class:`RecoptWarning`
+        (``rate_limit=50`` without ``dt`` is 50 bar per call). With a rate limit
         (or ``on_invalid="hold"``) the Allocator remembers its last allocation and uses it
         as ``p_prev`` when a call gives none; :meth:`reset` forgets it (or sets it, e.g.
         to the measured pressures before a loop starts, so that its first step is
@@ -86,9 +89,11 @@ class Allocator:
     dt : float, optional
         Control period in s; makes ``rate_limit`` a rate in bar/s.
     on_invalid : {"floor", "hold", "raise"}
-        For NaN/inf or absurd (``|x| > 1e9``) input: both chambers at ``p_min`` (default: the
-        most compliant state for a person attached to the joint), ``p_prev`` clipped to the
-        box, or raise :class:`InvalidDemandError`.
+        For NaN/inf or absurd (``|x| > 1e9``) input, or input that is not a real number
+        (text, complex, bool, None, a mapping, an int beyond the float range; see
+        :meth:`allocate`): both chambers at ``p_min`` (default: the most compliant state
+        for a person attached to the joint), ``p_prev`` clipped to the box, or raise
+        :class:`InvalidDemandError` naming the argument.
     options : mapping, optional
         Method-specific options (e.g. ``{"torque_map": tm}`` for ``lookup``); unknown keys
         are rejected.
@@ -97,6 +102,14 @@ class Allocator:
     ------
     ConfigurationError
         For invalid settings; BackendUnavailableError for a missing backend.
+
+    Warns
+    -----
+    RecoptWarning
+        For a rate limit that can never bind (see ``rate_limit``), and for a pressure box
+        beyond the pressures a linear model was fitted on (``metadata
+        ["pressure_range_bar"]``, recorded by :func:`recopt.fit`), where the affine map is
+        extrapolated without any check (a spline model refuses such a box).
     """
 
     def __init__(
@@ -338,6 +351,16 @@ class Allocator:
         Returns
         -------
         Allocation
+
+        Notes
+        -----
+        Every argument is read by one rule (``recopt.allocation._input.real``): an
+        ``int``, ``float``, numpy integer or floating scalar (or 0-d array), ``Fraction``,
+        ``Decimal`` or other ``numbers.Real`` is a number; anything else (text, also
+        ``"0.3"``; bytes; complex; bool; None; a mapping; a sequence; an int or Fraction
+        beyond the float range) is invalid input: status INVALID with the fallback
+        pressures, never an exception (``on_invalid="raise"``: InvalidDemandError naming
+        the argument). ``p_prev`` must be a pair (tuple, list, shape-(2,) array).
         """
         t0 = time.perf_counter()
         # the one rule of _input.real (NaN for what is not a real number, never an
@@ -417,6 +440,17 @@ class Allocator:
         Returns
         -------
         AllocationBatch
+            Each element that is not a real number (see :meth:`allocate`; also every
+            element of a complex, text or bool array) is an INVALID demand.
+
+        Raises
+        ------
+        ArgumentTypeError
+            If ``out`` is not an AllocationBatch (or None).
+        ConfigurationError
+            If the demands (or ``p_prev``, ``out``) do not fit one shape.
+        InvalidDemandError
+            With ``on_invalid="raise"``, for the first invalid demand.
         """
         t0 = time.perf_counter()
         if out is not None and not isinstance(out, AllocationBatch):

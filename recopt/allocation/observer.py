@@ -154,10 +154,10 @@ class HysteresisObserver:
         if not (isinstance(branch, (int, float)) and -1.0 <= branch <= 1.0):
             raise ConfigurationError(f"HysteresisObserver: branch must be in [-1, 1], got "
                                      f"{branch!r}")
-        if theta is not None and not math.isfinite(theta):
+        if theta is not None and not math.isfinite(real(theta)):
             raise ConfigurationError(f"HysteresisObserver: theta must be finite, got {theta!r}")
         self._z = float(branch)
-        self._y = 0.0 if theta is None else float(theta)
+        self._y = 0.0 if theta is None else real(theta)
         self._started = theta is not None
         self._dir = 0.0  # direction of y's last move (0: none yet)
 
