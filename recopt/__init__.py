@@ -24,6 +24,7 @@ from .allocation import (
 )
 from .data import HysteresisEstimate, TorqueLookup, TorqueMap
 from .errors import (
+    ArgumentTypeError,
     BackendUnavailableError,
     CacheWarning,
     ConfigurationError,
@@ -62,6 +63,7 @@ __all__ = [
     "Allocation",
     "AllocationBatch",
     "Allocator",
+    "ArgumentTypeError",
     "BackendUnavailableError",
     "Bound",
     "CacheWarning",

@@ -4,15 +4,17 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import ConfigurationError, InvalidDemandError
+from ..errors import ArgumentTypeError, ConfigurationError, InvalidDemandError, RecoptWarning
 from ..model._protocol import ModelLike, missing_members
 from . import _pipeline
+from ._input import invalid_reason, is_pair, real, real_array, real_pair
 from ._method import Kind, MethodImpl
 from ._registry import METHODS, load_method
 from ._settings import DEFAULT_WEIGHTS, AllocatorSettings, validate_settings
@@ -72,8 +74,11 @@ class Allocator:
         Lexicographic allocation (``exact`` and ``compiled``): the prioritised error first,
         the other one among those minimisers.
     rate_limit : float, optional
-        Largest pressure change per call in bar (bar per call); with ``dt``, a rate in
-        bar/s, the change per call then being ``rate_limit·dt`` bar. With a rate limit
+        Largest pressure change per call in **bar per call** without ``dt``; with ``dt``
+        a rate in **bar/s**, the change per call then being ``rate_limit·dt`` bar
+        (``settings.rate_limit`` holds the bar per call). A change per call at least
+        ``p_max − p_min`` never limits anything and gives a :class:`RecoptWarning`
+        (``rate_limit=50`` without ``dt`` is 50 bar per call). With a rate limit
         (or ``on_invalid="hold"``) the Allocator remembers its last allocation and uses it
         as ``p_prev`` when a call gives none; :meth:`reset` forgets it (or sets it, e.g.
         to the measured pressures before a loop starts, so that its first step is
@@ -84,9 +89,11 @@ class Allocator:
     dt : float, optional
         Control period in s; makes ``rate_limit`` a rate in bar/s.
     on_invalid : {"floor", "hold", "raise"}
-        For NaN/inf or absurd (``|x| > 1e9``) input: both chambers at ``p_min`` (default: the
-        most compliant state for a person attached to the joint), ``p_prev`` clipped to the
-        box, or raise :class:`InvalidDemandError`.
+        For NaN/inf or absurd (``|x| > 1e9``) input, or input that is not a real number
+        (text, complex, bool, None, a mapping, an int beyond the float range; see
+        :meth:`allocate`): both chambers at ``p_min`` (default: the most compliant state
+        for a person attached to the joint), ``p_prev`` clipped to the box, or raise
+        :class:`InvalidDemandError` naming the argument.
     options : mapping, optional
         Method-specific options (e.g. ``{"torque_map": tm}`` for ``lookup``); unknown keys
         are rejected.
@@ -95,6 +102,14 @@ class Allocator:
     ------
     ConfigurationError
         For invalid settings; BackendUnavailableError for a missing backend.
+
+    Warns
+    -----
+    RecoptWarning
+        For a rate limit that can never bind (see ``rate_limit``), and for a pressure box
+        beyond the pressures a linear model was fitted on (``metadata
+        ["pressure_range_bar"]``, recorded by :func:`recopt.fit`), where the affine map is
+        extrapolated without any check (a spline model refuses such a box).
     """
 
     def __init__(
@@ -110,18 +125,26 @@ class Allocator:
         on_invalid: str = "floor",
         options: Mapping[str, Any] | None = None,
     ) -> None:
-        missing = missing_members(model)
-        if missing:
-            raise ConfigurationError(
-                f"Allocator needs a model with matrices (an RECModel, or any "
-                f"recopt.model.ModelLike); {type(model).__name__} has no {missing[0]!r}")
-        family = getattr(model, "pressure_model", "linear")
+        _require_model(model)
         if method is None:  # the right default for the model's family
-            method = "exact" if family == "linear" else "nonlinear"
-        self.settings = validate_settings(method, p_min, p_max, weights, priority, rate_limit,
-                                          dt, on_invalid, options)
+            method = ("exact" if getattr(model, "pressure_model", "linear") == "linear"
+                      else "nonlinear")
+        settings = validate_settings(method, p_min, p_max, weights, priority, rate_limit, dt,
+                                     on_invalid, options)
+        self._setup(model, settings)
+        # after the build, so that a setting the build refuses is reported as that error
+        for message in _setting_warnings(settings, model, rate_limit, dt):
+            warnings.warn(message, RecoptWarning, stacklevel=2)
+
+    def _setup(self, model: ModelLike, settings: AllocatorSettings) -> None:
+        """Build the allocator of validated ``settings`` (also the unpickling path, which
+        does not repeat the construction's warnings)."""
+        _require_model(model)
+        family = getattr(model, "pressure_model", "linear")
+        method = settings.method
+        self.settings = settings
         # the previous allocation, remembered where a setting needs it
-        self._stateful = math.isfinite(self.settings.rate_limit) or on_invalid == "hold"
+        self._stateful = math.isfinite(settings.rate_limit) or settings.on_invalid == "hold"
         self._last: tuple[float, float] | None = None
         self._zeros = np.zeros(1)  # the branch of batches given none
         self.model = model
@@ -183,8 +206,18 @@ class Allocator:
         # does not compile another specialisation)
         self.allocate_batch(np.array([0.5 * (lo + hi)]), np.zeros(1), np.zeros(1))
 
-    def reset(self, p: tuple[float, float] | None = None) -> None:
+    def reset(self, p: tuple[float, float] | None = None) -> Status:
         """Forget the remembered allocation, or set it.
+
+        The rule (:func:`recopt.allocation._pipeline.reset_state`, which the C export's
+        ``<prefix>_reset`` ports, call for call the same): two valid pressures (real
+        numbers, finite, ``|p| <= 1e9``) become the previous allocation, also outside
+        ``[p_min, p_max]`` (the next step then goes to the nearest bound, as from any
+        ``p_prev``). Anything else is invalid input, as in :meth:`allocate`: the
+        remembered allocation becomes the fallback, both chambers at ``p_min`` (so the
+        next steps are rate-limited up from the floor, never a free jump), or with
+        ``on_invalid="hold"`` it stays what it was; with ``on_invalid="raise"`` the
+        fallback is set and :class:`InvalidDemandError` raised.
 
         Parameters
         ----------
@@ -193,21 +226,34 @@ class Allocator:
             chamber pressures before a control loop starts); None forgets it, so that the
             next call is not rate-limited.
 
+        Returns
+        -------
+        Status
+            FEASIBLE if ``p`` (or None) was taken, INVALID if the fallback was.
+
         Raises
         ------
-        ConfigurationError
-            If ``p`` is not two finite pressures.
+        InvalidDemandError
+            With ``on_invalid="raise"``, for an invalid ``p``; the message names the
+            element and why.
         """
         if p is None:
             self._last = None
-            return
-        try:
-            a, b = float(p[0]), float(p[1])
-        except (TypeError, ValueError, IndexError):
-            raise ConfigurationError(f"reset: p must be two pressures in bar, got {p!r}") from None
-        if not (math.isfinite(a) and math.isfinite(b)):
-            raise ConfigurationError(f"reset: p must be finite pressures in bar, got {p!r}")
+            return Status.FEASIBLE
+        a, b = real_pair(p)
+        last = self._last
+        s = self.settings
+        _, a, b, ok = _pipeline.reset_state(a, b, last is not None,
+                                            *(last if last is not None else (0.0, 0.0)),
+                                            s.p_min, s.on_invalid == "hold")
         self._last = (a, b)
+        if ok:
+            return Status.FEASIBLE
+        if self._raise:
+            raise InvalidDemandError(f"reset: p={_show(p)} is not two pressures in bar ("
+                                     f"{_pair_reason(p, 'p')}); the previous allocation is now "
+                                     f"the floor ({s.p_min:g}, {s.p_min:g}) bar")
+        return Status.INVALID
 
     @property
     def last(self) -> tuple[float, float] | None:
@@ -305,37 +351,68 @@ class Allocator:
         Returns
         -------
         Allocation
+
+        Notes
+        -----
+        Every argument is read by one rule (``recopt.allocation._input.real``): an
+        ``int``, ``float``, numpy integer or floating scalar (or 0-d array), ``Fraction``,
+        ``Decimal`` or other ``numbers.Real`` is a number; anything else (text, also
+        ``"0.3"``; bytes; complex; bool; None; a mapping; a sequence; an int or Fraction
+        beyond the float range) is invalid input: status INVALID with the fallback
+        pressures, never an exception (``on_invalid="raise"``: InvalidDemandError naming
+        the argument). ``p_prev`` must be a pair (tuple, list, shape-(2,) array).
         """
         t0 = time.perf_counter()
+        # the one rule of _input.real (NaN for what is not a real number, never an
+        # exception), with a float taken as it is and an int converted inline first:
+        # the classification costs a call, which the common types do not pay
         try:
-            th, tq, k, z = float(theta), float(tau_d), float(K_d), float(branch)
-        except (TypeError, ValueError):
-            th = tq = k = z = math.nan
+            th = theta if type(theta) is float else (
+                float(theta) if type(theta) is int else real(theta))
+            tq = tau_d if type(tau_d) is float else (
+                float(tau_d) if type(tau_d) is int else real(tau_d))
+            k = K_d if type(K_d) is float else float(K_d) if type(K_d) is int else real(K_d)
+            z = branch if type(branch) is float else (
+                float(branch) if type(branch) is int else real(branch))
+        except OverflowError:  # an int beyond the float range
+            th, tq, k, z = real(theta), real(tau_d), real(K_d), real(branch)
         if p_prev is None:
             last = self._last
             if last is None:
                 has_prev, a, b = False, 0.0, 0.0
             else:
                 has_prev, (a, b) = True, last
+        elif (type(p_prev) is tuple and len(p_prev) == 2 and type(p_prev[0]) is float
+              and type(p_prev[1]) is float):
+            has_prev, (a, b) = True, p_prev
         else:
             has_prev = True
-            try:
-                a, b = float(p_prev[0]), float(p_prev[1])
-            except (TypeError, ValueError, IndexError):
-                a = b = math.nan
+            a, b = real_pair(p_prev)
         r = self._one(*self._head, th, tq, k, z, has_prev, a, b, *self._tail)
         if self._stateful:
             self._last = (r[0], r[1])
         elapsed = time.perf_counter() - t0
         if r[5] == _pipeline.INVALID and self._raise:
-            extra = "" if isinstance(branch, (int, float)) and branch == 0 else (
-                f", branch={branch!r}")
-            raise InvalidDemandError(
-                f"invalid allocation input: theta={theta!r}, tau_d={tau_d!r}, K_d={K_d!r}, "
-                f"p_prev={p_prev!r}{extra} (each must be a finite number with |x| <= 1e9)")
+            self._raise_invalid(theta, tau_d, K_d, p_prev, branch)
         return Allocation(r[0], r[1], r[2], r[3], r[2] - tq, r[3] - k, _STATUS[r[5]],
                           _BOUND[r[6]], _BOUND[r[7]], r[8], r[4], self.settings.method,
                           elapsed)
+
+    def _raise_invalid(self, theta: object, tau_d: object, K_d: object, p_prev: object,
+                       branch: object) -> None:
+        """InvalidDemandError naming each invalid argument and why (the slow path)."""
+        plain = type(branch) in (int, float) and branch == 0
+        extra = "" if plain else f", branch={_show(branch)}"
+        why = [f"{name} is {reason}" for name, reason in (
+            ("theta", invalid_reason(theta)), ("tau_d", invalid_reason(tau_d)),
+            ("K_d", invalid_reason(K_d)), ("branch", invalid_reason(branch))) if reason]
+        if p_prev is not None:
+            why += [r for r in (_pair_reason(p_prev, "p_prev"),) if r]
+        raise InvalidDemandError(
+            f"invalid allocation input: theta={_show(theta)}, tau_d={_show(tau_d)}, "
+            f"K_d={_show(K_d)}, p_prev={_show(p_prev)}{extra} (each must be a finite number "
+            "with |x| <= 1e9): "
+            + "; ".join(why))
 
     def allocate_batch(self, theta: ArrayLike, tau_d: ArrayLike, K_d: ArrayLike,
                        p_prev: ArrayLike | None = None,
@@ -363,8 +440,23 @@ class Allocator:
         Returns
         -------
         AllocationBatch
+            Each element that is not a real number (see :meth:`allocate`; also every
+            element of a complex, text or bool array) is an INVALID demand.
+
+        Raises
+        ------
+        ArgumentTypeError
+            If ``out`` is not an AllocationBatch (or None).
+        ConfigurationError
+            If the demands (or ``p_prev``, ``out``) do not fit one shape.
+        InvalidDemandError
+            With ``on_invalid="raise"``, for the first invalid demand.
         """
         t0 = time.perf_counter()
+        if out is not None and not isinstance(out, AllocationBatch):
+            raise ArgumentTypeError(f"allocate_batch: out must be an AllocationBatch (an "
+                                    f"earlier result of the same size) or None, got "
+                                    f"{type(out).__name__} {out!r:.60}")
         if branch is None:
             th, tq, k = _columns(theta, tau_d, K_d)
             if self._zeros.size < th.size:  # grown once, reused: no per-batch allocation
@@ -378,7 +470,7 @@ class Allocator:
             prev = (th, th)  # not read without has_prev
         else:
             has_prev = True
-            pp = np.asarray(p_prev, dtype=float)
+            pp = real_array(p_prev, "p_prev")
             try:
                 both = np.ascontiguousarray(np.broadcast_to(pp, (n, 2)).T)
             except ValueError:
@@ -401,8 +493,75 @@ class Allocator:
                 i = int(bad[0])
                 raise InvalidDemandError(
                     f"invalid allocation input at index {i}: theta={float(th[i])!r}, "
-                    f"tau_d={float(tq[i])!r}, K_d={float(k[i])!r} ({bad.size} invalid of {n})")
+                    f"tau_d={float(tq[i])!r}, K_d={float(k[i])!r} ({bad.size} invalid of {n}; "
+                    "an element that is not a real number reads as nan)")
         return AllocationBatch.from_buffers(out_f, out_i, self.settings.method, elapsed)
+
+
+def _show(x: object, width: int = 40) -> str:
+    """``repr(x)``, cut to ``width`` characters (a 400-digit int is not a message)."""
+    text = repr(x)
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
+def _pair_reason(p: object, name: str) -> str | None:
+    """Why the argument ``name`` = ``p`` is not two valid pressures (for error messages),
+    or None."""
+    if not is_pair(p):
+        return f"{name} is a {type(p).__name__}, not a pair of numbers"
+    for i in (0, 1):
+        reason = invalid_reason(p[i])  # type: ignore[index]
+        if reason:
+            return f"{name}[{i}] is {reason}"
+    return None
+
+
+def _require_model(model: Any) -> None:
+    missing = missing_members(model)
+    if missing:
+        raise ConfigurationError(
+            f"Allocator needs a model with matrices (an RECModel, or any "
+            f"recopt.model.ModelLike); {type(model).__name__} has no {missing[0]!r}")
+
+
+def _fitted_pressure_range(model: Any) -> tuple[float, float] | None:
+    """The pressures (bar) a linear model was fitted to (``metadata["pressure_range_bar"]``,
+    written by :func:`recopt.fit`), or None where the model does not say."""
+    meta = getattr(model, "metadata", None)
+    value = meta.get("pressure_range_bar") if isinstance(meta, Mapping) else None
+    try:
+        lo, hi = (float(v) for v in value)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        return None
+    return (lo, hi) if math.isfinite(lo) and math.isfinite(hi) and lo <= hi else None
+
+
+def _setting_warnings(s: AllocatorSettings, model: Any, rate_limit: float | None,
+                      dt: float | None) -> list[str]:
+    """What looks wrong in valid settings: a rate limit that can never bind, and (linear
+    models; a spline model refuses it) a pressure box beyond the model's fitted pressures,
+    where the affine model is extrapolated without any check."""
+    out = []
+    width = s.p_max - s.p_min
+    if math.isfinite(s.rate_limit) and s.rate_limit >= width:
+        given = (f"rate_limit={rate_limit!r} bar per call (no dt given)" if dt is None else
+                 f"rate_limit={rate_limit!r} bar/s with dt={dt!r} s, {s.rate_limit:g} bar per "
+                 "call,")
+        out.append(f"{given} is at least the whole pressure box ({s.p_min:g}..{s.p_max:g} "
+                   f"bar, {width:g} bar wide): it never limits a step. Without dt the rate "
+                   "limit is in bar per call; for a rate in bar/s pass dt, the control "
+                   "period in s (e.g. rate_limit=50, dt=1e-3: 0.05 bar per call)")
+    fitted = (_fitted_pressure_range(model)
+              if getattr(model, "pressure_model", "linear") == "linear" else None)
+    if fitted is not None:
+        lo, hi = fitted
+        slack = _pipeline.BOUND_TOL
+        if s.p_min < lo - slack or s.p_max > hi + slack:
+            out.append(f"the pressure box p_min={s.p_min:g}..p_max={s.p_max:g} bar leaves the "
+                       f"model's fitted pressure range {lo:g}..{hi:g} bar: allocations "
+                       "beyond it extrapolate the fitted map (measure the rig up to those "
+                       "pressures, or narrow the box)")
+    return out
 
 
 def _branch_tables(model: Any) -> np.ndarray:
@@ -415,16 +574,25 @@ def _branch_tables(model: Any) -> np.ndarray:
 
 
 def _rebuild(model: ModelLike, s: AllocatorSettings) -> Allocator:
-    rate = None if math.isinf(s.rate_limit) else s.rate_limit  # already in bar per call
-    return Allocator(model, method=s.method, p_min=s.p_min, p_max=s.p_max, weights=s.weights,
-                     priority=s.priority, rate_limit=rate, on_invalid=s.on_invalid,
-                     options=s.options)
+    # validated already (settings are immutable); warned about at construction
+    alloc = Allocator.__new__(Allocator)
+    alloc._setup(model, s)
+    return alloc
+
+
+_COLUMN_NAMES = ("theta", "tau_d", "K_d", "branch")
 
 
 def _columns(*values: ArrayLike) -> list[np.ndarray]:
-    """Broadcast to one shape and flatten to contiguous float arrays (copies only if needed)."""
-    arrays = [np.asarray(v, dtype=float) for v in values]
-    shape = np.broadcast_shapes(*(a.shape for a in arrays))
+    """Broadcast to one shape and flatten to contiguous float arrays (copies only if
+    needed); an element that is not a real number becomes NaN (:func:`real_array`)."""
+    arrays = [real_array(v, name) for v, name in zip(values, _COLUMN_NAMES)]
+    try:
+        shape = np.broadcast_shapes(*(a.shape for a in arrays))
+    except ValueError:
+        shapes = ", ".join(f"{name} {a.shape}" for name, a in zip(_COLUMN_NAMES, arrays))
+        raise ConfigurationError(f"allocate_batch: the demands do not broadcast to one "
+                                 f"shape: {shapes}") from None
     return [np.ascontiguousarray(a).ravel() if a.shape == shape
             else np.broadcast_to(a, shape).ravel() for a in arrays]
 

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigurationError
+from ._input import real  # the allocator's rule for what is a number
 from ._pipeline import ABSURD  # as the allocator (and the C, which generates it from there)
 
 __all__ = ["HysteresisObserver"]
@@ -153,10 +154,10 @@ class HysteresisObserver:
         if not (isinstance(branch, (int, float)) and -1.0 <= branch <= 1.0):
             raise ConfigurationError(f"HysteresisObserver: branch must be in [-1, 1], got "
                                      f"{branch!r}")
-        if theta is not None and not math.isfinite(theta):
+        if theta is not None and not math.isfinite(real(theta)):
             raise ConfigurationError(f"HysteresisObserver: theta must be finite, got {theta!r}")
         self._z = float(branch)
-        self._y = 0.0 if theta is None else float(theta)
+        self._y = 0.0 if theta is None else real(theta)
         self._started = theta is not None
         self._dir = 0.0  # direction of y's last move (0: none yet)
 
@@ -172,17 +173,16 @@ class HysteresisObserver:
 
     def update(self, theta: float) -> float:
         """Advance by one measured angle and return z. Never raises: an angle that is not
-        a finite number (or beyond 1e9) is ignored and the last z returned.
+        a real number (text, complex, None, a number too large for a float; the rule of
+        :meth:`Allocator.allocate`), not finite or beyond 1e9 is ignored and the last z
+        returned.
 
         Parameters
         ----------
         theta : float
             The measured joint angle, rad.
         """
-        try:
-            th = float(theta)
-        except (TypeError, ValueError):
-            return self._z
+        th = theta if type(theta) is float else real(theta)
         if not -ABSURD <= th <= ABSURD:  # not a measurement: ignored
             return self._z
         if not self._started:
