@@ -7,6 +7,7 @@ import io
 import math
 import os
 import re
+import unicodedata
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -148,18 +149,27 @@ class TorqueMap:
         sweep: ArrayLike | None,
         extra: Mapping[str, ArrayLike] | None,
         where: _Where,
+        trusted: bool = False,
     ) -> None:
+        # trusted: from_csv's own fresh float64 arrays and object arrays of str (no copies,
+        # so that reading costs a bounded number of bytes per byte of file)
+        convert = _own_1d if trusted else _as_1d
         cols = {
-            "chamber": _as_1d(chamber, "chamber", where, dtype=float),
-            "theta": _as_1d(theta, "theta", where, dtype=float),
-            "pressure": _as_1d(pressure, "pressure", where, dtype=float),
-            "torque": _as_1d(torque, "torque", where, dtype=float),
+            "chamber": convert(chamber, "chamber", where, dtype=float),
+            "theta": convert(theta, "theta", where, dtype=float),
+            "pressure": convert(pressure, "pressure", where, dtype=float),
+            "torque": convert(torque, "torque", where, dtype=float),
         }
         n = cols["chamber"].size
         if n == 0:
             raise TorqueMapError(f"{where.name}: the torque map has no rows")
-        sw = None if sweep is None else _as_1d(sweep, "sweep", where, dtype=object)
-        ex = {k: _as_1d(v, k, where, dtype=object).astype(str) for k, v in (extra or {}).items()}
+        sw = None if sweep is None else convert(sweep, "sweep", where, dtype=object)
+        # kept as Python strings in object arrays: astype(str) would store every cell at
+        # the longest cell's width (a 4,096-character cell made each of a column's cells
+        # 16 KiB)
+        ex = {k: (convert(v, k, where, dtype=object) if trusted else
+                  _as_strings(_as_1d(v, k, where, dtype=object)))
+              for k, v in (extra or {}).items()}
         for name, arr in [*cols.items(), ("sweep", sw), *ex.items()]:
             if arr is not None and arr.size != n:
                 raise TorqueMapError(
@@ -181,14 +191,9 @@ class TorqueMap:
                            f"is negative (bar gauge; a measured vented chamber may read down to "
                            f"{PRESSURE_NOISE_FLOOR:g} bar)"))
         # a vented chamber's measured pressure, read with sensor noise: 0 bar
-        cols["pressure"] = np.maximum(cols["pressure"], 0.0)
+        np.maximum(cols["pressure"], 0.0, out=cols["pressure"])
         if sw is not None:
-            sw = np.array(["" if s is None else str(s).strip().lower() for s in sw], dtype=object)
-            bad = np.flatnonzero(~np.isin(sw, ("", *SWEEPS)))
-            if bad.size:
-                raise TorqueMapError(
-                    where.cell(bad[0], "sweep", sw[bad[0]], "must be 'up', 'down' or empty")
-                )
+            sw = _sweeps(sw, where)
         chamber_int = cols["chamber"].astype(np.int64)
         for c in (1, 2):
             if not np.any(chamber_int == c):
@@ -312,73 +317,24 @@ class TorqueMap:
         """
         path = Path(path)
         name = str(path)
-        text = _read_text(path, name)
-        if not text.strip(_BLANKS + "\r\n"):
+        data = _read_bytes(path, name)
+        start = len(_BOM) if data.startswith(_BOM) else 0
+        if _NONBLANK.search(data, start) is None:
             raise TorqueMapError(f"{name}: the file is empty; expected a header line with "
                                  f"columns {', '.join(REQUIRED_COLUMNS)}")
-        reader = csv.reader(io.StringIO(text, newline=""), strict=True)
-        rows = _records(reader, name)
-        header_line, header = next(rows)
-        header = [h.strip(_BLANKS) for h in header]
-        if len(header) > MAX_COLUMNS:
-            raise TorqueMapError(f"{name}, line {header_line} (header): {len(header)} "
-                                 f"columns; at most {MAX_COLUMNS} are allowed")
-        missing = [c for c in REQUIRED_COLUMNS if c not in header]
-        if missing:
-            raise TorqueMapError(
-                f"{name}, line {header_line} (header): missing required column(s) "
-                f"{', '.join(repr(m) for m in missing)}; found {header}"
-            )
-        dupes = sorted({h for h in header if header.count(h) > 1})
-        if dupes:
-            raise TorqueMapError(f"{name}, line {header_line} (header): duplicate column(s) "
-                                 f"{dupes}")
-        records: list[list[str]] = []
-        lines: list[int] = []
-        for line_no, row in rows:
-            if not row:
-                continue  # a blank line carries no data
-            if len(row) != len(header):
-                raise TorqueMapError(
-                    f"{name}, line {line_no} (data row {len(records) + 1}): has {len(row)} "
-                    f"fields, the header has {len(header)}"
-                )
-            cells = [cell.strip(_BLANKS) for cell in row]
-            if not any(cells):
-                raise TorqueMapError(
-                    f"{name}, line {line_no} (data row {len(records) + 1}): every field is "
-                    "empty; delete the row or fill it in")
-            records.append(cells)
-            lines.append(line_no)
-        if not records:
-            raise TorqueMapError(f"{name}: the file has a header but no data rows")
+        # a file without quotes (every rig's) is parsed vectorised; quoting needs the csv
+        # module's state machine, row by row
+        parse = _parse_plain if data.find(b'"', start) < 0 else _parse_quoted
+        _, cols = parse(data, start, name)
+        del data
+        numeric, texts, lines = cols.finish()
         where = _Where(name, lines)
-        columns = {h: [r[j] for r in records] for j, h in enumerate(header)}
-        numeric = {}
-        for col in ("chamber", *_NUMERIC):
-            values = np.empty(len(records))
-            for i, cell in enumerate(columns[col]):
-                if not _NUMBER.match(cell):
-                    raise TorqueMapError(where.cell(
-                        i, col, cell, "is not a number (plain decimal or scientific "
-                        "notation such as 1.5, -2 or 3e-4)"))
-                values[i] = float(cell)
-                if not math.isfinite(values[i]):
-                    raise TorqueMapError(where.cell(i, col, cell, "is not finite"))
-            numeric[col] = values
-        extra = {h: np.array(v, dtype=object) for h, v in columns.items()
-                 if h not in REQUIRED_COLUMNS and h not in _OPTIONAL}
-        sweep = np.array(columns["sweep"], dtype=object) if "sweep" in columns else None
+        extra = {h: v for h, v in texts.items() if h not in _OPTIONAL}
+        theta = numeric["theta_deg"]
+        np.deg2rad(theta, out=theta)
         tm = cls.__new__(cls)
-        tm._init(
-            numeric["chamber"],
-            np.deg2rad(numeric["theta_deg"]),
-            numeric["pressure_bar"],
-            numeric["torque_nm"],
-            sweep,
-            extra,
-            where,
-        )
+        tm._init(numeric["chamber"], theta, numeric["pressure_bar"], numeric["torque_nm"],
+                 texts.get("sweep"), extra, where, trusted=True)
         return tm
 
     def to_csv(self, path: str | os.PathLike[str]) -> Path:
@@ -408,31 +364,138 @@ class TorqueMap:
         return path
 
 
-def _read_text(path: Path, name: str) -> str:
-    """The file's text: UTF-8 (a byte-order mark is allowed), at most MAX_CSV_BYTES."""
-    with path.open("rb") as fh:
-        data = fh.read(MAX_CSV_BYTES + 1)
-    if len(data) > MAX_CSV_BYTES:
-        raise TorqueMapError(f"{name}: larger than {MAX_CSV_BYTES} bytes, the limit for a "
-                             "torque-map CSV")
-    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
-        raise TorqueMapError(f"{name}: the file is UTF-16 (it starts with a UTF-16 byte-order "
-                             "mark); save it as UTF-8")
-    nul = data.find(b"\x00")
-    if nul >= 0:
-        line = data.count(b"\n", 0, nul) + 1
-        raise TorqueMapError(f"{name}, line {line}: the file contains NUL bytes (UTF-16 "
-                             "without a byte-order mark, or not a text file); a torque map "
-                             "is UTF-8 text")
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as e:
-        line = data.count(b"\n", 0, e.start) + 1
-        column = e.start - (data.rfind(b"\n", 0, e.start) + 1) + 1
-        raise TorqueMapError(
-            f"{name}, line {line}, byte {column} of the line: byte {data[e.start]:#04x} is "
-            "not valid UTF-8 (the file is probably Latin-1 or Windows-1252); save it as "
-            "UTF-8") from None
+# -- the CSV parser --------------------------------------------------------------------------
+#: Bytes a block of the file is parsed in (extended to the end of its last line): the
+#: parser's scratch memory is a few dozen times this, independent of the file's size.
+_BLOCK_BYTES = 1 << 18
+#: Numeric cells up to this many bytes are validated and converted by a vectorised automaton;
+#: longer ones (rare: ≥ 33 bytes each, so few per byte of file) one by one.
+_SHORT_CELL = 32
+#: The csv module's own cell limit: past it, it stops with "field larger than field limit".
+_CSV_FIELD_LIMIT = csv.field_size_limit()
+_EOL = re.compile(rb"\r\n|\r|\n")
+_NONBLANK = re.compile(rb"[^ \t\r\n]")
+_BOM = b"\xef\xbb\xbf"
+
+
+def _byte_table(chars: bytes, value: int = 1, base: int = 0) -> np.ndarray:
+    table = np.full(256, base, dtype=np.uint8)
+    table[np.frombuffer(chars, np.uint8)] = value
+    return table
+
+
+_IS_BLANK = _byte_table(b" \t").astype(bool)
+# byte classes of the number automaton: 0 digit, 1 sign, 2 point, 3 exponent mark, 4 other
+_CLASS = _byte_table(b"0123456789", 0, base=4)
+_CLASS[np.frombuffer(b"+-", np.uint8)] = 1
+_CLASS[ord(".")] = 2
+_CLASS[np.frombuffer(b"eE", np.uint8)] = 3
+# the DFA of _NUMBER: states 0 start, 1 sign, 2 integer digits, 3 point after digits,
+# 4 fraction digits, 5 leading point, 6 fraction digits after a leading point, 7 exponent
+# mark, 8 exponent sign, 9 exponent digits, 10 dead; a padding byte (class 5) keeps the state
+_DEAD = 10
+_DFA = np.full((11, 6), _DEAD, dtype=np.int8)
+for _state, _moves in {0: {0: 2, 1: 1, 2: 5}, 1: {0: 2, 2: 5}, 2: {0: 2, 2: 3, 3: 7},
+                       3: {0: 4, 3: 7}, 4: {0: 4, 3: 7}, 5: {0: 6}, 6: {0: 6, 3: 7},
+                       7: {0: 9, 1: 8}, 8: {0: 9}, 9: {0: 9}}.items():
+    for _cls, _to in _moves.items():
+        _DFA[_state, _cls] = _to
+_DFA[:, 5] = np.arange(11)
+_ACCEPT = np.zeros(11, bool)
+_ACCEPT[[2, 3, 4, 6, 9]] = True
+_MANTISSA = np.zeros(11, bool)
+_MANTISSA[[2, 4, 6]] = True
+_FRACTION = np.zeros(11, bool)
+_FRACTION[[4, 6]] = True
+#: Exact powers of ten: an integer below 2⁵³ times or over one of them is correctly rounded
+#: (Clinger's fast path), so it equals float() of the decimal text.
+_POW10 = 10.0 ** np.arange(23)
+
+
+def _numbers(u: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, int]:
+    """Parse the cells ``u[starts[i]:ends[i]]`` (already stripped) by the number grammar.
+
+    Returns
+    -------
+    values : ndarray
+        float() of each cell (meaningless from the first bad cell on).
+    first_bad : int
+        Index of the first cell that is not a number or not finite, or -1.
+    """
+    n = starts.size
+    values = np.zeros(n)
+    ok = np.ones(n, bool)
+    lengths = ends - starts
+    short = lengths <= _SHORT_CELL
+    slow = np.flatnonzero(~short)
+    idx = np.flatnonzero(short)
+    if idx.size:
+        s, length = starts[idx], lengths[idx]
+        width = int(length.max()) if length.size else 0
+        state = np.zeros(idx.size, np.int8)
+        mant = np.zeros(idx.size, np.int64)
+        digits = np.zeros(idx.size, np.int16)
+        frac = np.zeros(idx.size, np.int16)
+        expo = np.zeros(idx.size, np.int64)
+        neg = np.zeros(idx.size, bool)
+        eneg = np.zeros(idx.size, bool)
+        for j in range(width):
+            inside = j < length
+            byte = u[np.where(inside, s + j, 0)]
+            cls = np.where(inside, _CLASS[byte], 5)
+            state = _DFA[state, cls]
+            d = byte.astype(np.int64) - 48
+            is_digit = cls == 0
+            m = is_digit & _MANTISSA[state]
+            # leading zeros add no digit: only significant digits count towards 2^53
+            mant = np.where(m, mant * 10 + d, mant)
+            digits += m & ((mant > 0) | (digits > 0))
+            frac += is_digit & _FRACTION[state]
+            x = is_digit & (state == 9)
+            expo = np.where(x, np.minimum(expo * 10 + d, 10**6), expo)
+            minus = byte == ord("-")
+            neg |= minus & (state == 1)
+            eneg |= minus & (state == 8)
+        ok[idx] = _ACCEPT[state] & (length > 0)
+        e10 = np.where(eneg, -expo, expo) - frac
+        fast = ok[idx] & (digits <= 15) & (np.abs(e10) <= 22)
+        mf = mant.astype(float)
+        power = _POW10[np.minimum(np.abs(e10), 22)]
+        v = np.where(e10 >= 0, mf * power, mf / power)
+        values[idx] = np.where(neg, -v, v)
+        # the rest (many digits or a large exponent) by the C library's correctly rounded
+        # strtod, all at once: the cells are valid numbers, joined by spaces
+        rest = idx[ok[idx] & ~fast]
+        if rest.size:
+            values[rest] = _strtod(u, starts[rest], ends[rest])
+    for i in slow:
+        cell = u[starts[i]:ends[i]].tobytes().decode("utf-8", "replace")
+        ok[i] = bool(_NUMBER.match(cell))
+        if ok[i]:
+            values[i] = float(cell)
+    ok &= np.isfinite(values)
+    bad = np.flatnonzero(~ok)
+    return values, int(bad[0]) if bad.size else -1
+
+
+def _gather(u: np.ndarray, starts: np.ndarray, ends: np.ndarray, sep: int) -> np.ndarray:
+    """The bytes u[starts[i]:ends[i]], each followed by the byte ``sep``, in one array."""
+    lengths = ends - starts
+    total = int(lengths.sum())
+    offsets = np.cumsum(lengths + 1) - (lengths + 1)
+    buf = np.full(total + lengths.size, sep, np.uint8)
+    if total:
+        within = np.arange(total) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+        buf[np.repeat(offsets, lengths) + within] = u[np.repeat(starts, lengths) + within]
+    return buf[:-1] if buf.size else buf
+
+
+def _strtod(u: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """float() of validated number cells, at C speed: joined by spaces, one strtod pass."""
+    out = np.fromstring(_gather(u, starts, ends, 32).tobytes().decode("ascii"), sep=" ")
+    if out.size != starts.size:  # validated cells always parse; stay exact regardless
+        out = np.array([float(u[a:b].tobytes()) for a, b in zip(starts, ends)])
+    return out
 
 
 def _records(reader: Any, name: str) -> Iterator[tuple[int, list[str]]]:
@@ -476,7 +539,8 @@ class _Where:
         "theta": "theta_deg", "pressure": "pressure_bar", "torque": "torque_nm"
     }
 
-    def __init__(self, source: str | None, lines: Sequence[int] | None = None) -> None:
+    def __init__(self, source: str | None,
+                 lines: Sequence[int] | np.ndarray | None = None) -> None:
         self.source = source
         self.name = source or "torque map"
         self.lines = lines
@@ -506,6 +570,50 @@ def _as_1d(values: ArrayLike, name: str, where: _Where, dtype: type) -> np.ndarr
     return arr
 
 
+def _own_1d(values: Any, name: str, where: _Where, dtype: type) -> np.ndarray:
+    """from_csv's arrays as they are (already 1-D, of the dtype, owned by the map)."""
+    return np.asarray(values)
+
+
+def _as_strings(arr: np.ndarray) -> np.ndarray:
+    out = np.empty(arr.size, dtype=object)
+    out[:] = [v if type(v) is str else str(v) for v in arr.tolist()]
+    return out
+
+
+def _is_control(ch: str) -> bool:
+    return unicodedata.category(ch) in ("Cc", "Cf")
+
+
+def _sweeps(sw: np.ndarray, where: _Where) -> np.ndarray:
+    """Normalised sweep values ("up", "down", ""): spaces and tabs stripped, lower case;
+    control characters are refused (str.strip would eat them: "up\x1f" read as up)."""
+    def norm(s: object) -> str:
+        return "" if s is None else str(s).strip(_BLANKS).lower()
+
+    values = sw.tolist()
+    try:
+        table = {v: norm(v) for v in set(values)}
+        out = [table[v] for v in values]
+    except TypeError:  # unhashable cells (a caller's objects): one by one
+        out = [norm(v) for v in values]
+    distinct = set(out)
+    if not distinct <= {"", *SWEEPS}:
+        wrong = {v for v in distinct if v not in ("", *SWEEPS)}
+        i = next(i for i, v in enumerate(out) if v in wrong)
+        raw = values[i]
+        if isinstance(raw, str) and any(_is_control(ch) for ch in raw):
+            ch = next(ch for ch in raw if _is_control(ch))
+            raise TorqueMapError(where.cell(
+                i, "sweep", raw.strip(_BLANKS),
+                f"contains the control character U+{ord(ch):04X}; must be 'up', 'down' or "
+                "empty (delete the character)"))
+        raise TorqueMapError(where.cell(i, "sweep", out[i], "must be 'up', 'down' or empty"))
+    arr = np.empty(len(out), dtype=object)
+    arr[:] = out
+    return arr
+
+
 def _check_duplicates(
     chamber: np.ndarray,
     theta: np.ndarray,
@@ -514,15 +622,353 @@ def _check_duplicates(
     sweep: np.ndarray | None,
     where: _Where,
 ) -> None:
-    """Two captures of the same (chamber, θ, p, sweep) must agree; repeats are allowed."""
-    seen: dict[tuple[int, float, float, str], int] = {}
-    sw = sweep if sweep is not None else [""] * chamber.size
-    for i, key in enumerate(zip(chamber.tolist(), theta.tolist(), pressure.tolist(), sw)):
-        j = seen.setdefault(key, i)
-        if j != i and torque[j] != torque[i]:
+    """Two captures of the same (chamber, θ, p, sweep) must agree; repeats are allowed.
+
+    Vectorised: a stable sort groups equal keys with each group's first capture (in file
+    order) first; the first row, in file order, that differs from its group's first is
+    reported against it.
+    """
+    n = chamber.size
+    if sweep is not None:
+        codes = {"": 0, "up": 1, "down": 2}
+        sweep_code = np.fromiter(map(codes.__getitem__, sweep), np.int8, n)
+        keys: tuple[np.ndarray, ...] = (sweep_code, pressure, theta, chamber)
+    else:
+        keys = (pressure, theta, chamber)
+    order = np.lexsort(keys)
+    new_group = np.zeros(n, bool)
+    new_group[0] = True
+    for k in keys:
+        sorted_k = k[order]
+        new_group[1:] |= sorted_k[1:] != sorted_k[:-1]
+        del sorted_k
+    group_first = np.maximum.accumulate(np.where(new_group, np.arange(n), 0))
+    t = torque[order]
+    conflict = np.flatnonzero(t != t[group_first])
+    del t
+    if not conflict.size:
+        return
+    rows = order[conflict]
+    first = int(np.argmin(rows))
+    i, j = int(rows[first]), int(order[group_first[conflict[first]]])
+    s = "" if sweep is None else str(sweep[i])
+    raise TorqueMapError(
+        f"{where.name}: {where.row(i)} conflicts with {where.row(j)}: same chamber "
+        f"{int(chamber[i])}, angle {math.degrees(float(theta[i]))!r} deg, pressure "
+        f"{float(pressure[i])!r} bar" + (f", sweep {s!r}" if s else "")
+        + f" but torque {float(torque[i])!r} vs {float(torque[j])!r} N·m"
+    )
+
+
+class _Columns:
+    """Per-column accumulators of the parsed data rows, block by block."""
+
+    def __init__(self, header: list[str], name: str) -> None:
+        self.header = header
+        self.name = name
+        self.numeric_index = [header.index(c) for c in ("chamber", *_NUMERIC)]
+        self.text_index = [j for j, h in enumerate(header) if h not in REQUIRED_COLUMNS]
+        self.numbers: list[list[np.ndarray]] = [[] for _ in self.numeric_index]
+        self.texts: dict[int, list[str]] = {j: [] for j in self.text_index}
+        self.lines: list[np.ndarray] = []
+        self.n = 0
+        # per numeric column: (data row, line, cell) of its first bad cell
+        self.bad: dict[int, tuple[int, int, str]] = {}
+
+    def add_numbers(self, k: int, values: np.ndarray, first_bad: int, line_of: np.ndarray,
+                    cell: Any) -> None:
+        if first_bad >= 0 and k not in self.bad:
+            self.bad[k] = (self.n + first_bad, int(line_of[first_bad]), cell(first_bad))
+        if not self.bad:
+            self.numbers[k].append(values)
+
+    def finish(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray]:
+        if self.n == 0:
+            raise TorqueMapError(f"{self.name}: the file has a header but no data rows")
+        lines = np.concatenate(self.lines)
+        for k, col in enumerate(("chamber", *_NUMERIC)):
+            if k in self.bad:
+                row, _, cell = self.bad[k]
+                where = _Where(self.name, lines)
+                problem = ("is not finite" if _NUMBER.match(cell) else
+                           "is not a number (plain decimal or scientific notation such as "
+                           "1.5, -2 or 3e-4)")
+                raise TorqueMapError(where.cell(row, col, cell, problem))
+        numeric = {}
+        for k, col in enumerate(("chamber", *_NUMERIC)):
+            numeric[col] = np.concatenate(self.numbers[k])
+            self.numbers[k] = []
+        texts = {}
+        for j in self.text_index:
+            values = np.empty(self.n, dtype=object)
+            values[:] = self.texts.pop(j)
+            texts[self.header[j]] = values
+        return numeric, texts, lines
+
+
+def _check_header(header: list[str], name: str) -> None:
+    if len(header) > MAX_COLUMNS:
+        raise TorqueMapError(f"{name}, line 1 (header): {len(header)} "
+                             f"columns; at most {MAX_COLUMNS} are allowed")
+    missing = [c for c in REQUIRED_COLUMNS if c not in header]
+    if missing:
+        raise TorqueMapError(
+            f"{name}, line 1 (header): missing required column(s) "
+            f"{', '.join(repr(m) for m in missing)}; found {header}"
+        )
+    dupes = sorted({h for h in header if header.count(h) > 1})
+    if dupes:
+        raise TorqueMapError(f"{name}, line 1 (header): duplicate column(s) {dupes}")
+
+
+def _long_cell(name: str, line: int, field: int, chars: int) -> TorqueMapError:
+    if chars > _CSV_FIELD_LIMIT:
+        return TorqueMapError(f"{name}, line {line}: a cell of more than {MAX_FIELD_CHARS} "
+                              "characters (the limit)")
+    return TorqueMapError(f"{name}, line {line}, field {field}: a cell of {chars} characters; "
+                          f"at most {MAX_FIELD_CHARS} are allowed")
+
+
+def _char_count(u: np.ndarray, a: int, b: int) -> int:
+    """Characters of the UTF-8 bytes u[a:b] (bytes that do not continue a character)."""
+    return int(np.count_nonzero((u[a:b] & 0xC0) != 0x80))
+
+
+def _parse_plain(data: bytes, start: int, name: str) -> tuple[list[str], _Columns]:
+    """Parse a file without any '"' (no quoting: a cell is what lies between commas),
+    vectorised over blocks of lines."""
+    u = np.frombuffer(data, np.uint8)
+    m = _EOL.search(data, start)
+    head_end, pos = (m.start(), m.end()) if m else (len(data), len(data))
+    raw = data[start:head_end].decode("utf-8").split(",") if head_end > start else []
+    for j, cell in enumerate(raw):
+        if len(cell) > MAX_FIELD_CHARS:
+            raise _long_cell(name, 1, j + 1, len(cell))
+    header = [h.strip(_BLANKS) for h in raw]
+    _check_header(header, name)
+    cols = _Columns(header, name)
+    ncols = len(header)
+    line0 = 1  # physical lines before the block
+    while pos < len(data):
+        end = pos + _BLOCK_BYTES
+        m = _EOL.search(data, end) if end < len(data) else None
+        end = m.end() if m else len(data)
+        line0 = _plain_block(data, u, pos, end, line0, ncols, cols)
+        pos = end
+    return header, cols
+
+
+def _plain_block(data: bytes, whole: np.ndarray, pos: int, end: int, line0: int, ncols: int,
+                 cols: _Columns) -> int:
+    """Parse the lines in data[pos:end] into cols; return the physical lines counted."""
+    name = cols.name
+    b = whole[pos:end]
+    size = b.size
+    is_cr, is_lf = b == 13, b == 10
+    term = is_cr | is_lf
+    term[1:] &= ~(is_lf[1:] & is_cr[:-1])  # the \n of \r\n ends no second line
+    stops = np.flatnonzero(term)
+    nxt = stops + 1 + ((b[stops] == 13) & np.r_[is_lf[1:], False][stops])
+    begins = np.r_[0, nxt].astype(np.int64)[:stops.size]
+    if nxt.size == 0 or nxt[-1] < size:  # a last line without a terminator
+        begins = np.r_[begins, nxt[-1] if nxt.size else 0]
+        stops = np.r_[stops, size]
+    line_no = line0 + 1 + np.arange(stops.size)
+    filled = stops > begins
+    commas = np.flatnonzero(b == 44)
+    count = np.searchsorted(commas, stops) - np.searchsorted(commas, begins)
+    # cells: between a line's start or a comma and the next comma or the line's end
+    fb, fs = begins[filled], stops[filled]
+    sep_mask = term | (b == 44)
+    seps = np.flatnonzero(sep_mask)
+    if stops.size and stops[-1] == size:
+        seps = np.r_[seps, size]
+    after = seps[:-1] + 1
+    after += (b[seps[:-1]] == 13) & np.r_[is_lf[1:], False][seps[:-1]]
+    cell_start = np.r_[0, after].astype(np.int64)
+    cell_stop = seps
+    ends_line = np.r_[term, True][seps]
+    line_of = np.cumsum(ends_line) - ends_line  # the physical line (in the block) of a cell
+    keep = filled[line_of]
+    cell_start, cell_stop = cell_start[keep], cell_stop[keep]
+    cell_line = (np.cumsum(filled) - 1)[line_of[keep]]  # index among filled lines
+    first_cell = np.searchsorted(cell_line, np.arange(fb.size))
+    problem = np.full(fb.size, 3, np.int8)  # 0 long cell, 1 field count, 2 all empty
+    long_cells = np.flatnonzero(cell_stop - cell_start > MAX_FIELD_CHARS)
+    chars: dict[int, tuple[int, int]] = {}
+    for c in long_cells:
+        n_chars = _char_count(b, int(cell_start[c]), int(cell_stop[c]))
+        if n_chars > MAX_FIELD_CHARS:
+            chars.setdefault(int(cell_line[c]), (int(c - first_cell[cell_line[c]]) + 1, n_chars))
+    if chars:
+        problem[list(chars)] = 0
+    problem[(problem == 3) & (count[filled] != ncols - 1)] = 1
+    blank = _IS_BLANK[b] | (b == 44) | term
+    cum = np.r_[0, np.cumsum(~blank, dtype=np.int64)]
+    problem[(problem == 3) & (cum[fs] - cum[fb] == 0)] = 2
+    bad = np.flatnonzero(problem < 3)
+    rows_before = cols.n
+    if bad.size:
+        i = int(bad[0])
+        line = int(line_no[filled][i])
+        row = rows_before + i + 1
+        if problem[i] == 0:
+            field, n_chars = chars[i]
+            raise _long_cell(name, line, field, n_chars)
+        if problem[i] == 1:
+            raise TorqueMapError(f"{name}, line {line} (data row {row}): has "
+                                 f"{int(count[filled][i]) + 1} fields, the header has {ncols}")
+        raise TorqueMapError(f"{name}, line {line} (data row {row}): every field is empty; "
+                             "delete the row or fill it in")
+    n = fb.size
+    lines = line_no[filled].astype(np.int32)
+    cell_start = cell_start.reshape(n, ncols)
+    cell_stop = cell_stop.reshape(n, ncols)
+    if np.any(_IS_BLANK[b]):  # strip spaces and tabs from both ends of each cell
+        idx = np.arange(size + 1)
+        keep = np.r_[~_IS_BLANK[b], True]
+        first_kept = np.minimum.accumulate(np.where(keep, idx, size)[::-1])[::-1]
+        last_kept = np.maximum.accumulate(np.where(keep, idx, -1))
+        cell_start = np.minimum(first_kept[cell_start], cell_stop)
+        cell_stop = np.maximum(last_kept[np.maximum(cell_stop - 1, 0)] + 1, cell_start)
+        cell_stop = np.where(cell_stop > cell_start, cell_stop, cell_start)
+    for k, j in enumerate(cols.numeric_index):
+        s, e = cell_start[:, j], cell_stop[:, j]
+        values, first_bad = _numbers(b, s, e)
+        cols.add_numbers(k, values, first_bad, lines,
+                         lambda i, s=s, e=e: b[s[i]:e[i]].tobytes().decode("utf-8"))
+    if cols.text_index:
+        # the text cells, each ended by a newline (which no cell here holds), in file order:
+        # one decode and one split for the whole block
+        ti = cols.text_index
+        starts, stops = cell_start[:, ti].ravel(), cell_stop[:, ti].ravel()
+        marks = np.zeros(size + 2, np.int8)
+        marks[starts] += 1
+        marks[stops] -= 1
+        chosen = np.cumsum(marks, dtype=np.int8).astype(bool)
+        chosen[stops] = True
+        copy = np.r_[b, np.uint8(10)]
+        copy[stops] = 10
+        flat = copy[chosen[:-1]].tobytes().decode("utf-8").split("\n")
+        del copy, chosen, marks
+        for k, j in enumerate(ti):
+            cols.texts[j].extend(_interned(flat[k:-1:len(ti)]))
+        del flat
+    cols.lines.append(lines)
+    cols.n += n
+    return int(line_no[-1]) if line_no.size else line0
+
+
+def _interned(cells: list[str]) -> list[str]:
+    """Repeated cells share one string object: a column of short repeated cells would
+    otherwise cost a ~50-byte string object per cell of 2 or 3 bytes of file."""
+    distinct = set(cells)
+    if 2 * len(distinct) > len(cells):
+        return cells
+    return list(map({c: c for c in distinct}.__getitem__, cells))
+
+
+def _parse_quoted(data: bytes, start: int, name: str) -> tuple[list[str], _Columns]:
+    """Parse a file with '"' by the csv module, a block of rows at a time."""
+    def lines() -> Iterator[str]:
+        pos = start
+        while pos < len(data):
+            end = pos + _BLOCK_BYTES
+            m = _EOL.search(data, end) if end < len(data) else None
+            end = m.end() if m else len(data)
+            yield from io.StringIO(data[pos:end].decode("utf-8"), newline="")
+            pos = end
+
+    reader = csv.reader(lines(), strict=True)
+    rows = _records(reader, name)
+    try:
+        _, header = next(rows)
+    except StopIteration:
+        header = []
+    header = [h.strip(_BLANKS) for h in header]
+    _check_header(header, name)
+    cols = _Columns(header, name)
+    ncols = len(header)
+    chunk: list[list[str]] = []
+    chunk_lines: list[int] = []
+    for line_no, row in rows:
+        if not row:
+            continue
+        if len(row) != ncols:
             raise TorqueMapError(
-                f"{where.name}: {where.row(i)} conflicts with {where.row(j)}: same chamber "
-                f"{key[0]}, angle {math.degrees(key[1])!r} deg, pressure {key[2]!r} bar"
-                + (f", sweep {key[3]!r}" if key[3] else "")
-                + f" but torque {float(torque[i])!r} vs {float(torque[j])!r} N·m"
-            )
+                f"{name}, line {line_no} (data row {cols.n + len(chunk) + 1}): has {len(row)} "
+                f"fields, the header has {ncols}")
+        cells = [cell.strip(_BLANKS) for cell in row]
+        if not any(cells):
+            raise TorqueMapError(
+                f"{name}, line {line_no} (data row {cols.n + len(chunk) + 1}): every field is "
+                "empty; delete the row or fill it in")
+        chunk.append(cells)
+        chunk_lines.append(line_no)
+        if len(chunk) >= 8192:
+            _quoted_chunk(chunk, chunk_lines, cols)
+            chunk, chunk_lines = [], []
+    if chunk:
+        _quoted_chunk(chunk, chunk_lines, cols)
+    return header, cols
+
+
+def _quoted_chunk(chunk: list[list[str]], chunk_lines: list[int], cols: _Columns) -> None:
+    columns = list(zip(*chunk))
+    lines = np.array(chunk_lines, np.int32)
+    for k, j in enumerate(cols.numeric_index):
+        cells = columns[j]
+        joined = "\n".join(cells).encode("utf-8")
+        u = np.frombuffer(joined, np.uint8)
+        lengths = np.array([len(c.encode("utf-8")) if not c.isascii() else len(c)
+                            for c in cells], np.int64)
+        starts = np.cumsum(lengths + 1) - (lengths + 1)
+        values, first_bad = _numbers(u, starts, starts + lengths)
+        cols.add_numbers(k, values, first_bad, lines, lambda i, cells=cells: cells[i])
+    for j in cols.text_index:
+        cols.texts[j].extend(_interned(list(columns[j])))
+    cols.lines.append(lines)
+    cols.n += len(chunk)
+
+
+def _read_bytes(path: Path, name: str) -> bytes:
+    """The file's bytes, checked to be UTF-8 text (a byte-order mark is allowed) of at most
+    MAX_CSV_BYTES."""
+    with path.open("rb") as fh:
+        data = fh.read(MAX_CSV_BYTES + 1)
+    if len(data) > MAX_CSV_BYTES:
+        raise TorqueMapError(f"{name}: larger than {MAX_CSV_BYTES} bytes, the limit for a "
+                             "torque-map CSV")
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise TorqueMapError(f"{name}: the file is UTF-16 (it starts with a UTF-16 byte-order "
+                             "mark); save it as UTF-8")
+    nul = data.find(b"\x00")
+    if nul >= 0:
+        line = data.count(b"\n", 0, nul) + 1
+        raise TorqueMapError(f"{name}, line {line}: the file contains NUL bytes (UTF-16 "
+                             "without a byte-order mark, or not a text file); a torque map "
+                             "is UTF-8 text")
+    # validated a block at a time (decoding it whole would hold up to 4 bytes per byte);
+    # a block ends before an ASCII byte, which is never inside a character
+    pos = 0
+    while pos < len(data):
+        m = _ASCII.search(data, pos + _BLOCK_BYTES)
+        end = m.start() if m else len(data)
+        try:
+            str(data[pos:end], "utf-8")
+        except UnicodeDecodeError as e:
+            _utf8_error(data, name, pos + e.start)
+        pos = end
+    return data
+
+
+_ASCII = re.compile(rb"[\x00-\x7f]")
+
+
+def _utf8_error(data: bytes, name: str, at: int) -> None:
+    line = data.count(b"\n", 0, at) + 1
+    column = at - (data.rfind(b"\n", 0, at) + 1) + 1
+    raise TorqueMapError(
+        f"{name}, line {line}, byte {column} of the line: byte {data[at]:#04x} is "
+        "not valid UTF-8 (the file is probably Latin-1 or Windows-1252); save it as "
+        "UTF-8") from None
