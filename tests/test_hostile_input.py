@@ -386,8 +386,14 @@ def test_an_absurd_value_is_refused_and_an_outlier_warns():
         recopt.fit(_grid_map(spike(1.3e16)))
     messages = _fit_warnings(_grid_map(spike(5.0)), alpha_degree=1, beta_degree=1)
     assert len(messages) == 1
+    # the spike is 5.0 N·m: the plain fit absorbed 0.1 N·m of it (residual 4.9), the robust
+    # fit (the default) is not bent by it and reports it whole
     assert messages[0].startswith("rig.csv: chamber 1 has 1 outlier(s) beyond 8 robust "
-                                  "standard deviations; the worst at 5 deg, 3 bar, residual 4.9")
+                                  "standard deviations; the worst at 5 deg, 3 bar, residual 5 N·m")
+    assert "the robust fit down-weighted it" in messages[0]
+    plain = _fit_warnings(_grid_map(spike(5.0)), alpha_degree=1, beta_degree=1, robust=False)
+    assert plain[0].startswith("rig.csv: chamber 1 has 1 outlier(s) beyond 8 robust "
+                               "standard deviations; the worst at 5 deg, 3 bar, residual 4.9")
 
 
 def test_suspected_unit_mistakes_are_refused_with_the_fix_unless_overridden():

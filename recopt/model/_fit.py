@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
+import os
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, overload
 
@@ -22,6 +24,17 @@ R2_WARN = 0.98
 #: A residual farther than this many robust standard deviations (1.4826·MAD) from the
 #: median is an outlier (for Gaussian noise one point in 10¹⁵ lies that far).
 OUTLIER_Z = 8.0
+#: The robust fit (``robust=True``) gives a capture whose residual lies more than this many
+#: robust standard deviations (:func:`robust_scale`) from the median the Huber weight
+#: ``ROBUST_Z / z`` instead of 1. With the scale taken from the 90th percentile, a clean
+#: map's largest residual lies 2.7 (virtual sREC) and 4.5 (muscle pair) of them out, so a
+#: clean map is fitted by plain least squares, bit for bit, and a spike of 40 N·m lies
+#: hundreds out.
+ROBUST_Z = 8.0
+#: Reweighting stops when no weight changes by more than this, or after ROBUST_ITERATIONS
+#: (a map with a few spikes settles in 3 to 8).
+ROBUST_TOLERANCE = 1e-4
+ROBUST_ITERATIONS = 30
 #: A condition number of the scaled design matrix above this gives a FitWarning: the
 #: coefficients then lose ≥ 8 of their 16 digits to round-off and noise.
 CONDITION_WARN = 1e8
@@ -32,6 +45,16 @@ PRESSURE_LIMIT = 1e3
 #: Largest pressure (bar) a pneumatic map may hold before the semantic checks take its
 #: pressures for kPa or psi written as bar (industrial supplies are ≤ 10 bar).
 PRESSURE_UNIT_LIMIT = 16.0
+#: Largest torque (N·m) a map may hold before the semantic checks take its torques for
+#: N·mm or N·cm written as N·m (pneumatic REC and muscle joints reach tens of N·m; the
+#: refusal without override is at TORQUE_LIMIT).
+TORQUE_UNIT_LIMIT = 1000.0
+#: A map whose lowest pressure, in each chamber, is at least this (bar) has no capture of
+#: the vented chamber near 0 bar gauge: the semantic checks take it for absolute pressures
+#: (a vented chamber reads ≈ 1.013 bar absolute).
+ABSOLUTE_PRESSURE_FLOOR = 0.8
+#: Atmospheric pressure, bar (the offset between absolute and gauge readings).
+ATMOSPHERE_BAR = 1.01325
 #: Angle spans (deg) outside which the semantic checks take the angles for radians written
 #: as degrees (below 2π = 6.28: any span up to a full turn, in radians, read as degrees)
 #: or for degrees given as radians (above 180: an antagonistic joint's range is under
@@ -64,6 +87,11 @@ class ChamberFit:
     condition_scaled, condition_rad, condition_deg : float
         2-norm condition number of the design matrix with the scaled angle x ∈ [−1, 1], with
         θ in rad, and with θ in degrees.
+    weights : ndarray
+        The robust fit's weight of each point in [0, 1] (all 1 for a plain least-squares
+        fit); ``rmse`` and ``r2`` are weighted by them, ``max_error`` is over all points.
+    robust_sigma : float
+        Robust standard deviation of the residuals, 1.4826·MAD, N·m.
     """
 
     chamber: int
@@ -80,6 +108,15 @@ class ChamberFit:
     condition_scaled: float
     condition_rad: float
     condition_deg: float
+    weights: np.ndarray | None = None
+    robust_sigma: float = math.nan
+
+    @property
+    def downweighted(self) -> np.ndarray:
+        """Indices of the points the robust fit gave a weight below 1 (outliers)."""
+        if self.weights is None:
+            return np.zeros(0, dtype=np.int64)
+        return np.flatnonzero(self.weights < 1.0)
 
 
 @dataclass(frozen=True)
@@ -146,6 +183,61 @@ class FitReport:
         }
 
 
+def robust_scale(residual: np.ndarray) -> tuple[float, float]:
+    """Median and robust standard deviation of residuals, N·m.
+
+    The deviation is the 90th percentile of the distances from the median over 1.6449
+    (equal to σ for Gaussian residuals), floored at 1 µN·m (below any torque sensor's
+    resolution). It stands up to 10 % of outliers; unlike 1.4826·MAD it is not fooled by
+    a map most of whose residuals are tiny (a muscle's slack region, fitted almost exactly)
+    into taking the rest for outliers.
+    """
+    med = float(np.median(residual))
+    q90 = float(np.quantile(np.abs(residual - med), 0.9))
+    return med, max(q90 / 1.6449, 1e-6)
+
+
+def huber_weights(residual: np.ndarray) -> np.ndarray:
+    """Huber weights ``min(1, ROBUST_Z / z)`` of residuals, z their distance from the median
+    in robust standard deviations (:func:`robust_scale`)."""
+    med, sigma = robust_scale(residual)
+    z = np.abs(residual - med) / sigma
+    return np.asarray(np.minimum(1.0, ROBUST_Z / np.maximum(z, 1e-300)))
+
+
+def reweighted(solve: Callable[[np.ndarray | None], np.ndarray], A: np.ndarray, y: np.ndarray,
+               robust: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Least squares, or (``robust``) a Huber M-estimate by iteratively reweighted least
+    squares.
+
+    Parameters
+    ----------
+    solve : callable
+        ``solve(w)`` returns the coefficients minimising ``Σ wᵢ (yᵢ − (A c)ᵢ)²`` (plus
+        whatever penalty the family adds); ``w`` is None for the plain fit.
+    A, y : ndarray
+        Design matrix and data (N·m) the residuals are taken of.
+    robust : bool
+        Reweight, starting from the plain fit, until the weights settle.
+
+    Returns
+    -------
+    coefficients, weights : ndarray
+        The solution and the final weight of each point (all 1: the plain fit, unchanged).
+    """
+    sol = solve(None)
+    w = np.ones(y.size)
+    if not robust:
+        return sol, w
+    for _ in range(ROBUST_ITERATIONS):
+        w_new = huber_weights(y - A @ sol)
+        if np.max(np.abs(w_new - w)) <= ROBUST_TOLERANCE:
+            break
+        w = w_new
+        sol = solve(w)
+    return sol, w
+
+
 def design_matrix(x: np.ndarray, p: np.ndarray, alpha_degree: int, beta_degree: int) -> np.ndarray:
     """Columns ``x^j p`` (j ≤ alpha_degree) then ``x^k`` (k ≤ beta_degree), seed Eq. 7."""
     va = np.vander(x, alpha_degree + 1, increasing=True)
@@ -154,32 +246,37 @@ def design_matrix(x: np.ndarray, p: np.ndarray, alpha_degree: int, beta_degree: 
 
 
 @overload
-def fit(torque_map: TorqueMap, alpha_degree: int = ..., beta_degree: int = ...,
+def fit(torque_map: TorqueMap | str | os.PathLike[str], alpha_degree: int = ...,
+        beta_degree: int = ...,
         passive: str = ..., *, extrapolation: str = ..., source_name: str | None = ...,
         pressure_model: Literal["linear"] = ..., knots: None = ...,
         monotone: bool = ..., hysteresis: bool = ...,
-        band_degrees: tuple[int, int] = ..., check_semantics: bool = ...) -> RECModel: ...
+        band_degrees: tuple[int, int] = ..., check_semantics: bool = ...,
+        robust: bool = ...) -> RECModel: ...
 
 
 @overload
-def fit(torque_map: TorqueMap, alpha_degree: int = ..., beta_degree: int = ...,
+def fit(torque_map: TorqueMap | str | os.PathLike[str], alpha_degree: int = ...,
+        beta_degree: int = ...,
         passive: str = ..., *, extrapolation: str = ..., source_name: str | None = ...,
         pressure_model: Literal["spline"], knots: tuple[int, int] | None = ...,
         monotone: bool = ..., hysteresis: Literal[False] = ...,
-        band_degrees: tuple[int, int] = ..., check_semantics: bool = ...) -> SplineModel: ...
+        band_degrees: tuple[int, int] = ..., check_semantics: bool = ...,
+        robust: bool = ...) -> SplineModel: ...
 
 
 @overload
-def fit(torque_map: TorqueMap, alpha_degree: int = ..., beta_degree: int = ...,
+def fit(torque_map: TorqueMap | str | os.PathLike[str], alpha_degree: int = ...,
+        beta_degree: int = ...,
         passive: str = ..., *, extrapolation: str = ..., source_name: str | None = ...,
         pressure_model: str = ..., knots: tuple[int, int] | None = ...,
         monotone: bool = ..., hysteresis: bool = ...,
         band_degrees: tuple[int, int] = ...,
-        check_semantics: bool = ...) -> RECModel | SplineModel: ...
+        check_semantics: bool = ..., robust: bool = ...) -> RECModel | SplineModel: ...
 
 
 def fit(
-    torque_map: TorqueMap,
+    torque_map: TorqueMap | str | os.PathLike[str],
     alpha_degree: int = 4,
     beta_degree: int = 5,
     passive: str = "once",
@@ -192,6 +289,7 @@ def fit(
     hysteresis: bool = False,
     band_degrees: tuple[int, int] = (2, 2),
     check_semantics: bool = True,
+    robust: bool = True,
 ) -> RECModel | SplineModel:
     r"""Fit ``τᵢ = αᵢ(θ) pᵢ + βᵢ(θ)`` to each chamber's map by linear least squares
     (``pressure_model="linear"``, the default, the seed's model), or a cubic B-spline in
@@ -207,10 +305,19 @@ def fit(
     high powers tiny instead) and 1.5·10² in the scaled angle. Each report keeps all three
     (:class:`ChamberFit`), measured on the data at hand.
 
+    Robust by default (``robust=True``): a capture whose residual lies more than
+    ``ROBUST_Z`` = 8 robust standard deviations (:func:`robust_scale`) from the median — a spike, a
+    mistyped value — is down-weighted by Huber's weight ``ROBUST_Z / z`` (iteratively
+    reweighted least squares), so a few spikes no longer bend the whole polynomial. A map
+    without such captures is fitted by plain least squares, bit for bit; ``robust=False``
+    always does that. The weights are in the report
+    (:attr:`ChamberFit.weights`, :attr:`ChamberFit.downweighted`).
+
     Parameters
     ----------
-    torque_map : TorqueMap
-        Measured single-chamber maps of both chambers.
+    torque_map : TorqueMap or path
+        Measured single-chamber maps of both chambers, or the path of a torque-map CSV
+        (read with :meth:`TorqueMap.from_csv`).
     alpha_degree : int
         Degree of αᵢ (seed: 4).
     beta_degree : int
@@ -258,6 +365,13 @@ def fit(
     """
     import scipy.linalg  # here, not at the top: loading a model needs no scipy
 
+    if isinstance(torque_map, (str, os.PathLike)):
+        torque_map = TorqueMap.from_csv(torque_map)
+    elif not isinstance(torque_map, TorqueMap):
+        raise TypeError(f"fit() takes a TorqueMap or the path of a torque-map CSV (str or "
+                        f"os.PathLike), got {type(torque_map).__name__}")
+    if not isinstance(robust, (bool, np.bool_)):
+        raise ModelError(f"robust must be True or False, got {robust!r}")
     if pressure_model == "spline":
         if hysteresis:
             raise ModelError("hysteresis=True fits a band to the linear model; a spline model "
@@ -269,7 +383,8 @@ def fit(
         if check_semantics:
             check_map_semantics(torque_map, torque_map.source or "torque map")
         return fit_spline(torque_map, knots, passive, monotone=monotone,
-                          extrapolation=extrapolation, source_name=source_name)
+                          extrapolation=extrapolation, source_name=source_name,
+                          robust=bool(robust))
     if pressure_model != "linear":
         raise ModelError(f"pressure_model must be 'linear' or 'spline', got "
                          f"{pressure_model!r}")
@@ -335,21 +450,40 @@ def fit(
             raise TorqueMapError(
                 f"{name}: chamber {c} has {n} averaged captures for {k} coefficients; a fit "
                 "with an error estimate needs more captures than coefficients")
+        def solve(w: np.ndarray | None, A: np.ndarray = A, y: np.ndarray = y,
+                  first: np.ndarray = sol) -> np.ndarray:
+            if w is None:
+                return first
+            sw = np.sqrt(w)
+            return np.asarray(scipy.linalg.lstsq(A * sw[:, None], y * sw,
+                                                 lapack_driver="gelsd")[0])
+
+        sol, weights = reweighted(solve, A, y, robust)
         coefs[c] = (sol[: alpha_degree + 1], sol[alpha_degree + 1:])
         resid = y - A @ sol
-        sigma2 = float(resid @ resid) / (n - k)
-        # (AᵀA)⁻¹ = V Σ⁻² Vᵀ from the SVD: non-negative variances even where AᵀA is too
+        if np.all(weights == 1.0):  # the plain least-squares fit, its statistics unchanged
+            sigma2 = float(resid @ resid) / (n - k)
+            A_w = A
+            rmse = float(np.sqrt(np.mean(resid**2)))
+            r2 = 1.0 - float(resid @ resid) / float(np.sum((y - y.mean()) ** 2))
+        else:
+            wr2 = float((weights * resid) @ resid)
+            sigma2 = wr2 / (n - k)
+            A_w = A * np.sqrt(weights)[:, None]
+            rmse = math.sqrt(wr2 / float(np.sum(weights)))
+            y_w = float(weights @ y) / float(np.sum(weights))
+            r2 = 1.0 - wr2 / float(weights @ (y - y_w) ** 2)
+        # (AᵀWA)⁻¹ = V Σ⁻² Vᵀ from the SVD: non-negative variances even where AᵀA is too
         # ill-conditioned to invert directly
-        _, s_vals, vt = np.linalg.svd(A, full_matrices=False)
+        _, s_vals, vt = np.linalg.svd(A_w, full_matrices=False)
         cov = sigma2 * (vt.T / s_vals**2) @ vt
         stderr = np.sqrt(np.diag(cov))
-        ss_tot = float(np.sum((y - y.mean()) ** 2))
         reports.append(ChamberFit(
             chamber=c,
             n_points=n,
-            rmse=float(np.sqrt(np.mean(resid**2))),
+            rmse=rmse,
             max_error=float(np.max(np.abs(resid))),
-            r2=1.0 - float(resid @ resid) / ss_tot,
+            r2=r2,
             alpha_stderr=stderr[: alpha_degree + 1],
             beta_stderr=stderr[alpha_degree + 1:],
             covariance=cov,
@@ -361,6 +495,8 @@ def fit(
                                                              beta_degree))),
             condition_deg=float(np.linalg.cond(design_matrix(np.rad2deg(theta), p,
                                                              alpha_degree, beta_degree))),
+            weights=weights,
+            robust_sigma=robust_scale(resid)[1],
         ))
     band = bands = None
     if hysteresis:
@@ -478,8 +614,11 @@ def check_map_semantics(tm: TorqueMap, name: str | None = None) -> None:
       stiffness. Both trends reversed, each by 3 standard errors, means the chambers'
       labels are swapped or the angle's sign is.
     * **Units**: pressures above 16 bar (``PRESSURE_UNIT_LIMIT``) are kPa or psi written
-      as bar; an angle span under 6.3° is radians written into the ``theta_deg`` column, one
-      over 180° (``ANGLE_SPAN_UNIT_LIMITS``) degrees given where radians are expected.
+      as bar; torques above 1,000 N·m (``TORQUE_UNIT_LIMIT``) N·mm or N·cm written as N·m;
+      no capture below 0.8 bar in either chamber (``ABSOLUTE_PRESSURE_FLOOR``) absolute
+      pressures written as gauge; an angle span under 6.3° is radians written into the
+      ``theta_deg`` column, one over 180° (``ANGLE_SPAN_UNIT_LIMITS``) degrees given where
+      radians are expected.
 
     Parameters
     ----------
@@ -504,6 +643,28 @@ def check_map_semantics(tm: TorqueMap, name: str | None = None) -> None:
             f"{PRESSURE_UNIT_LIMIT:g} bar of any pneumatic actuator: in kPa that would be "
             f"{p_max / 100:.3g} bar, in psi {p_max / 14.5038:.3g} bar. Write pressure_bar in "
             f"bar (kPa ÷ 100, psi ÷ 14.5038), {override} in bar")
+    t_abs = np.abs(tm.torque)
+    t_max = float(t_abs.max())
+    if t_max > TORQUE_UNIT_LIMIT:
+        row = int(np.argmax(t_abs)) + 1
+        raise TorqueMapError(
+            f"{name}: column torque_nm reaches {t_max:.6g} N·m (data row {row}; range "
+            f"{float(tm.torque.min()):.6g} to {float(tm.torque.max()):.6g}), beyond the "
+            f"{TORQUE_UNIT_LIMIT:g} N·m of a pneumatic REC or muscle joint: in N·mm that would "
+            f"be {t_max / 1000:.3g} N·m, in N·cm {t_max / 100:.3g} N·m. Write torque_nm in "
+            f"N·m (N·mm ÷ 1000, N·cm ÷ 100), {override} in N·m")
+    lowest = [float(tm.pressure[tm.chamber == c].min()) for c in (1, 2)]
+    # several levels, none near 0 bar (one level is the fit's own complaint)
+    levels = min(np.unique(tm.pressure[tm.chamber == c]).size for c in (1, 2))
+    if min(lowest) >= ABSOLUTE_PRESSURE_FLOOR and levels >= 2:
+        raise TorqueMapError(
+            f"{name}: column pressure_bar has no capture near 0 bar: chamber 1's lowest "
+            f"pressure is {lowest[0]:.4g} bar, chamber 2's {lowest[1]:.4g} bar (range "
+            f"{float(tm.pressure.min()):.4g} to {p_max:.4g} bar). Absolute pressures? A "
+            f"vented chamber reads {ATMOSPHERE_BAR:.4g} bar absolute, 0 bar gauge; "
+            f"pressure_bar is gauge: subtract {ATMOSPHERE_BAR:.5g} bar from absolute readings "
+            f"(and measure the vented chamber, where the passive torque is read), {override} "
+            "gauge and never vented")
     span = math.degrees(float(np.ptp(tm.theta)))
     low, high = ANGLE_SPAN_UNIT_LIMITS
     if 0 < span < low:
@@ -588,7 +749,11 @@ def _warn_about(ch: ChamberFit, name: str) -> None:
             f"{name}: chamber {ch.chamber} has {out.size} outlier(s) beyond {OUTLIER_Z:g} "
             f"robust standard deviations; the worst at {math.degrees(ch.theta[w]):.4g} deg, "
             f"{ch.pressure[w]:.4g} bar, residual {r[w]:.4g} N·m (robust sigma "
-            f"{robust:.3g} N·m)", FitWarning, stacklevel=3)
+            f"{robust:.3g} N·m)" + (
+                f"; the robust fit down-weighted it to {float(ch.weights[w]):.3g} "
+                "(robust=False fits every point in full)"
+                if ch.weights is not None and ch.weights[w] < 1.0 else ""),
+            FitWarning, stacklevel=3)
     if ch.condition_scaled > CONDITION_WARN:
         warnings.warn(
             f"{name}: chamber {ch.chamber}: the design matrix is ill-conditioned (condition "

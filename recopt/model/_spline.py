@@ -405,6 +405,11 @@ class SplineChamberFit:
         Coefficient of determination.
     theta, pressure, residual : ndarray
         Angle (rad), pressure (bar) and residual measured − fitted (N·m) of each point.
+    weights : ndarray
+        The robust fit's weight of each point in [0, 1] (all 1: plain least squares);
+        ``rmse`` and ``r2`` are weighted by them, ``max_error`` is over all points.
+    robust_sigma : float
+        Robust standard deviation of the residuals, 1.4826·MAD, N·m.
     """
 
     chamber: int
@@ -416,6 +421,15 @@ class SplineChamberFit:
     theta: np.ndarray
     pressure: np.ndarray
     residual: np.ndarray
+    weights: np.ndarray | None = None
+    robust_sigma: float = math.nan
+
+    @property
+    def downweighted(self) -> np.ndarray:
+        """Indices of the points the robust fit gave a weight below 1 (outliers)."""
+        if self.weights is None:
+            return np.zeros(0, dtype=np.int64)
+        return np.flatnonzero(self.weights < 1.0)
 
 
 @dataclass(frozen=True)
@@ -452,8 +466,8 @@ def _interior(values: np.ndarray, n: int) -> np.ndarray:
 def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
                passive: str = "once", *, monotone: bool = True,
                extrapolation: str = "raise", source_name: str | None = None,
-               knot_vectors: tuple[Sequence[float], Sequence[float]] | None = None
-               ) -> SplineModel:
+               knot_vectors: tuple[Sequence[float], Sequence[float]] | None = None,
+               robust: bool = True) -> SplineModel:
     r"""Fit each chamber's map as a cubic tensor-product B-spline in (θ, p).
 
     Up and down sweeps are averaged first, as for the linear model. Knots: by default
@@ -486,6 +500,11 @@ def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
         Name of the data source for the metadata.
     knot_vectors : (array_like, array_like), optional
         Interior knots in θ (rad) and p (bar) instead of counts.
+    robust : bool
+        Down-weight captures more than ``ROBUST_Z`` robust standard deviations from the
+        median residual (Huber weights by iteratively reweighted least squares, the same
+        rule as the linear fit, :func:`recopt.fit`); a map without such captures is fitted
+        exactly as with False.
 
     Returns
     -------
@@ -502,7 +521,7 @@ def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
     from scipy.optimize import lsq_linear
 
     from .. import __version__
-    from ._fit import _check_plausible
+    from ._fit import _check_plausible, reweighted, robust_scale
 
     if passive not in PASSIVE_MODES:
         raise ModelError(f"passive must be one of {PASSIVE_MODES}, got {passive!r}")
@@ -567,24 +586,39 @@ def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
         d_t = np.diff(np.eye(nb_t), 2, axis=0)
         d_p = np.diff(np.eye(nb_p), 2, axis=0)
         pen = np.vstack([np.kron(d_t, np.eye(nb_p)), np.kron(np.eye(nb_t), d_p)])
-        A_all = np.vstack([A, math.sqrt(SMOOTHING * theta.size) * pen])
-        y_all = np.r_[y, np.zeros(pen.shape[0])]
-        if monotone:
-            # C[j, k] = C[j, 0] + Σ_{m ≤ k} D[j, m], D ≥ 0: cumulative sums along p
-            T = np.kron(np.eye(nb_t), np.tril(np.ones((nb_p, nb_p))))
-            lower = np.tile(np.r_[-np.inf, np.zeros(nb_p - 1)], nb_t)
-            sol = lsq_linear(A_all @ T, y_all, bounds=(lower, np.inf), method="bvls",
-                             tol=1e-12, lsmr_tol="auto").x
-            C = (T @ sol).reshape(nb_t, nb_p)
-        else:
-            C = np.linalg.lstsq(A_all, y_all, rcond=None)[0].reshape(nb_t, nb_p)
+        pen_rows = math.sqrt(SMOOTHING * theta.size) * pen
+        T = np.kron(np.eye(nb_t), np.tril(np.ones((nb_p, nb_p)))) if monotone else None
+
+        def solve(w: np.ndarray | None, A: np.ndarray = A, y: np.ndarray = y,
+                  pen_rows: np.ndarray = pen_rows, T: np.ndarray | None = T) -> np.ndarray:
+            # the data rows weighted, the smoothness penalty's not
+            sw = np.ones(y.size) if w is None else np.sqrt(w)
+            A_all = np.vstack([A * sw[:, None], pen_rows])
+            y_all = np.r_[y * sw, np.zeros(pen_rows.shape[0])]
+            if T is not None:
+                # C[j, k] = C[j, 0] + Σ_{m ≤ k} D[j, m], D ≥ 0: cumulative sums along p
+                lower = np.tile(np.r_[-np.inf, np.zeros(nb_p - 1)], nb_t)
+                sol = lsq_linear(A_all @ T, y_all, bounds=(lower, np.inf), method="bvls",
+                                 tol=1e-12, lsmr_tol="auto").x
+                return np.asarray(T @ sol)
+            return np.asarray(np.linalg.lstsq(A_all, y_all, rcond=None)[0])
+
+        flat, weights = reweighted(solve, A, y, robust)
+        C = flat.reshape(nb_t, nb_p)
         resid = y - A @ C.ravel()
         ss_tot = float(np.sum((y - y.mean()) ** 2)) or 1.0
+        if np.all(weights == 1.0):
+            rmse = float(np.sqrt(np.mean(resid ** 2)))
+            r2 = 1.0 - float(resid @ resid) / ss_tot
+        else:
+            wr2 = float((weights * resid) @ resid)
+            rmse = math.sqrt(wr2 / float(np.sum(weights)))
+            y_w = float(weights @ y) / float(np.sum(weights))
+            r2 = 1.0 - wr2 / (float(weights @ (y - y_w) ** 2) or 1.0)
         coefs.append(C)
-        reports.append(SplineChamberFit(c, int(theta.size), n_coef,
-                                        float(np.sqrt(np.mean(resid ** 2))),
-                                        float(np.max(np.abs(resid))),
-                                        1.0 - float(resid @ resid) / ss_tot, theta, p, resid))
+        reports.append(SplineChamberFit(c, int(theta.size), n_coef, rmse,
+                                        float(np.max(np.abs(resid))), r2, theta, p, resid,
+                                        weights, robust_scale(resid)[1]))
     report = SplineFitReport((reports[0], reports[1]), (nb_t - DEGREE - 1, nb_p - DEGREE - 1),
                              monotone)
     model = SplineModel(tt, tp, coefs[0], coefs[1], passive=passive,
