@@ -373,6 +373,8 @@ _BLOCK_BYTES = 1 << 18
 _SHORT_CELL = 32
 #: The csv module's own cell limit: past it, it stops with "field larger than field limit".
 _CSV_FIELD_LIMIT = csv.field_size_limit()
+#: Text cells of at most this many bytes share one string object per distinct value.
+_POOLED_BYTES = 3
 _EOL = re.compile(rb"\r\n|\r|\n")
 _NONBLANK = re.compile(rb"[^ \t\r\n]")
 _BOM = b"\xef\xbb\xbf"
@@ -669,7 +671,10 @@ class _Columns:
         self.numeric_index = [header.index(c) for c in ("chamber", *_NUMERIC)]
         self.text_index = [j for j, h in enumerate(header) if h not in REQUIRED_COLUMNS]
         self.numbers: list[list[np.ndarray]] = [[] for _ in self.numeric_index]
-        self.texts: dict[int, list[str]] = {j: [] for j in self.text_index}
+        self.texts: dict[int, list[np.ndarray]] = {j: [] for j in self.text_index}
+        # one string object for all equal short cells: a cell of 2 or 3 bytes of file would
+        # otherwise cost a string object of ~52 bytes
+        self.pool: dict[str, str] = {}
         self.lines: list[np.ndarray] = []
         self.n = 0
         # per numeric column: (data row, line, cell) of its first bad cell
@@ -681,6 +686,17 @@ class _Columns:
             self.bad[k] = (self.n + first_bad, int(line_of[first_bad]), cell(first_bad))
         if not self.bad:
             self.numbers[k].append(values)
+
+    def add_texts(self, j: int, cells: list[str], short: np.ndarray) -> None:
+        if short.all():
+            cells = list(map(self.pool.setdefault, cells, cells))
+        elif short.any():
+            pool = self.pool
+            for i in np.flatnonzero(short).tolist():
+                cells[i] = pool.setdefault(cells[i], cells[i])
+        block = np.empty(len(cells), dtype=object)
+        block[:] = cells
+        self.texts[j].append(block)
 
     def finish(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray]:
         if self.n == 0:
@@ -700,9 +716,8 @@ class _Columns:
             self.numbers[k] = []
         texts = {}
         for j in self.text_index:
-            values = np.empty(self.n, dtype=object)
-            values[:] = self.texts.pop(j)
-            texts[self.header[j]] = values
+            texts[self.header[j]] = np.concatenate(self.texts.pop(j))
+        self.pool.clear()
         return numeric, texts, lines
 
 
@@ -851,21 +866,13 @@ def _plain_block(data: bytes, whole: np.ndarray, pos: int, end: int, line0: int,
         copy[stops] = 10
         flat = copy[chosen[:-1]].tobytes().decode("utf-8").split("\n")
         del copy, chosen, marks
+        short = (stops - starts <= _POOLED_BYTES).reshape(n, len(ti))
         for k, j in enumerate(ti):
-            cols.texts[j].extend(_interned(flat[k:-1:len(ti)]))
+            cols.add_texts(j, flat[k:-1:len(ti)], short[:, k])
         del flat
     cols.lines.append(lines)
     cols.n += n
     return int(line_no[-1]) if line_no.size else line0
-
-
-def _interned(cells: list[str]) -> list[str]:
-    """Repeated cells share one string object: a column of short repeated cells would
-    otherwise cost a ~50-byte string object per cell of 2 or 3 bytes of file."""
-    distinct = set(cells)
-    if 2 * len(distinct) > len(cells):
-        return cells
-    return list(map({c: c for c in distinct}.__getitem__, cells))
 
 
 def _parse_quoted(data: bytes, start: int, name: str) -> tuple[list[str], _Columns]:
@@ -926,7 +933,9 @@ def _quoted_chunk(chunk: list[list[str]], chunk_lines: list[int], cols: _Columns
         values, first_bad = _numbers(u, starts, starts + lengths)
         cols.add_numbers(k, values, first_bad, lines, lambda i, cells=cells: cells[i])
     for j in cols.text_index:
-        cols.texts[j].extend(_interned(list(columns[j])))
+        cells = list(columns[j])
+        cols.add_texts(j, cells, np.array([len(c.encode("utf-8")) <= _POOLED_BYTES
+                                           for c in cells], bool))
     cols.lines.append(lines)
     cols.n += len(chunk)
 

@@ -1,0 +1,269 @@
+"""Issue 22, items 1, 8, 11, 12: the torque-map CSV reader's memory and time are bounded by
+the file's size on adversarial shapes; the sweep column refuses control characters;
+``recopt.fit`` reads a path; torque in N·mm and absolute pressures are refused with the fix."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import recopt
+from recopt import TorqueMap, TorqueMapError
+from recopt.data import _torque_map
+
+#: The bound docs/csv-format.md states: peak memory (resident set growth while reading)
+#: per byte of file, and seconds per MiB. The time bound here is 8x the stated 2 s per
+#: 32 MiB, because the suite runs on shared machines; the memory bound is the stated one.
+BYTES_PER_BYTE = 20.0
+SECONDS_PER_MIB = 0.5
+H4 = "chamber,theta_deg,pressure_bar,torque_nm"
+
+
+def _fill(head: str, first: list[str], row, size: int) -> str:
+    parts = [head + "\n"] + [r + "\n" for r in first]
+    n = sum(len(p) for p in parts)
+    i = 0
+    while True:
+        r = row(i) + "\n"
+        if n + len(r) > size:
+            return "".join(parts)
+        parts.append(r)
+        n += len(r)
+        i += 1
+
+
+# the adversarial shapes of the issue ("What to build"), each filling ``size`` bytes
+def wide_extra(size: int) -> str:
+    """The issue's file: one 4,096-character cell in an extra column, then short rows."""
+    return _fill(H4 + ",x", ["1,0,0,0," + "x" * 4096, "2,0,0,0,y"], lambda i: "1,0,0,0,", size)
+
+
+def distinct(size: int) -> str:
+    """Distinct rows of plain numbers (no duplicates to share anything)."""
+    return _fill(H4, [], lambda i: f"{1 + (i & 1)},{i * 1e-4:.4f},{(i % 997) * 0.006:.3f},"
+                                   f"{(i % 7919) * 0.01 - 30:.2f}", size)
+
+
+def many_columns(size: int) -> str:
+    """256 columns (the cap), the extra ones short distinct numbers."""
+    head = H4 + "," + ",".join(f"c{j}" for j in range(252))
+    return _fill(head, [], lambda i: f"{1 + (i & 1)},{i},{i % 7},{i % 5}," + ",".join(
+        f"{(i * 253 + j) % 997}" for j in range(252)), size)
+
+
+def long_cells(size: int) -> str:
+    """Every row with a 4,096-character cell (the cap)."""
+    return _fill(H4 + ",note", [], lambda i: f"{1 + (i & 1)},{i * 1e-3:.3f},1,2,"
+                                             + (f"{i:08d}" * 512), size)
+
+
+def tiny_rows(size: int) -> str:
+    """The shortest rows there are: most rows per byte."""
+    return _fill(H4, ["2,0,0,0"], lambda i: "1,0,0,0", size)
+
+
+def short_text(size: int) -> str:
+    """Extra cells of two characters, distinct across columns (a string object each)."""
+    head = H4 + "," + ",".join(f"c{j}" for j in range(60))
+    return _fill(head, [], lambda i: f"{1 + (i & 1)},{i},1,2," + ",".join(
+        chr(48 + (i + j) % 75) + chr(48 + (i // 75 + j) % 75) for j in range(60)), size)
+
+
+def quoted(size: int) -> str:
+    """Quoted cells: the csv module's path."""
+    return _fill(H4 + ",note", [], lambda i: f'{1 + (i & 1)},{i * 1e-4:.4f},{i % 7},{i % 5},'
+                                             '"a, b"', size)
+
+
+SHAPES = {f.__name__: f for f in (wide_extra, distinct, many_columns, long_cells, tiny_rows,
+                                  short_text, quoted)}
+
+_CHILD = textwrap.dedent("""
+    import json, resource, sys, time
+    import recopt
+    from recopt import TorqueMap
+
+    def status(key):
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith(key + ":"):
+                    return int(line.split()[1]) * 1024
+    path, size = sys.argv[1], int(sys.argv[2])
+    # a guard, not the measurement: what the base reader asked for (7 GiB for 4 MiB) must
+    # fail here, not swap the machine
+    limit = status("VmSize") + 24 * size + (256 << 20)
+    resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    with open("/proc/self/clear_refs", "w") as fh:
+        fh.write("5")  # reset the peak resident set (VmHWM) to the current one
+    before = status("VmRSS")
+    t = time.perf_counter()
+    try:
+        outcome = f"{len(TorqueMap.from_csv(path))} rows"
+    except MemoryError:
+        outcome = "MemoryError"
+    except recopt.TorqueMapError as e:
+        outcome = f"refused: {e}"
+    seconds = time.perf_counter() - t
+    print(json.dumps({"seconds": seconds, "peak": status("VmHWM") - before,
+                      "outcome": outcome}))
+""")
+
+
+def _measure(path: Path) -> dict:
+    """Peak resident-set growth (bytes) and seconds of reading ``path`` in a fresh process."""
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    out = subprocess.run([sys.executable, "-c", _CHILD, str(path), str(path.stat().st_size)],
+                         capture_output=True, text=True, timeout=300, env=env, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+needs_proc = pytest.mark.skipif(not os.access("/proc/self/clear_refs", os.W_OK),
+                                reason="needs Linux's /proc/self/clear_refs to reset the peak")
+
+
+@needs_proc
+@pytest.mark.parametrize("shape", sorted(SHAPES))
+def test_reading_a_csv_is_bounded_by_its_size(tmp_path, shape):
+    """Item 1: 4 MiB of each adversarial shape loads within 20 bytes of memory per byte of
+    file (the base reader: 7.1 GiB asked for the wide extra column, 57 B/B for distinct rows)."""
+    size = 4 << 20
+    path = tmp_path / f"{shape}.csv"
+    path.write_text(SHAPES[shape](size), encoding="utf-8")
+    m = _measure(path)
+    assert m["outcome"].endswith(" rows"), m
+    ratio = m["peak"] / path.stat().st_size
+    assert ratio <= BYTES_PER_BYTE, f"{shape}: {ratio:.1f} bytes per byte, {m}"
+    assert m["seconds"] <= SECONDS_PER_MIB * size / 2**20, f"{shape}: {m}"
+
+
+@needs_proc
+@pytest.mark.skipif(os.environ.get("RECOPT_SLOW_TESTS") != "1",
+                    reason="the 32 MiB cap: set RECOPT_SLOW_TESTS=1 (about 5 s a shape)")
+@pytest.mark.parametrize("shape", sorted(SHAPES))
+def test_reading_a_csv_at_the_size_cap_is_bounded(tmp_path, shape):
+    size = _torque_map.MAX_CSV_BYTES
+    path = tmp_path / f"{shape}.csv"
+    path.write_text(SHAPES[shape](size), encoding="utf-8")
+    m = _measure(path)
+    assert m["outcome"].endswith(" rows"), m
+    assert m["peak"] / size <= BYTES_PER_BYTE, m
+    assert m["seconds"] <= SECONDS_PER_MIB * 32, m
+
+
+def test_the_wide_extra_column_keeps_every_cell_as_written(tmp_path):
+    """Item 1: the extra column's cells are Python strings, none padded to the longest."""
+    path = tmp_path / "rig.csv"
+    path.write_text(wide_extra(64 << 10), encoding="utf-8")
+    tm = TorqueMap.from_csv(path)
+    x = tm.extra["x"]
+    assert x.dtype == object and x[0] == "x" * 4096 and x[1] == "y" and set(x[2:]) == {""}
+    head = len(H4 + ",x\n") + len("1,0,0,0," + "x" * 4096 + "\n") + len("2,0,0,0,y\n")
+    assert len(tm) == 2 + ((64 << 10) - head) // len("1,0,0,0,\n")
+    tm2 = TorqueMap.from_csv(tm.to_csv(tmp_path / "back.csv"))
+    np.testing.assert_array_equal(tm2.extra["x"], x)
+
+
+def test_the_vectorised_numbers_equal_float_bit_for_bit(tmp_path):
+    """The reader's own number parser: float() of each cell, signed zeros and ties included,
+    and the same refusals as the grammar."""
+    rng = np.random.default_rng(3)
+    scaled = rng.uniform(-1, 1, 1000) * 10.0 ** rng.integers(-30, 30, 1000)
+    values = np.concatenate([rng.normal(0, 30, 3000), scaled,
+                             [0.0, -0.0, 5e-324, 1.7976931348623157e308, 2 ** 53 + 1.0]])
+    cells = ([repr(float(v)) for v in values] + [f"{v:.3f}" for v in values[:500]]
+             + ["-0", "+.5", "5.", "007", "1E+2", "0.1e-0", "9007199254740993",
+                "123456789012345678901234567890", "0." + "0" * 40 + "1"])
+    text = H4 + "\n" + "".join(f"{1 + (i & 1)},{i * 1e-3},1,{c}\n" for i, c in enumerate(cells))
+    path = tmp_path / "rig.csv"
+    path.write_text(text, encoding="utf-8")
+    got = TorqueMap.from_csv(path).torque
+    want = np.array([float(c) for c in cells])
+    np.testing.assert_array_equal(got.view(np.int64), want.view(np.int64))
+
+
+# -- item 8 -----------------------------------------------------------------------------------
+@pytest.mark.parametrize(("cell", "shown"), [("up\x1f", "'up\\x1f'"),
+                                             ("\x1cdown", "'\\x1cdown'"),
+                                             ("up\u200b", "'up\\u200b'")])
+def test_a_control_character_in_the_sweep_column_is_refused(tmp_path, cell, shown):
+    """Item 8: str.strip() read "up\\x1f" as up; now it names file, line, column, value."""
+    rows = [f"{c},{t},{p},{p * 2 + c},{s}" for c in (1, 2) for t in (0, 10) for p in (0, 3)
+            for s in ("up", "down")]
+    rows[5] = rows[5].rsplit(",", 1)[0] + "," + cell
+    path = tmp_path / "rig.csv"
+    path.write_text("chamber,theta_deg,pressure_bar,torque_nm,sweep\n" + "\n".join(rows) + "\n",
+                    encoding="utf-8")
+    with pytest.raises(TorqueMapError) as e:
+        TorqueMap.from_csv(path)
+    assert str(e.value).startswith(
+        f"{path}, line 7 (data row 6), column 'sweep': value {shown} contains the control "
+        "character U+")
+    assert str(e.value).endswith("; must be 'up', 'down' or empty (delete the character)")
+    # a space or tab around the value is still fine
+    rows[5] = rows[5].rsplit(",", 1)[0] + ", up\t"
+    path.write_text("chamber,theta_deg,pressure_bar,torque_nm,sweep\n" + "\n".join(rows) + "\n",
+                    encoding="utf-8")
+    assert TorqueMap.from_csv(path).sweep[5] == "up"
+
+
+# -- item 11 ----------------------------------------------------------------------------------
+def test_fit_reads_a_csv_path(tmp_path, torque_map, model):
+    """Item 11: ``recopt.fit("my_rig.csv")`` raised AttributeError: 'str' object has no
+    attribute 'source'."""
+    path = torque_map.to_csv(tmp_path / "my_rig.csv")
+    for given in (str(path), path):
+        m = recopt.fit(given)
+        assert m.metadata["source"] == str(path)
+        for got, want in zip((*m.alpha, *m.beta), (*model.alpha, *model.beta)):
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+    with pytest.raises(TypeError, match=r"fit\(\) takes a TorqueMap or the path of a torque-map "
+                       r"CSV \(str or os.PathLike\), got dict"):
+        recopt.fit({"chamber": [1, 2]})
+    with pytest.raises(FileNotFoundError):
+        recopt.fit(tmp_path / "missing.csv")
+
+
+# -- item 12 ----------------------------------------------------------------------------------
+def _tm(scale_torque: float = 1.0, offset_pressure: float = 0.0) -> TorqueMap:
+    th = np.deg2rad(np.arange(0.0, 45.01, 2.5))
+    p = np.arange(7.0)
+    T, P = (a.ravel() for a in np.meshgrid(th, p, indexing="ij"))
+    chamber = np.repeat([1, 2], T.size)
+    theta, pressure = np.tile(T, 2), np.tile(P, 2)
+    x = theta / math.radians(45)
+    torque = np.where(chamber == 2, (4 - x) * pressure - 3 * x, (3 + x) * pressure + 3 * x - 3)
+    return TorqueMap(chamber, theta, pressure + offset_pressure, torque * scale_torque,
+                     source="rig.csv")
+
+
+def test_torque_in_newton_millimetres_is_refused_with_the_fix():
+    """Item 12: torque_nm up to 25,000 (N·mm) fitted silently with an RMSE of 29.9 N·m."""
+    assert np.abs(_tm(1000).torque).max() == pytest.approx(24000)
+    for family in ("linear", "spline"):
+        with pytest.raises(TorqueMapError, match=(
+                r"rig.csv: column torque_nm reaches 24000 N·m \(data row \d+; range -3000 to "
+                r"24000\), beyond the 1000 N·m of a pneumatic REC or muscle joint: in N·mm that "
+                r"would be 24 N·m, in N·cm 240 N·m. Write torque_nm in N·m \(N·mm ÷ 1000")):
+            recopt.fit(_tm(1000), pressure_model=family)
+    recopt.fit(_tm(1000), check_semantics=False)  # the override, as for kPa and psi
+    recopt.fit(_tm(1.0))
+
+
+def test_absolute_pressures_are_refused_with_the_fix():
+    """Item 12: absolute pressures (no level near 0 bar) fitted silently, allocations off."""
+    with pytest.raises(TorqueMapError, match=(
+            r"rig.csv: column pressure_bar has no capture near 0 bar: chamber 1's lowest "
+            r"pressure is 1.013 bar, chamber 2's 1.013 bar \(range 1.013 to 7.013 bar\). "
+            r"Absolute pressures\? A vented chamber reads 1.013 bar absolute, 0 bar gauge; "
+            r"pressure_bar is gauge: subtract 1.0132 bar")):
+        recopt.fit(_tm(offset_pressure=1.01325))
+    recopt.fit(_tm(offset_pressure=1.01325), check_semantics=False)
+    recopt.fit(_tm(offset_pressure=0.4))  # measured from the passive floor: gauge, fine
