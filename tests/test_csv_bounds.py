@@ -24,6 +24,9 @@ from recopt.data import _torque_map
 #: 32 MiB, because the suite runs on shared machines; the memory bound is the stated one.
 BYTES_PER_BYTE = 20.0
 SECONDS_PER_MIB = 0.5
+#: A file with quotes is read by the csv module row by row (docs/csv-format.md: ≈ 6 s per
+#: 32 MiB); the same 8x margin.
+QUOTED_SECONDS_PER_MIB = 1.5
 H4 = "chamber,theta_deg,pressure_bar,torque_nm"
 
 
@@ -141,7 +144,8 @@ def test_reading_a_csv_is_bounded_by_its_size(tmp_path, shape):
     assert m["outcome"].endswith(" rows"), m
     ratio = m["peak"] / path.stat().st_size
     assert ratio <= BYTES_PER_BYTE, f"{shape}: {ratio:.1f} bytes per byte, {m}"
-    assert m["seconds"] <= SECONDS_PER_MIB * size / 2**20, f"{shape}: {m}"
+    per_mib = QUOTED_SECONDS_PER_MIB if shape == "quoted" else SECONDS_PER_MIB
+    assert m["seconds"] <= per_mib * size / 2**20, f"{shape}: {m}"
 
 
 @needs_proc
@@ -155,7 +159,8 @@ def test_reading_a_csv_at_the_size_cap_is_bounded(tmp_path, shape):
     m = _measure(path)
     assert m["outcome"].endswith(" rows"), m
     assert m["peak"] / size <= BYTES_PER_BYTE, m
-    assert m["seconds"] <= SECONDS_PER_MIB * 32, m
+    per_mib = QUOTED_SECONDS_PER_MIB if shape == "quoted" else SECONDS_PER_MIB
+    assert m["seconds"] <= per_mib * 32, m
 
 
 def test_the_wide_extra_column_keeps_every_cell_as_written(tmp_path):

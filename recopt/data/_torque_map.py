@@ -409,20 +409,28 @@ _MANTISSA = np.zeros(11, bool)
 _MANTISSA[[2, 4, 6]] = True
 _FRACTION = np.zeros(11, bool)
 _FRACTION[[4, 6]] = True
+# the automaton's tables indexed by state * 6 + class: the next state, and whether the byte
+# is a mantissa digit, a fraction digit, an exponent digit, the exponent's sign
+_NEXT = _DFA.astype(np.intp).ravel()
+_IS_MANTISSA = ((np.arange(6) == 0)[None, :] & _MANTISSA[_DFA]).ravel()
+_IS_FRACTION = ((np.arange(6) == 0)[None, :] & _FRACTION[_DFA]).ravel()
+_IS_EXPONENT = ((np.arange(6) == 0)[None, :] & (_DFA == 9)).ravel()
+_IS_EXP_SIGN = ((np.arange(6) == 1)[None, :] & (_DFA == 8)).ravel()
 #: Exact powers of ten: an integer below 2⁵³ times or over one of them is correctly rounded
 #: (Clinger's fast path), so it equals float() of the decimal text.
 _POW10 = 10.0 ** np.arange(23)
 
 
-def _numbers(u: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, int]:
+def _numbers(u: np.ndarray, starts: np.ndarray,
+             ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Parse the cells ``u[starts[i]:ends[i]]`` (already stripped) by the number grammar.
 
     Returns
     -------
     values : ndarray
-        float() of each cell (meaningless from the first bad cell on).
-    first_bad : int
-        Index of the first cell that is not a number or not finite, or -1.
+        float() of each valid cell, bit for bit.
+    ok : ndarray of bool
+        Whether each cell is a number (the grammar) and finite.
     """
     n = starts.size
     values = np.zeros(n)
@@ -433,41 +441,40 @@ def _numbers(u: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> tuple[np.nd
     idx = np.flatnonzero(short)
     if idx.size:
         s, length = starts[idx], lengths[idx]
-        width = int(length.max()) if length.size else 0
-        state = np.zeros(idx.size, np.int8)
+        width = int(length.max())
+        padded = np.r_[u, np.zeros(width, np.uint8)]  # s + j stays inside for every cell
+        state = np.zeros(idx.size, np.intp)
         mant = np.zeros(idx.size, np.int64)
-        digits = np.zeros(idx.size, np.int16)
-        frac = np.zeros(idx.size, np.int16)
+        digits = np.zeros(idx.size, np.int64)
+        frac = np.zeros(idx.size, np.int64)
         expo = np.zeros(idx.size, np.int64)
-        neg = np.zeros(idx.size, bool)
         eneg = np.zeros(idx.size, bool)
         for j in range(width):
-            inside = j < length
-            byte = u[np.where(inside, s + j, 0)]
-            cls = np.where(inside, _CLASS[byte], 5)
-            state = _DFA[state, cls]
+            byte = padded[s + j]
+            cls = np.where(j < length, _CLASS[byte], 5)
+            move = state * 6 + cls
+            state = _NEXT[move]
             d = byte.astype(np.int64) - 48
-            is_digit = cls == 0
-            m = is_digit & _MANTISSA[state]
-            # leading zeros add no digit: only significant digits count towards 2^53
+            m = _IS_MANTISSA[move]
             mant = np.where(m, mant * 10 + d, mant)
-            digits += m & ((mant > 0) | (digits > 0))
-            frac += is_digit & _FRACTION[state]
-            x = is_digit & (state == 9)
-            expo = np.where(x, np.minimum(expo * 10 + d, 10**6), expo)
-            minus = byte == ord("-")
-            neg |= minus & (state == 1)
-            eneg |= minus & (state == 8)
-        ok[idx] = _ACCEPT[state] & (length > 0)
+            digits += m & (mant > 0)  # significant digits: leading zeros add none
+            frac += _IS_FRACTION[move]
+            x = _IS_EXPONENT[move]
+            if x.any():
+                expo = np.where(x, np.minimum(expo * 10 + d, 10**6), expo)
+            eneg |= _IS_EXP_SIGN[move] & (byte == 45)
+        neg = padded[s] == 45
+        good = _ACCEPT[state] & (length > 0)
+        ok[idx] = good
         e10 = np.where(eneg, -expo, expo) - frac
-        fast = ok[idx] & (digits <= 15) & (np.abs(e10) <= 22)
+        fast = good & (digits <= 15) & (np.abs(e10) <= 22)
         mf = mant.astype(float)
         power = _POW10[np.minimum(np.abs(e10), 22)]
         v = np.where(e10 >= 0, mf * power, mf / power)
         values[idx] = np.where(neg, -v, v)
         # the rest (many digits or a large exponent) by the C library's correctly rounded
         # strtod, all at once: the cells are valid numbers, joined by spaces
-        rest = idx[ok[idx] & ~fast]
+        rest = idx[good & ~fast]
         if rest.size:
             values[rest] = _strtod(u, starts[rest], ends[rest])
     for i in slow:
@@ -476,8 +483,7 @@ def _numbers(u: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> tuple[np.nd
         if ok[i]:
             values[i] = float(cell)
     ok &= np.isfinite(values)
-    bad = np.flatnonzero(~ok)
-    return values, int(bad[0]) if bad.size else -1
+    return values, ok
 
 
 def _gather(u: np.ndarray, starts: np.ndarray, ends: np.ndarray, sep: int) -> np.ndarray:
@@ -847,10 +853,14 @@ def _plain_block(data: bytes, whole: np.ndarray, pos: int, end: int, line0: int,
         cell_start = np.minimum(first_kept[cell_start], cell_stop)
         cell_stop = np.maximum(last_kept[np.maximum(cell_stop - 1, 0)] + 1, cell_start)
         cell_stop = np.where(cell_stop > cell_start, cell_stop, cell_start)
-    for k, j in enumerate(cols.numeric_index):
-        s, e = cell_start[:, j], cell_stop[:, j]
-        values, first_bad = _numbers(b, s, e)
-        cols.add_numbers(k, values, first_bad, lines,
+    ni = cols.numeric_index
+    s_num, e_num = cell_start[:, ni].T.ravel(), cell_stop[:, ni].T.ravel()
+    values, ok = _numbers(b, s_num, e_num)  # all numeric columns at once, column after column
+    for k in range(len(ni)):
+        part = slice(k * n, (k + 1) * n)
+        s, e = s_num[part], e_num[part]
+        bad = np.flatnonzero(~ok[part])
+        cols.add_numbers(k, values[part], int(bad[0]) if bad.size else -1, lines,
                          lambda i, s=s, e=e: b[s[i]:e[i]].tobytes().decode("utf-8"))
     if cols.text_index:
         # the text cells, each ended by a newline (which no cell here holds), in file order:
@@ -925,17 +935,20 @@ def _quoted_chunk(chunk: list[list[str]], chunk_lines: list[int], cols: _Columns
     lines = np.array(chunk_lines, np.int32)
     for k, j in enumerate(cols.numeric_index):
         cells = columns[j]
-        joined = "\n".join(cells).encode("utf-8")
-        u = np.frombuffer(joined, np.uint8)
-        lengths = np.array([len(c.encode("utf-8")) if not c.isascii() else len(c)
-                            for c in cells], np.int64)
+        text = "\n".join(cells)
+        u = np.frombuffer(text.encode("utf-8"), np.uint8)
+        lengths = np.fromiter(map(len, cells if text.isascii() else
+                                  (c.encode("utf-8") for c in cells)), np.int64, len(cells))
         starts = np.cumsum(lengths + 1) - (lengths + 1)
-        values, first_bad = _numbers(u, starts, starts + lengths)
-        cols.add_numbers(k, values, first_bad, lines, lambda i, cells=cells: cells[i])
+        values, ok = _numbers(u, starts, starts + lengths)
+        bad = np.flatnonzero(~ok)
+        cols.add_numbers(k, values, int(bad[0]) if bad.size else -1, lines,
+                         lambda i, cells=cells: cells[i])
     for j in cols.text_index:
-        cells = list(columns[j])
-        cols.add_texts(j, cells, np.array([len(c.encode("utf-8")) <= _POOLED_BYTES
-                                           for c in cells], bool))
+        texts = list(columns[j])
+        # characters, not bytes: a 3-character cell is at most 12 bytes, pooling it is cheap
+        cols.add_texts(j, texts, np.fromiter(map(len, texts), np.int64, len(texts))
+                       <= _POOLED_BYTES)
     cols.lines.append(lines)
     cols.n += len(chunk)
 
