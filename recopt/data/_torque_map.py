@@ -28,7 +28,9 @@ SWEEPS: tuple[str, ...] = ("up", "down")
 _OPTIONAL = ("sweep",)
 _NUMERIC = ("theta_deg", "pressure_bar", "torque_nm")
 #: Largest torque-map CSV read, bytes (a rig's map is tens of KiB; 32 MiB is ≈ 800,000
-#: captures). Reading one costs ≈ 1 s and ≈ 20 bytes of memory per byte of file at most.
+#: captures). Reading costs at most 20 bytes of memory per byte of file, whatever the
+#: content (measured ≤ 15 at the cap, docs/csv-format.md), and 1.3-6.4 s per 32 MiB
+#: (13 s with quoted cells) on a loaded 2-core machine.
 MAX_CSV_BYTES = 32 << 20
 #: A measured gauge pressure down to this (bar) is a vented chamber read with sensor noise
 #: and counts as 0 bar; below it a pressure is refused as negative.

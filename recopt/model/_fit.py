@@ -348,6 +348,9 @@ def fit(
         Refuse maps whose physics is implausible (a chamber's torque falling with its own
         pressure: the sign-convention mistake; swapped chambers), see
         :func:`check_map_semantics`. False only for an actuator that really behaves so.
+    robust : bool
+        Down-weight outlying captures (Huber M-estimate, see above) in either family; False:
+        plain least squares.
 
     Returns
     -------
@@ -361,7 +364,9 @@ def fit(
         If a chamber has fewer distinct angles or pressures than the degrees need, or its
         design matrix is rank-deficient.
     ModelError
-        For invalid degrees or passive mode.
+        For invalid degrees, passive mode or ``robust``.
+    TypeError
+        If ``torque_map`` is neither a TorqueMap nor a path.
     """
     import scipy.linalg  # here, not at the top: loading a model needs no scipy
 
