@@ -268,7 +268,7 @@ def test_absolute_pressures_are_refused_with_the_fix():
             r"rig.csv: column pressure_bar has no capture near 0 bar: chamber 1's lowest "
             r"pressure is 1.013 bar, chamber 2's 1.013 bar \(range 1.013 to 7.013 bar\). "
             r"Absolute pressures\? A vented chamber reads 1.013 bar absolute, 0 bar gauge; "
-            r"pressure_bar is gauge: subtract 1.0132 bar")):
+            r"pressure_bar is gauge: subtract 1.01325 bar from absolute readings")):
         recopt.fit(_tm(offset_pressure=1.01325))
     recopt.fit(_tm(offset_pressure=1.01325), check_semantics=False)
     recopt.fit(_tm(offset_pressure=0.4))  # measured from the passive floor: gauge, fine

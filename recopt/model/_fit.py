@@ -667,7 +667,7 @@ def check_map_semantics(tm: TorqueMap, name: str | None = None) -> None:
             f"pressure is {lowest[0]:.4g} bar, chamber 2's {lowest[1]:.4g} bar (range "
             f"{float(tm.pressure.min()):.4g} to {p_max:.4g} bar). Absolute pressures? A "
             f"vented chamber reads {ATMOSPHERE_BAR:.4g} bar absolute, 0 bar gauge; "
-            f"pressure_bar is gauge: subtract {ATMOSPHERE_BAR:.5g} bar from absolute readings "
+            f"pressure_bar is gauge: subtract {ATMOSPHERE_BAR:g} bar from absolute readings "
             f"(and measure the vented chamber, where the passive torque is read), {override} "
             "gauge and never vented")
     span = math.degrees(float(np.ptp(tm.theta)))
