@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 import recopt
+from recopt._atomic import save_figure, write_text
 from recopt.bench import _machine, c_driver_ns_per_call, demand_set, turning_point_model
 from recopt.codegen import compare_precisions, cortex_m4_unavailable, run_cortex_m4
 
@@ -145,7 +146,7 @@ def _write_markdown(path: Path, rows: list[dict], host: dict[str, float], quick:
         "![instructions per call](cortex_m4.png)",
         "",
     ]
-    path.write_text("\n".join(lines), encoding="utf-8")
+    write_text(path, "\n".join(lines), encoding="utf-8")
 
 
 def _plot(path: Path, counts: dict) -> None:
@@ -169,7 +170,7 @@ def _plot(path: Path, counts: dict) -> None:
         ax.set_ylabel("calls")
         ax.set_title(f"{precision} precision on a Cortex-M4F (sREC model)", fontsize=11)
         ax.legend(title="priority", fontsize=9)
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
 
 

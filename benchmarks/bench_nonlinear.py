@@ -17,6 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from recopt._atomic import write_text
 from recopt.bench import run_nonlinear_benchmark
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -29,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     report = run_nonlinear_benchmark(1000 if args.quick else 10_000, quick=args.quick)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "nonlinear.md").write_text(report, encoding="utf-8")
+    write_text(args.out / "nonlinear.md", report, encoding="utf-8")
     print(report)
     return 0
 

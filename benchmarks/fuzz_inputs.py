@@ -34,6 +34,7 @@ from hypothesis import strategies as st
 
 import recopt
 from recopt import ModelFileError, RECModel, TorqueMap, TorqueMapError
+from recopt._atomic import write_text
 
 T = TypeVar("T")
 HEADER = "chamber,theta_deg,pressure_bar,torque_nm,sweep,note"
@@ -322,8 +323,8 @@ def main(argv: list[str] | None = None) -> int:
     print(text)
     if args.examples >= 10_000:
         args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "fuzz.md").write_text("# Fuzzing the file readers\n\n" + text + "\n",
-                                          encoding="utf-8")
+        write_text(args.out / "fuzz.md", "# Fuzzing the file readers\n\n" + text + "\n",
+                   encoding="utf-8")
     return 0
 
 

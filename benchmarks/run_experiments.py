@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 from recopt import VirtualRig, fit, virtual_srec
+from recopt._atomic import write_text
 from recopt.sim import EXPERIMENTS, run_experiment
 
 COLS = (("max_torque_error_nm", "max τ err [N·m]"), ("rms_torque_error_nm", "RMS τ err [N·m]"),
@@ -35,9 +36,8 @@ def main() -> None:
             lines.append(f"| {name} | `{cfg}` | " + " | ".join(cells) + " |")
     table = "\n".join(lines)
     elapsed = time.perf_counter() - t0
-    (out / "experiments.md").write_text("# Closed-loop experiments: metrics\n\n" + table
-                                        + f"\n\nAll experiments: {elapsed:.0f} s "
-                                        "wall clock.\n", encoding="utf-8")
+    write_text(out / "experiments.md", "# Closed-loop experiments: metrics\n\n" + table
+               + f"\n\nAll experiments: {elapsed:.0f} s wall clock.\n", encoding="utf-8")
     print(table)
     print(f"\n{elapsed:.0f} s")
 

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 import recopt
+from recopt._atomic import write_text
 from recopt.allocation import METHODS
 from recopt.bench import demand_set
 
@@ -192,9 +193,9 @@ def main(argv: list[str] | None = None) -> int:
                   f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}; "
                   f"{m['date']}."]
         args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "concurrency.md").write_text(
-            "# Threads and processes sharing an Allocator\n\n" + "\n".join(lines) + "\n",
-            encoding="utf-8")
+        write_text(args.out / "concurrency.md",
+                   "# Threads and processes sharing an Allocator\n\n" + "\n".join(lines) + "\n",
+                   encoding="utf-8")
     return 1 if failed else 0
 
 

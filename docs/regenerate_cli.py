@@ -42,5 +42,7 @@ def regenerate(text: str) -> str:
 
 
 if __name__ == "__main__":
-    CLI_MD.write_text(regenerate(CLI_MD.read_text(encoding="utf-8")), encoding="utf-8")
+    from recopt._atomic import write_text
+
+    write_text(CLI_MD, regenerate(CLI_MD.read_text(encoding="utf-8")), encoding="utf-8")
     print(f"wrote {CLI_MD}")

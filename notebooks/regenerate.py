@@ -31,6 +31,7 @@ def main() -> int:
     import nbformat
 
     import recopt
+    from recopt._atomic import atomic_open
 
     for path in sorted(HERE.glob("*.ipynb")):
         nb = nbformat.read(path, as_version=4)
@@ -39,7 +40,8 @@ def main() -> int:
         client.execute()
         nb.metadata["recopt"] = {"code_sha256": code_hash(nb),
                                  "recopt_version": recopt.__version__}
-        nbformat.write(nb, path)
+        with atomic_open(path, "w", encoding="utf-8") as fh:  # a failed write keeps the old
+            nbformat.write(nb, fh)
         print(f"{path.name}: executed and stored with outputs", file=sys.stderr)
     return 0
 

@@ -230,8 +230,10 @@ def _cmd_fit(args: argparse.Namespace) -> int:
                 "stiffness.png": plotting.plot_stiffness(model)}
         if tm.has_sweeps:
             figs["hysteresis.png"] = plotting.plot_hysteresis(tm)
+        from ._atomic import save_figure
+
         for name, fig in figs.items():
-            fig.savefig(out / name, dpi=110)
+            save_figure(fig, out / name, dpi=110)
         print(f"  report figures written to {out}/: {', '.join(figs)}")
     return 0
 
@@ -314,11 +316,12 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
               f"({math.radians(kmin):.3f} … {math.radians(kmax):.3f} N·m/deg)")
         if args.plot:
             from . import plotting
+            from ._atomic import save_figure
 
-            plotting.plot_region(model, theta, p_min=args.p_min,
-                                 supplies=[args.p_max] if args.p_max != 6.0 else [],
-                                 uncertainty=model.fit_report is not None).savefig(
-                args.plot, dpi=110)
+            save_figure(plotting.plot_region(model, theta, p_min=args.p_min,
+                                             supplies=[args.p_max] if args.p_max != 6.0 else [],
+                                             uncertainty=model.fit_report is not None),
+                        args.plot, dpi=110)
             print(f"  figure written to {args.plot}")
         return 0
     env = envelopes(model, theta=np.linspace(*model.theta_range, 10), p_min=args.p_min,
@@ -339,9 +342,10 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
     print(_table(rows, header))
     if args.plot:
         from . import plotting
+        from ._atomic import save_figure
 
-        plotting.plot_envelopes(model, p_min=args.p_min, p_max=args.p_max).savefig(
-            args.plot, dpi=110)
+        save_figure(plotting.plot_envelopes(model, p_min=args.p_min, p_max=args.p_max),
+                    args.plot, dpi=110)
         print(f"  figure written to {args.plot}")
     return 0
 
@@ -400,6 +404,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     import json
 
     from . import plotting
+    from ._atomic import save_figure, write_text
     from .bench import ALL_METHODS, run_benchmark, run_nonlinear_benchmark
     from .model import fit
     from .plant import VirtualRig, virtual_srec
@@ -416,7 +421,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         if args.out:
             out = Path(args.out)
             out.mkdir(parents=True, exist_ok=True)
-            (out / name).write_text(report, encoding="utf-8")
+            write_text(out / name, report, encoding="utf-8")
             print(f"\nwrote {name} to {out}/")
         return 0
 
@@ -436,11 +441,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        (out / "allocation.md").write_text(f"{ALLOCATION_TITLE}\n\n{table}\n",
-                                            encoding="utf-8")
-        (out / "allocation.json").write_text(json.dumps(result.as_dict(), indent=2) + "\n",
-                                             encoding="utf-8")
-        plotting.plot_benchmark(result).savefig(out / "allocation.png", dpi=110)
+        write_text(out / "allocation.md", f"{ALLOCATION_TITLE}\n\n{table}\n", encoding="utf-8")
+        write_text(out / "allocation.json", json.dumps(result.as_dict(), indent=2) + "\n",
+                   encoding="utf-8")
+        save_figure(plotting.plot_benchmark(result), out / "allocation.png", dpi=110)
         print(f"\nwrote {', '.join(_bench_files(args))} to {out}/")
     return 0
 

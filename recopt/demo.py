@@ -269,9 +269,11 @@ def run_pam_demo(out_dir: str | os.PathLike[str] | None = "recopt-demo-pam", see
 
 def _save_figures(figs: dict[str, Any], out: Path) -> dict[str, Path]:
     """Each ``fig_NAME`` figure as ``out/NAME.png`` (110 dpi); the paths by role."""
+    from ._atomic import save_figure
+
     files = {}
     for name, fig in figs.items():
         path = out / f"{name.removeprefix('fig_')}.png"
-        fig.savefig(path, dpi=110)
+        save_figure(fig, path, dpi=110)
         files[name] = path
     return files

@@ -482,6 +482,7 @@ def export_c(model: Any, settings: Any = None,
     out.mkdir(parents=True, exist_ok=True)
     header, source_c = generate_c(model, settings, prefix, source, precision)
     h, c = out / f"{prefix}.h", out / f"{prefix}.c"
-    h.write_text(header, encoding="utf-8")
-    c.write_text(source_c, encoding="utf-8")
+    from .._atomic import write_texts  # both written before either replaces an old file
+
+    write_texts({h: header, c: source_c})
     return {"header": h, "source": c}

@@ -395,7 +395,9 @@ class TorqueMap:
             header.append("sweep")
         header.extend(self.extra)
         theta_deg = np.rad2deg(self.theta)
-        with path.open("w", newline="", encoding="utf-8") as fh:
+        from .._atomic import atomic_open  # a failed write leaves an existing file as it was
+
+        with atomic_open(path, "w", newline="", encoding="utf-8") as fh:
             w = csv.writer(fh)
             w.writerow(header)
             for i in range(len(self)):

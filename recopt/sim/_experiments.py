@@ -316,10 +316,11 @@ def _observer(model: RECModel, plant: Any, seed: int) -> HysteresisObserver:
 
 def _write(result: ExperimentResult, out: Path, free: bool) -> None:
     from .. import plotting
+    from .._atomic import atomic_open, save_figure, write_text
 
     out.mkdir(parents=True, exist_ok=True)
     path = out / "traces.csv"
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with atomic_open(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         cols = None
         for key, tr in result.traces.items():
@@ -337,9 +338,9 @@ def _write(result: ExperimentResult, out: Path, free: bool) -> None:
         o = result.observer
         doc["observer"] = {"width_rad": o.width, "deadband_rad": o.deadband,
                            **(o.fit_info or {})}
-    mpath.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    write_text(mpath, json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     result.files["metrics"] = mpath
     fig = plotting.plot_experiment(result, free=free)
     ppath = out / f"{result.name}.png"
-    fig.savefig(ppath, dpi=110)
+    save_figure(fig, ppath, dpi=110)
     result.files["figure"] = ppath
