@@ -13,6 +13,7 @@ import numpy as np
 from ..data import TorqueMap
 from ..errors import FitWarning, ModelError, TorqueMapError
 from ._model import MAX_COEFFICIENTS, PASSIVE_MODES, RECModel
+from ._schema import saveable_text
 from ._spline import SplineModel, fit_spline
 
 __all__ = ["ChamberFit", "FitReport", "fit"]
@@ -375,7 +376,7 @@ def fit(
         coefs[1][0], coefs[2][0], coefs[1][1], coefs[2][1], (lo, hi),
         center=center, scale=scale, passive=passive, extrapolation=extrapolation,
         metadata={
-            "source": source_name or name,
+            "source": saveable_text(source_name or name),
             "fit_date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
             "recopt_version": __version__,
             "alpha_degree": alpha_degree,

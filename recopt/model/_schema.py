@@ -3,19 +3,25 @@
 A model file is untrusted input. The reader bounds what a file can cost before it parses
 it and checks every field's type and range after: at most :data:`MAX_FILE_BYTES` bytes of
 UTF-8, JSON nesting at most :data:`MAX_DEPTH` deep, integers of at most
-:data:`MAX_INT_DIGITS` digits, only finite numbers, strings of at most
-:data:`MAX_STRING_CHARS` characters, metadata lists of at most :data:`MAX_LIST_ITEMS`
-items, polynomials of at most ``MAX_COEFFICIENTS`` coefficients, no unknown fields, and a
-model that evaluates to finite, bounded numbers on its whole valid range.
+:data:`MAX_INT_DIGITS` digits, only finite numbers, strings (keys too) of at most
+:data:`MAX_STRING_CHARS` characters and of valid Unicode (no unpaired ``\\ud800``-style
+surrogate escapes), no key twice in one object, metadata lists of at most
+:data:`MAX_LIST_ITEMS` items, polynomials of at most ``MAX_COEFFICIENTS`` coefficients, no
+unknown fields (in ``units`` neither), and a model that evaluates to finite, bounded numbers
+on its whole valid range. The size, depth and string limits hold everywhere in the
+document. A model is saved only if it would load again, and atomically (see
+:mod:`recopt._atomic`): a failed save leaves the old file.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .._atomic import write_text
 from ..errors import ModelError, ModelFileError
 
 if TYPE_CHECKING:
@@ -93,7 +99,8 @@ def model_to_dict(model: RECModel) -> dict[str, Any]:
     return {
         "format": FORMAT,
         "version": VERSION if model.band is not None else 1,
-        "units": {**_UNITS, **_BAND_UNITS} if model.band is not None else _UNITS,
+        # copies: a caller editing the document must not change what the reader accepts
+        "units": {**_UNITS, **_BAND_UNITS} if model.band is not None else dict(_UNITS),
         "theta_range_rad": list(model.theta_range),
         "angle_scaling": {"center_rad": model.center, "scale_rad": model.scale},
         "passive": model.passive,
@@ -110,7 +117,7 @@ def spline_to_dict(model: SplineModel) -> dict[str, Any]:
     return {
         "format": SPLINE_FORMAT,
         "version": SPLINE_VERSION,
-        "units": _SPLINE_UNITS,
+        "units": dict(_SPLINE_UNITS),
         "degree": DEGREE,
         "knots_theta_rad": model.knots_theta.tolist(),
         "knots_pressure_bar": model.knots_pressure.tolist(),
@@ -127,9 +134,11 @@ def dump_model(model: RECModel | SplineModel, path: Path) -> Path:
     from ._spline import SplineModel
 
     doc = spline_to_dict(model) if isinstance(model, SplineModel) else model_to_dict(model)
+    # the reader's limits, checked before anything is written: a file recopt writes loads
+    _check_tree(f"{path}: cannot save the model", doc, "", 1)
     text = json.dumps(doc, indent=2, ensure_ascii=False, allow_nan=False)
     try:
-        path.write_text(text + "\n", encoding="utf-8")
+        write_text(path, text + "\n", encoding="utf-8")
     except OSError as e:
         raise ModelFileError(f"{path}: cannot write the model file: {e.strerror or e}") from e
     return path
@@ -162,7 +171,7 @@ def load_model(path: Path) -> RECModel | SplineModel:
         raise ModelFileError(f"{name}: unknown field(s) {[k[:40] for k in unknown]}; a "
                              f"version-{version} model file has {list(_TOP_FIELDS)}")
     f = _Fields(name, doc)
-    units = f.object("units")
+    units = _units(name, f, {**_UNITS, **_BAND_UNITS} if version == 2 else _UNITS)
     for key in _PHYSICAL_UNITS:
         if units.get(key) != _UNITS[key]:
             raise ModelFileError(
@@ -193,7 +202,6 @@ def load_model(path: Path) -> RECModel | SplineModel:
     metadata = doc.get("metadata", {})
     if not isinstance(metadata, dict):
         raise ModelFileError(f"{name}: field 'metadata' must be an object")
-    _check_metadata(name, metadata, "metadata", 1)
     try:
         return RECModel(coef["1"][0], coef["2"][0], coef["1"][1], coef["2"][1], (lo, hi),
                         center=center, scale=scale, passive=passive,
@@ -217,7 +225,7 @@ def _load_spline(doc: dict[str, Any], name: str) -> SplineModel:
         raise ModelFileError(f"{name}: unknown field(s) {[k[:40] for k in unknown]}; a "
                              f"spline model file has {list(_SPLINE_FIELDS)}")
     f = _Fields(name, doc)
-    units = f.object("units")
+    units = _units(name, f, _SPLINE_UNITS)
     for key in _PHYSICAL_UNITS:
         if units.get(key) != _SPLINE_UNITS[key]:
             raise ModelFileError(
@@ -249,7 +257,6 @@ def _load_spline(doc: dict[str, Any], name: str) -> SplineModel:
     metadata = doc.get("metadata", {})
     if not isinstance(metadata, dict):
         raise ModelFileError(f"{name}: field 'metadata' must be an object")
-    _check_metadata(name, metadata, "metadata", 1)
     try:
         return SplineModel(tt, tp, coef[0], coef[1], passive=f.string("passive"),
                            extrapolation=f.string("extrapolation"), metadata=metadata)
@@ -276,7 +283,7 @@ def _parse(path: Path, name: str) -> Any:
                              f"{e.start}); model files are UTF-8 JSON") from None
     try:
         doc = json.loads(text, parse_constant=_reject_constant, parse_float=_finite_float,
-                         parse_int=_bounded_int)
+                         parse_int=_bounded_int, object_pairs_hook=_unique_keys)
     except json.JSONDecodeError as e:
         raise ModelFileError(f"{name}: not valid JSON (line {e.lineno}, column {e.colno}: "
                              f"{e.msg})") from None
@@ -285,30 +292,96 @@ def _parse(path: Path, name: str) -> Any:
                              "levels)") from None
     except ValueError as e:
         raise ModelFileError(f"{name}: {e}") from None
+    _check_tree(name, doc, "", 1)
     return doc
 
 
-def _check_metadata(name: str, value: Any, where: str, depth: int) -> None:
-    """Metadata is free-form JSON within the limits; strings, numbers, lists, objects."""
+#: A UTF-16 surrogate left in a str: JSON's ``\ud800`` escape without its partner. Such a
+#: string has no UTF-8 form, so a model holding one could never be saved.
+_SURROGATE = re.compile(r"[\ud800-\udfff]")
+
+
+def _check_tree(name: str, value: Any, where: str, depth: int) -> None:
+    """The limits every part of a document obeys, wherever it sits: objects and lists
+    nested at most MAX_DEPTH deep (the top level is 1), strings and keys of at most
+    MAX_STRING_CHARS characters of valid Unicode, and (in the free-form metadata) lists of
+    at most MAX_LIST_ITEMS items. The fields' own checks come after this one."""
+    if isinstance(value, str):
+        _check_string(name, value, where, "is a string")
+        return
+    if not isinstance(value, (dict, list)):
+        return
     if depth > MAX_DEPTH:
         raise ModelFileError(f"{name}: field {where!r} is nested deeper than {MAX_DEPTH} "
                              "levels")
-    if isinstance(value, str):
-        if len(value) > MAX_STRING_CHARS:
-            raise ModelFileError(f"{name}: field {where!r} is a string of {len(value)} "
-                                 f"characters; at most {MAX_STRING_CHARS} are allowed")
-    elif isinstance(value, dict):
+    if isinstance(value, dict):
         for k, v in value.items():
-            if len(k) > MAX_STRING_CHARS:
-                raise ModelFileError(f"{name}: field {where!r} has a key of {len(k)} "
-                                     f"characters; at most {MAX_STRING_CHARS} are allowed")
-            _check_metadata(name, v, f"{where}.{k}", depth + 1)
-    elif isinstance(value, list):
-        if len(value) > MAX_LIST_ITEMS:
-            raise ModelFileError(f"{name}: field {where!r} is a list of {len(value)} items; "
-                                 f"at most {MAX_LIST_ITEMS} are allowed")
-        for i, v in enumerate(value):
-            _check_metadata(name, v, f"{where}[{i}]", depth + 1)
+            _check_string(name, k, where or "(top level)", "has a key")
+            _check_tree(name, v, f"{where}.{k}" if where else k, depth + 1)
+        return
+    if len(value) > MAX_LIST_ITEMS and (where == "metadata" or where.startswith(
+            ("metadata.", "metadata["))):
+        raise ModelFileError(f"{name}: field {where!r} is a list of {len(value)} items; "
+                             f"at most {MAX_LIST_ITEMS} are allowed")
+    for i, v in enumerate(value):
+        _check_tree(name, v, f"{where}[{i}]", depth + 1)
+
+
+def _check_string(name: str, text: str, where: str, what: str) -> None:
+    if len(text) > MAX_STRING_CHARS:
+        raise ModelFileError(f"{name}: field {where!r} {what} of {len(text)} characters; at "
+                             f"most {MAX_STRING_CHARS} are allowed")
+    bad = _SURROGATE.search(text)
+    if bad:
+        raise ModelFileError(
+            f"{name}: field {where!r} {what} with an unpaired UTF-16 surrogate "
+            f"({bad.group()!r} at character {bad.start()}); a model file's text must be "
+            "valid Unicode (it could not be saved back as UTF-8)")
+
+
+def saveable_text(text: str) -> str:
+    """``text`` as a string a model file can hold: bytes a file name could not decode
+    (``os.fsdecode``'s surrogate escapes, as in ``bad\\xff.csv``) written as ``\\xff``,
+    any other unpaired surrogate as ``\\ud800``, and cut to MAX_STRING_CHARS characters.
+
+    Parameters
+    ----------
+    text : str
+        For example a torque map's source path.
+
+    Returns
+    -------
+    str
+        Valid Unicode of at most :data:`MAX_STRING_CHARS` characters.
+    """
+    try:
+        text = text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+    except UnicodeEncodeError:  # a surrogate outside surrogateescape's U+DC80..U+DCFF
+        text = text.encode("utf-8", "backslashreplace").decode("utf-8")
+    return text if len(text) <= MAX_STRING_CHARS else text[:MAX_STRING_CHARS - 1] + "…"
+
+
+def _units(name: str, f: _Fields, known: dict[str, str]) -> dict[str, Any]:
+    """The ``units`` object: only the keys this format writes, each a string."""
+    units = _Fields(name, f.object("units"), "units.")
+    units.only(tuple(known))
+    for key in units.obj:
+        units.string(key)
+    return units.obj
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object as a dict, refusing a key given twice (Python's json keeps the last
+    copy, other readers the first: the file would mean different models to them)."""
+    obj = dict(pairs)
+    if len(obj) != len(pairs):
+        seen = set()
+        for key, _ in pairs:
+            if key in seen:
+                raise ValueError(f"key {_show(key)} appears twice in one JSON object; the "
+                                 "keys of a model file must be unique")
+            seen.add(key)
+    return obj
 
 
 def _show(value: Any) -> str:

@@ -503,6 +503,7 @@ def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
 
     from .. import __version__
     from ._fit import _check_plausible
+    from ._schema import saveable_text
 
     if passive not in PASSIVE_MODES:
         raise ModelError(f"passive must be one of {PASSIVE_MODES}, got {passive!r}")
@@ -589,7 +590,7 @@ def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
                              monotone)
     model = SplineModel(tt, tp, coefs[0], coefs[1], passive=passive,
                         extrapolation=extrapolation, metadata={
-                            "source": source_name or name,
+                            "source": saveable_text(source_name or name),
                             "fit_date": _dt.datetime.now(_dt.timezone.utc).isoformat(
                                 timespec="seconds"),
                             "recopt_version": __version__,
