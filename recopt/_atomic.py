@@ -134,9 +134,11 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w", *,
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as e:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if isinstance(e, OSError) and e.filename is None:
+            e.filename = str(path)  # a full disk names the file the user asked for
         raise
     _sync_folder(target.parent)
 
