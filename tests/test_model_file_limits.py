@@ -1,0 +1,195 @@
+"""Issue 22, item 5: the model file's limits hold everywhere in the document, ``units``
+included, and a key given twice is refused.
+
+Before: ``"units": {..., "evil": "x" * 500000}`` and 200-deep nesting under ``units``
+loaded, since only ``metadata`` was walked; ``{"passive": "paper", "passive": "once"}``
+loaded as "once" (Python's json keeps the last copy; other readers keep the first).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+
+from recopt import ModelFileError, RECModel
+from recopt.model import load as load_any
+from recopt.model._schema import (
+    MAX_DEPTH,
+    MAX_STRING_CHARS,
+    model_to_dict,
+    spline_to_dict,
+)
+
+
+def _doc(model) -> dict:
+    to_dict = spline_to_dict if hasattr(model, "knots_theta") else model_to_dict
+    return json.loads(json.dumps(to_dict(model)))
+
+
+def _write(tmp_path, doc_or_text, name="m.json"):
+    path = tmp_path / name
+    text = doc_or_text if isinstance(doc_or_text, str) else json.dumps(doc_or_text)
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _nested(levels: int) -> object:
+    value: object = "x"
+    for _ in range(levels):
+        value = [value]
+    return value
+
+
+def test_a_long_string_in_units_is_refused(model, tmp_path):
+    doc = _doc(model)
+    doc["units"]["evil"] = "x" * 500_000
+    with pytest.raises(ModelFileError, match=r"m\.json: field 'units\.evil' is a string of "
+                       r"500000 characters; at most 4096 are allowed"):
+        RECModel.load(_write(tmp_path, doc))
+
+
+def test_deep_nesting_in_units_is_refused(model, tmp_path):
+    doc = _doc(model)
+    doc["units"]["evil"] = _nested(200)
+    # top level 1, units 2, then the lists: the 11th list is the 13th level
+    where = r"units\.evil" + r"\[0\]" * (MAX_DEPTH - 2)
+    with pytest.raises(ModelFileError, match=rf"m\.json: field '{where}' is nested deeper "
+                       rf"than {MAX_DEPTH} levels"):
+        RECModel.load(_write(tmp_path, doc))
+
+
+def test_deep_nesting_is_refused_in_every_field(model, tmp_path):
+    doc = _doc(model)
+    doc["chambers"]["1"]["alpha"] = _nested(50)
+    with pytest.raises(ModelFileError, match=r"field 'chambers\.1\.alpha(\[0\])+' is nested "
+                       "deeper than 12 levels"):
+        RECModel.load(_write(tmp_path, doc))
+
+
+def test_nesting_up_to_the_limit_is_not_refused_for_depth(model, tmp_path):
+    """The limit, not less: 12 levels pass the depth check (and the at-cap file loads)."""
+    doc = _doc(model)
+    doc["metadata"]["deep"] = _nested(MAX_DEPTH - 2)  # levels 3..12
+    assert RECModel.load(_write(tmp_path, doc)).metadata["deep"] == doc["metadata"]["deep"]
+    doc["metadata"]["deep"] = _nested(MAX_DEPTH - 1)
+    with pytest.raises(ModelFileError, match="is nested deeper than 12 levels"):
+        RECModel.load(_write(tmp_path, doc))
+
+
+def test_unknown_units_are_refused(model, tmp_path):
+    doc = _doc(model)
+    doc["units"]["evil"] = "x"
+    with pytest.raises(ModelFileError, match=r"m\.json: field 'units' has unknown field\(s\) "
+                       r"\['evil'\]; expected \['theta', 'pressure', 'torque', 'stiffness', "
+                       r"'alpha', 'beta'\]"):
+        RECModel.load(_write(tmp_path, doc))
+
+
+def test_band_units_belong_to_version_2_only(model, hysteresis_model, tmp_path):
+    v2 = _doc(hysteresis_model)
+    assert v2["version"] == 2 and "band_alpha" in v2["units"]
+    assert RECModel.load(_write(tmp_path, v2, "v2.json")) == hysteresis_model
+    v1 = _doc(model)
+    v1["units"]["band_alpha"] = v2["units"]["band_alpha"]
+    with pytest.raises(ModelFileError, match=r"v1\.json: field 'units' has unknown field\(s\) "
+                       r"\['band_alpha'\]"):
+        RECModel.load(_write(tmp_path, v1, "v1.json"))
+
+
+def test_a_unit_that_is_not_a_string_is_refused(model, tmp_path):
+    doc = _doc(model)
+    doc["units"]["alpha"] = {"unit": "N·m/bar"}
+    with pytest.raises(ModelFileError, match=r"m\.json: field 'units\.alpha' must be a string, "
+                       r"got \{'unit': 'N·m/bar'\}"):
+        RECModel.load(_write(tmp_path, doc))
+
+
+def test_the_spline_format_has_the_same_limits(spline_model, tmp_path):
+    doc = _doc(spline_model)
+    doc["units"]["evil"] = "x" * 500_000
+    with pytest.raises(ModelFileError, match=r"field 'units\.evil' is a string of 500000 "
+                       "characters"):
+        load_any(_write(tmp_path, doc))
+    doc["units"]["evil"] = "x"
+    with pytest.raises(ModelFileError, match=r"field 'units' has unknown field\(s\) "
+                       r"\['evil'\]; expected \['theta', 'pressure', 'torque', 'stiffness', "
+                       r"'coefficients'\]"):
+        load_any(_write(tmp_path, doc))
+    doc["units"].pop("evil")
+    assert load_any(_write(tmp_path, doc)).metadata == spline_model.metadata
+
+
+def test_a_long_key_is_refused_anywhere(model, tmp_path):
+    doc = _doc(model)
+    doc["angle_scaling"]["k" * 5000] = 1.0
+    with pytest.raises(ModelFileError, match=r"m\.json: field 'angle_scaling' has a key of "
+                       r"5000 characters; at most 4096 are allowed"):
+        RECModel.load(_write(tmp_path, doc))
+
+
+def test_strings_at_the_limit_are_accepted_in_units(model, tmp_path):
+    doc = _doc(model)
+    doc["units"]["alpha"] = "N·m/bar " + "x" * (MAX_STRING_CHARS - 8)
+    assert len(doc["units"]["alpha"]) == MAX_STRING_CHARS
+    RECModel.load(_write(tmp_path, doc))
+    doc["units"]["alpha"] += "x"
+    with pytest.raises(ModelFileError, match=r"field 'units\.alpha' is a string of 4097 "
+                       "characters"):
+        RECModel.load(_write(tmp_path, doc))
+
+
+@pytest.mark.parametrize(
+    ("edit", "key", "where"),
+    [
+        (lambda t: t.replace('"passive": "once"', '"passive": "paper", "passive": "once"'),
+         "passive", "top level"),
+        (lambda t: t.replace('"center_rad":', '"center_rad": 0.0, "center_rad":'),
+         "center_rad", "angle_scaling"),
+        (lambda t: t.replace('"1": {"alpha":', '"1": {"alpha": [1.0], "alpha":'),
+         "alpha", "chambers.1"),
+        (lambda t: t.replace('"theta": "rad"', '"theta": "rad", "theta": "rad"'),
+         "theta", "units, same value"),
+        (lambda t: t.replace('"metadata": {', '"metadata": {"note": 1, "note": 2, '),
+         "note", "metadata"),
+    ],
+)
+def test_a_key_given_twice_is_refused(model, tmp_path, edit, key, where):
+    text = json.dumps(_doc(model))
+    changed = edit(text)
+    assert changed != text, where
+    with pytest.raises(ModelFileError, match=rf"m\.json: key '{key}' appears twice in one "
+                       "JSON object; the keys of a model file must be unique"):
+        RECModel.load(_write(tmp_path, changed))
+
+
+def test_a_saved_model_still_loads_and_the_checks_cost_little(model, tmp_path):
+    """The whole-document walk runs on every load: a fitted model's file takes well under
+    a millisecond more (bound here: 20 ms a load, median of 20)."""
+    path = model.save(tmp_path / "m.json")
+    assert RECModel.load(path) == model
+    times = []
+    for _ in range(20):
+        t0 = time.perf_counter()
+        RECModel.load(path)
+        times.append(time.perf_counter() - t0)
+    assert sorted(times)[10] < 0.02
+
+
+def test_editing_a_document_does_not_change_what_the_reader_accepts(model, tmp_path):
+    """model_to_dict handed out the reader's own units table, so a caller adding a key to
+    one document made the reader accept that key in every file."""
+    model_to_dict(model)["units"]["evil"] = "x"
+    doc = _doc(model)
+    doc["units"]["evil"] = "x"
+    with pytest.raises(ModelFileError, match=r"field 'units' has unknown field\(s\) "
+                       r"\['evil'\]"):
+        RECModel.load(_write(tmp_path, doc))
+
+
+@pytest.fixture(scope="module")
+def hysteresis_model(torque_map):
+    import recopt
+
+    return recopt.fit(torque_map, hysteresis=True)
