@@ -193,3 +193,50 @@ def hysteresis_model(torque_map):
     import recopt
 
     return recopt.fit(torque_map, hysteresis=True)
+
+
+@pytest.mark.parametrize(
+    ("literal", "message"),
+    [("123456789012345678901", r"integer of 21 digits \(at most 20"),
+     ("-123456789012345678901", r"integer of 21 digits \(at most 20"),
+     ("1e309", r"number '1e309' overflows a float"),
+     ("-2.5E+400", r"number '-2.5E\+400' overflows a float"),
+     ("1" + "0" * 310 + ".5", r"number '100000.*\.\.\. overflows a float")],
+)
+def test_number_limits_hold_when_the_file_has_few_numbers(model, tmp_path, literal, message):
+    """The per-number hooks run only for a file with a long digit run or a 3-digit
+    exponent (the only tokens that can break the number limits); these still do."""
+    text = json.dumps(_doc(model)).replace('"metadata": {', f'"metadata": {{"n": {literal}, ')
+    with pytest.raises(ModelFileError, match=rf"m\.json: {message}"):
+        RECModel.load(_write(tmp_path, text))
+
+
+def test_numbers_within_the_limits_load_as_json_reads_them(model, tmp_path):
+    text = json.dumps(_doc(model)).replace(
+        '"metadata": {', '"metadata": {"big": 12345678901234567890, "tiny": 1e-300, '
+        '"edge": 1.7976931348623157e308, "digits": "123456789012345678901234", ')
+    meta = RECModel.load(_write(tmp_path, text)).metadata
+    assert meta["big"] == 12345678901234567890 and meta["tiny"] == 1e-300
+    assert meta["edge"] == 1.7976931348623157e308 and meta["digits"] == "1234567890" * 2 + "1234"
+
+
+@pytest.mark.parametrize("shape", ["small objects", "mixed lists", "long numeric list"])
+def test_a_hostile_file_at_the_size_cap_costs_a_bounded_time(model, tmp_path, shape):
+    """The walk over the whole document is linear in the file: a 1 MiB file of tens of
+    thousands of small objects (the worst shape measured: ≈ 0.3 s on a loaded 2-core
+    machine, 0.15 s before the walk) loads or is refused within 2 s."""
+    doc = _doc(model)
+    if shape == "small objects":
+        doc["metadata"].update({f"d{i}": {"a": 0, "b": "x"} for i in range(30_000)})
+    elif shape == "mixed lists":
+        doc["metadata"].update({f"m{i}": ["a", 0] * 512 for i in range(200)})
+    else:
+        doc["chambers"]["1"]["beta"] = [0] * 340_000
+    path = _write(tmp_path, doc)
+    assert 0.7 * (1 << 20) < path.stat().st_size <= 1 << 20
+    t0 = time.perf_counter()
+    try:
+        RECModel.load(path)
+    except ModelFileError as e:
+        assert shape == "long numeric list" and "must be a list of 1 to 21" in str(e)
+    assert time.perf_counter() - t0 < 2.0

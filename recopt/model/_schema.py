@@ -282,8 +282,10 @@ def _parse(path: Path, name: str) -> Any:
         raise ModelFileError(f"{name}: not UTF-8 text (byte {data[e.start]:#04x} at offset "
                              f"{e.start}); model files are UTF-8 JSON") from None
     try:
-        doc = json.loads(text, parse_constant=_reject_constant, parse_float=_finite_float,
-                         parse_int=_bounded_int, object_pairs_hook=_unique_keys)
+        hooks = _LONG_NUMBER.search(text) is not None
+        doc = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_keys,
+                         parse_float=_finite_float if hooks else None,
+                         parse_int=_bounded_int if hooks else None)
     except json.JSONDecodeError as e:
         raise ModelFileError(f"{name}: not valid JSON (line {e.lineno}, column {e.colno}: "
                              f"{e.msg})") from None
@@ -301,11 +303,21 @@ def _parse(path: Path, name: str) -> Any:
 _SURROGATE = re.compile(r"[\ud800-\udfff]")
 
 
+#: Only a number token matching this can be too long an integer or overflow a float (an
+#: overflow needs a 3-digit exponent or over 300 digits). Without one, the per-number
+#: hooks, a Python call for every number of a file, are not needed.
+_LONG_NUMBER = re.compile(rf"\d{{{MAX_INT_DIGITS + 1}}}|[eE][-+]?\d{{3}}")
+
+
 def _check_tree(name: str, value: Any, where: str, depth: int) -> None:
     """The limits every part of a document obeys, wherever it sits: objects and lists
     nested at most MAX_DEPTH deep (the top level is 1), strings and keys of at most
-    MAX_STRING_CHARS characters of valid Unicode, and (in the free-form metadata) lists of
-    at most MAX_LIST_ITEMS items. The fields' own checks come after this one."""
+    MAX_STRING_CHARS characters of valid Unicode, and lists of at most MAX_LIST_ITEMS
+    items. The fields' own checks come after this one.
+
+    A longer list outside the metadata is left to its field's check, which allows far
+    fewer items (and names the field's own limit). A list of plain numbers or short ASCII
+    strings is passed over in C (``map``); elsewhere a number costs one type test."""
     if isinstance(value, str):
         _check_string(name, value, where, "is a string")
         return
@@ -314,24 +326,48 @@ def _check_tree(name: str, value: Any, where: str, depth: int) -> None:
     if depth > MAX_DEPTH:
         raise ModelFileError(f"{name}: field {where!r} is nested deeper than {MAX_DEPTH} "
                              "levels")
-    if isinstance(value, dict):
-        for k, v in value.items():
-            _check_string(name, k, where or "(top level)", "has a key")
-            _check_tree(name, v, f"{where}.{k}" if where else k, depth + 1)
+    if isinstance(value, list):
+        if len(value) > MAX_LIST_ITEMS:
+            if where == "metadata" or where.startswith(("metadata.", "metadata[")):
+                raise ModelFileError(f"{name}: field {where!r} is a list of {len(value)} "
+                                     f"items; at most {MAX_LIST_ITEMS} are allowed")
+            return
+        kinds = set(map(type, value))
+        if kinds <= _NUMBERS or (kinds == {str} and _plain_strings(value)):
+            return
+        for i, v in enumerate(value):
+            t = type(v)
+            if t is dict or t is list or (t is str and not _plain_string(v)):
+                _check_tree(name, v, f"{where}[{i}]", depth + 1)
         return
-    if len(value) > MAX_LIST_ITEMS and (where == "metadata" or where.startswith(
-            ("metadata.", "metadata["))):
-        raise ModelFileError(f"{name}: field {where!r} is a list of {len(value)} items; "
-                             f"at most {MAX_LIST_ITEMS} are allowed")
-    for i, v in enumerate(value):
-        _check_tree(name, v, f"{where}[{i}]", depth + 1)
+    for k, v in value.items():
+        if not _plain_string(k):
+            _check_string(name, k, where or "(top level)", "has a key")
+        t = type(v)
+        if t is dict or t is list or (t is str and not _plain_string(v)):
+            _check_tree(name, v, f"{where}.{k}" if where else k, depth + 1)
+
+
+#: JSON's scalars other than strings: nothing for the tree check to look at.
+_NUMBERS = frozenset({int, float, bool, type(None)})
+
+
+def _plain_string(text: str) -> bool:
+    """Short enough and ASCII (so no surrogate): the common case, two O(1) tests."""
+    return len(text) <= MAX_STRING_CHARS and text.isascii()
+
+
+def _plain_strings(strings: Any) -> bool:
+    """Every string short enough and ASCII (so without surrogates), checked in C."""
+    return max(map(len, strings), default=0) <= MAX_STRING_CHARS and all(
+        map(str.isascii, strings))
 
 
 def _check_string(name: str, text: str, where: str, what: str) -> None:
     if len(text) > MAX_STRING_CHARS:
         raise ModelFileError(f"{name}: field {where!r} {what} of {len(text)} characters; at "
                              f"most {MAX_STRING_CHARS} are allowed")
-    bad = _SURROGATE.search(text)
+    bad = None if text.isascii() else _SURROGATE.search(text)  # isascii: a flag, O(1)
     if bad:
         raise ModelFileError(
             f"{name}: field {where!r} {what} with an unpaired UTF-16 surrogate "
