@@ -204,8 +204,7 @@ def hysteresis_model(torque_map):
      ("1" + "0" * 310 + ".5", r"number '100000.*\.\.\. overflows a float")],
 )
 def test_number_limits_hold_when_the_file_has_few_numbers(model, tmp_path, literal, message):
-    """The per-number hooks run only for a file with a long digit run or a 3-digit
-    exponent (the only tokens that can break the number limits); these still do."""
+    """The number limits, next to the new whole-document checks: still each number's own."""
     text = json.dumps(_doc(model)).replace('"metadata": {', f'"metadata": {{"n": {literal}, ')
     with pytest.raises(ModelFileError, match=rf"m\.json: {message}"):
         RECModel.load(_write(tmp_path, text))

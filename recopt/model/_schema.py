@@ -282,10 +282,8 @@ def _parse(path: Path, name: str) -> Any:
         raise ModelFileError(f"{name}: not UTF-8 text (byte {data[e.start]:#04x} at offset "
                              f"{e.start}); model files are UTF-8 JSON") from None
     try:
-        hooks = _LONG_NUMBER.search(text) is not None
-        doc = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_keys,
-                         parse_float=_finite_float if hooks else None,
-                         parse_int=_bounded_int if hooks else None)
+        doc = json.loads(text, parse_constant=_reject_constant, parse_float=_finite_float,
+                         parse_int=_bounded_int, object_pairs_hook=_unique_keys)
     except json.JSONDecodeError as e:
         raise ModelFileError(f"{name}: not valid JSON (line {e.lineno}, column {e.colno}: "
                              f"{e.msg})") from None
@@ -301,12 +299,6 @@ def _parse(path: Path, name: str) -> Any:
 #: A UTF-16 surrogate left in a str: JSON's ``\ud800`` escape without its partner. Such a
 #: string has no UTF-8 form, so a model holding one could never be saved.
 _SURROGATE = re.compile(r"[\ud800-\udfff]")
-
-
-#: Only a number token matching this can be too long an integer or overflow a float (an
-#: overflow needs a 3-digit exponent or over 300 digits). Without one, the per-number
-#: hooks, a Python call for every number of a file, are not needed.
-_LONG_NUMBER = re.compile(rf"\d{{{MAX_INT_DIGITS + 1}}}|[eE][-+]?\d{{3}}")
 
 
 def _check_tree(name: str, value: Any, where: str, depth: int) -> None:
