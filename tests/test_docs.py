@@ -89,3 +89,24 @@ def test_the_html_build_has_a_root_index(tmp_path):
     hooks[0][1](SimpleNamespace(builder=SimpleNamespace(format="html"), outdir=tmp_path), None)
     index = (tmp_path / "index.html").read_text(encoding="utf-8")
     assert f'url={conf.root_doc}.html"' in index and f'href="{conf.root_doc}.html"' in index
+
+
+def test_every_promise_of_the_safety_page_names_a_test_that_exists():
+    """docs/safety.md states only promises a test checks: every bullet and every paragraph
+    that opens with a bold promise names a test (``file.py::test_name``, or ``::test_name``
+    for the file named last), and every test it names exists."""
+    text = (DOCS / "safety.md").read_text(encoding="utf-8")
+    tests = ROOT / "tests"
+    named, current = [], None
+    for file, name in re.findall(r"`(test_\w+\.py)?::(test_\w+)`", text):
+        current = file or current
+        assert current, f"::{name} on docs/safety.md names no file before it"
+        named.append((current, name))
+    missing = [f"{f}::{n}" for f, n in named
+               if not re.search(rf"^def {n}\(", (tests / f).read_text(encoding="utf-8"), re.M)]
+    assert not missing, f"docs/safety.md names tests that do not exist: {missing}"
+    body = text.split("\n## ", 1)[1]
+    promises = [p for p in re.split(r"\n(?=- )|\n\n", body)
+                if p.startswith(("- ", "**")) and not p.rstrip().endswith(":")]  # not lead-ins
+    unchecked = [p[:80] for p in promises if "::test_" not in p]
+    assert not unchecked and len(promises) >= 20, unchecked
