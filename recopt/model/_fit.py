@@ -6,7 +6,6 @@ import datetime as _dt
 import math
 import os
 import warnings
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, overload
 
@@ -15,6 +14,7 @@ import numpy as np
 from ..data import TorqueMap
 from ..errors import FitWarning, ModelError, TorqueMapError
 from ._model import MAX_COEFFICIENTS, PASSIVE_MODES, RECModel
+from ._robust import Downweighted, reweighted, robust_scale
 from ._schema import saveable_text
 from ._spline import SplineModel, fit_spline
 
@@ -25,17 +25,6 @@ R2_WARN = 0.98
 #: A residual farther than this many robust standard deviations (1.4826·MAD) from the
 #: median is an outlier (for Gaussian noise one point in 10¹⁵ lies that far).
 OUTLIER_Z = 8.0
-#: The robust fit (``robust=True``) gives a capture whose residual lies more than this many
-#: robust standard deviations (:func:`robust_scale`) from the median the Huber weight
-#: ``ROBUST_Z / z`` instead of 1. With the scale taken from the 90th percentile, a clean
-#: map's largest residual lies 2.7 (virtual sREC) and 4.5 (muscle pair) of them out, so a
-#: clean map is fitted by plain least squares, bit for bit, and a spike of 40 N·m lies
-#: hundreds out.
-ROBUST_Z = 8.0
-#: Reweighting stops when no weight changes by more than this, or after ROBUST_ITERATIONS
-#: (a map with a few spikes settles in 3 to 8).
-ROBUST_TOLERANCE = 1e-4
-ROBUST_ITERATIONS = 30
 #: A condition number of the scaled design matrix above this gives a FitWarning: the
 #: coefficients then lose ≥ 8 of their 16 digits to round-off and noise.
 CONDITION_WARN = 1e8
@@ -64,7 +53,7 @@ ANGLE_SPAN_UNIT_LIMITS = (2 * math.pi, 180.0)
 
 
 @dataclass(frozen=True)
-class ChamberFit:
+class ChamberFit(Downweighted):
     """How well one chamber's polynomial fits its (sweep-averaged) map.
 
     Attributes
@@ -111,13 +100,6 @@ class ChamberFit:
     condition_deg: float
     weights: np.ndarray | None = None
     robust_sigma: float = math.nan
-
-    @property
-    def downweighted(self) -> np.ndarray:
-        """Indices of the points the robust fit gave a weight below 1 (outliers)."""
-        if self.weights is None:
-            return np.zeros(0, dtype=np.int64)
-        return np.flatnonzero(self.weights < 1.0)
 
 
 @dataclass(frozen=True)
@@ -182,61 +164,6 @@ class FitReport:
             }
             for c in self.chambers
         }
-
-
-def robust_scale(residual: np.ndarray) -> tuple[float, float]:
-    """Median and robust standard deviation of residuals, N·m.
-
-    The deviation is the 90th percentile of the distances from the median over 1.6449
-    (equal to σ for Gaussian residuals), floored at 1 µN·m (below any torque sensor's
-    resolution). It stands up to 10 % of outliers; unlike 1.4826·MAD it is not fooled by
-    a map most of whose residuals are tiny (a muscle's slack region, fitted almost exactly)
-    into taking the rest for outliers.
-    """
-    med = float(np.median(residual))
-    q90 = float(np.quantile(np.abs(residual - med), 0.9))
-    return med, max(q90 / 1.6449, 1e-6)
-
-
-def huber_weights(residual: np.ndarray) -> np.ndarray:
-    """Huber weights ``min(1, ROBUST_Z / z)`` of residuals, z their distance from the median
-    in robust standard deviations (:func:`robust_scale`)."""
-    med, sigma = robust_scale(residual)
-    z = np.abs(residual - med) / sigma
-    return np.asarray(np.minimum(1.0, ROBUST_Z / np.maximum(z, 1e-300)))
-
-
-def reweighted(solve: Callable[[np.ndarray | None], np.ndarray], A: np.ndarray, y: np.ndarray,
-               robust: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Least squares, or (``robust``) a Huber M-estimate by iteratively reweighted least
-    squares.
-
-    Parameters
-    ----------
-    solve : callable
-        ``solve(w)`` returns the coefficients minimising ``Σ wᵢ (yᵢ − (A c)ᵢ)²`` (plus
-        whatever penalty the family adds); ``w`` is None for the plain fit.
-    A, y : ndarray
-        Design matrix and data (N·m) the residuals are taken of.
-    robust : bool
-        Reweight, starting from the plain fit, until the weights settle.
-
-    Returns
-    -------
-    coefficients, weights : ndarray
-        The solution and the final weight of each point (all 1: the plain fit, unchanged).
-    """
-    sol = solve(None)
-    w = np.ones(y.size)
-    if not robust:
-        return sol, w
-    for _ in range(ROBUST_ITERATIONS):
-        w_new = huber_weights(y - A @ sol)
-        if np.max(np.abs(w_new - w)) <= ROBUST_TOLERANCE:
-            break
-        w = w_new
-        sol = solve(w)
-    return sol, w
 
 
 def design_matrix(x: np.ndarray, p: np.ndarray, alpha_degree: int, beta_degree: int) -> np.ndarray:

@@ -34,6 +34,7 @@ from ..errors import (
     TorqueMapError,
 )
 from ._model import EXTRAPOLATION_MODES, MAX_TABLE_VALUE, PASSIVE_MODES
+from ._robust import Downweighted, reweighted, robust_scale
 
 if TYPE_CHECKING:
     import casadi as ca
@@ -386,7 +387,7 @@ def _out(value: np.ndarray) -> np.ndarray | float:
 
 # -- the fit ----------------------------------------------------------------------------------
 @dataclass(frozen=True)
-class SplineChamberFit:
+class SplineChamberFit(Downweighted):
     """How well one chamber's spline fits its (sweep-averaged) map.
 
     Attributes
@@ -409,7 +410,7 @@ class SplineChamberFit:
         The robust fit's weight of each point in [0, 1] (all 1: plain least squares);
         ``rmse`` and ``r2`` are weighted by them, ``max_error`` is over all points.
     robust_sigma : float
-        Robust standard deviation of the residuals, 1.4826·MAD, N·m.
+        Robust standard deviation of the residuals (:func:`robust_scale`), N·m.
     """
 
     chamber: int
@@ -423,13 +424,6 @@ class SplineChamberFit:
     residual: np.ndarray
     weights: np.ndarray | None = None
     robust_sigma: float = math.nan
-
-    @property
-    def downweighted(self) -> np.ndarray:
-        """Indices of the points the robust fit gave a weight below 1 (outliers)."""
-        if self.weights is None:
-            return np.zeros(0, dtype=np.int64)
-        return np.flatnonzero(self.weights < 1.0)
 
 
 @dataclass(frozen=True)
@@ -521,7 +515,7 @@ def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
     from scipy.optimize import lsq_linear
 
     from .. import __version__
-    from ._fit import _check_plausible, reweighted, robust_scale
+    from ._fit import _check_plausible
     from ._schema import saveable_text
 
     if passive not in PASSIVE_MODES:
