@@ -85,29 +85,17 @@ def _sync_folder(folder: Path) -> None:
         os.close(fd)
 
 
+#: A temporary file written, flushed and synced, and the file it is to replace.
+_Staged = tuple[str, Path]
+
+
 @contextlib.contextmanager
-def atomic_open(path: str | os.PathLike[str], mode: str = "w", *,
-                encoding: str = "utf-8", newline: str | None = None) -> Iterator[IO[Any]]:
-    """Open ``path`` for writing so that it is replaced only when the block succeeds.
-
-    Parameters
-    ----------
-    path : path
-        The file to write; its folder must exist.
-    mode : {"w", "wb"}
-        Text or binary.
-    encoding : str
-        Text encoding (text mode only).
-    newline : str, optional
-        As for :func:`open` (``""`` for the :mod:`csv` module; text mode only).
-
-    Yields
-    ------
-    file object
-        A handle on the temporary file. When the block ends normally its content is
-        flushed, synced and moved over ``path``; when the block raises, the temporary file
-        is removed, ``path`` is left as it was and the exception propagates.
-    """
+def _staged(path: str | os.PathLike[str], mode: str, encoding: str, newline: str | None,
+            staged: list[_Staged]) -> Iterator[IO[Any]]:
+    """A handle on a temporary file beside ``path``. When the block ends normally the file
+    is flushed, synced and closed, and appended to ``staged`` for :func:`_commit`; when the
+    block raises, it is removed. A target that is not a regular file (a device, a FIFO) is
+    written in place and nothing is staged."""
     if mode not in ("w", "wb"):
         raise ValueError(f"atomic_open: mode must be 'w' or 'wb', got {mode!r}")
     binary = mode == "wb"
@@ -133,14 +121,59 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w", *,
             yield fh
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, target)
     except BaseException as e:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
+        _discard([(tmp, target)])
         if isinstance(e, OSError) and e.filename is None:
             e.filename = str(path)  # a full disk names the file the user asked for
         raise
-    _sync_folder(target.parent)
+    staged.append((tmp, target))
+
+
+def _discard(staged: list[_Staged]) -> None:
+    for tmp, _ in staged:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+
+
+def _commit(staged: list[_Staged]) -> None:
+    """Move every staged file over its target, then make the renames durable."""
+    for i, (tmp, target) in enumerate(staged):
+        try:
+            os.replace(tmp, target)
+        except BaseException:
+            _discard(staged[i:])
+            raise
+    for folder in {target.parent for _, target in staged}:
+        _sync_folder(folder)
+
+
+@contextlib.contextmanager
+def atomic_open(path: str | os.PathLike[str], mode: str = "w", *,
+                encoding: str = "utf-8", newline: str | None = None) -> Iterator[IO[Any]]:
+    """Open ``path`` for writing so that it is replaced only when the block succeeds.
+
+    Parameters
+    ----------
+    path : path
+        The file to write; its folder must exist.
+    mode : {"w", "wb"}
+        Text or binary.
+    encoding : str
+        Text encoding (text mode only).
+    newline : str, optional
+        As for :func:`open` (``""`` for the :mod:`csv` module; text mode only).
+
+    Yields
+    ------
+    file object
+        A handle on the temporary file. When the block ends normally its content is
+        flushed, synced and moved over ``path``; when the block raises, the temporary file
+        is removed, ``path`` is left as it was and the exception propagates.
+    """
+    staged: list[_Staged] = []
+    with _staged(path, mode, encoding, newline, staged) as fh:
+        yield fh
+    _commit(staged)
 
 
 def write_text(path: str | os.PathLike[str], text: str, encoding: str = "utf-8") -> Path:
@@ -171,8 +204,8 @@ def write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
 
 def write_texts(files: Mapping[Path, str], encoding: str = "utf-8") -> list[Path]:
     """Write several files that belong together (a C header and its source): every one is
-    written and synced before any is replaced, so a failure while writing leaves all the
-    old files.
+    written, flushed and synced before any is replaced, so a failure while writing (a full
+    disk at any file's last buffer) leaves all the old files.
 
     Parameters
     ----------
@@ -186,9 +219,15 @@ def write_texts(files: Mapping[Path, str], encoding: str = "utf-8") -> list[Path
     list of pathlib.Path
         The paths, in the mapping's order.
     """
-    with contextlib.ExitStack() as stack:
+    staged: list[_Staged] = []
+    try:
         for path, text in files.items():
-            stack.enter_context(atomic_open(path, "w", encoding=encoding)).write(text)
+            with _staged(path, "w", encoding, None, staged) as fh:
+                fh.write(text)
+    except BaseException:
+        _discard(staged)
+        raise
+    _commit(staged)  # only once every file is complete on disk
     return list(files)
 
 

@@ -25,6 +25,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import recopt
@@ -160,6 +161,25 @@ def test_saving_a_model_that_could_not_be_read_back_keeps_the_old_file(model, tm
     _assert_untouched(tmp_path, before, "model.json")
 
 
+@pytest.mark.parametrize("value, problem", [
+    (2**127, r"integer of 39 digits"),  # a UUID as an int: json writes it, the reader refuses
+    ({(1, 2): 3}, r"not plain JSON text"),
+    (float("nan"), r"not plain JSON text"),
+    (np.int64(3), r"not plain JSON text"),
+    ({"deep": [[[[[[[[[[[[1]]]]]]]]]]]]}, r"nested deeper than 12 levels"),
+])
+def test_metadata_the_reader_would_refuse_is_refused_by_save(model, tmp_path, value, problem):
+    """save runs the reader's own checks on the bytes it would write (found by an
+    independent tester: a 39-digit integer was saved, then refused on load, and other
+    values raised AttributeError or TypeError instead of ModelFileError)."""
+    m = model.with_passive("once")
+    m.metadata = {**model.metadata, "serial": value}
+    before = _old_files(tmp_path, "model.json")
+    with pytest.raises(ModelFileError, match=r"model\.json: cannot save the model: .*" + problem):
+        m.save(tmp_path / "model.json")
+    _assert_untouched(tmp_path, before, "model.json")
+
+
 def _undecodable_csv(torque_map: TorqueMap, folder: Path) -> Path:
     """The rig's CSV under a name with a byte that is not UTF-8 (``bad\\xff.csv``)."""
     path = folder / os.fsdecode(b"bad\xff.csv")
@@ -214,6 +234,28 @@ def test_a_c_export_that_fails_mid_write_keeps_both_old_files(model, tmp_path, d
     with pytest.raises(OSError, match="No space left on device"):
         export_c(recopt.Allocator(model), tmp_path, prefix="act")
     assert hit == [failing]
+    for name in ("act.h", "act.c"):
+        _assert_untouched(tmp_path, before, name)
+
+
+@pytest.mark.parametrize("failing", ["act.h", "act.c"])
+def test_a_c_export_whose_file_fails_at_its_last_sync_keeps_both_old_files(model, tmp_path,
+                                                                          monkeypatch, failing):
+    """A small header sits in the write buffer until it is flushed at the end: a full disk
+    then fails its flush or sync, after the source might already be in place (found by an
+    independent tester on a full tmpfs: the new act.c beside the old act.h). Every file of
+    an export is complete on disk before any replaces its old one."""
+    before = _old_files(tmp_path, "act.h", "act.c")
+    real_fsync = os.fsync
+
+    def fsync(fd: int) -> None:
+        if os.path.basename(os.readlink(f"/proc/self/fd/{fd}")).startswith(f".{failing}."):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_fsync(fd)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    with pytest.raises(OSError, match="No space left on device"):
+        export_c(recopt.Allocator(model), tmp_path, prefix="act")
     for name in ("act.h", "act.c"):
         _assert_untouched(tmp_path, before, name)
 

@@ -21,7 +21,7 @@ import re
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .._atomic import write_text
+from .._atomic import write_bytes
 from ..errors import ModelError, ModelFileError
 
 if TYPE_CHECKING:
@@ -134,11 +134,20 @@ def dump_model(model: RECModel | SplineModel, path: Path) -> Path:
     from ._spline import SplineModel
 
     doc = spline_to_dict(model) if isinstance(model, SplineModel) else model_to_dict(model)
-    # the reader's limits, checked before anything is written: a file recopt writes loads
-    _check_tree(f"{path}: cannot save the model", doc, "", 1)
-    text = json.dumps(doc, indent=2, ensure_ascii=False, allow_nan=False)
+    where = f"{path}: cannot save the model"
     try:
-        write_text(path, text + "\n", encoding="utf-8")
+        _check_tree(where, doc, "", 1)  # names the field of a string the reader refuses
+        text = json.dumps(doc, indent=2, ensure_ascii=False, allow_nan=False)
+        data = (text + "\n").encode("utf-8")
+    except (TypeError, AttributeError, ValueError, RecursionError) as e:
+        if isinstance(e, ModelFileError):
+            raise
+        raise ModelFileError(f"{where}: its metadata is not plain JSON text ({e})") from None
+    # the reader's own checks on exactly these bytes, before anything is written: a file
+    # recopt writes loads (the fields are the model's own; metadata is what can fail)
+    _parse_bytes(data, where)
+    try:
+        write_bytes(path, data)
     except OSError as e:
         raise ModelFileError(f"{path}: cannot write the model file: {e.strerror or e}") from e
     return path
@@ -273,6 +282,11 @@ def _parse(path: Path, name: str) -> Any:
         raise ModelFileError(f"{name}: no such model file") from None
     except OSError as e:
         raise ModelFileError(f"{name}: cannot read the model file: {e}") from e
+    return _parse_bytes(data, name)
+
+
+def _parse_bytes(data: bytes, name: str) -> Any:
+    """The JSON document in ``data``, within the size, depth, string and number limits."""
     if len(data) > MAX_FILE_BYTES:
         raise ModelFileError(f"{name}: larger than {MAX_FILE_BYTES} bytes; a model file is "
                              "a few KiB (is this a model file?)")
