@@ -16,11 +16,12 @@ head -1``) ends the command quietly with status 0.
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import os
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NoReturn
@@ -98,6 +99,26 @@ def _output_dir(text: str) -> str:
     return text
 
 
+def _checked_path(check: Callable[[str], None]) -> Callable[[str], None]:
+    """``check`` with a path the system cannot look at (too long, a loop of links) refused
+    as a wrong argument, not left to escape as an OSError from argparse."""
+
+    @functools.wraps(check)
+    def checked(text: str) -> None:
+        try:
+            check(text)
+        except OSError as e:
+            raise argparse.ArgumentTypeError(
+                f"cannot use the path {_shown_path(text)}: {e.strerror or e}") from None
+
+    return checked
+
+
+def _shown_path(text: str) -> str:
+    return repr(text) if len(text) <= 80 else repr(text[:77] + "...")
+
+
+@_checked_path
 def _check_output_file(text: str) -> None:
     path = Path(text)
     if path.is_dir():
@@ -108,6 +129,7 @@ def _check_output_file(text: str) -> None:
                                          "existing folder")
 
 
+@_checked_path
 def _check_output_dir(text: str) -> None:
     path = Path(text)
     for p in (path, *path.parents):
@@ -380,7 +402,14 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
         print(f"recopt feasibility: error: --p-max ({args.p_max:g} bar) must exceed "
               f"--p-min ({args.p_min:g} bar)", file=sys.stderr)
         return 2
+    k_levels = _levels(args.stiffness_levels, "--stiffness-levels")
+    t_levels = _levels(args.torque_levels, "--torque-levels")
     if args.theta_deg is not None:
+        if k_levels is not None or t_levels is not None:
+            print("recopt feasibility: error: --stiffness-levels and --torque-levels set the "
+                  "envelopes over the range; with --theta-deg the whole set at that angle is "
+                  "shown: drop one or the other", file=sys.stderr)
+            return 2
         theta = _angle_in_range(args, model, "the set shown is the one at")
         lo, hi = model.theta_range
         theta = min(max(theta, lo), hi)
@@ -406,8 +435,6 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
         return 0
     from .feasibility import envelope_levels
 
-    k_levels = _levels(args.stiffness_levels, "--stiffness-levels")
-    t_levels = _levels(args.torque_levels, "--torque-levels")
     auto_k, auto_t = envelope_levels(model, p_min=args.p_min, p_max=args.p_max)
     k_levels = auto_k if k_levels is None else np.asarray(k_levels, float)
     t_levels = auto_t if t_levels is None else np.asarray(t_levels, float)
@@ -922,12 +949,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     args, extra = parser.parse_known_args(argv)
     if extra:
         _unrecognized(parser, args.command, extra)
+    _one_value_each(parser, args)
     command = f"recopt {args.command}"
 
     def show(message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> None:
         print(f"{command}: warning: {_one_line(str(message))}", file=sys.stderr)
 
-    reason = _check_outputs(args)
+    try:
+        reason = _check_outputs(args)
+    except OSError as e:  # a path the system cannot even look at: too long, a loop
+        reason = f"cannot use the path {e.filename}: {e.strerror or e}"
     if reason is not None:
         print(f"{command}: error: {_one_line(reason)}", file=sys.stderr)
         return 2
@@ -961,14 +992,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INTERNAL
 
 
+def _subparser(parser: argparse.ArgumentParser, command: str) -> argparse.ArgumentParser:
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return sub.choices[command]
+
+
+def _one_value_each(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Refuse ``--option=--``, which argparse (3.11) reads as the end of the options and so
+    as an empty list of values, past the option's type check."""
+    subparser = _subparser(parser, args.command)
+    for action in subparser._actions:
+        if (action.option_strings and action.nargs is None
+                and isinstance(getattr(args, action.dest, None), list)):
+            subparser.error(f"argument {'/'.join(action.option_strings)}: expected one value")
+
+
 def _unrecognized(parser: argparse.ArgumentParser, command: str,
                   extra: Sequence[str]) -> NoReturn:
     """The sub-command's own error for arguments it does not know, with the nearest of its
     options for each misspelt one (the main parser would only say ``recopt: error``)."""
     import difflib
 
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    subparser: argparse.ArgumentParser = sub.choices[command]
+    subparser = _subparser(parser, command)
     options = [o for action in subparser._actions for o in action.option_strings]
     hints = []
     for token in extra:

@@ -393,6 +393,7 @@ def _bad_cases(tmp_path: Path, m: str, rig: str) -> list[tuple[list[str], str]]:
     none = str(tmp_path / "none")
     demand = ["--theta-deg", "10", "--torque", "1", "--stiffness-nm-per-deg", "0.3"]
     out = str(tmp_path / "out")
+    long = str(tmp_path / ("b" * 300))  # a file name beyond NAME_MAX (255 bytes)
     cases = [
         (["demo", "--out", m], "recopt demo: error: argument --out: cannot write into"),
         (["demo", "--seed", "x"], "recopt demo: error: argument --seed"),
@@ -444,6 +445,24 @@ def _bad_cases(tmp_path: Path, m: str, rig: str) -> list[tuple[list[str], str]]:
         (["bench", "--out", m], "recopt bench: error: argument --out: cannot write into"),
         (["bench", "--methods"], "argument --methods: expected at least one argument"),
         (["bench", "--quick", "--plant", "x"], "argument --plant: invalid choice"),
+        # found by an independent tester: names beyond NAME_MAX, a very long prefix,
+        # `--option=--` (argparse reads it as an empty list), levels beyond the cap
+        (["fit", rig, "-o", long + ".json"], "argument -o/--output: cannot use the path"),
+        (["fit", rig, "-o", out, "--report", long], "argument --report: cannot use the path"),
+        (["fit", rig, "-o=--"], "argument -o/--output: expected one value"),
+        (["fit", long + ".csv", "-o", out], "recopt fit: error: File name too long"),
+        (["demo", "--out", long], "argument --out: cannot use the path"),
+        (["allocate", m, "--theta-deg=--", *demand[2:]], "--theta-deg: expected one value"),
+        (["allocate", m, *demand[:2], "--torque=--", *demand[4:]], "--torque: expected one"),
+        (["feasibility", m, "--theta-deg", "30", "--plot", long + ".png"],
+         "argument --plot: cannot use the path"),
+        (["feasibility", m, "--torque-levels", *"12345678"], "at most 5 values, got 8"),
+        (["feasibility", m, "--theta-deg", "20", "--torque-levels", "1"],
+         "with --theta-deg the whole set at that angle is shown"),
+        (["export-c", m, "--out", long, "--prefix", "p"], "argument --out: cannot use the path"),
+        (["export-c", m, "--out", out, "--prefix", "a" * 5000], "at most 64 characters"),
+        (["experiment", "saturation", "--out", long], "argument --out: cannot use the path"),
+        (["bench", "--out", long], "argument --out: cannot use the path"),
     ]
     if HAS_PROC:
         cases += [

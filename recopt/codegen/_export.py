@@ -162,6 +162,17 @@ def _unpack(model: Any, settings: Any) -> tuple[Any, Any]:
     return model, settings
 
 
+#: The longest prefix: C99 promises 31 significant characters of an external name, and the
+#: longest public name is the prefix plus ``_allocate_rate_branch`` (21 characters) — a
+#: longer prefix still compiles with GCC and Clang, but no file name should near NAME_MAX.
+MAX_PREFIX = 64
+
+
+def _shown(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else f"{text[:77]}..."
+
+
 def check_prefix(prefix: object) -> str:
     """``prefix`` if it is a C identifier (ASCII letters, digits and ``_``, not starting with
     a digit), the only names that make valid C and plain file names.
@@ -184,7 +195,11 @@ def check_prefix(prefix: object) -> str:
     if not isinstance(prefix, str) or _PREFIX.fullmatch(prefix) is None:
         raise ConfigurationError(
             f"prefix must be a C identifier (ASCII letters, digits and _, not starting with "
-            f"a digit), got {prefix!r}")
+            f"a digit), got {_shown(prefix)}")
+    if len(prefix) > MAX_PREFIX:
+        raise ConfigurationError(
+            f"prefix must be at most {MAX_PREFIX} characters (it begins every C name and "
+            f"both file names), got {len(prefix)}: {_shown(prefix)}")
     return prefix
 
 
