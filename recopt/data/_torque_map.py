@@ -326,10 +326,15 @@ class TorqueMap:
                                  f"columns {', '.join(REQUIRED_COLUMNS)}")
         # a file without quotes (every rig's) is parsed vectorised; quoting needs the csv
         # module's state machine, row by row
-        parse = _parse_plain if data.find(b'"', start) < 0 else _parse_quoted
-        _, cols = parse(data, start, name)
-        del data
-        numeric, texts, lines = cols.finish()
+        parsed = _parse_fast(data, start, name) if len(data) >= _FAST_BYTES else None
+        if parsed is None:
+            parse = _parse_plain if data.find(b'"', start) < 0 else _parse_quoted
+            _, cols = parse(data, start, name)
+            del data
+            parsed = cols.finish()
+        else:
+            del data
+        numeric, texts, lines = parsed
         where = _Where(name, lines)
         extra = {h: v for h, v in texts.items() if h not in _OPTIONAL}
         theta = numeric["theta_deg"]
@@ -761,13 +766,7 @@ def _parse_plain(data: bytes, start: int, name: str) -> tuple[list[str], _Column
     """Parse a file without any '"' (no quoting: a cell is what lies between commas),
     vectorised over blocks of lines."""
     u = np.frombuffer(data, np.uint8)
-    m = _EOL.search(data, start)
-    head_end, pos = (m.start(), m.end()) if m else (len(data), len(data))
-    raw = data[start:head_end].decode("utf-8").split(",") if head_end > start else []
-    for j, cell in enumerate(raw):
-        if len(cell) > MAX_FIELD_CHARS:
-            raise _long_cell(name, 1, j + 1, len(cell))
-    header = [h.strip(_BLANKS) for h in raw]
+    header, pos = _plain_header(data, start, name)
     _check_header(header, name)
     cols = _Columns(header, name)
     ncols = len(header)
@@ -779,6 +778,33 @@ def _parse_plain(data: bytes, start: int, name: str) -> tuple[list[str], _Column
         line0 = _plain_block(data, u, pos, end, line0, ncols, cols)
         pos = end
     return header, cols
+
+
+def _plain_header(data: bytes, start: int, name: str) -> tuple[list[str], int]:
+    """The header of a file without quotes, and where its data lines begin."""
+    m = _EOL.search(data, start)
+    head_end, pos = (m.start(), m.end()) if m else (len(data), len(data))
+    raw = data[start:head_end].decode("utf-8").split(",") if head_end > start else []
+    for j, cell in enumerate(raw):
+        if len(cell) > MAX_FIELD_CHARS:
+            raise _long_cell(name, 1, j + 1, len(cell))
+    return [h.strip(_BLANKS) for h in raw], pos
+
+
+def _quoted_header(data: bytes, start: int) -> tuple[list[str], int] | None:
+    """The header of a file with quotes as the csv module reads it, and where its data
+    lines begin; None where the csv module must judge it (a quote open at the line's end,
+    malformed quoting, a cell over the limit)."""
+    m = _EOL.search(data, start)
+    pos = m.end() if m else len(data)
+    try:
+        rows = list(csv.reader(io.StringIO(data[start:pos].decode("utf-8"), newline=""),
+                               strict=True))
+    except csv.Error:
+        return None
+    if len(rows) != 1 or any(len(cell) > MAX_FIELD_CHARS for cell in rows[0]):
+        return None
+    return [h.strip(_BLANKS) for h in rows[0]], pos
 
 
 def _plain_block(data: bytes, whole: np.ndarray, pos: int, end: int, line0: int, ncols: int,
@@ -953,6 +979,97 @@ def _quoted_chunk(chunk: list[list[str]], chunk_lines: list[int], cols: _Columns
                        <= _POOLED_BYTES)
     cols.lines.append(lines)
     cols.n += len(chunk)
+
+
+
+# -- the compiled scanner (large files) ------------------------------------------------------
+#: Files of at least this many bytes are scanned by the C scanner (:mod:`._csv_scan`, built
+#: once per machine and cached); smaller ones by the numpy path above, which needs no
+#: compiler, so that a first build never makes a small file slow. Both read one grammar to
+#: the same values; the scanner vouches only for files it accepts whole, anything else (an
+#: error, quoting it does not handle) is parsed again by the numpy path or the csv module,
+#: whose results and errors are the reader's.
+_FAST_BYTES = 1 << 20
+#: The automaton's next-state table as the scanner reads it (state * 6 + byte class).
+_DFA_C = np.ascontiguousarray(_DFA, np.int8)
+
+
+def _parse_fast(data: bytes, start: int, name: str) -> tuple[
+        dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray] | None:
+    """The columns of a file by the C scanner, or None where the reference parsers must
+    judge it (they then give the reader's result or error)."""
+    from ._csv_scan import scanner
+
+    scan = scanner()
+    if scan is None:
+        return None
+    quoted = data.find(b'"', start) >= 0
+    if quoted:
+        found = _quoted_header(data, start)
+        if found is None:
+            return None
+        header, pos = found
+    else:
+        header, pos = _plain_header(data, start, name)
+    _check_header(header, name)
+    numeric = ("chamber", *_NUMERIC)
+    text_names = [h for h in header if h not in REQUIRED_COLUMNS]
+    kinds = np.array([numeric.index(h) if h in numeric else -1 - text_names.index(h)
+                      for h in header], np.int64)
+    # rows: at most one a line and one per ncols - 1 commas (the arrays below are sized
+    # by this; pages never written are never resident)
+    ends = data.count(b"\n", pos) + data.count(b"\r", pos) - data.count(b"\r\n", pos)
+    ends += not data.endswith((b"\n", b"\r"))  # a last line without a terminator
+    maxrows = min(ends, data.count(b",", pos) // (len(header) - 1) + 1)
+    size = len(data) - pos + 1
+    u = np.frombuffer(data, np.uint8)
+    nums = np.empty((len(numeric), maxrows))
+    lines = np.empty(maxrows, np.int32)
+    ids = np.empty((maxrows, len(text_names)), np.int32)
+    texts = np.empty(size, np.uint8)
+    pool = np.empty(size, np.uint8)
+    # a number strtod converts has ≥ 16 digits or a power of ten past 22 ("1e23"): ≥ 4
+    # bytes and a separator
+    slow_cap = size // 5 + 1
+    slow = np.empty((slow_cap, 3), np.int64)
+    counts = np.zeros(5, np.int64)
+    status = scan(u.ctypes.data, u.size, pos, 1, kinds.ctypes.data, kinds.size,
+                  len(text_names), maxrows, int(quoted), _CLASS.ctypes.data,
+                  _DFA_C.ctypes.data, _ACCEPT.ctypes.data, _MANTISSA.ctypes.data,
+                  _FRACTION.ctypes.data, _POW10.ctypes.data, MAX_FIELD_CHARS,
+                  nums.ctypes.data, lines.ctypes.data, ids.ctypes.data, texts.ctypes.data,
+                  pool.ctypes.data, slow.ctypes.data, slow_cap, size, counts.ctypes.data)
+    n, tlen, plen, nslow, _ = (int(c) for c in counts)
+    if status != 0 or n == 0:
+        return None
+    if nslow:
+        s = slow[:nslow]
+        values = _strtod(u, s[:, 0], s[:, 1])
+        if not np.isfinite(values).all():
+            return None
+        nums.ravel()[s[:, 2]] = values
+    del slow
+    columns = {col: nums[k, :n].copy() if n < maxrows else nums[k]
+               for k, col in enumerate(numeric)}
+    del nums
+    strings: dict[str, np.ndarray] = {}
+    if text_names:
+        shared = pool[:plen].tobytes().decode("utf-8").split("\n")[:-1]
+        del pool
+        own = texts[:tlen].tobytes().decode("utf-8").split("\n")[:-1]
+        del texts
+        n_shared = len(shared)
+        cells = np.empty(n_shared + len(own), dtype=object)
+        cells[:n_shared] = shared
+        cells[n_shared:] = own
+        del shared, own
+        for t, h in enumerate(text_names):
+            idx = ids[:n, t].astype(np.intp)
+            own_cell = idx < 0
+            idx[own_cell] = n_shared - 1 - idx[own_cell]  # -m: the m-th own cell
+            strings[h] = cells[idx]
+        del cells
+    return columns, strings, lines[:n].copy() if n < maxrows else lines
 
 
 def _read_bytes(path: Path, name: str) -> bytes:
