@@ -229,13 +229,9 @@ FLAGS = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-O2", "-ffp-co
          "-fPIC", "-shared")
 
 
-@functools.cache
-def scanner() -> Callable[..., int] | None:
-    """``recopt_csv_scan`` from the cached library (built on first use), or None without a
-    C compiler or a library that builds and loads."""
-    from .. import _cache
-    from ..codegen._build import _build, _compiler_identity, find_c_compiler
-    from ..errors import ConfigurationError
+def _recipe() -> tuple[str, str, str] | None:
+    """(compiler, driver source, library file name), or None without a compiler."""
+    from ..codegen._build import _compiler_identity, find_c_compiler
 
     cc = find_c_compiler()
     if cc is None:
@@ -243,7 +239,28 @@ def scanner() -> Callable[..., int] | None:
     driver = f'#include "{PREFIX}.h"\n'
     key = hashlib.sha256("\0".join((HEADER, SOURCE, driver, *FLAGS, _compiler_identity(cc))
                                    ).encode()).hexdigest()[:32]
-    name = f"{PREFIX}_{key}.so"
+    return cc, driver, f"{PREFIX}_{key}.so"
+
+
+def library_name() -> str:
+    """The file name of the scanner's library in the cache (a hash of the source, the
+    flags and the compiler), or "" without a compiler."""
+    recipe = _recipe()
+    return "" if recipe is None else recipe[2]
+
+
+@functools.cache
+def scanner() -> Callable[..., int] | None:
+    """``recopt_csv_scan`` from the cached library (built on first use), or None without a
+    C compiler or a library that builds and loads."""
+    from .. import _cache
+    from ..codegen._build import _build
+    from ..errors import ConfigurationError
+
+    recipe = _recipe()
+    if recipe is None:
+        return None
+    cc, driver, name = recipe
     try:
         root = _cache.trusted_root() or _cache.private_dir()
         path = root / name
