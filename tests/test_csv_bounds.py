@@ -17,16 +17,21 @@ import pytest
 
 import recopt
 from recopt import TorqueMap, TorqueMapError
-from recopt.data import _torque_map
+from recopt.data import _csv_scan, _torque_map
 
 #: The bound docs/csv-format.md states: peak memory (resident set growth while reading)
-#: per byte of file, and seconds per MiB. The time bound here is 8x the stated 2 s per
-#: 32 MiB, because the suite runs on shared machines; the memory bound is the stated one.
+#: per byte of file, whichever path reads it.
 BYTES_PER_BYTE = 20.0
-SECONDS_PER_MIB = 0.5
-#: A file with quotes is read by the csv module row by row (docs/csv-format.md: ≈ 6 s per
-#: 32 MiB); the same 8x margin.
-QUOTED_SECONDS_PER_MIB = 1.5
+#: The time it states: 2 s per 32 MiB (the C scanner, every shape, quoted included). The
+#: test allows 4x that, scaled by the file's size (0.25 s per MiB), because the suite runs
+#: on shared machines: on this one (2 cores shared by six jobs) the same file's time
+#: varies by up to 2x from run to run; 4x still fails the numpy path on the quoted and the
+#: shortest-row shapes.
+SECONDS_PER_MIB = 4 * 2.0 / 32
+#: Without a C compiler the numpy path reads every file (docs/csv-format.md: up to ≈ 8.6 s
+#: per 32 MiB, 12 s with quotes on that machine): its own, looser bound, 2x those.
+NUMPY_SECONDS_PER_MIB = 0.5
+NUMPY_QUOTED_SECONDS_PER_MIB = 0.75
 H4 = "chamber,theta_deg,pressure_bar,torque_nm"
 
 
@@ -93,13 +98,24 @@ _CHILD = textwrap.dedent("""
     import json, resource, sys, time
     import recopt
     from recopt import TorqueMap
+    from recopt.data import _torque_map
 
     def status(key):
         with open("/proc/self/status") as fh:
             for line in fh:
                 if line.startswith(key + ":"):
                     return int(line.split()[1]) * 1024
-    path, size = sys.argv[1], int(sys.argv[2])
+    path, size, reader = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+    if reader == "numpy":  # as without a C compiler
+        _torque_map._FAST_BYTES = 1 << 62
+    scanned = []  # whether the C scanner read the file (it hands back what it cannot)
+    fast = _torque_map._parse_fast
+
+    def watched(*args):
+        out = fast(*args)
+        scanned.append(out is not None)
+        return out
+    _torque_map._parse_fast = watched
     # a guard, not the measurement: what the base reader asked for (7 GiB for 4 MiB) must
     # fail here, not swap the machine
     limit = status("VmSize") + 24 * size + (256 << 20)
@@ -116,15 +132,17 @@ _CHILD = textwrap.dedent("""
         outcome = f"refused: {e}"
     seconds = time.perf_counter() - t
     print(json.dumps({"seconds": seconds, "peak": status("VmHWM") - before,
-                      "outcome": outcome}))
+                      "outcome": outcome, "scanned": any(scanned)}))
 """)
 
 
-def _measure(path: Path) -> dict:
-    """Peak resident-set growth (bytes) and seconds of reading ``path`` in a fresh process."""
+def _measure(path: Path, reader: str = "scanner") -> dict:
+    """Peak resident-set growth (bytes) and seconds of reading ``path`` in a fresh process,
+    by the C scanner (where the file is large enough) or by the numpy path."""
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
-    out = subprocess.run([sys.executable, "-c", _CHILD, str(path), str(path.stat().st_size)],
-                         capture_output=True, text=True, timeout=300, env=env, check=True)
+    out = subprocess.run([sys.executable, "-c", _CHILD, str(path), str(path.stat().st_size),
+                          reader], capture_output=True, text=True, timeout=300, env=env,
+                         check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -132,35 +150,54 @@ needs_proc = pytest.mark.skipif(not os.access("/proc/self/clear_refs", os.W_OK),
                                 reason="needs Linux's /proc/self/clear_refs to reset the peak")
 
 
+@pytest.fixture(scope="module")
+def scanner_built() -> bool:
+    """The scanner built into the suite's cache (once per machine, ≈ 1 s of C compile),
+    so that the children time reading, not the one-time build."""
+    return _csv_scan.scanner() is not None
+
+
+def _seconds_allowed(shape: str, reader: str, size: int) -> float:
+    if reader == "numpy":
+        per_mib = NUMPY_QUOTED_SECONDS_PER_MIB if shape == "quoted" else NUMPY_SECONDS_PER_MIB
+    else:
+        per_mib = SECONDS_PER_MIB
+    return per_mib * size / 2**20
+
+
 @needs_proc
+@pytest.mark.parametrize("reader", ["scanner", "numpy"])
 @pytest.mark.parametrize("shape", sorted(SHAPES))
-def test_reading_a_csv_is_bounded_by_its_size(tmp_path, shape):
+def test_reading_a_csv_is_bounded_by_its_size(tmp_path, shape, reader, scanner_built):
     """Item 1: 4 MiB of each adversarial shape loads within 20 bytes of memory per byte of
-    file (the base reader: 7.1 GiB asked for the wide extra column, 57 B/B for distinct rows)."""
+    file (the base reader: 7.1 GiB asked for the wide extra column, 57 B/B for distinct rows)
+    and, by the C scanner, within 4x 2 s per 32 MiB."""
+    if reader == "scanner" and not scanner_built:
+        pytest.skip("no C compiler: the numpy path reads every file")
     size = 4 << 20
     path = tmp_path / f"{shape}.csv"
     path.write_text(SHAPES[shape](size), encoding="utf-8")
-    m = _measure(path)
+    m = _measure(path, reader)
     assert m["outcome"].endswith(" rows"), m
+    assert m["scanned"] == (reader == "scanner"), m
     ratio = m["peak"] / path.stat().st_size
     assert ratio <= BYTES_PER_BYTE, f"{shape}: {ratio:.1f} bytes per byte, {m}"
-    per_mib = QUOTED_SECONDS_PER_MIB if shape == "quoted" else SECONDS_PER_MIB
-    assert m["seconds"] <= per_mib * size / 2**20, f"{shape}: {m}"
+    assert m["seconds"] <= _seconds_allowed(shape, reader, size), f"{shape}: {m}"
 
 
 @needs_proc
 @pytest.mark.skipif(os.environ.get("RECOPT_SLOW_TESTS") != "1",
-                    reason="the 32 MiB cap: set RECOPT_SLOW_TESTS=1 (about 5 s a shape)")
+                    reason="the 32 MiB cap: set RECOPT_SLOW_TESTS=1 (about 2 s a shape)")
 @pytest.mark.parametrize("shape", sorted(SHAPES))
-def test_reading_a_csv_at_the_size_cap_is_bounded(tmp_path, shape):
+def test_reading_a_csv_at_the_size_cap_is_bounded(tmp_path, shape, scanner_built):
     size = _torque_map.MAX_CSV_BYTES
     path = tmp_path / f"{shape}.csv"
     path.write_text(SHAPES[shape](size), encoding="utf-8")
-    m = _measure(path)
+    reader = "scanner" if scanner_built else "numpy"
+    m = _measure(path, reader)
     assert m["outcome"].endswith(" rows"), m
     assert m["peak"] / size <= BYTES_PER_BYTE, m
-    per_mib = QUOTED_SECONDS_PER_MIB if shape == "quoted" else SECONDS_PER_MIB
-    assert m["seconds"] <= per_mib * 32, m
+    assert m["seconds"] <= _seconds_allowed(shape, reader, size), m
 
 
 def test_the_wide_extra_column_keeps_every_cell_as_written(tmp_path):
