@@ -29,8 +29,9 @@ _OPTIONAL = ("sweep",)
 _NUMERIC = ("theta_deg", "pressure_bar", "torque_nm")
 #: Largest torque-map CSV read, bytes (a rig's map is tens of KiB; 32 MiB is ≈ 800,000
 #: captures). Reading costs at most 20 bytes of memory per byte of file, whatever the
-#: content (measured ≤ 15 at the cap, docs/csv-format.md), and 1.3-6.4 s per 32 MiB
-#: (13 s with quoted cells) on a loaded 2-core machine.
+#: content (measured ≤ 10 at the cap, docs/csv-format.md), and ≤ 2 s per 32 MiB for every
+#: shape, quoted cells included (the C scanner; measured 0.3-1.2 s on a shared 2-core
+#: machine); without a C compiler the numpy path takes up to ≈ 9 s (12 s quoted).
 MAX_CSV_BYTES = 32 << 20
 #: A measured gauge pressure down to this (bar) is a vented chamber read with sensor noise
 #: and counts as 0 bar; below it a pressure is refused as negative.
