@@ -19,11 +19,14 @@ from recopt import TorqueMap, TorqueMapError
 from recopt.codegen import find_c_compiler
 from recopt.data import _csv_scan, _torque_map
 
-_spec = importlib.util.spec_from_file_location(
-    "fuzz_inputs", Path(__file__).parents[1] / "benchmarks" / "fuzz_inputs.py")
-fuzz = importlib.util.module_from_spec(_spec)
-sys.modules.setdefault("fuzz_inputs", fuzz)
-_spec.loader.exec_module(fuzz)
+if "fuzz_inputs" in sys.modules:  # loaded once per session (test_fuzz.py loads it too)
+    fuzz = sys.modules["fuzz_inputs"]
+else:
+    _spec = importlib.util.spec_from_file_location(
+        "fuzz_inputs", Path(__file__).parents[1] / "benchmarks" / "fuzz_inputs.py")
+    fuzz = importlib.util.module_from_spec(_spec)
+    sys.modules["fuzz_inputs"] = fuzz
+    _spec.loader.exec_module(fuzz)
 _bounds_spec = importlib.util.spec_from_file_location(
     "csv_bounds", Path(__file__).parent / "test_csv_bounds.py")
 bounds = importlib.util.module_from_spec(_bounds_spec)
