@@ -258,3 +258,32 @@ def test_a_planted_scanner_in_a_shared_cache_is_not_loaded(tmp_path):
     built, ran, warning = out.stdout.strip().split(" ", 2)
     assert (built, ran) == ("True", "False"), out
     assert "does not use the cache" in warning and "writable by others" in warning, warning
+
+
+@needs_cc
+def test_the_scanners_numbers_equal_float_bit_for_bit(tmp_path, counting):
+    """The scanner's own conversion (Clinger's fast path, else strtod afterwards): float()
+    of each cell, signed zeros, ties, subnormals and 17-digit reprs included."""
+    rng = np.random.default_rng(7)
+    scaled = rng.uniform(-1, 1, 4000) * 10.0 ** rng.integers(-300, 300, 4000)
+    values = np.concatenate([rng.normal(0, 30, 6000), scaled,
+                             [0.0, -0.0, 5e-324, 1.7976931348623157e308, 2 ** 53 + 1.0]])
+    cells = ([repr(float(v)) for v in values] + [f"{v:.3f}" for v in values[:2000]]
+             + [f"{v:.15g}" for v in values[:2000]] + [f"{v:.6e}" for v in values[:2000]]
+             + ["-0", "+.5", "5.", "007", "1E+2", "0.1e-0", "9007199254740993", "1e22", "1e23",
+                "123456789012345", "1234567890123456", "0.000000000000000000001", "-.0e5",
+                "123456789012345678901234567890", "0." + "0" * 40 + "1", "4.9e-324"])
+    text = H + "\n" + "".join(f"{1 + (i & 1)},{i * 1e-3},1,{c}\n" for i, c in enumerate(cells))
+    path = tmp_path / "rig.csv"
+    path.write_text(text, encoding="utf-8")
+    saved = _torque_map._FAST_BYTES
+    _torque_map._FAST_BYTES = 0
+    try:
+        got = TorqueMap.from_csv(path)
+    finally:
+        _torque_map._FAST_BYTES = saved
+    assert counting.accepted == 1
+    want = np.array([float(c) for c in cells])
+    np.testing.assert_array_equal(got.torque.view(np.int64), want.view(np.int64))
+    theta = np.deg2rad(np.array([float(f"{i * 1e-3}") for i in range(len(cells))]))
+    np.testing.assert_array_equal(got.theta.view(np.int64), theta.view(np.int64))
