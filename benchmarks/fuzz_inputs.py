@@ -24,6 +24,7 @@ import sys
 import tempfile
 import time
 import tracemalloc
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
@@ -202,7 +203,10 @@ def check_model(data: bytes) -> str:
     E, r = model.matrices(th)
     assert np.all(np.isfinite(E)) and np.all(np.isfinite(r))
     assert np.max(np.abs(E)) <= 1e12 and np.max(np.abs(r)) <= 1e12
-    res = _allocator(model).allocate(0.5 * (lo + hi), 1.0, 10.0)
+    with warnings.catch_warnings():  # a box beyond the file's fitted pressures warns
+        warnings.simplefilter("ignore", recopt.RecoptWarning)
+        alloc = _allocator(model)
+    res = alloc.allocate(0.5 * (lo + hi), 1.0, 10.0)
     assert 0.4 <= res.p1 <= 6.0 and 0.4 <= res.p2 <= 6.0
     return "accepted"
 

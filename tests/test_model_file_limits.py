@@ -239,3 +239,17 @@ def test_a_hostile_file_at_the_size_cap_costs_a_bounded_time(model, tmp_path, sh
     except ModelFileError as e:
         assert shape == "long numeric list" and "must be a list of 1 to 21" in str(e)
     assert time.perf_counter() - t0 < 2.0
+
+
+@pytest.mark.parametrize("value", [[0.0, False], [3.0, 1.0], [0.0, 1e9], ["0", "6"], [0.0],
+                                   -1.0, [float("1e308"), 1e308]])
+def test_the_fitted_pressure_range_in_metadata_is_checked(model, tmp_path, value):
+    """recopt reads ``metadata.pressure_range_bar`` back (the allocator warns about a box
+    beyond it), so the reader checks it like a field: a fuzzed ``[0.0, false]`` loaded and
+    made the allocator warn about a 0..0 bar fit."""
+    doc = _doc(model)
+    assert doc["metadata"]["pressure_range_bar"] == [0.0, 6.0]  # what fit records
+    doc["metadata"]["pressure_range_bar"] = value
+    with pytest.raises(ModelFileError, match=r"m\.json: field 'metadata\.pressure_range_bar' "
+                       r"is .*; it must be the fitted pressures \[lowest, highest\] in bar"):
+        RECModel.load(_write(tmp_path, doc))

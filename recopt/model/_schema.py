@@ -208,9 +208,7 @@ def load_model(path: Path) -> RECModel | SplineModel:
             ch.only(("alpha", "beta", "band_alpha", "band_beta"))
             band[c] = (ch.numbers("band_alpha"), ch.numbers("band_beta"))
         coef[c] = (ch.numbers("alpha"), ch.numbers("beta"))
-    metadata = doc.get("metadata", {})
-    if not isinstance(metadata, dict):
-        raise ModelFileError(f"{name}: field 'metadata' must be an object")
+    metadata = _metadata(doc, name)
     try:
         return RECModel(coef["1"][0], coef["2"][0], coef["1"][1], coef["2"][1], (lo, hi),
                         center=center, scale=scale, passive=passive,
@@ -263,9 +261,7 @@ def _load_spline(doc: dict[str, Any], name: str) -> SplineModel:
                                  f"{MAX_BASIS} rows")
         coef.append([_Fields(name, {f"[{i}]": r}, where).numbers(f"[{i}]", most=MAX_BASIS)
                      for i, r in enumerate(rows)])
-    metadata = doc.get("metadata", {})
-    if not isinstance(metadata, dict):
-        raise ModelFileError(f"{name}: field 'metadata' must be an object")
+    metadata = _metadata(doc, name)
     try:
         return SplineModel(tt, tp, coef[0], coef[1], passive=f.string("passive"),
                            extrapolation=f.string("extrapolation"), metadata=metadata)
@@ -424,6 +420,29 @@ def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
                                  "keys of a model file must be unique")
             seen.add(key)
     return obj
+
+
+#: The highest pressure a model file may say it was fitted to (bar): the fit's own limit.
+PRESSURE_RANGE_LIMIT = 1000.0
+
+
+def _metadata(doc: dict[str, Any], name: str) -> dict[str, Any]:
+    """The free-form ``metadata`` object, with the one key recopt reads back checked:
+    ``pressure_range_bar``, the pressures the model was fitted to (the allocator warns
+    about a box beyond them), must be two numbers 0 ≤ lo ≤ hi ≤ 1,000 bar."""
+    metadata = doc.get("metadata", {})
+    if not isinstance(metadata, dict):
+        raise ModelFileError(f"{name}: field 'metadata' must be an object")
+    if "pressure_range_bar" in metadata:
+        value = metadata["pressure_range_bar"]
+        ok = (isinstance(value, list) and len(value) == 2
+              and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+              and 0.0 <= value[0] <= value[1] <= PRESSURE_RANGE_LIMIT)
+        if not ok:
+            raise ModelFileError(
+                f"{name}: field 'metadata.pressure_range_bar' is {_show(value)}; it must be "
+                f"the fitted pressures [lowest, highest] in bar, 0 to {PRESSURE_RANGE_LIMIT:g}")
+    return metadata
 
 
 def _show(value: Any) -> str:
