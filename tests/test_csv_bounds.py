@@ -22,6 +22,10 @@ from recopt.data import _csv_scan, _torque_map
 #: The bound docs/csv-format.md states: peak memory (resident set growth while reading)
 #: per byte of file, whichever path reads it.
 BYTES_PER_BYTE = 20.0
+#: ... except for text cells whose Python str objects alone take more: a single 4-byte
+#: character is an 80-byte str for 5 bytes of file (16 B/B before any array holds it).
+#: docs/csv-format.md states this bound for them.
+TEXT_BYTES_PER_BYTE = {"one_char_cells": 26.0}
 #: The time it states: 2 s per 32 MiB (the C scanner, every shape, quoted included). The
 #: test allows 4x that, scaled by the file's size (0.25 s per MiB), because the suite runs
 #: on shared machines: on this one (2 cores shared by six jobs) the same file's time
@@ -37,14 +41,15 @@ H4 = "chamber,theta_deg,pressure_bar,torque_nm"
 
 def _fill(head: str, first: list[str], row, size: int) -> str:
     parts = [head + "\n"] + [r + "\n" for r in first]
-    n = sum(len(p) for p in parts)
+    n = sum(len(p.encode("utf-8")) for p in parts)
     i = 0
     while True:
         r = row(i) + "\n"
-        if n + len(r) > size:
+        k = len(r) if r.isascii() else len(r.encode("utf-8"))
+        if n + k > size:
             return "".join(parts)
         parts.append(r)
-        n += len(r)
+        n += k
         i += 1
 
 
@@ -91,8 +96,17 @@ def quoted(size: int) -> str:
                                              '"a, b"', size)
 
 
+def one_char_cells(size: int) -> str:
+    """252 extra columns of one 4-byte character each (found by an independent tester): a
+    cell of 5 bytes of file becomes an 80-byte str, the most memory per byte a text cell
+    can take (cells of up to 3 bytes share one object per distinct value)."""
+    head = H4 + "," + ",".join(f"x{j}" for j in range(252))
+    return _fill(head, [], lambda i: f"{1 + (i & 1)},{i},1,2," + ",".join(
+        chr(0x1F600 + (i + j) % 80) for j in range(252)), size)
+
+
 SHAPES = {f.__name__: f for f in (wide_extra, distinct, many_columns, long_cells, tiny_rows,
-                                  short_text, quoted)}
+                                  short_text, quoted, one_char_cells)}
 
 _CHILD = textwrap.dedent("""
     import json, resource, sys, time
@@ -181,13 +195,12 @@ def test_reading_a_csv_is_bounded_by_its_size(tmp_path, shape, reader, scanner_b
     assert m["outcome"].endswith(" rows"), m
     assert m["scanned"] == (reader == "scanner"), m
     ratio = m["peak"] / path.stat().st_size
-    assert ratio <= BYTES_PER_BYTE, f"{shape}: {ratio:.1f} bytes per byte, {m}"
+    bound = TEXT_BYTES_PER_BYTE.get(shape, BYTES_PER_BYTE)
+    assert ratio <= bound, f"{shape}: {ratio:.1f} bytes per byte, {m}"
     assert m["seconds"] <= _seconds_allowed(shape, reader, size), f"{shape}: {m}"
 
 
 @needs_proc
-@pytest.mark.skipif(os.environ.get("RECOPT_SLOW_TESTS") != "1",
-                    reason="the 32 MiB cap: set RECOPT_SLOW_TESTS=1 (about 2 s a shape)")
 @pytest.mark.parametrize("shape", sorted(SHAPES))
 def test_reading_a_csv_at_the_size_cap_is_bounded(tmp_path, shape, scanner_built):
     size = _torque_map.MAX_CSV_BYTES
@@ -196,7 +209,7 @@ def test_reading_a_csv_at_the_size_cap_is_bounded(tmp_path, shape, scanner_built
     reader = "scanner" if scanner_built else "numpy"
     m = _measure(path, reader)
     assert m["outcome"].endswith(" rows"), m
-    assert m["peak"] / size <= BYTES_PER_BYTE, m
+    assert m["peak"] / size <= TEXT_BYTES_PER_BYTE.get(shape, BYTES_PER_BYTE), m
     assert m["seconds"] <= _seconds_allowed(shape, reader, size), m
 
 

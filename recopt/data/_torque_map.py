@@ -1057,15 +1057,15 @@ def _parse_fast(data: bytes, start: int, name: str) -> tuple[
     del nums
     strings: dict[str, np.ndarray] = {}
     if text_names:
-        shared = pool[:plen].tobytes().decode("utf-8").split("\n")[:-1]
+        shared = _split_cells(pool[:plen])
         del pool
-        own = texts[:tlen].tobytes().decode("utf-8").split("\n")[:-1]
-        del texts
-        n_shared = len(shared)
-        cells = np.empty(n_shared + len(own), dtype=object)
+        n_shared = shared.size
+        n_own = int(np.count_nonzero(texts[:tlen] == 10))
+        cells = np.empty(n_shared + n_own, dtype=object)
         cells[:n_shared] = shared
-        cells[n_shared:] = own
-        del shared, own
+        del shared
+        _split_cells(texts[:tlen], cells[n_shared:])
+        del texts
         for t, h in enumerate(text_names):
             idx = ids[:n, t].astype(np.intp)
             own_cell = idx < 0
@@ -1073,6 +1073,28 @@ def _parse_fast(data: bytes, start: int, name: str) -> tuple[
             strings[h] = cells[idx]
         del cells
     return columns, strings, lines[:n].copy() if n < maxrows else lines
+
+
+#: Bytes of cell text decoded at a time: a whole column's text as one str (4 bytes a
+#: character for emoji) and a list of all its cells would double the peak for a moment.
+_DECODE_BYTES = 1 << 20
+
+
+def _split_cells(buf: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """The newline-terminated UTF-8 cells in ``buf`` as str objects, in order, decoded a
+    block of whole cells at a time into ``out`` (or a new object array)."""
+    ends = np.flatnonzero(buf == 10)
+    if out is None:
+        out = np.empty(ends.size, dtype=object)
+    data = buf.tobytes()
+    start = i = 0
+    while i < ends.size:
+        j = int(np.searchsorted(ends, start + _DECODE_BYTES, side="right"))
+        j = max(j, i + 1)  # at least one cell, however long
+        stop = int(ends[j - 1])
+        out[i:j] = data[start:stop].decode("utf-8").split("\n")
+        start, i = stop + 1, j
+    return out
 
 
 def _read_bytes(path: Path, name: str) -> bytes:
