@@ -322,3 +322,16 @@ def test_absolute_pressures_are_refused_with_the_fix():
         recopt.fit(_tm(offset_pressure=1.01325))
     recopt.fit(_tm(offset_pressure=1.01325), check_semantics=False)
     recopt.fit(_tm(offset_pressure=0.4))  # measured from the passive floor: gauge, fine
+
+
+@pytest.mark.parametrize("eol", [b"\r", b"\r\n", b"\n"])
+def test_encoding_errors_name_the_line_whatever_ends_the_lines(tmp_path, eol):
+    """Found by an independent tester: with lines ended by a lone \\r, the UTF-8 and NUL
+    errors counted only \\n and named line 1 for a bad byte on line 4."""
+    rows = [b"chamber,theta_deg,pressure_bar,torque_nm", b"1,0,0,0", b"2,1,0,0"]
+    for bad, problem in ((b"\xe9", r"line 4, byte 5 of the line: byte 0xe9 is not valid"),
+                         (b"\x00", r"line 4: the file contains NUL bytes")):
+        path = tmp_path / "cr.csv"
+        path.write_bytes(eol.join([*rows, b"1,2," + bad + b",0", b""]))
+        with pytest.raises(TorqueMapError, match=r"cr\.csv, " + problem):
+            TorqueMap.from_csv(path)

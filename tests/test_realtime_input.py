@@ -105,6 +105,21 @@ def test_a_batch_marks_each_element_that_is_not_a_number_invalid(model):
         Allocator(model, on_invalid="raise").allocate_batch([THETA, THETA, "0.3"], 1.0, 20.0)
 
 
+def test_a_masked_element_is_invalid_and_an_object_array_of_a_number_is_the_number(model):
+    """Found by an independent tester: a numpy mask was ignored (the masked element was
+    allocated as if measured), and a 0-d object array holding 0.3 was INVALID."""
+    a = Allocator(model)
+    b = a.allocate_batch(np.ma.array([THETA, 0.3], mask=[False, True]), 1.0, 20.0)
+    assert b.status[0] != Status.INVALID and b.status[1] == Status.INVALID
+    assert b.p1[1] == 0.4 and b.p2[1] == 0.4
+    for masked in (np.ma.masked, np.ma.array(THETA, mask=True)):
+        assert a.allocate(masked, 1.0, 20.0).status == Status.INVALID
+    plain = a.allocate(THETA, 1.0, 20.0)
+    for same in (np.array(THETA, dtype=object), np.ma.array(THETA)):
+        r = a.allocate(same, 1.0, 20.0)
+        assert (r.p1, r.p2, r.status) == (plain.p1, plain.p2, plain.status)
+
+
 def test_a_batch_refuses_an_out_that_is_not_a_batch_and_shapes_that_do_not_broadcast(model):
     a = Allocator(model)
     for out in ("x", np.zeros((8, 2)), 3):

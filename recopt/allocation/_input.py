@@ -63,9 +63,11 @@ def real(x: object) -> float:
         if isinstance(x, (int, float, np.integer, np.floating)):
             return float(x)  # OverflowError for an int beyond the float range
         if isinstance(x, np.ndarray):
-            if x.ndim == 0 and x.dtype.kind in _REAL_KINDS:
+            if x.ndim != 0 or x is np.ma.masked or np.ma.is_masked(x):
+                return _NAN
+            if x.dtype.kind in _REAL_KINDS:
                 return float(x[()])
-            return _NAN
+            return real(x[()]) if x.dtype.kind == "O" else _NAN
         if isinstance(x, (numbers.Real, decimal.Decimal)):
             return float(x)
     except Exception:  # the real-time path never raises on a number
@@ -125,6 +127,11 @@ def real_array(values: object, name: str) -> np.ndarray:
         If ``values`` has no array shape at all (nested sequences of unequal lengths):
         that is the call's structure, not a number.
     """
+    if isinstance(values, np.ma.MaskedArray):  # a masked element is no measurement
+        mask = np.ma.getmaskarray(values)
+        out = np.array(real_array(values.data, name), dtype=float)  # a copy: NaN goes in
+        out[mask] = _NAN
+        return out
     if isinstance(values, np.ndarray):
         kind = values.dtype.kind
         if kind in _REAL_KINDS:

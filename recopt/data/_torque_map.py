@@ -1110,7 +1110,7 @@ def _read_bytes(path: Path, name: str) -> bytes:
                              "mark); save it as UTF-8")
     nul = data.find(b"\x00")
     if nul >= 0:
-        line = data.count(b"\n", 0, nul) + 1
+        line = _line_and_byte(data, nul)[0]
         raise TorqueMapError(f"{name}, line {line}: the file contains NUL bytes (UTF-16 "
                              "without a byte-order mark, or not a text file); a torque map "
                              "is UTF-8 text")
@@ -1131,9 +1131,16 @@ def _read_bytes(path: Path, name: str) -> bytes:
 _ASCII = re.compile(rb"[\x00-\x7f]")
 
 
+def _line_and_byte(data: bytes, at: int) -> tuple[int, int]:
+    """The line (1-based, with \\r\\n, \\r or \\n ending a line, as the parsers count
+    them) and the byte within it of ``data[at]``."""
+    line = data.count(b"\r", 0, at) + data.count(b"\n", 0, at) - data.count(b"\r\n", 0, at)
+    start = max(data.rfind(b"\r", 0, at), data.rfind(b"\n", 0, at)) + 1
+    return line + 1, at - start + 1
+
+
 def _utf8_error(data: bytes, name: str, at: int) -> None:
-    line = data.count(b"\n", 0, at) + 1
-    column = at - (data.rfind(b"\n", 0, at) + 1) + 1
+    line, column = _line_and_byte(data, at)
     raise TorqueMapError(
         f"{name}, line {line}, byte {column} of the line: byte {data[at]:#04x} is "
         "not valid UTF-8 (the file is probably Latin-1 or Windows-1252); save it as "
