@@ -946,6 +946,7 @@ def _one_line(text: str) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``recopt`` command; returns the exit status (see the module)."""
     parser = build_parser()
+    _misspelt_first(parser, list(sys.argv[1:] if argv is None else argv))
     args, extra = parser.parse_known_args(argv)
     if extra:
         _unrecognized(parser, args.command, extra)
@@ -995,6 +996,44 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _subparser(parser: argparse.ArgumentParser, command: str) -> argparse.ArgumentParser:
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     return sub.choices[command]
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _misspelt_first(parser: argparse.ArgumentParser, argv: list[str]) -> None:
+    """A mistyped command or option, named with the nearest right one before argparse
+    parses: argparse would otherwise list the choices without a suggestion, or report a
+    required option as missing when it was only misspelt (``--thetadeg 30``)."""
+    import difflib
+
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    command = next((a for a in argv if not a.startswith("-")), None)
+    if command is None:
+        return
+    if command not in sub.choices:
+        close = difflib.get_close_matches(command, list(sub.choices), n=1, cutoff=0.6)
+        hint = f"; did you mean {close[0]}?" if close else ""
+        choices = ", ".join(map(repr, sub.choices))
+        parser.error(f"argument COMMAND: invalid choice: {command!r} (choose from {choices})"
+                     f"{hint}")
+    tokens = argv[argv.index(command) + 1:]
+    rest = tokens[:tokens.index("--")] if "--" in tokens else tokens
+    options = {o for action in sub.choices[command]._actions for o in action.option_strings}
+    unknown: list[str] = []
+    for i, a in enumerate(rest):
+        if a.startswith("--") and a.split("=", 1)[0] not in options:
+            unknown.append(a)
+            value = rest[i + 1] if "=" not in a and i + 1 < len(rest) else None
+            if value is not None and (not value.startswith("-") or _is_number(value)):
+                unknown.append(value)  # its value too, as argparse lists it
+    if unknown:
+        _unrecognized(parser, command, unknown)
 
 
 def _one_value_each(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:

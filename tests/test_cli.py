@@ -308,8 +308,8 @@ def test_options_are_never_abbreviated(tmp_path, model):
     path = model.save(tmp_path / "m.json")
     proc = _run("allocate", str(path), "--theta-deg", "20", "--torque", "5", "--stiffness",
                 "20")
-    _one_error_line(proc, "recopt allocate: error: the following arguments are required: "
-                    "--stiffness-nm-per-deg")
+    _one_error_line(proc, "recopt allocate: error: unrecognized arguments: --stiffness 20; "
+                    "did you mean --stiffness-nm-per-deg?")
 
 
 def test_strict_allocation_exit_code(tmp_path, model):

@@ -414,7 +414,8 @@ def _bad_cases(tmp_path: Path, m: str, rig: str) -> list[tuple[list[str], str]]:
         (["allocate", m, *demand, "--method", "lookup", "--torque-map", none], "No such file"),
         (["allocate", m, *demand, "--method", "magic"], "argument --method: invalid choice"),
         (["allocate", m, *demand, "--p-max", "0.1"], "p_min must be below p_max"),
-        (["allocate", m, *demand[:-2], "--stiffness", "0.3"], "required"),
+        (["allocate", m, *demand[:-2], "--stiffness", "0.3"],
+         "unrecognized arguments: --stiffness 0.3; did you mean --stiffness-nm-per-deg?"),
         (["allocate", m, *demand[2:], "--theta-deg", "60", "--extrapolation", "raise"],
          "outside the model's valid range"),
         (["feasibility", none], "recopt feasibility: error: "),
@@ -528,3 +529,20 @@ def test_real_processes_print_no_traceback(tmp_path, files):
         _one_error(proc.returncode, proc.stderr, expected)
     assert rig.read_bytes() == measured
     assert not (tmp_path / "c3").exists()
+
+
+@pytest.mark.parametrize("argv, expected", [
+    (["fitt", "x.csv"], "recopt: error: argument COMMAND: invalid choice: 'fitt' (choose "
+     "from 'demo', 'fit'"),
+    (["exprt-c", "m.json"], "did you mean export-c?"),
+    (["allocate", "m.json", "--thetadeg", "30", "--torque", "5",
+      "--stiffness-nm-per-deg", "0.3"],
+     "recopt allocate: error: unrecognized arguments: --thetadeg 30; did you mean "
+     "--theta-deg?"),
+])
+def test_a_mistyped_command_or_a_misspelt_required_option_gets_the_nearest(argv, expected,
+                                                                          capsys):
+    """Found by an independent tester: a mistyped command got no suggestion, and a misspelt
+    required option was reported as missing (argparse checks required options first)."""
+    status, _, err = _run(argv, capsys)
+    _one_error(status, err, expected)

@@ -335,3 +335,16 @@ def test_encoding_errors_name_the_line_whatever_ends_the_lines(tmp_path, eol):
         path.write_bytes(eol.join([*rows, b"1,2," + bad + b",0", b""]))
         with pytest.raises(TorqueMapError, match=r"cr\.csv, " + problem):
             TorqueMap.from_csv(path)
+
+
+def test_a_wrong_sweep_value_is_shown_as_written(tmp_path):
+    """Found by an independent tester: the error showed the lower-cased value ('İ' as
+    'i̇'), not the cell the user has to find in the file."""
+    rows = [f"{c},{t},{p},{p * 2 + c},up" for c in (1, 2) for t in (0, 10) for p in (0, 3)]
+    rows[2] = rows[2].rsplit(",", 1)[0] + ",Upward İ"
+    path = tmp_path / "rig.csv"
+    path.write_text("chamber,theta_deg,pressure_bar,torque_nm,sweep\n" + "\n".join(rows) + "\n",
+                    encoding="utf-8")
+    with pytest.raises(TorqueMapError, match=r"line 4 \(data row 3\), column 'sweep': value "
+                       r"'Upward İ' must be 'up', 'down' or empty"):
+        TorqueMap.from_csv(path)

@@ -626,7 +626,8 @@ def _sweeps(sw: np.ndarray, where: _Where) -> np.ndarray:
                 i, "sweep", raw.strip(_BLANKS),
                 f"contains the control character U+{ord(ch):04X}; must be 'up', 'down' or "
                 "empty (delete the character)"))
-        raise TorqueMapError(where.cell(i, "sweep", out[i], "must be 'up', 'down' or empty"))
+        shown = raw.strip(_BLANKS) if isinstance(raw, str) else raw  # as written, not lowered
+        raise TorqueMapError(where.cell(i, "sweep", shown, "must be 'up', 'down' or empty"))
     arr = np.empty(len(out), dtype=object)
     arr[:] = out
     return arr
