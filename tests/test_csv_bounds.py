@@ -348,3 +348,27 @@ def test_a_wrong_sweep_value_is_shown_as_written(tmp_path):
     with pytest.raises(TorqueMapError, match=r"line 4 \(data row 3\), column 'sweep': value "
                        r"'Upward İ' must be 'up', 'down' or empty"):
         TorqueMap.from_csv(path)
+
+
+def test_an_empty_first_cell_beside_blanks_keeps_every_cell(tmp_path):
+    """Found by sanitizer fuzzing (the C scanner against the numpy path): with a space or
+    tab anywhere in the block, an empty first cell took the separator after it (',') and
+    the next cell lost its first byte, so a valid small file was refused."""
+    path = tmp_path / "rig.csv"
+    path.write_text("sweep,chamber,theta_deg,pressure_bar,torque_nm\n,1,2,3, 4\nup,2,2,3,4\n",
+                    encoding="utf-8")
+    tm = TorqueMap.from_csv(path)
+    assert list(tm.chamber) == [1, 2] and list(tm.torque) == [4.0, 4.0]
+    assert list(tm.sweep) == ["", "up"]
+
+
+@pytest.mark.parametrize("text", ["t,chamber,theta_deg,pressure_bar,torque_nm\nx,,,,",
+                                  '"chamber",theta_deg,pressure_bar,torque_nm\n,1,2,3\n'])
+def test_numeric_cells_that_are_all_empty_are_an_error_naming_the_cell(tmp_path, text):
+    """Found by sanitizer fuzzing: when every short numeric cell of a block was empty, the
+    number automaton read one byte past its padding (IndexError instead of the error)."""
+    path = tmp_path / "rig.csv"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(TorqueMapError, match=r"rig\.csv, line 2 \(data row 1\), column "
+                       r"'chamber': value '' is not a number"):
+        TorqueMap.from_csv(path)

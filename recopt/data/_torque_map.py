@@ -452,7 +452,9 @@ def _numbers(u: np.ndarray, starts: np.ndarray,
     if idx.size:
         s, length = starts[idx], lengths[idx]
         width = int(length.max())
-        padded = np.r_[u, np.zeros(width, np.uint8)]  # s + j stays inside for every cell
+        # s + j stays inside for every cell, and so does s itself (the sign byte read
+        # below) for an empty cell at the very end
+        padded = np.r_[u, np.zeros(max(width, 1), np.uint8)]
         state = np.zeros(idx.size, np.intp)
         mant = np.zeros(idx.size, np.int64)
         digits = np.zeros(idx.size, np.int64)
@@ -883,7 +885,10 @@ def _plain_block(data: bytes, whole: np.ndarray, pos: int, end: int, line0: int,
         first_kept = np.minimum.accumulate(np.where(keep, idx, size)[::-1])[::-1]
         last_kept = np.maximum.accumulate(np.where(keep, idx, -1))
         cell_start = np.minimum(first_kept[cell_start], cell_stop)
-        cell_stop = np.maximum(last_kept[np.maximum(cell_stop - 1, 0)] + 1, cell_start)
+        # the last kept byte before the cell's end, + 1; a cell ending at byte 0 (an empty
+        # first cell) has none, and must not take the separator after it
+        before_end = np.where(cell_stop > 0, last_kept[np.maximum(cell_stop - 1, 0)] + 1, 0)
+        cell_stop = np.maximum(before_end, cell_start)
         cell_stop = np.where(cell_stop > cell_start, cell_stop, cell_start)
     ni = cols.numeric_index
     s_num, e_num = cell_start[:, ni].T.ravel(), cell_stop[:, ni].T.ravel()
