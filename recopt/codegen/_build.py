@@ -345,22 +345,35 @@ def _recipe(header: str, source: str, prefix: str, extra_flags: tuple[str, ...],
     return cc, driver, flags, f"{prefix}_{key}.so"
 
 
+def cached_library(name: str, cache_dir: str | os.PathLike[str] | None = None
+                   ) -> tuple[Path, Path, bool]:
+    """Where the library file ``name`` is, or is to be built: ``(root, path, found)``.
+
+    ``root`` is the trusted cache (``cache_dir``, else recopt's), or the private one if
+    the cache is not the user's own; a file at ``path`` that is not the user's own is not
+    used (one warning) and the private cache takes its place. ``found``: a checked file
+    is there, now marked as used (for the eviction's order)."""
+    root = _cache.trusted_root(cache_dir) or _cache.private_dir()
+    path = root / name
+    try:
+        found = _cache.check_file(path)
+    except _cache.UntrustedCacheError as e:  # not loaded: built in the private cache
+        root = _cache.private_dir()
+        _cache.warn_once(path, str(e), root)
+        path = root / name
+        found = _cache.check_file(path)
+    if found is not None:
+        _cache.touch(path)
+    return root, path, found is not None
+
+
 def _compile(header: str, source: str, prefix: str,
              cache_dir: str | os.PathLike[str] | None,
              extra_flags: tuple[str, ...], precision: str = "double",
              nonlinear: bool = False) -> CompiledLibrary:
     cc, driver, flags, name = _recipe(header, source, prefix, extra_flags, precision)
-    root = _cache.trusted_root(cache_dir) or _cache.private_dir()
-    lib_path = root / name
-    try:
-        found = _cache.check_file(lib_path)
-    except _cache.UntrustedCacheError as e:  # not loaded: built in the private cache
-        root = _cache.private_dir()
-        _cache.warn_once(lib_path, str(e), root)
-        lib_path = root / name
-        found = _cache.check_file(lib_path)
-    if found is not None:
-        _cache.touch(lib_path)
+    root, lib_path, found = cached_library(name, cache_dir)
+    if found:
         try:
             return CompiledLibrary(lib_path, prefix, precision, nonlinear)
         except OSError:

@@ -254,7 +254,7 @@ def scanner() -> Callable[..., int] | None:
     """``recopt_csv_scan`` from the cached library (built on first use), or None without a
     C compiler or a library that builds and loads."""
     from .. import _cache
-    from ..codegen._build import _build
+    from ..codegen._build import _build, cached_library
     from ..errors import ConfigurationError
 
     recipe = _recipe()
@@ -262,18 +262,8 @@ def scanner() -> Callable[..., int] | None:
         return None
     cc, driver, name = recipe
     try:
-        root = _cache.trusted_root() or _cache.private_dir()
-        path = root / name
-        try:
-            found = _cache.check_file(path)
-        except _cache.UntrustedCacheError as e:  # not loaded: built in the private cache
-            root = _cache.private_dir()
-            _cache.warn_once(path, str(e), root)
-            path = root / name
-            found = _cache.check_file(path)
-        if found is not None:
-            _cache.touch(path)
-        else:
+        root, path, found = cached_library(name)
+        if not found:
             _build(cc, FLAGS, HEADER, SOURCE, driver, PREFIX, root, path)
             if not _cache.is_private(root):
                 _cache.evict(root, keep=path)
