@@ -14,7 +14,7 @@ import numpy as np
 from ..data import TorqueMap
 from ..errors import FitWarning, ModelError, TorqueMapError
 from ._model import MAX_COEFFICIENTS, PASSIVE_MODES, RECModel
-from ._robust import Downweighted, reweighted, robust_scale
+from ._robust import Downweighted, fit_quality, reweighted, robust_scale
 from ._schema import saveable_text
 from ._spline import SplineModel, fit_spline
 
@@ -81,7 +81,7 @@ class ChamberFit(Downweighted):
         The robust fit's weight of each point in [0, 1] (all 1 for a plain least-squares
         fit); ``rmse`` and ``r2`` are weighted by them, ``max_error`` is over all points.
     robust_sigma : float
-        Robust standard deviation of the residuals, 1.4826·MAD, N·m.
+        Robust standard deviation of the residuals (:func:`robust_scale`), N·m.
     """
 
     chamber: int
@@ -394,18 +394,10 @@ def fit(
         sol, weights = reweighted(solve, A, y, robust)
         coefs[c] = (sol[: alpha_degree + 1], sol[alpha_degree + 1:])
         resid = y - A @ sol
-        if np.all(weights == 1.0):  # the plain least-squares fit, its statistics unchanged
-            sigma2 = float(resid @ resid) / (n - k)
-            A_w = A
-            rmse = float(np.sqrt(np.mean(resid**2)))
-            r2 = 1.0 - float(resid @ resid) / float(np.sum((y - y.mean()) ** 2))
-        else:
-            wr2 = float((weights * resid) @ resid)
-            sigma2 = wr2 / (n - k)
-            A_w = A * np.sqrt(weights)[:, None]
-            rmse = math.sqrt(wr2 / float(np.sum(weights)))
-            y_w = float(weights @ y) / float(np.sum(weights))
-            r2 = 1.0 - wr2 / float(weights @ (y - y_w) ** 2)
+        rmse, r2, rss = fit_quality(y, resid, weights)
+        sigma2 = rss / (n - k)
+        # the plain fit's design matrix where no capture was down-weighted, unchanged
+        A_w = A if np.all(weights == 1.0) else A * np.sqrt(weights)[:, None]
         # (AᵀWA)⁻¹ = V Σ⁻² Vᵀ from the SVD: non-negative variances even where AᵀA is too
         # ill-conditioned to invert directly
         _, s_vals, vt = np.linalg.svd(A_w, full_matrices=False)

@@ -3,12 +3,13 @@ squares, with a scale that a map of mostly tiny residuals does not fool."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["ROBUST_ITERATIONS", "ROBUST_TOLERANCE", "ROBUST_Z", "Downweighted", "huber_weights",
-           "reweighted", "robust_scale"]
+__all__ = ["ROBUST_ITERATIONS", "ROBUST_TOLERANCE", "ROBUST_Z", "Downweighted", "fit_quality",
+           "huber_weights", "reweighted", "robust_scale"]
 
 #: The robust fit (``robust=True``) gives a capture whose residual lies more than this many
 #: robust standard deviations (:func:`robust_scale`) from the median the Huber weight
@@ -76,6 +77,23 @@ def reweighted(solve: Callable[[np.ndarray | None], np.ndarray], A: np.ndarray, 
         w = w_new
         sol = solve(w)
     return sol, w
+
+
+def fit_quality(y: np.ndarray, resid: np.ndarray,
+                weights: np.ndarray) -> tuple[float, float, float]:
+    """RMSE (N·m), R² and residual sum of squares (N·m²) of a fit, weighted by the robust
+    fit's ``weights``; where every weight is 1, exactly as for plain least squares.
+
+    A constant ``y`` (no variance to explain) gives R² = 1 − RSS.
+    """
+    if np.all(weights == 1.0):
+        rss = float(resid @ resid)
+        ss_tot = float(np.sum((y - y.mean()) ** 2)) or 1.0
+        return float(np.sqrt(np.mean(resid ** 2))), 1.0 - rss / ss_tot, rss
+    rss = float((weights * resid) @ resid)
+    total = float(np.sum(weights))
+    y_w = float(weights @ y) / total
+    return math.sqrt(rss / total), 1.0 - rss / (float(weights @ (y - y_w) ** 2) or 1.0), rss
 
 
 class Downweighted:

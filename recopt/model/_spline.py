@@ -34,7 +34,7 @@ from ..errors import (
     TorqueMapError,
 )
 from ._model import EXTRAPOLATION_MODES, MAX_TABLE_VALUE, PASSIVE_MODES
-from ._robust import Downweighted, reweighted, robust_scale
+from ._robust import Downweighted, fit_quality, reweighted, robust_scale
 
 if TYPE_CHECKING:
     import casadi as ca
@@ -601,15 +601,7 @@ def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
         flat, weights = reweighted(solve, A, y, robust)
         C = flat.reshape(nb_t, nb_p)
         resid = y - A @ C.ravel()
-        ss_tot = float(np.sum((y - y.mean()) ** 2)) or 1.0
-        if np.all(weights == 1.0):
-            rmse = float(np.sqrt(np.mean(resid ** 2)))
-            r2 = 1.0 - float(resid @ resid) / ss_tot
-        else:
-            wr2 = float((weights * resid) @ resid)
-            rmse = math.sqrt(wr2 / float(np.sum(weights)))
-            y_w = float(weights @ y) / float(np.sum(weights))
-            r2 = 1.0 - wr2 / (float(weights @ (y - y_w) ** 2) or 1.0)
+        rmse, r2, _ = fit_quality(y, resid, weights)
         coefs.append(C)
         reports.append(SplineChamberFit(c, int(theta.size), n_coef, rmse,
                                         float(np.max(np.abs(resid))), r2, theta, p, resid,
