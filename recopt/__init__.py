@@ -4,13 +4,7 @@ Data flow: rig captures (:class:`TorqueMap`) → fitted model (:func:`fit`, :cla
 → chamber pressures for a desired torque and stiffness. Units: rad, N·m, N·m/rad, s; bar.
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("recopt")
-except PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0.0.0+unknown"
-
+from ._version import __version__
 from . import units
 from .allocation import (
     DEFAULT_WEIGHTS,

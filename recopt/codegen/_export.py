@@ -230,7 +230,7 @@ def generate_c(model: Any, settings: Any = None, prefix: str = "recopt",
     -------
     (header, source) : tuple of str
     """
-    from .. import __version__
+    from .._version import __version__
 
     model, s = _unpack(model, settings)
     nonlinear = getattr(model, "pressure_model", "linear") != "linear"

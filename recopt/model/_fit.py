@@ -430,7 +430,7 @@ def fit(
                        band_degrees if hysteresis else None)
     for ch in report.chambers:
         _warn_about(ch, name)
-    from .. import __version__
+    from .._version import __version__
 
     model = RECModel(
         coefs[1][0], coefs[2][0], coefs[1][1], coefs[2][1], (lo, hi),

@@ -514,7 +514,7 @@ def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
     from scipy.interpolate import BSpline
     from scipy.optimize import lsq_linear
 
-    from .. import __version__
+    from .._version import __version__
     from ._fit import _check_plausible
     from ._schema import saveable_text
 
