@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 
 from .allocation import DEFAULT_WEIGHTS, Allocator, Kind, Status
-from .allocation._pipeline import _horner6
-from .allocation.exact import solve_weighted
+from .allocation.kernels.box_qp import solve_weighted
+from .allocation.kernels.linear_model import horner6
 from .model import ModelLike, RECModel
 
 __all__ = ["BenchResult", "MethodResult", "demand_set", "run_benchmark", "turning_point_model"]
@@ -322,7 +322,7 @@ def _bare_loop(coef, center, scale, wt, wk, p_min, p_max, theta, tau_d, k_d, p1,
     """The bare kernel: Horner on the E/r tables and the weighted closed form, writing
     p₁ and p₂ only — no checks, statuses, bounds or achieved values."""
     for n in range(theta.shape[0]):
-        e = _horner6(coef, (theta[n] - center) / scale)
+        e = horner6(coef, (theta[n] - center) / scale)
         q1, q2, _ = solve_weighted(e[0], e[1], e[2], e[3], tau_d[n] - e[4], k_d[n] - e[5],
                                    wt, wk, p_min, p_max, p_min, p_max)
         p1[n] = q1
@@ -332,14 +332,12 @@ def _bare_loop(coef, center, scale, wt, wk, p_min, p_max, theta, tau_d, k_d, p1,
 def bare_kernel() -> Any:
     """:func:`_bare_loop` compiled with the pipeline's compiler settings, calling the very
     Horner and closed-form functions the pipeline compiles."""
-    from .allocation import _pipeline, exact
-    from .allocation._jit import _njit, compiled_namespace, rebind
+    from .allocation._jit import compile_function, compiled, rebind
 
     # the same names as in _bare_loop's module, bound to their compiled versions
     namespace = {"__name__": __name__,  # (numba's cache rebuilds a function's module by it)
-                 "_horner6": compiled_namespace(_pipeline)["_horner6"],
-                 "solve_weighted": compiled_namespace(exact)["solve_weighted"]}
-    return _njit(rebind(_bare_loop, namespace))
+                 "horner6": compiled(horner6), "solve_weighted": compiled(solve_weighted)}
+    return compile_function(rebind(_bare_loop, namespace))
 
 
 def _batch_at_the_limit(alloc: Allocator, model: RECModel, th: np.ndarray, tq: np.ndarray,

@@ -359,7 +359,7 @@ def _angle_in_range(args: argparse.Namespace, model: Any, clamped: str) -> float
     ``--extrapolation``: raise refuses an angle outside, clamp warns that the command works
     at the range's nearest end (``clamped`` says what it does there) and returns the
     angle as given (the allocator clamps it itself, with status OUT_OF_RANGE)."""
-    from .allocation._pipeline import RANGE_SLACK
+    from .allocation.kernels.pipeline import RANGE_SLACK
     from .errors import ConfigurationError
 
     theta = math.radians(args.theta_deg)

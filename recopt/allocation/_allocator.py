@@ -13,10 +13,11 @@ from numpy.typing import ArrayLike
 
 from ..errors import ArgumentTypeError, ConfigurationError, InvalidDemandError, RecoptWarning
 from ..model._protocol import ModelLike, missing_members
-from . import _pipeline
 from ._input import invalid_reason, is_pair, real, real_array, real_pair
 from ._method import Kind, MethodImpl
-from ._registry import METHODS, load_method
+from ._registry import METHODS, load_method, methods_where
+from .families import family_of
+from .kernels import pipeline
 from ._settings import DEFAULT_WEIGHTS, AllocatorSettings, validate_settings
 from ._types import Allocation, AllocationBatch, Bound, Status
 
@@ -127,8 +128,7 @@ class Allocator:
     ) -> None:
         _require_model(model)
         if method is None:  # the right default for the model's family
-            method = ("exact" if getattr(model, "pressure_model", "linear") == "linear"
-                      else "nonlinear")
+            method = family_of(model).default_method
         settings = validate_settings(method, p_min, p_max, weights, priority, rate_limit, dt,
                                      on_invalid, options)
         self._setup(model, settings)
@@ -140,7 +140,7 @@ class Allocator:
         """Build the allocator of validated ``settings`` (also the unpickling path, which
         does not repeat the construction's warnings)."""
         _require_model(model)
-        family = getattr(model, "pressure_model", "linear")
+        family = family_of(model)
         method = settings.method
         self.settings = settings
         # the previous allocation, remembered where a setting needs it
@@ -155,50 +155,45 @@ class Allocator:
                 f"method {method!r} has no option(s) {unknown}; its options: "
                 f"{list(module.OPTIONS) or 'none'}")
         families = METHODS[method].families
-        if family not in families:
+        if family.name not in families:
+            others = [f"{m!r}" for m in family.methods()
+                      if m != family.default_method and METHODS[m].families == (family.name,)]
             raise ConfigurationError(
                 f"method {method!r} allocates {' and '.join(families)} models; this model is "
-                f"{family!r} (nonlinear in pressure): use method 'nonlinear' (its default) or "
-                "'ipopt'" if family != "linear" else
-                f"method {method!r} allocates {' and '.join(families)} models; this model is "
-                "linear in pressure: use 'exact' (its default)")
+                f"{family.name!r} ({family.description}): use method "
+                f"{family.default_method!r} (its default)"
+                + (f" or {', '.join(others)}" if others else ""))
         impl: MethodImpl = module.build(self.settings, model)
         self._impl = impl
-        # plain tuples for the Python pipeline, contiguous arrays for the compiled one
-        # the centre model's E/r tables and the hysteresis band's (zeros without one)
-        coef: Any = (np.ascontiguousarray(_branch_tables(model), dtype=float)
-                     if family == "linear" else np.zeros((12, 1)))  # nonlinear: own tables
-        params: Any
         lo, hi = model.theta_range
         s = self.settings
-        hold = s.on_invalid == "hold"
-        branches = bool(getattr(model, "has_band", False))  # compile the band code or not
         if impl.kind is Kind.NATIVE:
             one, batch = impl.native.one, impl.native.batch
-            params = tuple(float(v) for v in impl.params)
+            tables: Any = ()
+            params: Any = tuple(float(v) for v in impl.params)
         elif impl.kind is Kind.NUMBA:
             from ._jit import compile_pipeline
 
-            one, batch = compile_pipeline(impl.module, impl.solve_name, impl.clip_output,
-                                          branches)
+            one, batch = compile_pipeline(impl.model_at, impl.solve_at, impl.solve,
+                                          impl.clip_output, _has_band(model))
+            tables = family.tables(model, impl.params, True)
             params = np.ascontiguousarray(impl.params, dtype=float)
         else:
-            one = _pipeline.make_allocate_one(impl.solve, impl.clip_output, branches)
-            batch = _pipeline.make_allocate_batch(impl.solve, impl.clip_output, branches)
-            coef = tuple(tuple(float(v) for v in row) for row in coef)  # fast in Python
-            params = tuple(float(v) for v in impl.params)
+            from .kernels import linear_model
+
+            model_at, solve_at = impl.model_at, impl.solve_at
+            if impl.solve is not None:  # the linear family's hooks around the method's solve
+                model_at, solve_at = linear_model.hooks(vars(linear_model), impl.solve,
+                                                        _has_band(model))
+            one, batch = pipeline.one_and_batch(vars(pipeline), model_at, solve_at,
+                                                impl.clip_output)
+            tables = family.tables(model, impl.params, False)
+            params = tuple(float(v) for v in impl.params)  # fast in Python
         self._one = one
         self._batch = batch
-        if impl.kind is Kind.NUMBA:
-            from ._jit import compiled_namespace
-
-            self._raw = compiled_namespace(impl.module)[impl.solve_name]
-        else:
-            self._raw = impl.solve
         # the arguments every call passes, in the pipeline's order
-        self._head = (coef, params, float(model.center), float(model.scale), float(lo),
-                      float(hi))
-        self._tail = (s.p_min, s.p_max, s.rate_limit, hold)
+        self._head = (tables, params, float(lo), float(hi))
+        self._tail = (s.p_min, s.p_max, s.rate_limit, s.on_invalid == "hold")
         self._raise = s.on_invalid == "raise"
         # compile now, so that no call on the real-time path pays for it
         self._one(*self._head, 0.5 * (lo + hi), 0.0, 0.0, 0.0, False, 0.0, 0.0, *self._tail)
@@ -209,7 +204,7 @@ class Allocator:
     def reset(self, p: tuple[float, float] | None = None) -> Status:
         """Forget the remembered allocation, or set it.
 
-        The rule (:func:`recopt.allocation._pipeline.reset_state`, which the C export's
+        The rule (:func:`recopt.allocation.kernels.pipeline.reset_state`, which the C export's
         ``<prefix>_reset`` ports, call for call the same): two valid pressures (real
         numbers, finite, ``|p| <= 1e9``) become the previous allocation, also outside
         ``[p_min, p_max]`` (the next step then goes to the nearest bound, as from any
@@ -243,7 +238,7 @@ class Allocator:
         a, b = real_pair(p)
         last = self._last
         s = self.settings
-        _, a, b, ok = _pipeline.reset_state(a, b, last is not None,
+        _, a, b, ok = pipeline.reset_state(a, b, last is not None,
                                             *(last if last is not None else (0.0, 0.0)),
                                             s.p_min, s.on_invalid == "hold")
         self._last = (a, b)
@@ -285,10 +280,31 @@ class Allocator:
         p1, p2 : float
             Pressures in bar.
         code : int
-            0 met, 1 saturated, 2 not unique (see :mod:`recopt.allocation.exact`), 3 failed.
+            A :class:`~recopt.allocation.kernels.codes.Code`: met, saturated, not unique,
+            failed.
+
+        Raises
+        ------
+        ConfigurationError
+            For a method that has no box solve of its own: the methods of models nonlinear
+            in pressure (they solve the model, not a given E and r) and ``compiled``
+            (the C library is a whole pipeline).
         """
-        return self._raw(self._impl.params, theta, e11, e12, e21, e22, r1, r2, tau_d, k_d,
-                         lo1, hi1, lo2, hi2)
+        solve = self._impl.solve
+        if solve is None:
+            able = [m for m in methods_where(families=("linear",)) if m != "compiled"]
+            raise ConfigurationError(
+                f"raw_solve: method {self.method!r} has no box solve of its own to run on a "
+                "given E and r (" + ("the C library is a whole pipeline" if self._impl.kind
+                                     is Kind.NATIVE else "it solves the model nonlinear in "
+                                     "pressure itself") + "); allocate() runs it. Methods with "
+                f"a box solve: {', '.join(able)}")
+        if self._impl.kind is Kind.NUMBA:
+            from ._jit import compiled
+
+            solve = compiled(solve)
+        return solve(self._impl.params, theta, e11, e12, e21, e22, r1, r2, tau_d, k_d,
+                     lo1, hi1, lo2, hi2)
 
     @property
     def params(self) -> np.ndarray:
@@ -390,13 +406,13 @@ class Allocator:
             a, b = real_pair(p_prev)
         r = self._one(*self._head, th, tq, k, z, has_prev, a, b, *self._tail)
         if self._stateful:
-            self._last = (r[0], r[1])
+            self._last = (r.p1, r.p2)
         elapsed = time.perf_counter() - t0
-        if r[5] == _pipeline.INVALID and self._raise:
+        if r.status == Status.INVALID and self._raise:
             self._raise_invalid(theta, tau_d, K_d, p_prev, branch)
-        return Allocation(r[0], r[1], r[2], r[3], r[2] - tq, r[3] - k, _STATUS[r[5]],
-                          _BOUND[r[6]], _BOUND[r[7]], r[8], r[4], self.settings.method,
-                          elapsed)
+        return Allocation(r.p1, r.p2, r.torque, r.stiffness, r.torque - tq, r.stiffness - k,
+                          _STATUS[r.status], _BOUND[r.bound1], _BOUND[r.bound2], r.violation,
+                          r.theta, self.settings.method, elapsed)
 
     def _raise_invalid(self, theta: object, tau_d: object, K_d: object, p_prev: object,
                        branch: object) -> None:
@@ -488,7 +504,7 @@ class Allocator:
                     out_f, out_i)
         elapsed = time.perf_counter() - t0
         if self._raise:
-            bad = np.flatnonzero(out_i[_pipeline.ROW_STATUS] == _pipeline.INVALID)
+            bad = np.flatnonzero(out_i[pipeline.ROW_STATUS] == Status.INVALID)
             if bad.size:
                 i = int(bad[0])
                 raise InvalidDemandError(
@@ -551,11 +567,11 @@ def _setting_warnings(s: AllocatorSettings, model: Any, rate_limit: float | None
                    f"bar, {width:g} bar wide): it never limits a step. Without dt the rate "
                    "limit is in bar per call; for a rate in bar/s pass dt, the control "
                    "period in s (e.g. rate_limit=50, dt=1e-3: 0.05 bar per call)")
-    fitted = (_fitted_pressure_range(model)
-              if getattr(model, "pressure_model", "linear") == "linear" else None)
+    fitted = (_fitted_pressure_range(model) if family_of(model).linear_in_pressure
+              else None)
     if fitted is not None:
         lo, hi = fitted
-        slack = _pipeline.BOUND_TOL
+        slack = pipeline.BOUND_TOL
         if s.p_min < lo - slack or s.p_max > hi + slack:
             out.append(f"the pressure box p_min={s.p_min:g}..p_max={s.p_max:g} bar leaves the "
                        f"model's fitted pressure range {lo:g}..{hi:g} bar: allocations "
@@ -564,13 +580,9 @@ def _setting_warnings(s: AllocatorSettings, model: Any, rate_limit: float | None
     return out
 
 
-def _branch_tables(model: Any) -> np.ndarray:
-    """(12, n): the model's E/r coefficient rows and its band's (zeros for a model that
-    has no band, or a third-party linear model without ``branch_coefficients``)."""
-    if hasattr(model, "branch_coefficients"):
-        return model.branch_coefficients()
-    c = np.asarray(model.matrix_coefficients, dtype=float)
-    return np.vstack([c, np.zeros_like(c)])
+def _has_band(model: Any) -> bool:
+    """Whether the model has a hysteresis band (the pipeline then compiles the band code)."""
+    return bool(getattr(model, "has_band", False))
 
 
 def _rebuild(model: ModelLike, s: AllocatorSettings) -> Allocator:

@@ -28,7 +28,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..errors import ConfigurationError
-from ._pipeline import ABSURD
+from .kernels.pipeline import ABSURD
 
 __all__ = ["invalid_reason", "is_pair", "real", "real_array", "real_pair"]
 

@@ -8,8 +8,8 @@ that namespace. Nothing here changes what the code computes; it only changes who
 **On-disk cache.** Compiling the pipeline takes seconds; numba keeps what it compiled in
 ``$RECOPT_CACHE_DIR/numba`` (default ``~/.cache/recopt/numba``, the same root as the
 compiled C), so a new process loads it instead. Every cached function's name carries a hash
-of the allocation package's source (:data:`SOURCE_HASH`) and, for a pipeline, its variant
-(method, clipping, branches): numba's cache does not notice a change in a function that a
+of the kernels' source (:data:`SOURCE_HASH`: ``kernels/*.py`` and this module, nothing
+else) and, for a pipeline, its variant (hooks, solve, clipping, branches): numba's cache does not notice a change in a function that a
 cached one calls from another file, so any change of the source, or another variant, gets
 new entries rather than stale code. Where that directory cannot be written (a read-only
 home, a locked-down controller), nothing is cached and each process compiles, as without a
@@ -25,17 +25,18 @@ from collections.abc import Callable
 from functools import cache
 from typing import Any
 
-__all__ = ["compile_pipeline"]
+__all__ = ["cache_dir", "compile_function", "compile_pipeline", "compiled", "compiled_namespace",
+           "rebind"]
 
 
 def _source_hash() -> str:
-    """A hash of the allocation package's source files (and the benchmark's bare kernel)."""
+    """A hash of what numba compiles: the kernels' source files and this module."""
     import hashlib
     from pathlib import Path
 
     here = Path(__file__).parent
     h = hashlib.sha256()
-    for path in sorted([*here.rglob("*.py"), here.parent / "bench.py"]):
+    for path in sorted([*(here / "kernels").glob("*.py"), Path(__file__)]):
         h.update(path.name.encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:16]
@@ -83,7 +84,7 @@ def _open_private(filepath: str) -> Any:
     return opened()
 
 
-def _njit(func: Callable, name: str | None = None) -> Callable:
+def compile_function(func: Callable, name: str | None = None, inline: str = "never") -> Callable:
     """numba.njit with the numpy error model: a division by zero gives inf/NaN (which the
     pipeline then catches) instead of raising, so the compiled hot path cannot raise.
     Cached on disk (see the module docstring) under ``name`` (default the function's),
@@ -101,7 +102,8 @@ def _njit(func: Callable, name: str | None = None) -> Callable:
 
     where = cache_dir()
     if where is None or "__name__" not in func.__globals__:  # (a cached function's module
-        return numba.njit(func, error_model="numpy")       # is re-imported by that name)
+        return numba.njit(func, error_model="numpy", inline=inline)  # is re-imported by
+        # that name)
     func.__qualname__ = f"{name or func.__qualname__}@{SOURCE_HASH}"
     sub = UserProvidedCacheLocator.get_suitable_cache_subpath(inspect.getfile(func))
     try:
@@ -109,15 +111,15 @@ def _njit(func: Callable, name: str | None = None) -> Callable:
     except FileExistsError:
         pass
     except OSError:
-        return numba.njit(func, error_model="numpy")
+        return numba.njit(func, error_model="numpy", inline=inline)
     saved = (config.CACHE_DIR,  # type: ignore[attr-defined]
              getattr(config, "CACHE_LOCATOR_CLASSES", None))
     config.CACHE_DIR = where  # type: ignore[attr-defined]  # read when the cache is picked
     config.CACHE_LOCATOR_CLASSES = "UserProvidedCacheLocator"  # type: ignore[attr-defined]
     try:
-        disp = numba.njit(func, error_model="numpy", cache=True)
+        disp = numba.njit(func, error_model="numpy", cache=True, inline=inline)
     except RuntimeError:  # no locator would take it: compile in every process
-        return numba.njit(func, error_model="numpy")
+        return numba.njit(func, error_model="numpy", inline=inline)
     finally:
         config.CACHE_DIR, config.CACHE_LOCATOR_CLASSES = saved  # type: ignore[attr-defined]
     cache_file = getattr(getattr(disp, "_cache", None), "_cache_file", None)
@@ -145,27 +147,67 @@ def compiled_namespace(module: types.ModuleType) -> dict[str, Any]:
         if not isinstance(obj, types.FunctionType):
             continue
         if obj.__module__ == module.__name__:
-            namespace[name] = _njit(rebind(obj, namespace))
+            namespace[name] = compile_function(rebind(obj, namespace))
         elif obj.__module__.startswith("recopt.") and obj.__module__ in sys.modules:
             namespace[name] = compiled_namespace(sys.modules[obj.__module__])[obj.__name__]
     return namespace
 
 
-@cache
-def compile_pipeline(solve_module: types.ModuleType, solve_name: str,
-                     clip_output: bool, branches: bool = False) -> tuple[Callable, Callable]:
-    """Compiled ``allocate_one`` and ``allocate_batch`` around ``solve_module.solve_name``.
+def compiled(func: Callable) -> Callable:
+    """The compiled version of a kernel function (its module's :func:`compiled_namespace`)."""
+    import sys
 
-    Cached per process: every allocator of a method shares one compiled pipeline (model
-    coefficients and settings are arguments, not constants).
+    return compiled_namespace(sys.modules[func.__module__])[func.__name__]
+
+
+def compile_pipeline(model_at: Callable | None, solve_at: Callable | None,
+                     solve: Callable | None, clip_output: bool,
+                     branches: bool) -> tuple[Callable, Callable]:
+    """Compiled ``allocate_one`` and ``allocate_batch`` around kernel functions: the hooks
+    ``model_at`` and ``solve_at`` of a family, or the linear family's hooks around a box
+    ``solve`` (with the band code if ``branches``).
+
+    Cached per process by the functions' names: every allocator of a method shares one
+    compiled pipeline (model tables and settings are arguments, not constants).
     """
-    from . import _pipeline
+    if solve is not None:
+        return _linear_pipeline(solve.__module__, solve.__name__, clip_output, branches)
+    assert model_at is not None and solve_at is not None
+    return _hooks_pipeline(model_at.__module__, model_at.__name__, solve_at.__name__,
+                           clip_output)
 
-    solve = compiled_namespace(solve_module)[solve_name]
-    kernel = compiled_namespace(_pipeline)
-    tag = f"{solve_module.__name__}.{solve_name},clip={clip_output},branches={branches}"
-    one = _njit(_pipeline.variant(_pipeline._allocate_one, kernel, solve, clip_output,
-                                  branches), f"allocate_one[{tag}]")
-    batch = _njit(_pipeline.variant(_pipeline._allocate_batch, kernel, solve, clip_output,
-                                    branches), f"allocate_batch[{tag}]")
-    return one, batch
+
+@cache
+def _linear_pipeline(module: str, solve_name: str, clip_output: bool,
+                     branches: bool) -> tuple[Callable, Callable]:
+    import sys
+
+    from .kernels import linear_model
+
+    solve = compiled_namespace(sys.modules[module])[solve_name]
+    tag = f"linear,branches={branches},{module}.{solve_name}"
+    model_at, solve_at = linear_model.hooks(
+        compiled_namespace(linear_model), solve, branches,
+        lambda f, name: compile_function(f, f"{name}[{tag}]", "always"))
+    return _pipeline(model_at, solve_at, f"{tag},clip={clip_output}", clip_output)
+
+
+@cache
+def _hooks_pipeline(module: str, model_at_name: str, solve_at_name: str,
+                    clip_output: bool) -> tuple[Callable, Callable]:
+    import sys
+
+    ns = compiled_namespace(sys.modules[module])
+    return _pipeline(ns[model_at_name], ns[solve_at_name],
+                     f"{module}.{model_at_name},{solve_at_name},clip={clip_output}",
+                     clip_output)
+
+
+def _pipeline(model_at: Callable, solve_at: Callable, tag: str,
+              clip_output: bool) -> tuple[Callable, Callable]:
+    from .kernels import pipeline
+
+    one, batch = pipeline.one_and_batch(
+        compiled_namespace(pipeline), model_at, solve_at, clip_output,
+        inline=lambda f: compile_function(f, f"allocate_one_inline[{tag}]", "always"))
+    return (compile_function(one, f"allocate_one[{tag}]"), compile_function(batch, f"allocate_batch[{tag}]"))

@@ -7,47 +7,93 @@ from dataclasses import dataclass
 
 from ..errors import BackendUnavailableError, ConfigurationError
 
-__all__ = ["METHODS", "MethodInfo", "load_method", "methods_for"]
+__all__ = ["METHODS", "MethodInfo", "load_method", "methods_for", "methods_where"]
 
 
 @dataclass(frozen=True)
 class MethodInfo:
-    """Where a method lives and what it needs."""
+    """Where a method lives, what it needs and what it can do: the one statement of a
+    method's capabilities, from which every list in the code, the docs, the benchmark and
+    the tests is derived.
+
+    Attributes
+    ----------
+    module : str
+        The module with its ``OPTIONS`` and ``build``.
+    description : str
+        One line for listings.
+    extra : str, optional
+        The pip extra that provides its backend.
+    backend : str, optional
+        The import its backend needs.
+    families : tuple of str
+        The model families (``pressure_model``) it allocates.
+    priorities : tuple
+        The ``priority`` settings it solves (None: the weighted problem).
+    concurrent : bool
+        Whether calls from several threads run in parallel (False: a lock of the Allocator
+        serialises them around one solver object).
+    compiled_batch : bool
+        Whether ``allocate_batch`` runs as compiled code (numba or C) rather than as a
+        Python loop over the demands.
+    exportable : bool
+        Whether :func:`recopt.generate_c` exports an allocator of this method.
+    baseline : bool
+        A law from the seed paper, kept to compare with (it does not solve the QP).
+    needs : tuple of str
+        Options it requires beyond the model (one of them), e.g. ``("torque_map",
+        "lookup")``.
+    """
 
     module: str
     description: str
-    extra: str | None = None  # pip extra that provides the backend
-    backend: str | None = None  # the import the backend needs
-    families: tuple[str, ...] = ("linear",)  # the model families (pressure_model) it allocates
+    extra: str | None = None
+    backend: str | None = None
+    families: tuple[str, ...] = ("linear",)
+    priorities: tuple[str | None, ...] = (None,)
+    concurrent: bool = True
+    compiled_batch: bool = True
+    exportable: bool = False
+    baseline: bool = False
+    needs: tuple[str, ...] = ()
 
+
+_ALL_PRIORITIES = (None, "torque", "stiffness")
 
 METHODS: dict[str, MethodInfo] = {
     "exact": MethodInfo("recopt.allocation.methods.exact",
-                        "closed-form box QP, numba-compiled (default)"),
+                        "closed-form box QP, numba-compiled (default)",
+                        priorities=_ALL_PRIORITIES, exportable=True),
     "osqp": MethodInfo("recopt.allocation.methods.osqp",
-                       "OSQP, set up once, every call from the same state", "osqp", "osqp"),
+                       "OSQP, set up once, every call from the same state", "osqp", "osqp",
+                       concurrent=False, compiled_batch=False),
     "cvxpy": MethodInfo("recopt.allocation.methods.cvxpy", "cvxpy DPP problem (Clarabel)",
-                        "cvxpy", "cvxpy"),
+                        "cvxpy", "cvxpy", concurrent=False, compiled_batch=False),
     "casadi": MethodInfo("recopt.allocation.methods.casadi", "CasADi qpsol with qpOASES",
-                         None, "casadi"),
+                         None, "casadi", concurrent=False, compiled_batch=False),
     "nonlinear": MethodInfo("recopt.allocation.methods.nonlinear",
                             "Gauss–Newton with the exact box QP as its step, from a start "
                             "grid; for models nonlinear in pressure (their default)",
-                            families=("spline",)),
+                            families=("spline",), priorities=_ALL_PRIORITIES,
+                            exportable=True),
     "ipopt": MethodInfo("recopt.allocation.methods.ipopt",
                         "CasADi nlpsol with IPOPT on the model's own functions (reference "
-                        "for nonlinear models)", None, "casadi", families=("spline",)),
+                        "for nonlinear models)", None, "casadi", families=("spline",),
+                        concurrent=False, compiled_batch=False),
     "compiled": MethodInfo("recopt.allocation.methods.compiled",
                            "the exported C allocator via ctypes (needs a C compiler)",
-                           families=("linear", "spline")),
+                           families=("linear", "spline"), priorities=_ALL_PRIORITIES,
+                           exportable=True),
     "inverse": MethodInfo("recopt.allocation.methods.inverse",
-                          "seed Eq. 13, p = E⁻¹(d − r), unclipped (baseline)"),
+                          "seed Eq. 13, p = E⁻¹(d − r), unclipped (baseline)", baseline=True),
     "inverse_clip": MethodInfo("recopt.allocation.methods.inverse",
-                               "seed Eq. 13, then clipped to the box (baseline)"),
+                               "seed Eq. 13, then clipped to the box (baseline)",
+                               baseline=True),
     "delta_pressure": MethodInfo("recopt.allocation.methods.delta_pressure",
-                                 "seed Eq. 2, p₁,₂ = p₀ ± Δp (baseline)"),
+                                 "seed Eq. 2, p₁,₂ = p₀ ± Δp (baseline)", baseline=True),
     "lookup": MethodInfo("recopt.allocation.methods.lookup",
-                         "torque-only inversion of the measured maps, seed Eq. 3 (baseline)"),
+                         "torque-only inversion of the measured maps, seed Eq. 3 (baseline)",
+                         compiled_batch=False, baseline=True, needs=("torque_map", "lookup")),
 }
 
 
@@ -60,6 +106,13 @@ def methods_for(family: str) -> list[str]:
         The model family.
     """
     return [name for name, info in METHODS.items() if family in info.families]
+
+
+def methods_where(**capabilities: object) -> list[str]:
+    """The methods whose :class:`MethodInfo` has each given attribute value, in order
+    (e.g. ``methods_where(concurrent=False)``)."""
+    return [name for name, info in METHODS.items()
+            if all(getattr(info, k) == v for k, v in capabilities.items())]
 
 
 def _listing() -> str:

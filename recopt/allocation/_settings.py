@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..errors import ConfigurationError
+from ._registry import METHODS
 
 __all__ = ["DEFAULT_DEFLECTION", "DEFAULT_WEIGHTS", "WEIGHT_RATIO_MIN", "AllocatorSettings",
            "validate_settings", "weights_for_deflection"]
@@ -123,10 +124,12 @@ def validate_settings(method: str, p_min: float, p_max: float, weights: Any, pri
     if priority not in _PRIORITIES:
         raise ConfigurationError(f"priority must be None, 'torque' or 'stiffness', got "
                                  f"{priority!r}")
-    if priority is not None and method not in ("exact", "compiled", "nonlinear"):
-        raise ConfigurationError(f"priority={priority!r} is solved by methods 'exact', "
-                                 f"'compiled' and 'nonlinear' only; {method!r} solves the "
-                                 "weighted QP")
+    info = METHODS.get(method)
+    if info is not None and priority not in info.priorities:
+        able = [f"{name!r}" for name, i in METHODS.items() if priority in i.priorities]
+        raise ConfigurationError(f"priority={priority!r} is solved by methods "
+                                 f"{', '.join(able[:-1])} and {able[-1]} only; {method!r} "
+                                 "solves the weighted QP")
     if rate_limit is None:
         if dt is not None:
             raise ConfigurationError("dt only makes sense with a rate_limit")

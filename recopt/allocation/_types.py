@@ -1,65 +1,17 @@
-"""Result types of allocation: Status, Bound, Allocation, AllocationBatch."""
+"""Result types of allocation: Allocation and AllocationBatch (Status and Bound are defined
+with the other codes, in :mod:`recopt.allocation.kernels.codes`)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import IntEnum
 from typing import NamedTuple
 
 import numpy as np
 
-from . import _pipeline
+from .kernels import pipeline
+from .kernels.codes import Bound, Status
 
 __all__ = ["Allocation", "AllocationBatch", "Bound", "Status"]
-
-
-class Status(IntEnum):
-    """Outcome of one allocation (the numeric values are also those of the C export).
-
-    Precedence when several apply: INVALID > FAILED > OUT_OF_RANGE > SINGULAR >
-    ITERATION_LIMIT > SATURATED > FEASIBLE.
-    """
-
-    #: The demand is met: the pressures give the desired torque and stiffness.
-    FEASIBLE = _pipeline.FEASIBLE
-    #: The demand is not reachable in the (rate-limited) box; the best compromise by the
-    #: weights or the priority is returned, with at least one chamber at a bound (for a
-    #: model nonlinear in pressure the compromise can also lie inside the box, where the
-    #: model's E is singular).
-    SATURATED = _pipeline.SATURATED
-    #: The optimum is not unique (E singular or nearly so, or a zero weight, see
-    #: ``AllocatorSettings.weights``); ``exact`` and ``compiled`` return the least-pressure
-    #: (least-norm, least-air) optimal point, the QP backends one of the optimal points.
-    SINGULAR = _pipeline.SINGULAR
-    #: The angle was outside the model's valid range and was clamped to it.
-    OUT_OF_RANGE = _pipeline.OUT_OF_RANGE
-    #: Non-finite or absurd input (``|x| > 1e9`` in SI units); the configured fallback
-    #: (``on_invalid``) was returned.
-    INVALID = _pipeline.INVALID
-    #: The solver failed (an exception, a non-finite answer, or a solver status other than
-    #: solved); the fallback of ``on_invalid`` ("hold": the previous pressures, otherwise
-    #: both chambers at p_min), within the rate-limited box, was returned.
-    FAILED = _pipeline.FAILED
-    #: Only for models nonlinear in pressure (method ``nonlinear``): the Gauss–Newton
-    #: iteration ended — by its cap, or with no step lowering the objective — before it
-    #: could certify the result. The pressures are the best found (in the box, never
-    #: worse than the start search), but not certified optimal.
-    ITERATION_LIMIT = _pipeline.ITERATION_LIMIT
-
-
-class Bound(IntEnum):
-    """Which bound a chamber's pressure sits at (within 1e-9 bar)."""
-
-    #: Strictly inside its bounds.
-    FREE = _pipeline.FREE
-    #: At the position limit p_min (the passive floor).
-    LOWER = _pipeline.LOWER
-    #: At the position limit p_max (the supply pressure).
-    UPPER = _pipeline.UPPER
-    #: At p_prev − rate_limit, the rate limit's lower edge.
-    RATE_LOWER = _pipeline.RATE_LOWER
-    #: At p_prev + rate_limit, the rate limit's upper edge.
-    RATE_UPPER = _pipeline.RATE_UPPER
 
 
 class Allocation(NamedTuple):
@@ -136,16 +88,16 @@ class AllocationBatch:
     def from_buffers(cls, out_f: np.ndarray, out_i: np.ndarray, method: str,
                      solve_time: float) -> AllocationBatch:
         """A batch whose fields are the rows of the pipeline's buffers (layout:
-        ``_pipeline.FLOAT_ROWS`` and ``INT_ROWS``)."""
-        rows = {name: out_f[i] for i, name in enumerate(_pipeline.FLOAT_ROWS)}
-        rows.update({name: out_i[i] for i, name in enumerate(_pipeline.INT_ROWS)})
+        ``pipeline.FLOAT_ROWS`` and ``INT_ROWS``)."""
+        rows = {name: out_f[i] for i, name in enumerate(pipeline.FLOAT_ROWS)}
+        rows.update({name: out_i[i] for i, name in enumerate(pipeline.INT_ROWS)})
         return cls(**rows, method=method, solve_time=solve_time, buffers=(out_f, out_i))
 
     @staticmethod
     def empty_buffers(n: int) -> tuple[np.ndarray, np.ndarray]:
         """Fresh float and int8 buffers for ``n`` allocations."""
-        return (np.empty((len(_pipeline.FLOAT_ROWS), n)),
-                np.empty((len(_pipeline.INT_ROWS), n), dtype=_pipeline.INT_DTYPE))
+        return (np.empty((len(pipeline.FLOAT_ROWS), n)),
+                np.empty((len(pipeline.INT_ROWS), n), dtype=pipeline.INT_DTYPE))
 
     def __len__(self) -> int:
         return int(self.p1.size)

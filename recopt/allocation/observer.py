@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import ConfigurationError
 from ._input import real  # the allocator's rule for what is a number
-from ._pipeline import ABSURD  # as the allocator (and the C, which generates it from there)
+from .kernels.pipeline import ABSURD  # as the allocator (and the C, which generates it from there)
 
 __all__ = ["HysteresisObserver"]
 

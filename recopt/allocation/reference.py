@@ -41,15 +41,16 @@ def dense_grid_optimum(allocator: Any, theta: np.ndarray, tau_d: np.ndarray,
     """
     from scipy.optimize import minimize
 
-    from . import nonlinear
-    from ._jit import compiled_namespace
+    from ._jit import compiled
+    from .families import spline_tables
+    from .kernels import gauss_newton
 
-    native = allocator._impl.native
-    if native is None or not hasattr(native, "tables") or allocator.settings.priority is not None:
+    if allocator.method != "nonlinear" or allocator.settings.priority is not None:
         raise ValueError("dense_grid_optimum needs a weighted 'nonlinear' Allocator")
-    ns = compiled_namespace(nonlinear)
-    objective, grid_values = ns["objective"], ns["chamber_grid"]
-    tables, params = native.tables, native.params
+    objective = compiled(gauss_newton.objective)
+    grid_values = compiled(gauss_newton.chamber_grid)
+    params = allocator.params
+    tables = spline_tables(allocator.model, params)
     s = allocator.settings
     wt, wk = s.weights
     g = np.linspace(s.p_min, s.p_max, n)

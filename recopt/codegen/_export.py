@@ -418,13 +418,13 @@ double {prefix}_stiffness(double theta, double p1, double p2);
 def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
     """A spline model's knots and polynomial cells in C, as ``recopt.allocation.nonlinear``
     reads them (the same tables, from the same function), with the iteration's settings."""
-    from ..allocation import nonlinear
-    from ..allocation.methods.nonlinear import nonlinear_params, nonlinear_tables
+    from ..allocation.families import spline_params, spline_tables
+    from ..allocation.kernels import gauss_newton as nonlinear
 
     pu = prefix.upper()
     grid = int(settings.options.get("grid", nonlinear.GRID))
     max_iter = int(settings.options.get("max_iter", nonlinear.MAX_ITER))
-    cl, tt, tp, fx = nonlinear_tables(model, nonlinear_params(settings, model, grid, max_iter))
+    cl, tt, tp, fx = spline_tables(model, spline_params(settings, model, grid, max_iter))
     n_t, n_p = len(tt) - 4, len(tp) - 4
 
     def nested(a: Any, indent: str = "    ") -> str:

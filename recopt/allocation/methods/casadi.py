@@ -19,7 +19,7 @@ from .._method import Kind, MethodImpl
 if TYPE_CHECKING:
     from ...model import ModelLike
     from .._settings import AllocatorSettings
-from ._qp import QPBackend, SolverFailed, weights_params
+from ._qp_backend import QPBackend, SolverFailed, weights_params
 from ._quiet import c_stdout_silenced
 
 OPTIONS: tuple[str, ...] = ("solver_options",)
@@ -60,4 +60,5 @@ class CasadiBackend(QPBackend):
 def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
     """qpOASES through CasADi, built once with symbolic parameters."""
     backend = CasadiBackend(settings, dict(settings.options))
-    return MethodImpl(Kind.PYTHON, backend.solve, weights_params(settings), backend=backend)
+    return MethodImpl(Kind.PYTHON, weights_params(settings), solve=backend.solve,
+                      backend=backend)

@@ -17,8 +17,17 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .. import _pipeline
 from .._method import Kind, MethodImpl
+from ..families import family_of
+from ..kernels import pipeline as P
+from ..kernels.codes import (
+    BOUND_FREE,
+    BOUND_LOWER,
+    BOUND_RATE_LOWER,
+    BOUND_RATE_UPPER,
+    BOUND_UPPER,
+    STATUS_INVALID,
+)
 
 if TYPE_CHECKING:
     from ...model import ModelLike
@@ -33,39 +42,39 @@ class NativeAllocator:
     The C computes the pressures, torque, stiffness and status (with the previous
     allocation, the rate limit and the hold fallback baked in); the angle used and the
     bound flags, which the C API does not return, come from the pipeline's own first step
-    (``_pipeline._enter``) and bound rule, vectorised for batches.
+    (:func:`~recopt.allocation.kernels.pipeline.enter`) and bound rule, vectorised for
+    batches.
     """
 
     def __init__(self, library: Any) -> None:
         self.library = library
 
-    def one(self, coef: Any, params: Any, center: float, scale: float, theta_lo: float,
-            theta_hi: float, theta: float, tau_d: float, k_d: float, branch: float,
-            has_prev: bool, prev1: float, prev2: float, p_min: float, p_max: float,
-            rate: float, hold: bool) -> tuple:
-        P = _pipeline
+    def one(self, tables: Any, params: Any, theta_lo: float, theta_hi: float, theta: float,
+            tau_d: float, k_d: float, branch: float, has_prev: bool, prev1: float,
+            prev2: float, p_min: float, p_max: float, rate: float, hold: bool) -> P.Result:
         p1, p2, tau, k, status = self.library.allocate_prev(theta, tau_d, k_d, has_prev,
                                                             prev1, prev2, branch)
-        ok, th, _, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2 = P._enter(
-            theta, tau_d, k_d, has_prev, prev1, prev2, theta_lo, theta_hi, p_min, p_max, rate)
-        if not (ok and P._valid(branch)):  # as _pipeline._invalid
-            th = P._invalid_theta(theta, theta_lo, theta_hi)
-            return (p1, p2, tau, k, th, status, P._bound(p1, p_min, p_max, False, False),
-                    P._bound(p2, p_min, p_max, False, False), 0.0)
-        return (p1, p2, tau, k, th, status, P._bound(p1, lo1, hi1, rl1, rh1),
-                P._bound(p2, lo2, hi2, rl2, rh2), 0.0)
+        ok, th, _, box = P.enter(theta, tau_d, k_d, branch, has_prev, prev1, prev2, theta_lo,
+                                 theta_hi, p_min, p_max, rate)
+        if not ok:  # as the pipeline's invalid input
+            th = P.invalid_theta(theta, theta_lo, theta_hi)
+            return P.Result(p1, p2, tau, k, th, status,
+                            P.bound_code(p1, p_min, p_max, False, False),
+                            P.bound_code(p2, p_min, p_max, False, False), 0.0)
+        return P.Result(p1, p2, tau, k, th, status,
+                        P.bound_code(p1, box.lo1, box.hi1, box.rate_lo1, box.rate_hi1),
+                        P.bound_code(p2, box.lo2, box.hi2, box.rate_lo2, box.rate_hi2), 0.0)
 
-    def batch(self, coef: Any, params: Any, center: float, scale: float, theta_lo: float,
-              theta_hi: float, theta: np.ndarray, tau_d: np.ndarray, k_d: np.ndarray,
-              branch: np.ndarray, has_prev: bool, prev1: np.ndarray, prev2: np.ndarray,
-              p_min: float, p_max: float, rate: float, hold: bool, out_f: np.ndarray,
+    def batch(self, tables: Any, params: Any, theta_lo: float, theta_hi: float,
+              theta: np.ndarray, tau_d: np.ndarray, k_d: np.ndarray, branch: np.ndarray,
+              has_prev: bool, prev1: np.ndarray, prev2: np.ndarray, p_min: float,
+              p_max: float, rate: float, hold: bool, out_f: np.ndarray,
               out_i: np.ndarray) -> None:
-        P = _pipeline
         r = (self.library.allocate_batch(theta, tau_d, k_d, prev1, prev2, branch=branch)
              if has_prev else self.library.allocate_batch(theta, tau_d, k_d, branch=branch))
         for name in ("p1", "p2", "torque", "stiffness"):
             out_f[P.FLOAT_ROWS.index(name)] = r[name]
-        invalid = r["status"] == P.INVALID
+        invalid = r["status"] == STATUS_INVALID
         with np.errstate(invalid="ignore"):
             finite_theta = np.abs(theta) <= P.ABSURD
             th = np.where(theta < theta_lo - P.RANGE_SLACK, theta_lo,
@@ -82,14 +91,16 @@ class NativeAllocator:
                               (p_min, p_max, False, False))
             lo, hi = np.where(invalid, p_min, lo), np.where(invalid, p_max, hi)
             rl, rh = np.where(invalid, False, rl), np.where(invalid, False, rh)
-            out_i[row] = np.where(p <= lo + P.BOUND_TOL, np.where(rl, P.RATE_LOWER, P.LOWER),
+            out_i[row] = np.where(p <= lo + P.BOUND_TOL, np.where(rl, BOUND_RATE_LOWER, BOUND_LOWER),
                                   np.where(p >= hi - P.BOUND_TOL,
-                                           np.where(rh, P.RATE_UPPER, P.UPPER), P.FREE))
+                                           np.where(rh, BOUND_RATE_UPPER, BOUND_UPPER),
+                                           BOUND_FREE))
 
 
 def _rate_boxes(prev: np.ndarray, rate: float, p_min: float,
                 p_max: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``_pipeline._rate_box`` over arrays: (lo, hi, rate_lo, rate_hi)."""
+    """:func:`~recopt.allocation.kernels.pipeline.rate_box` over arrays: (lo, hi,
+    rate_lo, rate_hi)."""
     with np.errstate(invalid="ignore"):
         lo = np.maximum(p_min, prev - rate)
         hi = np.minimum(p_max, prev + rate)
@@ -104,7 +115,7 @@ def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
     options = settings.options
     from ...codegen import compile_library
 
-    if model.pressure_model != "linear":  # the C of the nonlinear method
+    if not family_of(model).linear_in_pressure:  # the C of the nonlinear method
         from .nonlinear import check_pressure_box
 
         check_pressure_box(settings, model)
@@ -113,4 +124,4 @@ def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
                           cache_dir=options.get("cache_dir"),
                           precision=options.get("precision", "double"))
     native = NativeAllocator(lib)
-    return MethodImpl(Kind.NATIVE, native.one, np.zeros(1), backend=lib, native=native)
+    return MethodImpl(Kind.NATIVE, np.zeros(1), backend=lib, native=native)

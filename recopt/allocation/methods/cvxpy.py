@@ -19,7 +19,7 @@ from .._method import Kind, MethodImpl
 if TYPE_CHECKING:
     from ...model import ModelLike
     from .._settings import AllocatorSettings
-from ._qp import QPBackend, SolverFailed, weights_params
+from ._qp_backend import QPBackend, SolverFailed, weights_params
 
 OPTIONS: tuple[str, ...] = ("solver", "solver_options")
 #: cvxpy statuses that carry a solution.
@@ -68,4 +68,5 @@ class CvxpyBackend(QPBackend):
 def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
     """The DPP problem, canonicalised once."""
     backend = CvxpyBackend(settings, dict(settings.options))
-    return MethodImpl(Kind.PYTHON, backend.solve, weights_params(settings), backend=backend)
+    return MethodImpl(Kind.PYTHON, weights_params(settings), solve=backend.solve,
+                      backend=backend)

@@ -17,33 +17,19 @@ model), ``reference_angle`` (rad; None: the middle of the model's range).
 from __future__ import annotations
 
 import math
-import sys
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ...errors import ConfigurationError
 from .._method import Kind, MethodImpl
+from ..kernels.seed_baselines import delta_pressure_solve
 
 if TYPE_CHECKING:
     from ...model import ModelLike
     from .._settings import AllocatorSettings
 
 OPTIONS: tuple[str, ...] = ("offset_pressure", "gain", "reference_angle")
-
-
-def pipeline_solve(params, theta: float, e11: float, e12: float, e21: float, e22: float,
-                   r1: float, r2: float, tau_d: float, k_d: float, lo1: float, hi1: float,
-                   lo2: float, hi2: float) -> tuple[float, float, int]:
-    """``params = (p₀ or NaN, g, r_K(θ_ref), (E₂₁ + E₂₂)(θ_ref))``; code 1 if clipped."""
-    p0 = params[0]
-    if p0 != p0:  # NaN: from the stiffness demand at the reference angle
-        p0 = (k_d - params[2]) / params[3]
-    dp = -tau_d / params[1]
-    p1 = p0 + dp
-    p2 = p0 - dp
-    inside = lo1 <= p1 <= hi1 and lo2 <= p2 <= hi2
-    return p1, p2, 0 if inside else 1
 
 
 def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
@@ -75,4 +61,4 @@ def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
             raise ConfigurationError(f"delta_pressure: offset_pressure must be finite, got "
                                      f"{p0!r}")
     params = np.array([p0, gain, float(r[1]), slope])
-    return MethodImpl(Kind.NUMBA, pipeline_solve, params, module=sys.modules[__name__])
+    return MethodImpl(Kind.NUMBA, params, solve=delta_pressure_solve)

@@ -1,4 +1,4 @@
-"""Method ``exact``: the closed-form box QP of :mod:`recopt.allocation.exact`."""
+"""Method ``exact``: the closed-form box QP of :mod:`recopt.allocation.kernels.box_qp`."""
 
 from __future__ import annotations
 
@@ -6,8 +6,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .. import exact
 from .._method import Kind, MethodImpl
+from ..kernels import box_qp
+from ..kernels.codes import Priority
 
 if TYPE_CHECKING:
     from ...model import ModelLike
@@ -18,10 +19,8 @@ OPTIONS: tuple[str, ...] = ()
 
 def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
     """The exact method: weights and priority travel as ``params``."""
-    priority = {None: exact.PRIORITY_NONE, "torque": exact.PRIORITY_TORQUE,
-                "stiffness": exact.PRIORITY_STIFFNESS}[settings.priority]
+    priority = Priority.of(settings.priority)
     params = np.array([settings.weights[0], settings.weights[1], float(priority)])
-    if priority == exact.PRIORITY_NONE:
-        return MethodImpl(Kind.NUMBA, exact.pipeline_solve_weighted, params, module=exact,
-                          solve_name="pipeline_solve_weighted")
-    return MethodImpl(Kind.NUMBA, exact.pipeline_solve, params, module=exact)
+    solve = (box_qp.pipeline_solve_weighted if priority is Priority.NONE
+             else box_qp.pipeline_solve)
+    return MethodImpl(Kind.NUMBA, params, solve=solve)

@@ -18,7 +18,7 @@ import numpy as np
 from ...data import TorqueLookup, TorqueMap
 from ...errors import ConfigurationError, RecoptError
 from .._method import Kind, MethodImpl
-from .._pipeline import CODE_FAILED
+from ..kernels.codes import CODE_FAILED, CODE_MET, CODE_SATURATED
 
 if TYPE_CHECKING:
     from ...model import ModelLike
@@ -57,7 +57,7 @@ class LookupBackend:
         b1, b2 = lut.pressures_for_torque(theta, demand, vent_pressure=self.p_min)
         p1, p2 = float(b1), float(b2)
         saturated = max(p1, p2) >= self.p_top or not (lo1 <= p1 <= hi1 and lo2 <= p2 <= hi2)
-        return p1, p2, 1 if saturated else 0
+        return p1, p2, CODE_SATURATED if saturated else CODE_MET
 
 
 def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
@@ -74,4 +74,4 @@ def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
         raise ConfigurationError(f"option 'lookup' must be a TorqueLookup, got "
                                  f"{type(lut).__name__}")
     backend = LookupBackend(lut, settings.p_min)
-    return MethodImpl(Kind.PYTHON, backend.solve, np.zeros(1), backend=backend)
+    return MethodImpl(Kind.PYTHON, np.zeros(1), solve=backend.solve, backend=backend)

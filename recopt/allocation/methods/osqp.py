@@ -32,7 +32,7 @@ from .._method import Kind, MethodImpl
 if TYPE_CHECKING:
     from ...model import ModelLike
     from .._settings import AllocatorSettings
-from ._qp import QPBackend, SolverFailed, hessian_and_gradient, weights_params
+from ._qp_backend import QPBackend, SolverFailed, hessian_and_gradient, weights_params
 from ._quiet import python_stdout_muted
 
 OPTIONS: tuple[str, ...] = ("eps_abs", "eps_rel", "max_iter", "polishing", "rho", "scaling")
@@ -93,4 +93,5 @@ class OSQPBackend(QPBackend):
 def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
     """One OSQP problem, set up once."""
     backend = OSQPBackend(dict(settings.options))
-    return MethodImpl(Kind.PYTHON, backend.solve, weights_params(settings), backend=backend)
+    return MethodImpl(Kind.PYTHON, weights_params(settings), solve=backend.solve,
+                      backend=backend)

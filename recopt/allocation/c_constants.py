@@ -7,7 +7,8 @@ C code can never disagree with Python about a tolerance or a code.
 from __future__ import annotations
 
 from ..errors import ConfigurationError
-from . import _pipeline, exact, nonlinear
+from .kernels import box_qp, gauss_newton, pipeline
+from .kernels.codes import Code, Priority
 
 __all__ = ["SINGLE_PRECISION_TOLERANCES", "shared_constants"]
 
@@ -41,9 +42,11 @@ SINGLE_PRECISION_TOLERANCES: dict[str, float] = {
 def shared_constants(precision: str = "double") -> dict[str, int | float]:
     """Name → value of every constant the C export shares with Python.
 
-    Result codes and tolerances of :mod:`recopt.allocation.exact`, the priority codes,
-    the pipeline's input bound (``ABSURD``), range slack and bound tolerance. The status
-    and bound codes are the values of :class:`~recopt.Status` and :class:`~recopt.Bound`.
+    The result and priority codes (:mod:`recopt.allocation.kernels.codes`), the tolerances
+    of :mod:`~recopt.allocation.kernels.box_qp` and
+    :mod:`~recopt.allocation.kernels.gauss_newton`, the pipeline's input bound
+    (``ABSURD``), range slack and bound tolerance. The status and bound codes are the
+    values of :class:`~recopt.Status` and :class:`~recopt.Bound`.
 
     Parameters
     ----------
@@ -60,29 +63,24 @@ def shared_constants(precision: str = "double") -> dict[str, int | float]:
     if precision not in ("double", "single"):
         raise ConfigurationError(f"precision must be 'double' or 'single', got {precision!r}")
     constants: dict[str, int | float] = {
-        "CODE_MET": exact.MET,
-        "CODE_SATURATED": exact.SATURATED,
-        "CODE_NOT_UNIQUE": exact.NOT_UNIQUE,
-        "CODE_FAILED": _pipeline.CODE_FAILED,
-        "PRIORITY_NONE": exact.PRIORITY_NONE,
-        "PRIORITY_TORQUE": exact.PRIORITY_TORQUE,
-        "PRIORITY_STIFFNESS": exact.PRIORITY_STIFFNESS,
-        "RANK_TOL": exact.RANK_TOL,
-        "ZERO_TOL": exact.ZERO_TOL,
-        "BOX_SLACK": exact.BOX_SLACK,
-        "SEGMENT_TOL": exact.SEGMENT_TOL,
-        "ABSURD": _pipeline.ABSURD,
-        "RANGE_SLACK": _pipeline.RANGE_SLACK,
-        "BOUND_TOL": _pipeline.BOUND_TOL,
-        # the nonlinear allocation (recopt.allocation.nonlinear)
-        "CODE_ITERATION_CAP": nonlinear.CODE_ITERATION_CAP,
-        "NL_HALVINGS": nonlinear.HALVINGS,
-        "NL_STEP_TOL": nonlinear.STEP_TOL,
-        "NL_MERIT_TOL": nonlinear.MERIT_TOL,
-        "NL_MERIT_FLOOR": nonlinear.MERIT_FLOOR,
-        "NL_DAMPINGS": nonlinear.DAMPINGS,
-        "NL_DAMPING_START": nonlinear.DAMPING_START,
-        "NL_DAMPING_GROWTH": nonlinear.DAMPING_GROWTH,
+        **{f"CODE_{c.name}": int(c) for c in Code if c is not Code.ITERATION_CAP},
+        **{f"PRIORITY_{p.name}": int(p) for p in Priority},
+        "RANK_TOL": box_qp.RANK_TOL,
+        "ZERO_TOL": box_qp.ZERO_TOL,
+        "BOX_SLACK": box_qp.BOX_SLACK,
+        "SEGMENT_TOL": box_qp.SEGMENT_TOL,
+        "ABSURD": pipeline.ABSURD,
+        "RANGE_SLACK": pipeline.RANGE_SLACK,
+        "BOUND_TOL": pipeline.BOUND_TOL,
+        # the nonlinear allocation (recopt.allocation.kernels.gauss_newton)
+        "CODE_ITERATION_CAP": int(Code.ITERATION_CAP),
+        "NL_HALVINGS": gauss_newton.HALVINGS,
+        "NL_STEP_TOL": gauss_newton.STEP_TOL,
+        "NL_MERIT_TOL": gauss_newton.MERIT_TOL,
+        "NL_MERIT_FLOOR": gauss_newton.MERIT_FLOOR,
+        "NL_DAMPINGS": gauss_newton.DAMPINGS,
+        "NL_DAMPING_START": gauss_newton.DAMPING_START,
+        "NL_DAMPING_GROWTH": gauss_newton.DAMPING_GROWTH,
     }
     if precision == "single":
         constants.update(SINGLE_PRECISION_TOLERANCES)

@@ -25,26 +25,25 @@ error along that segment, then the least-norm point if the segment is still not 
 
 Every function here takes and returns plain floats and uses only ``math``, so a controller
 engineer can port it line by line; recopt compiles the same source with numba for speed.
-Result codes: 0 the demand is met, 1 a bound is active and the demand is not met, 2 the
-optimum is not unique (the least-pressure optimum is returned).
+Result codes (:class:`~recopt.allocation.kernels.codes.Code`): ``CODE_MET``, the demand is
+met; ``CODE_SATURATED``, a bound is active and the demand is not met; ``CODE_NOT_UNIQUE``,
+the optimum is not unique (the least-pressure optimum is returned).
 """
 
 from __future__ import annotations
 
 import math
 
-__all__ = [
-    "MET",
-    "NOT_UNIQUE",
-    "SATURATED",
-    "solve",
-    "solve_lexicographic",
-    "solve_weighted",
-]
+from .codes import (
+    CODE_MET,
+    CODE_NOT_UNIQUE,
+    CODE_SATURATED,
+    PRIORITY_NONE,
+    PRIORITY_TORQUE,
+)
 
-MET = 0
-SATURATED = 1
-NOT_UNIQUE = 2
+__all__ = ["BOX_SLACK", "RANK_TOL", "SEGMENT_TOL", "ZERO_TOL", "pipeline_solve",
+           "pipeline_solve_weighted", "solve", "solve_lexicographic", "solve_weighted"]
 
 #: E counts as singular when |det E| ≤ RANK_TOL · (|E₁₁E₂₂| + |E₁₂E₂₁|) (cond(E) ≳ 1e10).
 RANK_TOL = 1e-10
@@ -54,8 +53,6 @@ ZERO_TOL = 1e-12
 BOX_SLACK = 1e-12
 #: An optimal segment shorter than this (bar) is a single point: the optimum is unique.
 SEGMENT_TOL = 1e-9
-#: Priority codes of ``solve``.
-PRIORITY_NONE, PRIORITY_TORQUE, PRIORITY_STIFFNESS = 0, 1, 2
 
 
 def _clip(v: float, lo: float, hi: float) -> float:
@@ -99,8 +96,8 @@ def _on_segment(a1: float, a2: float, da: float, g1: float, g2: float, dg: float
                 lo1: float, hi1: float, lo2: float, hi2: float) -> tuple[float, float, int]:
     """Minimise (a·p − da)² over the box, then (g·p − dg)² among those minimisers, then ‖p‖.
 
-    Returns (p1, p2, code): NOT_UNIQUE if the last stage (least norm) had a segment of
-    points to choose from; else MET if both residuals vanish, SATURATED if not.
+    Returns (p1, p2, code): CODE_NOT_UNIQUE if the last stage (least norm) had a segment of
+    points to choose from; else CODE_MET if both residuals vanish, CODE_SATURATED if not.
     """
     na = math.hypot(a1, a2)
     if na <= ZERO_TOL * (1.0 + abs(da)):
@@ -118,16 +115,16 @@ def _on_segment(a1: float, a2: float, da: float, g1: float, g2: float, dg: float
     if abs(gv) > ZERO_TOL * (math.hypot(g1, g2) + ZERO_TOL):
         t_opt = (dg - (g1 * b1 + g2 * b2)) / gv
         t = _clip(t_opt, ta, tb)
-        code = MET if first_met and abs(t - t_opt) <= BOX_SLACK else SATURATED
+        code = CODE_MET if first_met and abs(t - t_opt) <= BOX_SLACK else CODE_SATURATED
     else:
         # the second error is constant along the segment: least norm decides
         t = _clip(0.0, ta, tb)
         if tb - ta > SEGMENT_TOL:
-            code = NOT_UNIQUE
+            code = CODE_NOT_UNIQUE
         elif first_met and _tiny(g1 * b1 + g2 * b2 - dg, dg):
-            code = MET
+            code = CODE_MET
         else:
-            code = SATURATED
+            code = CODE_SATURATED
     return _clip(b1 + t * v1, lo1, hi1), _clip(b2 + t * v2, lo2, hi2), code
 
 
@@ -138,8 +135,8 @@ def _least_on_box(g1: float, g2: float, dg: float, first_met: bool, lo1: float, 
     if ng <= ZERO_TOL * (1.0 + abs(dg)):
         p1, p2 = _clip(0.0, lo1, hi1), _clip(0.0, lo2, hi2)
         if hi1 > lo1 or hi2 > lo2:
-            return p1, p2, NOT_UNIQUE
-        return p1, p2, MET if first_met and _tiny(dg, dg) else SATURATED
+            return p1, p2, CODE_NOT_UNIQUE
+        return p1, p2, CODE_MET if first_met and _tiny(dg, dg) else CODE_SATURATED
     u1, u2 = g1 / ng, g2 / ng
     s = dg / ng
     s_min = min(u1 * lo1, u1 * hi1) + min(u2 * lo2, u2 * hi2)
@@ -148,9 +145,9 @@ def _least_on_box(g1: float, g2: float, dg: float, first_met: bool, lo1: float, 
     b1, b2, v1, v2, ta, tb = _segment(u1, u2, s_star, lo1, hi1, lo2, hi2)
     t = _clip(0.0, ta, tb)
     if tb - ta > SEGMENT_TOL:
-        code = NOT_UNIQUE
+        code = CODE_NOT_UNIQUE
     else:
-        code = MET if first_met and abs(s_star - s) <= BOX_SLACK else SATURATED
+        code = CODE_MET if first_met and abs(s_star - s) <= BOX_SLACK else CODE_SATURATED
     return _clip(b1 + t * v1, lo1, hi1), _clip(b2 + t * v2, lo2, hi2), code
 
 
@@ -175,7 +172,7 @@ def solve_weighted(e11: float, e12: float, e21: float, e22: float, d1: float, d2
     p1, p2 : float
         Pressures in bar, inside the box.
     code : int
-        MET (0), SATURATED (1) or NOT_UNIQUE (2).
+        CODE_MET (0), CODE_SATURATED (1) or CODE_NOT_UNIQUE (2).
     """
     q11 = wt * e11 * e11 + wk * e21 * e21
     q12 = wt * e11 * e12 + wk * e21 * e22
@@ -190,12 +187,12 @@ def solve_weighted(e11: float, e12: float, e21: float, e22: float, d1: float, d2
         p2 = (e11 * d2 - e21 * d1) / det
         if (lo1 - BOX_SLACK <= p1 <= hi1 + BOX_SLACK
                 and lo2 - BOX_SLACK <= p2 <= hi2 + BOX_SLACK):
-            return _clip(p1, lo1, hi1), _clip(p2, lo2, hi2), MET
+            return _clip(p1, lo1, hi1), _clip(p2, lo2, hi2), CODE_MET
     else:
         # Q = EᵀWE has rank one (or zero): Q ≈ λ u uᵀ, the objective depends on u·p only
         tr = q11 + q22
         if tr <= 0.0:
-            return _clip(0.0, lo1, hi1), _clip(0.0, lo2, hi2), NOT_UNIQUE
+            return _clip(0.0, lo1, hi1), _clip(0.0, lo2, hi2), CODE_NOT_UNIQUE
         half = 0.5 * (q11 - q22)
         lam = 0.5 * tr + math.sqrt(half * half + q12 * q12)
         x1, x2 = q12, lam - q11
@@ -209,7 +206,7 @@ def solve_weighted(e11: float, e12: float, e21: float, e22: float, d1: float, d2
         # λ(u·p)² − 2(u·b)(u·p) is least at u·p = (u·b)/λ; then the least-norm point
         p1, p2, code = _least_on_box(u1, u2, (u1 * b1 + u2 * b2) / lam, True,
                                      lo1, hi1, lo2, hi2)
-        return p1, p2, NOT_UNIQUE if code == NOT_UNIQUE else SATURATED
+        return p1, p2, CODE_NOT_UNIQUE if code == CODE_NOT_UNIQUE else CODE_SATURATED
     # the optimum is on an edge that p* lies beyond (step 2 of the module docstring):
     # minimise along each of those, keep the best
     beyond = (p1 < lo1, p1 > hi1, p2 < lo2, p2 > hi2)
@@ -226,7 +223,7 @@ def solve_weighted(e11: float, e12: float, e21: float, e22: float, d1: float, d2
         f = _objective(e11, e12, e21, e22, d1, d2, wt, wk, c1, c2)
         if f < best:
             best1, best2, best = c1, c2, f
-    return best1, best2, SATURATED
+    return best1, best2, CODE_SATURATED
 
 
 def solve_lexicographic(e11: float, e12: float, e21: float, e22: float, d1: float,
@@ -259,7 +256,8 @@ def solve(e11: float, e12: float, e21: float, e22: float, d1: float, d2: float, 
 def pipeline_solve(params, theta: float, e11: float, e12: float, e21: float, e22: float,
                    r1: float, r2: float, tau_d: float, k_d: float, lo1: float, hi1: float,
                    lo2: float, hi2: float) -> tuple[float, float, int]:
-    """The entry point of recopt's allocation pipeline: ``params = (w_τ, w_K, priority)``."""
+    """The linear family's solve hook (:mod:`.linear_model`): ``params = (w_τ, w_K,
+    priority)``."""
     return solve(e11, e12, e21, e22, tau_d - r1, k_d - r2, params[0], params[1],
                  int(params[2]), lo1, hi1, lo2, hi2)
 

@@ -9,15 +9,15 @@ from typing import Any
 
 import numpy as np
 
-from .. import exact
-from .._pipeline import CODE_FAILED
+from ..kernels import box_qp
+from ..kernels.codes import CODE_FAILED, PRIORITY_NONE
 
 __all__ = ["QPBackend", "SolverFailed", "hessian_and_gradient", "weights_params"]
 
 
 def weights_params(settings: Any) -> np.ndarray:
     """``(w_τ, w_K, priority=none)``: the params the exact analysis needs."""
-    return np.array([settings.weights[0], settings.weights[1], float(exact.PRIORITY_NONE)])
+    return np.array([settings.weights[0], settings.weights[1], float(PRIORITY_NONE)])
 
 
 class SolverFailed(Exception):
@@ -37,9 +37,9 @@ class QPBackend:
     """
 
     def __init__(self) -> None:
-        from .._jit import compiled_namespace
+        from .._jit import compiled
 
-        self._code: Callable = compiled_namespace(exact)["pipeline_solve"]
+        self._code: Callable = compiled(box_qp.pipeline_solve)
         self._lock = threading.Lock()
 
     def pressures(self, params: Any, e11: float, e12: float, e21: float, e22: float,

@@ -1,6 +1,6 @@
 """Allocation for models nonlinear in pressure: bounded Gauss–Newton whose step is the
 exact box QP, started from the best point of a coarse grid. Plain floats (numba compiles
-this source for the hot path, like :mod:`recopt.allocation.exact`).
+this source for the hot path, like :mod:`.box_qp`).
 
 The problem at a fixed angle is the weighted QP's objective with the model's own τ(p) and
 K(p): minimise w_τ(τ(p) − τ_d)² + w_K(K(p) − K_d)² over the (rate-limited) box, or the
@@ -11,7 +11,7 @@ lexicographic version with a priority. τ and K are sums of one-pressure functio
    without a rate limit, tables). This is what keeps the iteration out of a poor local
    minimum: a local minimum must beat every grid point to be chosen.
 2. **Gauss–Newton**: at p, the model is linearised ([τ, K] ≈ [τ, K](p) + E(p)·s) and the
-   exact box QP of the linearisation (:func:`recopt.allocation.exact.solve`) in the step
+   exact box QP of the linearisation (:func:`.box_qp.solve`) in the step
    s — the residual as its demand, the box shifted by p — gives the step. A step is taken
    only if it lowers the objective, halving it up to ``HALVINGS`` times; where none does
    although the demand is not met (weighted), up to ``DAMPINGS`` Levenberg–Marquardt
@@ -24,7 +24,8 @@ lexicographic version with a priority. τ and K are sums of one-pressure functio
    pressure and no step can see that more air would engage it — Gauss–Newton runs once
    more from that chamber's next grid pressure up, and the better end is kept.
 4. **Result**: the last point (in the box, never worse than the grid start) and the code
-   of the QP at its linearisation: MET, SATURATED, NOT_UNIQUE — or ITERATION_CAP if the
+   of the QP at its linearisation: CODE_MET, CODE_SATURATED, CODE_NOT_UNIQUE — or
+   CODE_ITERATION_CAP if the
    cap ended the iteration while steps still moved more than ``STEP_TOL``, or if no step
    could lower the objective although the linearisation says the demand can be met (the
    result is then not certified). With a priority, each trial point gets a second-order
@@ -52,23 +53,21 @@ import math
 
 import numpy as np
 
-from ._pipeline import (
-    INVALID,
-    ITERATION_LIMIT,
-    _bound,
-    _enter,
-    _invalid_theta,
-    _leave,
-    _store,
-    _valid,
+from .box_qp import RANK_TOL
+from .box_qp import solve as qp_solve
+from .codes import (
+    CODE_ITERATION_CAP,
+    CODE_MET,
+    CODE_NOT_UNIQUE,
+    CODE_SATURATED,
+    PRIORITY_STIFFNESS,
+    PRIORITY_TORQUE,
 )
-from ._pipeline import SATURATED as STATUS_SATURATED
-from .exact import MET, NOT_UNIQUE, PRIORITY_STIFFNESS, PRIORITY_TORQUE, RANK_TOL, SATURATED
-from .exact import solve as qp_solve
 
-__all__ = ["CODE_ITERATION_CAP", "DAMPINGS", "DAMPING_GROWTH", "DAMPING_START", "GRID",
-           "HALVINGS", "MAX_ITER", "MERIT_FLOOR", "MERIT_TOL", "STEP_TOL", "cells", "fixed",
-           "fixed_pressures", "solve"]
+__all__ = ["DAMPINGS", "DAMPING_GROWTH", "DAMPING_START", "GRID", "HALVINGS", "MAX_ITER",
+           "MERIT_FLOOR", "MERIT_TOL", "STEP_TOL", "cells", "chamber_grid", "evaluate",
+           "fixed", "fixed_pressures", "linearisation", "model_at", "objective", "solve",
+           "solve_at"]
 
 #: Points per axis of the start grid (3 already found the global optimum on 10,000
 #: benchmark demands of the muscle pair; 5 leaves a margin for maps with more structure).
@@ -86,8 +85,6 @@ DAMPING_GROWTH = 10.0
 #: A step shorter than this times (1 + |p|) in both pressures ends the iteration:
 #: converged.
 STEP_TOL = 1e-10
-#: Result code: the iteration cap ended the iteration (status ITERATION_LIMIT).
-CODE_ITERATION_CAP = 4
 #: Two merits whose primaries differ by at most this, relative, are equal in the primary
 #: (then the secondary decides); the floor keeps the tolerance positive at zero.
 MERIT_TOL = 1e-12
@@ -385,7 +382,7 @@ def solve(cl, tt, tp, fx, params, theta: float, tau_d: float, k_d: float,
     # 3. a chamber left slack (its column of E zero to RANK_TOL relative: the iteration
     # cannot see that more air would engage it) gets one restart, from its next grid
     # pressure up; the better of the two ends is the result
-    if code == NOT_UNIQUE:
+    if code == CODE_NOT_UNIQUE:
         up = s1 = s2 = math.nan
         flat = RANK_TOL * max(abs(e11), abs(e12), abs(e21), abs(e22))
         if abs(e11) + abs(e21) <= flat:
@@ -429,7 +426,7 @@ def _descend(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, par
     max_iter = int(params[5])
     tau, k, e11, e12, e21, e22, n1, n2 = _pair(cl, tp, cache, it, v, base_t, base_k, p1, p2,
                                                 n1, n2)
-    code = SATURATED
+    code = CODE_SATURATED
     converged = False
     for _ in range(max_iter):
         # the QP of the linearisation in the step s = q − p: the demand is the residual,
@@ -442,8 +439,8 @@ def _descend(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, par
         if abs(s1) <= STEP_TOL * (1.0 + abs(p1)) and abs(s2) <= STEP_TOL * (1.0 + abs(p2)):
             converged = True
             break
-        if params[2] == 0 and code != MET and _no_gain(params, e11, e12, e21, e22, d1, d2,
-                                                       s1, s2, m0):
+        if params[2] == 0 and code != CODE_MET and _no_gain(params, e11, e12, e21, e22, d1,
+                                                            d2, s1, s2, m0):
             converged = True  # a stationary point on the box's boundary
             break
         # trial points: the step, halved up to HALVINGS times; then, if the demand is not
@@ -460,7 +457,7 @@ def _descend(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, par
                 t1 *= 0.5
                 t2 *= 0.5
             else:
-                if h == HALVINGS + 1 and code != MET and params[2] == 0:
+                if h == HALVINGS + 1 and code != CODE_MET and params[2] == 0:
                     lam = DAMPING_START * (params[0] * (e11 * e11 + e12 * e12)
                                            + params[1] * (e21 * e21 + e22 * e22))
                 if not lam > 0.0:
@@ -493,7 +490,7 @@ def _descend(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, par
                 break
         if not accepted:  # no step lowers the objective: a stationary point, unless the
             # linearisation claims the demand is met — then it is merely uncertified
-            converged = code != MET
+            converged = code != CODE_MET
             break
     return p1, p2, m0, m1, code, converged, tau, k, e11, e12, e21, e22
 
@@ -516,24 +513,6 @@ def _damped(e11: float, e12: float, e21: float, e22: float, d1: float, d2: float
             min(max(p2 + (a * g2 - b * g1) / det, lo2), hi2))
 
 
-def _invalid(cl, tt, tp, fx, params, theta: float, theta_lo: float, theta_hi: float,
-             has_prev: bool, prev1: float, prev2: float, p_min: float, p_max: float,
-             hold: bool) -> tuple:
-    """The fallback of invalid input, as the linear pipeline's, with this model."""
-    if hold and has_prev and _valid(prev1) and _valid(prev2):
-        p1 = min(max(prev1, p_min), p_max)
-        p2 = min(max(prev2, p_min), p_max)
-    else:
-        p1 = p2 = p_min
-    th = _invalid_theta(theta, theta_lo, theta_hi)
-    tau = k = math.nan
-    if th == th:
-        tau, k = evaluate(cl, tt, tp, fx, params, th, p1, p2)
-    b1 = _bound(p1, p_min, p_max, False, False)
-    b2 = _bound(p2, p_min, p_max, False, False)
-    return p1, p2, tau, k, th, INVALID, b1, b2, 0.0
-
-
 def linearisation(cl, tt, tp, fx, params, theta: float, p1: float, p2: float) -> tuple:
     """(τ, K, E₁₁, E₁₂, E₂₁, E₂₂) of the tables at one point (θ in the valid range)."""
     cache, it, v = _demand(cl, tt, theta)
@@ -545,40 +524,6 @@ def evaluate(cl, tt, tp, fx, params, theta: float, p1: float, p2: float) -> tupl
     """(τ, K) of the tables at one point (θ in the valid range)."""
     m = linearisation(cl, tt, tp, fx, params, theta, p1, p2)
     return m[0], m[1]
-
-
-def allocate_one(cl, tt, tp, fx, params, theta_lo: float, theta_hi: float,
-                 theta: float, tau_d: float, k_d: float, has_prev: bool, prev1: float,
-                 prev2: float, p_min: float, p_max: float, rate: float, hold: bool) -> tuple:
-    """The pipeline (``_pipeline``'s steps) around :func:`solve`; the 9-tuple of
-    ``recopt.allocation._pipeline.make_allocate_one``. An ITERATION_CAP result has
-    status ITERATION_LIMIT."""
-    ok, th, oor, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2 = _enter(
-        theta, tau_d, k_d, has_prev, prev1, prev2, theta_lo, theta_hi, p_min, p_max, rate)
-    if not ok:
-        return _invalid(cl, tt, tp, fx, params, theta, theta_lo, theta_hi, has_prev,
-                        prev1, prev2, p_min, p_max, hold)
-    p1, p2, code, e11, e12, e21, e22, r1, r2 = solve(cl, tt, tp, fx, params, th, tau_d,
-                                                     k_d, lo1, hi1, lo2, hi2)
-    capped = code == CODE_ITERATION_CAP
-    if capped:
-        code = SATURATED
-    r = _leave((e11, e12, e21, e22, r1, r2), p1, p2, code, True, th, oor,
-               has_prev, prev1, prev2, p_min, hold, lo1, hi1, lo2, hi2, rl1, rh1, rl2, rh2)
-    if capped and r[5] == STATUS_SATURATED:
-        return r[0], r[1], r[2], r[3], r[4], ITERATION_LIMIT, r[6], r[7], r[8]
-    return r
-
-
-def allocate_batch(cl, tt, tp, fx, params, theta_lo: float, theta_hi: float, theta,
-                   tau_d, k_d, has_prev: bool, prev1, prev2, p_min: float, p_max: float,
-                   rate: float, hold: bool, out_f, out_i) -> None:
-    """:func:`allocate_one` over arrays into the pipeline's result buffers."""
-    for n in range(theta.shape[0]):
-        r = allocate_one(cl, tt, tp, fx, params, theta_lo, theta_hi, theta[n],
-                         tau_d[n], k_d[n], has_prev, prev1[n], prev2[n], p_min, p_max, rate,
-                         hold)
-        _store(out_f, out_i, n, r, tau_d[n], k_d[n])
 
 
 def objective(cl, tt, tp, fx, params, theta: float, tau_d: float, k_d: float,
@@ -600,3 +545,20 @@ def chamber_grid(cl, tt, tp, fx, theta: float, chamber: int, pressures, out) -> 
         a, _, dt, _ = _chamber(cl, tp, cache, it, v, chamber, pressures[i])
         out[0, i] = a
         out[1, i] = dt
+
+
+def model_at(tables, params, th: float, z: float, p1: float, p2: float) -> tuple[float,
+                                                                                 float]:
+    """The pipeline's hook: torque (N·m) and stiffness (N·m/rad) at (p1, p2) bar, angle
+    ``th``; ``tables`` = (cells, tt, tp, fixed). The family has no hysteresis band: z is
+    not read."""
+    cl, tt, tp, fx = tables
+    return evaluate(cl, tt, tp, fx, params, th, p1, p2)
+
+
+def solve_at(tables, params, th: float, z: float, tau_d: float, k_d: float, lo1: float,
+             hi1: float, lo2: float, hi2: float) -> tuple:
+    """The pipeline's hook: :func:`solve` at angle ``th`` (z is not read). Returns (p1, p2,
+    code, E₁₁, E₁₂, E₂₁, E₂₂, r₁, r₂)."""
+    cl, tt, tp, fx = tables
+    return solve(cl, tt, tp, fx, params, th, tau_d, k_d, lo1, hi1, lo2, hi2)
