@@ -13,13 +13,13 @@ __all__ = ["ROBUST_ITERATIONS", "ROBUST_TOLERANCE", "ROBUST_Z", "Downweighted", 
 
 #: The robust fit (``robust=True``) gives a capture whose residual lies more than this many
 #: robust standard deviations (:func:`robust_scale`) from the median the Huber weight
-#: ``ROBUST_Z / z`` instead of 1. With the scale taken from the 90th percentile, a clean
-#: map's largest residual lies 2.7 (virtual sREC) and 4.5 (muscle pair) of them out, so a
-#: clean map is fitted by plain least squares, bit for bit, and a spike of 40 N·m lies
-#: hundreds out.
+#: ``ROBUST_Z / z`` instead of 1. It lies well beyond the largest residual of a clean map
+#: (docs/model.md has the measured ones), so a clean map is fitted by plain least squares,
+#: bit for bit, while a spike (a mistyped value, tens of N·m) lies far beyond it.
 ROBUST_Z = 8.0
-#: Reweighting stops when no weight changes by more than this, or after ROBUST_ITERATIONS
-#: (a map with a few spikes settles in 3 to 8).
+#: Reweighting stops when no weight changes by more than this, or after ROBUST_ITERATIONS:
+#: a cap far above what a map with a few spikes needs (docs/model.md), so that it only
+#: ends a reweighting that oscillates.
 ROBUST_TOLERANCE = 1e-4
 ROBUST_ITERATIONS = 30
 
