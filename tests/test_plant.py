@@ -9,7 +9,7 @@ import pytest
 
 import recopt
 from recopt import ConfigurationError, VirtualSREC
-from recopt.model._fit import design_matrix
+from recopt.model._linear_fit import design_matrix
 from recopt.units import nm_per_deg_to_nm_per_rad as per_deg
 
 DEG = math.pi / 180

@@ -14,28 +14,16 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ExtrapolationWarning, ModelError, ModelFileError, OutOfRangeError
+from ._limits import EXTRAPOLATION_MODES, MAX_COEFFICIENTS, MAX_TABLE_VALUE, PASSIVE_MODES
+from ._schema import FORMAT, dump_model, load_model, register_model_class
 
 if TYPE_CHECKING:
     import casadi as ca
 
-__all__ = ["EXTRAPOLATION_MODES", "MAX_COEFFICIENTS", "MAX_TABLE_VALUE", "PASSIVE_MODES",
-           "RECModel"]
+__all__ = ["RECModel"]
 
-#: How the passive material torque enters the joint torque (see :class:`RECModel`).
-PASSIVE_MODES: tuple[str, ...] = ("once", "paper")
-#: What evaluation outside the valid angle range does.
-EXTRAPOLATION_MODES: tuple[str, ...] = ("raise", "warn", "clamp")
 #: Angles this close (rad) outside the valid range count as inside (float round-off).
 _RANGE_SLACK = 1e-9
-#: Most coefficients a polynomial αᵢ or βᵢ may have (degree 20). The seed uses 5 and 6;
-#: beyond ≈ 12 a least-squares polynomial in one variable is ill-conditioned even in the
-#: scaled angle, so the cap only refuses what cannot be a sensible fit (and bounds the work
-#: and the size of generated code a model file can cause).
-MAX_COEFFICIENTS = 21
-#: Largest magnitude an entry of E(θ) or r(θ) may reach on the valid range (N·m/bar, N·m,
-#: N·m/(rad·bar), N·m/rad). Real actuators are below 1e4; a model beyond this bound
-#: overflows or loses every digit in the allocator, so it is refused when it is built.
-MAX_TABLE_VALUE = 1e12
 
 
 class RECModel:
@@ -501,8 +489,6 @@ class RECModel:
     # -- files -------------------------------------------------------------------------------
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the model as versioned JSON (no pickle). Returns the path."""
-        from ._schema import dump_model
-
         return dump_model(self, Path(path))
 
     @classmethod
@@ -515,8 +501,6 @@ class RECModel:
             If the file is missing, not JSON, of another format version, or has missing or
             malformed fields; the message names the file and the field.
         """
-        from ._schema import load_model
-
         model = load_model(Path(path))
         if not isinstance(model, RECModel):
             raise ModelFileError(f"{path}: is a {type(model).__name__} file (nonlinear in "
@@ -552,6 +536,10 @@ class RECModel:
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
 
+
+# the file reader builds a model from a file of this format; it sits below this module (the
+# class's save and load call it), so it learns the class here instead of importing it
+register_model_class(FORMAT, RECModel)
 
 _TABLE_NAMES = ("E11 (dtau/dp1)", "E12 (dtau/dp2)", "E21 (dK/dp1)", "E22 (dK/dp2)",
                 "r1 (torque at 0 bar)", "r2 (stiffness at 0 bar)")

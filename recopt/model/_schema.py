@@ -1,4 +1,5 @@
-"""Versioned JSON files of RECModel. Never pickle, never eval.
+"""Versioned JSON files of both model families (RECModel, SplineModel). Never pickle,
+never eval.
 
 A model file is untrusted input. The reader bounds what a file can cost before it parses
 it and checks every field's type and range after: at most :data:`MAX_FILE_BYTES` bytes of
@@ -11,6 +12,9 @@ unknown fields (in ``units`` neither), and a model that evaluates to finite, bou
 on its whole valid range. The size, depth and string limits hold everywhere in the
 document. A model is saved only if it would load again, and atomically (see
 :mod:`recopt._atomic`): a failed save leaves the old file.
+
+The model classes' ``save`` and ``load`` call this module, so it does not import them: each
+class's module registers the class its format is read into (:func:`register_model_class`).
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 from .._atomic import write_bytes
 from ..errors import ModelError, ModelFileError
+from ._limits import DEGREE, MAX_BASIS, MAX_COEFFICIENTS
 
 if TYPE_CHECKING:
     from ._model import RECModel
@@ -39,6 +44,7 @@ __all__ = [
     "VERSION",
     "dump_model",
     "load_model",
+    "register_model_class",
 ]
 
 FORMAT = "recopt.RECModel"
@@ -86,6 +92,23 @@ _BAND_UNITS = {
     "band_beta": "N·m, half gap between the down and up sweeps, ascending powers of x",
 }
 
+#: The class each format's files are read into, by format (see register_model_class).
+_MODEL_CLASSES: dict[str, type] = {}
+
+
+def register_model_class(file_format: str, cls: type) -> None:
+    """Read files of ``file_format`` into ``cls`` (called once, by the module defining it).
+
+    Parameters
+    ----------
+    file_format : str
+        The ``format`` field of the family's files (:data:`FORMAT`, :data:`SPLINE_FORMAT`).
+    cls : type
+        The model class; :func:`load_model` calls it with the fields read from the file,
+        :func:`dump_model` writes an instance of it in that format.
+    """
+    _MODEL_CLASSES[file_format] = cls
+
 
 def model_to_dict(model: RECModel) -> dict[str, Any]:
     """The JSON document of a model (plain Python types): version 2 with a band, else 1."""
@@ -112,8 +135,6 @@ def model_to_dict(model: RECModel) -> dict[str, Any]:
 
 def spline_to_dict(model: SplineModel) -> dict[str, Any]:
     """The JSON document of a spline model (plain Python types)."""
-    from ._spline import DEGREE
-
     return {
         "format": SPLINE_FORMAT,
         "version": SPLINE_VERSION,
@@ -131,9 +152,8 @@ def spline_to_dict(model: SplineModel) -> dict[str, Any]:
 
 def dump_model(model: RECModel | SplineModel, path: Path) -> Path:
     """Write ``model`` to ``path`` as JSON; floats are written with full precision."""
-    from ._spline import SplineModel
-
-    doc = spline_to_dict(model) if isinstance(model, SplineModel) else model_to_dict(model)
+    spline = isinstance(model, _MODEL_CLASSES[SPLINE_FORMAT])
+    doc = spline_to_dict(model) if spline else model_to_dict(model)  # type: ignore[arg-type]
     where = f"{path}: cannot save the model"
     try:
         _check_tree(where, doc, "", 1)  # names the field of a string the reader refuses
@@ -156,8 +176,6 @@ def dump_model(model: RECModel | SplineModel, path: Path) -> Path:
 def load_model(path: Path) -> RECModel | SplineModel:
     """Read a model file of either family, checking its size, format, version and every
     field."""
-    from ._model import RECModel
-
     name = str(path)
     doc = _parse(path, name)
     if not isinstance(doc, dict):
@@ -209,19 +227,18 @@ def load_model(path: Path) -> RECModel | SplineModel:
             band[c] = (ch.numbers("band_alpha"), ch.numbers("band_beta"))
         coef[c] = (ch.numbers("alpha"), ch.numbers("beta"))
     metadata = _metadata(doc, name)
+    model_class = _MODEL_CLASSES[FORMAT]
     try:
-        return RECModel(coef["1"][0], coef["2"][0], coef["1"][1], coef["2"][1], (lo, hi),
-                        center=center, scale=scale, passive=passive,
-                        extrapolation=extrapolation, metadata=metadata,
-                        band=(band["1"][0], band["2"][0], band["1"][1], band["2"][1])
-                        if band else None)
+        return model_class(coef["1"][0], coef["2"][0], coef["1"][1], coef["2"][1], (lo, hi),
+                           center=center, scale=scale, passive=passive,
+                           extrapolation=extrapolation, metadata=metadata,
+                           band=(band["1"][0], band["2"][0], band["1"][1], band["2"][1])
+                           if band else None)
     except ModelError as e:
         raise ModelFileError(f"{name}: {e}") from e
 
 
 def _load_spline(doc: dict[str, Any], name: str) -> SplineModel:
-    from ._spline import DEGREE, MAX_BASIS, SplineModel
-
     version = doc.get("version")
     if isinstance(version, bool) or not isinstance(version, int) or version != SPLINE_VERSION:
         raise ModelFileError(
@@ -262,8 +279,9 @@ def _load_spline(doc: dict[str, Any], name: str) -> SplineModel:
         coef.append([_Fields(name, {f"[{i}]": r}, where).numbers(f"[{i}]", most=MAX_BASIS)
                      for i, r in enumerate(rows)])
     metadata = _metadata(doc, name)
+    model_class = _MODEL_CLASSES[SPLINE_FORMAT]
     try:
-        return SplineModel(tt, tp, coef[0], coef[1], passive=f.string("passive"),
+        return model_class(tt, tp, coef[0], coef[1], passive=f.string("passive"),
                            extrapolation=f.string("extrapolation"), metadata=metadata)
     except (ModelError, ValueError) as e:
         raise ModelFileError(f"{name}: {e}") from e
@@ -481,8 +499,6 @@ class _Fields:
     def numbers(self, key: str, length: int | None = None,
                 most: int | None = None) -> list[float]:
         v = self._get(key)
-        from ._model import MAX_COEFFICIENTS
-
         most = length or most or MAX_COEFFICIENTS
         ok = isinstance(v, list) and 0 < len(v) <= most and all(
             isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)

@@ -13,12 +13,10 @@ the last term). K = −∂τ/∂θ; the linearisation at p is E = ∂[τ, K]/∂
 
 from __future__ import annotations
 
-import datetime as _dt
 import math
 import os
 import warnings
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping
 from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -26,29 +24,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import (
-    ExtrapolationWarning,
-    ModelError,
-    ModelFileError,
-    OutOfRangeError,
-    TorqueMapError,
-)
-from ._model import EXTRAPOLATION_MODES, MAX_TABLE_VALUE, PASSIVE_MODES
-from ._robust import Downweighted, fit_quality, reweighted, robust_scale
+from ..errors import ExtrapolationWarning, ModelError, ModelFileError, OutOfRangeError
+from ._limits import DEGREE, EXTRAPOLATION_MODES, MAX_BASIS, MAX_TABLE_VALUE, PASSIVE_MODES
+from ._schema import SPLINE_FORMAT, dump_model, load_model, register_model_class
 
 if TYPE_CHECKING:
     import casadi as ca
 
-    from ..data import TorqueMap
+__all__ = ["MIN_KNOT_GAP", "SplineModel", "checked_knot_vector"]
 
-__all__ = ["DEGREE", "MAX_BASIS", "SplineChamberFit", "SplineFitReport", "SplineModel",
-           "fit_spline"]
-
-#: Degree of the B-splines in angle and in pressure (cubic: C² torque, C¹ stiffness).
-DEGREE = 3
-#: Most basis functions per direction (a fitted model has ≤ 16; the cap bounds what a
-#: model file can make a load or an allocation cost).
-MAX_BASIS = 64
 #: Shortest knot interval relative to the span: with the coefficients bounded, it bounds
 #: every derivative the allocator evaluates.
 MIN_KNOT_GAP = 1e-6
@@ -79,8 +63,8 @@ class SplineModel:
                  coefficients1: ArrayLike, coefficients2: ArrayLike, *,
                  passive: str = "once", extrapolation: str = "raise",
                  metadata: Mapping[str, Any] | None = None) -> None:
-        self.knots_theta = _knots(knots_theta, "knots_theta")
-        self.knots_pressure = _knots(knots_pressure, "knots_pressure")
+        self.knots_theta = checked_knot_vector(knots_theta, "knots_theta")
+        self.knots_pressure = checked_knot_vector(knots_pressure, "knots_pressure")
         shape = (self.knots_theta.size - DEGREE - 1, self.knots_pressure.size - DEGREE - 1)
         coefs = []
         for i, c in enumerate((coefficients1, coefficients2)):
@@ -325,15 +309,11 @@ class SplineModel:
     # -- files -------------------------------------------------------------------------------
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the model as versioned JSON (no pickle). Returns the path."""
-        from ._schema import dump_model
-
         return dump_model(self, Path(path))
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> SplineModel:
         """Read a spline model written by :meth:`save` (see :func:`recopt.model.load`)."""
-        from ._schema import load_model
-
         model = load_model(Path(path))
         if not isinstance(model, SplineModel):
             raise ModelFileError(f"{path}: is a {type(model).__name__} file, not a "
@@ -358,7 +338,33 @@ class SplineModel:
         self.__dict__.update(state)
 
 
-def _knots(values: ArrayLike, name: str) -> np.ndarray:
+# the file reader builds a model from a file of this format; it sits below this module (the
+# class's save and load call it), so it learns the class here instead of importing it
+register_model_class(SPLINE_FORMAT, SplineModel)
+
+
+def checked_knot_vector(values: ArrayLike, name: str) -> np.ndarray:
+    """``values`` as a full cubic knot vector, refused unless it is one.
+
+    Parameters
+    ----------
+    values : array_like
+        Knots in rad (angle) or bar (pressure), ``DEGREE + 1`` repeated end knots each side.
+    name : str
+        The vector's name in messages (``"knots_theta"``, ``"knots_pressure"``).
+
+    Returns
+    -------
+    ndarray
+        The knots as floats, non-decreasing and no closer than :data:`MIN_KNOT_GAP` of the
+        span.
+
+    Raises
+    ------
+    ModelError
+        If the knots are not numbers, too few or too many, not finite and non-decreasing,
+        without repeated end knots, or too close.
+    """
     try:
         t = np.array(values, dtype=float).ravel()
     except (TypeError, ValueError):
@@ -383,239 +389,3 @@ def _knots(values: ArrayLike, name: str) -> np.ndarray:
 def _out(value: np.ndarray) -> np.ndarray | float:
     value = np.asarray(value)
     return float(value) if value.ndim == 0 else value
-
-
-# -- the fit ----------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class SplineChamberFit(Downweighted):
-    """How well one chamber's spline fits its (sweep-averaged) map.
-
-    Attributes
-    ----------
-    chamber : int
-        1 or 2.
-    n_points : int
-        Number of averaged captures fitted.
-    n_coefficients : int
-        Number of spline coefficients (basis functions in θ × in p).
-    rmse : float
-        Root-mean-square residual, N·m.
-    max_error : float
-        Largest absolute residual, N·m.
-    r2 : float
-        Coefficient of determination.
-    theta, pressure, residual : ndarray
-        Angle (rad), pressure (bar) and residual measured − fitted (N·m) of each point.
-    weights : ndarray
-        The robust fit's weight of each point in [0, 1] (all 1: plain least squares);
-        ``rmse`` and ``r2`` are weighted by them, ``max_error`` is over all points.
-    robust_sigma : float
-        Robust standard deviation of the residuals (:func:`robust_scale`), N·m.
-    """
-
-    chamber: int
-    n_points: int
-    n_coefficients: int
-    rmse: float
-    max_error: float
-    r2: float
-    theta: np.ndarray
-    pressure: np.ndarray
-    residual: np.ndarray
-    weights: np.ndarray | None = None
-    robust_sigma: float = math.nan
-
-
-@dataclass(frozen=True)
-class SplineFitReport:
-    """Fit quality of both chambers of a spline model; ``chambers[0]`` is chamber 1."""
-
-    chambers: tuple[SplineChamberFit, SplineChamberFit]
-    interior_knots: tuple[int, int]
-    monotone: bool
-
-    def summary(self) -> dict[str, dict[str, float]]:
-        """Per chamber: points, coefficients, RMSE (N·m), max error (N·m), R²."""
-        return {f"chamber{c.chamber}": {"n_points": c.n_points,
-                                        "n_coefficients": c.n_coefficients,
-                                        "rmse_nm": c.rmse, "max_error_nm": c.max_error,
-                                        "r2": c.r2} for c in self.chambers}
-
-
-#: Weight of the smoothness penalty: SMOOTHING · n · ‖D C‖² with D the second differences
-#: of the coefficients along θ and along p (N·m², n the captures). It decides the
-#: coefficients the data leave free (basis functions with no capture under them), keeping
-#: them smooth instead of arbitrary, and barely touches the rest.
-SMOOTHING = 1e-4
-
-
-def _interior(values: np.ndarray, n: int) -> np.ndarray:
-    """``n`` interior knots at quantiles of the distinct ``values``."""
-    if n <= 0:
-        return np.zeros(0)
-    q = np.quantile(np.unique(values), np.linspace(0, 1, n + 2)[1:-1])
-    return np.unique(q)
-
-
-def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
-               passive: str = "once", *, monotone: bool = True,
-               extrapolation: str = "raise", source_name: str | None = None,
-               knot_vectors: tuple[Sequence[float], Sequence[float]] | None = None,
-               robust: bool = True) -> SplineModel:
-    r"""Fit each chamber's map as a cubic tensor-product B-spline in (θ, p).
-
-    Up and down sweeps are averaged first, as for the linear model. Knots: by default
-    ``min(8, n_θ // 3)`` interior knots in angle and ``min(6, n_p // 2)`` in pressure, at
-    quantiles of the distinct measured values (n the counts of distinct angles and
-    pressures), so the spline has fewer coefficients than captures; settable by count
-    (``knots``) or as full vectors (``knot_vectors``).
-
-    What is imposed, with ``monotone=True`` (default): a chamber's torque does not
-    decrease with its own pressure (more air never pulls the other way), by making the
-    coefficients non-decreasing in the pressure direction — sufficient for a B-spline, and
-    a bound-constrained linear least-squares problem (``scipy.optimize.lsq_linear``). It
-    removes the wiggles an unconstrained fit puts into the flat slack region of a
-    pneumatic muscle, where the allocator would otherwise find spurious optima. A small
-    second-difference penalty (:data:`SMOOTHING`) fixes coefficients no capture determines.
-
-    Parameters
-    ----------
-    torque_map : TorqueMap
-        Measured single-chamber maps of both chambers, including 0 bar (vented).
-    knots : (int, int), optional
-        Interior knots in θ and in p.
-    passive : {"once", "paper"}
-        How the passive torque enters the joint torque.
-    monotone : bool
-        Impose ∂cᵢ/∂p ≥ 0 (see above).
-    extrapolation : {"raise", "warn", "clamp"}
-        The model's behaviour outside the measured angle and pressure range.
-    source_name : str, optional
-        Name of the data source for the metadata.
-    knot_vectors : (array_like, array_like), optional
-        Interior knots in θ (rad) and p (bar) instead of counts.
-    robust : bool
-        Down-weight captures more than ``ROBUST_Z`` robust standard deviations from the
-        median residual (Huber weights by iteratively reweighted least squares, the same
-        rule as the linear fit, :func:`recopt.fit`); a map without such captures is fitted
-        exactly as with False.
-
-    Returns
-    -------
-    SplineModel
-        With ``fit_report`` (a :class:`SplineFitReport`) and a summary in ``metadata``.
-
-    Raises
-    ------
-    TorqueMapError
-        Too little data: fewer than 4 distinct angles or pressures for a chamber, no
-        capture at 0 bar, or more coefficients than captures.
-    """
-    from scipy.interpolate import BSpline
-    from scipy.optimize import lsq_linear
-
-    from .._version import __version__
-    from ._fit import _check_plausible
-    from ._schema import saveable_text
-
-    if passive not in PASSIVE_MODES:
-        raise ModelError(f"passive must be one of {PASSIVE_MODES}, got {passive!r}")
-    name = torque_map.source or "torque map"
-    _check_plausible(torque_map, name)
-    avg = torque_map.averaged()
-    lo, hi = torque_map.theta_range
-    if not hi > lo:
-        raise TorqueMapError(f"{name}: a spline fit needs an angle range both chambers "
-                             "were measured on")
-    p_lo = min(float(avg.pressure[avg.rows(c)].min()) for c in (1, 2))
-    p_hi = max(float(avg.pressure[avg.rows(c)].max()) for c in (1, 2))
-    if p_lo > 0.0:
-        raise TorqueMapError(f"{name}: the lowest pressure measured is {p_lo:g} bar; a "
-                             "spline model needs captures at 0 bar (vented), where the "
-                             "passive torque is read")
-    counts = []
-    for c in (1, 2):
-        thetas, pressures = avg.distinct(c)
-        if thetas.size < DEGREE + 1 or pressures.size < DEGREE + 1:
-            raise TorqueMapError(
-                f"{name}: chamber {c} has {thetas.size} distinct angle(s) and "
-                f"{pressures.size} distinct pressure(s); a cubic spline in angle and "
-                f"pressure needs at least {DEGREE + 1} of each (measure more pressure "
-                "levels, or fit pressure_model='linear')")
-        counts.append((thetas.size, pressures.size))
-    n_th = min(n[0] for n in counts)
-    n_p = min(n[1] for n in counts)
-    all_theta = np.concatenate([avg.theta[avg.rows(c)] for c in (1, 2)])
-    all_p = np.concatenate([avg.pressure[avg.rows(c)] for c in (1, 2)])
-    if knot_vectors is not None:
-        inner_t = np.sort(np.asarray(knot_vectors[0], float))
-        inner_p = np.sort(np.asarray(knot_vectors[1], float))
-    else:
-        k_t, k_p = knots if knots is not None else (min(8, n_th // 3), min(6, n_p // 2))
-        for label, k in (("angle", k_t), ("pressure", k_p)):
-            if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
-                raise ModelError(f"knots: the {label} count must be a non-negative integer, "
-                                 f"got {k!r}")
-        inner_t = _interior(all_theta, int(k_t))
-        inner_p = _interior(all_p, int(k_p))
-    tt = np.r_[[lo] * (DEGREE + 1), inner_t[(inner_t > lo) & (inner_t < hi)],
-               [hi] * (DEGREE + 1)]
-    p_top = max(p_hi, p_lo + 1e-9)
-    tp = np.r_[[0.0] * (DEGREE + 1), inner_p[(inner_p > 0.0) & (inner_p < p_top)],
-               [p_top] * (DEGREE + 1)]
-    tt, tp = _knots(tt, "knots_theta"), _knots(tp, "knots_pressure")
-    nb_t, nb_p = tt.size - DEGREE - 1, tp.size - DEGREE - 1
-    n_coef = nb_t * nb_p
-    coefs, reports = [], []
-    for c in (1, 2):
-        idx = avg.rows(c)
-        theta, p, y = avg.theta[idx], avg.pressure[idx], avg.torque[idx]
-        if theta.size <= n_coef:
-            raise TorqueMapError(
-                f"{name}: chamber {c} has {theta.size} averaged captures for {n_coef} spline "
-                f"coefficients ({nb_t}×{nb_p}); use fewer knots or measure more points")
-        bt = BSpline.design_matrix(np.clip(theta, lo, hi), tt, DEGREE).toarray()
-        bp = BSpline.design_matrix(np.clip(p, 0.0, p_top), tp, DEGREE).toarray()
-        A = (bt[:, :, None] * bp[:, None, :]).reshape(theta.size, n_coef)
-        # smoothness penalty: second differences along θ and along p
-        d_t = np.diff(np.eye(nb_t), 2, axis=0)
-        d_p = np.diff(np.eye(nb_p), 2, axis=0)
-        pen = np.vstack([np.kron(d_t, np.eye(nb_p)), np.kron(np.eye(nb_t), d_p)])
-        pen_rows = math.sqrt(SMOOTHING * theta.size) * pen
-        T = np.kron(np.eye(nb_t), np.tril(np.ones((nb_p, nb_p)))) if monotone else None
-
-        def solve(w: np.ndarray | None, A: np.ndarray = A, y: np.ndarray = y,
-                  pen_rows: np.ndarray = pen_rows, T: np.ndarray | None = T) -> np.ndarray:
-            # the data rows weighted, the smoothness penalty's not
-            sw = np.ones(y.size) if w is None else np.sqrt(w)
-            A_all = np.vstack([A * sw[:, None], pen_rows])
-            y_all = np.r_[y * sw, np.zeros(pen_rows.shape[0])]
-            if T is not None:
-                # C[j, k] = C[j, 0] + Σ_{m ≤ k} D[j, m], D ≥ 0: cumulative sums along p
-                lower = np.tile(np.r_[-np.inf, np.zeros(nb_p - 1)], nb_t)
-                sol = lsq_linear(A_all @ T, y_all, bounds=(lower, np.inf), method="bvls",
-                                 tol=1e-12, lsmr_tol="auto").x
-                return np.asarray(T @ sol)
-            return np.asarray(np.linalg.lstsq(A_all, y_all, rcond=None)[0])
-
-        flat, weights = reweighted(solve, A, y, robust)
-        C = flat.reshape(nb_t, nb_p)
-        resid = y - A @ C.ravel()
-        rmse, r2, _ = fit_quality(y, resid, weights)
-        coefs.append(C)
-        reports.append(SplineChamberFit(c, int(theta.size), n_coef, rmse,
-                                        float(np.max(np.abs(resid))), r2, theta, p, resid,
-                                        weights, robust_scale(resid)[1]))
-    report = SplineFitReport((reports[0], reports[1]), (nb_t - DEGREE - 1, nb_p - DEGREE - 1),
-                             monotone)
-    model = SplineModel(tt, tp, coefs[0], coefs[1], passive=passive,
-                        extrapolation=extrapolation, metadata={
-                            "source": saveable_text(source_name or name),
-                            "fit_date": _dt.datetime.now(_dt.timezone.utc).isoformat(
-                                timespec="seconds"),
-                            "recopt_version": __version__,
-                            "pressure_model": "spline",
-                            "monotone": monotone,
-                            "fit": report.summary()})
-    model.fit_report = report
-    return model

@@ -1,0 +1,30 @@
+"""The settings a model of either family may take and the bounds it must stay within.
+
+The model classes, the file reader and the fits all read these, so they sit in a module
+that imports nothing of the package.
+"""
+
+from __future__ import annotations
+
+__all__ = ["DEGREE", "EXTRAPOLATION_MODES", "MAX_BASIS", "MAX_COEFFICIENTS", "MAX_TABLE_VALUE",
+           "PASSIVE_MODES"]
+
+#: How the passive material torque enters the joint torque (see :class:`RECModel`).
+PASSIVE_MODES: tuple[str, ...] = ("once", "paper")
+#: What evaluation outside the valid angle range does.
+EXTRAPOLATION_MODES: tuple[str, ...] = ("raise", "warn", "clamp")
+#: Most coefficients a polynomial αᵢ or βᵢ may have (degree 20). The seed uses 5 and 6;
+#: beyond ≈ 12 a least-squares polynomial in one variable is ill-conditioned even in the
+#: scaled angle, so the cap only refuses what cannot be a sensible fit (and bounds the work
+#: and the size of generated code a model file can cause).
+MAX_COEFFICIENTS = 21
+#: Largest magnitude an entry of E(θ) or r(θ) may reach on the valid range (N·m/bar, N·m,
+#: N·m/(rad·bar), N·m/rad). Real actuators are below 1e4; a model beyond this bound
+#: overflows or loses every digit in the allocator, so it is refused when it is built.
+MAX_TABLE_VALUE = 1e12
+#: Degree of the spline family's B-splines in angle and in pressure (cubic: C² torque, C¹
+#: stiffness); the only degree a spline model file may hold.
+DEGREE = 3
+#: Most basis functions per direction of a spline model (a fitted model has ≤ 16; the cap
+#: bounds what a model file can make a load or an allocation cost).
+MAX_BASIS = 64
