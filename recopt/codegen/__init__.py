@@ -2,7 +2,9 @@
 single precision), a compiled allocator for Python built from it, the comparison of the
 two precisions, and a run on an emulated Cortex-M4F."""
 
-from ._build import CompiledLibrary, compile_library, find_c_compiler
+from ._build import CompiledLibrary
+from ._compile_library import compile_library
+from ._compiler import find_c_compiler
 from ._cortex_m4 import TargetRun, cortex_m4_unavailable, run_cortex_m4
 from ._export import PRECISIONS, comment_text, export_c, generate_c
 from ._precision import PrecisionComparison, compare_precisions

@@ -1,29 +1,29 @@
-"""Build the exported C into a shared library and call it through ctypes."""
+"""An exported allocator's C as a shared library called through ctypes: the batch driver,
+the build (through :mod:`._compiler`, cached) and the bindings. It takes the C text and
+knows nothing of how it was generated (:mod:`._compile_library` generates it)."""
 
 from __future__ import annotations
 
 import ctypes
-import functools
 import hashlib
 import os
-import shutil
-import subprocess
-import tempfile
 import threading
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from .. import _cache
-from ..errors import BackendUnavailableError, ConfigurationError
+from ..errors import BackendUnavailableError
+from ._compiler import (
+    SINGLE_FLAGS,
+    STRICT_FLAGS,
+    build_library,
+    cached_library,
+    compiler_identity,
+    find_c_compiler,
+)
 
-__all__ = ["CompiledLibrary", "compile_library", "find_c_compiler"]
-
-#: Flags the generated code must compile cleanly with (and is tested with).
-STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror")
-#: And a single-precision export with these: no float is silently promoted to double.
-SINGLE_FLAGS = ("-Wdouble-promotion", "-Wconversion", "-Wfloat-equal")
+__all__ = ["CompiledLibrary", "compiled_library"]
 
 #: Batch driver for Python (not part of the generated API); @R@ is the C type.
 _DRIVER = """
@@ -44,31 +44,6 @@ void @P@_allocate_batch(int n, const @R@ *theta, const @R@ *torque_d,
     }
 }
 """
-
-
-def find_c_compiler() -> str | None:
-    """The C compiler to use: ``$CC``, else the first of cc, gcc, clang on PATH."""
-    cc = os.environ.get("CC")
-    if cc and shutil.which(cc):
-        return shutil.which(cc)
-    for name in ("cc", "gcc", "clang"):
-        path = shutil.which(name)
-        if path:
-            return path
-    return None
-
-
-@functools.cache
-def _compiler_identity(cc: str) -> str:
-    """The compiler's path and version banner: part of the cache key, since another
-    compiler behind the same name builds another library."""
-    try:
-        r = subprocess.run([cc, "--version"], capture_output=True, text=True, check=False,
-                           timeout=30)
-        banner = r.stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        banner = ""
-    return f"{os.path.realpath(cc)}\n{banner}"
 
 
 def _allocation_struct(real: type) -> type[ctypes.Structure]:
@@ -281,53 +256,6 @@ class CompiledLibrary:
         return out
 
 
-def compile_library(model: Any, settings: Any = None, prefix: str = "recopt",
-                    cache_dir: str | os.PathLike[str] | None = None,
-                    extra_flags: tuple[str, ...] = ("-O2",),
-                    precision: str = "double") -> CompiledLibrary:
-    """Export the exact allocator to C, compile it as a shared library (cached), load it.
-
-    The cache key is a hash of the generated code, the driver, the flags and the compiler,
-    so a model or a setting that changes gives a new library. Method ``compiled`` uses
-    this with its settings (no numba compilation is needed for C).
-
-    Parameters
-    ----------
-    model : ModelLike or Allocator
-        The model (then ``settings`` is needed), or an ``exact`` Allocator carrying both.
-    settings : AllocatorSettings, optional
-        Bounds, weights and priority to bake in (no rate limit).
-    prefix : str
-        C identifier prefixing every public name.
-    cache_dir : path, optional
-        Where built libraries are kept (default: ``$RECOPT_CACHE_DIR`` or
-        ``~/.cache/recopt``). Used only if it is the user's own (see
-        :mod:`recopt._cache`), else a private temporary folder is, with a
-        :class:`~recopt.errors.CacheWarning`; kept to ``$RECOPT_CACHE_MAX_BYTES``
-        (default 256 MiB) by removing the least recently used entries.
-    extra_flags : tuple of str
-        Compiler flags beyond the strict ones.
-    precision : {"double", "single"}
-        The C type of the export (see :func:`recopt.codegen.generate_c`); a single
-        library is also built with ``-Wdouble-promotion -Wconversion``, so no float
-        operation is silently done in double.
-
-    Raises
-    ------
-    BackendUnavailableError
-        Without a C compiler.
-    ConfigurationError
-        If the compiler rejects the code (with its output), or
-        ``$RECOPT_CACHE_MAX_BYTES`` is not a whole number.
-    """
-    from ._export import generate_c
-
-    header, source = generate_c(model, settings, prefix, precision=precision)
-    model_ = getattr(model, "model", model)  # an Allocator carries its model
-    nonlinear = getattr(model_, "pressure_model", "linear") != "linear"
-    return _compile(header, source, prefix, cache_dir, extra_flags, precision, nonlinear)
-
-
 def _recipe(header: str, source: str, prefix: str, extra_flags: tuple[str, ...],
             precision: str) -> tuple[str, str, tuple[str, ...], str]:
     """(compiler, driver source, flags, library file name) of one build."""
@@ -340,37 +268,33 @@ def _recipe(header: str, source: str, prefix: str, extra_flags: tuple[str, ...],
     strict = STRICT_FLAGS + (SINGLE_FLAGS if precision == "single" else ())
     flags = (*strict, "-ffp-contract=off", *extra_flags, "-fPIC", "-shared")
     # the key covers exactly what is compiled: the three sources, the flags, the compiler
-    key = hashlib.sha256("\0".join((header, source, driver, *flags, _compiler_identity(cc))
+    key = hashlib.sha256("\0".join((header, source, driver, *flags, compiler_identity(cc))
                                    ).encode()).hexdigest()[:32]
     return cc, driver, flags, f"{prefix}_{key}.so"
 
 
-def cached_library(name: str, cache_dir: str | os.PathLike[str] | None = None
-                   ) -> tuple[Path, Path, bool]:
-    """Where the library file ``name`` is, or is to be built: ``(root, path, found)``.
+def compiled_library(header: str, source: str, prefix: str,
+                     cache_dir: str | os.PathLike[str] | None,
+                     extra_flags: tuple[str, ...], precision: str = "double",
+                     nonlinear: bool = False) -> CompiledLibrary:
+    """The library of an exported allocator's ``header`` and ``source`` (with the batch
+    driver): loaded from the cache, else built there (see :func:`cached_library`).
 
-    ``root`` is the trusted cache (``cache_dir``, else recopt's), or the private one if
-    the cache is not the user's own; a file at ``path`` that is not the user's own is not
-    used (one warning) and the private cache takes its place. ``found``: a checked file
-    is there, now marked as used (for the eviction's order)."""
-    root = _cache.trusted_root(cache_dir) or _cache.private_dir()
-    path = root / name
-    try:
-        found = _cache.check_file(path)
-    except _cache.UntrustedCacheError as e:  # not loaded: built in the private cache
-        root = _cache.private_dir()
-        _cache.warn_once(path, str(e), root)
-        path = root / name
-        found = _cache.check_file(path)
-    if found is not None:
-        _cache.touch(path)
-    return root, path, found is not None
-
-
-def _compile(header: str, source: str, prefix: str,
-             cache_dir: str | os.PathLike[str] | None,
-             extra_flags: tuple[str, ...], precision: str = "double",
-             nonlinear: bool = False) -> CompiledLibrary:
+    Parameters
+    ----------
+    header, source : str
+        The text of ``<prefix>.h`` and ``<prefix>.c``.
+    prefix : str
+        Their C prefix.
+    cache_dir : path, optional
+        The cache (default: recopt's).
+    extra_flags : tuple of str
+        Compiler flags beyond the strict ones.
+    precision : {"double", "single"}
+        The C type of the export.
+    nonlinear : bool
+        Whether it is a spline model's (its ``<prefix>_matrices`` takes pressures).
+    """
     cc, driver, flags, name = _recipe(header, source, prefix, extra_flags, precision)
     root, lib_path, found = cached_library(name, cache_dir)
     if found:
@@ -379,7 +303,7 @@ def _compile(header: str, source: str, prefix: str,
         except OSError:
             pass  # removed by another process's eviction since the check, or cut short
             # by a crash: built again below
-    _build(cc, flags, header, source, driver, prefix, root, lib_path)
+    build_library(cc, flags, header, source, driver, prefix, root, lib_path)
     if _cache.is_private(root):
         return CompiledLibrary(lib_path, prefix, precision, nonlinear)
     _cache.evict(root, keep=lib_path)
@@ -390,32 +314,5 @@ def _compile(header: str, source: str, prefix: str,
             raise
     # evicted by another process before it was loaded (a cap below a few libraries)
     lib_path = _cache.private_dir() / name
-    _build(cc, flags, header, source, driver, prefix, lib_path.parent, lib_path)
+    build_library(cc, flags, header, source, driver, prefix, lib_path.parent, lib_path)
     return CompiledLibrary(lib_path, prefix, precision, nonlinear)
-
-
-def _build(cc: str, flags: tuple[str, ...], header: str, source: str, driver: str,
-           prefix: str, root: Path, lib_path: Path) -> None:
-    """Compile into a private temporary folder inside ``root`` and move the library into
-    place atomically (mode 0600, flushed first), so no process ever loads half a file."""
-    with tempfile.TemporaryDirectory(dir=root, prefix=_cache.TEMP_PREFIX) as tmp:
-        t = Path(tmp)
-        for name, text in ((f"{prefix}.h", header), (f"{prefix}.c", source),
-                           ("driver.c", driver)):
-            fd = os.open(t / name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-            with os.fdopen(fd, "w", encoding="utf-8") as f:
-                f.write(text)
-        built = t / "lib.so"
-        cmd = [cc, *flags, "-o", str(built), str(t / f"{prefix}.c"), str(t / "driver.c"),
-               "-lm"]
-        r = subprocess.run(cmd, capture_output=True, text=True, check=False)
-        if r.returncode != 0:
-            raise ConfigurationError(f"the C compiler rejected the generated code "
-                                     f"({' '.join(cmd)}):\n{r.stderr.strip()}")
-        fd = os.open(built, os.O_RDONLY)
-        try:
-            os.fchmod(fd, 0o600)
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-        os.replace(built, lib_path)  # atomic: concurrent builds do not clash

@@ -37,8 +37,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import BackendUnavailableError, ConfigurationError
-from ._build import SINGLE_FLAGS, STRICT_FLAGS
-from ._export import _unpack, generate_c
+from ._arguments import model_and_settings
+from ._compiler import SINGLE_FLAGS, STRICT_FLAGS
+from ._export import generate_c
 
 __all__ = ["TARGET_FLAGS", "TargetRun", "cortex_m4_unavailable", "run_cortex_m4"]
 
@@ -306,7 +307,7 @@ def run_cortex_m4(model: Any, settings: Any, theta: np.ndarray, torque_d: np.nda
     reason = cortex_m4_unavailable()
     if reason is not None:
         raise BackendUnavailableError(reason)
-    model, settings = _unpack(model, settings)
+    model, settings = model_and_settings(model, settings)
     theta, torque_d, stiffness_d = (np.ascontiguousarray(a, dtype=float).ravel()
                                     for a in (theta, torque_d, stiffness_d))
     if not theta.size or not theta.size == torque_d.size == stiffness_d.size:

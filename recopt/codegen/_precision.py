@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from ..allocation import SINGLE_PRECISION_TOLERANCES, Status
-from ._build import compile_library
-from ._export import _unpack
+from ._arguments import model_and_settings
+from ._compile_library import compile_library
 
 __all__ = ["EPS_SINGLE", "PRESSURE_FACTOR", "PrecisionComparison", "compare_precisions"]
 
@@ -124,7 +124,7 @@ def compare_precisions(model: Any, settings: Any, theta: np.ndarray, torque_d: n
     -------
     PrecisionComparison
     """
-    model, settings = _unpack(model, settings)
+    model, settings = model_and_settings(model, settings)
     theta, torque_d, stiffness_d = (np.asarray(a, dtype=float)
                                     for a in (theta, torque_d, stiffness_d))
     lib_d = compile_library(model, settings, cache_dir=cache_dir)

@@ -13,8 +13,9 @@ file and reports what is wrong.
 It is compiled once per machine by the C compiler recopt uses for the C export, into the
 same cache, trusted on the same terms (:mod:`recopt._cache`: the user's own, else a private
 temporary folder, with a warning); its name carries a hash of the source, the flags and
-the compiler. numba was measured first: its import and first call cost ≈ 1 s per process,
-half the time budget of a 32 MiB file, where loading this library costs milliseconds.
+the compiler. It is C, not numba, because every process would pay numba's import and first
+compilation before its first file, a large share of the time a large file may take, where
+loading a cached library costs next to nothing.
 Without a compiler, or if the build fails, the numpy path reads every file.
 """
 
@@ -231,13 +232,13 @@ FLAGS = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-O2", "-ffp-co
 
 def _recipe() -> tuple[str, str, str] | None:
     """(compiler, driver source, library file name), or None without a compiler."""
-    from ..codegen._build import _compiler_identity, find_c_compiler
+    from ..codegen._compiler import compiler_identity, find_c_compiler
 
     cc = find_c_compiler()
     if cc is None:
         return None
     driver = f'#include "{PREFIX}.h"\n'
-    key = hashlib.sha256("\0".join((HEADER, SOURCE, driver, *FLAGS, _compiler_identity(cc))
+    key = hashlib.sha256("\0".join((HEADER, SOURCE, driver, *FLAGS, compiler_identity(cc))
                                    ).encode()).hexdigest()[:32]
     return cc, driver, f"{PREFIX}_{key}.so"
 
@@ -254,7 +255,7 @@ def scanner() -> Callable[..., int] | None:
     """``recopt_csv_scan`` from the cached library (built on first use), or None without a
     C compiler or a library that builds and loads."""
     from .. import _cache
-    from ..codegen._build import _build, cached_library
+    from ..codegen._compiler import build_library, cached_library
     from ..errors import ConfigurationError
 
     recipe = _recipe()
@@ -264,7 +265,7 @@ def scanner() -> Callable[..., int] | None:
     try:
         root, path, found = cached_library(name)
         if not found:
-            _build(cc, FLAGS, HEADER, SOURCE, driver, PREFIX, root, path)
+            build_library(cc, FLAGS, HEADER, SOURCE, driver, PREFIX, root, path)
             if not _cache.is_private(root):
                 _cache.evict(root, keep=path)
         lib = ctypes.CDLL(str(path))
