@@ -23,7 +23,7 @@ import numpy as np
 
 import recopt
 from recopt._atomic import save_figure, write_text
-from recopt.bench import _machine, c_driver_ns_per_call, demand_set, turning_point_model
+from recopt.bench import c_driver_ns_per_call, demand_set, machine_info, turning_point_model
 from recopt.codegen import compare_precisions, cortex_m4_unavailable, run_cortex_m4
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -98,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _write_markdown(path: Path, rows: list[dict], host: dict[str, float], quick: bool) -> None:
-    m = _machine()
+    m = machine_info()
     lines = [
         "# The C export on an emulated Cortex-M4F",
         "",

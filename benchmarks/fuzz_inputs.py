@@ -318,9 +318,9 @@ def main(argv: list[str] | None = None) -> int:
     for label, data in cap_cases().items():
         secs, peak, outcome = load_cost(data)
         lines.append(f"| {label} | {secs * 1e3:.1f} ms | {peak:.1f} MiB | {outcome} |")
-    from recopt.bench import _machine
+    from recopt.bench import machine_info
 
-    m = _machine()
+    m = machine_info()
     lines += ["", f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}; "
               f"{m['date']}."]
     text = "\n".join(lines)

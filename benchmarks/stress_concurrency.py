@@ -179,9 +179,9 @@ def main(argv: list[str] | None = None) -> int:
     failed = any(r.mismatches or not r.stdout_intact for r in rows) or not (
         pool_ok and osqp_pool_ok and dask_ok)
     if not args.quick:
-        from recopt.bench import _machine
+        from recopt.bench import machine_info
 
-        m = _machine()
+        m = machine_info()
         lines = ["| method | threads × calls | mismatches vs serial | stdout intact | wall s |",
                  "|---|---:|---:|---|---:|"]
         lines += [f"| `{r.method}` | {r.threads} × {r.calls_per_thread} | {r.mismatches} | "

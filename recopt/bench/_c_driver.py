@@ -1,0 +1,128 @@
+"""Nanoseconds per call of exported C allocators, timed in a C program of the benchmark's
+own (compiled with -O2), several exports side by side."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..allocation import Allocator
+from ..model import ModelLike
+
+__all__ = ["C_PASSES", "c_driver_ns_per_call", "c_drivers_ns_per_call"]
+
+
+_C_DRIVER = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <time.h>
+@INCLUDES@
+static const @R@ TH[] = {@TH@};
+static const @R@ TQ[] = {@TQ@};
+static const @R@ KK[] = {@KK@};
+static double now(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return t.tv_sec * 1e9 + t.tv_nsec;
+}
+int main(void) {
+    const int n = (int)(sizeof TH / sizeof TH[0]), passes = @PASSES@;
+    double sum = 0.0, t0;
+    int i, k, pass;
+@WARMUP@
+    for (pass = 0; pass < passes; ++pass) {
+@PASS@
+        printf("\n");
+    }
+    fprintf(stderr, "%.17g\n", sum);
+    return 0;
+}
+"""
+
+#: Timed passes of every export in :func:`c_drivers_ns_per_call` (its figure: their median).
+C_PASSES = 31
+#: The C driver's code per export P, each pass timing reps passes over the demands.
+_C_TIMED = r"""        t0 = now();
+        for (k = 0; k < @REPS@; ++k)
+            for (i = 0; i < n; ++i) { @P@_allocate(TH[i], TQ[i], KK[i], &a_@P@); sum += a_@P@.p1; }
+        printf("%.3f ", (now() - t0) / ((double)@REPS@ * n));"""
+
+
+def c_drivers_ns_per_call(models: dict[str, ModelLike], demands: tuple,
+                          reps: dict[str, int] | None = None, passes: int = C_PASSES,
+                          precision: str = "double") -> dict[str, float]:
+    """ns per ``<prefix>_allocate`` call of each model's export, side by side: one C program
+    (-O2) holds every export and times them in turn, pass after pass, on ``demands``; each
+    one's figure is its median over the passes, so that a slower spell of the machine
+    affects all of them alike and not the one it happens to fall on.
+
+    The driver (timing with clock_gettime) is the benchmark's, not part of the exported API.
+
+    Parameters
+    ----------
+    models : dict
+        Name → model to export (default settings).
+    demands : tuple
+        (θ rad, τ_d N·m, K_d N·m/rad, ...) arrays.
+    reps : dict, optional
+        Name → passes over the demands timed together in one pass (default 1; more for a
+        fast export, so that a pass lasts long enough to time).
+    passes : int
+        Passes of every export.
+    precision : {"double", "single"}
+        The exports' C type (the demands are written in it).
+
+    Returns
+    -------
+    dict
+        Name → median nanoseconds per call.
+    """
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    from ..codegen import export_c, find_c_compiler
+
+    cc = find_c_compiler()
+    th, tq, kk, _ = demands
+    names = list(models)
+    prefixes = [f"recopt{j}" for j in range(len(names))]
+    with tempfile.TemporaryDirectory() as tmp:
+        t = Path(tmp)
+        for name, prefix in zip(names, prefixes):
+            export_c(models[name], Allocator(models[name]).settings, t, prefix=prefix,
+                     precision=precision)
+
+        def fmt(values: np.ndarray) -> str:
+            if precision == "double":
+                return ", ".join(repr(float(v)) for v in values)
+            return ", ".join(f"{float(np.float32(v))!r}f" for v in values)
+
+        warmup = "\n".join(f"    {p}_allocation a_{p};\n    for (i = 0; i < n; ++i) "
+                           f"{{ {p}_allocate(TH[i], TQ[i], KK[i], &a_{p}); sum += a_{p}.p1; }}"
+                           for p in prefixes)
+        timed = "\n".join(_C_TIMED.replace("@P@", p)
+                          .replace("@REPS@", str((reps or {}).get(name, 1)))
+                          for name, p in zip(names, prefixes))
+        includes = "".join(f'#include "{p}.h"\n' for p in prefixes)
+        src = (_C_DRIVER.replace("@INCLUDES@", includes)
+               .replace("@TH@", fmt(th)).replace("@TQ@", fmt(tq)).replace("@KK@", fmt(kk))
+               .replace("@PASSES@", str(passes)).replace("@WARMUP@", warmup)
+               .replace("@PASS@", timed)
+               .replace("@R@", "double" if precision == "double" else "float"))
+        (t / "bench.c").write_text(src, encoding="utf-8")
+        exe = t / "bench"
+        subprocess.run([str(cc), "-std=c99", "-O2", "-ffp-contract=off", "-o", str(exe),
+                        str(t / "bench.c"), *(str(t / f"{p}.c") for p in prefixes), "-lm"],
+                       check=True, capture_output=True)
+        out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
+    times = np.array([[float(x) for x in line.split()] for line in out.splitlines()])
+    return {name: float(np.median(times[:, j])) for j, name in enumerate(names)}
+
+
+def c_driver_ns_per_call(model: ModelLike, demands: tuple, reps: int = 20,
+                         precision: str = "double") -> float:
+    """ns per ``recopt_allocate`` call of one model's export in a C program compiled with
+    -O2, on ``demands``: :func:`c_drivers_ns_per_call` with this model alone, ``reps``
+    passes over the demands per timed pass."""
+    return c_drivers_ns_per_call({"model": model}, demands, {"model": reps},
+                                 precision=precision)["model"]
