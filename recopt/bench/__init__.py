@@ -14,7 +14,7 @@ The modules, by topic: ``_demands`` (the demand sets and the turning-point model
 ``_linear`` (the allocation benchmark of linear models), ``_bare_kernel`` (what its batch is
 measured against), ``_nonlinear`` (the muscle pair's spline model), ``_plant_tracking``
 (accuracy judged by the plant), ``_c_driver`` (exported C timed in a C program),
-``_startup`` (fresh processes), ``_machine`` and ``_timing`` (what every report shares),
+``_startup`` (fresh processes), ``_machine_info`` and ``_timing`` (what every report shares),
 ``_report`` (the results and their table).
 """
 
@@ -26,7 +26,7 @@ from ._demands import demand_set, turning_point_model
 from ._linear import ALL_METHODS as ALL_METHODS
 from ._linear import SLOW_METHODS as SLOW_METHODS
 from ._linear import run_benchmark
-from ._machine import machine_info as machine_info
+from ._machine_info import machine_info as machine_info
 from ._nonlinear import run_nonlinear_benchmark as run_nonlinear_benchmark
 from ._plant_tracking import plant_tracking as plant_tracking
 from ._report import BenchResult, MethodResult

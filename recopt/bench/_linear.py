@@ -15,7 +15,7 @@ from ..model import RECModel
 from ._bare_kernel import bare_kernel
 from ._c_driver import c_driver_ns_per_call
 from ._demands import demand_set, turning_point_model
-from ._machine import machine_info
+from ._machine_info import machine_info
 from ._report import BenchResult, MethodResult
 from ._timing import rate
 

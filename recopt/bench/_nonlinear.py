@@ -13,7 +13,7 @@ import numpy as np
 from ..allocation import Allocator, Status
 from ._c_driver import C_PASSES, c_drivers_ns_per_call
 from ._demands import demand_set
-from ._machine import machine_info
+from ._machine_info import machine_info
 from ._plant_tracking import plant_tracking
 from ._timing import per_call, per_demand_batch
 

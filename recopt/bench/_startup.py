@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 
-from ._machine import machine_info
+from ._machine_info import machine_info
 
 __all__ = ["run_startup_benchmark"]
 
