@@ -4,8 +4,8 @@ Data flow: rig captures (:class:`TorqueMap`) → fitted model (:func:`fit`, :cla
 → chamber pressures for a desired torque and stiffness. Units: rad, N·m, N·m/rad, s; bar.
 """
 
-from ._version import __version__
 from . import units
+from ._version import __version__
 from .allocation import (
     DEFAULT_WEIGHTS,
     Allocation,

@@ -216,7 +216,7 @@ def test_default_weights_price_stiffness_at_a_5_degree_deflection():
         ({"weights": 3.0}, "weights must be two numbers (w_tau, w_K)"),
         ({"priority": "speed"}, "priority must be None, 'torque' or 'stiffness', got 'speed'"),
         ({"priority": "torque", "method": "osqp"}, "priority='torque' is solved by methods "
-         "'exact', 'compiled' and 'nonlinear' only"),
+         "'exact', 'nonlinear' and 'compiled' only"),
         ({"rate_limit": 0.0}, "rate_limit must be a positive number, got 0.0"),
         ({"rate_limit": 1.0, "dt": -1.0}, "dt must be a positive time in s"),
         ({"dt": 0.001}, "dt only makes sense with a rate_limit"),

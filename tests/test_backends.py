@@ -30,9 +30,8 @@ import pytest
 from allocation_cases import args, objective, problem, random_problems
 
 from recopt import Allocator
-from recopt.allocation import exact
-from recopt.allocation._pipeline import CODE_FAILED
-from recopt.allocation.methods._qp import SolverFailed
+from recopt.allocation.kernels.codes import CODE_FAILED, CODE_MET
+from recopt.allocation.methods._qp_backend import SolverFailed
 
 N = 10_000
 TOL = {"osqp": 1e-6, "casadi": 1e-6, "cvxpy": 5e-4}
@@ -101,7 +100,7 @@ def test_osqp_raw_answers_respect_the_bounds(model, cases):
 
 def test_inverse_equals_exact_where_the_demand_is_reachable(model, cases, reference):
     _, ref = reference
-    met = ref[:, 2] == exact.MET
+    met = ref[:, 2] == CODE_MET
     for method in ("inverse", "inverse_clip"):
         alloc = Allocator(model, method=method)
         got = np.array([alloc.raw_solve(*problem(cases, i)) for i in range(N)])

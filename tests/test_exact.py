@@ -9,8 +9,9 @@ import pytest
 from allocation_cases import args, objective, random_problems
 from scipy.optimize import lsq_linear
 
-from recopt.allocation import exact
 from recopt.allocation._jit import compiled_namespace
+from recopt.allocation.kernels import box_qp as exact
+from recopt.allocation.kernels import codes
 
 W = (1.0, 0.0076)  # the default weights, rounded
 N = 12_000
@@ -78,7 +79,7 @@ def test_kkt_conditions_hold(cases, solved):
         assert np.all(g[at_lo] >= -tol[at_lo])
         assert np.all(g[at_hi] <= tol[at_hi])
     # reachable nonsingular demands are met exactly: the seed's E⁻¹ answer
-    met = code == exact.MET
+    met = code == codes.CODE_MET
     assert np.all(np.abs(r_t[met]) < 1e-9) and np.all(np.abs(r_k[met]) < 1e-9)
     reachable = ~c["unreachable"] & ~c["singular"]
     assert np.mean(met[reachable]) > 0.99
@@ -129,8 +130,8 @@ def test_singular_cases_return_the_least_norm_optimum(cases, solved):
     p1, p2, code = solved
     idx = np.flatnonzero(cases["singular"])[:150]
     # a segment of optima (NOT_UNIQUE), or a single optimal corner of the box (SATURATED)
-    assert set(code[idx]) <= {exact.NOT_UNIQUE, exact.SATURATED}
-    assert np.mean(code[idx] == exact.NOT_UNIQUE) > 0.3
+    assert set(code[idx]) <= {codes.CODE_NOT_UNIQUE, codes.CODE_SATURATED}
+    assert np.mean(code[idx] == codes.CODE_NOT_UNIQUE) > 0.3
     for i in idx:
         f_exact = objective(cases, i, p1[i], p2[i], *W)
         f_grid, f, P1, P2 = _grid_min(cases, i, *W, n=561)
@@ -157,13 +158,13 @@ def test_lexicographic_against_lsq_linear_and_the_optimal_segment(cases):
     """Stage 1 against scipy's bounded least squares on the prioritised row alone; stage 2
     against dense sampling of the segment of stage-1 optima (2·10⁵ points, ~3e-5 bar apart:
     the sampled minimum is within ~1e-6 of the true one)."""
-    for priority in (exact.PRIORITY_TORQUE, exact.PRIORITY_STIFFNESS):
+    for priority in (codes.PRIORITY_TORQUE, codes.PRIORITY_STIFFNESS):
         for i in np.flatnonzero(~cases["singular"])[:200]:
             p1, p2, _ = exact.pipeline_solve((1.0, 1.0, float(priority)), *args(cases, i))
             rows = (np.array([cases["e11"][i], cases["e12"][i]]),
                     np.array([cases["e21"][i], cases["e22"][i]]))
             ds = (cases["tau_d"][i] - cases["r1"][i], cases["k_d"][i] - cases["r2"][i])
-            k = 0 if priority == exact.PRIORITY_TORQUE else 1
+            k = 0 if priority == codes.PRIORITY_TORQUE else 1
             a, da, g, dg = rows[k], ds[k], rows[1 - k], ds[1 - k]
             ref = lsq_linear(a[None, :], [da], bounds=([0.4, 0.4], [6.0, 6.0]),
                              method="bvls", tol=1e-14)
@@ -180,7 +181,7 @@ def test_lexicographic_is_exact_not_a_big_weight():
     # torque −10 N·m is reachable; stiffness 200 N·m/rad is not
     p1, p2, code = exact.solve_lexicographic(*e, -10.0, 200.0, True, 0.4, 6.0, 0.4, 6.0)
     assert abs(-5.0 * p1 + 4.0 * p2 + 10.0) < 1e-12
-    assert code == exact.SATURATED
+    assert code == codes.CODE_SATURATED
     # and the stiffness is as high as it can be along that torque line inside the box
     t = np.linspace(0, 1, 200001)
     q1 = 0.4 + 5.6 * t
@@ -212,6 +213,6 @@ def test_degenerate_inputs_give_in_box_answers():
     assert exact.solve_weighted(0, 0, 0, 0, 1.0, 2.0, 1.0, 1.0, *box) == (0.4, 0.4, 2)
     # one weight zero: stiffness ignored, torque met, least norm along the torque line
     p1, p2, code = exact.solve_weighted(-5, 4, 3, 1, -10.0, 50.0, 1.0, 0.0, *box)
-    assert code == exact.NOT_UNIQUE and abs(-5 * p1 + 4 * p2 + 10) < 1e-12
+    assert code == codes.CODE_NOT_UNIQUE and abs(-5 * p1 + 4 * p2 + 10) < 1e-12
     # a box collapsed to a point
     assert exact.solve_weighted(-5, 4, 3, 1, 0, 0, 1, 1, 2.0, 2.0, 3.0, 3.0)[:2] == (2.0, 3.0)

@@ -106,13 +106,13 @@ def test_the_allocators_polynomial_cells_are_the_models_spline(spline_model):
     against the model's own B-spline evaluation, on random points, on every knot and at the
     box ends; and the fixed-pressure cubics against a chamber evaluation there. Tolerance
     1e-11: the two forms round differently (measured ≤ 3.3e-13 on values up to ~100)."""
-    from recopt.allocation import nonlinear as nl
-    from recopt.allocation.methods.nonlinear import nonlinear_params, nonlinear_tables
+    from recopt.allocation.families import spline_params, spline_tables
+    from recopt.allocation.kernels import gauss_newton as nl
 
     m = spline_model
     alloc = Allocator(m)
-    params = nonlinear_params(alloc.settings, m)
-    cl, tt, tp, fx = nonlinear_tables(m, params)
+    params = spline_params(alloc.settings, m)
+    cl, tt, tp, fx = spline_tables(m, params)
     assert cl.shape == (2, tt.size - 7, tp.size - 7, 6, 4)
     # the ∂/∂θ cubic's rows: 3 f₃ and 2 f₂ of the value's, exactly
     np.testing.assert_array_equal(cl[..., 4, :], 3.0 * cl[..., 3, :])

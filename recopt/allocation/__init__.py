@@ -17,8 +17,6 @@
 from ._allocator import Allocator
 from ._method import Kind, MethodImpl
 from ._registry import METHODS, MethodInfo, methods_for, methods_where
-from .c_constants import SINGLE_PRECISION_TOLERANCES, shared_constants
-from .families import FAMILIES, Family, family_of
 from ._settings import (
     DEFAULT_DEFLECTION,
     DEFAULT_WEIGHTS,
@@ -27,6 +25,8 @@ from ._settings import (
     weights_for_deflection,
 )
 from ._types import Allocation, AllocationBatch, Bound, Status
+from .c_constants import SINGLE_PRECISION_TOLERANCES, shared_constants
+from .families import FAMILIES, Family, family_of
 from .observer import HysteresisObserver
 
 __all__ = [

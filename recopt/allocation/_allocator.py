@@ -16,10 +16,10 @@ from ..model._protocol import ModelLike, missing_members
 from ._input import invalid_reason, is_pair, real, real_array, real_pair
 from ._method import Kind, MethodImpl
 from ._registry import METHODS, load_method, methods_where
-from .families import family_of
-from .kernels import pipeline
 from ._settings import DEFAULT_WEIGHTS, AllocatorSettings, validate_settings
 from ._types import Allocation, AllocationBatch, Bound, Status
+from .families import family_of
+from .kernels import pipeline
 
 __all__ = ["Allocator"]
 

@@ -9,11 +9,11 @@ that namespace. Nothing here changes what the code computes; it only changes who
 ``$RECOPT_CACHE_DIR/numba`` (default ``~/.cache/recopt/numba``, the same root as the
 compiled C), so a new process loads it instead. Every cached function's name carries a hash
 of the kernels' source (:data:`SOURCE_HASH`: ``kernels/*.py`` and this module, nothing
-else) and, for a pipeline, its variant (hooks, solve, clipping, branches): numba's cache does not notice a change in a function that a
-cached one calls from another file, so any change of the source, or another variant, gets
-new entries rather than stale code. Where that directory cannot be written (a read-only
-home, a locked-down controller), nothing is cached and each process compiles, as without a
-cache; ``RECOPT_NUMBA_CACHE=0`` turns the cache off. numba unpickles that directory's
+else) and, for a pipeline, its variant (hooks, solve, clipping, branches): numba's cache
+does not notice a change in a function that a cached one calls from another file, so any
+change of the kernels, or another variant, gets new entries rather than stale code.
+Where that directory cannot be written (a read-only home, a locked-down controller),
+nothing is cached and each process compiles, as without a cache; ``RECOPT_NUMBA_CACHE=0`` turns the cache off. numba unpickles that directory's
 files, so it is used only if it and everything in it are the user's own; else a private
 temporary one is, with a warning (:mod:`recopt._cache`, which also caps its size).
 """
@@ -210,4 +210,5 @@ def _pipeline(model_at: Callable, solve_at: Callable, tag: str,
     one, batch = pipeline.one_and_batch(
         compiled_namespace(pipeline), model_at, solve_at, clip_output,
         inline=lambda f: compile_function(f, f"allocate_one_inline[{tag}]", "always"))
-    return (compile_function(one, f"allocate_one[{tag}]"), compile_function(batch, f"allocate_batch[{tag}]"))
+    return (compile_function(one, f"allocate_one[{tag}]"),
+            compile_function(batch, f"allocate_batch[{tag}]"))

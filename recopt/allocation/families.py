@@ -134,7 +134,7 @@ def family_of(model: Any) -> Family:
     name = getattr(model, "pressure_model", "linear")
     family = FAMILIES.get(name) if isinstance(name, str) else None
     if family is None:
-        raise ConfigurationError(
-            f"{type(model).__name__} has pressure_model={name!r}, which no model family "
-            f"has; families: {', '.join(f'{f.name!r} ({f.description})' for f in FAMILIES.values())}")
+        known = ", ".join(f"{f.name!r} ({f.description})" for f in FAMILIES.values())
+        raise ConfigurationError(f"{type(model).__name__} has pressure_model={name!r}, which "
+                                 f"no model family has; families: {known}")
     return family

@@ -6,7 +6,7 @@ Python hot path evaluates (``model.matrix_coefficients``), in the same operation
 that C and Python agree bit for bit and their statuses agree exactly; every constant the
 C shares with Python (tolerances, result, status and priority codes) is generated from
 :func:`recopt.allocation.shared_constants` and the ``Status`` enum. The allocator is a
-port of ``recopt/allocation/exact.py`` and the pipeline (``allocator_template.c``), with
+port of ``recopt/allocation/kernels/box_qp.py`` and the pipeline (``allocator_template.c``), with
 the bounds, weights and priority baked in. Nothing here imports the allocation's
 internals, and nothing from a model file but numbers written by recopt (and sanitised
 text inside a comment) reaches the generated code.
@@ -20,12 +20,13 @@ import re
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..allocation import Status, shared_constants
+from ..allocation import METHODS, Status, family_of, shared_constants
 from ..errors import ConfigurationError
+from ._arguments import model_and_settings
 
 __all__ = ["PRECISIONS", "comment_text", "export_c", "generate_c"]
 
@@ -152,16 +153,6 @@ _NORM = {
 }
 
 
-def _unpack(model: Any, settings: Any) -> tuple[Any, Any]:
-    """(model, settings) from either of them or an Allocator (which carries both)."""
-    if settings is None or isinstance(settings, (str, os.PathLike)):
-        if hasattr(model, "settings") and hasattr(model, "model"):  # an Allocator
-            return model.model, model.settings
-        raise ConfigurationError("export_c needs a model and the allocator's settings "
-                                 "(export_c(model, alloc.settings, ...)) or an Allocator")
-    return model, settings
-
-
 #: The longest prefix: C99 promises 31 significant characters of an external name, and the
 #: longest public name is the prefix plus ``_allocate_rate_branch`` (21 characters) — a
 #: longer prefix still compiles with GCC and Clang, but no file name should near NAME_MAX.
@@ -230,11 +221,25 @@ def generate_c(model: Any, settings: Any = None, prefix: str = "recopt",
     -------
     (header, source) : tuple of str
     """
-    from .._version import __version__
+    model, s = model_and_settings(model, settings)
+    nonlinear = _check_export(model, s, prefix, precision)
+    comment = _header_comment(model, s, prefix, source, precision)
+    header = _header(model, s, prefix, precision, comment, nonlinear)
+    consts = _shared_macros(s, prefix, precision, nonlinear)
+    code = _allocator_code(model, s, prefix, precision, nonlinear)
+    if precision == "single":  # the macros are written in their precision already
+        header, code = _to_single(header), _to_single(code)
+    source_c = _source_file(comment, prefix, precision, consts + "\n" + code)
+    return _align_wrapped(header), _align_wrapped(source_c)
 
-    model, s = _unpack(model, settings)
-    nonlinear = getattr(model, "pressure_model", "linear") != "linear"
-    methods = ("nonlinear", "compiled") if nonlinear else ("exact", "compiled")
+
+def _check_export(model: Any, s: Any, prefix: str, precision: str) -> bool:
+    """Whether ``model`` is nonlinear in pressure (a spline model), once its method,
+    ``prefix`` and ``precision`` are checked to be ones the export writes."""
+    family = family_of(model)
+    nonlinear = not family.linear_in_pressure
+    methods = [m for m in family.methods() if METHODS[m].exportable]
+    methods.sort(key=lambda m: m != family.default_method)
     if s.method not in methods:
         raise ConfigurationError(f"export_c exports the {methods[0]!r} method; this allocator "
                                  f"uses {s.method!r}")
@@ -244,27 +249,22 @@ def generate_c(model: Any, settings: Any = None, prefix: str = "recopt",
     check_prefix(prefix)
     if precision not in PRECISIONS:
         raise ConfigurationError(f"precision must be 'double' or 'single', got {precision!r}")
-    pu = prefix.upper()
-    real = "double" if precision == "double" else "float"
-    shared = shared_constants(precision)
+    return nonlinear
+
+
+def _header_comment(model: Any, s: Any, prefix: str, source: str | None,
+                    precision: str) -> str:
+    """The comment that opens both files: what was exported, with which settings. The
+    only text from the model that enters the C is here, sanitised, inside the comment."""
+    from .._version import __version__
+
     lo, hi = model.theta_range
-    priority = {None: shared["PRIORITY_NONE"], "torque": shared["PRIORITY_TORQUE"],
-                "stiffness": shared["PRIORITY_STIFFNESS"]}[s.priority]
     meta: Mapping[str, Any] = model.metadata
-    # the only text from the model that enters the C: sanitised, inside a comment
     src = comment_text(source or meta.get("source", "unknown"))
     fit_date = comment_text(meta.get("fit_date", "unknown"))
     passive = comment_text(getattr(model, "passive", "n/a"))
-    statuses = "\n".join(f"#define {pu}_STATUS_{st.name} {int(st)}" for st in Status)
-    if nonlinear:
-        matrices_decl = (f"/* the linearisation at (p1, p2): [torque, stiffness] = E (row-major "
-                         f"2x2) * [p1, p2] + r\n * there (a spline model's E depends on p) */\n"
-                         f"void {prefix}_matrices(double theta, double p1, double p2, "
-                         "double E[4], double r[2]);")
-    else:
-        matrices_decl = ("/* [torque, stiffness] = E (row-major 2x2) * [p1, p2] + r */\n"
-                         f"void {prefix}_matrices(double theta, double E[4], double r[2]);")
-    header_comment = (
+    real = "double" if precision == "double" else "float"
+    return (
         f"/* {prefix}.h / {prefix}.c - generated by recopt {comment_text(__version__)}.\n"
         f" * Model: {src}, fitted {fit_date}, passive={passive},"
         f" valid {lo!r}..{hi!r} rad.\n"
@@ -276,11 +276,46 @@ def generate_c(model: Any, settings: Any = None, prefix: str = "recopt",
         f" * Rate limit: {comment_text(repr(s.rate_limit))} bar per call; on invalid input: "
         f"{comment_text(s.on_invalid)}.\n"
         f" * C99, <math.h> only, no allocation, no global state. */\n")
+
+
+def _read_template(name: str) -> str:
+    """The text of the template file ``name`` beside this module."""
+    return resources.files(__package__).joinpath(name).read_text(encoding="utf-8")
+
+
+#: A placeholder of the header template (``@P@``, ``@PU@``, ``@COMMENT@``, ...).
+_PLACEHOLDER = re.compile(r"@([A-Z]+)@")
+
+
+def _fill(template: str, values: Mapping[str, str]) -> str:
+    """``template`` with every ``@NAME@`` replaced by ``values[NAME]``, in one pass, so
+    that no replacement is itself searched for placeholders (the model's sanitised source
+    name in the comment may contain ``@``)."""
+    return _PLACEHOLDER.sub(lambda m: values[m.group(1)], template)
+
+
+def _header(model: Any, s: Any, prefix: str, precision: str, comment: str,
+            nonlinear: bool) -> str:
+    """``<prefix>.h`` (written in double): ``allocator_template.h`` with the status codes,
+    the settings a caller needs and the family's declaration of ``<prefix>_matrices``."""
+    pu = prefix.upper()
+    statuses = "\n".join(f"#define {pu}_STATUS_{st.name} {int(st)}" for st in Status)
+    matrices_decl = family_of(model).load("c_model")(model, prefix, s, precision).declaration
+    return _fill(_read_template("allocator_template.h"), {
+        "P": prefix, "PU": pu, "COMMENT": comment, "STATUSES": statuses,
+        "SETTINGS": _settings_macros(model, s, prefix, precision), "MATRICES": matrices_decl})
+
+
+def _settings_macros(model: Any, s: Any, prefix: str, precision: str) -> str:
+    """What a caller needs of the settings, as macros of the header (the .c reads the
+    same ones)."""
+    pu = prefix.upper()
+    lo, hi = model.theta_range
+
     def num(value: float) -> str:
         return _number(value, precision)
 
-    # what a caller needs of the settings, in the header (the .c reads the same macros)
-    settings_macros = "\n".join([
+    return "\n".join([
         f"#define {pu}_P_MIN ({num(s.p_min)})  /* lower pressure bound, bar (gauge) */",
         f"#define {pu}_P_MAX ({num(s.p_max)})  /* upper pressure bound, bar (gauge) */",
         f"/* largest pressure step per call of {prefix}_allocate_rate, in bar PER CALL (not "
@@ -290,86 +325,22 @@ def generate_c(model: Any, settings: Any = None, prefix: str = "recopt",
         f"#define {pu}_THETA_MIN ({num(lo)})",
         f"#define {pu}_THETA_MAX ({num(hi)})",
     ])
-    header = f"""{header_comment}
-#ifndef {pu}_H
-#define {pu}_H
 
-#include <math.h>  /* HUGE_VAL, which {pu}_RATE is without a rate limit */
 
-#ifdef __cplusplus
-extern "C" {{
-#endif
+def _shared_macros(s: Any, prefix: str, precision: str, nonlinear: bool) -> str:
+    """The constants the C shares with Python (tolerances, result, status and priority
+    codes, from :func:`recopt.allocation.shared_constants`) and the settings baked in."""
+    pu = prefix.upper()
+    shared = shared_constants(precision)
+    priority = {None: shared["PRIORITY_NONE"], "torque": shared["PRIORITY_TORQUE"],
+                "stiffness": shared["PRIORITY_STIFFNESS"]}[s.priority]
 
-/* status codes, the same values as recopt.Status */
-{statuses}
-
-/* The settings baked into this export (the .c reads the same macros). */
-{settings_macros}
-
-typedef struct {{ double p1, p2, torque, stiffness; int status; }} {prefix}_allocation;
-
-/* One actuator's state: its previous allocation (caller-owned; no globals). */
-typedef struct {{ double p1, p2; int has_prev; }} {prefix}_state;
-
-/* Chamber pressures for torque_d (N m) and stiffness_d (N m/rad) at theta (rad).
- * Returns 0 on success (FEASIBLE), the status code otherwise; NaN/inf input gives both
- * chambers at p_min with status INVALID. Stateless: no previous pressure, so the rate
- * limit does not act; out == NULL returns INVALID and writes nothing. */
-int {prefix}_allocate(double theta, double torque_d, double stiffness_d,
-                      {prefix}_allocation *out);
-/* The same with a previous allocation (has_prev != 0): the box is intersected with
- * prev +- the rate limit ({pu}_RATE bar per call), and invalid input holds prev when the
- * allocator was exported with on_invalid="hold". An invalid prev is invalid input. */
-int {prefix}_allocate_prev(double theta, double torque_d, double stiffness_d, int has_prev,
-                           double prev1, double prev2, {prefix}_allocation *out);
-/* Hysteresis compensation: allocate against the model's branch z (from the observer
- * below; clipped to [-1, 1], NaN is invalid input; 0 is the centre model, as the
- * functions without a branch). A model without a hysteresis band has only the centre. */
-int {prefix}_allocate_branch(double theta, double torque_d, double stiffness_d,
-                             double branch, {prefix}_allocation *out);
-int {prefix}_allocate_prev_branch(double theta, double torque_d, double stiffness_d,
-                                  double branch, int has_prev, double prev1, double prev2,
-                                  {prefix}_allocation *out);
-/* Stateful use, as recopt.Allocator with a rate limit: init once (no previous
- * allocation, so the first call is not limited), or reset to the measured pressures
- * (bar); every allocate_rate call limits its step from the state's previous allocation
- * and records the new one. state == NULL: as allocate. reset returns 0, or
- * {pu}_STATUS_INVALID for a pressure that is not finite or beyond +-1e9 bar: the
- * state is then the invalid-input fallback, both at {pu}_P_MIN (on_invalid="hold": the
- * state it had), so the next steps are rate-limited from there, as Allocator.reset. */
-void {prefix}_init({prefix}_state *state);
-int {prefix}_reset({prefix}_state *state, double p1, double p2);
-int {prefix}_allocate_rate({prefix}_state *state, double theta, double torque_d,
-                           double stiffness_d, {prefix}_allocation *out);
-int {prefix}_allocate_rate_branch({prefix}_state *state, double theta, double torque_d,
-                                  double stiffness_d, double branch,
-                                  {prefix}_allocation *out);
-
-/* The hysteresis observer (recopt.HysteresisObserver), caller-owned: init with the
- * presliding width and the deadband (rad, width > 0, deadband >= 0) and the initial
- * branch in [-1, 1] (returns 0, or {pu}_STATUS_INVALID for invalid parameters: the
- * observer then stays at the centre, 0); update once per angle sample (rad) returns the
- * branch z in [-1, 1] (a non-finite angle is ignored). Compiled out by defining
- * {pu}_NO_OBSERVER (its exp is the export's only libm call). */
-typedef struct {{ double width, deadband, y, z; int dir, started; }} {prefix}_observer;
-int {prefix}_observer_init({prefix}_observer *obs, double width, double deadband,
-                          double branch);
-double {prefix}_observer_update({prefix}_observer *obs, double theta);
-/* joint torque in N m and stiffness in N m/rad at theta (rad), pressures in bar */
-double {prefix}_torque(double theta, double p1, double p2);
-double {prefix}_stiffness(double theta, double p1, double p2);
-{matrices_decl}
-
-#ifdef __cplusplus
-}}
-#endif
-
-#endif /* {pu}_H */
-"""
+    def num(value: float) -> str:
+        return _number(value, precision)
 
     consts = "\n".join(f"#define {pu}_{name} ({value if isinstance(value, int) else num(value)})"
                        for name, value in shared.items())
-    consts += f"""
+    return consts + f"""
 #define {pu}_PRIORITY {priority}
 #define {pu}_HOLD {int(s.on_invalid == "hold")}
 #define {pu}_W_TAU ({num(s.weights[0])})
@@ -378,52 +349,89 @@ double {prefix}_stiffness(double theta, double p1, double p2);
 #define {pu}_THETA_HI ({pu}_THETA_MAX)
 #define {pu}_NONLINEAR {int(nonlinear)}
 """
-    template = resources.files(__package__).joinpath("allocator_template.c").read_text(
-        encoding="utf-8")
-    if nonlinear:
-        nl_template = resources.files(__package__).joinpath("nonlinear_template.c").read_text(
-            encoding="utf-8")
-        code = (_spline_tables(model, prefix, s) + "\n"
-                + _NORM[precision].replace("@P@", prefix) + "\n"
-                + template.replace("@PU@", pu).replace("@P@", prefix) + "\n"
-                + nl_template.replace("@PU@", pu).replace("@P@", prefix))
-    else:
-        code = (_model_functions(model, prefix, precision) + "\n"
-                + _NORM[precision].replace("@P@", prefix) + "\n"
-                + template.replace("@PU@", pu).replace("@P@", prefix))
-    if precision == "single":
-        header, code = _to_single(header), _to_single(code)
-        tolerances = ("/* single precision: the tolerances are recopt.allocation."
-                      "SINGLE_PRECISION_TOLERANCES,\n * small multiples of float rounding "
-                      "(eps_f = 2^-23; floats are 9.5e-7 bar apart at 16 bar):\n"
-                      " * RANK_TOL 1e-5 (about 84 eps_f: cond(E) > 1e5 counts as singular), "
-                      "ZERO_TOL 1e-6\n * (8 eps_f), BOX_SLACK 4e-6 bar and SEGMENT_TOL 1e-5 "
-                      "bar (4 and 10 float spacings\n * at 16 bar), RANGE_SLACK 1e-6 rad "
-                      "(8 spacings at 1 rad). Same codes as double. */\n")
-        rounding = (" * pass -ffp-contract=off): every operation then rounds as IEEE single "
-                    "precision\n * does, the same on every FPU; the norm uses sqrtf only, "
-                    "not hypotf. */\n\n")
-    else:
-        tolerances = ""
-        rounding = (" * pass -ffp-contract=off): then every operation rounds as in the Python\n"
-                    " * hot path, and the two agree bit for bit. */\n\n")
-    source_c = (header_comment + f'\n#include "{prefix}.h"\n#include <math.h>\n\n'
-                "/* Compile without fused multiply-add (-std=c99 does so in GCC; otherwise\n"
-                + rounding + tolerances +
-                "/* shared with Python, generated from recopt.allocation.shared_constants */\n"
-                + consts + "\n" + code)
-    return _align_wrapped(header), _align_wrapped(source_c)
+
+
+def _allocator_code(model: Any, s: Any, prefix: str, precision: str, nonlinear: bool) -> str:
+    """The code of ``<prefix>.c`` (written in double): the family's model (for a spline
+    model, its tables), the norm and the allocator templates."""
+    pu = prefix.upper()
+    part = family_of(model).load("c_model")(model, prefix, s, precision)
+    code = (part.model + "\n" + _NORM[precision].replace("@P@", prefix) + "\n"
+            + _read_template("allocator_template.c").replace("@PU@", pu).replace("@P@", prefix))
+    if part.hooks is not None:
+        code += "\n" + _read_template(part.hooks).replace("@PU@", pu).replace("@P@", prefix)
+    return code
+
+
+class FamilyC(NamedTuple):
+    """A model family's part of the C export (see :class:`recopt.allocation.Family`)."""
+
+    #: The header's declaration of ``<prefix>_matrices``.
+    declaration: str
+    #: The model's code (its tables and ``<prefix>_matrices``), before the pipeline.
+    model: str
+    #: The template file of its ``model_at`` and ``solve_at`` hooks, after the pipeline
+    #: (None: the pipeline template's own, the linear family's).
+    hooks: str | None
+
+
+def linear_model_c(model: Any, prefix: str, settings: Any, precision: str) -> FamilyC:
+    """The linear family's part: E and r as polynomials in the angle."""
+    return FamilyC("/* [torque, stiffness] = E (row-major 2x2) * [p1, p2] + r */\n"
+                   f"void {prefix}_matrices(double theta, double E[4], double r[2]);",
+                   _model_functions(model, prefix, precision), None)
+
+
+def spline_model_c(model: Any, prefix: str, settings: Any, precision: str) -> FamilyC:
+    """The spline family's part: the knots and polynomial cells, and the Gauss–Newton
+    hooks."""
+    return FamilyC(f"/* the linearisation at (p1, p2): [torque, stiffness] = E (row-major "
+                   f"2x2) * [p1, p2] + r\n * there (a spline model's E depends on p) */\n"
+                   f"void {prefix}_matrices(double theta, double p1, double p2, "
+                   "double E[4], double r[2]);",
+                   _spline_tables(model, prefix, settings), "nonlinear_template.c")
+
+
+#: How each precision rounds, in the source's opening note (its first line is common).
+_ROUNDING = {
+    "double": (" * pass -ffp-contract=off): then every operation rounds as in the Python\n"
+               " * hot path, and the two agree bit for bit. */\n\n"),
+    "single": (" * pass -ffp-contract=off): every operation then rounds as IEEE single "
+               "precision\n * does, the same on every FPU; the norm uses sqrtf only, "
+               "not hypotf. */\n\n"),
+}
+#: The single-precision tolerances, explained in the source (double needs no note).
+_TOLERANCES = {
+    "double": "",
+    "single": ("/* single precision: the tolerances are recopt.allocation."
+               "SINGLE_PRECISION_TOLERANCES,\n * small multiples of float rounding "
+               "(eps_f = 2^-23; floats are 9.5e-7 bar apart at 16 bar):\n"
+               " * RANK_TOL 1e-5 (about 84 eps_f: cond(E) > 1e5 counts as singular), "
+               "ZERO_TOL 1e-6\n * (8 eps_f), BOX_SLACK 4e-6 bar and SEGMENT_TOL 1e-5 "
+               "bar (4 and 10 float spacings\n * at 16 bar), RANGE_SLACK 1e-6 rad "
+               "(8 spacings at 1 rad). Same codes as double. */\n"),
+}
+
+
+def _source_file(comment: str, prefix: str, precision: str, body: str) -> str:
+    """``<prefix>.c``: the opening comment, the includes, how to compile it, ``body``
+    (the shared macros and the code)."""
+    return (comment + f'\n#include "{prefix}.h"\n#include <math.h>\n\n'
+            "/* Compile without fused multiply-add (-std=c99 does so in GCC; otherwise\n"
+            + _ROUNDING[precision] + _TOLERANCES[precision] +
+            "/* shared with Python, generated from recopt.allocation.shared_constants */\n"
+            + body)
 
 
 def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
-    """A spline model's knots and polynomial cells in C, as ``recopt.allocation.nonlinear``
-    reads them (the same tables, from the same function), with the iteration's settings."""
+    """A spline model's knots and polynomial cells in C, as
+    :mod:`recopt.allocation.kernels.gauss_newton` reads them (the same tables, from the same function), with the iteration's settings."""
     from ..allocation.families import spline_params, spline_tables
-    from ..allocation.kernels import gauss_newton as nonlinear
+    from ..allocation.kernels import gauss_newton
 
     pu = prefix.upper()
-    grid = int(settings.options.get("grid", nonlinear.GRID))
-    max_iter = int(settings.options.get("max_iter", nonlinear.MAX_ITER))
+    grid = int(settings.options.get("grid", gauss_newton.GRID))
+    max_iter = int(settings.options.get("max_iter", gauss_newton.MAX_ITER))
     cl, tt, tp, fx = spline_tables(model, spline_params(settings, model, grid, max_iter))
     n_t, n_p = len(tt) - 4, len(tp) - 4
 
@@ -439,7 +447,7 @@ def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
  * SplineModel.expressions are bspline nodes on the same tables) as one polynomial per
  * knot cell: cells[i][a][b][m][n] (m < 4) multiplies v^m u^n on angle span a + 3 and
  * pressure span b + 3, v = theta - tt[a + 3], u = p - tp[b + 3]; m = 4, 5 hold 3 and 2 times
- * rows 3 and 2, for the d/dtheta cubic (recopt.allocation.nonlinear.cells) ---- */
+ * rows 3 and 2, for the d/dtheta cubic (recopt.allocation.kernels.gauss_newton.cells) ---- */
 #define {pu}_NT {n_t}
 #define {pu}_NP {n_p}
 #define {pu}_GRID {grid}
@@ -450,14 +458,14 @@ static const double {prefix}_tp[{n_p + 4}] = {nested(tp)};
 static const double {prefix}_cells[2][{n_t - 3}][{n_p - 3}][6][4] = {nested(cl, "")};
 /* the chambers (m < 6) and their d/dp (m >= 6) at the start grid's pressures over the full
  * box [P_MIN, P_MAX] and, last, 0 bar, as cubics in v and those cubics' 3 f3, 2 f2:
- * fixed[s][i][m][a] (recopt.allocation.nonlinear.fixed) */
+ * fixed[s][i][m][a] (recopt.allocation.kernels.gauss_newton.fixed) */
 static const double {prefix}_fixed[{n_t - 3}][2][12][{grid + 1}] = {nested(fx, "")};
 """
 
 
 def _model_functions(model: Any, prefix: str, precision: str) -> str:
     """The model in C from its E/r tables (and its hysteresis band's), evaluated as
-    ``_pipeline._model`` does (written in double; :func:`_to_single` turns it into float)."""
+    ``kernels.linear_model.matrices_at`` does (written in double; :func:`_to_single` turns it into float)."""
     pu = prefix.upper()
 
     def table(rows: np.ndarray) -> str:

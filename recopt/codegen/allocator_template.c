@@ -1,6 +1,6 @@
-/* ---- the exact allocator: a line-by-line port of recopt/allocation/exact.py and the
- * allocation pipeline (recopt/allocation/_pipeline.py). Plain doubles (floats in the
- * single-precision build), <math.h> only, no allocation, no state. Every constant it
+/* ---- the exact allocator: a line-by-line port of recopt/allocation/kernels/box_qp.py
+ * and the allocation pipeline (recopt/allocation/kernels/pipeline.py). Plain doubles
+ * (floats in the single-precision build), <math.h> only, no allocation, no state. Every constant it
  * uses is generated above from the Python definitions
  * (recopt.allocation.shared_constants). ---- */
 
@@ -167,7 +167,7 @@ static int @P@_solve_weighted(const double e[4], double d1, double d2, double wt
 #endif
 
 /* [P_MIN, P_MAX] intersected with [prev - rate, prev + rate]; the position box wins if
- * they miss (as _pipeline._rate_box) */
+ * they miss (as kernels/pipeline.py's rate_box) */
 static void @P@_rate_box(double prev, double rate, double *lo, double *hi) {
     double l = @P@_max(@PU@_P_MIN, prev - rate), h = @P@_min(@PU@_P_MAX, prev + rate);
     if (l > h) { l = prev < @PU@_P_MIN ? @PU@_P_MIN : @PU@_P_MAX; h = l; }
@@ -209,9 +209,9 @@ static int @P@_solve_at(double th, double z, double torque_d, double stiffness_d
 }
 #endif
 
-/* The pipeline (recopt/allocation/_pipeline.py: _enter, _invalid, the solve, _leave) with an
- * optional previous allocation (the rate limit and the hold fallback act on it) and the
- * hysteresis branch (clipped to [-1, 1]; not a number: invalid input). */
+/* The pipeline (recopt/allocation/kernels/pipeline.py: enter, the fallback, solve_at,
+ * settle, finish) with an optional previous allocation (the rate limit and the hold
+ * fallback act on it) and the hysteresis branch (clipped to [-1, 1]; not a number: invalid input). */
 int @P@_allocate_prev_branch(double theta, double torque_d, double stiffness_d,
                              double branch, int has_prev, double prev1, double prev2,
                              @P@_allocation *out) {
@@ -300,7 +300,7 @@ void @P@_init(@P@_state *state) {
     state->has_prev = 0;
 }
 
-/* _pipeline.reset_state: valid pressures become the state; invalid ones give the fallback
+/* kernels/pipeline.py's reset_state: valid pressures become the state; invalid ones give the fallback
  * of invalid input (both at P_MIN, or with HOLD the state it had), never "no previous
  * allocation", which would let the next call jump */
 int @P@_reset(@P@_state *state, double p1, double p2) {

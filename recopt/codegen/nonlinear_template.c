@@ -1,4 +1,4 @@
-/* ---- the nonlinear allocation: a line-by-line port of recopt/allocation/nonlinear.py
+/* ---- the nonlinear allocation: a line-by-line port of recopt/allocation/kernels/gauss_newton.py
  * (start grid, Gauss-Newton with the exact box QP above as its step, halving line
  * search, Levenberg-Marquardt steps where it fails, second-order correction with a
  * priority, one restart for a slack chamber), as the pipeline's model and solve hooks.
@@ -335,7 +335,7 @@ static double @P@_grid_above(double lo, double hi, double p) {
     return NAN;
 }
 
-/* recopt.allocation.nonlinear.solve, the family's solve hook: returns the code; p and
+/* recopt.allocation.kernels.gauss_newton.solve, the family's solve hook: returns the code; p and
  * the linearisation there */
 static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
                         const double box[4], double *p1_out, double *p2_out, double e[4],

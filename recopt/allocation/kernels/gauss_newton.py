@@ -25,11 +25,10 @@ lexicographic version with a priority. τ and K are sums of one-pressure functio
    more from that chamber's next grid pressure up, and the better end is kept.
 4. **Result**: the last point (in the box, never worse than the grid start) and the code
    of the QP at its linearisation: CODE_MET, CODE_SATURATED, CODE_NOT_UNIQUE — or
-   CODE_ITERATION_CAP if the
-   cap ended the iteration while steps still moved more than ``STEP_TOL``, or if no step
-   could lower the objective although the linearisation says the demand can be met (the
-   result is then not certified). With a priority, each trial point gets a second-order
-   correction back onto the prioritised error's level set.
+   CODE_ITERATION_CAP if the cap ended the iteration while steps still moved more than
+   ``STEP_TOL``, or if no step could lower the objective although the linearisation says
+   the demand can be met (the result is then not certified). With a priority, each trial
+   point gets a second-order correction back onto the prioritised error's level set.
 
 Cost is bounded and deterministic: at most 2·G chamber evaluations and G² sums for the
 start, and at most 2 × ``MAX_ITER`` × (1 + ``HALVINGS`` + ``DAMPINGS``) model evaluations
@@ -37,7 +36,7 @@ and as many QPs after it (the restart included); two scratch arrays per demand (
 cache, and the grid's 8·G values and G² merits) are the only allocations (the C port
 keeps both on the stack).
 
-The model is given as tables built once (``methods.nonlinear.nonlinear_tables``): each
+The model is given as tables built once (:func:`recopt.allocation.families.spline_tables`): each
 chamber's tensor-product B-spline in the power basis per knot cell (:func:`cells`), the
 two knot vectors, and the chambers and their ∂/∂p at the fixed pressures of the full
 box's start grid and of the passive terms as cubics in the angle (:func:`fixed`). A

@@ -91,7 +91,8 @@ class NativeAllocator:
                               (p_min, p_max, False, False))
             lo, hi = np.where(invalid, p_min, lo), np.where(invalid, p_max, hi)
             rl, rh = np.where(invalid, False, rl), np.where(invalid, False, rh)
-            out_i[row] = np.where(p <= lo + P.BOUND_TOL, np.where(rl, BOUND_RATE_LOWER, BOUND_LOWER),
+            out_i[row] = np.where(p <= lo + P.BOUND_TOL,
+                                  np.where(rl, BOUND_RATE_LOWER, BOUND_LOWER),
                                   np.where(p >= hi - P.BOUND_TOL,
                                            np.where(rh, BOUND_RATE_UPPER, BOUND_UPPER),
                                            BOUND_FREE))
