@@ -310,7 +310,9 @@ def _cmd_allocate(args: argparse.Namespace) -> int:
         options = {"torque_map": TorqueMap.from_csv(args.torque_map)}
     theta = _angle_in_range(args, model, "allocated at")
     alloc = None
-    if args.method is None and model.pressure_model == "linear":
+    from .allocation import family_of
+
+    if args.method is None and family_of(model).linear_in_pressure:
         # a one-shot process: the exact QP's C port (compiled once into a cached library)
         # starts in a third of the time numba needs and gives the same answers
         from .codegen import find_c_compiler

@@ -30,6 +30,7 @@ import pytest
 from allocation_cases import args, objective, problem, random_problems
 
 from recopt import Allocator
+from recopt.allocation import qp_backends
 from recopt.allocation.kernels.codes import CODE_FAILED, CODE_MET
 from recopt.allocation.methods._qp_backend import SolverFailed
 
@@ -56,7 +57,7 @@ def _weighted_condition(cases, weights):
     return np.linalg.cond(M)
 
 
-@pytest.mark.parametrize("method", ["osqp", "casadi", "cvxpy"])
+@pytest.mark.parametrize("method", qp_backends())
 def test_qp_backends_match_exact(method, model, cases, reference):
     weights, ref = reference
     alloc = Allocator(model, method=method)

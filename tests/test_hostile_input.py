@@ -29,6 +29,7 @@ from recopt import (
     TorqueMap,
     TorqueMapError,
 )
+from recopt.allocation import qp_backends
 from recopt.bench import demand_set, turning_point_model
 from recopt.codegen import find_c_compiler
 from recopt.model import MAX_COEFFICIENTS
@@ -480,7 +481,7 @@ def test_saturated_always_names_an_active_bound(model, method):
 
 
 # -- 6. solver failures are FAILED, never raised, never SATURATED ------------------------------
-@pytest.mark.parametrize("method", ["osqp", "cvxpy", "casadi"])
+@pytest.mark.parametrize("method", qp_backends())
 def test_a_throwing_backend_gives_failed_and_the_fallback(model, method, monkeypatch):
     a = Allocator(model, method=method, on_invalid="hold")
 

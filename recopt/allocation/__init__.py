@@ -16,7 +16,7 @@
 
 from ._allocator import Allocator
 from ._method import Kind, MethodImpl
-from ._registry import METHODS, MethodInfo, methods_for, methods_where
+from ._registry import METHODS, MethodInfo, methods_for, methods_where, qp_backends
 from ._settings import (
     DEFAULT_DEFLECTION,
     DEFAULT_WEIGHTS,
@@ -50,6 +50,7 @@ __all__ = [
     "family_of",
     "methods_for",
     "methods_where",
+    "qp_backends",
     "shared_constants",
     "weights_for_deflection",
 ]

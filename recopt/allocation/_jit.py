@@ -11,11 +11,12 @@ compiled C), so a new process loads it instead. Every cached function's name car
 of the kernels' source (:data:`SOURCE_HASH`: ``kernels/*.py`` and this module, nothing
 else) and, for a pipeline, its variant (hooks, solve, clipping, branches): numba's cache
 does not notice a change in a function that a cached one calls from another file, so any
-change of the kernels, or another variant, gets new entries rather than stale code.
-Where that directory cannot be written (a read-only home, a locked-down controller),
-nothing is cached and each process compiles, as without a cache; ``RECOPT_NUMBA_CACHE=0`` turns the cache off. numba unpickles that directory's
-files, so it is used only if it and everything in it are the user's own; else a private
-temporary one is, with a warning (:mod:`recopt._cache`, which also caps its size).
+change of the kernels, or another variant, gets new entries rather than stale code. Where
+that directory cannot be written (a read-only home, a locked-down controller), nothing is
+cached and each process compiles, as without a cache; ``RECOPT_NUMBA_CACHE=0`` turns the
+cache off. numba unpickles that directory's files, so it is used only if it and everything
+in it are the user's own; else a private temporary one is, with a warning
+(:mod:`recopt._cache`, which also caps its size).
 """
 
 from __future__ import annotations

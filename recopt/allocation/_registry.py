@@ -7,7 +7,8 @@ from dataclasses import dataclass
 
 from ..errors import BackendUnavailableError, ConfigurationError
 
-__all__ = ["METHODS", "MethodInfo", "load_method", "methods_for", "methods_where"]
+__all__ = ["METHODS", "MethodInfo", "load_method", "methods_for", "methods_where",
+           "qp_backends"]
 
 
 @dataclass(frozen=True)
@@ -98,7 +99,7 @@ METHODS: dict[str, MethodInfo] = {
 
 
 def methods_for(family: str) -> list[str]:
-    """The methods that allocate models of ``family`` (a ``pressure_model``), in order.
+    """The methods that allocate models of ``family`` (a family's name), in order.
 
     Parameters
     ----------
@@ -113,6 +114,13 @@ def methods_where(**capabilities: object) -> list[str]:
     (e.g. ``methods_where(concurrent=False)``)."""
     return [name for name, info in METHODS.items()
             if all(getattr(info, k) == v for k, v in capabilities.items())]
+
+
+def qp_backends() -> list[str]:
+    """The methods that solve the linear family's box QP with an external solver (OSQP,
+    cvxpy, CasADi ...), in order: those of the linear family with a backend import."""
+    return [name for name, info in METHODS.items()
+            if info.backend is not None and "linear" in info.families]
 
 
 def _listing() -> str:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..allocation import family_of
 from ..model import ModelLike, RECModel
 
 __all__ = ["demand_set", "turning_point_model"]
@@ -39,7 +40,7 @@ def demand_set(model: ModelLike, n: int, seed: int = 0, p_min: float = 0.4,
     p = rng.uniform(p_min, p_max, (n, 2))
     edge = rng.random(n) < 0.2
     p[edge, 0] = rng.choice([p_min, p_max], int(edge.sum()))
-    if model.pressure_model == "linear":
+    if family_of(model).linear_in_pressure:
         E, r = model.matrices(theta)
         y = np.einsum("nij,nj->ni", E, p) + r
     else:  # E and r depend on p: the model's own torque and stiffness

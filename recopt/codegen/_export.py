@@ -425,7 +425,8 @@ def _source_file(comment: str, prefix: str, precision: str, body: str) -> str:
 
 def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
     """A spline model's knots and polynomial cells in C, as
-    :mod:`recopt.allocation.kernels.gauss_newton` reads them (the same tables, from the same function), with the iteration's settings."""
+    :mod:`recopt.allocation.kernels.gauss_newton` reads them (the same tables, from the
+    same function), with the iteration's settings."""
     from ..allocation.families import spline_params, spline_tables
     from ..allocation.kernels import gauss_newton
 
@@ -465,7 +466,8 @@ static const double {prefix}_fixed[{n_t - 3}][2][12][{grid + 1}] = {nested(fx, "
 
 def _model_functions(model: Any, prefix: str, precision: str) -> str:
     """The model in C from its E/r tables (and its hysteresis band's), evaluated as
-    ``kernels.linear_model.matrices_at`` does (written in double; :func:`_to_single` turns it into float)."""
+    ``kernels.linear_model.matrices_at`` does (written in double; :func:`_to_single` turns
+    it into float)."""
     pu = prefix.upper()
 
     def table(rows: np.ndarray) -> str:

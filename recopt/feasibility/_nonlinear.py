@@ -44,7 +44,7 @@ class NonlinearRegion:
     Attributes
     ----------
     model : ModelLike
-        The model (``pressure_model != "linear"``).
+        A model nonlinear in pressure.
     theta : float
         The angle in rad.
     p_min, p_max : float

@@ -8,10 +8,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..allocation import DEFAULT_WEIGHTS
+from ..allocation import DEFAULT_WEIGHTS, family_of
 from ..errors import ConfigurationError
 from ..model import ModelLike
-from ._nonlinear import NonlinearRegion, nonlinear_region
+from ._nonlinear import NonlinearRegion
 
 #: A result that is an array for array input and a Python scalar for scalar input.
 Out = np.ndarray | float | bool
@@ -204,9 +204,7 @@ def feasible_region(model: ModelLike, theta: ArrayLike, p_min: float = 0.4,
         (images of the box edges and of the critical set) with the same ``contains``,
         ``distance``, ``project``, ``torque_range`` and ``stiffness_range``.
     """
-    if model.pressure_model != "linear":
-        return nonlinear_region(model, theta, p_min, p_max)  # type: ignore[arg-type]
-    return linear_region(model, theta, p_min, p_max)
+    return family_of(model).load("feasible_region")(model, theta, p_min, p_max)
 
 
 def linear_region(model: ModelLike, theta: ArrayLike, p_min: float = 0.4,
@@ -216,17 +214,17 @@ def linear_region(model: ModelLike, theta: ArrayLike, p_min: float = 0.4,
     Parameters
     ----------
     model : ModelLike
-        A model with ``pressure_model == "linear"``.
+        A model linear in pressure (its family's ``linear_in_pressure``).
     theta : float or array_like
         Angle(s) in rad.
     p_min, p_max : float
         Pressure box in bar.
     """
-    if model.pressure_model != "linear":
+    family = family_of(model)
+    if not family.linear_in_pressure:
         raise ConfigurationError(
             f"this study needs a model linear in pressure (its region is a parallelogram); "
-            f"this model is {model.pressure_model!r}: use feasible_region one angle at a "
-            "time")
+            f"this model is {family.name!r}: use feasible_region one angle at a time")
     if not (math.isfinite(p_min) and math.isfinite(p_max) and 0 <= p_min < p_max):
         raise ConfigurationError(f"need 0 <= p_min < p_max (bar), got {p_min!r}, {p_max!r}")
     th = np.asarray(theta, dtype=float)

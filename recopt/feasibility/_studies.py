@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..allocation import DEFAULT_WEIGHTS
+from ..allocation import DEFAULT_WEIGHTS, family_of
 from ..errors import ConfigurationError
 from ..model import ModelLike, RECModel
 from ._region import linear_region as feasible_region
@@ -78,7 +78,7 @@ def envelopes(model: ModelLike, theta: ArrayLike | None = None,
           else np.asarray(theta, float).ravel())
     ks = np.asarray(stiffness_levels, float).ravel()
     ts = np.asarray(torque_levels, float).ravel()
-    if model.pressure_model != "linear":  # the prioritised allocator's extremes
+    if not family_of(model).linear_in_pressure:  # the prioritised allocator's extremes
         from ._nonlinear import extremes
 
         tmin, tmax = extremes(model, th, ks, 0, p_min, p_max)
@@ -235,7 +235,7 @@ def check_trajectory(model: ModelLike, time: ArrayLike, theta: ArrayLike, torque
         np.asarray(time, float), np.asarray(theta, float), np.asarray(torque, float),
         np.asarray(stiffness, float)))
     lo, hi = model.theta_range
-    if model.pressure_model != "linear":
+    if not family_of(model).linear_in_pressure:
         from ._nonlinear import margins
 
         margin = margins(model, np.clip(th, lo, hi), tq, kk, p_min, p_max, weights)

@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike
 from ..errors import ConfigurationError
 from ._hysteresis import MaxwellSlip
 from ._rig import RigProtocol
-from ._srec import _check_chamber, check_finite, make_plant, rig_reading, seal_friction
+from ._srec import check_chamber, check_finite, make_plant, rig_reading, seal_friction
 
 __all__ = ["VirtualMusclePair", "pam_rig_protocol", "virtual_muscle_pair"]
 
@@ -160,7 +160,7 @@ class VirtualMusclePair:
         pressure : array_like
             Muscle pressure in bar (gauge).
         """
-        _check_chamber(chamber)
+        check_chamber(chamber)
         theta = np.asarray(theta, dtype=float)
         p = np.asarray(pressure, dtype=float)
         a, b = self._ab()

@@ -206,7 +206,7 @@ class VirtualSREC:
         pressure : array_like
             Chamber pressure in bar (gauge).
         """
-        _check_chamber(chamber)
+        check_chamber(chamber)
         g, _ = self._lever(chamber, np.asarray(theta, dtype=float))
         return g * self._pressure_factor(chamber, np.asarray(pressure, dtype=float))
 
@@ -366,12 +366,12 @@ def rig_reading(plant: Plant, chamber: int, theta: ArrayLike, pressure: ArrayLik
     """What the rig reads with only ``chamber`` pressurised and the other vented, in that
     chamber's working direction (the CSV convention): chamber 2 the joint torque, chamber 1
     its negation, N·m. Both thus hold the whole passive torque, with opposite signs."""
-    _check_chamber(chamber)
+    check_chamber(chamber)
     if chamber == 2:
         return plant.joint_torque(theta, 0.0, pressure, theta_dot)
     return -plant.joint_torque(theta, pressure, 0.0, theta_dot)
 
 
-def _check_chamber(chamber: int) -> None:
+def check_chamber(chamber: int) -> None:
     if chamber not in (1, 2):
         raise ConfigurationError(f"chamber must be 1 or 2, got {chamber!r}")
