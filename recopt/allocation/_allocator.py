@@ -186,7 +186,7 @@ class Allocator:
                 model_at, solve_at = linear_model.hooks(vars(linear_model), impl.solve,
                                                         _has_band(model))
             one, batch = pipeline.one_and_batch(vars(pipeline), model_at, solve_at,
-                                                impl.clip_output)
+                                                impl.clip_output, impl.solve is not None)
             tables = family.tables(model, impl.params, False)
             params = tuple(float(v) for v in impl.params)  # fast in Python
         self._one = one
@@ -404,15 +404,17 @@ class Allocator:
         else:
             has_prev = True
             a, b = real_pair(p_prev)
-        r = self._one(*self._head, th, tq, k, z, has_prev, a, b, *self._tail)
+        # the fields of kernels.pipeline.Result, in its order (a plain tuple from numba)
+        p1, p2, torque, stiffness, theta_used, status, b1, b2, violation = self._one(
+            *self._head, th, tq, k, z, has_prev, a, b, *self._tail)
         if self._stateful:
-            self._last = (r.p1, r.p2)
+            self._last = (p1, p2)
         elapsed = time.perf_counter() - t0
-        if r.status == Status.INVALID and self._raise:
+        if status == Status.INVALID and self._raise:
             self._raise_invalid(theta, tau_d, K_d, p_prev, branch)
-        return Allocation(r.p1, r.p2, r.torque, r.stiffness, r.torque - tq, r.stiffness - k,
-                          _STATUS[r.status], _BOUND[r.bound1], _BOUND[r.bound2], r.violation,
-                          r.theta, self.settings.method, elapsed)
+        return Allocation(p1, p2, torque, stiffness, torque - tq, stiffness - k,
+                          _STATUS[status], _BOUND[b1], _BOUND[b2], violation, theta_used,
+                          self.settings.method, elapsed)
 
     def _raise_invalid(self, theta: object, tau_d: object, K_d: object, p_prev: object,
                        branch: object) -> None:

@@ -190,7 +190,7 @@ def _linear_pipeline(module: str, solve_name: str, clip_output: bool,
     model_at, solve_at = linear_model.hooks(
         compiled_namespace(linear_model), solve, branches,
         lambda f, name: compile_function(f, f"{name}[{tag}]", "always"))
-    return _pipeline(model_at, solve_at, f"{tag},clip={clip_output}", clip_output)
+    return _pipeline(model_at, solve_at, f"{tag},clip={clip_output}", clip_output, True)
 
 
 @cache
@@ -201,15 +201,15 @@ def _hooks_pipeline(module: str, model_at_name: str, solve_at_name: str,
     ns = compiled_namespace(sys.modules[module])
     return _pipeline(ns[model_at_name], ns[solve_at_name],
                      f"{module}.{model_at_name},{solve_at_name},clip={clip_output}",
-                     clip_output)
+                     clip_output, False)
 
 
-def _pipeline(model_at: Callable, solve_at: Callable, tag: str,
-              clip_output: bool) -> tuple[Callable, Callable]:
+def _pipeline(model_at: Callable, solve_at: Callable, tag: str, clip_output: bool,
+              affine: bool) -> tuple[Callable, Callable]:
     from .kernels import pipeline
 
     one, batch = pipeline.one_and_batch(
-        compiled_namespace(pipeline), model_at, solve_at, clip_output,
+        compiled_namespace(pipeline), model_at, solve_at, clip_output, affine,
         inline=lambda f: compile_function(f, f"allocate_one_inline[{tag}]", "always"))
     return (compile_function(one, f"allocate_one[{tag}]"),
             compile_function(batch, f"allocate_batch[{tag}]"))

@@ -271,32 +271,44 @@ def _no_hook(*args: object) -> tuple:
 _MODEL_AT: Callable[..., tuple] = _no_hook
 _SOLVE_AT: Callable[..., tuple] = _no_hook
 _CLIP_OUTPUT = True
+_AFFINE = False
 _ONE: Callable[..., Result] = _no_hook
 
 
 def one_and_batch(namespace: dict, model_at: Callable, solve_at: Callable,
-                  clip_output: bool, inline: Callable | None = None
+                  clip_output: bool, affine: bool, inline: Callable | None = None
                   ) -> tuple[Callable, Callable]:
     """The pipeline around a family's hooks: ``(allocate_one, allocate_batch)``.
 
+    ``allocate_one`` returns a :class:`Result`, or its fields as a plain tuple in that
+    order where ``inline`` is given; ``allocate_batch`` writes into the result buffers.
     ``namespace`` is this module's globals (or their compiled versions). With
     ``clip_output=False`` (the ``inverse`` baseline only) the method's pressures are
-    returned as they are, so that users see how far they leave the box. ``inline``, if
-    given, turns ``allocate_one`` into what the batch loop calls (the compiler's
-    always-inlined version): the loop body is then the one-demand pipeline itself, with no
-    call in between, and scalar and batch results are the same code. The constants are
+    returned as they are, so that users see how far they leave the box. ``affine``: the
+    family is linear in pressure, so the E and r that ``solve_at`` returns hold at every
+    pressure, and the failure fallback's torque is E·p + r without another evaluation of
+    the model (as the C computes it).
+
+    ``inline``, if given, is the compiler, with the callee inlined into its caller: the
+    batch loop's body is then the one-demand pipeline itself, with no call in between (so
+    scalar and batch results are the same code), and so is the body of the plain-tuple
+    ``allocate_one`` that Python calls (numba hands a NamedTuple to Python through the
+    class's constructor, which costs more than the allocation itself). The constants are
     globals of the variants, not a closure: a compiler treats them as constants (and
     prunes the branches they decide), and a function's code alone identifies it in
     numba's on-disk cache.
     """
     ns = dict(namespace)
-    ns.update(_MODEL_AT=model_at, _SOLVE_AT=solve_at, _CLIP_OUTPUT=clip_output)
+    ns.update(_MODEL_AT=model_at, _SOLVE_AT=solve_at, _CLIP_OUTPUT=clip_output,
+              _AFFINE=affine)
     one = types.FunctionType(_allocate_one.__code__, ns, "allocate_one")
-    batch_ns = dict(ns)
-    batch_ns["_ONE"] = one if inline is None else inline(
-        types.FunctionType(_allocate_one.__code__, ns, "allocate_one"))
-    batch = types.FunctionType(_allocate_batch.__code__, batch_ns, "allocate_batch")
-    return one, batch
+    if inline is None:
+        ns["_ONE"] = one
+    else:
+        ns["_ONE"] = inline(types.FunctionType(_allocate_one.__code__, dict(ns),
+                                               "allocate_one"))
+        one = types.FunctionType(_allocate_one_plain.__code__, ns, "allocate_one")
+    return one, types.FunctionType(_allocate_batch.__code__, ns, "allocate_batch")
 
 
 def _allocate_one(tables, params, theta_lo, theta_hi, theta, tau_d, k_d, branch, has_prev,
@@ -315,12 +327,22 @@ def _allocate_one(tables, params, theta_lo, theta_hi, theta, tau_d, k_d, branch,
         tables, params, th, branch, tau_d, k_d, box.lo1, box.hi1, box.lo2, box.hi2)
     p1, p2, code = _settle(p1, p2, code, _CLIP_OUTPUT, has_prev, prev1, prev2, p_min, hold,
                            box)
-    if code == CODE_FAILED:  # the fallback pressures: their torque from the model
-        tau, k = _MODEL_AT(tables, params, th, branch, p1, p2)
+    if code == CODE_FAILED and not _AFFINE:  # E and r of the solve's point, not the
+        tau, k = _MODEL_AT(tables, params, th, branch, p1, p2)  # fallback's: the model
     else:
         tau = e11 * p1 + e12 * p2 + r1
         k = e21 * p1 + e22 * p2 + r2
     return _finish(p1, p2, tau, k, th, code, out_of_range, box)
+
+
+def _allocate_one_plain(tables, params, theta_lo, theta_hi, theta, tau_d, k_d, branch,
+                        has_prev, prev1, prev2, p_min, p_max, rate, hold):
+    """:func:`_allocate_one`'s :class:`Result` as a plain tuple (for the compiled
+    pipeline's callers in Python)."""
+    r = _ONE(tables, params, theta_lo, theta_hi, theta, tau_d, k_d, branch, has_prev, prev1,
+             prev2, p_min, p_max, rate, hold)
+    return (r.p1, r.p2, r.torque, r.stiffness, r.theta, r.status, r.bound1, r.bound2,
+            r.violation)
 
 
 def _allocate_batch(tables, params, theta_lo, theta_hi, theta, tau_d, k_d, branch,
