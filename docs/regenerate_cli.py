@@ -6,7 +6,6 @@ Run ``python docs/regenerate_cli.py`` after changing a command's options;
 
 from __future__ import annotations
 
-import argparse
 import os
 import re
 from pathlib import Path
@@ -27,8 +26,7 @@ def help_text(command: str) -> str:
         parser = build_parser()
         if command == "recopt":
             return parser.format_help()
-        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-        return sub.choices[command].format_help()
+        return parser.commands[command].format_help()
     finally:
         if old is None:
             del os.environ["COLUMNS"]

@@ -1,0 +1,90 @@
+"""``recopt experiment``: one of the seed's experiments simulated in closed loop."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from .arg_types import nonnegative_int, output_dir, time_scale
+from .options import add_force, add_quiet
+from .outputs import OutputPlan
+from .text import progress, table
+
+if TYPE_CHECKING:
+    from .parser import Commands
+
+__all__ = ["add_parser"]
+
+
+def add_parser(commands: Commands) -> None:
+    """Add ``experiment`` to the ``recopt`` parser's ``commands``."""
+    from ..sim._experiments import EXPERIMENTS
+
+    e = commands.add_parser("experiment", help="run a simulated experiment of the seed (or "
+                            "'list')", description="Simulate one of the seed's experiments "
+                            "in closed loop, comparing the exact QP, clipped inversion and "
+                            "delta-pressure, and the passive-once and paper models; writes "
+                            "traces.csv, a PNG and metrics.json.")
+    e.add_argument("name", help="experiment name, or 'list' (with descriptions): "
+                   + ", ".join(EXPERIMENTS))
+    add_force(e)
+    add_quiet(e)
+    e.add_argument("--out", metavar="DIR", type=output_dir, help="output folder (default: "
+                   "recopt-experiments/NAME)")
+    e.add_argument("--seed", type=nonnegative_int, default=0,
+                   help="noise seed, >= 0 (default: 0)")
+    e.add_argument("--time-scale", type=time_scale, default=1.0,
+                   help="fraction of the experiment's duration to simulate, in (0, 1] "
+                   "(default: 1)")
+    e.set_defaults(func=run, plan=plan)
+
+
+def _out(args: argparse.Namespace) -> Path:
+    return Path(args.out) if args.out else Path("recopt-experiments") / args.name
+
+
+def plan(args: argparse.Namespace) -> OutputPlan:
+    """What ``experiment`` writes (nothing for ``list``)."""
+    if args.name == "list":
+        return OutputPlan()
+    out = _out(args)
+    return OutputPlan(folders=[out], files=[out / n for n in ("traces.csv", "metrics.json",
+                                                                f"{args.name}.png")])
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``experiment``: list the experiments, or simulate one and print its metrics."""
+    from ..model import fit
+    from ..plant import VirtualRig, virtual_srec
+    from ..sim import EXPERIMENTS, run_experiment
+
+    if args.name == "list" or args.name not in EXPERIMENTS:
+        if args.name != "list":
+            print(f"recopt experiment: error: unknown experiment {args.name!r}; known: "
+                  f"{', '.join(EXPERIMENTS)}", file=sys.stderr)
+            return 2
+        for name, spec in EXPERIMENTS.items():
+            print(f"{name:22s} {spec.description}")
+        return 0
+    plant = virtual_srec()
+    say = progress(args)
+    if say is not None:
+        say("measuring the virtual sREC on the rig and fitting its model")
+    # with the hysteresis band: its centre is the seed's model bit for bit, and the
+    # compensated configuration of the hri-* experiments uses the band
+    model = fit(VirtualRig(plant, seed=args.seed).measure().torque_map, hysteresis=True)
+    out = _out(args)
+    res = run_experiment(args.name, model, plant, out_dir=out, time_scale=args.time_scale,
+                         seed=args.seed, progress=say)
+    print(f"recopt experiment {args.name}: {res.description}")
+    keys = ["max_torque_error_nm", "rms_torque_error_nm", "rms_stiffness_error_nm_per_rad",
+            "max_position_deviation_deg", "max_pressure_bound_violation_bar",
+            "saturated_fraction"]
+    rows = [[cfg, *("—" if m[k] is None else f"{m[k]:.3g}" for k in keys)]
+            for cfg, m in res.metrics.items()]
+    print(table(rows, ["config", "max τ err [N·m]", "RMS τ err [N·m]", "RMS K err [N·m/rad]",
+                       "max Δθ [deg]", "max bound viol. [bar]", "saturated"]))
+    print(f"  wrote {', '.join(p.name for p in res.files.values())} to {out}/")
+    return 0
