@@ -92,80 +92,146 @@ def simulate(plant: Any, allocator: Allocator, load: FixedLoad | DrivenLoad | Fr
     rng = np.random.default_rng(seed)
     dt = 1.0 / rate
     n = round(duration * rate)
-    out = {k: np.empty(n) for k in ("t", "theta", "tau_d", "k_d", "p1_cmd", "p2_cmd", "p1",
-                                   "p2", "torque", "torque_measured", "stiffness")}
-    status = np.empty(n, dtype=np.int64)
-    branch = np.zeros(n)
-    slips = np.zeros(n)
-    p1, p2 = p_start
-    if isinstance(load, FreeLoad):
-        theta, omega = load.theta0, 0.0
-    elif isinstance(load, FixedLoad):
-        theta, omega = load.theta, 0.0
-    else:
-        theta, omega = float(load.theta_of_t(0.0)), 0.0
-    noise_p = valve.sensor_noise
-    hysteresis = getattr(plant, "hysteresis", None)
-    friction = None if hysteresis is None else hysteresis.state(theta)
-    slip = None if friction is None else friction.value
+    record = _Record(n)
+    state = _initial_state(plant, load, p_start)
     if observer is not None:
         observer.reset()
     angle_noise = getattr(load, "angle_noise", 0.0)
     for i in range(n):
         t = i * dt
-        if isinstance(load, DrivenLoad):
+        theta_next = None
+        if isinstance(load, DrivenLoad):  # the velocity over the period to come
             theta_next = float(load.theta_of_t(t + dt))
-            omega = (theta_next - theta) / dt
-        theta_meas = theta + rng.normal(0.0, angle_noise) if angle_noise else theta
-        p_meas = (p1 + rng.normal(0.0, noise_p), p2 + rng.normal(0.0, noise_p))
+            state.omega = (theta_next - state.theta) / dt
+        theta_meas, p_meas = _read_sensors(rng, state, angle_noise, valve.sensor_noise)
         tau_d, k_d = demand(t, theta_meas)
         z = 0.0 if observer is None else observer.update(theta_meas)
         res = allocator.allocate(theta_meas, tau_d, k_d, p_prev=p_meas, branch=z)
-        torque = _torque(plant, theta, p1, p2, omega, slip)
-        branch[i] = z
-        slips[i] = math.nan if slip is None else slip
+        torque = _torque(plant, state.theta, state.p1, state.p2, state.omega, state.slip)
+        noise_t = 0.0 if isinstance(load, FreeLoad) else load.torque_noise
+        torque_measured = torque + (rng.normal(0.0, noise_t) if noise_t else 0.0)
+        record.period(i, t, state, tau_d, k_d, res, z, torque, torque_measured,
+                      float(plant.joint_stiffness(state.theta, state.p1, state.p2)))
+        if isinstance(load, FreeLoad):
+            _advance_free(plant, load, valve, state, res.p1, res.p2, t, dt)
+        else:
+            _advance_prescribed(valve, state, res.p1, res.p2, dt, theta_next)
+    return record.trace(meta={
+        "rate_hz": rate, "duration_s": duration, "method": allocator.method, "seed": seed,
+        "load": type(load).__name__, "compensated": observer is not None,
+        "p_min_bar": allocator.settings.p_min, "p_max_bar": allocator.settings.p_max})
+
+
+@dataclass
+class _State:
+    """What the loop carries from one period to the next: the true angle (rad) and angular
+    velocity (rad/s), the chamber pressures (bar), and the friction state (None for a plant
+    without a ``hysteresis`` element) with its value ``slip``."""
+
+    theta: float
+    omega: float
+    p1: float
+    p2: float
+    friction: Any
+    slip: float | None
+
+
+def _initial_state(plant: Any, load: FixedLoad | DrivenLoad | FreeLoad,
+                   p_start: tuple[float, float]) -> _State:
+    """At rest at the load's starting angle, the friction relaxed there."""
+    p1, p2 = p_start
+    if isinstance(load, FreeLoad):
+        theta = load.theta0
+    elif isinstance(load, FixedLoad):
+        theta = load.theta
+    else:
+        theta = float(load.theta_of_t(0.0))
+    hysteresis = getattr(plant, "hysteresis", None)
+    friction = None if hysteresis is None else hysteresis.state(theta)
+    slip = None if friction is None else friction.value
+    return _State(theta, 0.0, p1, p2, friction, slip)
+
+
+def _read_sensors(rng: np.random.Generator, state: _State, angle_noise: float,
+                  pressure_noise: float) -> tuple[float, tuple[float, float]]:
+    """The measured angle (rad) and chamber pressures (bar), each with its sensor's noise
+    (drawn in this order: angle, p1, p2)."""
+    theta_meas = state.theta + rng.normal(0.0, angle_noise) if angle_noise else state.theta
+    p_meas = (state.p1 + rng.normal(0.0, pressure_noise),
+              state.p2 + rng.normal(0.0, pressure_noise))
+    return theta_meas, p_meas
+
+
+def _advance_free(plant: Any, load: FreeLoad, valve: ProportionalValve | MassFlowValve,
+                  state: _State, p1_cmd: float, p2_cmd: float, t: float, dt: float) -> None:
+    """One period of a free joint: valves and joint dynamics in ``load.substeps`` explicit
+    steps, the joint stopped at the plant's mechanical end stops."""
+    h = dt / load.substeps
+    for k in range(load.substeps):
+        a1 = valve.step(state.p1, p1_cmd, h)
+        a2 = valve.step(state.p2, p2_cmd, h)
+        state.p1, state.p2 = a1, a2
+        ext = load.external_torque(t + k * h) if load.external_torque else 0.0
+        acc = (_torque(plant, state.theta, state.p1, state.p2, state.omega, state.slip)
+               - load.damping * state.omega + ext) / load.inertia
+        state.omega += h * acc
+        state.theta += h * state.omega
+        lo, hi = plant.theta_range
+        if state.theta < lo or state.theta > hi:  # the mechanical end stops
+            state.theta = min(max(state.theta, lo), hi)
+            state.omega = 0.0
+        if state.friction is not None:
+            state.slip = state.friction.update(state.theta)
+
+
+def _advance_prescribed(valve: ProportionalValve | MassFlowValve, state: _State,
+                        p1_cmd: float, p2_cmd: float, dt: float,
+                        theta_next: float | None) -> None:
+    """One period of a fixed or driven joint: the valves, and a driven joint moved to
+    ``theta_next`` (None for a fixed one)."""
+    state.p1 = valve.step(state.p1, p1_cmd, dt)
+    state.p2 = valve.step(state.p2, p2_cmd, dt)
+    if theta_next is not None:
+        state.theta = theta_next
+        if state.friction is not None:
+            state.slip = state.friction.update(state.theta)
+
+
+class _Record:
+    """The :class:`Trace` arrays of ``n`` periods, filled one period at a time."""
+
+    def __init__(self, n: int) -> None:
+        self.out = {k: np.empty(n) for k in ("t", "theta", "tau_d", "k_d", "p1_cmd",
+                                             "p2_cmd", "p1", "p2", "torque",
+                                             "torque_measured", "stiffness")}
+        self.status = np.empty(n, dtype=np.int64)
+        self.branch = np.zeros(n)
+        self.slip = np.zeros(n)
+
+    def period(self, i: int, t: float, state: _State, tau_d: float, k_d: float, res: Any,
+               z: float, torque: float, torque_measured: float, stiffness: float) -> None:
+        """Period ``i`` at time ``t``: the state at its start, the demand, the allocation
+        ``res`` against branch ``z``, and the plant's torque and stiffness."""
+        out = self.out
+        self.branch[i] = z
+        self.slip[i] = math.nan if state.slip is None else state.slip
         out["t"][i] = t
-        out["theta"][i] = theta
+        out["theta"][i] = state.theta
         out["tau_d"][i] = tau_d
         out["k_d"][i] = k_d
         out["p1_cmd"][i] = res.p1
         out["p2_cmd"][i] = res.p2
-        out["p1"][i] = p1
-        out["p2"][i] = p2
+        out["p1"][i] = state.p1
+        out["p2"][i] = state.p2
         out["torque"][i] = torque
-        noise_t = 0.0 if isinstance(load, FreeLoad) else load.torque_noise
-        out["torque_measured"][i] = torque + (rng.normal(0.0, noise_t) if noise_t else 0.0)
-        out["stiffness"][i] = float(plant.joint_stiffness(theta, p1, p2))
-        status[i] = int(res.status)
-        # advance one period
-        if isinstance(load, FreeLoad):
-            h = dt / load.substeps
-            for k in range(load.substeps):
-                a1 = valve.step(p1, res.p1, h)
-                a2 = valve.step(p2, res.p2, h)
-                p1, p2 = a1, a2
-                ext = load.external_torque(t + k * h) if load.external_torque else 0.0
-                acc = (_torque(plant, theta, p1, p2, omega, slip) - load.damping * omega
-                       + ext) / load.inertia
-                omega += h * acc
-                theta += h * omega
-                lo, hi = plant.theta_range
-                if theta < lo or theta > hi:  # the mechanical end stops
-                    theta = min(max(theta, lo), hi)
-                    omega = 0.0
-                if friction is not None:
-                    slip = friction.update(theta)
-        else:
-            p1 = valve.step(p1, res.p1, dt)
-            p2 = valve.step(p2, res.p2, dt)
-            if isinstance(load, DrivenLoad):
-                theta = theta_next
-                if friction is not None:
-                    slip = friction.update(theta)
-    return Trace(**out, status=status, branch=branch, slip=slips, meta={
-        "rate_hz": rate, "duration_s": duration, "method": allocator.method, "seed": seed,
-        "load": type(load).__name__, "compensated": observer is not None,
-        "p_min_bar": allocator.settings.p_min, "p_max_bar": allocator.settings.p_max})
+        out["torque_measured"][i] = torque_measured
+        out["stiffness"][i] = stiffness
+        self.status[i] = int(res.status)
+
+    def trace(self, meta: dict[str, Any]) -> Trace:
+        """The recorded run as a :class:`Trace`."""
+        return Trace(**self.out, status=self.status, branch=self.branch, slip=self.slip,
+                     meta=meta)
 
 
 def _torque(plant: Any, theta: float, p1: float, p2: float, omega: float,
