@@ -116,9 +116,7 @@ def run(args: argparse.Namespace) -> int:
 def _allocator(args: argparse.Namespace, model: Any, options: dict[str, Any] | None) -> Any:
     """The allocator of ``--method``; without it, for a model linear in pressure, the
     compiled one where a C compiler builds it."""
-    from ..allocation import Allocator
-
-    from ..allocation import family_of
+    from ..allocation import Allocator, family_of
 
     if args.method is None and family_of(model).linear_in_pressure:
         # a one-shot process: the exact QP's C port (compiled once into a cached library)
