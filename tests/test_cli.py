@@ -9,6 +9,7 @@ import sys
 import pytest
 
 import recopt
+from recopt.allocation import methods_for
 from recopt.cli import main
 from recopt.codegen import find_c_compiler
 
@@ -136,8 +137,7 @@ def test_bench_quick_writes_table_json_and_chart(tmp_path, capsys):
     assert "| `exact` |" in text and "| `cvxpy` |" in text and "Machine:" in text
     data = json.loads((tmp_path / "allocation.json").read_text())
     methods = {r["method"] for r in data["results"]}
-    assert methods == {"exact", "compiled", "osqp", "casadi", "cvxpy", "inverse",
-                       "inverse_clip", "delta_pressure", "lookup"}
+    assert methods == set(methods_for("linear"))
     by = {r["method"]: r for r in data["results"]}
     assert data["settings"]["c_driver_ns_per_call"] > 0
     assert by["compiled"]["max_dp_bar"] < 1e-11

@@ -44,16 +44,15 @@ class Allocator:
     and allocates no arrays. A solver that fails gives status FAILED and the fallback
     pressures, never an exception.
 
-    Thread safety: one Allocator may be shared by any number of threads. ``exact``,
-    ``compiled``, ``inverse``, ``inverse_clip``, ``delta_pressure`` and ``lookup`` keep no
-    mutable state between calls (``compiled`` has a result buffer per thread), so their
-    calls run concurrently. ``osqp``, ``cvxpy`` and ``casadi`` drive one solver object each,
-    so their calls are serialised by a lock of the Allocator: safe, but not parallel (build
-    one Allocator per thread for that). Every method's answer depends only on its inputs,
-    never on earlier calls, so concurrent and serial calls give identical results — except
-    through the remembered allocation of a rate-limited or holding Allocator (see
-    ``rate_limit``), which is one actuator's state: one such Allocator per actuator and
-    thread.
+    Thread safety: one Allocator may be shared by any number of threads. @CONCURRENT@ keep
+    no mutable state between calls (``compiled`` has a result buffer per thread), so their
+    calls run concurrently. @SERIALISED@ drive one solver object each, so their calls are
+    serialised by a lock of the Allocator: safe, but not parallel (build one Allocator per
+    thread for that). (``MethodInfo.concurrent`` of :data:`~recopt.allocation.METHODS`.)
+    Every method's answer depends only on its inputs, never on earlier calls, so concurrent
+    and serial calls give identical results — except through the remembered allocation of a
+    rate-limited or holding Allocator (see ``rate_limit``), which is one actuator's state:
+    one such Allocator per actuator and thread.
     An Allocator pickles (it is rebuilt from its model and settings on unpickling), so it
     can be sent to process pools and dask workers.
 
@@ -62,18 +61,16 @@ class Allocator:
     model : RECModel or SplineModel
         The fitted model (any :class:`recopt.model.ModelLike`).
     method : str, optional
-        Default: ``"exact"`` for a model linear in pressure, ``"nonlinear"`` for a spline
-        model. Linear models: ``"exact"``, ``"compiled"``, ``"osqp"``, ``"cvxpy"``,
-        ``"casadi"`` or a baseline: ``"inverse"``, ``"inverse_clip"``, ``"delta_pressure"``,
-        ``"lookup"``. Nonlinear models: ``"nonlinear"``, or the reference ``"ipopt"``.
+        Default: the model family's (:func:`~recopt.allocation.family_of`), @DEFAULTS@.
+        Models linear in pressure: @LINEAR@. Models nonlinear in pressure: @SPLINE@.
     p_min, p_max : float
         Pressure bounds in bar (defaults: 0.4 bar floor, 6 bar supply).
     weights : (float, float)
         ``(w_τ, w_K)`` in 1/(N·m)² and 1/(N·m/rad)²; default :data:`DEFAULT_WEIGHTS`. A
         weight below :data:`WEIGHT_RATIO_MIN` times the other counts as zero.
     priority : {None, "torque", "stiffness"}
-        Lexicographic allocation (``exact`` and ``compiled``): the prioritised error first,
-        the other one among those minimisers.
+        Lexicographic allocation (@PRIORITY@): the prioritised error first, the other one
+        among those minimisers.
     rate_limit : float, optional
         Largest pressure change per call in **bar per call** without ``dt``; with ``dt``
         a rate in **bar/s**, the change per call then being ``rate_limit·dt`` bar
@@ -516,6 +513,28 @@ class Allocator:
         return AllocationBatch.from_buffers(out_f, out_i, self.settings.method, elapsed)
 
 
+def _filled_docstring(doc: str) -> str:
+    """The Allocator's docstring with its lists of methods read off the registry."""
+    from .families import FAMILIES
+
+    def names(methods: list[str]) -> str:
+        quoted = [f'``"{m}"``' for m in methods]
+        return ", ".join(quoted[:-1]) + " and " + quoted[-1] if len(quoted) > 1 else quoted[0]
+
+    fills = {
+        "@CONCURRENT@": names(methods_where(concurrent=True)),
+        "@SERIALISED@": names(methods_where(concurrent=False)),
+        "@DEFAULTS@": ", ".join(f'``"{f.default_method}"`` for a model {f.description}'
+                                for f in FAMILIES.values()),
+        "@LINEAR@": names(FAMILIES["linear"].methods()),
+        "@SPLINE@": names(FAMILIES["spline"].methods()),
+        "@PRIORITY@": names([m for m, i in METHODS.items() if "torque" in i.priorities]),
+    }
+    for key, text in fills.items():
+        doc = doc.replace(key, text)
+    return doc
+
+
 def _show(x: object, width: int = 40) -> str:
     """``repr(x)``, cut to ``width`` characters (a 400-digit int is not a message)."""
     text = repr(x)
@@ -585,6 +604,9 @@ def _setting_warnings(s: AllocatorSettings, model: Any, rate_limit: float | None
 def _has_band(model: Any) -> bool:
     """Whether the model has a hysteresis band (the pipeline then compiles the band code)."""
     return bool(getattr(model, "has_band", False))
+
+
+Allocator.__doc__ = _filled_docstring(Allocator.__doc__ or "")
 
 
 def _rebuild(model: ModelLike, s: AllocatorSettings) -> Allocator:

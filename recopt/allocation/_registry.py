@@ -44,6 +44,8 @@ class MethodInfo:
     needs : tuple of str
         Options it requires beyond the model (one of them), e.g. ``("torque_map",
         "lookup")``.
+    slow : bool
+        Milliseconds a call: benchmarks time fewer calls of it.
     """
 
     module: str
@@ -57,6 +59,7 @@ class MethodInfo:
     exportable: bool = False
     baseline: bool = False
     needs: tuple[str, ...] = ()
+    slow: bool = False
 
 
 _ALL_PRIORITIES = (None, "torque", "stiffness")
@@ -69,7 +72,7 @@ METHODS: dict[str, MethodInfo] = {
                        "OSQP, set up once, every call from the same state", "osqp", "osqp",
                        concurrent=False, compiled_batch=False),
     "cvxpy": MethodInfo("recopt.allocation.methods.cvxpy", "cvxpy DPP problem (Clarabel)",
-                        "cvxpy", "cvxpy", concurrent=False, compiled_batch=False),
+                        "cvxpy", "cvxpy", concurrent=False, compiled_batch=False, slow=True),
     "casadi": MethodInfo("recopt.allocation.methods.casadi", "CasADi qpsol with qpOASES",
                          None, "casadi", concurrent=False, compiled_batch=False),
     "nonlinear": MethodInfo("recopt.allocation.methods.nonlinear",
@@ -80,7 +83,7 @@ METHODS: dict[str, MethodInfo] = {
     "ipopt": MethodInfo("recopt.allocation.methods.ipopt",
                         "CasADi nlpsol with IPOPT on the model's own functions (reference "
                         "for nonlinear models)", None, "casadi", families=("spline",),
-                        concurrent=False, compiled_batch=False),
+                        concurrent=False, compiled_batch=False, slow=True),
     "compiled": MethodInfo("recopt.allocation.methods.compiled",
                            "the exported C allocator via ctypes (needs a C compiler)",
                            families=("linear", "spline"), priorities=_ALL_PRIORITIES,

@@ -10,7 +10,14 @@ from typing import Any
 
 import numpy as np
 
-from ..allocation import DEFAULT_WEIGHTS, Allocator, Kind, Status, methods_for
+from ..allocation import (
+    DEFAULT_WEIGHTS,
+    Allocator,
+    Kind,
+    Status,
+    methods_for,
+    methods_where,
+)
 from ..model import RECModel
 from ._bare_kernel import bare_kernel
 from ._c_driver import c_driver_ns_per_call
@@ -24,7 +31,7 @@ __all__ = ["ALL_METHODS", "SLOW_METHODS", "run_benchmark"]
 #: Every method that allocates linear models, in the registry's order.
 ALL_METHODS: tuple[str, ...] = tuple(methods_for("linear"))
 #: Methods whose scalar path is a Python loop around a solver (fewer calls are timed).
-SLOW_METHODS = frozenset({"cvxpy"})
+SLOW_METHODS = frozenset(methods_where(slow=True))
 
 
 def _objective(res: dict[str, np.ndarray], tau: np.ndarray, k: np.ndarray,
