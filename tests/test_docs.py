@@ -110,3 +110,16 @@ def test_every_promise_of_the_safety_page_names_a_test_that_exists():
                 if p.startswith(("- ", "**")) and not p.rstrip().endswith(":")]  # not lead-ins
     unchecked = [p[:80] for p in promises if "::test_" not in p]
     assert not unchecked and len(promises) >= 20, unchecked
+
+
+def test_the_methods_table_lists_the_registered_methods():
+    """docs/allocation.md's table of methods names each method of the registry once, and
+    no other (the registry is the one list; the page follows it)."""
+    from recopt.allocation import METHODS
+
+    text = (ROOT / "docs" / "allocation.md").read_text(encoding="utf-8")
+    table = text[text.index("| method | what it is |"):]
+    table = table[: table.index("\n\n")]
+    named = [name for row in table.splitlines()[2:]
+             for name in re.findall(r"`(\w+)`", row.split("|")[1])]
+    assert sorted(named) == sorted(METHODS)

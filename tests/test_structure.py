@@ -277,3 +277,33 @@ def test_raw_solve_refuses_a_method_without_a_box_solve(spline_model, method):
                        f"solve of its own to run on a given E and r \\({why}\\); allocate"
                        r"\(\) runs it. Methods with a box solve: exact, osqp"):
         a.raw_solve(1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.4, 6.0, 0.4, 6.0)
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+def test_each_methods_capabilities_are_what_it_does(method, model_for, torque_map):
+    """MethodInfo is the statement every list is derived from, so it is checked against
+    the built method: the priorities it accepts, whether its batch is compiled, whether
+    generate_c exports it."""
+    from recopt.allocation import Kind
+    from recopt.codegen import find_c_compiler, generate_c
+
+    info = METHODS[method]
+    if method == "compiled" and find_c_compiler() is None:
+        pytest.skip("no C compiler")
+    pytest.importorskip(info.backend) if info.backend else None
+    options = {"torque_map": torque_map} if "torque_map" in info.needs else None
+    m = model_for(method)
+    a = Allocator(m, method=method, options=options)
+    assert (a.kind in (Kind.NUMBA, Kind.NATIVE)) == info.compiled_batch
+    for priority in (None, "torque", "stiffness"):
+        if priority in info.priorities:
+            Allocator(m, method=method, priority=priority, options=options)
+        else:
+            with pytest.raises(ConfigurationError, match="is solved by methods"):
+                Allocator(m, method=method, priority=priority, options=options)
+    if info.exportable:
+        header, source = generate_c(a)
+        assert "_allocate(" in header and "_allocate(" in source
+    else:
+        with pytest.raises(ConfigurationError, match="export_c exports the"):
+            generate_c(a)

@@ -555,6 +555,8 @@ def _pair_reason(p: object, name: str) -> str | None:
 
 def _require_model(model: Any) -> None:
     missing = missing_members(model)
+    if not missing:  # the tables its family's kernels read
+        missing = missing_members(model, family_of(model).members)
     if missing:
         raise ConfigurationError(
             f"Allocator needs a model with matrices (an RECModel, or any "

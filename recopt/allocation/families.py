@@ -51,6 +51,9 @@ class Family:
         (``function(model, theta, p_min, p_max)``).
     c_model : str
         ``"module:function"`` of its part of the C export (the model's tables and hooks).
+    members : tuple of str
+        What its models provide besides :class:`~recopt.model.ModelLike`'s members: the
+        tables ``tables`` reads.
     """
 
     name: str
@@ -60,6 +63,7 @@ class Family:
     tables: Callable[[Any, np.ndarray, bool], tuple]
     feasible_region: str
     c_model: str
+    members: tuple[str, ...] = ()
 
     def load(self, what: str) -> Any:
         """The object named by attribute ``what`` (``"feasible_region"`` or ``"c_model"``),
@@ -116,10 +120,12 @@ def spline_params(settings: Any, model: Any, grid: int = gauss_newton.GRID,
 FAMILIES: dict[str, Family] = {
     "linear": Family("linear", "linear in pressure", True, "exact", linear_tables,
                      "recopt.feasibility._region:linear_region",
-                     "recopt.codegen._export:linear_model_c"),
+                     "recopt.codegen._export:linear_model_c", ("matrix_coefficients",)),
     "spline": Family("spline", "nonlinear in pressure", False, "nonlinear",
                      spline_tables, "recopt.feasibility._nonlinear:nonlinear_region",
-                     "recopt.codegen._export:spline_model_c"),
+                     "recopt.codegen._export:spline_model_c",
+                     ("knots_theta", "knots_pressure", "coefficients", "passive",
+                      "pressure_range")),
 }
 
 

@@ -30,14 +30,14 @@ class ModelLike(Protocol):
     pressure_model : str
         The model family: ``"linear"`` for τᵢ = αᵢ(θ)pᵢ + βᵢ(θ), whose E and r do not
         depend on the pressures (the exact box QP is then the whole allocation).
-    matrix_coefficients : ndarray, shape (6, n)
-        Polynomial coefficients (ascending powers of x) of E₁₁, E₁₂, E₂₁, E₂₂, r₁, r₂: the
-        tables the fast paths and the C export evaluate, in N·m/bar, N·m/(rad·bar), N·m
-        and N·m/rad. Only for ``pressure_model="linear"``; a nonlinear family's E and r
-        depend on p, so it raises :class:`~recopt.errors.ModelError` and its methods read
-        the family's own tables (a spline model's knots and coefficients).
     metadata : mapping
         Free-form information (source, fit date); untrusted when it came from a file.
+
+    Each family's kernels read tables of their own, which its models provide besides
+    these (:class:`recopt.allocation.Family`'s ``members``): a model linear in pressure its
+    ``matrix_coefficients`` — (6, n), the polynomial coefficients (ascending powers of x) of
+    E₁₁, E₁₂, E₂₁, E₂₂, r₁, r₂ in N·m/bar, N·m/(rad·bar), N·m and N·m/rad — and a spline
+    model its knots and coefficients.
     """
 
     @property
@@ -63,11 +63,6 @@ class ModelLike(Protocol):
     @property
     def pressure_model(self) -> str:
         """The family: ``"linear"`` (affine in pressure) or ``"spline"``."""
-        ...
-
-    @property
-    def matrix_coefficients(self) -> np.ndarray:
-        """E and r as polynomials in the scaled angle, shape (6, n); linear family only."""
         ...
 
     def matrices(self, theta: ArrayLike, p1: ArrayLike | None = None,
@@ -113,16 +108,15 @@ class ModelLike(Protocol):
 
 #: The members of :class:`ModelLike`, in the order of its docstring.
 MODEL_MEMBERS: tuple[str, ...] = ("theta_range", "center", "scale", "metadata",
-                                  "pressure_model", "matrix_coefficients", "matrices",
-                                  "torque", "stiffness")
+                                  "pressure_model", "matrices", "torque", "stiffness")
 
 
-def missing_members(model: object) -> list[str]:
-    """The :class:`ModelLike` members ``model`` lacks (empty for a model)."""
+def missing_members(model: object, extra: tuple[str, ...] = ()) -> list[str]:
+    """The :class:`ModelLike` members (and the ``extra`` ones) ``model`` lacks (empty for
+    a model)."""
     import inspect
 
     missing = object()
-    # static lookup: a property is not evaluated (a spline model's matrix_coefficients
-    # exists but raises, since its E and r depend on the pressures)
-    return [name for name in MODEL_MEMBERS
+    # static lookup: a property is not evaluated (it may be costly, or raise)
+    return [name for name in (*MODEL_MEMBERS, *extra)
             if inspect.getattr_static(model, name, missing) is missing]

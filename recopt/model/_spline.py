@@ -109,13 +109,6 @@ class SplineModel:
         return 0.5 * (self.theta_range[1] - self.theta_range[0])
 
     @property
-    def matrix_coefficients(self) -> np.ndarray:
-        """Not defined: a spline model's E and r depend on the pressures."""
-        raise ModelError("a spline model has no polynomial E/r tables (its E and r depend "
-                         "on the pressures); use matrices(theta, p1, p2), or the "
-                         "'nonlinear' allocation method")
-
-    @property
     def extrapolation(self) -> str:
         """What evaluating outside the valid range does: raise, warn or clamp."""
         return self._extrapolation

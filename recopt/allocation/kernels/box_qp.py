@@ -256,8 +256,8 @@ def solve(e11: float, e12: float, e21: float, e22: float, d1: float, d2: float, 
 def pipeline_solve(params, theta: float, e11: float, e12: float, e21: float, e22: float,
                    r1: float, r2: float, tau_d: float, k_d: float, lo1: float, hi1: float,
                    lo2: float, hi2: float) -> tuple[float, float, int]:
-    """The linear family's solve hook (:mod:`.linear_model`): ``params = (w_τ, w_K,
-    priority)``."""
+    """The ``exact`` method's solve, which the linear family's ``solve_at`` hook
+    (:mod:`.linear_model`) calls: ``params = (w_τ, w_K, priority)``."""
     return solve(e11, e12, e21, e22, tau_d - r1, k_d - r2, params[0], params[1],
                  int(params[2]), lo1, hi1, lo2, hi2)
 
@@ -266,7 +266,7 @@ def pipeline_solve_weighted(params, theta: float, e11: float, e12: float, e21: f
                             e22: float, r1: float, r2: float, tau_d: float, k_d: float,
                             lo1: float, hi1: float, lo2: float,
                             hi2: float) -> tuple[float, float, int]:
-    """:func:`pipeline_solve` for priority 0 without the per-call dispatch (the compiled
-    batch spends ≈ 10 % of its time on it)."""
+    """:func:`pipeline_solve` for priority 0 without the per-call dispatch on the priority
+    (a branch in the batch's innermost loop that the weighted method never takes)."""
     return solve_weighted(e11, e12, e21, e22, tau_d - r1, k_d - r2, params[0], params[1],
                           lo1, hi1, lo2, hi2)

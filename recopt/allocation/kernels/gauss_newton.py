@@ -68,8 +68,10 @@ __all__ = ["DAMPINGS", "DAMPING_GROWTH", "DAMPING_START", "GRID", "HALVINGS", "M
            "fixed", "fixed_pressures", "linearisation", "model_at", "objective", "solve",
            "solve_at"]
 
-#: Points per axis of the start grid (3 already found the global optimum on 10,000
-#: benchmark demands of the muscle pair; 5 leaves a margin for maps with more structure).
+#: Points per axis of the start grid: a local minimum must beat every grid point to be
+#: chosen, so the grid is what keeps the iteration out of poor basins; more points, more
+#: structure resolved, at 2·GRID chamber evaluations per demand (the sizes it was chosen
+#: by are in docs/pneumatic-muscles.md).
 GRID = 5
 #: Most Gauss–Newton iterations.
 MAX_ITER = 50
@@ -296,10 +298,10 @@ def _no_gain(params, e11: float, e12: float, e21: float, e22: float, d1: float, 
              s1: float, s2: float, m0: float) -> bool:
     """Whether the linearisation predicts that the full step s lowers the weighted merit
     m0 (of the residual d = demand − [τ, K]) by no more than its tolerance
-    (:func:`_better`). Gauss–Newton's line search then finds no lower point: on 2,000
-    benchmark demands every search that failed had a predicted relative decrease under
-    1e-12 (the tolerance) and every one that succeeded one over it; the iteration ends as
-    after a failed search, without the search's nine trial points. (Not with a priority:
+    (:func:`_better`). Gauss–Newton's line search then finds no lower point (a decrease
+    the linearisation does not predict above the merit's rounding is not one the model
+    has), so the iteration ends as after a failed search, without the search's nine trial
+    points (docs/pneumatic-muscles.md has how this was checked). (Not with a priority:
     there the second-order correction moves the trial points off the linearisation's
     prediction; nor where the QP meets the demand: its prediction is zero to rounding, and
     the search decides.)"""

@@ -5,10 +5,9 @@ box; ms per call).
 The objective w_τ(τ(p) − τ_d)² + w_K(K(p) − K_d)² is built from the model's own CasADi
 functions (a spline model's B-spline nodes), with θ and the demand as parameters; per
 call only the parameters and the (rate-limited) bounds change. A solve IPOPT does not
-report as a success (converged, or to its acceptable level) is a failure (status FAILED):
-on the muscle pair's benchmark demands IPOPT runs out of its 200 iterations on about one
-demand in ten, all of them far out of reach (measured; tighter tolerances, more
-iterations and other barrier strategies did not help). Weighted only.
+report as a success (converged, or to its acceptable level) is a failure (status FAILED),
+never a number passed on: far out of reach an interior-point method can run out of
+iterations (how often, on the muscle pair: docs/pneumatic-muscles.md). Weighted only.
 
 Options: ``solver_options`` (passed to ``nlpsol``).
 """
