@@ -178,10 +178,12 @@ class Allocator:
         else:
             from .kernels import linear_model
 
-            model_at, solve_at = impl.model_at, impl.solve_at
             if impl.solve is not None:  # the linear family's hooks around the method's solve
                 model_at, solve_at = linear_model.hooks(vars(linear_model), impl.solve,
                                                         _has_band(model))
+            else:
+                assert impl.model_at is not None and impl.solve_at is not None
+                model_at, solve_at = impl.model_at, impl.solve_at
             one, batch = pipeline.one_and_batch(vars(pipeline), model_at, solve_at,
                                                 impl.clip_output, impl.solve is not None)
             tables = family.tables(model, impl.params, False)

@@ -24,7 +24,7 @@ from __future__ import annotations
 import types
 from collections.abc import Callable
 from functools import cache
-from typing import Any
+from typing import Any, Literal
 
 __all__ = ["cache_dir", "compile_function", "compile_pipeline", "compiled", "compiled_namespace",
            "rebind"]
@@ -85,7 +85,8 @@ def _open_private(filepath: str) -> Any:
     return opened()
 
 
-def compile_function(func: Callable, name: str | None = None, inline: str = "never") -> Callable:
+def compile_function(func: Callable, name: str | None = None,
+                     inline: Literal["never", "always"] = "never") -> Callable:
     """numba.njit with the numpy error model: a division by zero gives inf/NaN (which the
     pipeline then catches) instead of raising, so the compiled hot path cannot raise.
     Cached on disk (see the module docstring) under ``name`` (default the function's),

@@ -45,7 +45,7 @@ from .codes import (
 __all__ = ["BOX_SLACK", "RANK_TOL", "SEGMENT_TOL", "ZERO_TOL", "pipeline_solve",
            "pipeline_solve_weighted", "solve", "solve_lexicographic", "solve_weighted"]
 
-#: E counts as singular when |det E| ≤ RANK_TOL · (|E₁₁E₂₂| + |E₁₂E₂₁|) (cond(E) ≳ 1e10).
+#: E counts as singular when ``|det E| ≤ RANK_TOL · (|E₁₁E₂₂| + |E₁₂E₂₁|)`` (cond(E) ≳ 1e10).
 RANK_TOL = 1e-10
 #: Relative size under which a direction counts as zero.
 ZERO_TOL = 1e-12

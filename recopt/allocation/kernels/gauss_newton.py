@@ -83,7 +83,7 @@ HALVINGS = 8
 DAMPINGS = 6
 DAMPING_START = 1e-3
 DAMPING_GROWTH = 10.0
-#: A step shorter than this times (1 + |p|) in both pressures ends the iteration:
+#: A step shorter than this times ``(1 + |p|)`` in both pressures ends the iteration:
 #: converged.
 STEP_TOL = 1e-10
 #: Two merits whose primaries differ by at most this, relative, are equal in the primary

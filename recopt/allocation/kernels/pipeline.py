@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 import types
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from .codes import (
     BOUND_FREE,
@@ -102,7 +102,7 @@ class Result(NamedTuple):
 
 
 def valid(x: float) -> bool:
-    """Whether x is a number the pipeline takes: finite, |x| ≤ :data:`ABSURD`."""
+    """Whether x is a number the pipeline takes: finite, ``|x| ≤ ABSURD``."""
     return -ABSURD <= x <= ABSURD  # False for NaN and ±inf
 
 
@@ -158,7 +158,7 @@ def reset_state(p1: float, p2: float, has_prev: bool, prev1: float, prev2: float
     """The state after a reset to the pressures (p1, p2), bar: the one rule of
     ``Allocator.reset`` and the C export's ``<prefix>_reset`` (a port of this function).
 
-    Valid pressures (finite, |p| <= ABSURD; outside the box too: the next step then goes
+    Valid pressures (finite, ``|p| <= ABSURD``; outside the box too: the next step then goes
     to the nearest bound, as from any ``p_prev``) become the state. Invalid ones are the
     allocation's invalid input: the state becomes its fallback, both chambers at
     ``p_min`` (the next steps are rate-limited from the floor, never a free jump), or
@@ -272,7 +272,7 @@ _MODEL_AT: Callable[..., tuple] = _no_hook
 _SOLVE_AT: Callable[..., tuple] = _no_hook
 _CLIP_OUTPUT = True
 _AFFINE = False
-_ONE: Callable[..., Result] = _no_hook
+_ONE: Callable[..., Any] = _no_hook
 
 
 def one_and_batch(namespace: dict, model_at: Callable, solve_at: Callable,
