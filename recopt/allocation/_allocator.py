@@ -44,11 +44,14 @@ class Allocator:
     and allocates no arrays. A solver that fails gives status FAILED and the fallback
     pressures, never an exception.
 
-    Thread safety: one Allocator may be shared by any number of threads. @CONCURRENT@ keep
+    Thread safety: one Allocator may be shared by any number of threads. These methods keep
     no mutable state between calls (``compiled`` has a result buffer per thread), so their
-    calls run concurrently. @SERIALISED@ drive one solver object each, so their calls are
-    serialised by a lock of the Allocator: safe, but not parallel (build one Allocator per
-    thread for that). (``MethodInfo.concurrent`` of :data:`~recopt.allocation.METHODS`.)
+    calls run concurrently:
+    @CONCURRENT@
+    These drive one solver object each, so their calls are serialised by a lock of the
+    Allocator (safe, but not parallel: build one Allocator per thread for that):
+    @SERIALISED@
+    (``MethodInfo.concurrent`` of :data:`~recopt.allocation.METHODS`.)
     Every method's answer depends only on its inputs, never on earlier calls, so concurrent
     and serial calls give identical results — except through the remembered allocation of a
     rate-limited or holding Allocator (see ``rate_limit``), which is one actuator's state:
@@ -61,16 +64,21 @@ class Allocator:
     model : RECModel or SplineModel
         The fitted model (any :class:`recopt.model.ModelLike`).
     method : str, optional
-        Default: the model family's (:func:`~recopt.allocation.family_of`), @DEFAULTS@.
-        Models linear in pressure: @LINEAR@. Models nonlinear in pressure: @SPLINE@.
+        Default: the model family's (:func:`~recopt.allocation.family_of`):
+        @DEFAULTS@
+        Models linear in pressure:
+        @LINEAR@
+        Models nonlinear in pressure:
+        @SPLINE@
     p_min, p_max : float
         Pressure bounds in bar (defaults: 0.4 bar floor, 6 bar supply).
     weights : (float, float)
         ``(w_τ, w_K)`` in 1/(N·m)² and 1/(N·m/rad)²; default :data:`DEFAULT_WEIGHTS`. A
         weight below :data:`WEIGHT_RATIO_MIN` times the other counts as zero.
     priority : {None, "torque", "stiffness"}
-        Lexicographic allocation (@PRIORITY@): the prioritised error first, the other one
-        among those minimisers.
+        Lexicographic allocation: the prioritised error first, the other one among those
+        minimisers. By the methods
+        @PRIORITY@
     rate_limit : float, optional
         Largest pressure change per call in **bar per call** without ``dt``; with ``dt``
         a rate in **bar/s**, the change per call then being ``rate_limit·dt`` bar
@@ -166,14 +174,14 @@ class Allocator:
         s = self.settings
         if impl.kind is Kind.NATIVE:
             one, batch = impl.native.one, impl.native.batch
-            tables: Any = ()
+            tables: tuple = ()  # the library holds its own
             params: Any = tuple(float(v) for v in impl.params)
         elif impl.kind is Kind.NUMBA:
             from ._jit import compile_pipeline
 
             one, batch = compile_pipeline(impl.model_at, impl.solve_at, impl.solve,
                                           impl.clip_output, _has_band(model))
-            tables = family.tables(model, impl.params, True)
+            tables = (family.tables(model, impl.params, True),)
             params = np.ascontiguousarray(impl.params, dtype=float)
         else:
             from .kernels import linear_model
@@ -186,12 +194,12 @@ class Allocator:
                 model_at, solve_at = impl.model_at, impl.solve_at
             one, batch = pipeline.one_and_batch(vars(pipeline), model_at, solve_at,
                                                 impl.clip_output, impl.solve is not None)
-            tables = family.tables(model, impl.params, False)
+            tables = (family.tables(model, impl.params, False),)
             params = tuple(float(v) for v in impl.params)  # fast in Python
         self._one = one
         self._batch = batch
         # the arguments every call passes, in the pipeline's order
-        self._head = (tables, params, float(lo), float(hi))
+        self._head = (*tables, params, float(lo), float(hi))
         self._tail = (s.p_min, s.p_max, s.rate_limit, s.on_invalid == "hold")
         self._raise = s.on_invalid == "raise"
         # compile now, so that no call on the real-time path pays for it
@@ -517,6 +525,8 @@ class Allocator:
 
 def _filled_docstring(doc: str) -> str:
     """The Allocator's docstring with its lists of methods read off the registry."""
+    import textwrap
+
     from .families import FAMILIES
 
     def names(methods: list[str]) -> str:
@@ -524,16 +534,25 @@ def _filled_docstring(doc: str) -> str:
         return ", ".join(quoted[:-1]) + " and " + quoted[-1] if len(quoted) > 1 else quoted[0]
 
     fills = {
-        "@CONCURRENT@": names(methods_where(concurrent=True)),
-        "@SERIALISED@": names(methods_where(concurrent=False)),
-        "@DEFAULTS@": ", ".join(f'``"{f.default_method}"`` for a model {f.description}'
-                                for f in FAMILIES.values()),
-        "@LINEAR@": names(FAMILIES["linear"].methods()),
-        "@SPLINE@": names(FAMILIES["spline"].methods()),
-        "@PRIORITY@": names([m for m, i in METHODS.items() if "torque" in i.priorities]),
+        "@CONCURRENT@": names(methods_where(concurrent=True)) + ".",
+        "@SERIALISED@": names(methods_where(concurrent=False)) + ".",
+        "@DEFAULTS@": "; ".join(f'``"{f.default_method}"`` for a model {f.description}'
+                                for f in FAMILIES.values()) + ".",
+        "@LINEAR@": names(FAMILIES["linear"].methods()) + ".",
+        "@SPLINE@": names(FAMILIES["spline"].methods()) + ".",
+        "@PRIORITY@": names([m for m, i in METHODS.items() if "torque" in i.priorities])
+        + ".",
     }
-    for key, text in fills.items():
-        doc = doc.replace(key, text)
+    lines = []
+    for line in doc.splitlines():
+        key = line.strip()
+        if key in fills:  # a placeholder stands on a line of its own: the list, wrapped
+            indent = line[: len(line) - len(line.lstrip())]
+            lines += textwrap.wrap(fills[key], 92, initial_indent=indent,
+                                   subsequent_indent=indent, break_on_hyphens=False)
+        else:
+            lines.append(line)
+    doc = "\n".join(lines)
     return doc
 
 

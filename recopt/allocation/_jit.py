@@ -86,13 +86,16 @@ def _open_private(filepath: str) -> Any:
 
 
 def compile_function(func: Callable, name: str | None = None,
-                     inline: Literal["never", "always"] = "never") -> Callable:
+                     inline: Literal["never", "always"] = "never",
+                     refcounts: bool = True) -> Callable:
     """numba.njit with the numpy error model: a division by zero gives inf/NaN (which the
     pipeline then catches) instead of raising, so the compiled hot path cannot raise.
     Cached on disk (see the module docstring) under ``name`` (default the function's),
     suffixed with :data:`SOURCE_HASH`: in :func:`cache_dir` only (numba's own fallbacks,
     ``__pycache__`` beside the source and ``~/.cache/numba``, are not checked), in a
-    folder made 0700, files written 0600, and the index marked as used."""
+    folder made 0700, files written 0600, and the index marked as used. ``inline``:
+    numba's (``"always"``: inlined into its compiled callers); ``refcounts=False``: no
+    reference counts of arrays (for functions that allocate none)."""
     import inspect
     import os
 
@@ -102,9 +105,13 @@ def compile_function(func: Callable, name: str | None = None,
 
     from .._cache import touch
 
+    # no reference counting where nothing is allocated: the pipeline holds its arrays for
+    # the whole call, and the counts around every use of one in its loop cost a fifth of
+    # the batch's time (an atomic increment and decrement each)
+    options: dict[str, Any] = {"error_model": "numpy", "inline": inline, "_nrt": refcounts}
     where = cache_dir()
     if where is None or "__name__" not in func.__globals__:  # (a cached function's module
-        return numba.njit(func, error_model="numpy", inline=inline)  # is re-imported by
+        return numba.njit(func, **options)  # is re-imported by
         # that name)
     func.__qualname__ = f"{name or func.__qualname__}@{SOURCE_HASH}"
     sub = UserProvidedCacheLocator.get_suitable_cache_subpath(inspect.getfile(func))
@@ -113,15 +120,15 @@ def compile_function(func: Callable, name: str | None = None,
     except FileExistsError:
         pass
     except OSError:
-        return numba.njit(func, error_model="numpy", inline=inline)
+        return numba.njit(func, **options)
     saved = (config.CACHE_DIR,  # type: ignore[attr-defined]
              getattr(config, "CACHE_LOCATOR_CLASSES", None))
     config.CACHE_DIR = where  # type: ignore[attr-defined]  # read when the cache is picked
     config.CACHE_LOCATOR_CLASSES = "UserProvidedCacheLocator"  # type: ignore[attr-defined]
     try:
-        disp = numba.njit(func, error_model="numpy", cache=True, inline=inline)
+        disp = numba.njit(func, cache=True, **options)
     except RuntimeError:  # no locator would take it: compile in every process
-        return numba.njit(func, error_model="numpy", inline=inline)
+        return numba.njit(func, **options)
     finally:
         config.CACHE_DIR, config.CACHE_LOCATOR_CLASSES = saved  # type: ignore[attr-defined]
     cache_file = getattr(getattr(disp, "_cache", None), "_cache_file", None)
@@ -190,7 +197,7 @@ def _linear_pipeline(module: str, solve_name: str, clip_output: bool,
     tag = f"linear,branches={branches},{module}.{solve_name}"
     model_at, solve_at = linear_model.hooks(
         compiled_namespace(linear_model), solve, branches,
-        lambda f, name: compile_function(f, f"{name}[{tag}]", "always"))
+        lambda f, name: compile_function(f, f"{name}[{tag}]", "always", refcounts=False))
     return _pipeline(model_at, solve_at, f"{tag},clip={clip_output}", clip_output, True)
 
 
@@ -211,6 +218,7 @@ def _pipeline(model_at: Callable, solve_at: Callable, tag: str, clip_output: boo
 
     one, batch = pipeline.one_and_batch(
         compiled_namespace(pipeline), model_at, solve_at, clip_output, affine,
-        inline=lambda f: compile_function(f, f"allocate_one_inline[{tag}]", "always"))
-    return (compile_function(one, f"allocate_one[{tag}]"),
-            compile_function(batch, f"allocate_batch[{tag}]"))
+        inline=lambda f: compile_function(f, f"allocate_one_inline[{tag}]", "always",
+                                          refcounts=False))
+    return (compile_function(one, f"allocate_one[{tag}]", refcounts=False),
+            compile_function(batch, f"allocate_batch[{tag}]", refcounts=False))

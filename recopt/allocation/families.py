@@ -42,8 +42,8 @@ class Family:
     default_method : str
         The allocation method an Allocator uses when none is given.
     tables : callable
-        ``tables(model, params, compiled) -> tuple``: what the family's kernels read of a
-        model (see :mod:`recopt.allocation.kernels.linear_model` and
+        ``tables(model, params, compiled)``: what the family's kernels read of a model
+        (see :mod:`recopt.allocation.kernels.linear_model` and
         :mod:`~recopt.allocation.kernels.gauss_newton`); ``compiled`` False gives the
         form the Python pipeline reads fastest.
     feasible_region : str
@@ -60,14 +60,23 @@ class Family:
     description: str
     linear_in_pressure: bool
     default_method: str
-    tables: Callable[[Any, np.ndarray, bool], tuple]
+    tables: Callable[[Any, np.ndarray, bool], Any]
     feasible_region: str
     c_model: str
     members: tuple[str, ...] = ()
 
     def load(self, what: str) -> Any:
         """The object named by attribute ``what`` (``"feasible_region"`` or ``"c_model"``),
-        imported on first use."""
+        imported on first use.
+
+        Raises
+        ------
+        ConfigurationError
+            For any other ``what``.
+        """
+        if what not in _LOADABLE:
+            raise ConfigurationError(f"Family.load takes one of {', '.join(_LOADABLE)}, got "
+                                     f"{what!r}")
         module, _, name = getattr(self, what).partition(":")
         return getattr(importlib.import_module(module), name)
 
@@ -78,19 +87,26 @@ class Family:
         return methods_for(self.name)
 
 
-def linear_tables(model: Any, params: np.ndarray, compiled: bool = True) -> tuple:
-    """``(coef, centre, scale)``: the E/r coefficient rows of the centre model and of its
-    hysteresis band (zeros for a model without a band, or a third-party linear model without
-    ``branch_coefficients``), (12, n), and the angle scaling (rad); for the Python pipeline
-    ``coef`` as tuples of floats."""
+#: The attributes of a Family that name an object in a layer above (``Family.load``).
+_LOADABLE = ("feasible_region", "c_model")
+
+
+def linear_tables(model: Any, params: np.ndarray, compiled: bool = True) -> Any:
+    """(13, n) (see :mod:`~recopt.allocation.kernels.linear_model`): the E/r coefficient
+    rows of the centre model and of its hysteresis band (zeros for a model without a band,
+    or a third-party linear model without ``branch_coefficients``), then the angle scaling
+    (centre, scale) in rad; for the Python pipeline as tuples of floats."""
     if hasattr(model, "branch_coefficients"):
-        coef = model.branch_coefficients()
+        coef = np.asarray(model.branch_coefficients(), dtype=float)
     else:
         c = np.asarray(model.matrix_coefficients, dtype=float)
         coef = np.vstack([c, np.zeros_like(c)])
-    coef = np.ascontiguousarray(coef, dtype=float)
-    table: Any = coef if compiled else tuple(tuple(float(v) for v in row) for row in coef)
-    return table, float(model.center), float(model.scale)
+    if coef.shape[1] < 2:  # room for the scaling; a zero x¹ term adds exactly nothing
+        coef = np.hstack([coef, np.zeros((coef.shape[0], 2 - coef.shape[1]))])
+    scaling = np.zeros((1, coef.shape[1]))
+    scaling[0, :2] = float(model.center), float(model.scale)
+    table = np.ascontiguousarray(np.vstack([coef, scaling]))
+    return table if compiled else tuple(tuple(float(v) for v in row) for row in table)
 
 
 def spline_tables(model: Any, params: np.ndarray, compiled: bool = True

@@ -1,7 +1,7 @@
 /* ---- the exact allocator: a line-by-line port of recopt/allocation/kernels/box_qp.py
  * and the allocation pipeline (recopt/allocation/kernels/pipeline.py). Plain doubles
- * (floats in the single-precision build), <math.h> only, no allocation, no state. Every constant it
- * uses is generated above from the Python definitions
+ * (floats in the single-precision build), <math.h> only, no allocation, no state. Every
+ * constant it uses is generated above from the Python definitions
  * (recopt.allocation.shared_constants). ---- */
 
 
@@ -211,7 +211,8 @@ static int @P@_solve_at(double th, double z, double torque_d, double stiffness_d
 
 /* The pipeline (recopt/allocation/kernels/pipeline.py: enter, the fallback, solve_at,
  * settle, finish) with an optional previous allocation (the rate limit and the hold
- * fallback act on it) and the hysteresis branch (clipped to [-1, 1]; not a number: invalid input). */
+ * fallback act on it) and the hysteresis branch (clipped to [-1, 1]; not a number:
+ * invalid input). */
 int @P@_allocate_prev_branch(double theta, double torque_d, double stiffness_d,
                              double branch, int has_prev, double prev1, double prev2,
                              @P@_allocation *out) {
@@ -300,9 +301,9 @@ void @P@_init(@P@_state *state) {
     state->has_prev = 0;
 }
 
-/* kernels/pipeline.py's reset_state: valid pressures become the state; invalid ones give the fallback
- * of invalid input (both at P_MIN, or with HOLD the state it had), never "no previous
- * allocation", which would let the next call jump */
+/* kernels/pipeline.py's reset_state: valid pressures become the state; invalid ones give
+ * the fallback of invalid input (both at P_MIN, or with HOLD the state it had), never "no
+ * previous allocation", which would let the next call jump */
 int @P@_reset(@P@_state *state, double p1, double p2) {
     if (state == 0) return @PU@_STATUS_INVALID;
     if (@P@_valid(p1) && @P@_valid(p2)) {

@@ -1,7 +1,8 @@
-/* ---- the nonlinear allocation: a line-by-line port of recopt/allocation/kernels/gauss_newton.py
- * (start grid, Gauss-Newton with the exact box QP above as its step, halving line
- * search, Levenberg-Marquardt steps where it fails, second-order correction with a
- * priority, one restart for a slack chamber), as the pipeline's model and solve hooks.
+/* ---- the nonlinear allocation: a line-by-line port of
+ * recopt/allocation/kernels/gauss_newton.py (start grid, Gauss-Newton with the exact box
+ * QP above as its step, halving line search, Levenberg-Marquardt steps where it fails,
+ * second-order correction with a priority, one restart for a slack chamber), as the
+ * pipeline's model and solve hooks.
  * Bounded loops: @PU@_GRID^2 start sums, at most 2 x @PU@_MAX_ITER iterations of at most
  * @PU@_NL_HALVINGS + 1 + @PU@_NL_DAMPINGS trial points. ---- */
 
@@ -335,8 +336,8 @@ static double @P@_grid_above(double lo, double hi, double p) {
     return NAN;
 }
 
-/* recopt.allocation.kernels.gauss_newton.solve, the family's solve hook: returns the code; p and
- * the linearisation there */
+/* recopt.allocation.kernels.gauss_newton.solve, the family's solve hook: returns the
+ * code; p and the linearisation there */
 static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
                         const double box[4], double *p1_out, double *p2_out, double e[4],
                         double r[2]) {

@@ -3,9 +3,11 @@
 A model linear in pressure is, at an angle, ``[τ, K] = E(θ)·p + r(θ)``: six polynomials in
 the scaled angle x = (θ − centre)/scale (``RECModel.matrix_coefficients``, evaluated by
 Horner), plus the branch z ∈ [−1, 1] times the hysteresis band's six
-(``RECModel.branch_coefficients``). Its tables are ``(coef, centre, scale)``: ``coef``
-(12, n), rows 0–5 the centre model's E₁₁, E₁₂, E₂₁, E₂₂, r₁, r₂ and rows 6–11 the band's,
-``coef[i][k]`` the x^k coefficient.
+(``RECModel.branch_coefficients``). Its tables are one (13, n) array ``coef`` (one array:
+a compiled function reads an array argument's type faster than a tuple's, on every
+call): rows 0–5 the centre model's E₁₁, E₁₂, E₂₁, E₂₂, r₁, r₂ and rows 6–11 the band's,
+``coef[i][k]`` the x^k coefficient, and row 12 the angle scaling, ``(centre, scale, 0, …)``
+(rad).
 
 The hooks the pipeline (:mod:`.pipeline`) calls, as the C export's ``model_at`` and
 ``solve_at``:
@@ -61,8 +63,8 @@ def matrices_at(tables, th: float, z: float) -> tuple[float, float, float, float
                                                       float]:
     """E₁₁, E₁₂, E₂₁, E₂₂, r₁, r₂ at angle ``th`` (rad) on branch z (the centre model
     without a band)."""
-    coef, center, scale = tables
-    x = (th - center) / scale
+    x = (th - tables[12][0]) / tables[12][1]
+    coef = tables
     if _BRANCHES:
         return _branch_model(coef, x, z)
     return horner6(coef, x)

@@ -52,7 +52,7 @@ from .codes import (
 )
 
 __all__ = ["ABSURD", "BOUND_TOL", "FLOAT_ROWS", "INT_DTYPE", "INT_ROWS", "RANGE_SLACK",
-           "Box", "Result", "bound_code", "enter", "invalid_theta", "one_and_batch",
+           "Box", "Result", "bound_code", "clamp_angle", "enter", "invalid_theta", "one_and_batch",
            "rate_box", "reset_state", "valid"]
 
 #: The batch result layout, defined here only: rows of the float buffer and of the int8
@@ -128,6 +128,16 @@ def rate_box(p_min: float, p_max: float, prev: float, rate: float
     return lo, hi, lo > p_min, hi < p_max
 
 
+def clamp_angle(theta: float, theta_lo: float, theta_hi: float) -> tuple[float, bool]:
+    """The angle the model is evaluated at (rad): ``theta`` clamped to the model's range,
+    past :data:`RANGE_SLACK`; and whether it was clamped."""
+    if theta < theta_lo - RANGE_SLACK:
+        return theta_lo, True
+    if theta > theta_hi + RANGE_SLACK:
+        return theta_hi, True
+    return theta, False
+
+
 def enter(theta: float, tau_d: float, k_d: float, branch: float, has_prev: bool,
           prev1: float, prev2: float, theta_lo: float, theta_hi: float, p_min: float,
           p_max: float, rate: float) -> tuple[bool, float, bool, Box]:
@@ -136,14 +146,7 @@ def enter(theta: float, tau_d: float, k_d: float, branch: float, has_prev: bool,
     ok = valid(theta) and valid(tau_d) and valid(k_d) and valid(branch)
     if has_prev and not (valid(prev1) and valid(prev2)):
         ok = False
-    th = theta
-    out_of_range = False
-    if th < theta_lo - RANGE_SLACK:
-        th = theta_lo
-        out_of_range = True
-    elif th > theta_hi + RANGE_SLACK:
-        th = theta_hi
-        out_of_range = True
+    th, out_of_range = clamp_angle(theta, theta_lo, theta_hi)
     lo1 = lo2 = p_min
     hi1 = hi2 = p_max
     rl1 = rh1 = rl2 = rh2 = False

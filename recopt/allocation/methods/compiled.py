@@ -49,23 +49,27 @@ class NativeAllocator:
     def __init__(self, library: Any) -> None:
         self.library = library
 
-    def one(self, tables: Any, params: Any, theta_lo: float, theta_hi: float, theta: float,
+    def one(self, params: Any, theta_lo: float, theta_hi: float, theta: float,
             tau_d: float, k_d: float, branch: float, has_prev: bool, prev1: float,
-            prev2: float, p_min: float, p_max: float, rate: float, hold: bool) -> P.Result:
+            prev2: float, p_min: float, p_max: float, rate: float, hold: bool) -> tuple:
+        """The fields of :class:`~recopt.allocation.kernels.pipeline.Result`, in its order
+        (a plain tuple, as the compiled pipeline's)."""
         p1, p2, tau, k, status = self.library.allocate_prev(theta, tau_d, k_d, has_prev,
                                                             prev1, prev2, branch)
-        ok, th, _, box = P.enter(theta, tau_d, k_d, branch, has_prev, prev1, prev2, theta_lo,
-                                 theta_hi, p_min, p_max, rate)
-        if not ok:  # as the pipeline's invalid input
-            th = P.invalid_theta(theta, theta_lo, theta_hi)
-            return P.Result(p1, p2, tau, k, th, status,
-                            P.bound_code(p1, p_min, p_max, False, False),
-                            P.bound_code(p2, p_min, p_max, False, False), 0.0)
-        return P.Result(p1, p2, tau, k, th, status,
-                        P.bound_code(p1, box.lo1, box.hi1, box.rate_lo1, box.rate_hi1),
-                        P.bound_code(p2, box.lo2, box.hi2, box.rate_lo2, box.rate_hi2), 0.0)
+        if status == STATUS_INVALID:  # the C's input rule is the pipeline's
+            return (p1, p2, tau, k, P.invalid_theta(theta, theta_lo, theta_hi), status,
+                    P.bound_code(p1, p_min, p_max, False, False),
+                    P.bound_code(p2, p_min, p_max, False, False), 0.0)
+        th = P.clamp_angle(theta, theta_lo, theta_hi)[0]
+        if has_prev and rate < math.inf:
+            lo1, hi1, rl1, rh1 = P.rate_box(p_min, p_max, prev1, rate)
+            lo2, hi2, rl2, rh2 = P.rate_box(p_min, p_max, prev2, rate)
+            return (p1, p2, tau, k, th, status, P.bound_code(p1, lo1, hi1, rl1, rh1),
+                    P.bound_code(p2, lo2, hi2, rl2, rh2), 0.0)
+        return (p1, p2, tau, k, th, status, P.bound_code(p1, p_min, p_max, False, False),
+                P.bound_code(p2, p_min, p_max, False, False), 0.0)
 
-    def batch(self, tables: Any, params: Any, theta_lo: float, theta_hi: float,
+    def batch(self, params: Any, theta_lo: float, theta_hi: float,
               theta: np.ndarray, tau_d: np.ndarray, k_d: np.ndarray, branch: np.ndarray,
               has_prev: bool, prev1: np.ndarray, prev2: np.ndarray, p_min: float,
               p_max: float, rate: float, hold: bool, out_f: np.ndarray,
