@@ -138,7 +138,7 @@ FAMILIES: dict[str, Family] = {
                      "recopt.feasibility._region:linear_region",
                      "recopt.codegen._export:linear_model_c", ("matrix_coefficients",)),
     "spline": Family("spline", "nonlinear in pressure", False, "nonlinear",
-                     spline_tables, "recopt.feasibility._nonlinear:nonlinear_region",
+                     spline_tables, "recopt.feasibility._curved_region:nonlinear_region",
                      "recopt.codegen._export:spline_model_c",
                      ("knots_theta", "knots_pressure", "coefficients", "passive",
                       "pressure_range")),

@@ -11,11 +11,11 @@ a "turning-point" variant whose α polynomials have a minimum mid-range, so that
 singular there and nearly singular around it.
 
 The modules, by topic: ``_demands`` (the demand sets and the turning-point model),
-``_linear`` (the allocation benchmark of linear models), ``_bare_kernel`` (what its batch is
-measured against), ``_nonlinear`` (the muscle pair's spline model), ``_plant_tracking``
-(accuracy judged by the plant), ``_c_driver`` (exported C timed in a C program),
-``_startup`` (fresh processes), ``_machine_info`` and ``_timing`` (what every report shares),
-``_report`` (the results and their table).
+``_linear_allocation`` (the allocation benchmark of linear models), ``_bare_kernel`` (what
+its batch is measured against), ``_nonlinear_allocation`` (the muscle pair's spline
+model), ``_plant_tracking`` (accuracy judged by the plant), ``_c_driver`` (exported C
+timed in a C program), ``_startup`` (fresh processes), ``_machine_info`` and ``_timing``
+(what every report shares), ``_report`` (the results and their table).
 """
 
 from ._bare_kernel import bare_kernel as bare_kernel
@@ -23,11 +23,11 @@ from ._c_driver import C_PASSES as C_PASSES
 from ._c_driver import c_driver_ns_per_call as c_driver_ns_per_call
 from ._c_driver import c_drivers_ns_per_call as c_drivers_ns_per_call
 from ._demands import demand_set, turning_point_model
-from ._linear import ALL_METHODS as ALL_METHODS
-from ._linear import SLOW_METHODS as SLOW_METHODS
-from ._linear import run_benchmark
+from ._linear_allocation import ALL_METHODS as ALL_METHODS
+from ._linear_allocation import SLOW_METHODS as SLOW_METHODS
+from ._linear_allocation import run_benchmark
 from ._machine_info import machine_info as machine_info
-from ._nonlinear import run_nonlinear_benchmark as run_nonlinear_benchmark
+from ._nonlinear_allocation import run_nonlinear_benchmark as run_nonlinear_benchmark
 from ._plant_tracking import plant_tracking as plant_tracking
 from ._report import BenchResult, MethodResult
 from ._startup import run_startup_benchmark as run_startup_benchmark

@@ -5,7 +5,7 @@ At an angle the pressure box maps onto a parallelogram in the (τ, K) plane
 uncertainty and large sweeps build on it.
 """
 
-from ._nonlinear import NonlinearRegion, nonlinear_region
+from ._curved_region import NonlinearRegion, nonlinear_region
 from ._region import CORNERS, FeasibleRegion, feasible_region, feasible_regions, linear_region
 from ._studies import (
     Envelopes,

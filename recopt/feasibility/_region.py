@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 from ..allocation import DEFAULT_WEIGHTS, family_of
 from ..errors import ConfigurationError
 from ..model import ModelLike
-from ._nonlinear import NonlinearRegion
+from ._curved_region import NonlinearRegion
 
 #: A result that is an array for array input and a Python scalar for scalar input.
 Out = np.ndarray | float | bool

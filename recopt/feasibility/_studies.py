@@ -79,7 +79,7 @@ def envelopes(model: ModelLike, theta: ArrayLike | None = None,
     ks = np.asarray(stiffness_levels, float).ravel()
     ts = np.asarray(torque_levels, float).ravel()
     if not family_of(model).linear_in_pressure:  # the prioritised allocator's extremes
-        from ._nonlinear import extremes
+        from ._curved_region import extremes
 
         tmin, tmax = extremes(model, th, ks, 0, p_min, p_max)
         kmin, kmax = extremes(model, th, ts, 1, p_min, p_max)
@@ -236,7 +236,7 @@ def check_trajectory(model: ModelLike, time: ArrayLike, theta: ArrayLike, torque
         np.asarray(stiffness, float)))
     lo, hi = model.theta_range
     if not family_of(model).linear_in_pressure:
-        from ._nonlinear import margins
+        from ._curved_region import margins
 
         margin = margins(model, np.clip(th, lo, hi), tq, kk, p_min, p_max, weights)
     else:
