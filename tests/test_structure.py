@@ -290,7 +290,8 @@ def test_each_methods_capabilities_are_what_it_does(method, model_for, torque_ma
     info = METHODS[method]
     if method == "compiled" and find_c_compiler() is None:
         pytest.skip("no C compiler")
-    pytest.importorskip(info.backend) if info.backend else None
+    if info.backend:
+        pytest.importorskip(info.backend)
     options = {"torque_map": torque_map} if "torque_map" in info.needs else None
     m = model_for(method)
     a = Allocator(m, method=method, options=options)

@@ -198,6 +198,12 @@ class Allocator:
             params = tuple(float(v) for v in impl.params)  # fast in Python
         self._one = one
         self._batch = batch
+        # raw_solve's solve: the compiled one for numba methods, None without a box solve
+        self._raw = impl.solve
+        if impl.solve is not None and impl.kind is Kind.NUMBA:
+            from ._jit import compiled
+
+            self._raw = compiled(impl.solve)
         # the arguments every call passes, in the pipeline's order
         self._head = (*tables, params, float(lo), float(hi))
         self._tail = (s.p_min, s.p_max, s.rate_limit, s.on_invalid == "hold")
@@ -297,21 +303,16 @@ class Allocator:
             in pressure (they solve the model, not a given E and r) and ``compiled``
             (the C library is a whole pipeline).
         """
-        solve = self._impl.solve
-        if solve is None:
-            able = [m for m in methods_where(families=("linear",)) if m != "compiled"]
+        if self._raw is None:
+            able = methods_where(families=("linear",))
             raise ConfigurationError(
                 f"raw_solve: method {self.method!r} has no box solve of its own to run on a "
                 "given E and r (" + ("the C library is a whole pipeline" if self._impl.kind
                                      is Kind.NATIVE else "it solves the model nonlinear in "
                                      "pressure itself") + "); allocate() runs it. Methods with "
                 f"a box solve: {', '.join(able)}")
-        if self._impl.kind is Kind.NUMBA:
-            from ._jit import compiled
-
-            solve = compiled(solve)
-        return solve(self._impl.params, theta, e11, e12, e21, e22, r1, r2, tau_d, k_d,
-                     lo1, hi1, lo2, hi2)
+        return self._raw(self._impl.params, theta, e11, e12, e21, e22, r1, r2, tau_d, k_d,
+                         lo1, hi1, lo2, hi2)
 
     @property
     def params(self) -> np.ndarray:

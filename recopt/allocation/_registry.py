@@ -39,8 +39,6 @@ class MethodInfo:
         Python loop over the demands.
     exportable : bool
         Whether :func:`recopt.generate_c` exports an allocator of this method.
-    baseline : bool
-        A law from the seed paper, kept to compare with (it does not solve the QP).
     needs : tuple of str
         Options it requires beyond the model (one of them), e.g. ``("torque_map",
         "lookup")``.
@@ -57,7 +55,6 @@ class MethodInfo:
     concurrent: bool = True
     compiled_batch: bool = True
     exportable: bool = False
-    baseline: bool = False
     needs: tuple[str, ...] = ()
     slow: bool = False
 
@@ -89,15 +86,14 @@ METHODS: dict[str, MethodInfo] = {
                            families=("linear", "spline"), priorities=_ALL_PRIORITIES,
                            exportable=True),
     "inverse": MethodInfo("recopt.allocation.methods.inverse",
-                          "seed Eq. 13, p = E⁻¹(d − r), unclipped (baseline)", baseline=True),
+                          "seed Eq. 13, p = E⁻¹(d − r), unclipped (baseline)"),
     "inverse_clip": MethodInfo("recopt.allocation.methods.inverse",
-                               "seed Eq. 13, then clipped to the box (baseline)",
-                               baseline=True),
+                               "seed Eq. 13, then clipped to the box (baseline)"),
     "delta_pressure": MethodInfo("recopt.allocation.methods.delta_pressure",
-                                 "seed Eq. 2, p₁,₂ = p₀ ± Δp (baseline)", baseline=True),
+                                 "seed Eq. 2, p₁,₂ = p₀ ± Δp (baseline)"),
     "lookup": MethodInfo("recopt.allocation.methods.lookup",
                          "torque-only inversion of the measured maps, seed Eq. 3 (baseline)",
-                         compiled_batch=False, baseline=True, needs=("torque_map", "lookup")),
+                         compiled_batch=False, needs=("torque_map", "lookup")),
 }
 
 

@@ -25,6 +25,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..allocation import METHODS, Status, family_of, shared_constants
+from ..allocation.kernels.codes import Priority
 from ..errors import ConfigurationError
 from ._arguments import model_and_settings
 
@@ -332,8 +333,7 @@ def _shared_macros(s: Any, prefix: str, precision: str, nonlinear: bool) -> str:
     codes, from :func:`recopt.allocation.shared_constants`) and the settings baked in."""
     pu = prefix.upper()
     shared = shared_constants(precision)
-    priority = {None: shared["PRIORITY_NONE"], "torque": shared["PRIORITY_TORQUE"],
-                "stiffness": shared["PRIORITY_STIFFNESS"]}[s.priority]
+    priority = int(Priority.of(s.priority))
 
     def num(value: float) -> str:
         return _number(value, precision)

@@ -7,7 +7,7 @@ the code it compiles), and the C export's ``#define``\\ s are generated from the
 (:func:`recopt.allocation.shared_constants`). A name has one meaning: a solve's
 ``Code.SATURATED`` ("a bound is active and the demand is not met") is not the allocation's
 ``Status.SATURATED``, which the pipeline derives from it together with the angle and the
-failure checks (see :data:`STATUS_OF_CODE` and :func:`recopt.allocation.kernels.pipeline`).
+failure checks (see :mod:`recopt.allocation.kernels.pipeline`).
 The one-line messages, as scipy's ``TERMINATION_MESSAGES``, are :data:`MESSAGES`.
 """
 
@@ -19,7 +19,7 @@ __all__ = ["BOUND_FREE", "BOUND_LOWER", "BOUND_RATE_LOWER", "BOUND_RATE_UPPER",
            "BOUND_UPPER", "CODE_FAILED", "CODE_ITERATION_CAP", "CODE_MET", "CODE_NOT_UNIQUE",
            "CODE_SATURATED", "MESSAGES", "PRIORITY_NONE", "PRIORITY_STIFFNESS",
            "PRIORITY_TORQUE", "STATUS_FAILED", "STATUS_FEASIBLE", "STATUS_INVALID",
-           "STATUS_ITERATION_LIMIT", "STATUS_OF_CODE", "STATUS_OUT_OF_RANGE",
+           "STATUS_ITERATION_LIMIT", "STATUS_OUT_OF_RANGE",
            "STATUS_SATURATED", "STATUS_SINGULAR", "Bound", "Code", "Priority", "Status"]
 
 
@@ -119,14 +119,6 @@ MESSAGES: dict[Status, str] = {
     Status.FAILED: "the solver failed; the on_invalid fallback pressures",
     Status.ITERATION_LIMIT: "the iteration stopped before it could certify its point; the "
                             "best point found",
-}
-
-#: The status of a solve's code when the input was valid, the angle in range and the
-#: answer finite (the pipeline's precedence puts FAILED and OUT_OF_RANGE before it).
-STATUS_OF_CODE: dict[Code, Status] = {
-    Code.MET: Status.FEASIBLE, Code.SATURATED: Status.SATURATED,
-    Code.NOT_UNIQUE: Status.SINGULAR, Code.FAILED: Status.FAILED,
-    Code.ITERATION_CAP: Status.ITERATION_LIMIT,
 }
 
 # plain ints for the kernels, from the enums above
