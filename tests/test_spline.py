@@ -107,7 +107,8 @@ def test_the_allocators_polynomial_cells_are_the_models_spline(spline_model):
     box ends; and the fixed-pressure cubics against a chamber evaluation there. Tolerance
     1e-11: the two forms round differently (measured ≤ 3.3e-13 on values up to ~100)."""
     from recopt.allocation.families import spline_params, spline_tables
-    from recopt.allocation.kernels import gauss_newton as nl
+    from recopt.allocation.kernels import spline_eval as nl
+    from recopt.allocation.kernels.gauss_newton import GRID
 
     m = spline_model
     alloc = Allocator(m)
@@ -132,10 +133,10 @@ def test_the_allocators_polynomial_cells_are_the_models_spline(spline_model):
         assert k_i == pytest.approx(k[i], abs=1e-11)
         np.testing.assert_allclose([[e11, e12], [e21, e22]], E[i], atol=1e-11)
     s = alloc.settings
-    g = np.array(nl.fixed_pressures(s.p_min, s.p_max, nl.GRID))
+    g = np.array(nl.fixed_pressures(s.p_min, s.p_max, GRID))
     out = np.empty((2, g.size))
     for t in th[:50]:
-        _, it, v = nl._demand(cl, tt, t)
+        _, it, v = nl.demand(cl, tt, t)
         for c in range(2):
             nl.chamber_grid(cl, tt, tp, fx, t, c, g, out)
             np.testing.assert_allclose([nl._fixed(fx, it, v, c, a) for a in range(g.size)],

@@ -7,7 +7,7 @@ C code can never disagree with Python about a tolerance or a code.
 from __future__ import annotations
 
 from ..errors import ConfigurationError
-from .kernels import box_qp, gauss_newton, pipeline
+from .kernels import box_qp, gauss_newton, merit, pipeline
 from .kernels.codes import Code, Priority
 
 __all__ = ["SINGLE_PRECISION_TOLERANCES", "shared_constants"]
@@ -76,8 +76,8 @@ def shared_constants(precision: str = "double") -> dict[str, int | float]:
         "CODE_ITERATION_CAP": int(Code.ITERATION_CAP),
         "NL_HALVINGS": gauss_newton.HALVINGS,
         "NL_STEP_TOL": gauss_newton.STEP_TOL,
-        "NL_MERIT_TOL": gauss_newton.MERIT_TOL,
-        "NL_MERIT_FLOOR": gauss_newton.MERIT_FLOOR,
+        "NL_MERIT_TOL": merit.MERIT_TOL,
+        "NL_MERIT_FLOOR": merit.MERIT_FLOOR,
         "NL_DAMPINGS": gauss_newton.DAMPINGS,
         "NL_DAMPING_START": gauss_newton.DAMPING_START,
         "NL_DAMPING_GROWTH": gauss_newton.DAMPING_GROWTH,

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigurationError
-from .kernels import gauss_newton
+from .kernels import gauss_newton, spline_eval
 from .kernels.codes import Priority
 
 __all__ = ["FAMILIES", "Family", "family_of", "linear_tables", "spline_params",
@@ -117,8 +117,8 @@ def spline_tables(model: Any, params: np.ndarray, compiled: bool = True
     (:func:`~.gauss_newton.fixed`). The same arrays either way."""
     tt = np.ascontiguousarray(model.knots_theta, dtype=float)
     tp = np.ascontiguousarray(model.knots_pressure, dtype=float)
-    cl = gauss_newton.cells(np.asarray(model.coefficients, dtype=float), tt, tp)
-    fx = gauss_newton.fixed(cl, tt, tp, float(params[6]), float(params[7]), int(params[4]))
+    cl = spline_eval.cells(np.asarray(model.coefficients, dtype=float), tt, tp)
+    fx = spline_eval.fixed(cl, tt, tp, float(params[6]), float(params[7]), int(params[4]))
     return cl, tt, tp, fx
 
 

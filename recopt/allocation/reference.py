@@ -43,12 +43,12 @@ def dense_grid_optimum(allocator: Any, theta: np.ndarray, tau_d: np.ndarray,
 
     from ._jit import compiled
     from .families import spline_tables
-    from .kernels import gauss_newton
+    from .kernels import spline_eval
 
     if allocator.method != "nonlinear" or allocator.settings.priority is not None:
         raise ValueError("dense_grid_optimum needs a weighted 'nonlinear' Allocator")
-    objective = compiled(gauss_newton.objective)
-    grid_values = compiled(gauss_newton.chamber_grid)
+    objective = compiled(spline_eval.objective)
+    grid_values = compiled(spline_eval.chamber_grid)
     params = allocator.params
     tables = spline_tables(allocator.model, params)
     s = allocator.settings

@@ -22,7 +22,7 @@ import numpy as np
 
 from .._method import Kind, MethodImpl
 from ..families import spline_params
-from ..kernels import gauss_newton
+from ..kernels import branch_and_bound
 from ..kernels.codes import CODE_FAILED, CODE_MET, CODE_SATURATED
 from ._quiet import c_stdout_silenced
 from .nonlinear import check_pressure_box
@@ -100,5 +100,5 @@ def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
     check_pressure_box(settings, model)
     solve = IpoptSolve(model, settings, dict(settings.options))
     return MethodImpl(Kind.PYTHON, spline_params(settings, model),
-                      model_at=gauss_newton.model_at, solve_at=solve.solve_at,
+                      model_at=branch_and_bound.model_at, solve_at=solve.solve_at,
                       backend=solve.solver)

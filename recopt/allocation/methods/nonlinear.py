@@ -16,7 +16,7 @@ import numpy as np
 from ...errors import ConfigurationError
 from .._method import Kind, MethodImpl
 from ..families import spline_params
-from ..kernels import gauss_newton
+from ..kernels import branch_and_bound, gauss_newton
 
 if TYPE_CHECKING:
     from ...model import ModelLike
@@ -52,5 +52,5 @@ def build(settings: AllocatorSettings, model: ModelLike) -> MethodImpl:
     grid = _positive_int(options, "grid", gauss_newton.GRID, 2)
     max_iter = _positive_int(options, "max_iter", gauss_newton.MAX_ITER, 1)
     params = spline_params(settings, model, grid, max_iter)
-    return MethodImpl(Kind.NUMBA, params, model_at=gauss_newton.model_at,
-                      solve_at=gauss_newton.solve_at)
+    return MethodImpl(Kind.NUMBA, params, model_at=branch_and_bound.model_at,
+                      solve_at=branch_and_bound.solve_at)

@@ -1,0 +1,508 @@
+"""The nonlinear allocation's global optimum, certified: the end of the local search
+(:mod:`.gauss_newton`) as the incumbent, then a branch and bound over pressure boxes that
+either proves no point of the box is better by more than the tolerance or finds a better
+one and polishes it. Plain floats (numba-compiled; the C export ports it line by line).
+
+**Why it can prove anything.** At a fixed angle τ = t₁(p₁) + t₂(p₂) + passive and
+K = k₁(p₁) + k₂(p₂) + passive, each tᵢ, kᵢ a piecewise cubic in its own pressure. On a box
+B of half-widths h around its centre m, Taylor's theorem with the remainder bounded by each
+chamber's largest curvature on B (:func:`.spline_eval.curvature`, exact: the second
+derivative of a cubic is linear) gives [e_τ, e_K](p) = e(m) + E(m)(p − m) + ρ(p) with
+|ρ_τ| ≤ R_τ = ½(M₁h₁² + M₂h₂²) and likewise R_K. So, in the weighted norm ‖·‖_W,
+‖e(p)‖_W ≥ ‖e(m) + E(m)(p − m)‖_W − ‖(R_τ, R_K)‖_W, and the least of the linear part over
+B is the exact box QP (:func:`.box_qp.solve`) of the linearisation: a lower bound of the
+objective on B, second order in the box's size (no cluster of boxes around a minimum).
+
+**Weighted.** Boxes whose bound is within the tolerance of the incumbent's objective are
+dropped; the others are halved along the side whose curvature term is the larger, best
+bound first. Each bounded box also offers the linearisation's minimiser as a trial point;
+one better than the incumbent is polished by Gauss–Newton (:func:`.gauss_newton.descend`)
+and becomes the incumbent. The result is certified when no box is left: objective
+f ≤ f_lower + ``CERT_REL``·f + floor, the floor ``CERT_ABS``² · (w_τ·T² + w_K·S²) with T, S the
+torque and stiffness scales of the demand (|τ_d|, the passive torque and both chambers'
+values at the box's centre; likewise for the stiffness): rounding in those terms, not the
+optimiser, decides below it.
+
+**With a priority.** The least prioritised error over the box is exact: each chamber's
+range on its side (:func:`.spline_eval.value_range`) gives the range of the sum. The
+answer must have its prioritised error within ``CERT_REL`` relative (plus the floor
+``CERT_ABS`` · scale) of that least one; among such points the other error is minimised by
+the same branch and bound, a box's bound being the least of the other error's
+linearisation over the part of the box where the prioritised error's linearisation can
+still be within the band (a polygon: the least of a linear function is at a vertex).
+
+**Cost** is deterministic and bounded: at most ``NODES`` box bounds (each two chamber
+evaluations at the centre, the curvature over the spans the box touches, and one box QP),
+``POLISH`` descents, and with a priority the two chambers' ranges. A demand whose bound is
+not settled within ``NODES`` boxes, or with more than ``LIVE`` boxes waiting, is flagged
+uncertified (code ITERATION_CAP): the best point found is returned.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .box_qp import solve as qp_solve
+from .codes import (
+    CODE_ITERATION_CAP,
+    CODE_MET,
+    CODE_NOT_UNIQUE,
+    CODE_SATURATED,
+    PRIORITY_NONE,
+    PRIORITY_TORQUE,
+)
+from .gauss_newton import descend, local_solve
+from .merit import better, merit
+from .spline_eval import (
+    NO_MEMO,
+    chamber,
+    curvature,
+    demand,
+    evaluate,
+    model,
+    passive,
+    value_range,
+)
+
+__all__ = ["CERT_ABS", "CERT_REL", "EXCLUSION", "LIVE", "NODES", "POLISH", "certify", "model_at",
+           "solve", "solve_at"]
+
+#: The certificate's relative tolerance on the objective (and, with a priority, on the
+#: prioritised error's least value).
+CERT_REL = 1e-9
+#: Its absolute floor, relative to the demand's torque and stiffness scales (module
+#: docstring); also what "met" means: each error within CERT_ABS of its scale.
+CERT_ABS = 1e-9
+#: Most boxes bounded per demand.
+NODES = 400
+#: Most boxes waiting to be split at once.
+LIVE = 48
+#: Most Gauss–Newton polishes of better points the search finds.
+POLISH = 4
+#: The exclusion test is tried on a box whose hull with the incumbent is at most this many
+#: times its size along each side.
+EXCLUSION = 4.0
+
+
+def _box_terms(cl, tp, cache, it: int, v: float, base_t: float, base_k: float,
+               tau_d: float, k_d: float, a1: float, b1: float, a2: float, b2: float) -> tuple:
+    """The box's centre and half-widths, the errors and E at the centre, and each
+    chamber's curvature bounds on its side (:func:`.spline_eval.curvature`)."""
+    m1 = 0.5 * (a1 + b1)
+    m2 = 0.5 * (a2 + b2)
+    h1 = 0.5 * (b1 - a1)
+    h2 = 0.5 * (b2 - a2)
+    v1, d1, t1, q1 = chamber(cl, tp, cache, it, v, 0, m1)
+    v2, d2, t2, q2 = chamber(cl, tp, cache, it, v, 1, m2)
+    et = v2 - v1 - base_t - tau_d
+    ek = -(t2 - t1 - base_k) - k_d
+    cv1, cd1 = curvature(cl, tp, cache, it, v, 0, a1, b1)
+    cv2, cd2 = curvature(cl, tp, cache, it, v, 1, a2, b2)
+    return m1, m2, h1, h2, et, ek, -d1, d2, q1, -q2, cv1, cd1, cv2, cd2
+
+
+def _product(x: float, r: float, y: float, s: float) -> tuple[float, float]:
+    """The range of the product of [x − r, x + r] and [y − s, y + s] (r, s ≥ 0)."""
+    a = (x - r) * (y - s)
+    b = (x - r) * (y + s)
+    c = (x + r) * (y - s)
+    d = (x + r) * (y + s)
+    return min(min(a, b), min(c, d)), max(max(a, b), max(c, d))
+
+
+def _least_square(x: float, r: float) -> float:
+    """The least square of [x − r, x + r]."""
+    g = abs(x) - r
+    return g * g if g > 0.0 else 0.0
+
+
+def _gradient_range(params, t: tuple) -> tuple[float, float, float, float]:
+    """The range of ½∂f/∂p₁ and ½∂f/∂p₂ of the weighted objective on a box
+    (:func:`_box_terms` ``t``): w_τ e_τ ∂e_τ/∂pᵢ + w_K e_K ∂e_K/∂pᵢ, in interval
+    arithmetic from the errors' and E's ranges."""
+    (_, _, h1, h2, et, ek, e11, e12, e21, e22, cv1, cd1, cv2, cd2) = t
+    wt, wk = params[0], params[1]
+    rt = abs(e11) * h1 + abs(e12) * h2 + 0.5 * (cv1 * h1 * h1 + cv2 * h2 * h2)
+    rk = abs(e21) * h1 + abs(e22) * h2 + 0.5 * (cd1 * h1 * h1 + cd2 * h2 * h2)
+    a_lo, a_hi = _product(et, rt, e11, cv1 * h1)
+    b_lo, b_hi = _product(ek, rk, e21, cd1 * h1)
+    c_lo, c_hi = _product(et, rt, e12, cv2 * h2)
+    d_lo, d_hi = _product(ek, rk, e22, cd2 * h2)
+    return (wt * a_lo + wk * b_lo, wt * a_hi + wk * b_hi, wt * c_lo + wk * d_lo,
+            wt * c_hi + wk * d_hi)
+
+
+def _convex(params, t: tuple) -> bool:
+    """Whether the weighted objective is convex on a box (:func:`_box_terms` ``t``): its
+    Hessian, 2(JᵀWJ + w_τ e_τ diag(∂²e_τ/∂pᵢ²) + w_K e_K diag(∂²e_K/∂pᵢ²)) — diagonal second
+    derivatives, each error being a sum of one-pressure terms — positive definite at every
+    point, by interval arithmetic (diagonal lower bounds, off-diagonal magnitude)."""
+    (_, _, h1, h2, et, ek, e11, e12, e21, e22, cv1, cd1, cv2, cd2) = t
+    wt, wk = params[0], params[1]
+    mt = abs(et) + abs(e11) * h1 + abs(e12) * h2 + 0.5 * (cv1 * h1 * h1 + cv2 * h2 * h2)
+    mk = abs(ek) + abs(e21) * h1 + abs(e22) * h2 + 0.5 * (cd1 * h1 * h1 + cd2 * h2 * h2)
+    g11 = (wt * _least_square(e11, cv1 * h1) + wk * _least_square(e21, cd1 * h1)
+           - (wt * mt * cv1 + wk * mk * cd1))
+    g22 = (wt * _least_square(e12, cv2 * h2) + wk * _least_square(e22, cd2 * h2)
+           - (wt * mt * cv2 + wk * mk * cd2))
+    a_lo, a_hi = _product(e11, cv1 * h1, e12, cv2 * h2)
+    b_lo, b_hi = _product(e21, cd1 * h1, e22, cd2 * h2)
+    g12 = max(abs(wt * a_lo + wk * b_lo), abs(wt * a_hi + wk * b_hi))
+    return g11 > 0.0 and g22 > 0.0 and g11 * g22 > g12 * g12
+
+
+def _bound(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, params,
+           tau_d: float, k_d: float, band: float, lo1: float, hi1: float, lo2: float,
+           hi2: float, a1: float, b1: float, a2: float, b2: float) -> tuple:
+    """A lower bound of the merit on the box [a1, b1] × [a2, b2] (weighted: of the
+    objective; with a priority: of the other error's term, over the part of the box where
+    the prioritised error can be within ``band``; inf if nowhere), the side to split
+    (0 or 1) and the trial point (the linearisation's box minimiser).
+
+    Weighted, where the objective is monotone in a pressure over the box (the gradient's
+    range excludes 0: the monotonicity test of interval branch and bound), its least value
+    lies on one face: inf if that face is inside the allocation's box [lo1, hi1] ×
+    [lo2, hi2] (the neighbouring box holds it), else the bound of that face."""
+    t = _box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, a1, b1, a2, b2)
+    if params[2] == PRIORITY_NONE:
+        for _ in range(2):
+            g1_lo, g1_hi, g2_lo, g2_hi = _gradient_range(params, t)
+            if a1 < b1 and (g1_lo > 0.0 or g1_hi < 0.0):
+                if (a1 > lo1) if g1_lo > 0.0 else (b1 < hi1):
+                    return math.inf, 0, a1, a2
+                if g1_lo > 0.0:
+                    b1 = a1
+                else:
+                    a1 = b1
+            elif a2 < b2 and (g2_lo > 0.0 or g2_hi < 0.0):
+                if (a2 > lo2) if g2_lo > 0.0 else (b2 < hi2):
+                    return math.inf, 0, a1, a2
+                if g2_lo > 0.0:
+                    b2 = a2
+                else:
+                    a2 = b2
+            else:
+                break
+            t = _box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, a1, b1, a2, b2)
+    (m1, m2, h1, h2, et, ek, e11, e12, e21, e22, cv1, cd1, cv2, cd2) = t
+    hh1 = h1 * h1
+    hh2 = h2 * h2
+    rt = 0.5 * (cv1 * hh1 + cv2 * hh2)
+    rk = 0.5 * (cd1 * hh1 + cd2 * hh2)
+    wt, wk = params[0], params[1]
+    side = 0 if (wt * cv1 * cv1 + wk * cd1 * cd1) * hh1 * hh1 >= (
+        wt * cv2 * cv2 + wk * cd2 * cd2) * hh2 * hh2 else 1
+    if cv1 == 0.0 and cd1 == 0.0 and cv2 == 0.0 and cd2 == 0.0:
+        side = 0 if h1 >= h2 else 1
+    s1, s2, _ = qp_solve(e11, e12, e21, e22, -et, -ek, wt, wk, int(params[2]), -h1, h1,
+                         -h2, h2)
+    c1 = min(max(m1 + s1, a1), b1)
+    c2 = min(max(m2 + s2, a2), b2)
+    if params[2] == PRIORITY_NONE:
+        lt = et + e11 * s1 + e12 * s2
+        lk = ek + e21 * s1 + e22 * s2
+        root = math.sqrt(wt * lt * lt + wk * lk * lk) - math.sqrt(wt * rt * rt + wk * rk * rk)
+        lb = root * root if root > 0.0 else 0.0
+        return lb, side, c1, c2
+    if params[2] == PRIORITY_TORQUE:
+        lb = _band_bound(et, e11, e12, rt, ek, e21, e22, rk, band, h1, h2)
+        return wk * lb, side, c1, c2
+    lb = _band_bound(ek, e21, e22, rk, et, e11, e12, rt, band, h1, h2)
+    return wt * lb, side, c1, c2
+
+
+def _band_bound(p0: float, g1: float, g2: float, rp: float, s0: float, f1: float,
+                f2: float, rs: float, band: float, h1: float, h2: float) -> float:
+    """The least squared other error on a box (half-widths h1, h2 about its centre) over
+    the points where the prioritised error can be within ``band``: its linearisation
+    p0 + g·s within band + rp (the remainder bound). That part of the box is a polygon;
+    the other error's linearisation s0 + f·s takes its extremes at the polygon's
+    vertices — box corners inside the band, and where the band's two edge lines cross
+    the box's sides — and its distance from zero, less its remainder bound rs, squared,
+    is the bound (inf if the polygon is empty)."""
+    lim = band + rp
+    least = math.inf
+    most = -math.inf
+    for k in range(12):
+        if k < 4:  # the corners
+            x1 = h1 if k % 2 == 0 else -h1
+            x2 = h2 if k < 2 else -h2
+            if abs(p0 + g1 * x1 + g2 * x2) > lim:
+                continue
+        else:  # band edge e (±lim) across side k: x1 = ±h1 or x2 = ±h2
+            edge = lim if k < 8 else -lim
+            j = k % 4
+            if j < 2:
+                x1 = h1 if j == 0 else -h1
+                if g2 == 0.0:
+                    continue
+                x2 = (edge - p0 - g1 * x1) / g2
+                if not abs(x2) <= h2:
+                    continue
+            else:
+                x2 = h2 if j == 2 else -h2
+                if g1 == 0.0:
+                    continue
+                x1 = (edge - p0 - g2 * x2) / g1
+                if not abs(x1) <= h1:
+                    continue
+        val = s0 + f1 * x1 + f2 * x2
+        least = min(least, val)
+        most = max(most, val)
+    if least > most:
+        return math.inf
+    gap = (least if least > 0.0 else (-most if most < 0.0 else 0.0)) - rs
+    return gap * gap if gap > 0.0 else 0.0
+
+
+def _prioritised(params, tau: float, k: float, tau_d: float, k_d: float) -> float:
+    """The prioritised error's magnitude at a point of torque τ and stiffness K."""
+    return abs(tau - tau_d) if params[2] == PRIORITY_TORQUE else abs(k - k_d)
+
+
+def _improves(params, band: float, c0: float, c1: float, cp: float, i0: float, i1: float,
+              ip: float) -> bool:
+    """Whether a point of merit (c0, c1) and prioritised error cp is better than the
+    incumbent's (i0, i1, ip). Weighted: the merit (:func:`.merit.better`). With a priority:
+    within the band, the other error decides; a point within it beats one outside it;
+    outside it, the merit decides."""
+    if params[2] == PRIORITY_NONE:
+        return better(c0, c1, i0, i1)
+    inside_c = cp <= band
+    inside_i = ip <= band
+    if inside_c and inside_i:
+        return c1 < i1
+    if inside_c or inside_i:
+        return inside_c
+    return better(c0, c1, i0, i1)
+
+
+def _least_prioritised(cl, tp, cache, it: int, v: float, base_t: float, base_k: float,
+                       params, tau_d: float, k_d: float, lo1: float, hi1: float, lo2: float,
+                       hi2: float) -> float:
+    """The least prioritised error over the box, exactly (to rounding): the sum's range is
+    the sum of each chamber's range on its side."""
+    if params[2] == PRIORITY_TORQUE:  # e_τ = c₂ − c₁ − base_t − τ_d
+        a_lo, a_hi = value_range(cl, tp, cache, it, v, 0, 0, lo1, hi1)
+        b_lo, b_hi = value_range(cl, tp, cache, it, v, 1, 0, lo2, hi2)
+        lo = b_lo - a_hi - base_t - tau_d
+        hi = b_hi - a_lo - base_t - tau_d
+    else:  # e_K = ∂c₁/∂θ − ∂c₂/∂θ + base_k − K_d
+        a_lo, a_hi = value_range(cl, tp, cache, it, v, 0, 4, lo1, hi1)
+        b_lo, b_hi = value_range(cl, tp, cache, it, v, 1, 4, lo2, hi2)
+        lo = a_lo - b_hi + base_k - k_d
+        hi = a_hi - b_lo + base_k - k_d
+    return lo if lo > 0.0 else (-hi if hi < 0.0 else 0.0)
+
+
+def _defect(params, end: tuple, tau_d: float, k_d: float, lo1: float, hi1: float,
+            lo2: float, hi2: float, w1: float, w2: float) -> float:
+    """How far the incumbent is from stationary, times the distances w1, w2: the
+    first-order decrease the objective could have toward a point that far (its gradient's
+    components that point into the box; at a bound, only into it)."""
+    et = params[0] * (end[6] - tau_d)
+    ek = params[1] * (end[7] - k_d)
+    g1 = 2.0 * (et * end[8] + ek * end[10])
+    g2 = 2.0 * (et * end[9] + ek * end[11])
+    d1 = max(-g1, 0.0) if end[0] <= lo1 else (max(g1, 0.0) if end[0] >= hi1 else abs(g1))
+    d2 = max(-g2, 0.0) if end[1] <= lo2 else (max(g2, 0.0) if end[1] >= hi2 else abs(g2))
+    return d1 * w1 + d2 * w2
+
+
+def _scales(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, tau_d: float,
+            k_d: float, lo1: float, hi1: float, lo2: float, hi2: float) -> tuple[float, float]:
+    """The demand's torque and stiffness scales (N·m, N·m/rad): the magnitudes of the
+    terms whose sum is each error, at the box's centre."""
+    v1, _, t1, _ = chamber(cl, tp, cache, it, v, 0, 0.5 * (lo1 + hi1))
+    v2, _, t2, _ = chamber(cl, tp, cache, it, v, 1, 0.5 * (lo2 + hi2))
+    return (abs(tau_d) + abs(base_t) + abs(v1) + abs(v2),
+            abs(k_d) + abs(base_k) + abs(t1) + abs(t2))
+
+
+def _end_at(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, p1: float,
+            p2: float, f0: float, f1: float) -> tuple:
+    """A point as an end of :func:`.gauss_newton.descend` (code SATURATED, converged)."""
+    tau, k, e11, e12, e21, e22 = model(cl, tp, cache, it, v, base_t, base_k, p1, p2)
+    return p1, p2, f0, f1, CODE_SATURATED, True, tau, k, e11, e12, e21, e22
+
+
+def _cut(params, band: float, floor: float, end: tuple, inc_p: float) -> float:
+    """The bound a box must stay below to be worth splitting: the incumbent's value (the
+    objective; with a priority the other error's term if the prioritised one is within
+    the band, else inf) less the certificate's tolerance."""
+    if params[2] == PRIORITY_NONE:
+        ub = end[2]
+    else:
+        ub = end[3] if inc_p <= band else math.inf
+    return ub - (CERT_REL * ub + floor)
+
+
+def _visit(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, params,
+           tau_d: float, k_d: float, band: float, floor: float, lo1: float, hi1: float,
+           lo2: float, hi2: float, a1: float, b1: float, a2: float, b2: float, end: tuple,
+           inc_p: float, polishes: int, boxes, n_live: int) -> tuple:
+    """Bound the box [a1, b1] × [a2, b2]; if it may hold a better point, try its trial
+    point (polished by Gauss–Newton if better than the incumbent, up to ``POLISH``
+    times in all) and, if it still may, add it to the waiting boxes. Returns (end, inc_p,
+    polishes, n_live, full): the incumbent, its prioritised error, the polishes so far, the
+    waiting boxes' count, and whether a box had to be added to a full list."""
+    lb, side, c1, c2 = _bound(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, band,
+                              lo1, hi1, lo2, hi2, a1, b1, a2, b2)
+    if not lb < _cut(params, band, floor, end, inc_p):
+        return end, inc_p, polishes, n_live, False
+    if params[2] == PRIORITY_NONE and end[5]:
+        # where the objective is convex on the box together with the incumbent, a
+        # stationary point, no point of the box is lower than the incumbent less its
+        # stationarity defect times the distance (the exclusion test)
+        x1, x2 = end[0], end[1]
+        u1, w1 = min(a1, x1), max(b1, x1)
+        u2, w2 = min(a2, x2), max(b2, x2)
+        if w1 - u1 <= EXCLUSION * (b1 - a1) and w2 - u2 <= EXCLUSION * (b2 - a2):
+            if _convex(params, _box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d,
+                                          u1, w1, u2, w2)):
+                lb = max(lb, end[2] - _defect(params, end, tau_d, k_d, lo1, hi1, lo2, hi2,
+                                              w1 - u1, w2 - u2))
+                if not lb < _cut(params, band, floor, end, inc_p):
+                    return end, inc_p, polishes, n_live, False
+    t_c, k_c = model(cl, tp, cache, it, v, base_t, base_k, c1, c2)[:2]
+    f0, f1 = merit(params, t_c, k_c, tau_d, k_d)
+    cp = _prioritised(params, t_c, k_c, tau_d, k_d)
+    if _improves(params, band, f0, f1, cp, end[2], end[3], inc_p):
+        end = _end_at(cl, tp, cache, it, v, base_t, base_k, c1, c2, f0, f1)
+        inc_p = cp
+        if polishes < POLISH:
+            polishes += 1
+            q = descend(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, lo1, hi1,
+                        lo2, hi2, c1, c2, f0, f1, NO_MEMO, NO_MEMO)
+            qp = _prioritised(params, q[6], q[7], tau_d, k_d)
+            if _improves(params, band, q[2], q[3], qp, f0, f1, cp):
+                end, inc_p = q, qp
+        if not lb < _cut(params, band, floor, end, inc_p):
+            return end, inc_p, polishes, n_live, False
+    if n_live == boxes.shape[0]:
+        return end, inc_p, polishes, n_live, True
+    boxes[n_live, 0] = a1
+    boxes[n_live, 1] = b1
+    boxes[n_live, 2] = a2
+    boxes[n_live, 3] = b2
+    boxes[n_live, 4] = lb
+    boxes[n_live, 5] = side
+    return end, inc_p, polishes, n_live + 1, False
+
+
+def certify(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, params,
+            tau_d: float, k_d: float, lo1: float, hi1: float, lo2: float, hi2: float,
+            end: tuple) -> tuple:
+    """The branch and bound from the local search's ``end`` (:func:`.gauss_newton.descend`'s
+    tuple). Returns (certified, met, end): whether the end — ``end`` or a better point
+    found and polished — is certified globally optimal to the tolerance, whether it meets
+    the demand (each error within ``CERT_ABS`` of its scale), and that end."""
+    scale_t, scale_k = _scales(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, lo1, hi1,
+                               lo2, hi2)
+    wt, wk = params[0], params[1]
+    if params[2] == PRIORITY_NONE:
+        band = 0.0
+        floor = CERT_ABS * CERT_ABS * (wt * scale_t * scale_t + wk * scale_k * scale_k)
+    else:
+        least = _least_prioritised(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d,
+                                   lo1, hi1, lo2, hi2)
+        if params[2] == PRIORITY_TORQUE:
+            band = least * (1.0 + CERT_REL) + CERT_ABS * scale_t
+            floor = CERT_ABS * CERT_ABS * wk * scale_k * scale_k
+        else:
+            band = least * (1.0 + CERT_REL) + CERT_ABS * scale_k
+            floor = CERT_ABS * CERT_ABS * wt * scale_t * scale_t
+    boxes = np.empty((LIVE, 6))
+    inc_p = _prioritised(params, end[6], end[7], tau_d, k_d)
+    end, inc_p, polishes, n_live, full = _visit(
+        cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, band, floor, lo1, hi1, lo2,
+        hi2, lo1, hi1, lo2, hi2, end, inc_p, 0, boxes, 0)
+    nodes = 1
+    certified = False
+    while not full:
+        cut = _cut(params, band, floor, end, inc_p)
+        best = -1
+        best_lb = math.inf
+        for i in range(n_live):
+            if boxes[i, 4] < best_lb:
+                best, best_lb = i, boxes[i, 4]
+        if best < 0 or not best_lb < cut:
+            certified = True  # every box left is within the tolerance of the incumbent
+            break
+        if nodes + 2 > NODES:
+            break  # the budget is spent: uncertified
+        a1, b1, a2, b2 = boxes[best, 0], boxes[best, 1], boxes[best, 2], boxes[best, 3]
+        split = boxes[best, 5]
+        n_live -= 1
+        for j in range(6):
+            boxes[best, j] = boxes[n_live, j]
+        for half in range(2):
+            if split == 0.0:
+                mid = 0.5 * (a1 + b1)
+                h1, h2, h3, h4 = (a1, mid, a2, b2) if half == 0 else (mid, b1, a2, b2)
+            else:
+                mid = 0.5 * (a2 + b2)
+                h1, h2, h3, h4 = (a1, b1, a2, mid) if half == 0 else (a1, b1, mid, b2)
+            end, inc_p, polishes, n_live, full = _visit(
+                cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, band, floor, lo1,
+                hi1, lo2, hi2, h1, h2, h3, h4, end, inc_p, polishes, boxes, n_live)
+            nodes += 1
+            if full:
+                break
+    met = (abs(end[6] - tau_d) <= CERT_ABS * scale_t
+           and abs(end[7] - k_d) <= CERT_ABS * scale_k)
+    return certified, met, end
+
+
+def solve(cl, tt, tp, fx, params, theta: float, tau_d: float, k_d: float,
+          lo1: float, hi1: float, lo2: float, hi2: float) -> tuple:
+    """The nonlinear allocation at one angle: the local search, then its certificate.
+
+    ``cl``: the chambers' polynomial cells (:func:`.spline_eval.cells`, N·m); ``tt``,
+    ``tp``: knot vectors (rad, bar); ``fx``: the fixed-pressure cubics
+    (:func:`.spline_eval.fixed`); ``params``: w_τ, w_K, priority code, passive (1: counted
+    once), grid points, iteration cap, and the box ``fx`` was built for, p_min, p_max
+    (bar). Returns (p1, p2, code, e11, e12, e21, e22, r1, r2): the pressures, the result
+    code and the linearisation at them ([τ, K] = E·p + r there). The code describes the
+    answer: CODE_MET if it meets the demand (each error within ``CERT_ABS`` of its
+    scale); else, if certified, CODE_NOT_UNIQUE where its linearisation is singular and
+    CODE_SATURATED elsewhere; CODE_ITERATION_CAP if not certified.
+    """
+    cache, it, v = demand(cl, tt, theta)
+    base_t, base_k = passive(fx, it, v, params)
+    end = local_solve(cl, tp, fx, cache, it, v, base_t, base_k, params, tau_d, k_d, lo1,
+                      hi1, lo2, hi2)
+    certified, met, end = certify(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d,
+                                  lo1, hi1, lo2, hi2, end)
+    p1, p2 = end[0], end[1]
+    tau, k, e11, e12, e21, e22 = end[6], end[7], end[8], end[9], end[10], end[11]
+    if not certified:
+        code = CODE_ITERATION_CAP
+    elif met:
+        code = CODE_MET
+    elif end[4] == CODE_NOT_UNIQUE:
+        code = CODE_NOT_UNIQUE
+    else:
+        code = CODE_SATURATED
+    r1 = tau - (e11 * p1 + e12 * p2)
+    r2 = k - (e21 * p1 + e22 * p2)
+    return p1, p2, code, e11, e12, e21, e22, r1, r2
+
+
+def model_at(tables, params, th: float, z: float, p1: float, p2: float) -> tuple[float,
+                                                                                 float]:
+    """The pipeline's hook: torque (N·m) and stiffness (N·m/rad) at (p1, p2) bar, angle
+    ``th``; ``tables`` = (cells, tt, tp, fixed). The family has no hysteresis band: z is
+    not read."""
+    cl, tt, tp, fx = tables
+    return evaluate(cl, tt, tp, fx, params, th, p1, p2)
+
+
+def solve_at(tables, params, th: float, z: float, tau_d: float, k_d: float, lo1: float,
+             hi1: float, lo2: float, hi2: float) -> tuple:
+    """The pipeline's hook: :func:`solve` at angle ``th`` (z is not read). Returns (p1, p2,
+    code, E₁₁, E₁₂, E₂₁, E₂₂, r₁, r₂)."""
+    cl, tt, tp, fx = tables
+    return solve(cl, tt, tp, fx, params, th, tau_d, k_d, lo1, hi1, lo2, hi2)
