@@ -139,7 +139,7 @@ def test_the_allocators_polynomial_cells_are_the_models_spline(spline_model):
         _, it, v = nl.demand(cl, tt, t)
         for c in range(2):
             nl.chamber_grid(cl, tt, tp, fx, t, c, g, out)
-            np.testing.assert_allclose([nl._fixed(fx, it, v, c, a) for a in range(g.size)],
+            np.testing.assert_allclose([nl.fixed_value(fx, it, v, c, a) for a in range(g.size)],
                                        out.T, rtol=0, atol=1e-11)
 
 
