@@ -73,8 +73,9 @@ METHODS: dict[str, MethodInfo] = {
     "casadi": MethodInfo("recopt.allocation.methods.casadi", "CasADi qpsol with qpOASES",
                          None, "casadi", concurrent=False, compiled_batch=False),
     "nonlinear": MethodInfo("recopt.allocation.methods.nonlinear",
-                            "Gauss–Newton with the exact box QP as its step, from a start "
-                            "grid; for models nonlinear in pressure (their default)",
+                            "the certified global optimum: Gauss–Newton from a start grid, "
+                            "then branch and bound; for models nonlinear in pressure (their "
+                            "default)",
                             families=("spline",), priorities=_ALL_PRIORITIES,
                             exportable=True),
     "ipopt": MethodInfo("recopt.allocation.methods.ipopt",

@@ -34,8 +34,8 @@ class Code(IntEnum):
     NOT_UNIQUE = 2
     #: The solver failed (an exception, a non-finite answer, a status other than solved).
     FAILED = 3
-    #: An iterative solve ended by its iteration cap, or with no step lowering the
-    #: objective, before it could certify its point.
+    #: The solve could not certify its point as the optimum within its budget (the
+    #: nonlinear allocation's branch and bound, :mod:`.branch_and_bound`).
     ITERATION_CAP = 4
 
 
@@ -66,10 +66,11 @@ class Status(IntEnum):
     #: solved); the fallback of ``on_invalid`` ("hold": the previous pressures, otherwise
     #: both chambers at p_min), within the rate-limited box, was returned.
     FAILED = 5
-    #: Only for models nonlinear in pressure (method ``nonlinear``): the Gauss–Newton
-    #: iteration ended — by its cap, or with no step lowering the objective — before it
-    #: could certify the result. The pressures are the best found (in the box, never
-    #: worse than the start search), but not certified optimal.
+    #: Only for models nonlinear in pressure (method ``nonlinear``): the branch and bound
+    #: that certifies the global optimum spent its budget of boxes before it could prove
+    #: that no point of the box is better by more than its tolerance. The pressures are the
+    #: best found (in the box, never worse than the local search's end), but not certified
+    #: optimal.
     ITERATION_LIMIT = 6
 
     @property
@@ -117,7 +118,7 @@ MESSAGES: dict[Status, str] = {
     Status.OUT_OF_RANGE: "the angle was outside the model's range and was clamped to it",
     Status.INVALID: "invalid input; the on_invalid fallback pressures",
     Status.FAILED: "the solver failed; the on_invalid fallback pressures",
-    Status.ITERATION_LIMIT: "the iteration stopped before it could certify its point; the "
+    Status.ITERATION_LIMIT: "the search could not certify its point as the optimum; the "
                             "best point found",
 }
 
