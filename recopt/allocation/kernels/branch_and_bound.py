@@ -10,8 +10,11 @@ chamber's largest curvature on B (:func:`.spline_eval.curvature`, exact: the sec
 derivative of a cubic is linear) gives [e_τ, e_K](p) = e(m) + E(m)(p − m) + ρ(p) with
 |ρ_τ| ≤ R_τ = ½(M₁h₁² + M₂h₂²) and likewise R_K. So, in the weighted norm ‖·‖_W,
 ‖e(p)‖_W ≥ ‖e(m) + E(m)(p − m)‖_W − ‖(R_τ, R_K)‖_W, and the least of the linear part over
-B is the exact box QP (:func:`.box_qp.solve`) of the linearisation: a lower bound of the
-objective on B, second order in the box's size (no cluster of boxes around a minimum).
+B is the distance from the origin to a zonotope — the linearisation's image of B (a
+parallelogram) widened by the remainder's rectangle (:func:`_distance`): a lower bound of
+the objective on B, second order in the box's size (no cluster of boxes around a minimum),
+and exact along the remainder's directions (so a stiff error's remainder does not count
+where only the soft error is left: extreme weight ratios certify too).
 
 **Weighted.** Boxes whose bound is within the tolerance of the incumbent's objective are
 dropped; the others are halved along the side whose curvature term is the larger, best
@@ -201,16 +204,61 @@ def _bound(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, param
     c1 = min(max(m1 + s1, a1), b1)
     c2 = min(max(m2 + s2, a2), b2)
     if params[2] == PRIORITY_NONE:
-        lt = et + e11 * s1 + e12 * s2
-        lk = ek + e21 * s1 + e22 * s2
-        root = math.sqrt(wt * lt * lt + wk * lk * lk) - math.sqrt(wt * rt * rt + wk * rk * rk)
-        lb = root * root if root > 0.0 else 0.0
-        return lb, side, c1, c2
+        st = math.sqrt(wt)
+        sk = math.sqrt(wk)
+        lb = _distance(st * et, sk * ek, st * e11 * h1, sk * e21 * h1, st * e12 * h2,
+                       sk * e22 * h2, st * rt, sk * rk)
+        return lb * lb, side, c1, c2
     if params[2] == PRIORITY_TORQUE:
         lb = _band_bound(et, e11, e12, rt, ek, e21, e22, rk, band, h1, h2)
         return wk * lb, side, c1, c2
     lb = _band_bound(ek, e21, e22, rk, et, e11, e12, rt, band, h1, h2)
     return wt * lb, side, c1, c2
+
+
+def _distance(cx: float, cy: float, g1x: float, g1y: float, g2x: float, g2y: float,
+              rx: float, ry: float) -> float:
+    """A lower bound of the distance from the origin to the zonotope centred at (cx, cy)
+    with generators (g1x, g1y), (g2x, g2y), (rx, 0), (0, ry) — the errors the box can
+    reach, in the weighted norm's coordinates: the linearisation's parallelogram widened
+    by the remainder's rectangle. By duality any unit n gives −n·c − Σ|n·gᵢ| ≤ the
+    distance; the largest over the edges' normals and the directions to the vertices is
+    the distance itself (the nearest point lies on an edge or is a vertex). Exact in the
+    remainder's directions: the remainder lowers the bound only along the direction in
+    which it moves the errors toward zero (in the weighted norm), unlike the triangle
+    inequality's ‖ℓ‖ − ‖R‖, which loses the stiff error's whole remainder even where
+    only the soft one is left."""
+    best = 0.0
+    for k in range(24):
+        if k < 8:  # ± the normal of generator k // 2
+            j = k // 2
+            if j == 0:
+                nx, ny = -g1y, g1x
+            elif j == 1:
+                nx, ny = -g2y, g2x
+            elif j == 2:
+                nx, ny = 0.0, rx
+            else:
+                nx, ny = -ry, 0.0
+            if k % 2 == 1:
+                nx, ny = -nx, -ny
+        else:  # toward the origin from vertex c + Σ ±gᵢ (the signs: bits of k − 8)
+            b = k - 8
+            s1 = 1.0 if b & 1 else -1.0
+            s2 = 1.0 if b & 2 else -1.0
+            s3 = 1.0 if b & 4 else -1.0
+            s4 = 1.0 if b & 8 else -1.0
+            nx = -(cx + s1 * g1x + s2 * g2x + s3 * rx)
+            ny = -(cy + s1 * g1y + s2 * g2y + s4 * ry)
+        norm = math.sqrt(nx * nx + ny * ny)
+        if not norm > 0.0:
+            continue
+        nx /= norm
+        ny /= norm
+        d = -(nx * cx + ny * cy) - (abs(nx * g1x + ny * g1y) + abs(nx * g2x + ny * g2y)
+                                     + abs(nx * rx) + abs(ny * ry))
+        best = max(best, d)
+    return best
 
 
 def _band_bound(p0: float, g1: float, g2: float, rp: float, s0: float, f1: float,
