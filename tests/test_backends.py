@@ -2,16 +2,18 @@
 
 Tolerances, and why:
 
-* ``osqp`` — 1e-6 bar: eps_abs = eps_rel = 1e-10 plus polishing (an exact KKT solve on the
+* ``osqp`` — 1e-6 bar: eps_abs = eps_rel = 1e-12 plus polishing (an exact KKT solve on the
   detected active set); measured ≲ 1e-9 bar.
 * ``casadi`` — 1e-6 bar: qpOASES is an active-set method, exact up to its 1e-12 termination
   tolerance; measured ≲ 1e-9 bar.
 * ``cvxpy`` — 5e-4 bar: Clarabel is an interior-point method. Where the unconstrained optimum
   lies exactly on a bound (degenerate complementarity: an active bound with zero
   multiplier, a quarter of these demands by construction) interior-point iterates approach
-  it only like the square root of the tolerance: measured median 1.5e-11 bar, 99th
-  percentile 1.9e-5 bar, worst 3.2e-4 bar in 10,000 at 1e-10 tolerances; tighter ones end
-  "optimal_inaccurate" and worse.
+  it only like the square root of the tolerance: at its former 1e-10 tolerances 1,034 of
+  the 4,905 reachable demands ended more than 1e-6 bar off, at today's (gap 1e-16, see
+  ``recopt/allocation/methods/cvxpy.py``) 11 do, and say so (ITERATION_LIMIT).
+* Status codes describe each backend's own answer (see ``test_backend_status.py``): met to
+  1e-6 bar per chamber, else the best compromise, else ITERATION_LIMIT.
 * Pressures are compared where the weighted problem is well posed, cond(W^½E) ≤ 300 (the
   virtual sREC's fitted model has 18–22 over its whole range, with the default weights).
   In a nearly flat valley (ill-conditioned or singular E) the objective barely changes
@@ -31,7 +33,12 @@ from allocation_cases import args, objective, problem, random_problems
 
 from recopt import Allocator
 from recopt.allocation import qp_backends
-from recopt.allocation.kernels.codes import CODE_FAILED, CODE_MET
+from recopt.allocation.kernels.codes import (
+    CODE_FAILED,
+    CODE_ITERATION_CAP,
+    CODE_MET,
+    CODE_SATURATED,
+)
 from recopt.allocation.methods._qp_backend import SolverFailed
 
 N = 10_000
@@ -76,10 +83,36 @@ def test_qp_backends_match_exact(method, model, cases, reference):
     f_ref = objective(cases, np.arange(n), ref[:n, 0], ref[:n, 1], *weights)[ok]
     f_got = objective(cases, np.arange(n), got[:, 0], got[:, 1], *weights)[ok]
     # exact is optimal (never beaten beyond round-off) and the backends reach its optimum
+    # wherever they do not say they stopped short of it (ITERATION_LIMIT)
     assert np.all(f_ref <= f_got + 1e-10 * (1 + f_got))
-    assert np.all(f_got <= f_ref + 1e-8 + 1e-8 * f_ref)
-    # status codes are the exact analysis's, shared by every QP backend
-    np.testing.assert_array_equal(got[ok, 2], ref[:n][ok, 2])
+    reached = (got[ok, 2] != CODE_ITERATION_CAP)
+    assert np.all((f_got <= f_ref + 1e-8 + 1e-8 * f_ref)[reached])
+    # the codes describe each backend's own answer (recopt.allocation.methods._qp_backend):
+    # met to 1e-6 bar per chamber, recomputed here from the returned pressures
+    i = np.arange(n)
+    et = np.abs(cases["e11"] * got[:, 0] + cases["e12"] * got[:, 1] + cases["r1"]
+                - cases["tau_d"])
+    ek = np.abs(cases["e21"] * got[:, 0] + cases["e22"] * got[:, 1] + cases["r2"]
+                - cases["k_d"])
+    met = ((et <= 1e-6 * (np.abs(cases["e11"]) + np.abs(cases["e12"])) + 1e-11)
+           & (ek <= 1e-6 * (np.abs(cases["e21"]) + np.abs(cases["e22"])) + 1e-11))
+    code, ref_code = got[:, 2], ref[:n, 2]
+    assert np.all(met[code == CODE_MET])
+    assert not np.any(met[(code == CODE_ITERATION_CAP) & (ref_code == CODE_MET)])
+    # it differs from the exact analysis's only where the answer misses the optimum (rare:
+    # OSQP and qpOASES on ill-conditioned problems, Clarabel where the demand is met on a
+    # bound), or where the answer meets a demand the exact analysis calls saturated (a
+    # singular E whose attainable line passes exactly through a corner: its own point
+    # meets it too)
+    differ = ok & (code != ref_code)
+    missed = code == CODE_ITERATION_CAP
+    assert np.sum(missed) <= 2e-3 * n, np.sum(missed)
+    if method != "cvxpy":
+        assert not np.any(missed & well_posed)
+    corner = differ & ~missed
+    assert np.all((code[corner] == CODE_MET) & (ref_code[corner] == CODE_SATURATED))
+    assert np.all(objective(cases, i[corner], ref[:n][corner, 0], ref[:n][corner, 1],
+                            1.0, 1.0) < 1e-20)
 
 
 def test_osqp_raw_answers_respect_the_bounds(model, cases):

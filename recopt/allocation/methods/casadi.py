@@ -2,7 +2,8 @@
 
 The objective is written symbolically in the pressures and the parameters
 (E, d, weights); CasADi derives the QP's Hessian and gradient from it, and qpOASES (an
-active-set method) solves it. Per call only the parameter values and the bounds change.
+active-set method) solves it. Per call only the parameter values (the normalised E, d and
+weights of :class:`~._qp_backend.QPBackend`) and the bounds change.
 qpOASES prints its banner on the first solve of a new solver only, so one warm-up solve
 at build time runs with fd 1 silenced; calls on the real-time path redirect nothing. A
 solve that qpOASES does not report as a success is a failure (status FAILED).
@@ -43,12 +44,11 @@ class CasadiBackend(QPBackend):
                                    {"x": p, "p": par, "f": f}, opts)
             self.solver(p=[1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0], lbx=[0.0, 0.0],
                         ubx=[1.0, 1.0], x0=[0.5, 0.5])
-        self._w = settings.weights
 
     def pressures(self, params: Any, e11: float, e12: float, e21: float, e22: float,
                   d1: float, d2: float, lo1: float, hi1: float, lo2: float,
                   hi2: float) -> tuple[float, float]:
-        par = [e11, e12, e21, e22, d1, d2, self._w[0], self._w[1]]
+        par = [e11, e12, e21, e22, d1, d2, params[0], params[1]]
         sol = self.solver(p=par, lbx=[lo1, lo2], ubx=[hi1, hi2],
                           x0=[0.5 * (lo1 + hi1), 0.5 * (lo2 + hi2)])
         if not self.solver.stats().get("success", False):

@@ -4,7 +4,15 @@
 
 with E, d, W^½, lo, hi as cvxpy Parameters, so cvxpy canonicalises once and each call only
 substitutes numbers. Solved by Clarabel (an interior-point method, independent of OSQP's
-ADMM) with tolerances tightened to 1e-10.
+ADMM). The problem it is handed is normalised (:class:`~._qp_backend.QPBackend`: the
+Hessian's norm within 0.25 … 4), so its absolute tolerances mean the same on every model
+and weight scale. They are tightened to a duality gap of 1e-16 and feasibility and KKT
+ratio of 1e-12: where the optimum meets the demand on a bound (an active bound with zero
+multiplier) interior-point iterates approach it like the square root of the gap. Of 4,905
+reachable random problems (``tests/allocation_cases.py``, a quarter on an edge), the
+former 1e-10/1e-8 left 1,034 more than the stated 1e-6 bar off (203 more than 1e-4 bar);
+these leave 11 (1 more than 1e-4 bar), reported ITERATION_LIMIT, and none fails. Tighter
+feasibility tolerances end "optimal_inaccurate" more often and worse.
 """
 
 from __future__ import annotations
@@ -24,8 +32,8 @@ from ._qp_backend import QPBackend, SolverFailed, weights_params
 OPTIONS: tuple[str, ...] = ("solver", "solver_options")
 #: cvxpy statuses that carry a solution.
 _SOLVED = ("optimal", "optimal_inaccurate")
-_CLARABEL = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10,
-             "tol_ktratio": 1e-8, "max_iter": 200}
+_CLARABEL = {"tol_gap_abs": 1e-16, "tol_gap_rel": 1e-16, "tol_feas": 1e-12,
+             "tol_ktratio": 1e-12, "max_iter": 200}
 
 
 class CvxpyBackend(QPBackend):
@@ -47,12 +55,11 @@ class CvxpyBackend(QPBackend):
         self.solver = options.get("solver", "CLARABEL")
         self.solver_options = dict(options.get("solver_options",
                                                _CLARABEL if self.solver == "CLARABEL" else {}))
-        self._sw = (math.sqrt(settings.weights[0]), math.sqrt(settings.weights[1]))
 
     def pressures(self, params: Any, e11: float, e12: float, e21: float, e22: float,
                   d1: float, d2: float, lo1: float, hi1: float, lo2: float,
                   hi2: float) -> tuple[float, float]:
-        st, sk = self._sw
+        st, sk = math.sqrt(params[0]), math.sqrt(params[1])
         # numpy arrays, not nested lists: cvxpy reads a nested list column by column
         self.E.value = np.array([[st * e11, st * e12], [sk * e21, sk * e22]])
         self.d.value = np.array([st * d1, sk * d2])

@@ -5,7 +5,10 @@ Tolerances: OSQP's defaults (eps_abs = eps_rel = 1e-3, no polishing) leave error
 1e-12 and polishing is on. Polishing solves the KKT system of the detected active set
 exactly; an interior optimum (no active set, no polishing) rests on the ADMM tolerance,
 which at 1e-10 still left 1.6e-6 bar on demands with cond(W^½E) ≈ 1e3 and at 1e-12 leaves
-≲ 3e-8 bar. The answer matches ``exact`` to 1e-6 bar on well-posed demands (tested).
+≲ 3e-8 bar. These tolerances are absolute: they hold because the problem OSQP is handed is
+normalised (:class:`~._qp_backend.QPBackend`: Hessian norm 0.25 … 4, whatever the weights'
+and the model's scale; unnormalised, weights of 1e-20 made every iterate "solved" at once).
+The answer matches ``exact`` to 1e-6 bar on well-posed demands (tested).
 
 Every call starts from the same state: warm starting is off, the step size ρ (which OSQP
 adapts during a solve and would carry into the next) is reset to its initial value, and
