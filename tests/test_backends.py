@@ -12,6 +12,10 @@ Tolerances, and why:
   it only like the square root of the tolerance: measured median 1.5e-11 bar, 99th
   percentile 1.9e-5 bar, worst 3.2e-4 bar in 10,000 at 1e-10 tolerances; tighter ones end
   "optimal_inaccurate" and worse.
+* ``daqp``, ``quadprog`` — 1e-6 bar: active-set methods, exact to round-off on the
+  active set they find (the bounds of that set returned exactly); measured ≲ 5e-11 bar.
+* ``proxsuite`` — 1e-6 bar: ProxQP at eps_abs = 1e-12 with its duality-gap check (without
+  it, iterates stop up to 3e-7 bar inside an active bound); measured ≲ 2e-8 bar.
 * Pressures are compared where the weighted problem is well posed, cond(W^½E) ≤ 300 (the
   virtual sREC's fitted model has 18–22 over its whole range, with the default weights).
   In a nearly flat valley (ill-conditioned or singular E) the objective barely changes
@@ -35,7 +39,8 @@ from recopt.allocation.kernels.codes import CODE_FAILED, CODE_MET
 from recopt.allocation.methods._qp_backend import SolverFailed
 
 N = 10_000
-TOL = {"osqp": 1e-6, "casadi": 1e-6, "cvxpy": 5e-4}
+TOL = {"osqp": 1e-6, "casadi": 1e-6, "cvxpy": 5e-4, "daqp": 1e-6, "quadprog": 1e-6,
+       "proxsuite": 1e-6}
 
 
 @pytest.fixture(scope="module")

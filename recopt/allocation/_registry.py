@@ -72,6 +72,15 @@ METHODS: dict[str, MethodInfo] = {
                         "cvxpy", "cvxpy", concurrent=False, compiled_batch=False, slow=True),
     "casadi": MethodInfo("recopt.allocation.methods.casadi", "CasADi qpsol with qpOASES",
                          None, "casadi", concurrent=False, compiled_batch=False),
+    "daqp": MethodInfo("recopt.allocation.methods.daqp",
+                       "DAQP dual active-set, one workspace, every call from a cold start",
+                       "daqp", "daqp", concurrent=False, compiled_batch=False),
+    "quadprog": MethodInfo("recopt.allocation.methods.quadprog",
+                           "quadprog (Goldfarb–Idnani dual active-set), stateless", "quadprog",
+                           "quadprog", concurrent=False, compiled_batch=False),
+    "proxsuite": MethodInfo("recopt.allocation.methods.proxsuite",
+                            "ProxQP (proxsuite, dense), initialised once", "proxsuite",
+                            "proxsuite", concurrent=False, compiled_batch=False),
     "nonlinear": MethodInfo("recopt.allocation.methods.nonlinear",
                             "Gauss–Newton with the exact box QP as its step, from a start "
                             "grid; for models nonlinear in pressure (their default)",
@@ -117,7 +126,8 @@ def methods_where(**capabilities: object) -> list[str]:
 
 def qp_backends() -> list[str]:
     """The methods that solve the linear family's box QP with an external solver (OSQP,
-    cvxpy, CasADi ...), in order: those of the linear family with a backend import."""
+    cvxpy, CasADi, DAQP, quadprog, ProxQP), in order: those of the linear family with a
+    backend import."""
     return [name for name, info in METHODS.items()
             if info.backend is not None and "linear" in info.families]
 
