@@ -7,7 +7,8 @@ import sys
 
 import recopt
 
-HEAVY = ("casadi", "scipy", "cvxpy", "osqp", "matplotlib", "dask", "tqdm", "numba")
+HEAVY = ("casadi", "scipy", "cvxpy", "osqp", "daqp", "quadprog", "proxsuite", "matplotlib",
+         "dask", "tqdm", "numba")
 
 
 def _loaded_after(code: str) -> set[str]:
