@@ -182,6 +182,8 @@ def python_times(model, th, tq, kk, H, F, repeats: int) -> dict[str, float]:
         setattr(qp.settings, k, v)
     qp.init(np.eye(2), np.zeros(2), None, None, None, None, None, lo, hi,
             compute_preconditioner=False)
+    qp_default = proxqp.dense.QP(2, 0, 0, True)  # ProxQP's own tolerances (eps_abs 1e-5)
+    qp_default.init(np.eye(2), np.zeros(2), None, None, None, None, None, lo, hi)
     exact = Allocator(model)
 
     def t_daqp():
@@ -198,13 +200,21 @@ def python_times(model, th, tq, kk, H, F, repeats: int) -> dict[str, float]:
             qp.update(H=Hs[i], g=Fs[i], l_box=lo, u_box=hi)
             qp.solve()
 
+    def t_proxsuite_default():
+        for i in range(n):
+            qp_default.update(H=Hs[i], g=Fs[i], l_box=lo, u_box=hi)
+            qp_default.solve()
+
     def t_exact():
         for i in range(n):
             exact.allocate(th[i], tq[i], kk[i])
 
     runs = {"DAQP (daqp.Model update + solve)": t_daqp,
             "quadprog (solve_qp)": t_quadprog,
-            "ProxQP (dense QP update + solve)": t_proxsuite,
+            "ProxQP (dense QP update + solve; recopt's eps_abs 1e-12, duality gap)":
+                t_proxsuite,
+            "ProxQP at its default tolerances (eps_abs 1e-5: ~1e-5 bar off)":
+                t_proxsuite_default,
             "recopt exact (whole allocate call)": t_exact}
     times: dict[str, list[float]] = {k: [] for k in runs}
     for _ in range(repeats):  # interleaved: a slow spell hits all alike
