@@ -24,7 +24,8 @@ _spec.loader.exec_module(stress)
 #: Calls per thread: 10,000 where a call costs microseconds; fewer for the solvers whose
 #: calls are serialised by their lock (osqp ≈ 80 µs, casadi ≈ 200 µs, lookup ≈ 0.7 ms,
 #: cvxpy ≈ 2 ms, ipopt ≈ 30 ms a call), so that each method takes about a second.
-CALLS = {"osqp": 1000, "daqp": 1000, "quadprog": 1000, "proxsuite": 500, "casadi": 500, "lookup": 100, "cvxpy": 50, "ipopt": 5}
+CALLS = {"osqp": 1000, "daqp": 1000, "quadprog": 1000, "proxsuite": 500, "casadi": 500,
+         "lookup": 100, "cvxpy": 50, "ipopt": 5}
 
 
 @pytest.mark.parametrize("method", list(METHODS))
