@@ -14,6 +14,10 @@ Tolerances, and why:
   ``recopt/allocation/methods/cvxpy.py``) 11 do, and say so (ITERATION_LIMIT).
 * Status codes describe each backend's own answer (see ``test_backend_status.py``): met to
   1e-6 bar per chamber, else the best compromise, else ITERATION_LIMIT.
+* ``daqp``, ``quadprog`` — 1e-6 bar: active-set methods, exact to round-off on the
+  active set they find (the bounds of that set returned exactly); measured ≲ 5e-11 bar.
+* ``proxsuite`` — 1e-6 bar: ProxQP at eps_abs = 1e-12 with its duality-gap check (without
+  it, iterates stop up to 3e-7 bar inside an active bound); measured ≲ 2e-8 bar.
 * Pressures are compared where the weighted problem is well posed, cond(W^½E) ≤ 300 (the
   virtual sREC's fitted model has 18–22 over its whole range, with the default weights).
   In a nearly flat valley (ill-conditioned or singular E) the objective barely changes
@@ -42,7 +46,8 @@ from recopt.allocation.kernels.codes import (
 from recopt.allocation.methods._qp_backend import SolverFailed
 
 N = 10_000
-TOL = {"osqp": 1e-6, "casadi": 1e-6, "cvxpy": 5e-4}
+TOL = {"osqp": 1e-6, "casadi": 1e-6, "cvxpy": 5e-4, "daqp": 1e-6, "quadprog": 1e-6,
+       "proxsuite": 1e-6}
 
 
 @pytest.fixture(scope="module")
