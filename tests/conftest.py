@@ -78,3 +78,12 @@ def model_for(model, spline_model):
     from recopt.allocation import METHODS
 
     return lambda method: model if "linear" in METHODS[method].families else spline_model
+
+
+@pytest.fixture(scope="session")
+def corpus_models() -> dict[str, recopt.SplineModel]:
+    """The spline model fitted to every member of the actuator corpus, by name, in the
+    corpus' order (measured and fitted once per session: tests/corpus.py)."""
+    from corpus import fitted_corpus
+
+    return {f.member.name: f.model for f in fitted_corpus()}
