@@ -92,7 +92,7 @@ def actuator_corpus() -> tuple[CorpusMember, ...]:
     3. ``tondu-lopez-late`` — Tondu–Lopez muscles whose slack threshold rises to 75 % of
        the supply at the ends of the range;
     4. ``festo-dmsp20`` — a pair of Festo DMSP-20 fluidic muscles from the data sheet's
-       measured force map (threshold 0.06 → 4.3 bar);
+       measured force map (threshold 0.03 → 4.3 bar);
     5. ``unequal-pair`` — a 20 mm and a 12 mm muscle of different lengths and thresholds;
     6. ``cam-pair`` — Tondu–Lopez muscles on mirrored cams, lever r₀(1 ± c sin θ);
     7. ``stiffening-rec`` — a REC-like rotary actuator with torque quadratic in pressure.
@@ -146,7 +146,7 @@ def actuator_corpus() -> tuple[CorpusMember, ...]:
         CorpusMember(
             "festo-dmsp20",
             "two Festo DMSP-20-300 fluidic muscles on a 47.5 mm pulley, ±45°, slack below "
-            "0.06–4.3 bar (72 % of supply) as they shorten to 25 %",
+            "0.03–4.3 bar (71 % of supply) as they shorten to 25 %",
             "Festo data sheet Fluidic Muscle DMSP/MAS, force–contraction diagram of the "
             "DMSP-20 (digitised by the Agile and Adaptive Robotics Lab, Bipedal_Robot "
             "FestoLookup.m)",

@@ -486,7 +486,7 @@ class CamTransmission:
     radius : float
         ``r₀``: lever arm at θ = 0, m.
     eccentricity : float
-        ``c``: relative change of the lever per unit sin θ, |c| < 1.
+        ``c``: relative change of the lever per unit sin θ, ``|c| < 1``.
     """
 
     radius: float = 0.030
