@@ -52,6 +52,19 @@ def test_the_corpus_is_fixed_and_documented():
     assert CORPUS[3].parameters()["muscle1"]["length"] == 0.30
 
 
+def test_every_plant_is_hashable_and_survives_pickling():
+    """Plants are frozen values: usable as cache keys, and sent to worker processes."""
+    import pickle
+
+    for m in CORPUS:
+        hash(m.plant)
+        copy = pickle.loads(pickle.dumps(m.plant))
+        assert copy == m.plant
+        th, p = _grid(m, 5, 5)
+        assert np.array_equal(copy.joint_torque(th, p, p[::-1]),
+                              m.plant.joint_torque(th, p, p[::-1]))
+
+
 def test_an_unknown_member_is_refused_with_the_names():
     with pytest.raises(ConfigurationError, match=r"no corpus member 'x'; known: \['recopt-pam'"):
         corpus_member("x")

@@ -345,7 +345,7 @@ class TabulatedMuscle:
     """
 
     table: dict[float, tuple[tuple[float, ...], tuple[float, ...]]] = field(
-        default_factory=lambda: dict(FESTO_DMSP20_FORCE_TABLE))
+        default_factory=lambda: dict(FESTO_DMSP20_FORCE_TABLE), hash=False)
     length: float = 0.30
     slack_force: float = 2.0
     contraction_range: tuple[float, float] = (0.0, 0.25)
