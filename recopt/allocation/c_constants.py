@@ -7,7 +7,7 @@ C code can never disagree with Python about a tolerance or a code.
 from __future__ import annotations
 
 from ..errors import ConfigurationError
-from .kernels import box_qp, gauss_newton, merit, pipeline
+from .kernels import box_qp, branch_and_bound, gauss_newton, merit, pipeline
 from .kernels.codes import Code, Priority
 
 __all__ = ["SINGLE_PRECISION_TOLERANCES", "shared_constants"]
@@ -43,8 +43,10 @@ def shared_constants(precision: str = "double") -> dict[str, int | float]:
     """Name → value of every constant the C export shares with Python.
 
     The result and priority codes (:mod:`recopt.allocation.kernels.codes`), the tolerances
-    of :mod:`~recopt.allocation.kernels.box_qp` and
-    :mod:`~recopt.allocation.kernels.gauss_newton`, the pipeline's input bound
+    of :mod:`~recopt.allocation.kernels.box_qp`,
+    :mod:`~recopt.allocation.kernels.gauss_newton` and
+    :mod:`~recopt.allocation.kernels.branch_and_bound` (its tolerances and loop bounds),
+    the pipeline's input bound
     (``ABSURD``), range slack and bound tolerance. The status and bound codes are the
     values of :class:`~recopt.Status` and :class:`~recopt.Bound`.
 
@@ -81,6 +83,13 @@ def shared_constants(precision: str = "double") -> dict[str, int | float]:
         "NL_DAMPINGS": gauss_newton.DAMPINGS,
         "NL_DAMPING_START": gauss_newton.DAMPING_START,
         "NL_DAMPING_GROWTH": gauss_newton.DAMPING_GROWTH,
+        # its certificate (recopt.allocation.kernels.branch_and_bound)
+        "NL_CERT_REL": branch_and_bound.CERT_REL,
+        "NL_CERT_ABS": branch_and_bound.CERT_ABS,
+        "NL_NODES": branch_and_bound.NODES,
+        "NL_LIVE": branch_and_bound.LIVE,
+        "NL_POLISH": branch_and_bound.POLISH,
+        "NL_EXCLUSION": branch_and_bound.EXCLUSION,
     }
     if precision == "single":
         constants.update(SINGLE_PRECISION_TOLERANCES)

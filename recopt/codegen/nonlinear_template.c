@@ -1,13 +1,22 @@
 /* ---- the nonlinear allocation: a line-by-line port of
- * recopt/allocation/kernels/gauss_newton.py (start grid, Gauss-Newton with the exact box
- * QP above as its step, halving line search, Levenberg-Marquardt steps where it fails,
- * second-order correction with a priority, one restart for a slack chamber), as the
- * pipeline's model and solve hooks.
+ * recopt/allocation/kernels/spline_eval.py (the spline's evaluation at one angle: spans,
+ * the per-demand cell cache, each chamber's curvature and exact range over an interval),
+ * merit.py (the merit and how two compare), gauss_newton.py (local_solve: start grid,
+ * Gauss-Newton with the exact box QP above as its step, halving line search,
+ * Levenberg-Marquardt steps where it fails, second-order correction with a priority, one
+ * restart for a slack chamber) and branch_and_bound.py (certify: the branch and bound over
+ * pressure boxes that certifies the local end globally optimal or finds and polishes a
+ * better one; solve, the code mapping), as the pipeline's model and solve hooks. The same
+ * operations in the same order as the Python: the two agree bit for bit.
  * Bounded loops: @PU@_GRID^2 start sums, at most 2 x @PU@_MAX_ITER iterations of at most
- * @PU@_NL_HALVINGS + 1 + @PU@_NL_DAMPINGS trial points. ---- */
+ * @PU@_NL_HALVINGS + 1 + @PU@_NL_DAMPINGS trial points; then at most @PU@_NL_NODES boxes
+ * bounded (each a box QP and the curvature over the pressure spans it touches) and
+ * @PU@_NL_POLISH more such descents. No allocation: the waiting boxes are
+ * @PU@_NL_LIVE x 6 doubles on the stack (more waiting, or the node budget spent: the
+ * result is uncertified, code ITERATION_CAP). ---- */
 
 /* the knot interval t[i] <= x < t[i+1] (3 <= i < n_basis), ends extended: the number of
- * interior knots at or below x (nonlinear._span) */
+ * interior knots at or below x (spline_eval.span) */
 static int @P@_span(const double *t, int n_basis, double x) {
     int i = 3, m;
     for (m = 4; m < n_basis; ++m) i += x >= t[m];
@@ -22,7 +31,7 @@ static int @P@_span_pressure(double p) {
     return i;
 }
 
-/* a demand's evaluation state (nonlinear._demand): the angle's span and offset, and the
+/* a demand's evaluation state (spline_eval.demand): the angle's span and offset, and the
  * cells' cubics in u at that angle, each computed on its first use (filled) */
 typedef struct {
     int it;
@@ -39,12 +48,14 @@ static void @P@_start(double theta, @P@_demand *d) {
         for (j = 0; j < @PU@_NP - 3; ++j) d->filled[c][j] = 0;
 }
 
-/* chamber c's value, d/dp, d/dtheta and d2/dtheta dp at p (nonlinear._chamber) */
-static void @P@_chamber(@P@_demand *d, int c, double p, double out[4]) {
-    int ip = @P@_span_pressure(p), n;
-    double *w = d->w[c][ip - 3], u, u2, v = d->v, v2;
-    if (!d->filled[c][ip - 3]) {
-        const double (*a)[4] = @P@_cells[c][d->it - 3][ip - 3];
+/* chamber c's cubics in u on pressure span j + 3 at the demand's angle: w[0..3] the value's,
+ * w[4..7] its d/dtheta's, w[8..11] = 3 w3, 2 w2, 3 w7, 2 w6; computed on the cell's first
+ * use in the demand (spline_eval.cell) */
+static const double *@P@_cell(@P@_demand *d, int c, int j) {
+    int n;
+    double *w = d->w[c][j], v = d->v, v2;
+    if (!d->filled[c][j]) {
+        const double (*a)[4] = @P@_cells[c][d->it - 3][j];
         v2 = v * v;
         for (n = 0; n < 4; ++n) {
             w[n] = (a[3][n] * v + a[2][n]) * v2 + (a[1][n] * v + a[0][n]);
@@ -54,23 +65,120 @@ static void @P@_chamber(@P@_demand *d, int c, double p, double out[4]) {
         w[9] = 2.0 * w[2];
         w[10] = 3.0 * w[7];
         w[11] = 2.0 * w[6];
-        d->filled[c][ip - 3] = 1;
+        d->filled[c][j] = 1;
     }
-    u = p - @P@_tp[ip];
-    u2 = u * u; /* Estrin's form, as nonlinear._chamber */
+    return w;
+}
+
+/* chamber c's value, d/dp, d/dtheta and d2/dtheta dp at p (spline_eval.chamber) */
+static void @P@_chamber(@P@_demand *d, int c, double p, double out[4]) {
+    int ip = @P@_span_pressure(p);
+    const double *w = @P@_cell(d, c, ip - 3);
+    double u = p - @P@_tp[ip], u2;
+    u2 = u * u; /* Estrin's form, as spline_eval.chamber */
     out[0] = (w[3] * u + w[2]) * u2 + (w[1] * u + w[0]);
     out[1] = w[8] * u2 + (w[9] * u + w[1]);
     out[2] = (w[7] * u + w[6]) * u2 + (w[5] * u + w[4]);
     out[3] = w[10] * u2 + (w[11] * u + w[5]);
 }
 
-/* the a-th start-grid pressure from lo to hi (nonlinear._grid_pressure) */
+/* Python's min and max of two: the first unless the second is below (above) it, so NaN
+ * and equal values pick as there */
+static double @P@_min2(double a, double b) { return b < a ? b : a; }
+static double @P@_max2(double a, double b) { return b > a ? b : a; }
+
+/* the part of [lo, hi] that pressure span j + 3 evaluates, as offsets from its knot, end
+ * spans extended; empty (u0 > u1) where they do not meet (spline_eval._piece) */
+static void @P@_piece(int j, double lo, double hi, double *u0, double *u1) {
+    int i = j + 3;
+    double a = i == 3 ? lo : @P@_max2(lo, @P@_tp[i]);
+    double b = i == @PU@_NP - 1 ? hi : @P@_min2(hi, @P@_tp[i + 1]);
+    *u0 = a - @P@_tp[i];
+    *u1 = b - @P@_tp[i];
+}
+
+/* bounds on |d2/dp2| of chamber c's value and of its d/dtheta over [lo, hi]
+ * (spline_eval.curvature) */
+static void @P@_curvature(@P@_demand *d, int c, double lo, double hi, double *m_val,
+                          double *m_dt) {
+    int i, last = @P@_span_pressure(hi);
+    double u0, u1;
+    const double *w;
+    *m_val = 0.0;
+    *m_dt = 0.0;
+    for (i = @P@_span_pressure(lo); i < last + 1; ++i) {
+        @P@_piece(i - 3, lo, hi, &u0, &u1);
+        if (u0 > u1) continue;
+        w = @P@_cell(d, c, i - 3);
+        *m_val = @P@_max2(@P@_max2(*m_val, fabs(w[9] + 2.0 * w[8] * u0)),
+                          fabs(w[9] + 2.0 * w[8] * u1));
+        *m_dt = @P@_max2(@P@_max2(*m_dt, fabs(w[11] + 2.0 * w[10] * u0)),
+                         fabs(w[11] + 2.0 * w[10] * u1));
+    }
+}
+
+#if @PU@_PRIORITY != @PU@_PRIORITY_NONE
+/* the least and the greatest of chamber c's value (row 0) or d/dtheta (row 4) over
+ * [lo, hi], exactly: each piece's ends and the roots of its derivative inside
+ * (spline_eval.value_range) */
+static void @P@_value_range(@P@_demand *d, int c, int row, double lo, double hi,
+                            double *least, double *most) {
+    int i, k, last = @P@_span_pressure(hi);
+    double u0, u1, u, f0, f1, f2, f3, a2, a1, a0, disc, q, val;
+    const double *w;
+    *least = HUGE_VAL;
+    *most = -HUGE_VAL;
+    for (i = @P@_span_pressure(lo); i < last + 1; ++i) {
+        @P@_piece(i - 3, lo, hi, &u0, &u1);
+        if (u0 > u1) continue;
+        w = @P@_cell(d, c, i - 3);
+        f0 = w[row];
+        f1 = w[row + 1];
+        f2 = w[row + 2];
+        f3 = w[row + 3];
+        /* the ends, then the roots of 3 f3 u^2 + 2 f2 u + f1 inside (u0, u1) */
+        for (k = 0; k < 4; ++k) {
+            if (k == 0) {
+                u = u0;
+            } else if (k == 1) {
+                u = u1;
+            } else {
+                a2 = 3.0 * f3;
+                a1 = 2.0 * f2;
+                a0 = f1;
+                if (a2 == 0.0) {
+                    if (k == 3 || a1 == 0.0) continue;
+                    u = -a0 / a1;
+                } else {
+                    disc = a1 * a1 - 4.0 * a2 * a0;
+                    if (disc < 0.0) continue;
+                    /* the root of larger magnitude first (no cancellation), the other from
+                     * the product of the roots */
+                    q = -0.5 * (a1 + copysign(sqrt(disc), a1));
+                    if (k == 2)
+                        u = q / a2;
+                    else if (q != 0.0)
+                        u = a0 / q;
+                    else
+                        continue;
+                }
+                if (!(u0 < u && u < u1)) continue;
+            }
+            val = ((f3 * u + f2) * u + f1) * u + f0;
+            *least = @P@_min2(*least, val);
+            *most = @P@_max2(*most, val);
+        }
+    }
+}
+#endif
+
+/* the a-th start-grid pressure from lo to hi (spline_eval.grid_pressure) */
 static double @P@_grid_pressure(double lo, double hi, int a) {
     return lo + (hi - lo) * ((double)a / (@PU@_GRID - 1));
 }
 
 /* both chambers' value fv[c][a] and d/dtheta fd[c][a] at every fixed pressure a
- * (nonlinear._fixed), in one sweep over the demand's row of the table (its rows m < 6);
+ * (spline_eval.fixed), in one sweep over the demand's row of the table (its rows m < 6);
  * restrict (the outputs overlap nothing) lets a compiler do two pressures per instruction */
 static void @P@_fixed_all(const @P@_demand *d, double (*restrict fv)[@PU@_GRID + 1],
                           double (*restrict fd)[@PU@_GRID + 1]) {
@@ -85,7 +193,7 @@ static void @P@_fixed_all(const @P@_demand *d, double (*restrict fv)[@PU@_GRID +
     }
 }
 
-/* chamber c's d/dp and d2/dtheta dp at the a-th fixed pressure (nonlinear._fixed_slopes) */
+/* chamber c's d/dp and d2/dtheta dp at the a-th fixed pressure (spline_eval.fixed_slopes) */
 static void @P@_fixed_slopes(const @P@_demand *d, int c, int a, double *dp, double *dtp) {
     const double (*f)[@PU@_GRID + 1] = @P@_fixed[d->it - 3][c];
     double v = d->v;
@@ -93,7 +201,7 @@ static void @P@_fixed_slopes(const @P@_demand *d, int c, int a, double *dp, doub
     *dtp = (f[10][a] * v + f[11][a]) * v + f[7][a];
 }
 
-/* the passive terms counted once (nonlinear._passive): the chambers at 0 bar, the last
+/* the passive terms counted once (spline_eval.passive): the chambers at 0 bar, the last
  * fixed pressure */
 static void @P@_passive(const double fv[2][@PU@_GRID + 1], const double fd[2][@PU@_GRID + 1],
                         double *base_t, double *base_k) {
@@ -119,7 +227,7 @@ static void @P@_model(@P@_demand *d, double base_t, double base_k, double p1, do
     m[5] = -c2[3];
 }
 
-/* _model with each chamber's last evaluation remembered (nonlinear._pair): memo = (p,
+/* _model with each chamber's last evaluation remembered (spline_eval.pair): memo = (p,
  * value, d/dp, d/dtheta, d2/dtheta dp) */
 static void @P@_pair(@P@_demand *d, double base_t, double base_k, double p1, double p2,
                      double n1[5], double n2[5], double m[6]) {
@@ -139,7 +247,7 @@ static void @P@_pair(@P@_demand *d, double base_t, double base_k, double p1, dou
     m[5] = -n2[4];
 }
 
-/* nonlinear._merit_of: the merit of the errors e_tau and e_K */
+/* merit.merit_of: the merit of the errors e_tau and e_K */
 static void @P@_merit_of(double et, double ek, double *f0, double *f1) {
     double ft = @PU@_W_TAU * et * et, fk = @PU@_W_K * ek * ek;
 #if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
@@ -159,7 +267,7 @@ static void @P@_merit(double tau, double k, double tau_d, double k_d, double *f0
     @P@_merit_of(tau - tau_d, k - k_d, f0, f1);
 }
 
-/* b0 -/+ its merit tolerance (nonlinear._limits) */
+/* b0 -/+ its merit tolerance (merit.limits) */
 static void @P@_limits(double b0, double *below, double *upto) {
     double tol = @PU@_NL_MERIT_TOL * (fabs(b0) + @PU@_NL_MERIT_FLOOR);
     *below = b0 - tol;
@@ -174,7 +282,7 @@ static int @P@_better(double a0, double a1, double b0, double b1) {
 
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
 /* whether the full step s is predicted to lower the weighted merit m0 (of the residual d)
- * by no more than its tolerance (nonlinear._no_gain): the line search would then find no
+ * by no more than its tolerance (gauss_newton.no_gain): the line search would then find no
  * lower point */
 static int @P@_no_gain(const double e[4], double d1, double d2, double s1, double s2,
                        double m0) {
@@ -199,7 +307,7 @@ static int @P@_qp(const double e[4], double d1, double d2, const double box[4], 
 
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
 /* the Levenberg-Marquardt target p + s: s minimises the linearisation's objective in the
- * step (residual d) plus lam |s|^2 (Cramer's rule), clipped to the box (nonlinear._damped) */
+ * step (residual d) plus lam |s|^2 (Cramer's rule), clipped to the box (gauss_newton.damped) */
 static void @P@_damped(const double e[4], double d1, double d2, double p1, double p2,
                        double lam, const double box[4], double *q1, double *q2) {
     double a = @PU@_W_TAU * e[0] * e[0] + @PU@_W_K * e[2] * e[2] + lam;
@@ -213,7 +321,7 @@ static void @P@_damped(const double e[4], double d1, double d2, double p1, doubl
 }
 #endif
 
-/* nonlinear._descend: Gauss-Newton from (p1, p2), whose merit is (m0, m1); its end */
+/* gauss_newton.descend: Gauss-Newton from (p1, p2), whose merit is (m0, m1); its end */
 typedef struct {
     double p1, p2, m0, m1, m[6];
     int code, converged;
@@ -237,7 +345,7 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
     @P@_pair(d, base_t, base_k, p1, p2, n1, n2, m);
     for (iter = 0; iter < @PU@_MAX_ITER; ++iter) {
         /* the QP of the linearisation in the step s = q - p: the residual as the demand, the
-         * box shifted by p (nonlinear._descend) */
+         * box shifted by p (gauss_newton.descend) */
         d1 = tau_d - m[0];
         d2 = k_d - m[1];
         ee[0] = m[2]; ee[1] = m[3]; ee[2] = m[4]; ee[3] = m[5];
@@ -255,7 +363,7 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
         }
 #endif
         /* trial points: the step halved up to NL_HALVINGS times, then (weighted, demand
-         * not met) Levenberg-Marquardt targets ever more damped (nonlinear._descend) */
+         * not met) Levenberg-Marquardt targets ever more damped (gauss_newton.descend) */
         t1 = s1; /* the step halved h times (exactly: by a power of two) */
         t2 = s2;
         accepted = 0;
@@ -322,10 +430,10 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
     out->converged = converged;
 }
 
-/* a chamber memo of _pair that matches no pressure (nonlinear._NO_MEMO) */
+/* a chamber memo of _pair that matches no pressure (spline_eval.NO_MEMO) */
 static const double @P@_no_memo[5] = {NAN, 0.0, 0.0, 0.0, 0.0};
 
-/* the least start-grid pressure from lo to hi above p, NaN if none (nonlinear._grid_above) */
+/* the least start-grid pressure from lo to hi above p, NaN if none (gauss_newton.grid_above) */
 static double @P@_grid_above(double lo, double hi, double p) {
     int a;
     double g;
@@ -336,25 +444,480 @@ static double @P@_grid_above(double lo, double hi, double p) {
     return NAN;
 }
 
-/* recopt.allocation.kernels.gauss_newton.solve, the family's solve hook: returns the
- * code; p and the linearisation there */
-static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
-                        const double box[4], double *p1_out, double *p2_out, double e[4],
-                        double r[2]) {
+/* ---- the global search: a line-by-line port of
+ * recopt/allocation/kernels/branch_and_bound.py ---- */
+
+/* a box's centre m1, m2, half-widths h1, h2, the errors et, ek and E at the centre, and
+ * each chamber's curvature bounds on its side (branch_and_bound._box_terms) */
+typedef struct {
+    double m1, m2, h1, h2, et, ek, e11, e12, e21, e22, cv1, cd1, cv2, cd2;
+} @P@_terms;
+
+static void @P@_box_terms(@P@_demand *d, double base_t, double base_k, double tau_d,
+                          double k_d, double a1, double b1, double a2, double b2,
+                          @P@_terms *t) {
+    double c1[4], c2[4];
+    t->m1 = 0.5 * (a1 + b1);
+    t->m2 = 0.5 * (a2 + b2);
+    t->h1 = 0.5 * (b1 - a1);
+    t->h2 = 0.5 * (b2 - a2);
+    @P@_chamber(d, 0, t->m1, c1);
+    @P@_chamber(d, 1, t->m2, c2);
+    t->et = c2[0] - c1[0] - base_t - tau_d;
+    t->ek = -(c2[2] - c1[2] - base_k) - k_d;
+    @P@_curvature(d, 0, a1, b1, &t->cv1, &t->cd1);
+    @P@_curvature(d, 1, a2, b2, &t->cv2, &t->cd2);
+    t->e11 = -c1[1];
+    t->e12 = c2[1];
+    t->e21 = c1[3];
+    t->e22 = -c2[3];
+}
+
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+/* the range of [x - r, x + r] times [y - s, y + s] (branch_and_bound._product) */
+static void @P@_product(double x, double r, double y, double s, double *lo, double *hi) {
+    double a = (x - r) * (y - s), b = (x - r) * (y + s), c = (x + r) * (y - s),
+           d = (x + r) * (y + s);
+    *lo = @P@_min2(@P@_min2(a, b), @P@_min2(c, d));
+    *hi = @P@_max2(@P@_max2(a, b), @P@_max2(c, d));
+}
+
+/* the least square of [x - r, x + r] (branch_and_bound._least_square) */
+static double @P@_least_square(double x, double r) {
+    double g = fabs(x) - r;
+    return g > 0.0 ? g * g : 0.0;
+}
+
+/* the range of half the weighted objective's gradient on a box, g[0..3] = lo, hi of
+ * d/dp1, then of d/dp2 (branch_and_bound._gradient_range) */
+static void @P@_gradient_range(const @P@_terms *t, double g[4]) {
+    double h1 = t->h1, h2 = t->h2, cv1 = t->cv1, cd1 = t->cd1, cv2 = t->cv2, cd2 = t->cd2;
+    double rt = fabs(t->e11) * h1 + fabs(t->e12) * h2 + 0.5 * (cv1 * h1 * h1 + cv2 * h2 * h2);
+    double rk = fabs(t->e21) * h1 + fabs(t->e22) * h2 + 0.5 * (cd1 * h1 * h1 + cd2 * h2 * h2);
+    double a_lo, a_hi, b_lo, b_hi, c_lo, c_hi, d_lo, d_hi;
+    @P@_product(t->et, rt, t->e11, cv1 * h1, &a_lo, &a_hi);
+    @P@_product(t->ek, rk, t->e21, cd1 * h1, &b_lo, &b_hi);
+    @P@_product(t->et, rt, t->e12, cv2 * h2, &c_lo, &c_hi);
+    @P@_product(t->ek, rk, t->e22, cd2 * h2, &d_lo, &d_hi);
+    g[0] = @PU@_W_TAU * a_lo + @PU@_W_K * b_lo;
+    g[1] = @PU@_W_TAU * a_hi + @PU@_W_K * b_hi;
+    g[2] = @PU@_W_TAU * c_lo + @PU@_W_K * d_lo;
+    g[3] = @PU@_W_TAU * c_hi + @PU@_W_K * d_hi;
+}
+
+/* whether the weighted objective is convex on a box, by interval arithmetic on its Hessian
+ * (branch_and_bound._convex) */
+static int @P@_convex(const @P@_terms *t) {
+    double h1 = t->h1, h2 = t->h2, cv1 = t->cv1, cd1 = t->cd1, cv2 = t->cv2, cd2 = t->cd2;
+    double mt = fabs(t->et) + fabs(t->e11) * h1 + fabs(t->e12) * h2 +
+                0.5 * (cv1 * h1 * h1 + cv2 * h2 * h2);
+    double mk = fabs(t->ek) + fabs(t->e21) * h1 + fabs(t->e22) * h2 +
+                0.5 * (cd1 * h1 * h1 + cd2 * h2 * h2);
+    double g11 = (@PU@_W_TAU * @P@_least_square(t->e11, cv1 * h1) +
+                  @PU@_W_K * @P@_least_square(t->e21, cd1 * h1) -
+                  (@PU@_W_TAU * mt * cv1 + @PU@_W_K * mk * cd1));
+    double g22 = (@PU@_W_TAU * @P@_least_square(t->e12, cv2 * h2) +
+                  @PU@_W_K * @P@_least_square(t->e22, cd2 * h2) -
+                  (@PU@_W_TAU * mt * cv2 + @PU@_W_K * mk * cd2));
+    double a_lo, a_hi, b_lo, b_hi, g12;
+    @P@_product(t->e11, cv1 * h1, t->e12, cv2 * h2, &a_lo, &a_hi);
+    @P@_product(t->e21, cd1 * h1, t->e22, cd2 * h2, &b_lo, &b_hi);
+    g12 = @P@_max2(fabs(@PU@_W_TAU * a_lo + @PU@_W_K * b_lo),
+                   fabs(@PU@_W_TAU * a_hi + @PU@_W_K * b_hi));
+    return g11 > 0.0 && g22 > 0.0 && g11 * g22 > g12 * g12;
+}
+#else
+/* the least squared other error over the part of a box (half-widths h1, h2) where the
+ * prioritised error's linearisation p0 + g.s is within band + rp, less the other's
+ * remainder bound rs: from the polygon's vertices (branch_and_bound._band_bound) */
+static double @P@_band_bound(double p0, double g1, double g2, double rp, double s0,
+                             double f1, double f2, double rs, double band, double h1,
+                             double h2) {
+    double lim = band + rp, least = HUGE_VAL, most = -HUGE_VAL, x1, x2, edge, val, gap;
+    int k, j;
+    for (k = 0; k < 12; ++k) {
+        if (k < 4) { /* the corners */
+            x1 = k % 2 == 0 ? h1 : -h1;
+            x2 = k < 2 ? h2 : -h2;
+            if (fabs(p0 + g1 * x1 + g2 * x2) > lim) continue;
+        } else { /* band edge (+/- lim) across side k: x1 = +/- h1 or x2 = +/- h2 */
+            edge = k < 8 ? lim : -lim;
+            j = k % 4;
+            if (j < 2) {
+                x1 = j == 0 ? h1 : -h1;
+                if (g2 == 0.0) continue;
+                x2 = (edge - p0 - g1 * x1) / g2;
+                if (!(fabs(x2) <= h2)) continue;
+            } else {
+                x2 = j == 2 ? h2 : -h2;
+                if (g1 == 0.0) continue;
+                x1 = (edge - p0 - g2 * x2) / g1;
+                if (!(fabs(x1) <= h1)) continue;
+            }
+        }
+        val = s0 + f1 * x1 + f2 * x2;
+        least = @P@_min2(least, val);
+        most = @P@_max2(most, val);
+    }
+    if (least > most) return HUGE_VAL;
+    gap = (least > 0.0 ? least : (most < 0.0 ? -most : 0.0)) - rs;
+    return gap > 0.0 ? gap * gap : 0.0;
+}
+#endif
+
+/* a lower bound of the merit on the box [a1, b1] x [a2, b2], the side to split and the
+ * trial point (branch_and_bound._bound); weighted, the monotonicity test moves the box to
+ * a face first (inf if that face is inside the allocation's box) */
+static double @P@_bound(@P@_demand *d, double base_t, double base_k, double tau_d,
+                        double k_d, double band, const double box[4], double a1, double b1,
+                        double a2, double b2, int *side, double *c1, double *c2) {
+    double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
+    double hh1, hh2, rt, rk, s1, s2, sbox[4], ee[4], lb;
+    @P@_terms t;
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+    double g[4], lt, lk, root;
+    int pass;
+#else
+    (void)lo1;
+    (void)hi1;
+    (void)lo2;
+    (void)hi2;
+#endif
+    @P@_box_terms(d, base_t, base_k, tau_d, k_d, a1, b1, a2, b2, &t);
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+    (void)band;
+    for (pass = 0; pass < 2; ++pass) {
+        @P@_gradient_range(&t, g);
+        if (a1 < b1 && (g[0] > 0.0 || g[1] < 0.0)) {
+            if (g[0] > 0.0 ? a1 > lo1 : b1 < hi1) {
+                *side = 0;
+                *c1 = a1;
+                *c2 = a2;
+                return HUGE_VAL;
+            }
+            if (g[0] > 0.0)
+                b1 = a1;
+            else
+                a1 = b1;
+        } else if (a2 < b2 && (g[2] > 0.0 || g[3] < 0.0)) {
+            if (g[2] > 0.0 ? a2 > lo2 : b2 < hi2) {
+                *side = 0;
+                *c1 = a1;
+                *c2 = a2;
+                return HUGE_VAL;
+            }
+            if (g[2] > 0.0)
+                b2 = a2;
+            else
+                a2 = b2;
+        } else {
+            break;
+        }
+        @P@_box_terms(d, base_t, base_k, tau_d, k_d, a1, b1, a2, b2, &t);
+    }
+#endif
+    hh1 = t.h1 * t.h1;
+    hh2 = t.h2 * t.h2;
+    rt = 0.5 * (t.cv1 * hh1 + t.cv2 * hh2);
+    rk = 0.5 * (t.cd1 * hh1 + t.cd2 * hh2);
+    *side = (@PU@_W_TAU * t.cv1 * t.cv1 + @PU@_W_K * t.cd1 * t.cd1) * hh1 * hh1 >=
+                    (@PU@_W_TAU * t.cv2 * t.cv2 + @PU@_W_K * t.cd2 * t.cd2) * hh2 * hh2
+                ? 0
+                : 1;
+    if (t.cv1 == 0.0 && t.cd1 == 0.0 && t.cv2 == 0.0 && t.cd2 == 0.0)
+        *side = t.h1 >= t.h2 ? 0 : 1;
+    ee[0] = t.e11; ee[1] = t.e12; ee[2] = t.e21; ee[3] = t.e22;
+    sbox[0] = -t.h1; sbox[1] = t.h1; sbox[2] = -t.h2; sbox[3] = t.h2;
+    (void)@P@_qp(ee, -t.et, -t.ek, sbox, &s1, &s2);
+    *c1 = @P@_min2(@P@_max2(t.m1 + s1, a1), b1);
+    *c2 = @P@_min2(@P@_max2(t.m2 + s2, a2), b2);
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+    lt = t.et + t.e11 * s1 + t.e12 * s2;
+    lk = t.ek + t.e21 * s1 + t.e22 * s2;
+    root = sqrt(@PU@_W_TAU * lt * lt + @PU@_W_K * lk * lk) -
+           sqrt(@PU@_W_TAU * rt * rt + @PU@_W_K * rk * rk);
+    lb = root > 0.0 ? root * root : 0.0;
+    return lb;
+#elif @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
+    lb = @P@_band_bound(t.et, t.e11, t.e12, rt, t.ek, t.e21, t.e22, rk, band, t.h1, t.h2);
+    return @PU@_W_K * lb;
+#else
+    lb = @P@_band_bound(t.ek, t.e21, t.e22, rk, t.et, t.e11, t.e12, rt, band, t.h1, t.h2);
+    return @PU@_W_TAU * lb;
+#endif
+}
+
+/* the prioritised error's magnitude at torque tau, stiffness k
+ * (branch_and_bound._prioritised) */
+static double @P@_prioritised(double tau, double k, double tau_d, double k_d) {
+#if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
+    (void)k;
+    (void)k_d;
+    return fabs(tau - tau_d);
+#else
+    (void)tau;
+    (void)tau_d;
+    return fabs(k - k_d);
+#endif
+}
+
+/* whether merit (c0, c1) with prioritised error cp beats the incumbent's (i0, i1, ip)
+ * (branch_and_bound._improves) */
+static int @P@_improves(double band, double c0, double c1, double cp, double i0, double i1,
+                        double ip) {
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+    (void)band;
+    (void)cp;
+    (void)ip;
+    return @P@_better(c0, c1, i0, i1);
+#else
+    int inside_c = cp <= band, inside_i = ip <= band;
+    if (inside_c && inside_i) return c1 < i1;
+    if (inside_c || inside_i) return inside_c;
+    return @P@_better(c0, c1, i0, i1);
+#endif
+}
+
+#if @PU@_PRIORITY != @PU@_PRIORITY_NONE
+/* the least prioritised error over the box, from each chamber's range on its side
+ * (branch_and_bound._least_prioritised) */
+static double @P@_least_prioritised(@P@_demand *d, double base_t, double base_k,
+                                    double tau_d, double k_d, const double box[4]) {
+    double a_lo, a_hi, b_lo, b_hi, lo, hi;
+#if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE /* e_tau = c2 - c1 - base_t - tau_d */
+    (void)base_k;
+    (void)k_d;
+    @P@_value_range(d, 0, 0, box[0], box[1], &a_lo, &a_hi);
+    @P@_value_range(d, 1, 0, box[2], box[3], &b_lo, &b_hi);
+    lo = b_lo - a_hi - base_t - tau_d;
+    hi = b_hi - a_lo - base_t - tau_d;
+#else /* e_K = dc1/dtheta - dc2/dtheta + base_k - K_d */
+    (void)base_t;
+    (void)tau_d;
+    @P@_value_range(d, 0, 4, box[0], box[1], &a_lo, &a_hi);
+    @P@_value_range(d, 1, 4, box[2], box[3], &b_lo, &b_hi);
+    lo = a_lo - b_hi + base_k - k_d;
+    hi = a_hi - b_lo + base_k - k_d;
+#endif
+    return lo > 0.0 ? lo : (hi < 0.0 ? -hi : 0.0);
+}
+#endif
+
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+/* how far the incumbent is from stationary, times the distances w1, w2
+ * (branch_and_bound._defect) */
+static double @P@_defect(const @P@_end *end, double tau_d, double k_d, const double box[4],
+                         double w1, double w2) {
+    double et = @PU@_W_TAU * (end->m[0] - tau_d);
+    double ek = @PU@_W_K * (end->m[1] - k_d);
+    double g1 = 2.0 * (et * end->m[2] + ek * end->m[4]);
+    double g2 = 2.0 * (et * end->m[3] + ek * end->m[5]);
+    double d1 = end->p1 <= box[0] ? @P@_max2(-g1, 0.0)
+                                  : (end->p1 >= box[1] ? @P@_max2(g1, 0.0) : fabs(g1));
+    double d2 = end->p2 <= box[2] ? @P@_max2(-g2, 0.0)
+                                  : (end->p2 >= box[3] ? @P@_max2(g2, 0.0) : fabs(g2));
+    return d1 * w1 + d2 * w2;
+}
+#endif
+
+/* the demand's torque and stiffness scales: the magnitudes of the terms of each error at
+ * the box's centre (branch_and_bound._scales) */
+static void @P@_scales(@P@_demand *d, double base_t, double base_k, double tau_d,
+                       double k_d, const double box[4], double *scale_t, double *scale_k) {
+    double c1[4], c2[4];
+    @P@_chamber(d, 0, 0.5 * (box[0] + box[1]), c1);
+    @P@_chamber(d, 1, 0.5 * (box[2] + box[3]), c2);
+    *scale_t = fabs(tau_d) + fabs(base_t) + fabs(c1[0]) + fabs(c2[0]);
+    *scale_k = fabs(k_d) + fabs(base_k) + fabs(c1[2]) + fabs(c2[2]);
+}
+
+/* a point as an end of _descend: code SATURATED, converged (branch_and_bound._end_at) */
+static void @P@_end_at(@P@_demand *d, double base_t, double base_k, double p1, double p2,
+                       double f0, double f1, @P@_end *out) {
+    @P@_model(d, base_t, base_k, p1, p2, out->m);
+    out->p1 = p1;
+    out->p2 = p2;
+    out->m0 = f0;
+    out->m1 = f1;
+    out->code = @PU@_CODE_SATURATED;
+    out->converged = 1;
+}
+
+/* the bound a box must stay below to be worth splitting (branch_and_bound._cut) */
+static double @P@_cut(double band, double floor_, const @P@_end *end, double inc_p) {
+    double ub;
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+    (void)band;
+    (void)inc_p;
+    ub = end->m0;
+#else
+    ub = inc_p <= band ? end->m1 : HUGE_VAL;
+#endif
+    return ub - (@PU@_NL_CERT_REL * ub + floor_);
+}
+
+/* the branch and bound's state: the incumbent, its prioritised error, the polishes so far
+ * and the waiting boxes (a1, b1, a2, b2, bound, side each) */
+typedef struct {
+    @P@_end end;
+    double inc_p;
+    int polishes, n_live;
+    double boxes[@PU@_NL_LIVE][6];
+} @P@_search;
+
+/* bound the box [a1, b1] x [a2, b2]; if it may hold a better point, try its trial point
+ * (polished by Gauss-Newton if better, up to NL_POLISH times in all) and, if it still may,
+ * add it to the waiting boxes; returns whether a box had to be added to a full list
+ * (branch_and_bound._visit) */
+static int @P@_visit(@P@_demand *d, double base_t, double base_k, double tau_d, double k_d,
+                     double band, double floor_, const double box[4], double a1, double b1,
+                     double a2, double b2, @P@_search *s) {
+    int side;
+    double lb, c1, c2, mc[6], f0, f1, cp, qp;
+    @P@_end q;
+    lb = @P@_bound(d, base_t, base_k, tau_d, k_d, band, box, a1, b1, a2, b2, &side, &c1, &c2);
+    if (!(lb < @P@_cut(band, floor_, &s->end, s->inc_p))) return 0;
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+    if (s->end.converged) {
+        /* where the objective is convex on the box together with the incumbent, a
+         * stationary point, no point of the box is lower than the incumbent less its
+         * stationarity defect times the distance (the exclusion test) */
+        double x1 = s->end.p1, x2 = s->end.p2;
+        double u1 = @P@_min2(a1, x1), w1 = @P@_max2(b1, x1);
+        double u2 = @P@_min2(a2, x2), w2 = @P@_max2(b2, x2);
+        @P@_terms t;
+        if (w1 - u1 <= @PU@_NL_EXCLUSION * (b1 - a1) && w2 - u2 <= @PU@_NL_EXCLUSION * (b2 - a2)) {
+            @P@_box_terms(d, base_t, base_k, tau_d, k_d, u1, w1, u2, w2, &t);
+            if (@P@_convex(&t)) {
+                lb = @P@_max2(lb, s->end.m0 - @P@_defect(&s->end, tau_d, k_d, box, w1 - u1,
+                                                         w2 - u2));
+                if (!(lb < @P@_cut(band, floor_, &s->end, s->inc_p))) return 0;
+            }
+        }
+    }
+#endif
+    @P@_model(d, base_t, base_k, c1, c2, mc);
+    @P@_merit(mc[0], mc[1], tau_d, k_d, &f0, &f1);
+    cp = @P@_prioritised(mc[0], mc[1], tau_d, k_d);
+    if (@P@_improves(band, f0, f1, cp, s->end.m0, s->end.m1, s->inc_p)) {
+        @P@_end_at(d, base_t, base_k, c1, c2, f0, f1, &s->end);
+        s->inc_p = cp;
+        if (s->polishes < @PU@_NL_POLISH) {
+            s->polishes += 1;
+            @P@_descend(d, base_t, base_k, tau_d, k_d, box, c1, c2, f0, f1, @P@_no_memo,
+                        @P@_no_memo, &q);
+            qp = @P@_prioritised(q.m[0], q.m[1], tau_d, k_d);
+            if (@P@_improves(band, q.m0, q.m1, qp, f0, f1, cp)) {
+                s->end = q;
+                s->inc_p = qp;
+            }
+        }
+        if (!(lb < @P@_cut(band, floor_, &s->end, s->inc_p))) return 0;
+    }
+    if (s->n_live == @PU@_NL_LIVE) return 1;
+    s->boxes[s->n_live][0] = a1;
+    s->boxes[s->n_live][1] = b1;
+    s->boxes[s->n_live][2] = a2;
+    s->boxes[s->n_live][3] = b2;
+    s->boxes[s->n_live][4] = lb;
+    s->boxes[s->n_live][5] = side;
+    s->n_live += 1;
+    return 0;
+}
+
+/* the branch and bound from the local search's end: whether that end (or a better point
+ * found and polished, into end) is certified globally optimal to the tolerance, and met,
+ * whether it meets the demand (branch_and_bound.certify). At most NL_NODES boxes bounded,
+ * NL_POLISH descents, NL_LIVE boxes waiting. */
+static int @P@_certify(@P@_demand *d, double base_t, double base_k, double tau_d,
+                       double k_d, const double box[4], @P@_end *end, int *met) {
+    double scale_t, scale_k, band, floor_, cut, best_lb, a1, b1, a2, b2, split, mid;
+    double h[4];
+    int full, nodes, certified = 0, best, i, j, half;
+    @P@_search s;
+    @P@_scales(d, base_t, base_k, tau_d, k_d, box, &scale_t, &scale_k);
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+    band = 0.0;
+    floor_ = @PU@_NL_CERT_ABS * @PU@_NL_CERT_ABS *
+             (@PU@_W_TAU * scale_t * scale_t + @PU@_W_K * scale_k * scale_k);
+#else
+    {
+        double least = @P@_least_prioritised(d, base_t, base_k, tau_d, k_d, box);
+#if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
+        band = least * (1.0 + @PU@_NL_CERT_REL) + @PU@_NL_CERT_ABS * scale_t;
+        floor_ = @PU@_NL_CERT_ABS * @PU@_NL_CERT_ABS * @PU@_W_K * scale_k * scale_k;
+#else
+        band = least * (1.0 + @PU@_NL_CERT_REL) + @PU@_NL_CERT_ABS * scale_k;
+        floor_ = @PU@_NL_CERT_ABS * @PU@_NL_CERT_ABS * @PU@_W_TAU * scale_t * scale_t;
+#endif
+    }
+#endif
+    s.end = *end;
+    s.inc_p = @P@_prioritised(end->m[0], end->m[1], tau_d, k_d);
+    s.polishes = 0;
+    s.n_live = 0;
+    full = @P@_visit(d, base_t, base_k, tau_d, k_d, band, floor_, box, box[0], box[1],
+                     box[2], box[3], &s);
+    nodes = 1;
+    while (!full) {
+        cut = @P@_cut(band, floor_, &s.end, s.inc_p);
+        best = -1;
+        best_lb = HUGE_VAL;
+        for (i = 0; i < s.n_live; ++i)
+            if (s.boxes[i][4] < best_lb) {
+                best = i;
+                best_lb = s.boxes[i][4];
+            }
+        if (best < 0 || !(best_lb < cut)) {
+            certified = 1; /* every box left is within the tolerance of the incumbent */
+            break;
+        }
+        if (nodes + 2 > @PU@_NL_NODES) break; /* the budget is spent: uncertified */
+        a1 = s.boxes[best][0];
+        b1 = s.boxes[best][1];
+        a2 = s.boxes[best][2];
+        b2 = s.boxes[best][3];
+        split = s.boxes[best][5];
+        s.n_live -= 1;
+        for (j = 0; j < 6; ++j) s.boxes[best][j] = s.boxes[s.n_live][j];
+        for (half = 0; half < 2; ++half) {
+            if (split == 0.0) {
+                mid = 0.5 * (a1 + b1);
+                h[0] = half == 0 ? a1 : mid;
+                h[1] = half == 0 ? mid : b1;
+                h[2] = a2;
+                h[3] = b2;
+            } else {
+                mid = 0.5 * (a2 + b2);
+                h[0] = a1;
+                h[1] = b1;
+                h[2] = half == 0 ? a2 : mid;
+                h[3] = half == 0 ? mid : b2;
+            }
+            full = @P@_visit(d, base_t, base_k, tau_d, k_d, band, floor_, box, h[0], h[1],
+                             h[2], h[3], &s);
+            nodes += 1;
+            if (full) break;
+        }
+    }
+    *met = fabs(s.end.m[0] - tau_d) <= @PU@_NL_CERT_ABS * scale_t &&
+           fabs(s.end.m[1] - k_d) <= @PU@_NL_CERT_ABS * scale_k;
+    *end = s.end;
+    return certified;
+}
+
+/* gauss_newton.local_solve: the best point of the start grid, Gauss-Newton from it and
+ * the slack restart; fv, fd: both chambers at the fixed pressures (@P@_fixed_all) */
+static void @P@_local_solve(@P@_demand *d, double fv[2][@PU@_GRID + 1],
+                            double fd[2][@PU@_GRID + 1], double base_t, double base_k,
+                            double tau_d, double k_d, const double box[4], @P@_end *out) {
     int a, b, j, ch, ja, jb, best = 0, full[2];
-    /* chamber c's value fv, d/dtheta fd, d/dp fp and d2/dtheta dp fq at each grid pressure */
-    double base_t, base_k, fv[2][@PU@_GRID + 1], fd[2][@PU@_GRID + 1], fp[2][@PU@_GRID],
-        fq[2][@PU@_GRID], c[4], n[2][5];
+    /* chamber c's d/dp fp and d2/dtheta dp fq at each grid pressure */
+    double fp[2][@PU@_GRID], fq[2][@PU@_GRID], c[4], n[2][5];
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
     double g0[@PU@_GRID * @PU@_GRID], g1[@PU@_GRID * @PU@_GRID], row[@PU@_GRID];
     double p1, p2, m0, m1, f0, f1, below, upto;
-    @P@_demand d;
-    @P@_end g, q;
-    (void)z; /* a spline model has no hysteresis branches */
-    @P@_start(theta, &d);
-    @P@_fixed_all(&d, fv, fd);
-    @P@_passive((const double (*)[@PU@_GRID + 1])fv, (const double (*)[@PU@_GRID + 1])fd,
-                &base_t, &base_k);
+    @P@_end q;
     /* the start grid, each chamber on its side of the box: on the full side (no rate limit
      * this call) the fixed pressures' values, else the chamber at the side's own grid */
     for (ch = 0; ch < 2; ++ch) {
@@ -362,7 +925,7 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
         full[ch] = lo == @PU@_P_MIN && hi == @PU@_P_MAX;
         if (full[ch]) continue; /* the slopes only at the start (below) */
         for (a = 0; a < @PU@_GRID; ++a) {
-            @P@_chamber(&d, ch, @P@_grid_pressure(lo, hi, a), c);
+            @P@_chamber(d, ch, @P@_grid_pressure(lo, hi, a), c);
             fv[ch][a] = c[0];
             fp[ch][a] = c[1];
             fd[ch][a] = c[2];
@@ -371,7 +934,7 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
     }
     /* the start (ja, jb): of the grid points whose primary merit is the least one to the
      * merit tolerance, the one with the least secondary, the first of equals
-     * (nonlinear.solve); the least primary row by row, in parallel chains without branches */
+     * (gauss_newton.local_solve); the least primary row by row, in parallel chains without branches */
     for (a = 0; a < @PU@_GRID; ++a) {
         double xa = fv[0][a] + base_t + tau_d, ya = fd[0][a] + base_k - k_d, least = HUGE_VAL;
         for (b = 0; b < @PU@_GRID; ++b) {
@@ -406,43 +969,71 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
      * the fixed tables (its cells are often not needed again) */
     for (ch = 0; ch < 2; ++ch) {
         a = ch == 0 ? ja : jb;
-        if (full[ch]) @P@_fixed_slopes(&d, ch, a, &fp[ch][a], &fq[ch][a]);
+        if (full[ch]) @P@_fixed_slopes(d, ch, a, &fp[ch][a], &fq[ch][a]);
         n[ch][0] = ch == 0 ? p1 : p2;
         n[ch][1] = fv[ch][a];
         n[ch][2] = fp[ch][a];
         n[ch][3] = fd[ch][a];
         n[ch][4] = fq[ch][a];
     }
-    @P@_descend(&d, base_t, base_k, tau_d, k_d, box, p1, p2, m0, m1, n[0], n[1], &g);
+    @P@_descend(d, base_t, base_k, tau_d, k_d, box, p1, p2, m0, m1, n[0], n[1], out);
     /* a chamber left slack (its column of E zero to RANK_TOL relative): one restart from
      * its next grid pressure up, the better end kept */
-    if (g.code == @PU@_CODE_NOT_UNIQUE) {
+    if (out->code == @PU@_CODE_NOT_UNIQUE) {
         double up = NAN, s1 = NAN, s2 = NAN, ms[6];
-        double flat = @PU@_RANK_TOL * @P@_max(@P@_max(fabs(g.m[2]), fabs(g.m[3])),
-                                              @P@_max(fabs(g.m[4]), fabs(g.m[5])));
-        if (fabs(g.m[2]) + fabs(g.m[4]) <= flat) {
-            up = @P@_grid_above(lo1, hi1, g.p1);
+        double flat = @PU@_RANK_TOL * @P@_max(@P@_max(fabs(out->m[2]), fabs(out->m[3])),
+                                              @P@_max(fabs(out->m[4]), fabs(out->m[5])));
+        if (fabs(out->m[2]) + fabs(out->m[4]) <= flat) {
+            up = @P@_grid_above(lo1, hi1, out->p1);
             s1 = up;
-            s2 = g.p2;
-        } else if (fabs(g.m[3]) + fabs(g.m[5]) <= flat) {
-            up = @P@_grid_above(lo2, hi2, g.p2);
-            s1 = g.p1;
+            s2 = out->p2;
+        } else if (fabs(out->m[3]) + fabs(out->m[5]) <= flat) {
+            up = @P@_grid_above(lo2, hi2, out->p2);
+            s1 = out->p1;
             s2 = up;
         }
         if (up == up) {
-            @P@_model(&d, base_t, base_k, s1, s2, ms);
+            @P@_model(d, base_t, base_k, s1, s2, ms);
             @P@_merit(ms[0], ms[1], tau_d, k_d, &f0, &f1);
-            @P@_descend(&d, base_t, base_k, tau_d, k_d, box, s1, s2, f0, f1, @P@_no_memo,
+            @P@_descend(d, base_t, base_k, tau_d, k_d, box, s1, s2, f0, f1, @P@_no_memo,
                         @P@_no_memo, &q);
-            if (@P@_better(q.m0, q.m1, g.m0, g.m1)) g = q;
+            if (@P@_better(q.m0, q.m1, out->m0, out->m1)) *out = q;
         }
     }
+}
+
+/* branch_and_bound.solve, the family's solve hook: the local search, then its certificate;
+ * returns the code, p and the linearisation there */
+static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
+                        const double box[4], double *p1_out, double *p2_out, double e[4],
+                        double r[2]) {
+    double base_t, base_k, fv[2][@PU@_GRID + 1], fd[2][@PU@_GRID + 1], p1, p2;
+    int certified, met, code;
+    @P@_demand d;
+    @P@_end g;
+    (void)z; /* a spline model has no hysteresis branches */
+    @P@_start(theta, &d);
+    @P@_fixed_all(&d, fv, fd);
+    @P@_passive((const double (*)[@PU@_GRID + 1])fv, (const double (*)[@PU@_GRID + 1])fd,
+                &base_t, &base_k);
+    @P@_local_solve(&d, fv, fd, base_t, base_k, tau_d, k_d, box, &g);
+    certified = @P@_certify(&d, base_t, base_k, tau_d, k_d, box, &g, &met);
+    p1 = g.p1;
+    p2 = g.p2;
+    if (!certified)
+        code = @PU@_CODE_ITERATION_CAP;
+    else if (met)
+        code = @PU@_CODE_MET;
+    else if (g.code == @PU@_CODE_NOT_UNIQUE)
+        code = @PU@_CODE_NOT_UNIQUE;
+    else
+        code = @PU@_CODE_SATURATED;
     e[0] = g.m[2]; e[1] = g.m[3]; e[2] = g.m[4]; e[3] = g.m[5];
-    r[0] = g.m[0] - (g.m[2] * g.p1 + g.m[3] * g.p2);
-    r[1] = g.m[1] - (g.m[4] * g.p1 + g.m[5] * g.p2);
-    *p1_out = g.p1;
-    *p2_out = g.p2;
-    return g.converged ? g.code : @PU@_CODE_ITERATION_CAP;
+    r[0] = g.m[0] - (g.m[2] * p1 + g.m[3] * p2);
+    r[1] = g.m[1] - (g.m[4] * p1 + g.m[5] * p2);
+    *p1_out = p1;
+    *p2_out = p2;
+    return code;
 }
 
 static void @P@_linearisation(double theta, double p1, double p2, double m[6]) {
