@@ -342,6 +342,29 @@ def test_the_c_export_of_a_spline_model_is_the_python_allocator_bit_for_bit(
     np.testing.assert_allclose(rr, r2, atol=1e-11)
 
 
+@needs_cc
+@pytest.mark.parametrize("settings", [{"weights": (1.0, 1.0)}, {"weights": (1e-6, 1.0)},
+                                      {"priority": "torque"}])
+def test_the_c_export_is_bit_for_bit_where_the_branch_and_bound_works(
+        spline_model, tmp_path, settings):
+    """Unattainable demands over a box down to 0 bar (the slack region): the branch and
+    bound moves the local end on some of these (measured on 300 of them: 9, 11 and 206
+    for these settings), exhausts its node budget on others (ITERATION_LIMIT), and the C
+    port follows it there too."""
+    py = Allocator(spline_model, p_min=0.0, **settings)
+    c = Allocator(spline_model, p_min=0.0, method="compiled",
+                  options={"cache_dir": str(tmp_path)}, **settings)
+    th, tq, kk, _ = demand_set(spline_model, 2000, seed=11, p_min=0.0)
+    rng = np.random.default_rng(12)
+    tq = tq + rng.normal(0.0, 6.0, tq.size)
+    kk = kk + rng.normal(0.0, 8.0, kk.size)
+    a, b = py.allocate_batch(th, tq, kk), c.allocate_batch(th, tq, kk)
+    for name in ("p1", "p2", "torque", "stiffness", "status", "bound1", "bound2"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert np.sum(a.status == Status.SATURATED) > 400  # demands the search must work on
+    assert np.any(a.status == Status.ITERATION_LIMIT)  # and some it cannot settle
+
+
 def test_the_spline_header_and_what_the_export_refuses(spline_model):
     from recopt.codegen import generate_c
 
