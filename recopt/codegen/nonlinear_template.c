@@ -527,6 +527,55 @@ static int @P@_convex(const @P@_terms *t) {
     return g11 > 0.0 && g22 > 0.0 && g11 * g22 > g12 * g12;
 }
 #else
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+/* a lower bound of the distance from the origin to the zonotope of centre c and
+ * generators g1, g2, (rx, 0), (0, ry): the largest of -n.c - sum |n.g_i| over the edges'
+ * normals and the directions to the vertices (branch_and_bound._distance) */
+static double @P@_distance(double cx, double cy, double g1x, double g1y, double g2x,
+                           double g2y, double rx, double ry) {
+    double best = 0.0, nx, ny, norm, dd, s1, s2, s3, s4;
+    int k, j, b;
+    for (k = 0; k < 24; ++k) {
+        if (k < 8) {
+            j = k / 2;
+            if (j == 0) {
+                nx = -g1y;
+                ny = g1x;
+            } else if (j == 1) {
+                nx = -g2y;
+                ny = g2x;
+            } else if (j == 2) {
+                nx = 0.0;
+                ny = rx;
+            } else {
+                nx = -ry;
+                ny = 0.0;
+            }
+            if (k % 2 == 1) {
+                nx = -nx;
+                ny = -ny;
+            }
+        } else {
+            b = k - 8;
+            s1 = (b & 1) ? 1.0 : -1.0;
+            s2 = (b & 2) ? 1.0 : -1.0;
+            s3 = (b & 4) ? 1.0 : -1.0;
+            s4 = (b & 8) ? 1.0 : -1.0;
+            nx = -(cx + s1 * g1x + s2 * g2x + s3 * rx);
+            ny = -(cy + s1 * g1y + s2 * g2y + s4 * ry);
+        }
+        norm = sqrt(nx * nx + ny * ny);
+        if (!(norm > 0.0)) continue;
+        nx /= norm;
+        ny /= norm;
+        dd = -(nx * cx + ny * cy) - (fabs(nx * g1x + ny * g1y) + fabs(nx * g2x + ny * g2y) +
+                                     fabs(nx * rx) + fabs(ny * ry));
+        best = @P@_max2(best, dd);
+    }
+    return best;
+}
+#endif
+
 /* the least squared other error over the part of a box (half-widths h1, h2) where the
  * prioritised error's linearisation p0 + g.s is within band + rp, less the other's
  * remainder bound rs: from the polygon's vertices (branch_and_bound._band_bound) */
@@ -575,7 +624,7 @@ static double @P@_bound(@P@_demand *d, double base_t, double base_k, double tau_
     double hh1, hh2, rt, rk, s1, s2, sbox[4], ee[4], lb;
     @P@_terms t;
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
-    double g[4], lt, lk, root;
+    double g[4];
     int pass;
 #else
     (void)lo1;
@@ -632,12 +681,12 @@ static double @P@_bound(@P@_demand *d, double base_t, double base_k, double tau_
     *c1 = @P@_min2(@P@_max2(t.m1 + s1, a1), b1);
     *c2 = @P@_min2(@P@_max2(t.m2 + s2, a2), b2);
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
-    lt = t.et + t.e11 * s1 + t.e12 * s2;
-    lk = t.ek + t.e21 * s1 + t.e22 * s2;
-    root = sqrt(@PU@_W_TAU * lt * lt + @PU@_W_K * lk * lk) -
-           sqrt(@PU@_W_TAU * rt * rt + @PU@_W_K * rk * rk);
-    lb = root > 0.0 ? root * root : 0.0;
-    return lb;
+    {
+        double st = sqrt(@PU@_W_TAU), sk = sqrt(@PU@_W_K);
+        lb = @P@_distance(st * t.et, sk * t.ek, st * t.e11 * t.h1, sk * t.e21 * t.h1,
+                          st * t.e12 * t.h2, sk * t.e22 * t.h2, st * rt, sk * rk);
+        return lb * lb;
+    }
 #elif @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
     lb = @P@_band_bound(t.et, t.e11, t.e12, rt, t.ek, t.e21, t.e22, rk, band, t.h1, t.h2);
     return @PU@_W_K * lb;
@@ -751,7 +800,8 @@ static double @P@_cut(double band, double floor_, const @P@_end *end, double inc
     (void)inc_p;
     ub = end->m0;
 #else
-    ub = inc_p <= band ? end->m1 : HUGE_VAL;
+    if (!(inc_p <= band)) return HUGE_VAL; /* no point of the band yet: keep every box */
+    ub = end->m1;
 #endif
     return ub - (@PU@_NL_CERT_REL * ub + floor_);
 }

@@ -382,8 +382,10 @@ def _cut(params, band: float, floor: float, end: tuple, inc_p: float) -> float:
     the band, else inf) less the certificate's tolerance."""
     if params[2] == PRIORITY_NONE:
         ub = end[2]
+    elif inc_p <= band:
+        ub = end[3]
     else:
-        ub = end[3] if inc_p <= band else math.inf
+        return math.inf  # no point of the band yet: every box that reaches it is kept
     return ub - (CERT_REL * ub + floor)
 
 
