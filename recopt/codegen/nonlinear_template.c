@@ -526,8 +526,6 @@ static int @P@_convex(const @P@_terms *t) {
                    fabs(@PU@_W_TAU * a_hi + @PU@_W_K * b_hi));
     return g11 > 0.0 && g22 > 0.0 && g11 * g22 > g12 * g12;
 }
-#else
-#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
 /* a lower bound of the distance from the origin to the zonotope of centre c and
  * generators g1, g2, (rx, 0), (0, ry): the largest of -n.c - sum |n.g_i| over the edges'
  * normals and the directions to the vertices (branch_and_bound._distance) */
@@ -574,8 +572,7 @@ static double @P@_distance(double cx, double cy, double g1x, double g1y, double 
     }
     return best;
 }
-#endif
-
+#else
 /* the least squared other error over the part of a box (half-widths h1, h2) where the
  * prioritised error's linearisation p0 + g.s is within band + rp, less the other's
  * remainder bound rs: from the polygon's vertices (branch_and_bound._band_bound) */
@@ -894,10 +891,10 @@ static int @P@_certify(@P@_demand *d, double base_t, double base_k, double tau_d
     {
         double least = @P@_least_prioritised(d, base_t, base_k, tau_d, k_d, box);
 #if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
-        band = least * (1.0 + @PU@_NL_CERT_REL) + @PU@_NL_CERT_ABS * scale_t;
+        band = least * (1.0 + @PU@_NL_CERT_REL) + @PU@_NL_BAND_ABS * scale_t;
         floor_ = @PU@_NL_CERT_ABS * @PU@_NL_CERT_ABS * @PU@_W_K * scale_k * scale_k;
 #else
-        band = least * (1.0 + @PU@_NL_CERT_REL) + @PU@_NL_CERT_ABS * scale_k;
+        band = least * (1.0 + @PU@_NL_CERT_REL) + @PU@_NL_BAND_ABS * scale_k;
         floor_ = @PU@_NL_CERT_ABS * @PU@_NL_CERT_ABS * @PU@_W_TAU * scale_t * scale_t;
 #endif
     }

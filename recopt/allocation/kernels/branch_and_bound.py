@@ -69,7 +69,7 @@ from .spline_eval import (
     value_range,
 )
 
-__all__ = ["CERT_ABS", "CERT_REL", "EXCLUSION", "LIVE", "NODES", "POLISH", "certify", "model_at",
+__all__ = ["BAND_ABS", "CERT_ABS", "CERT_REL", "EXCLUSION", "LIVE", "NODES", "POLISH", "certify", "model_at",
            "solve", "solve_at"]
 
 #: The certificate's relative tolerance on the objective (and, with a priority, on the
@@ -78,6 +78,12 @@ CERT_REL = 1e-9
 #: Its absolute floor, relative to the demand's torque and stiffness scales (module
 #: docstring); also what "met" means: each error within CERT_ABS of its scale.
 CERT_ABS = 1e-9
+#: With a priority, the band's absolute part, relative to the prioritised error's scale:
+#: a point of the band may beat one on the level curve in the other error by this much
+#: times their sensitivity ratio, so it must stay below what the certificate resolves
+#: (CERT_REL of the other error); Gauss–Newton's polished ends are within rounding of
+#: the level curve, far inside it.
+BAND_ABS = 1e-13
 #: Most boxes bounded per demand.
 NODES = 400
 #: Most boxes waiting to be split at once.
@@ -459,10 +465,10 @@ def certify(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, para
         least = _least_prioritised(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d,
                                    lo1, hi1, lo2, hi2)
         if params[2] == PRIORITY_TORQUE:
-            band = least * (1.0 + CERT_REL) + CERT_ABS * scale_t
+            band = least * (1.0 + CERT_REL) + BAND_ABS * scale_t
             floor = CERT_ABS * CERT_ABS * wk * scale_k * scale_k
         else:
-            band = least * (1.0 + CERT_REL) + CERT_ABS * scale_k
+            band = least * (1.0 + CERT_REL) + BAND_ABS * scale_k
             floor = CERT_ABS * CERT_ABS * wt * scale_t * scale_t
     boxes = np.empty((LIVE, 6))
     inc_p = _prioritised(params, end[6], end[7], tau_d, k_d)
