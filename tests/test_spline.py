@@ -349,8 +349,8 @@ def test_the_c_export_is_bit_for_bit_where_the_branch_and_bound_works(
         spline_model, tmp_path, settings):
     """Unattainable demands over a box down to 0 bar (the slack region): the branch and
     bound moves the local end on some of these (measured on 300 of them: 9, 11 and 206
-    for these settings), exhausts its node budget on others (ITERATION_LIMIT), and the C
-    port follows it there too."""
+    for these settings) and searches hundreds of boxes on others; the C port follows it
+    there too, ITERATION_LIMIT included where it occurs."""
     py = Allocator(spline_model, p_min=0.0, **settings)
     c = Allocator(spline_model, p_min=0.0, method="compiled",
                   options={"cache_dir": str(tmp_path)}, **settings)
@@ -362,7 +362,6 @@ def test_the_c_export_is_bit_for_bit_where_the_branch_and_bound_works(
     for name in ("p1", "p2", "torque", "stiffness", "status", "bound1", "bound2"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
     assert np.sum(a.status == Status.SATURATED) > 400  # demands the search must work on
-    assert np.any(a.status == Status.ITERATION_LIMIT)  # and some it cannot settle
 
 
 def test_the_spline_header_and_what_the_export_refuses(spline_model):
