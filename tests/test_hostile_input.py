@@ -7,6 +7,7 @@ exceptions, fits that should have warned, degenerate weights, silent solver fail
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import os
@@ -29,7 +30,7 @@ from recopt import (
     TorqueMap,
     TorqueMapError,
 )
-from recopt.allocation import qp_backends
+from recopt.allocation import METHODS, qp_backends
 from recopt.bench import demand_set, turning_point_model
 from recopt.codegen import find_c_compiler
 from recopt.model import MAX_COEFFICIENTS
@@ -572,3 +573,61 @@ def test_model_construction_caps_and_bounds():
     with pytest.raises(ModelError, match=r"r1 \(torque at 0 bar\) can reach 5e\+15 at scaled "
                        r"angles up to \|x\| = 100"):
         RECModel([1.0], [1.0], [0.0], [0.0, 1e14], (0, 1), scale=0.01)
+
+
+# -- issue 24, item 4: hygiene on the nonlinear path -------------------------------------------
+@pytest.mark.parametrize("method", list(METHODS))
+def test_a_branch_that_is_not_a_number_is_invalid_on_every_method(method, model, spline_model,
+                                                                  torque_map):
+    """Issue 24: a NaN branch was FEASIBLE for ``nonlinear`` and ``ipopt`` (INVALID for
+    ``compiled``). Every method of the registry, on every family it allocates (``compiled``:
+    the C export of both), one demand and batch, NaN and ±inf: INVALID at the fallback
+    pressures, whose torque is the model's own there."""
+    info = METHODS[method]
+    if method == "compiled" and find_c_compiler() is None:
+        pytest.skip("no C compiler")
+    if info.backend:
+        pytest.importorskip(info.backend)
+    options = {"torque_map": torque_map} if "torque_map" in info.needs else None
+    for m in [model, spline_model][("linear" not in info.families):
+                                   1 + ("spline" in info.families)]:
+        a = Allocator(m, method=method, options=options)
+        th = m.center
+        normal = a.allocate(th, 1.0, 15.0)
+        for z in (math.nan, math.inf, -math.inf):
+            r = a.allocate(th, 1.0, 15.0, branch=z)
+            assert r.status is Status.INVALID and (r.p1, r.p2) == (0.4, 0.4), (m, z)
+            assert r.torque == pytest.approx(float(m.torque(th, 0.4, 0.4)), rel=1e-9, abs=1e-9)
+            b = a.allocate_batch([th, th], [1.0, 1.0], [15.0, 15.0], branch=[z, 0.0])
+            assert list(b.status) == [Status.INVALID, normal.status], (m, z)
+            assert (b.p1[0], b.p2[0]) == (0.4, 0.4) and b.p1[1] == normal.p1
+
+
+def test_the_c_export_never_writes_a_non_finite_number(model, spline_model):
+    """Issue 24: ``export-c`` wrote bare ``nan`` tokens (480 of them for one NaN spline
+    coefficient), and an infinite table entry as ``HUGE_VAL``. Every number of the
+    generated code passes one formatter, which now refuses NaN and ±inf (a rate limit's
+    "none", HUGE_VAL, excepted), naming the table and index. The models are spoiled after
+    construction, past their own checks."""
+    from recopt.codegen import generate_c
+    from recopt.errors import ConfigurationError
+
+    spoiled = copy.deepcopy(spline_model)
+    spoiled.coefficients[1, 5, 4] = math.nan
+    # B-spline (5, 4) is non-zero on angle spans 5..8 and pressure spans 4..7, i.e. the
+    # cells [2..5][1..4] (cell a is span a + 3): the first one written holding the NaN is
+    # chamber 2's cells[2][1], from its first entry on
+    with pytest.raises(ConfigurationError, match=r"cannot export "
+                       r"recopt_cells\[1\]\[2\]\[1\]\[0\]\[0\] = nan: the C code holds finite "
+                       r"numbers only"):
+        generate_c(Allocator(spoiled))
+    table = np.array(model.matrix_coefficients)
+    table[4, 2] = math.inf  # r₁'s x² coefficient
+    linear = copy.copy(model)
+    linear.__dict__["matrix_coefficients"] = table
+    for precision in ("double", "single"):
+        with pytest.raises(ConfigurationError, match=r"cannot export recopt_table\[4\]\[2\] = "
+                           r"inf: the C code holds finite numbers only"):
+            generate_c(Allocator(linear), precision=precision)
+    header, _ = generate_c(Allocator(model))
+    assert "#define RECOPT_RATE (HUGE_VAL)" in header  # no rate limit: the one infinity

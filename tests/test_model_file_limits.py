@@ -9,8 +9,11 @@ loaded as "once" (Python's json keeps the last copy; other readers keep the firs
 from __future__ import annotations
 
 import json
+import re
 import time
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from recopt import ModelFileError, RECModel
@@ -253,3 +256,59 @@ def test_the_fitted_pressure_range_in_metadata_is_checked(model, tmp_path, value
     with pytest.raises(ModelFileError, match=r"m\.json: field 'metadata\.pressure_range_bar' "
                        r"is .*; it must be the fitted pressures \[lowest, highest\] in bar"):
         RECModel.load(_write(tmp_path, doc))
+
+
+# -- issue 24, item 4: a spline file's derivatives bounded from its own numbers ---------------
+
+def _spline_file(spline_model, tmp_path, name: str, **fields) -> Path:
+    doc = _doc(spline_model)
+    doc.update(fields)
+    return _write(tmp_path, doc, name)
+
+
+@pytest.mark.parametrize(("gap", "bound"), [(1e-120, "3.28e+120"), (3e-299, "1.09e+299")])
+def test_a_spline_file_with_angle_knots_too_close_is_refused(spline_model, tmp_path, capsys,
+                                                             gap, bound):
+    """Issue 24's examples: with angle knots 1e-120 apart the file loaded (the relative
+    knot gap cannot see a tiny span), allocation gave NaN torque and stiffness (status
+    SINGULAR) and ``recopt export-c`` wrote 480 bare ``nan`` tokens; 3e-299 apart, a
+    stiffness of 1e299 was accepted where linear models are capped at 1e12. Now the load
+    refuses both, naming the file, the fields and the bound (c₁'s ∂/∂θ: the spread of the
+    coefficients, 43.8 N·m, over the knots' spacing; the bound is checked against scipy's
+    evaluation of that derivative in test_spline.py), and export-c writes nothing."""
+    from recopt.cli import main
+
+    tt = spline_model.knots_theta
+    tiny = (tt * (gap / np.min(np.diff(np.unique(tt))))).tolist()
+    path = _spline_file(spline_model, tmp_path, "tiny.json", knots_theta_rad=tiny)
+    message = (r"tiny\.json: field 'chambers\.1\.coefficients' \(coefficients spread over "
+               rf"43\.8 N·m\) on the knots of field 'knots_theta_rad', {re.escape(f'{gap:.3g}')} "
+               r"rad apart at the closest: c₁'s ∂/∂θ \(its share of the stiffness\) can reach "
+               rf"{re.escape(bound)} N·m/rad, beyond 1e\+12 \(MAX_TABLE_VALUE")
+    with pytest.raises(ModelFileError, match=message):
+        load_any(path)
+    assert main(["export-c", str(path), "--out", str(tmp_path / "c")]) == 2
+    assert re.search(message, capsys.readouterr().err)
+    assert not (tmp_path / "c").exists()
+
+
+def test_a_spline_file_with_pressure_knots_too_close_is_refused(spline_model, tmp_path):
+    """The pressure direction likewise (knots 1e-200 bar apart: c₁'s ∂/∂p, an entry of E,
+    would be 1e200 and more)."""
+    tp = spline_model.knots_pressure
+    tiny = (tp * (1e-200 / np.min(np.diff(np.unique(tp))))).tolist()
+    with pytest.raises(ModelFileError, match=r"p\.json: field 'chambers\.1\.coefficients' .* "
+                       r"on the knots of field 'knots_pressure_bar', 1e-200 bar apart at the "
+                       r"closest: c₁'s ∂/∂p \(an entry of E's torque row\) can reach \S+e\+2\d\d "
+                       r"N·m/bar, beyond 1e\+12"):
+        load_any(_spline_file(spline_model, tmp_path, "p.json", knots_pressure_bar=tiny))
+
+
+def test_a_spline_file_with_knots_beyond_the_allocators_inputs_is_refused(spline_model,
+                                                                          tmp_path):
+    """Knots at ±5.2e159 rad made the allocator's v² overflow (NaN torque); the reason
+    names the file's field."""
+    big = (np.round(spline_model.knots_theta, 2) * 1e160).tolist()
+    with pytest.raises(ModelFileError, match=r"big\.json: field 'knots_theta_rad' spans "
+                       r"-5\.2e\+159\.\.5\.2e\+159; knots must lie within ±1e\+09"):
+        load_any(_spline_file(spline_model, tmp_path, "big.json", knots_theta_rad=big))

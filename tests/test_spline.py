@@ -3,8 +3,10 @@ files, and the nonlinear allocation (against a dense grid and IPOPT)."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -416,3 +418,148 @@ def test_what_still_needs_a_parallelogram_says_so(spline_model):
     with pytest.raises(ConfigurationError, match="this study needs a model linear in "
                        "pressure"):
         recopt.feasibility.feasible_regions(spline_model, [0.1, 0.2])
+
+
+# -- issue 24, item 4: the derivatives a spline model can reach, bounded at construction ------
+
+def _dense(knots: np.ndarray, per_cell: int = 8) -> np.ndarray:
+    """Points through every knot cell, its ends included (θ in rad or p in bar)."""
+    u = np.unique(knots)
+    return np.unique(np.concatenate([np.linspace(a, b, per_cell + 1)
+                                     for a, b in itertools.pairwise(u)]))
+
+
+def test_the_derivative_bounds_hold_and_are_close(spline_model):
+    """derivative_bounds(...)[m, n] bounds |∂θᵐ∂pⁿ cᵢ| (m, n ≤ 3, the orders the allocator's
+    tables hold) on the valid range: at least scipy's own evaluation of that derivative
+    (NdBSpline, an independent code) at every point of a grid through each knot cell, and
+    within 1.6× of it (measured ≤ 1.54×: the convex hull of the derivative's B-spline
+    coefficients is tight for a fitted model). The derivative's coefficients along each
+    axis are scipy's BSpline.derivative's."""
+    from scipy.interpolate import BSpline, NdBSpline
+
+    from recopt.model._spline_limits import derivative_bounds, derivative_coefficients
+
+    m = spline_model
+    tt, tp = m.knots_theta, m.knots_pressure
+    T, P = np.meshgrid(_dense(tt), _dense(tp), indexing="ij")
+    pts = np.stack([T.ravel(), P.ravel()], -1)
+    for c in range(2):
+        C = m.coefficients[c]
+        bound = derivative_bounds(tt, tp, C)
+        spline = NdBSpline((tt, tp), C, 3)
+        sampled = np.array([[np.max(np.abs(spline(pts, nu=(a, b)))) for b in range(4)]
+                            for a in range(4)])
+        assert np.all(bound >= sampled * (1 - 1e-12))
+        assert np.all(bound <= 1.6 * sampled)
+        d_t, knots_t = derivative_coefficients(C, tt, 0)
+        d_p, knots_p = derivative_coefficients(C, tp, 1)
+        for k in range(C.shape[1]):  # along θ, one pressure basis function at a time
+            ref = BSpline(tt, C[:, k], 3).derivative()
+            np.testing.assert_allclose(d_t[:, k], ref.c[:d_t.shape[0]], rtol=1e-14,
+                                       atol=1e-12)
+        for j in range(C.shape[0]):
+            ref = BSpline(tp, C[j], 3).derivative()
+            np.testing.assert_allclose(d_p[j], ref.c[:d_p.shape[1]], rtol=1e-14, atol=1e-12)
+        assert np.array_equal(knots_t, tt[1:-1]) and np.array_equal(knots_p, tp[1:-1])
+
+
+def test_recopts_own_fits_are_far_inside_the_derivative_cap(spline_model, pam_measurement,
+                                                            torque_map):
+    """The bound must not refuse real models: the muscle pair's fit, one with finer knots
+    and the sREC's spline fit reach at most 1e6 (N·m/(rad³·bar²); measured 2.5e5 with the
+    finer knots, 1.6e4 without), six orders of magnitude under MAX_TABLE_VALUE. They were built
+    by the constructor that checks the bound, so that they exist already says they pass."""
+    from recopt.model import MAX_TABLE_VALUE
+    from recopt.model._spline_limits import derivative_bounds
+
+    fine = recopt.fit(pam_measurement.torque_map, pressure_model="spline", knots=(14, 12))
+    srec = recopt.fit(torque_map, pressure_model="spline")
+    for m in (spline_model, fine, srec):
+        worst = max(np.max(derivative_bounds(m.knots_theta, m.knots_pressure, c))
+                    for c in m.coefficients)
+        assert worst <= 1e-6 * MAX_TABLE_VALUE
+
+
+def _pam_knots_scaled(spline_model, gap: float) -> np.ndarray:
+    """The fitted model's angle knots, scaled so that the closest two lie ``gap`` rad
+    apart."""
+    tt = spline_model.knots_theta
+    return tt * (gap / np.min(np.diff(np.unique(tt))))
+
+
+@pytest.mark.parametrize("gap", [1e-120, 3e-299])
+def test_knots_too_close_for_the_derivatives_are_refused_at_construction(spline_model, gap):
+    """Issue 24's example: angle knots 1e-120 apart passed the relative knot gap (the span
+    is tiny too) and gave the allocator NaN torque and stiffness (SINGULAR); 3e-299 apart,
+    stiffness of 1e299 was accepted. The reason names the argument, the knots' spacing and
+    the bound, which is at least the derivative scipy evaluates on those knots."""
+    from scipy.interpolate import NdBSpline
+
+    tt = _pam_knots_scaled(spline_model, gap)
+    with pytest.raises(ModelError) as info:
+        SplineModel(tt, spline_model.knots_pressure, *spline_model.coefficients)
+    msg = str(info.value)
+    match = re.fullmatch(
+        r"field 'coefficients1' \(coefficients spread over 43.8 N·m\) on the knots of field "
+        rf"'knots_theta', {gap:.3g} rad apart at the closest: c₁'s ∂/∂θ \(its share of the "
+        r"stiffness\) can reach (\S+) N·m/rad, beyond 1e\+12 \(MAX_TABLE_VALUE, the cap of "
+        r"the linear family's E and r; the allocator's tables hold every derivative up to "
+        r"the third in each direction\); space the knots farther apart or smooth the "
+        r"coefficients", msg)
+    assert match, msg
+    theta = _dense(tt)
+    pts = np.stack(np.broadcast_arrays(theta[:, None], _dense(spline_model.knots_pressure)),
+                   -1).reshape(-1, 2)
+    slope = np.max(np.abs(NdBSpline((tt, spline_model.knots_pressure),
+                                    spline_model.coefficients[0], 3)(pts, nu=(1, 0))))
+    assert slope <= float(match.group(1)) <= 1.6 * slope  # (1e120 and more: > the cap)
+
+
+def test_the_cap_is_the_linear_familys_to_the_digit(spline_model):
+    """Scaled so that its largest derivative bound sits just under MAX_TABLE_VALUE, the
+    fitted model loads; just over, it is refused naming that derivative (the bound scales
+    with the coefficients: an independent check of where the cap lies)."""
+    from recopt.model import MAX_TABLE_VALUE
+    from recopt.model._spline_limits import derivative_bounds
+
+    m = spline_model
+    bounds = np.array([derivative_bounds(m.knots_theta, m.knots_pressure, c)
+                       for c in m.coefficients])
+    c, a, b = np.unravel_index(np.argmax(bounds), bounds.shape)
+    assert a == 3 and b >= 2  # a third derivative in θ (the tables' largest, as measured)
+    worst = bounds[c, a, b]
+    SplineModel(m.knots_theta, m.knots_pressure,
+                *(m.coefficients * (0.999 * MAX_TABLE_VALUE / worst)))
+    sup = "⁰¹²³"
+    with pytest.raises(ModelError, match=rf"field 'coefficients{c + 1}' .*on the knots of "
+                       r"field 'knots_theta', 0.116 rad apart at the closest and of field "
+                       rf"'knots_pressure', 0.857 bar apart at the closest: ∂θ³∂p{sup[b]} "
+                       rf"c{'₁₂'[c]} can reach 1e\+12 N·m/\(rad³·bar{sup[b]}\), beyond "
+                       r"1e\+12"):
+        SplineModel(m.knots_theta, m.knots_pressure,
+                    *(m.coefficients * (1.001 * MAX_TABLE_VALUE / worst)))
+
+
+def test_the_joint_torque_bound_counts_both_chambers_and_the_passive_term(spline_model):
+    """Flat chambers at ±6e11 N·m have no derivative at all, but the joint torque
+    c₂ − c₁ − ½(c₂(0) − c₁(0)) is bounded only by 1.5 × 1.2e12 (with passive="paper",
+    by 1.2e12): both beyond the cap."""
+    m = spline_model
+    flat = np.full(m.coefficients.shape[1:], 6e11)
+    for passive, bound in (("once", "1.8e\\+12"), ("paper", "1.2e\\+12")):
+        with pytest.raises(ModelError, match=rf"fields 'coefficients1' and 'coefficients2': "
+                           rf"the joint torque τ can reach {bound} N·m \(each chamber's bound, "
+                           r"6e\+11 and 6e\+11"):
+            SplineModel(m.knots_theta, m.knots_pressure, flat, -flat, passive=passive)
+    SplineModel(m.knots_theta, m.knots_pressure, flat / 2, -flat / 2)  # 9e11: within
+
+
+def test_knots_beyond_the_allocators_inputs_are_refused(spline_model):
+    """Angle knots scaled to ±5.2e159 rad: every derivative is tiny, but the allocator's
+    cell offset v reached 4e158 rad and v² overflowed (its torque was NaN). Knots must lie
+    within ±1e9 (MAX_KNOT: larger inputs are invalid for the allocator)."""
+    with pytest.raises(ModelError, match=r"knots_theta spans -5.2e\+159\.\.5.2e\+159; "
+                       r"knots must lie within ±1e\+09"):
+        SplineModel(np.round(spline_model.knots_theta, 2) * 1e160, spline_model.knots_pressure,
+                    *spline_model.coefficients)

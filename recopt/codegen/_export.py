@@ -113,17 +113,24 @@ def _align_wrapped(code: str) -> str:
     return "\n".join(out)
 
 
-def _number(value: float, precision: str) -> str:
+def _number(value: float, precision: str, where: str, infinite: bool = False) -> str:
     """``value`` as a C literal of the precision: the shortest text that reads back as
-    the same double, or as the nearest float (``f``-suffixed); ±inf as ``HUGE_VAL[F]``."""
+    the same double, or as the nearest float (``f``-suffixed). Every number of the
+    generated code passes here, and none that is not finite is written: NaN is refused,
+    and so is ±inf unless ``infinite`` (a rate limit's "none", ``HUGE_VAL[F]``); the
+    error names ``where`` (the table and index, or the macro)."""
     value = float(value)
-    if math.isinf(value):
-        name = "HUGE_VAL" if precision == "double" else "HUGE_VALF"
-        return name if value > 0 else f"-{name}"
+    if not math.isfinite(value):
+        if infinite and math.isinf(value):
+            name = "HUGE_VAL" if precision == "double" else "HUGE_VALF"
+            return name if value > 0 else f"-{name}"
+        raise ConfigurationError(f"cannot export {where} = {value!r}: the C code holds "
+                                 "finite numbers only (a model whose tables are not finite "
+                                 "cannot be evaluated)")
     if precision == "double":
         return repr(value)
     if abs(value) > _FLOAT_MAX:
-        raise ConfigurationError(f"{value!r} does not fit in a C float (largest "
+        raise ConfigurationError(f"{where} = {value!r} does not fit in a C float (largest "
                                  f"{_FLOAT_MAX:.7g}): export this model or these settings "
                                  f"in double precision")
     text = str(np.float32(value))
@@ -313,18 +320,18 @@ def _settings_macros(model: Any, s: Any, prefix: str, precision: str) -> str:
     pu = prefix.upper()
     lo, hi = model.theta_range
 
-    def num(value: float) -> str:
-        return _number(value, precision)
+    def num(value: float, name: str, infinite: bool = False) -> str:
+        return _number(value, precision, f"{pu}_{name}", infinite)
 
     return "\n".join([
-        f"#define {pu}_P_MIN ({num(s.p_min)})  /* lower pressure bound, bar (gauge) */",
-        f"#define {pu}_P_MAX ({num(s.p_max)})  /* upper pressure bound, bar (gauge) */",
+        f"#define {pu}_P_MIN ({num(s.p_min, 'P_MIN')})  /* lower pressure bound, bar (gauge) */",
+        f"#define {pu}_P_MAX ({num(s.p_max, 'P_MAX')})  /* upper pressure bound, bar (gauge) */",
         f"/* largest pressure step per call of {prefix}_allocate_rate, in bar PER CALL (not "
         f"bar/s;\n * Allocator's rate_limit * dt); HUGE_VAL: no rate limit */",
-        f"#define {pu}_RATE ({num(s.rate_limit)})",
+        f"#define {pu}_RATE ({num(s.rate_limit, 'RATE', infinite=True)})",
         "/* the model's valid angle range, rad; an angle outside is clamped (OUT_OF_RANGE) */",
-        f"#define {pu}_THETA_MIN ({num(lo)})",
-        f"#define {pu}_THETA_MAX ({num(hi)})",
+        f"#define {pu}_THETA_MIN ({num(lo, 'THETA_MIN')})",
+        f"#define {pu}_THETA_MAX ({num(hi, 'THETA_MAX')})",
     ])
 
 
@@ -335,16 +342,17 @@ def _shared_macros(s: Any, prefix: str, precision: str, nonlinear: bool) -> str:
     shared = shared_constants(precision)
     priority = int(Priority.of(s.priority))
 
-    def num(value: float) -> str:
-        return _number(value, precision)
+    def num(value: float, name: str) -> str:
+        return _number(value, precision, f"{pu}_{name}")
 
-    consts = "\n".join(f"#define {pu}_{name} ({value if isinstance(value, int) else num(value)})"
+    consts = "\n".join(f"#define {pu}_{name} "
+                       f"({value if isinstance(value, int) else num(value, name)})"
                        for name, value in shared.items())
     return consts + f"""
 #define {pu}_PRIORITY {priority}
 #define {pu}_HOLD {int(s.on_invalid == "hold")}
-#define {pu}_W_TAU ({num(s.weights[0])})
-#define {pu}_W_K ({num(s.weights[1])})
+#define {pu}_W_TAU ({num(s.weights[0], 'W_TAU')})
+#define {pu}_W_K ({num(s.weights[1], 'W_K')})
 #define {pu}_THETA_LO ({pu}_THETA_MIN)
 #define {pu}_THETA_HI ({pu}_THETA_MAX)
 #define {pu}_NONLINEAR {int(nonlinear)}
@@ -436,13 +444,16 @@ def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
     cl, tt, tp, fx = spline_tables(model, spline_params(settings, model, grid, max_iter))
     n_t, n_p = len(tt) - 4, len(tp) - 4
 
-    def nested(a: Any, indent: str = "    ") -> str:
+    def nested(a: Any, where: str, indent: str = "    ") -> str:
         if a.ndim == 1:
-            return "{" + ", ".join(_number(v, "double") for v in a) + "}"
+            return "{" + ", ".join(_number(v, "double", f"{where}[{j}]")
+                                   for j, v in enumerate(a)) + "}"
         inner = indent + "    "
-        return ("{\n" + ",\n".join(inner + nested(x, inner) for x in a) + "\n" + indent
-                + "}")
+        return ("{\n" + ",\n".join(inner + nested(x, f"{where}[{j}]", inner)
+                                    for j, x in enumerate(a)) + "\n" + indent + "}")
 
+    cells_c = nested(cl, f"{prefix}_cells", "")
+    fixed_c = nested(fx, f"{prefix}_fixed", "")
     return f"""/* ---- the model: each chamber's cubic tensor-product B-spline c_i(theta, p)
  * (SplineModel.coefficients on the knots tt, rad, and tp, bar; the CasADi expressions of
  * SplineModel.expressions are bspline nodes on the same tables) as one polynomial per
@@ -454,13 +465,13 @@ def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
 #define {pu}_GRID {grid}
 #define {pu}_MAX_ITER {max_iter}
 #define {pu}_PASSIVE_ONCE {int(model.passive == "once")}
-static const double {prefix}_tt[{n_t + 4}] = {nested(tt)};
-static const double {prefix}_tp[{n_p + 4}] = {nested(tp)};
-static const double {prefix}_cells[2][{n_t - 3}][{n_p - 3}][6][4] = {nested(cl, "")};
+static const double {prefix}_tt[{n_t + 4}] = {nested(tt, f"{prefix}_tt")};
+static const double {prefix}_tp[{n_p + 4}] = {nested(tp, f"{prefix}_tp")};
+static const double {prefix}_cells[2][{n_t - 3}][{n_p - 3}][6][4] = {cells_c};
 /* the chambers (m < 6) and their d/dp (m >= 6) at the start grid's pressures over the full
  * box [P_MIN, P_MAX] and, last, 0 bar, as cubics in v and those cubics' 3 f3, 2 f2:
  * fixed[s][i][m][a] (recopt.allocation.kernels.gauss_newton.fixed) */
-static const double {prefix}_fixed[{n_t - 3}][2][12][{grid + 1}] = {nested(fx, "")};
+static const double {prefix}_fixed[{n_t - 3}][2][12][{grid + 1}] = {fixed_c};
 """
 
 
@@ -470,9 +481,10 @@ def _model_functions(model: Any, prefix: str, precision: str) -> str:
     it into float)."""
     pu = prefix.upper()
 
-    def table(rows: np.ndarray) -> str:
-        return ",\n".join("    {" + ", ".join(_number(v, precision) for v in row) + "}"
-                          for row in rows)
+    def table(rows: np.ndarray, name: str) -> str:
+        return ",\n".join("    {" + ", ".join(_number(v, precision, f"{name}[{i}][{k}]")
+                                               for k, v in enumerate(row)) + "}"
+                          for i, row in enumerate(rows))
 
     centre = model.matrix_coefficients
     if getattr(model, "has_band", False):
@@ -482,7 +494,7 @@ def _model_functions(model: Any, prefix: str, precision: str) -> str:
  * (RECModel.band_coefficients), same powers of x */
 #define {pu}_NBAND {band.shape[1]}
 static const double {prefix}_band[6][{pu}_NBAND] = {{
-{table(band)}
+{table(band, f"{prefix}_band")}
 }};
 """
         branch_body = f"""    double b[6], zc;
@@ -507,11 +519,11 @@ static const double {prefix}_band[6][{pu}_NBAND] = {{
  * (RECModel.matrix_coefficients: the entries of RECModel.expressions["E"] and ["r"],
  * E = d[torque, K]/d[p1, p2] and r = [torque, K] at p = 0, with K = -d torque/d theta,
  * written out by polynomial algebra and tested against those CasADi expressions) ---- */
-#define {pu}_CENTER ({_number(model.center, precision)})
-#define {pu}_SCALE ({_number(model.scale, precision)})
+#define {pu}_CENTER ({_number(model.center, precision, f"{pu}_CENTER")})
+#define {pu}_SCALE ({_number(model.scale, precision, f"{pu}_SCALE")})
 #define {pu}_NCOEF {centre.shape[1]}
 static const double {prefix}_table[6][{pu}_NCOEF] = {{
-{table(centre)}
+{table(centre, f"{prefix}_table")}
 }};
 {band_part}
 void {prefix}_matrices(double theta, double E[4], double r[2]) {{

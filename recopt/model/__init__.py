@@ -7,7 +7,9 @@ the package root ``recopt``, which imports this package:
 
 1. ``_limits`` (the modes and bounds every model obeys), ``_protocol`` (:class:`ModelLike`),
    ``_robust`` (the robust least squares both fits share), ``_map_checks`` (what a torque
-   map must pass before either fit) — none imports another module of the package.
+   map must pass before either fit) — none imports another module of the package;
+   ``_spline_limits`` (a spline model's knot vectors and the bounds on its derivatives)
+   imports only ``_limits``.
 2. ``_schema``: the model files of both families. The classes' ``save`` and ``load`` call
    it, so it does not import them; each class's module registers the class its format is
    read into (``register_model_class``).

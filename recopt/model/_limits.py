@@ -6,8 +6,8 @@ that imports nothing of the package.
 
 from __future__ import annotations
 
-__all__ = ["DEGREE", "EXTRAPOLATION_MODES", "MAX_BASIS", "MAX_COEFFICIENTS", "MAX_TABLE_VALUE",
-           "PASSIVE_MODES"]
+__all__ = ["DEGREE", "EXTRAPOLATION_MODES", "MAX_BASIS", "MAX_COEFFICIENTS", "MAX_KNOT",
+           "MAX_TABLE_VALUE", "PASSIVE_MODES"]
 
 #: How the passive material torque enters the joint torque (see :class:`RECModel`).
 PASSIVE_MODES: tuple[str, ...] = ("once", "paper")
@@ -20,8 +20,18 @@ EXTRAPOLATION_MODES: tuple[str, ...] = ("raise", "warn", "clamp")
 MAX_COEFFICIENTS = 21
 #: Largest magnitude an entry of E(θ) or r(θ) may reach on the valid range (N·m/bar, N·m,
 #: N·m/(rad·bar), N·m/rad). Real actuators are below 1e4; a model beyond this bound
-#: overflows or loses every digit in the allocator, so it is refused when it is built.
+#: overflows or loses every digit in the allocator, so it is refused when it is built. A
+#: spline model's derivatives up to the third in angle and in pressure (every number its
+#: allocation tables hold), and its joint torque and stiffness, obey the same cap
+#: (``recopt.model._spline_limits``; fitted models reach 1e5, a fit with 40 × 30 knots
+#: over 1.5 bar of a noisy map 9e8).
 MAX_TABLE_VALUE = 1e12
+#: Largest magnitude of a spline model's knots (rad, bar): the allocator takes no angle
+#: or pressure beyond 1e9 (its inputs past that are invalid), and within it the powers of
+#: a cell offset that an evaluation forms, at most (2e9)³, times a table entry (at most
+#: MAX_TABLE_VALUE) stay far inside the float range (knots 1e160 apart made the
+#: allocator's v² overflow, and its torque NaN).
+MAX_KNOT = 1e9
 #: Degree of the spline family's B-splines in angle and in pressure (cubic: C² torque, C¹
 #: stiffness); the only degree a spline model file may hold.
 DEGREE = 3

@@ -9,9 +9,11 @@ UTF-8, JSON nesting at most :data:`MAX_DEPTH` deep, integers of at most
 surrogate escapes), no key twice in one object, metadata lists of at most
 :data:`MAX_LIST_ITEMS` items, polynomials of at most ``MAX_COEFFICIENTS`` coefficients, no
 unknown fields (in ``units`` neither), and a model that evaluates to finite, bounded numbers
-on its whole valid range. The size, depth and string limits hold everywhere in the
-document. A model is saved only if it would load again, and atomically (see
-:mod:`recopt._atomic`): a failed save leaves the old file.
+on its whole valid range (for a spline model, every derivative its allocation tables hold,
+bounded from the file's own knots and coefficients: ``recopt.model._spline_limits``). The
+size, depth and string limits hold everywhere in the document. A model is saved only if
+it would load again, and atomically (see :mod:`recopt._atomic`): a failed save leaves the
+old file.
 
 The model classes' ``save`` and ``load`` call this module, so it does not import them: each
 class's module registers the class its format is read into (:func:`register_model_class`).
@@ -28,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 from .._atomic import write_bytes
 from ..errors import ModelError, ModelFileError
 from ._limits import DEGREE, MAX_BASIS, MAX_COEFFICIENTS
+from ._spline_limits import SplineFields, checked_knot_vector, spline_bound_problem
 
 if TYPE_CHECKING:
     from ._model import RECModel
@@ -58,6 +61,9 @@ SPLINE_FORMAT = "recopt.SplineModel"
 SPLINE_VERSION = 1
 _SPLINE_FIELDS = ("format", "version", "units", "degree", "knots_theta_rad",
                   "knots_pressure_bar", "passive", "extrapolation", "chambers", "metadata")
+#: What messages about a spline file's numbers call them: its fields.
+_SPLINE_FILE_FIELDS = SplineFields("knots_theta_rad", "knots_pressure_bar",
+                                   ("chambers.1.coefficients", "chambers.2.coefficients"))
 _SPLINE_UNITS = {
     "theta": "rad",
     "pressure": "bar (gauge)",
@@ -279,9 +285,19 @@ def _load_spline(doc: dict[str, Any], name: str) -> SplineModel:
         coef.append([_Fields(name, {f"[{i}]": r}, where).numbers(f"[{i}]", most=MAX_BASIS)
                      for i, r in enumerate(rows)])
     metadata = _metadata(doc, name)
+    passive = f.string("passive")
+    # the model refuses the same numbers; here its reasons name the file's fields
+    try:
+        checked_knot_vector(tt, f"field {_SPLINE_FILE_FIELDS.knots_theta!r}")
+        checked_knot_vector(tp, f"field {_SPLINE_FILE_FIELDS.knots_pressure!r}")
+    except ModelError as e:
+        raise ModelFileError(f"{name}: {e}") from e
+    problem = spline_bound_problem(tt, tp, coef, passive, _SPLINE_FILE_FIELDS)
+    if problem is not None:
+        raise ModelFileError(f"{name}: {problem}")
     model_class = _MODEL_CLASSES[SPLINE_FORMAT]
     try:
-        return model_class(tt, tp, coef[0], coef[1], passive=f.string("passive"),
+        return model_class(tt, tp, coef[0], coef[1], passive=passive,
                            extrapolation=f.string("extrapolation"), metadata=metadata)
     except (ModelError, ValueError) as e:
         raise ModelFileError(f"{name}: {e}") from e

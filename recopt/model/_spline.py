@@ -25,17 +25,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ExtrapolationWarning, ModelError, ModelFileError, OutOfRangeError
-from ._limits import DEGREE, EXTRAPOLATION_MODES, MAX_BASIS, MAX_TABLE_VALUE, PASSIVE_MODES
+from ._limits import DEGREE, EXTRAPOLATION_MODES, MAX_TABLE_VALUE, PASSIVE_MODES
 from ._schema import SPLINE_FORMAT, dump_model, load_model, register_model_class
+from ._spline_limits import MIN_KNOT_GAP, checked_knot_vector, spline_bound_problem
 
 if TYPE_CHECKING:
     import casadi as ca
 
 __all__ = ["MIN_KNOT_GAP", "SplineModel", "checked_knot_vector"]
 
-#: Shortest knot interval relative to the span: with the coefficients bounded, it bounds
-#: every derivative the allocator evaluates.
-MIN_KNOT_GAP = 1e-6
 _RANGE_SLACK = 1e-9
 
 
@@ -57,6 +55,16 @@ class SplineModel:
         What evaluating outside the valid angle or pressure range does.
     metadata : mapping, optional
         Free-form JSON-serialisable information.
+
+    Raises
+    ------
+    ModelError
+        For knots or coefficients that are not a cubic spline's (knots beyond ±1e9 rad or
+        bar included), and for a model whose partial derivatives up to the third in θ and
+        in p, or joint torque or stiffness, can exceed
+        :data:`~recopt.model.MAX_TABLE_VALUE` on the valid range: a rigorous bound from
+        the knots and coefficients (the convex hull of the derivatives' B-spline
+        coefficients), naming the argument, its closest knots and the bound.
     """
 
     def __init__(self, knots_theta: ArrayLike, knots_pressure: ArrayLike,
@@ -87,6 +95,10 @@ class SplineModel:
                              "include 0 bar, where the passive torque is read")
         if passive not in PASSIVE_MODES:
             raise ModelError(f"passive must be one of {PASSIVE_MODES}, got {passive!r}")
+        problem = spline_bound_problem(self.knots_theta, self.knots_pressure,
+                                       self.coefficients, passive)
+        if problem is not None:
+            raise ModelError(problem)
         self.passive = passive
         self.extrapolation = extrapolation
         self.metadata: dict[str, Any] = dict(metadata or {})
@@ -334,49 +346,6 @@ class SplineModel:
 # the file reader builds a model from a file of this format; it sits below this module (the
 # class's save and load call it), so it learns the class here instead of importing it
 register_model_class(SPLINE_FORMAT, SplineModel)
-
-
-def checked_knot_vector(values: ArrayLike, name: str) -> np.ndarray:
-    """``values`` as a full cubic knot vector, refused unless it is one.
-
-    Parameters
-    ----------
-    values : array_like
-        Knots in rad (angle) or bar (pressure), ``DEGREE + 1`` repeated end knots each side.
-    name : str
-        The vector's name in messages (``"knots_theta"``, ``"knots_pressure"``).
-
-    Returns
-    -------
-    ndarray
-        The knots as floats, non-decreasing and no closer than :data:`MIN_KNOT_GAP` of the
-        span.
-
-    Raises
-    ------
-    ModelError
-        If the knots are not numbers, too few or too many, not finite and non-decreasing,
-        without repeated end knots, or too close.
-    """
-    try:
-        t = np.array(values, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise ModelError(f"{name} must be numbers") from None
-    n_basis = t.size - DEGREE - 1
-    if n_basis < DEGREE + 1 or n_basis > MAX_BASIS:
-        raise ModelError(f"{name} gives {n_basis} basis functions; a cubic spline needs "
-                         f"{DEGREE + 1}..{MAX_BASIS} ({DEGREE + 1} repeated end knots each "
-                         "side)")
-    if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
-        raise ModelError(f"{name} must be finite and non-decreasing")
-    if not (np.all(t[: DEGREE + 1] == t[0]) and np.all(t[-DEGREE - 1:] == t[-1])):
-        raise ModelError(f"{name} must repeat each end knot {DEGREE + 1} times")
-    inner = t[DEGREE:-DEGREE]
-    span = t[-1] - t[0]
-    if not span > 0 or np.min(np.diff(inner)) < MIN_KNOT_GAP * span:
-        raise ModelError(f"{name}: knots closer than {MIN_KNOT_GAP:g} of the span "
-                         f"({span!r}) make the derivatives unbounded")
-    return t
 
 
 def _out(value: np.ndarray) -> np.ndarray | float:
