@@ -23,13 +23,13 @@ MAX_COEFFICIENTS = 21
 #: overflows or loses every digit in the allocator, so it is refused when it is built. A
 #: spline model's derivatives up to the third in angle and in pressure (every number its
 #: allocation tables hold), and its joint torque and stiffness, obey the same cap
-#: (``recopt.model._spline_limits``; fitted models reach 1e5, a fit with 40 × 30 knots
-#: over 1.5 bar of a noisy map 9e8).
+#: (``recopt.model._spline_limits``; recopt's fits reach 6.3e3 to 2.5e5, a fit with
+#: 40 × 30 knots over 1.5 bar of a noisy map 9e8).
 MAX_TABLE_VALUE = 1e12
 #: Largest magnitude of a spline model's knots (rad, bar): the allocator takes no angle
 #: or pressure beyond 1e9 (its inputs past that are invalid), and within it the powers of
 #: a cell offset that an evaluation forms, at most (2e9)³, times a table entry (at most
-#: MAX_TABLE_VALUE) stay far inside the float range (knots 1e160 apart made the
+#: MAX_TABLE_VALUE) stay far inside the float range (angle knots at ±5e159 rad made the
 #: allocator's v² overflow, and its torque NaN).
 MAX_KNOT = 1e9
 #: Degree of the spline family's B-splines in angle and in pressure (cubic: C² torque, C¹

@@ -179,9 +179,11 @@ def spline_bound_problem(knots_theta: ArrayLike, knots_pressure: ArrayLike,
                          fields: SplineFields = CONSTRUCTOR_FIELDS) -> str | None:
     """Why a spline model's numbers can exceed :data:`MAX_TABLE_VALUE`, or None.
 
-    Checks the bounds of :func:`derivative_bounds` of each chamber, every order m, n ≤ 3,
-    then the joint torque |τ| ≤ (1 + ½)(B₁ + B₂) (½ only with ``passive="once"``) and
-    stiffness |K| likewise from the ∂/∂θ bounds.
+    Checks the bounds of :func:`derivative_bounds` of each chamber: first the orders the
+    allocator returns (value, ∂/∂p, ∂/∂θ, ∂²/∂θ∂p), then the joint torque
+    |τ| ≤ (1 + ½)(B₁ + B₂) (½ only with ``passive="once"``) and stiffness |K| likewise from
+    the ∂/∂θ bounds, then every other order m, n ≤ 3; the first past the cap is the
+    reason.
 
     Parameters
     ----------
@@ -213,11 +215,12 @@ def spline_bound_problem(knots_theta: ArrayLike, knots_pressure: ArrayLike,
             or np.any(np.diff(tt) < 0) or np.any(np.diff(tp) < 0)):
         return None
     bounds = [derivative_bounds(tt, tp, coef[i]) for i in range(2)]
-    for i, b in enumerate(bounds):
-        for m in range(DEGREE + 1):
-            for n in range(DEGREE + 1):
-                if not b[m, n] <= MAX_TABLE_VALUE:  # inf and NaN too
-                    return _message(fields, tt, tp, coef[i], i, m, n, b[m, n])
+    # what the allocator returns first (value, ∂/∂p, ∂/∂θ, ∂²/∂θ∂p; then the joint torque
+    # and stiffness), then the higher orders its tables hold
+    for m, n in _EVALUATED:
+        for i, b in enumerate(bounds):
+            if not b[m, n] <= MAX_TABLE_VALUE:  # inf and NaN too
+                return _message(fields, tt, tp, coef[i], i, m, n, b[m, n])
     share = 1.5 if passive == "once" else 1.0
     for m, what, unit in ((0, "the joint torque τ", "N·m"),
                           (1, "the joint stiffness K", "N·m/rad")):
@@ -229,7 +232,22 @@ def spline_bound_problem(knots_theta: ArrayLike, knots_pressure: ArrayLike,
                     f"torque {'counted once' if share > 1 else 'dropped'}), beyond "
                     f"{MAX_TABLE_VALUE:g}, the cap of the linear family's E and r; scale "
                     "the coefficients down")
+    for m in range(DEGREE + 1):
+        for n in range(DEGREE + 1):
+            for i, b in enumerate(bounds):
+                if not b[m, n] <= MAX_TABLE_VALUE:
+                    return _message(fields, tt, tp, coef[i], i, m, n, b[m, n])
     return None
+
+
+#: The orders (m in θ, n in p) whose values the allocator returns: τ, ∂/∂p (E's torque
+#: row), ∂/∂θ (K), ∂²/∂θ∂p (E's stiffness row).
+_EVALUATED = ((0, 0), (0, 1), (1, 0), (1, 1))
+
+
+def _partial(var: str, k: int) -> str:
+    """∂ along ``var`` k times, as written: "", "∂θ", "∂θ²", "∂θ³"."""
+    return "" if k == 0 else f"∂{var}{str(k).translate(_SUPERSCRIPT) if k > 1 else ''}"
 
 
 def _unit(m: int, n: int) -> str:
@@ -253,8 +271,8 @@ def _message(fields: SplineFields, tt: np.ndarray, tp: np.ndarray, coef: np.ndar
     """The reason for chamber ``chamber``'s order (m, n) exceeding the cap."""
     c = f"c{'₁₂'[chamber]}"
     name = _NAMES.get((m, n))
-    order = (f"∂θ{str(m).translate(_SUPERSCRIPT)}∂p{str(n).translate(_SUPERSCRIPT)} {c}"
-             if name is None else f"{c}'s {name}")
+    order = (f"{_partial('θ', m)}{_partial('p', n)} {c}" if name is None
+             else f"{c}'s {name}")
     unit = _unit(m, n)
     spread = float(np.max(coef) - np.min(coef))
     on = []
