@@ -35,6 +35,7 @@ from hypothesis import strategies as st
 from recopt import SplineModel
 from recopt.model._limits import DEGREE, MAX_BASIS, MAX_TABLE_VALUE, PASSIVE_MODES
 from recopt.model._spline import MIN_KNOT_GAP
+from recopt.model._spline_limits import derivative_bounds
 
 #: The smallest interior knot gap drawn, relative to the span: a little above the
 #: format's floor, so that rounding the knot positions cannot fall below it.
@@ -112,7 +113,10 @@ def monotone_spline_models(draw: st.DrawFn, max_basis: int = MAX_BASIS) -> Splin
         scale = 10.0 ** draw(st.floats(-3.0, 4.0))
         c = chamber_coefficients(rng, n_t, n_p, scale, draw(st.booleans()), draw(st.booleans()),
                                  draw(st.booleans()))
-        bound = derivative_bound(c, kt, kp)
+        # the loader's own bounds (every derivative order the allocator's tables hold;
+        # a third of the cap each, so that the joint torque's bound, 1.5 × the sum of the
+        # chambers', stays within it too)
+        bound = max(derivative_bound(c, kt, kp), 3.0 * float(np.max(derivative_bounds(kt, kp, c))))
         if bound > MAX_TABLE_VALUE:
             c = c * (MAX_TABLE_VALUE / bound) * (1.0 - 1e-9)
         coefs.append(c)

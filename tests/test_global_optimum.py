@@ -7,7 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from scipy.optimize import brentq, minimize_scalar
+from spline_strategies import monotone_spline_models
 
 from recopt import Allocator, Status
 from recopt.allocation.kernels.branch_and_bound import CERT_REL
@@ -131,3 +134,78 @@ def test_feasible_is_said_exactly_of_an_answer_that_meets_the_demand(spline_mode
         assert np.all(miss[st == Status.FEASIBLE] <= 1e-6)
         assert np.all(miss[(st == Status.SATURATED) | (st == Status.SINGULAR)] > 1e-9)
         assert np.sum(st == Status.FEASIBLE) > 30
+
+
+# -- the whole actuator corpus (recopt.plant.actuator_corpus), and random spline models --
+
+CORPUS = ["recopt-pam", "chou-hannaford", "tondu-lopez-late", "festo-dmsp20", "unequal-pair",
+          "cam-pair", "stiffening-rec"]
+
+
+def test_the_corpus_list_here_is_the_corpus():
+    from recopt.plant import actuator_corpus
+
+    assert CORPUS == [m.name for m in actuator_corpus()]
+
+
+@pytest.mark.parametrize("name", CORPUS)
+@pytest.mark.parametrize("weights", [(1.0, 0.01), (1.0, 1.0), (1e-6, 1.0), (1.0, 1e-6)])
+def test_on_every_actuator_the_weighted_optimum_is_the_dense_grid_optimum(
+        corpus_models, name, weights):
+    """Every member of the corpus, the four weightings of the issue: never worse than the
+    polished dense grid by more than 1e-9 relative (+ 1e-9 absolute, the reference's own
+    stopping slack), and certified, on 40 demands each (benchmarks/results/nonlinear.md
+    has the 10,000-demand run)."""
+    m = corpus_models[name]
+    th, tau, k = _demands(m, 40, seed=21)
+    a = Allocator(m, method="nonlinear", weights=weights)
+    b = a.allocate_batch(th, tau, k)
+    _, _, f_ref = dense_grid_optimum(a, th, tau, k)
+    f = _objective(m, weights, th, tau, k, np.asarray(b.p1), np.asarray(b.p2))
+    assert np.all(f <= f_ref * (1 + CERT_REL) + 1e-9), (np.argmax(f - f_ref), np.max(f - f_ref))
+    assert not np.any(np.asarray(b.status) == Status.ITERATION_LIMIT)
+
+
+@pytest.mark.parametrize("name", CORPUS)
+def test_on_every_actuator_the_torque_priority_is_the_least_on_the_level_curve(
+        corpus_models, name):
+    """Torque priority, p_min 0 (the slack region included), against the traced level
+    curve (as above) on 8 demands each."""
+    m = corpus_models[name]
+    th, tau, k = _demands(m, 8, seed=23, noise=(0.5, 12.0))
+    b = Allocator(m, method="nonlinear", priority="torque", p_min=0.0).allocate_batch(
+        th, tau, k)
+    for i in range(th.size):
+        ref = _least_on_level_curve(m, th[i], tau[i], k[i], 0.0, 6.0, n=120)
+        if not np.isfinite(ref):
+            continue
+        assert b.status[i] != Status.ITERATION_LIMIT
+        assert abs(b.torque_error[i]) <= 1e-6
+        assert abs(b.stiffness_error[i]) <= ref + 1e-6, (i, b.stiffness_error[i], ref)
+
+
+@given(model=monotone_spline_models(max_basis=12), seed=st.integers(0, 2**16))
+@settings(max_examples=12, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+def test_on_random_monotone_spline_models_the_optimum_is_the_dense_grid_optimum(model, seed):
+    """Random models of the file format (flat regions, kinks, chambers decades apart,
+    knots near the format's floor): in the box, finite, never worse than the polished
+    dense grid (1e-9 relative + 1e-9 of the objective's scale), on 12 demands each."""
+    lo, hi = model.pressure_range
+    p_min, p_max = max(lo, 0.0) + 0.05 * (hi - max(lo, 0.0)), hi
+    a = Allocator(model, method="nonlinear", p_min=p_min, p_max=p_max, weights=(1.0, 1.0))
+    rng = np.random.default_rng(seed)
+    th = rng.uniform(*model.theta_range, 12)
+    q1, q2 = rng.uniform(p_min, p_max, 12), rng.uniform(p_min, p_max, 12)
+    tau = np.asarray(model.torque(th, q1, q2))
+    k = np.asarray(model.stiffness(th, q1, q2))
+    scale = np.abs(tau) + np.abs(k) + 1e-30
+    tau = tau + rng.normal(0, 1, 12) * 0.3 * scale
+    k = k + rng.normal(0, 1, 12) * 0.3 * scale
+    b = a.allocate_batch(th, tau, k)
+    p1, p2 = np.asarray(b.p1), np.asarray(b.p2)
+    assert np.all(np.isfinite(p1) & np.isfinite(p2))
+    assert np.all((p1 >= p_min) & (p1 <= p_max) & (p2 >= p_min) & (p2 <= p_max))
+    _, _, f_ref = dense_grid_optimum(a, th, tau, k, n=101)
+    f = _objective(model, (1.0, 1.0), th, tau, k, p1, p2)
+    assert np.all(f <= f_ref * (1 + 1e-9) + 1e-9 * (scale**2)), np.max(f - f_ref)

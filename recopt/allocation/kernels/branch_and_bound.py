@@ -85,9 +85,9 @@ CERT_ABS = 1e-9
 #: the level curve, far inside it.
 BAND_ABS = 1e-13
 #: Most boxes bounded per demand.
-NODES = 400
+NODES = 800
 #: Most boxes waiting to be split at once.
-LIVE = 48
+LIVE = 96
 #: Most Gauss–Newton polishes of better points the search finds.
 POLISH = 4
 #: The exclusion test is tried on a box whose hull with the incumbent is at most this many
