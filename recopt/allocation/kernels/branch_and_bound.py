@@ -66,11 +66,12 @@ from .spline_eval import (
     evaluate,
     model,
     passive,
+    remainder_range,
     value_range,
 )
 
-__all__ = ["BAND_ABS", "CERT_ABS", "CERT_REL", "EXCLUSION", "LIVE", "NODES", "POLISH", "certify", "model_at",
-           "solve", "solve_at"]
+__all__ = ["BAND_ABS", "CERT_ABS", "CERT_REL", "EXCLUSION", "LIVE", "NODES", "POLISH", "certify",
+           "model_at", "solve", "solve_at"]
 
 #: The certificate's relative tolerance on the objective (and, with a priority, on the
 #: prioritised error's least value).
@@ -97,8 +98,11 @@ EXCLUSION = 4.0
 
 def _box_terms(cl, tp, cache, it: int, v: float, base_t: float, base_k: float,
                tau_d: float, k_d: float, a1: float, b1: float, a2: float, b2: float) -> tuple:
-    """The box's centre and half-widths, the errors and E at the centre, and each
-    chamber's curvature bounds on its side (:func:`.spline_eval.curvature`)."""
+    """The box's centre and half-widths, the errors and E at the centre, each chamber's
+    curvature bounds on its side (:func:`.spline_eval.curvature`, for the tests), the
+    range of what the linearisation leaves of each error on the box
+    (:func:`.spline_eval.remainder_range`) and each side's share of it (the squared
+    weighted widths: the side to split)."""
     m1 = 0.5 * (a1 + b1)
     m2 = 0.5 * (a2 + b2)
     h1 = 0.5 * (b1 - a1)
@@ -109,7 +113,20 @@ def _box_terms(cl, tp, cache, it: int, v: float, base_t: float, base_k: float,
     ek = -(t2 - t1 - base_k) - k_d
     cv1, cd1 = curvature(cl, tp, cache, it, v, 0, a1, b1)
     cv2, cd2 = curvature(cl, tp, cache, it, v, 1, a2, b2)
-    return m1, m2, h1, h2, et, ek, -d1, d2, q1, -q2, cv1, cd1, cv2, cd2
+    # e_τ = c₂ − c₁ − …, e_K = ∂c₁/∂θ − ∂c₂/∂θ + …: each chamber's leftover enters with
+    # its sign
+    v1_lo, v1_hi = remainder_range(cl, tp, cache, it, v, 0, 0, a1, b1, m1, v1, d1)
+    v2_lo, v2_hi = remainder_range(cl, tp, cache, it, v, 1, 0, a2, b2, m2, v2, d2)
+    k1_lo, k1_hi = remainder_range(cl, tp, cache, it, v, 0, 4, a1, b1, m1, t1, q1)
+    k2_lo, k2_hi = remainder_range(cl, tp, cache, it, v, 1, 4, a2, b2, m2, t2, q2)
+    rt_lo = v2_lo - v1_hi
+    rt_hi = v2_hi - v1_lo
+    rk_lo = k1_lo - k2_hi
+    rk_hi = k1_hi - k2_lo
+    share1 = (v1_hi - v1_lo) * (v1_hi - v1_lo), (k1_hi - k1_lo) * (k1_hi - k1_lo)
+    share2 = (v2_hi - v2_lo) * (v2_hi - v2_lo), (k2_hi - k2_lo) * (k2_hi - k2_lo)
+    return (m1, m2, h1, h2, et, ek, -d1, d2, q1, -q2, cv1, cd1, cv2, cd2, rt_lo, rt_hi,
+            rk_lo, rk_hi, share1[0], share1[1], share2[0], share2[1])
 
 
 def _product(x: float, r: float, y: float, s: float) -> tuple[float, float]:
@@ -131,7 +148,7 @@ def _gradient_range(params, t: tuple) -> tuple[float, float, float, float]:
     """The range of ½∂f/∂p₁ and ½∂f/∂p₂ of the weighted objective on a box
     (:func:`_box_terms` ``t``): w_τ e_τ ∂e_τ/∂pᵢ + w_K e_K ∂e_K/∂pᵢ, in interval
     arithmetic from the errors' and E's ranges."""
-    (_, _, h1, h2, et, ek, e11, e12, e21, e22, cv1, cd1, cv2, cd2) = t
+    (_, _, h1, h2, et, ek, e11, e12, e21, e22, cv1, cd1, cv2, cd2) = t[:14]
     wt, wk = params[0], params[1]
     rt = abs(e11) * h1 + abs(e12) * h2 + 0.5 * (cv1 * h1 * h1 + cv2 * h2 * h2)
     rk = abs(e21) * h1 + abs(e22) * h2 + 0.5 * (cd1 * h1 * h1 + cd2 * h2 * h2)
@@ -148,7 +165,7 @@ def _convex(params, t: tuple) -> bool:
     Hessian, 2(JᵀWJ + w_τ e_τ diag(∂²e_τ/∂pᵢ²) + w_K e_K diag(∂²e_K/∂pᵢ²)) — diagonal second
     derivatives, each error being a sum of one-pressure terms — positive definite at every
     point, by interval arithmetic (diagonal lower bounds, off-diagonal magnitude)."""
-    (_, _, h1, h2, et, ek, e11, e12, e21, e22, cv1, cd1, cv2, cd2) = t
+    (_, _, h1, h2, et, ek, e11, e12, e21, e22, cv1, cd1, cv2, cd2) = t[:14]
     wt, wk = params[0], params[1]
     mt = abs(et) + abs(e11) * h1 + abs(e12) * h2 + 0.5 * (cv1 * h1 * h1 + cv2 * h2 * h2)
     mk = abs(ek) + abs(e21) * h1 + abs(e22) * h2 + 0.5 * (cd1 * h1 * h1 + cd2 * h2 * h2)
@@ -195,16 +212,19 @@ def _bound(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, param
             else:
                 break
             t = _box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, a1, b1, a2, b2)
-    (m1, m2, h1, h2, et, ek, e11, e12, e21, e22, cv1, cd1, cv2, cd2) = t
-    hh1 = h1 * h1
-    hh2 = h2 * h2
-    rt = 0.5 * (cv1 * hh1 + cv2 * hh2)
-    rk = 0.5 * (cd1 * hh1 + cd2 * hh2)
+    (m1, m2, h1, h2, et, ek, e11, e12, e21, e22) = t[:10]
+    rt_lo, rt_hi, rk_lo, rk_hi = t[14], t[15], t[16], t[17]
     wt, wk = params[0], params[1]
-    side = 0 if (wt * cv1 * cv1 + wk * cd1 * cd1) * hh1 * hh1 >= (
-        wt * cv2 * cv2 + wk * cd2 * cd2) * hh2 * hh2 else 1
-    if cv1 == 0.0 and cd1 == 0.0 and cv2 == 0.0 and cd2 == 0.0:
+    score1 = wt * t[18] + wk * t[19]
+    score2 = wt * t[20] + wk * t[21]
+    side = 0 if score1 >= score2 else 1
+    if score1 == 0.0 and score2 == 0.0:
         side = 0 if h1 >= h2 else 1
+    # the leftover's range as a centre shift and a half-width
+    st_ = 0.5 * (rt_lo + rt_hi)
+    rt = 0.5 * (rt_hi - rt_lo)
+    sk_ = 0.5 * (rk_lo + rk_hi)
+    rk = 0.5 * (rk_hi - rk_lo)
     s1, s2, _ = qp_solve(e11, e12, e21, e22, -et, -ek, wt, wk, int(params[2]), -h1, h1,
                          -h2, h2)
     c1 = min(max(m1 + s1, a1), b1)
@@ -212,13 +232,13 @@ def _bound(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, param
     if params[2] == PRIORITY_NONE:
         st = math.sqrt(wt)
         sk = math.sqrt(wk)
-        lb = _distance(st * et, sk * ek, st * e11 * h1, sk * e21 * h1, st * e12 * h2,
-                       sk * e22 * h2, st * rt, sk * rk)
+        lb = _distance(st * (et + st_), sk * (ek + sk_), st * e11 * h1, sk * e21 * h1,
+                       st * e12 * h2, sk * e22 * h2, st * rt, sk * rk)
         return lb * lb, side, c1, c2
     if params[2] == PRIORITY_TORQUE:
-        lb = _band_bound(et, e11, e12, rt, ek, e21, e22, rk, band, h1, h2)
+        lb = _band_bound(et + st_, e11, e12, rt, ek + sk_, e21, e22, rk, band, h1, h2)
         return wk * lb, side, c1, c2
-    lb = _band_bound(ek, e21, e22, rk, et, e11, e12, rt, band, h1, h2)
+    lb = _band_bound(ek + sk_, e21, e22, rk, et + st_, e11, e12, rt, band, h1, h2)
     return wt * lb, side, c1, c2
 
 

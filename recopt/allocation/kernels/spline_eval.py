@@ -17,7 +17,7 @@ import numpy as np
 __all__ = ["NO_MEMO", "cell", "cells", "chamber", "chamber_grid", "curvature", "demand",
            "evaluate", "fixed", "fixed_pressures", "fixed_slopes", "fixed_value",
            "grid_pressure", "linearisation", "model", "objective", "pair",
-           "passive", "span", "value_range"]
+           "passive", "remainder_range", "span", "value_range"]
 
 
 def cells(coef, tt, tp) -> np.ndarray:
@@ -191,12 +191,47 @@ def curvature(cl, tp, cache, it: int, v: float, c: int, lo: float,
     return m_val, m_dt
 
 
+def _cubic_range(f0: float, f1: float, f2: float, f3: float, u0: float, u1: float,
+                 least: float, most: float) -> tuple[float, float]:
+    """(least, most) widened by the range of f₀ + f₁u + f₂u² + f₃u³ over [u0, u1]: the
+    cubic at the ends and where its derivative, a quadratic, vanishes inside."""
+    for k in range(4):
+        if k == 0:
+            u = u0
+        elif k == 1:
+            u = u1
+        else:
+            a2, a1, a0 = 3.0 * f3, 2.0 * f2, f1
+            if a2 == 0.0:
+                if k == 3 or a1 == 0.0:
+                    continue
+                u = -a0 / a1
+            else:
+                disc = a1 * a1 - 4.0 * a2 * a0
+                if disc < 0.0:
+                    continue
+                # the root of larger magnitude first (no cancellation), the other from
+                # the product of the roots
+                q = -0.5 * (a1 + math.copysign(math.sqrt(disc), a1))
+                if k == 2:
+                    u = q / a2
+                elif q != 0.0:
+                    u = a0 / q
+                else:
+                    continue
+            if not u0 < u < u1:
+                continue
+        val = ((f3 * u + f2) * u + f1) * u + f0
+        least = min(least, val)
+        most = max(most, val)
+    return least, most
+
+
 def value_range(cl, tp, cache, it: int, v: float, c: int, row: int, lo: float,
                 hi: float) -> tuple[float, float]:
     """The least and the greatest of chamber c's value (``row`` 0, N·m) or of its ∂/∂θ
     (``row`` 4, N·m/rad) over pressures [lo, hi] at the demand's angle, exactly (to
-    rounding): on each span's piece, the cubic at the piece's ends and where its
-    derivative, a quadratic, vanishes inside."""
+    rounding): each span's piece by :func:`_cubic_range`."""
     n_basis = tp.shape[0] - 4
     least = math.inf
     most = -math.inf
@@ -205,37 +240,28 @@ def value_range(cl, tp, cache, it: int, v: float, c: int, row: int, lo: float,
         if u0 > u1:
             continue
         w = cell(cl, cache, it, v, c, i - 3)
-        f0, f1, f2, f3 = w[row], w[row + 1], w[row + 2], w[row + 3]
-        # the ends, then the roots of 3f₃u² + 2f₂u + f₁ inside (u0, u1)
-        for k in range(4):
-            if k == 0:
-                u = u0
-            elif k == 1:
-                u = u1
-            else:
-                a2, a1, a0 = 3.0 * f3, 2.0 * f2, f1
-                if a2 == 0.0:
-                    if k == 3 or a1 == 0.0:
-                        continue
-                    u = -a0 / a1
-                else:
-                    disc = a1 * a1 - 4.0 * a2 * a0
-                    if disc < 0.0:
-                        continue
-                    # the root of larger magnitude first (no cancellation), the other
-                    # from the product of the roots
-                    q = -0.5 * (a1 + math.copysign(math.sqrt(disc), a1))
-                    if k == 2:
-                        u = q / a2
-                    elif q != 0.0:
-                        u = a0 / q
-                    else:
-                        continue
-                if not u0 < u < u1:
-                    continue
-            val = ((f3 * u + f2) * u + f1) * u + f0
-            least = min(least, val)
-            most = max(most, val)
+        least, most = _cubic_range(w[row], w[row + 1], w[row + 2], w[row + 3], u0, u1,
+                                   least, most)
+    return least, most
+
+
+def remainder_range(cl, tp, cache, it: int, v: float, c: int, row: int, lo: float,
+                    hi: float, m: float, fm: float, dm: float) -> tuple[float, float]:
+    """The range over pressures [lo, hi] of what the linearisation at m leaves of chamber
+    c's value (``row`` 0) or ∂/∂θ (``row`` 4): f(p) − fm − dm·(p − m), fm and dm its value
+    and ∂/∂p at m. Exactly (to rounding): on each span the difference is a cubic
+    (:func:`_cubic_range`) — tighter than any curvature bound, and zero where the map is
+    affine in p (a slack muscle's flat stretch leaves only its own ripple)."""
+    n_basis = tp.shape[0] - 4
+    least = math.inf
+    most = -math.inf
+    for i in range(span(tp, n_basis, lo), span(tp, n_basis, hi) + 1):
+        u0, u1 = _piece(tp, n_basis, i - 3, lo, hi)
+        if u0 > u1:
+            continue
+        w = cell(cl, cache, it, v, c, i - 3)
+        least, most = _cubic_range(w[row] - fm - dm * (tp[i] - m), w[row + 1] - dm,
+                                   w[row + 2], w[row + 3], u0, u1, least, most)
     return least, most
 
 
