@@ -117,14 +117,51 @@ static void @P@_curvature(@P@_demand *d, int c, double lo, double hi, double *m_
     }
 }
 
-#if @PU@_PRIORITY != @PU@_PRIORITY_NONE
-/* the least and the greatest of chamber c's value (row 0) or d/dtheta (row 4) over
- * [lo, hi], exactly: each piece's ends and the roots of its derivative inside
- * (spline_eval.value_range) */
-static void @P@_value_range(@P@_demand *d, int c, int row, double lo, double hi,
+/* (least, most) widened by the range of f0 + f1 u + f2 u^2 + f3 u^3 over [u0, u1]: the
+ * ends, then the roots of 3 f3 u^2 + 2 f2 u + f1 inside (spline_eval._cubic_range) */
+static void @P@_cubic_range(double f0, double f1, double f2, double f3, double u0, double u1,
                             double *least, double *most) {
-    int i, k, last = @P@_span_pressure(hi);
-    double u0, u1, u, f0, f1, f2, f3, a2, a1, a0, disc, q, val;
+    int k;
+    double u = 0.0, a2, a1, a0, disc, q, val;
+    for (k = 0; k < 4; ++k) {
+        if (k == 0) {
+            u = u0;
+        } else if (k == 1) {
+            u = u1;
+        } else {
+            a2 = 3.0 * f3;
+            a1 = 2.0 * f2;
+            a0 = f1;
+            if (a2 == 0.0) {
+                if (k == 3 || a1 == 0.0) continue;
+                u = -a0 / a1;
+            } else {
+                disc = a1 * a1 - 4.0 * a2 * a0;
+                if (disc < 0.0) continue;
+                /* the root of larger magnitude first (no cancellation), the other from the
+                 * product of the roots */
+                q = -0.5 * (a1 + copysign(sqrt(disc), a1));
+                if (k == 2)
+                    u = q / a2;
+                else if (q != 0.0)
+                    u = a0 / q;
+                else
+                    continue;
+            }
+            if (!(u0 < u && u < u1)) continue;
+        }
+        val = ((f3 * u + f2) * u + f1) * u + f0;
+        *least = @P@_min2(*least, val);
+        *most = @P@_max2(*most, val);
+    }
+}
+
+/* the range over [lo, hi] of what the linearisation at m leaves of chamber c's row (0:
+ * value, 4: d/dtheta), f(p) - fm - dm (p - m) (spline_eval.remainder_range) */
+static void @P@_remainder_range(@P@_demand *d, int c, int row, double lo, double hi, double m,
+                                double fm, double dm, double *least, double *most) {
+    int i, last = @P@_span_pressure(hi);
+    double u0, u1;
     const double *w;
     *least = HUGE_VAL;
     *most = -HUGE_VAL;
@@ -132,42 +169,26 @@ static void @P@_value_range(@P@_demand *d, int c, int row, double lo, double hi,
         @P@_piece(i - 3, lo, hi, &u0, &u1);
         if (u0 > u1) continue;
         w = @P@_cell(d, c, i - 3);
-        f0 = w[row];
-        f1 = w[row + 1];
-        f2 = w[row + 2];
-        f3 = w[row + 3];
-        /* the ends, then the roots of 3 f3 u^2 + 2 f2 u + f1 inside (u0, u1) */
-        for (k = 0; k < 4; ++k) {
-            if (k == 0) {
-                u = u0;
-            } else if (k == 1) {
-                u = u1;
-            } else {
-                a2 = 3.0 * f3;
-                a1 = 2.0 * f2;
-                a0 = f1;
-                if (a2 == 0.0) {
-                    if (k == 3 || a1 == 0.0) continue;
-                    u = -a0 / a1;
-                } else {
-                    disc = a1 * a1 - 4.0 * a2 * a0;
-                    if (disc < 0.0) continue;
-                    /* the root of larger magnitude first (no cancellation), the other from
-                     * the product of the roots */
-                    q = -0.5 * (a1 + copysign(sqrt(disc), a1));
-                    if (k == 2)
-                        u = q / a2;
-                    else if (q != 0.0)
-                        u = a0 / q;
-                    else
-                        continue;
-                }
-                if (!(u0 < u && u < u1)) continue;
-            }
-            val = ((f3 * u + f2) * u + f1) * u + f0;
-            *least = @P@_min2(*least, val);
-            *most = @P@_max2(*most, val);
-        }
+        @P@_cubic_range(w[row] - fm - dm * (@P@_tp[i] - m), w[row + 1] - dm, w[row + 2],
+                        w[row + 3], u0, u1, least, most);
+    }
+}
+
+#if @PU@_PRIORITY != @PU@_PRIORITY_NONE
+/* the least and greatest of chamber c's row (0: value, 4: d/dtheta) over [lo, hi], each
+ * span's piece by cubic_range (spline_eval.value_range) */
+static void @P@_value_range(@P@_demand *d, int c, int row, double lo, double hi,
+                            double *least, double *most) {
+    int i, last = @P@_span_pressure(hi);
+    double u0, u1;
+    const double *w;
+    *least = HUGE_VAL;
+    *most = -HUGE_VAL;
+    for (i = @P@_span_pressure(lo); i < last + 1; ++i) {
+        @P@_piece(i - 3, lo, hi, &u0, &u1);
+        if (u0 > u1) continue;
+        w = @P@_cell(d, c, i - 3);
+        @P@_cubic_range(w[row], w[row + 1], w[row + 2], w[row + 3], u0, u1, least, most);
     }
 }
 #endif
@@ -451,12 +472,13 @@ static double @P@_grid_above(double lo, double hi, double p) {
  * each chamber's curvature bounds on its side (branch_and_bound._box_terms) */
 typedef struct {
     double m1, m2, h1, h2, et, ek, e11, e12, e21, e22, cv1, cd1, cv2, cd2;
+    double rt_lo, rt_hi, rk_lo, rk_hi, share1[2], share2[2];
 } @P@_terms;
 
 static void @P@_box_terms(@P@_demand *d, double base_t, double base_k, double tau_d,
                           double k_d, double a1, double b1, double a2, double b2,
                           @P@_terms *t) {
-    double c1[4], c2[4];
+    double c1[4], c2[4], v1_lo, v1_hi, v2_lo, v2_hi, k1_lo, k1_hi, k2_lo, k2_hi;
     t->m1 = 0.5 * (a1 + b1);
     t->m2 = 0.5 * (a2 + b2);
     t->h1 = 0.5 * (b1 - a1);
@@ -467,6 +489,20 @@ static void @P@_box_terms(@P@_demand *d, double base_t, double base_k, double ta
     t->ek = -(c2[2] - c1[2] - base_k) - k_d;
     @P@_curvature(d, 0, a1, b1, &t->cv1, &t->cd1);
     @P@_curvature(d, 1, a2, b2, &t->cv2, &t->cd2);
+    /* e_tau = c2 - c1 - ..., e_K = dc1/dtheta - dc2/dtheta + ...: each chamber's leftover
+     * enters with its sign (branch_and_bound._box_terms) */
+    @P@_remainder_range(d, 0, 0, a1, b1, t->m1, c1[0], c1[1], &v1_lo, &v1_hi);
+    @P@_remainder_range(d, 1, 0, a2, b2, t->m2, c2[0], c2[1], &v2_lo, &v2_hi);
+    @P@_remainder_range(d, 0, 4, a1, b1, t->m1, c1[2], c1[3], &k1_lo, &k1_hi);
+    @P@_remainder_range(d, 1, 4, a2, b2, t->m2, c2[2], c2[3], &k2_lo, &k2_hi);
+    t->rt_lo = v2_lo - v1_hi;
+    t->rt_hi = v2_hi - v1_lo;
+    t->rk_lo = k1_lo - k2_hi;
+    t->rk_hi = k1_hi - k2_lo;
+    t->share1[0] = (v1_hi - v1_lo) * (v1_hi - v1_lo);
+    t->share1[1] = (k1_hi - k1_lo) * (k1_hi - k1_lo);
+    t->share2[0] = (v2_hi - v2_lo) * (v2_hi - v2_lo);
+    t->share2[1] = (k2_hi - k2_lo) * (k2_hi - k2_lo);
     t->e11 = -c1[1];
     t->e12 = c2[1];
     t->e21 = c1[3];
@@ -618,7 +654,7 @@ static double @P@_bound(@P@_demand *d, double base_t, double base_k, double tau_
                         double k_d, double band, const double box[4], double a1, double b1,
                         double a2, double b2, int *side, double *c1, double *c2) {
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
-    double hh1, hh2, rt, rk, s1, s2, sbox[4], ee[4], lb;
+    double score1, score2, shift_t, shift_k, rt, rk, s1, s2, sbox[4], ee[4], lb;
     @P@_terms t;
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
     double g[4];
@@ -662,16 +698,15 @@ static double @P@_bound(@P@_demand *d, double base_t, double base_k, double tau_
         @P@_box_terms(d, base_t, base_k, tau_d, k_d, a1, b1, a2, b2, &t);
     }
 #endif
-    hh1 = t.h1 * t.h1;
-    hh2 = t.h2 * t.h2;
-    rt = 0.5 * (t.cv1 * hh1 + t.cv2 * hh2);
-    rk = 0.5 * (t.cd1 * hh1 + t.cd2 * hh2);
-    *side = (@PU@_W_TAU * t.cv1 * t.cv1 + @PU@_W_K * t.cd1 * t.cd1) * hh1 * hh1 >=
-                    (@PU@_W_TAU * t.cv2 * t.cv2 + @PU@_W_K * t.cd2 * t.cd2) * hh2 * hh2
-                ? 0
-                : 1;
-    if (t.cv1 == 0.0 && t.cd1 == 0.0 && t.cv2 == 0.0 && t.cd2 == 0.0)
-        *side = t.h1 >= t.h2 ? 0 : 1;
+    score1 = @PU@_W_TAU * t.share1[0] + @PU@_W_K * t.share1[1];
+    score2 = @PU@_W_TAU * t.share2[0] + @PU@_W_K * t.share2[1];
+    *side = score1 >= score2 ? 0 : 1;
+    if (score1 == 0.0 && score2 == 0.0) *side = t.h1 >= t.h2 ? 0 : 1;
+    /* the leftover's range as a centre shift and a half-width */
+    shift_t = 0.5 * (t.rt_lo + t.rt_hi);
+    rt = 0.5 * (t.rt_hi - t.rt_lo);
+    shift_k = 0.5 * (t.rk_lo + t.rk_hi);
+    rk = 0.5 * (t.rk_hi - t.rk_lo);
     ee[0] = t.e11; ee[1] = t.e12; ee[2] = t.e21; ee[3] = t.e22;
     sbox[0] = -t.h1; sbox[1] = t.h1; sbox[2] = -t.h2; sbox[3] = t.h2;
     (void)@P@_qp(ee, -t.et, -t.ek, sbox, &s1, &s2);
@@ -680,15 +715,18 @@ static double @P@_bound(@P@_demand *d, double base_t, double base_k, double tau_
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
     {
         double st = sqrt(@PU@_W_TAU), sk = sqrt(@PU@_W_K);
-        lb = @P@_distance(st * t.et, sk * t.ek, st * t.e11 * t.h1, sk * t.e21 * t.h1,
-                          st * t.e12 * t.h2, sk * t.e22 * t.h2, st * rt, sk * rk);
+        lb = @P@_distance(st * (t.et + shift_t), sk * (t.ek + shift_k), st * t.e11 * t.h1,
+                          sk * t.e21 * t.h1, st * t.e12 * t.h2, sk * t.e22 * t.h2, st * rt,
+                          sk * rk);
         return lb * lb;
     }
 #elif @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
-    lb = @P@_band_bound(t.et, t.e11, t.e12, rt, t.ek, t.e21, t.e22, rk, band, t.h1, t.h2);
+    lb = @P@_band_bound(t.et + shift_t, t.e11, t.e12, rt, t.ek + shift_k, t.e21, t.e22, rk,
+                        band, t.h1, t.h2);
     return @PU@_W_K * lb;
 #else
-    lb = @P@_band_bound(t.ek, t.e21, t.e22, rk, t.et, t.e11, t.e12, rt, band, t.h1, t.h2);
+    lb = @P@_band_bound(t.ek + shift_k, t.e21, t.e22, rk, t.et + shift_t, t.e11, t.e12, rt,
+                        band, t.h1, t.h2);
     return @PU@_W_TAU * lb;
 #endif
 }
