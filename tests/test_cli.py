@@ -301,6 +301,23 @@ def test_bench_on_the_muscle_pair_runs_end_to_end(tmp_path, capsys):
     assert "worse than 1e-9 relative + 1e-12 absolute on **0** of 500 demands" in out
     assert "| nonlinear (spline model) |" in out and "| ipopt (spline model) |" in out
     assert (tmp_path / "nonlinear.md").read_text().startswith("# Models nonlinear")
+    # the corpus section: every member × setting, never worse than the dense grid or IPOPT
+    rows = [line.split("|")[1:-1] for line in out.splitlines()
+            if line.startswith("| ") and line.count("|") == 12 and "setting" not in line]
+    members = [m.name for m in recopt.plant.actuator_corpus()]
+    assert sorted({r[0].strip() for r in rows}) == sorted(members) and len(rows) == 8 * 7
+    assert "settings): worse than 1e-09 relative + 1e-12·max(w_τ, w_K) absolute on **0** " \
+        "of 700" in out
+    assert "): worse on **0**" in out  # than IPOPT
+    assert all(float(r[7]) <= float(r[9]) for r in rows)  # median ≤ slowest, µs
+    assert (tmp_path / "nonlinear_corpus.png").stat().st_size > 10_000
+
+
+def test_bench_corpus_demands_must_be_positive(capsys):
+    with pytest.raises(SystemExit):
+        main(["bench", "--plant", "pam", "--corpus-demands", "0"])
+    assert "argument --corpus-demands: expected a whole number >= 1, got 0" in \
+        capsys.readouterr().err
 
 
 def test_options_are_never_abbreviated(tmp_path, model):

@@ -1,5 +1,6 @@
 """Nanoseconds per call of exported C allocators, timed in a C program of the benchmark's
-own (compiled with -O2), several exports side by side."""
+own (compiled with -O2): several exports side by side (medians over passes), or one export
+demand by demand (each demand's own time, for the slowest)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import numpy as np
 from ..allocation import Allocator
 from ..model import ModelLike
 
-__all__ = ["C_PASSES", "c_driver_ns_per_call", "c_drivers_ns_per_call"]
+__all__ = ["C_PASSES", "c_driver_ns_per_call", "c_driver_ns_per_demand", "c_drivers_ns_per_call"]
 
 
 _C_DRIVER = r"""
@@ -126,3 +127,101 @@ def c_driver_ns_per_call(model: ModelLike, demands: tuple, reps: int = 20,
     passes over the demands per timed pass."""
     return c_drivers_ns_per_call({"model": model}, demands, {"model": reps},
                                  precision=precision)["model"]
+
+
+_C_PER_DEMAND = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <time.h>
+#include "recopt.h"
+static const double TH[] = {@TH@};
+static const double TQ[] = {@TQ@};
+static const double KK[] = {@KK@};
+static double best[sizeof TH / sizeof TH[0]];
+static double now(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return t.tv_sec * 1e9 + t.tv_nsec;
+}
+int main(void) {
+    const int n = (int)(sizeof TH / sizeof TH[0]), passes = @PASSES@;
+    double t0, t1, lap = 1e300;
+    int i, pass;
+    recopt_allocation a;
+    for (i = 0; i < n; ++i) { recopt_allocate(TH[i], TQ[i], KK[i], &a); best[i] = 1e300; }
+    for (i = 0; i < 1000; ++i) {  /* the timer's own cost: the least of back-to-back reads */
+        t0 = now(); t1 = now();
+        if (t1 - t0 < lap) lap = t1 - t0;
+    }
+    for (pass = 0; pass < passes; ++pass)
+        for (i = 0; i < n; ++i) {
+            t0 = now();
+            recopt_allocate(TH[i], TQ[i], KK[i], &a);
+            t1 = now();
+            if (t1 - t0 < best[i]) best[i] = t1 - t0;
+        }
+    printf("%.17g\n", lap);
+    for (i = 0; i < n; ++i) {
+        recopt_allocate(TH[i], TQ[i], KK[i], &a);
+        printf("%.17g %a %a\n", best[i], a.p1, a.p2);
+    }
+    return 0;
+}
+"""
+
+
+def c_driver_ns_per_demand(model: ModelLike, demands: tuple, passes: int = 5,
+                           settings: object = None) -> tuple[float, np.ndarray, np.ndarray]:
+    """Nanoseconds of every single ``recopt_allocate`` call of one model's export, demand
+    by demand, and the pressures it returns: a C program (-O2) reads the clock around each
+    call, each demand once per pass, and keeps each demand's least time over the passes
+    (so a pass that the machine interrupts does not set a demand's figure, while a demand
+    that is slow in every pass stays slow).
+
+    Each time includes one ``clock_gettime`` (returned too, to state beside it).
+
+    Parameters
+    ----------
+    model : ModelLike
+        The model to export.
+    demands : tuple
+        (θ rad, τ_d N·m, K_d N·m/rad, ...) arrays.
+    passes : int
+        Passes over the demands.
+    settings : AllocatorSettings, optional
+        The export's settings (default: ``Allocator(model)``'s).
+
+    Returns
+    -------
+    (timer_ns, ns, pressures) : (float, ndarray, ndarray)
+        The least time of two back-to-back clock reads (ns), each demand's least time per
+        call (ns, shape (n,)) and the C's (p₁, p₂) per demand (bar, shape (n, 2)).
+    """
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    from ..codegen import export_c, find_c_compiler
+
+    cc = find_c_compiler()
+    th, tq, kk = demands[:3]
+    with tempfile.TemporaryDirectory() as tmp:
+        t = Path(tmp)
+        export_c(model, settings if settings is not None else Allocator(model).settings, t)
+
+        def fmt(values: np.ndarray) -> str:
+            return ", ".join(repr(float(v)) for v in values)
+
+        src = (_C_PER_DEMAND.replace("@TH@", fmt(th)).replace("@TQ@", fmt(tq))
+               .replace("@KK@", fmt(kk)).replace("@PASSES@", str(passes)))
+        (t / "per_demand.c").write_text(src, encoding="utf-8")
+        exe = t / "per_demand"
+        subprocess.run([str(cc), "-std=c99", "-O2", "-ffp-contract=off", "-o", str(exe),
+                        str(t / "per_demand.c"), str(t / "recopt.c"), "-lm"],
+                       check=True, capture_output=True)
+        out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
+    lines = out.splitlines()
+    rows = [line.split() for line in lines[1:]]
+    ns = np.array([float(r[0]) for r in rows])
+    pressures = np.array([[float.fromhex(r[1]), float.fromhex(r[2])] for r in rows])
+    return float(lines[0]), ns, pressures

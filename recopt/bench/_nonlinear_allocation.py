@@ -12,6 +12,7 @@ import numpy as np
 
 from ..allocation import Allocator, Status
 from ._c_driver import C_PASSES, c_drivers_ns_per_call
+from ._corpus_optimality import CorpusBenchmark
 from ._demands import demand_set
 from ._machine_info import machine_info
 from ._plant_tracking import plant_tracking
@@ -75,10 +76,12 @@ class _Cost:
     n_c: int
 
 
-def run_nonlinear_benchmark(n: int = 10_000, quick: bool = False) -> str:
+def run_nonlinear_benchmark(n: int = 10_000, quick: bool = False,
+                            corpus: CorpusBenchmark | None = None) -> str:
     """The muscle-pair benchmark: accuracy judged by the plant, optimality of ``nonlinear``
     against the dense-grid reference and IPOPT, and the cost of ``nonlinear`` beside the
-    linear ``exact`` and IPOPT (Python call, batch, C call) — one process, same demands.
+    linear ``exact`` and IPOPT (Python call, batch, C call) — one process, same demands —
+    then, with ``corpus``, its section over the whole actuator corpus.
 
     Parameters
     ----------
@@ -86,6 +89,9 @@ def run_nonlinear_benchmark(n: int = 10_000, quick: bool = False) -> str:
         Benchmark demands (IPOPT, a much slower reference, runs on the first 200 only).
     quick : bool
         Noted in the report's first line (a smaller ``n``).
+    corpus : CorpusBenchmark, optional
+        The corpus sweep's results (:func:`~recopt.bench.run_corpus_benchmark`), appended as
+        the report's last section.
 
     Returns
     -------
@@ -97,7 +103,8 @@ def run_nonlinear_benchmark(n: int = 10_000, quick: bool = False) -> str:
     cost = _cost(setup, n)
     track = {name: plant_tracking(setup.plant, mdl, n=n, seed=2)
              for name, mdl in (("linear", setup.linear), ("spline", setup.spline))}
-    return _report(n, quick, track, optimality, cost)
+    report = _report(n, quick, track, optimality, cost)
+    return report if corpus is None else f"{report}\n{corpus.to_markdown()}"
 
 
 def _setup(n: int) -> _Setup:

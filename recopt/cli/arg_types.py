@@ -15,7 +15,7 @@ from pathlib import Path
 from .outputs import IS_A_FOLDER, NOT_A_FOLDER, nearest_existing
 
 __all__ = ["figure_path", "finite_float", "nonnegative_int", "output_dir", "output_file",
-           "time_scale"]
+           "positive_int", "time_scale"]
 
 
 def nonnegative_int(text: str) -> int:
@@ -26,6 +26,14 @@ def nonnegative_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
     if value < 0:
         raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {value}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """A whole number >= 1 (a count of demands)."""
+    value = nonnegative_int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {value}")
     return value
 
 

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .arg_types import output_dir
+from .arg_types import output_dir, positive_int
 from .options import add_force
 from .outputs import OutputPlan
 
@@ -15,6 +15,12 @@ if TYPE_CHECKING:
     from .parser import Commands
 
 __all__ = ["ALLOCATION_TITLE", "add_parser"]
+
+#: Demands per corpus member and setting of ``--plant pam`` (and with ``--quick``).
+CORPUS_DEMANDS = 10_000
+CORPUS_DEMANDS_QUICK = 20
+#: IPOPT's demands per weighted setting and member (≈ 10 ms a call), and with ``--quick``.
+CORPUS_IPOPT, CORPUS_IPOPT_QUICK = 20, 2
 
 #: The first line of the allocation benchmark's allocation.md.
 ALLOCATION_TITLE = "# Allocation benchmark: every method on the same demands"
@@ -33,7 +39,11 @@ def add_parser(commands: Commands) -> None:
     b.add_argument("--plant", choices=("srec", "pam"), default="srec",
                    help="srec: every method on the sREC model (default); pam: the muscle "
                    "pair's spline model with 'nonlinear' beside 'exact' on its linear model "
-                   "and IPOPT, optimality against a dense grid, accuracy judged by the plant")
+                   "and IPOPT, optimality against a dense grid, accuracy judged by the plant; "
+                   "then every member of the actuator corpus")
+    b.add_argument("--corpus-demands", metavar="N", type=positive_int,
+                   help="with --plant pam: demands per corpus member and setting (default "
+                   f"{CORPUS_DEMANDS:,}; {CORPUS_DEMANDS_QUICK} with --quick)")
     b.add_argument("--startup", action="store_true",
                    help="instead: fresh processes to their first allocation, with and "
                    "without numba's on-disk cache, and 'recopt allocate' wall clock")
@@ -45,7 +55,7 @@ def _files(args: argparse.Namespace) -> tuple[str, ...]:
     if args.startup:
         return ("startup.md",)
     if args.plant == "pam":
-        return ("nonlinear.md",)
+        return ("nonlinear.md", "nonlinear_corpus.png")
     return ("allocation.md", "allocation.json", "allocation.png")
 
 
@@ -94,19 +104,30 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run_report(args: argparse.Namespace) -> int:
-    """``--startup`` or ``--plant pam``: one Markdown report."""
-    from .._atomic import write_text
-    from ..bench import run_nonlinear_benchmark, run_startup_benchmark
+    """``--startup`` or ``--plant pam``: one Markdown report (and the corpus' figure)."""
+    from .._atomic import save_figure, write_text
+    from ..bench import run_corpus_benchmark, run_nonlinear_benchmark, run_startup_benchmark
 
-    (name,) = _files(args)
+    names = _files(args)
+    figure = None
     if args.startup:
         report = run_startup_benchmark(2 if args.quick else 5)
     else:
-        report = run_nonlinear_benchmark(500 if args.quick else 10_000, quick=args.quick)
+        n = args.corpus_demands or (CORPUS_DEMANDS_QUICK if args.quick else CORPUS_DEMANDS)
+        corpus = run_corpus_benchmark(n, CORPUS_IPOPT_QUICK if args.quick else CORPUS_IPOPT,
+                                      progress=not args.quick, c_code=not args.quick)
+        report = run_nonlinear_benchmark(500 if args.quick else 10_000, quick=args.quick,
+                                         corpus=corpus)
+        if args.out:
+            from .. import plotting
+
+            figure = plotting.plot_corpus_cost(corpus)
     print(report)
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        write_text(out / name, report, encoding="utf-8")
-        print(f"\nwrote {name} to {out}/")
+        write_text(out / names[0], report, encoding="utf-8")
+        if figure is not None:
+            save_figure(figure, out / names[1], dpi=110)
+        print(f"\nwrote {', '.join(names)} to {out}/")
     return 0

@@ -16,7 +16,7 @@ experiments), :mod:`.benchmarks` (allocation methods and models compared) and
 
 from __future__ import annotations
 
-from .benchmarks import plot_benchmark, plot_tracking
+from .benchmarks import plot_benchmark, plot_corpus_cost, plot_tracking
 from .maps import MAX_PRESSURE_LEVELS as MAX_PRESSURE_LEVELS  # not in __all__, as before
 from .maps import (
     plot_fit,
@@ -37,6 +37,7 @@ from .traces import plot_experiment
 
 __all__ = [
     "plot_benchmark",
+    "plot_corpus_cost",
     "plot_envelopes",
     "plot_experiment",
     "plot_fit",

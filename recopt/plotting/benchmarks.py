@@ -12,9 +12,9 @@ from .style import method_colors, new_figure
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from ..bench import BenchResult
+    from ..bench import BenchResult, CorpusBenchmark
 
-__all__ = ["plot_benchmark", "plot_tracking"]
+__all__ = ["plot_benchmark", "plot_corpus_cost", "plot_tracking"]
 
 
 def plot_benchmark(result: BenchResult) -> Figure:
@@ -55,6 +55,52 @@ def plot_benchmark(result: BenchResult) -> Figure:
     m = result.machine
     fig.suptitle(f"Allocation benchmark — {m['cpu']}, {m['cores']} cores, Python "
                  f"{m['python']}, {m['date']}")
+    return fig
+
+
+def plot_corpus_cost(result: CorpusBenchmark) -> Figure:
+    """Cost of one ``nonlinear`` call per corpus member: the Python ``allocate`` call over
+    every setting's demands, and the C export's call (default settings), each a median bar
+    with a whisker to the slowest demand (the benchmark's log scale, as
+    :func:`plot_benchmark`).
+
+    Parameters
+    ----------
+    result : CorpusBenchmark
+        :func:`recopt.bench.run_corpus_benchmark`'s results.
+    """
+    fig, axes = new_figure(width=12.0, height=4.6)
+    names = list(result.python_cost)
+    y = np.arange(len(names))
+    color = method_colors(["nonlinear"])[0]
+    c = {m.member: m for m in result.c}
+    panels = ((axes[0], [result.python_cost[m] for m in names], "µs",
+               "time per Python allocate() call [µs] (median, whisker to slowest)",
+               f"Python, {len(result.rows) // max(len(names), 1)} settings × {result.n:,} "
+               "demands"),
+              (axes[1], [(c[m].median_ns, c[m].slowest_ns) if m in c else (np.nan, np.nan)
+                         for m in names], "ns",
+               "time per C recopt_allocate() call [ns] (median, whisker to slowest)",
+               f"C export (default settings), {result.n:,} demands"))
+    for ax, cost, unit, xlabel, title in panels:
+        med = np.array([v[0] for v in cost], float)
+        top = np.array([v[1] for v in cost], float)
+        ax.set_title(title)
+        ax.set_yticks(y, names)
+        ax.invert_yaxis()
+        if not np.any(np.isfinite(med)):  # not run (no C compiler, or --quick)
+            ax.text(0.5, 0.5, "not run", ha="center", va="center", transform=ax.transAxes)
+            continue
+        ax.barh(y, med, color=color, xerr=[np.zeros_like(med), top - med], capsize=3)
+        for i in range(len(names)):
+            if np.isfinite(med[i]):
+                ax.text(top[i] * 1.2, i, f"{med[i]:.3g} / {top[i]:.3g} {unit}", va="center",
+                        fontsize=8)
+        ax.set_xscale("log")
+        ax.set_xlim(right=float(np.nanmax(top)) * 12)
+        ax.set_xlabel(xlabel)
+        ax.grid(alpha=0.3, axis="x")
+    fig.suptitle("nonlinear allocation over the actuator corpus: cost per call")
     return fig
 
 
