@@ -5,40 +5,47 @@ one and polishes it. Plain floats (numba-compiled; the C export ports it line by
 
 **Why it can prove anything.** At a fixed angle τ = t₁(p₁) + t₂(p₂) + passive and
 K = k₁(p₁) + k₂(p₂) + passive, each tᵢ, kᵢ a piecewise cubic in its own pressure. On a box
-B of half-widths h around its centre m, Taylor's theorem with the remainder bounded by each
-chamber's largest curvature on B (:func:`.spline_eval.curvature`, exact: the second
-derivative of a cubic is linear) gives [e_τ, e_K](p) = e(m) + E(m)(p − m) + ρ(p) with
-|ρ_τ| ≤ R_τ = ½(M₁h₁² + M₂h₂²) and likewise R_K. So, in the weighted norm ‖·‖_W,
-‖e(p)‖_W ≥ ‖e(m) + E(m)(p − m)‖_W − ‖(R_τ, R_K)‖_W, and the least of the linear part over
-B is the distance from the origin to a zonotope — the linearisation's image of B (a
-parallelogram) widened by the remainder's rectangle (:func:`_distance`): a lower bound of
-the objective on B, second order in the box's size (no cluster of boxes around a minimum),
-and exact along the remainder's directions (so a stiff error's remainder does not count
-where only the soft error is left: extreme weight ratios certify too).
+B around its centre m, each error is its linearisation there plus what the linearisation
+leaves of each chamber, a cubic per knot span whose exact range on B's side is cheap
+(:func:`.spline_eval.remainder_range`): [e_τ, e_K](p) ∈ e(m) + E(m)(p − m) + [R_τ] × [R_K].
+So the errors B can reach lie in a zonotope — the linearisation's image of B (a
+parallelogram) widened by the leftovers' rectangle — and the distance from the origin to
+it in the weighted norm (:func:`_distance`) bounds the objective on B from below: second
+order in the box's size (no cluster of boxes around a minimum), exact along the
+leftovers' directions (a stiff error's leftover does not count where only the soft error
+is left: extreme weight ratios certify too), and zero leftover where a map is affine in
+its pressure (a slack muscle's flat stretch).
 
-**Weighted.** Boxes whose bound is within the tolerance of the incumbent's objective are
-dropped; the others are halved along the side whose curvature term is the larger, best
-bound first. Each bounded box also offers the linearisation's minimiser as a trial point;
-one better than the incumbent is polished by Gauss–Newton (:func:`.gauss_newton.descend`)
-and becomes the incumbent. The result is certified when no box is left: objective
-f ≤ f_lower + ``CERT_REL``·f + floor, the floor ``CERT_ABS``² · (w_τ·T² + w_K·S²) with T, S the
-torque and stiffness scales of the demand (|τ_d|, the passive torque and both chambers'
-values at the box's centre; likewise for the stiffness): rounding in those terms, not the
-optimiser, decides below it.
+**Weighted.** A box is dropped when its bound is within the tolerance of the incumbent's
+objective, when the objective's gradient range on it excludes zero in a pressure (the
+monotonicity test: its least value is on a face, held by the neighbouring box unless the
+face is the allocation box's own), or when the objective is convex on the hull of the box
+and the incumbent, a stationary point (the exclusion test, :func:`_convex` and
+:func:`_defect`; both from interval ranges with each chamber's exact curvature bound,
+:func:`.spline_eval.curvature`). The others are halved along the side that leaves the
+larger share of the leftover, best bound first. Each bounded box also offers the
+linearisation's minimiser as a trial point; one better than the incumbent is polished by
+Gauss–Newton (:func:`.gauss_newton.descend`) and becomes the incumbent. The result is
+certified when no box is left: objective f ≤ f_lower + ``CERT_REL``·f + floor, the floor
+``CERT_ABS``² · (w_τ·T² + w_K·S²) with T, S the torque and stiffness scales of the demand
+(|τ_d|, the passive torque and both chambers' values at the box's centre; likewise for the
+stiffness): rounding in those terms, not the optimiser, decides below it.
 
 **With a priority.** The least prioritised error over the box is exact: each chamber's
 range on its side (:func:`.spline_eval.value_range`) gives the range of the sum. The
-answer must have its prioritised error within ``CERT_REL`` relative (plus the floor
-``CERT_ABS`` · scale) of that least one; among such points the other error is minimised by
-the same branch and bound, a box's bound being the least of the other error's
+answer must have its prioritised error within the band: ``CERT_REL`` relative (plus
+``BAND_ABS`` · scale) of that least one; among such points the other error is minimised
+by the same branch and bound, a box's bound being the least of the other error's
 linearisation over the part of the box where the prioritised error's linearisation can
-still be within the band (a polygon: the least of a linear function is at a vertex).
+still be within the band (a polygon: the least of a linear function is at a vertex,
+:func:`_band_bound`), less the leftover.
 
-**Cost** is deterministic and bounded: at most ``NODES`` box bounds (each two chamber
-evaluations at the centre, the curvature over the spans the box touches, and one box QP),
-``POLISH`` descents, and with a priority the two chambers' ranges. A demand whose bound is
-not settled within ``NODES`` boxes, or with more than ``LIVE`` boxes waiting, is flagged
-uncertified (code ITERATION_CAP): the best point found is returned.
+**Cost** is deterministic and bounded: at most ``NODES`` box bounds (each: two chamber
+evaluations at the centre, the curvature and the leftovers' ranges over the spans the box
+touches, one box QP, and for the exclusion test as much again), ``POLISH`` descents, and
+with a priority the two chambers' ranges. A demand not settled within ``NODES`` boxes, or
+with more than ``LIVE`` boxes waiting, is flagged uncertified (code ITERATION_CAP): the
+best point found is returned.
 """
 
 from __future__ import annotations
