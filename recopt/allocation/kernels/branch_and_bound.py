@@ -26,10 +26,11 @@ and the incumbent, a stationary point (the exclusion test, :func:`_convex` and
 larger share of the leftover, best bound first. Each bounded box also offers the
 linearisation's minimiser as a trial point; one better than the incumbent is polished by
 Gauss–Newton (:func:`.gauss_newton.descend`) and becomes the incumbent. The result is
-certified when no box is left: objective f ≤ f_lower + ``CERT_REL``·f + floor, the floor
-``CERT_ABS``² · (w_τ·T² + w_K·S²) with T, S the torque and stiffness scales of the demand
-(|τ_d|, the passive torque and both chambers' values at the box's centre; likewise for the
-stiffness): rounding in those terms, not the optimiser, decides below it.
+certified when no box is left: objective f ≤ f_lower + ``CERT_REL`` · f + floor, the
+floor ``CERT_ABS`` squared times w_τ·T² + w_K·S², T and S the torque and stiffness scales
+of the demand (the sum of the magnitudes of τ_d, the passive torque and both chambers'
+values at the box's centre; likewise for the stiffness): rounding in those terms, not
+the optimiser, decides below it.
 
 **With a priority.** The least prioritised error over the box is exact: each chamber's
 range on its side (:func:`.spline_eval.value_range`) gives the range of the sum. The

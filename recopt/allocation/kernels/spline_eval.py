@@ -174,7 +174,7 @@ def _piece(tp, n_basis: int, j: int, lo: float, hi: float) -> tuple[float, float
 
 def curvature(cl, tp, cache, it: int, v: float, c: int, lo: float,
               hi: float) -> tuple[float, float]:
-    """Bounds on |∂²/∂p²| of chamber c's value (N·m/bar²) and of its ∂/∂θ
+    """Bounds on the magnitude of ∂²/∂p² of chamber c's value (N·m/bar²) and of its ∂/∂θ
     (N·m/(rad·bar²)) over pressures [lo, hi] at the demand's angle: on each span the
     second derivative of a cubic is linear in u, so its largest magnitude on a piece is
     at one of the piece's ends — exact, not an estimate (to rounding)."""
