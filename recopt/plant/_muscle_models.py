@@ -13,8 +13,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ConfigurationError
+from ._antagonistic_joint import AntagonisticJoint, check_chamber
 from ._hysteresis import MaxwellSlip
-from ._srec import check_chamber, rig_reading, seal_friction
 
 __all__ = [
     "FESTO_DMSP20_FORCE_TABLE",
@@ -531,7 +531,7 @@ class CamTransmission:
 
 
 @dataclass(frozen=True)
-class AntagonisticMusclePair:
+class AntagonisticMusclePair(AntagonisticJoint):
     r"""Two muscles pulling a joint against each other through a transmission.
 
     Muscle 2 shortens as θ grows, muscle 1 lengthens; at θ = 0 they are pre-contracted
@@ -612,11 +612,6 @@ class AntagonisticMusclePair:
                     f"over {lo:.3f}..{hi:.3f} (a muscle cannot push, nor contract beyond "
                     "its braid's limit)")
 
-    @property
-    def theta_range(self) -> tuple[float, float]:
-        """Working range (low, high) in rad."""
-        return (self.theta_lo, self.theta_hi)
-
     def contraction(self, chamber: int, theta: ArrayLike) -> np.ndarray:
         """Contraction ratio εᵢ(θ) of one muscle (dimensionless).
 
@@ -681,72 +676,11 @@ class AntagonisticMusclePair:
         r, _ = self.transmission.arm(chamber, theta)
         return r * self.muscle_force(chamber, theta, pressure)[0]
 
-    def friction_torque(self, theta_dot: ArrayLike, p1: ArrayLike = 0.0,
-                        p2: ArrayLike = 0.0, slip: ArrayLike | None = None) -> np.ndarray:
-        """Friction torque in N·m; broadcasting.
+    def _passive_torque(self, theta: np.ndarray) -> np.ndarray:
+        return -self.k_passive * theta
 
-        Parameters
-        ----------
-        theta_dot : array_like
-            Angular velocity in rad/s (friction opposes it).
-        p1, p2 : array_like
-            Muscle pressures in bar (the braid's friction grows with them).
-        slip : array_like, optional
-            The hysteresis state s ∈ [−1, 1]; given, it replaces the velocity's sign.
-        """
-        return seal_friction(theta_dot, p1, p2, self.friction_coulomb,
-                             self.friction_pressure, self.friction_velocity, slip)
-
-    def joint_torque(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike,
-                     theta_dot: ArrayLike = 0.0, slip: ArrayLike | None = None
-                     ) -> np.ndarray:
-        """Joint torque T(θ, p₁, p₂, θ̇) in N·m; broadcasting.
-
-        Parameters
-        ----------
-        theta : float or array_like
-            Joint angle in rad.
-        p1, p2 : array_like
-            Muscle pressures in bar (gauge).
-        theta_dot : array_like
-            Angular velocity in rad/s (friction opposes it).
-        slip : array_like, optional
-            The hysteresis element's state s ∈ [−1, 1]; default: the velocity's smoothed
-            sign.
-        """
-        theta = np.asarray(theta, dtype=float)
-        return (self.active_torque(2, theta, p2) - self.active_torque(1, theta, p1)
-                - self.k_passive * theta + self.friction_torque(theta_dot, p1, p2, slip))
-
-    def chamber_torque(self, chamber: int, theta: ArrayLike, pressure: ArrayLike,
-                       theta_dot: ArrayLike = 0.0) -> np.ndarray:
-        """The rig's reading with only muscle ``chamber`` pressurised (the other vented),
-        in that muscle's working direction, N·m — the CSV convention.
-
-        Parameters
-        ----------
-        chamber : {1, 2}
-            The pressurised muscle.
-        theta : float or array_like
-            Joint angle in rad.
-        pressure : array_like
-            That muscle's pressure in bar.
-        theta_dot : array_like
-            Angular velocity in rad/s (friction opposes it).
-        """
-        return rig_reading(self, chamber, theta, pressure, theta_dot)
-
-    def joint_stiffness(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray:
-        """True static joint stiffness K = −∂T/∂θ in N·m/rad (friction-free).
-
-        Parameters
-        ----------
-        theta : float or array_like
-            Joint angle in rad.
-        p1, p2 : array_like
-            Muscle pressures in bar (gauge).
-        """
-        th = np.asarray(theta, dtype=float)
+    def _stiffness(self, th: np.ndarray, p1: ArrayLike, p2: ArrayLike) -> np.ndarray:
+        """−∂T/∂θ without friction, N·m/rad (see :meth:`joint_stiffness`)."""
         out = np.asarray(self.k_passive, dtype=float)
         for c, p, sign in ((1, p1, -1.0), (2, p2, 1.0)):
             r, dr = self.transmission.arm(c, th)

@@ -11,9 +11,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ConfigurationError
+from ._antagonistic_joint import AntagonisticJoint, check_chamber
 from ._hysteresis import MaxwellSlip
 from ._rig import RigProtocol
-from ._srec import check_chamber, check_finite, make_plant, rig_reading, seal_friction
+from ._srec import check_finite, make_plant
 
 __all__ = ["VirtualMusclePair", "pam_rig_protocol", "virtual_muscle_pair"]
 
@@ -21,7 +22,7 @@ _BAR = 1e5  # Pa per bar
 
 
 @dataclass(frozen=True)
-class VirtualMusclePair:
+class VirtualMusclePair(AntagonisticJoint):
     r"""Two McKibben muscles pulling a pulley against each other (an antagonistic joint).
 
     **Muscle force** (Tondu–Lopez's static model, after Chou–Hannaford, with the slack of
@@ -128,11 +129,6 @@ class VirtualMusclePair:
                 "(a muscle cannot push, nor contract beyond its braid's limit)")
 
     @property
-    def theta_range(self) -> tuple[float, float]:
-        """Working range (low, high) in rad."""
-        return (self.theta_lo, self.theta_hi)
-
-    @property
     def max_contraction(self) -> float:
         """The contraction at which a muscle's force vanishes at any pressure."""
         a, b = self._ab()
@@ -191,71 +187,11 @@ class VirtualMusclePair:
         """
         return self.pulley_radius * self.muscle_force(chamber, theta, pressure)[0]
 
-    def friction_torque(self, theta_dot: ArrayLike, p1: ArrayLike = 0.0,
-                        p2: ArrayLike = 0.0, slip: ArrayLike | None = None) -> np.ndarray:
-        """Friction torque in N·m; broadcasting.
+    def _passive_torque(self, theta: np.ndarray) -> np.ndarray:
+        return -self.k_passive * theta
 
-        Parameters
-        ----------
-        theta_dot : array_like
-            Angular velocity in rad/s (friction opposes it).
-        p1, p2 : array_like
-            Muscle pressures in bar (the braid's friction grows with them).
-        slip : array_like, optional
-            The hysteresis state s ∈ [−1, 1]; given, it replaces the velocity's sign.
-        """
-        return seal_friction(theta_dot, p1, p2, self.friction_coulomb,
-                             self.friction_pressure, self.friction_velocity, slip)
-
-    def joint_torque(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike,
-                     theta_dot: ArrayLike = 0.0, slip: ArrayLike | None = None
-                     ) -> np.ndarray:
-        """Joint torque T(θ, p₁, p₂, θ̇) in N·m; broadcasting.
-
-        Parameters
-        ----------
-        theta : float or array_like
-            Joint angle in rad.
-        p1, p2 : array_like
-            Muscle pressures in bar (gauge).
-        theta_dot : array_like
-            Angular velocity in rad/s (friction opposes it).
-        slip : array_like, optional
-            The hysteresis element's state s ∈ [−1, 1] (friction −s·L); default: the
-            velocity's smoothed sign.
-        """
-        theta = np.asarray(theta, dtype=float)
-        return (self.active_torque(2, theta, p2) - self.active_torque(1, theta, p1)
-                - self.k_passive * theta + self.friction_torque(theta_dot, p1, p2, slip))
-
-    def chamber_torque(self, chamber: int, theta: ArrayLike, pressure: ArrayLike,
-                       theta_dot: ArrayLike = 0.0) -> np.ndarray:
-        """The rig's reading with only muscle ``chamber`` pressurised (the other vented,
-        hence slack), in that muscle's working direction, N·m — the sREC's CSV convention.
-
-        Parameters
-        ----------
-        chamber : {1, 2}
-            The pressurised muscle.
-        theta : float or array_like
-            Joint angle in rad.
-        pressure : array_like
-            That muscle's pressure in bar.
-        theta_dot : array_like
-            Angular velocity in rad/s (friction opposes it).
-        """
-        return rig_reading(self, chamber, theta, pressure, theta_dot)
-
-    def joint_stiffness(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray:
-        """True static joint stiffness K = −∂T/∂θ in N·m/rad (friction-free).
-
-        Parameters
-        ----------
-        theta : float or array_like
-            Joint angle in rad.
-        p1, p2 : array_like
-            Muscle pressures in bar (gauge).
-        """
+    def _stiffness(self, theta: np.ndarray, p1: ArrayLike, p2: ArrayLike) -> np.ndarray:
+        """−∂T/∂θ without friction, N·m/rad (see :meth:`joint_stiffness`)."""
         _, d1 = self.muscle_force(1, theta, p1)
         _, d2 = self.muscle_force(2, theta, p2)
         return -self.pulley_radius * (d2 - d1) + self.k_passive

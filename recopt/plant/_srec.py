@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ConfigurationError
+from ._antagonistic_joint import AntagonisticJoint, check_chamber
 from ._hysteresis import MaxwellSlip
 
 __all__ = ["Plant", "VirtualSREC", "virtual_srec"]
@@ -65,7 +66,7 @@ class Plant(Protocol):
 
 
 @dataclass(frozen=True)
-class VirtualSREC:
+class VirtualSREC(AntagonisticJoint):
     r"""A virtual skewed-chamber REC actuator (sREC), the embedded ground truth of recopt.
 
     It is deliberately **not** of the fitted polynomial form (seed Eqs. 4–7), so that a fit
@@ -173,11 +174,6 @@ class VirtualSREC:
                 f"distance from theta_natural to a range end ({half!r} rad)"
             )
 
-    @property
-    def theta_range(self) -> tuple[float, float]:
-        """Working range (low, high) in rad."""
-        return (self.theta_lo, self.theta_hi)
-
     # -- parts ---------------------------------------------------------------------------
     def _lever(self, chamber: int, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Lever factor gᵢ(θ) in N·m/bar and its angle derivative in N·m/(bar·rad)."""
@@ -221,84 +217,10 @@ class VirtualSREC:
         c = 0.5 * np.pi / self.edge_width
         return self.k_linear + self.k_edge * c / np.cos(0.5 * np.pi * x) ** 2
 
-    def friction_torque(
-        self, theta_dot: ArrayLike, p1: ArrayLike = 0.0, p2: ArrayLike = 0.0,
-        slip: ArrayLike | None = None
-    ) -> np.ndarray:
-        """Friction torque in N·m; broadcasting.
+    _passive_torque = passive_torque
 
-        Parameters
-        ----------
-        theta_dot : array_like
-            Angular velocity in rad/s (friction opposes it).
-        p1, p2 : array_like
-            Chamber pressures in bar (the friction grows with them).
-        slip : array_like, optional
-            The friction state s ∈ [−1, 1] (:class:`SlipState` ``value``); given, it
-            replaces the velocity's smoothed sign.
-        """
-        return seal_friction(theta_dot, p1, p2, self.friction_coulomb,
-                             self.friction_pressure, self.friction_velocity, slip)
-
-    # -- the plant interface -------------------------------------------------------------
-    def joint_torque(
-        self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike, theta_dot: ArrayLike = 0.0,
-        slip: ArrayLike | None = None
-    ) -> np.ndarray:
-        """Joint torque T(θ, p₁, p₂, θ̇) in N·m; broadcasting.
-
-        Parameters
-        ----------
-        theta : float or array_like
-            Joint angle in rad.
-        p1, p2 : array_like
-            Chamber pressures in bar (gauge).
-        theta_dot : array_like
-            Angular velocity in rad/s (friction opposes it).
-        slip : array_like, optional
-            The hysteresis element's state s ∈ [−1, 1] (friction −s·L); default: the
-            velocity's smoothed sign.
-        """
-        return (
-            self.active_torque(2, theta, p2)
-            - self.active_torque(1, theta, p1)
-            + self.passive_torque(theta)
-            + self.friction_torque(theta_dot, p1, p2, slip)
-        )
-
-    def chamber_torque(
-        self, chamber: int, theta: ArrayLike, pressure: ArrayLike, theta_dot: ArrayLike = 0.0
-    ) -> np.ndarray:
-        """The rig's reading with only ``chamber`` pressurised and the other vented, N·m.
-
-        In the chamber's working direction, as in the CSV schema: chamber 2 reads the joint
-        torque, chamber 1 the negated joint torque. Both therefore contain the passive
-        torque of the whole actuator (with opposite signs).
-
-        Parameters
-        ----------
-        chamber : {1, 2}
-            The pressurised chamber.
-        theta : float or array_like
-            Joint angle in rad.
-        pressure : array_like
-            That chamber's pressure in bar.
-        theta_dot : array_like
-            Angular velocity in rad/s (friction opposes it).
-        """
-        return rig_reading(self, chamber, theta, pressure, theta_dot)
-
-    def joint_stiffness(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray:
-        """True static joint stiffness K = −∂T/∂θ in N·m/rad (friction-free); broadcasting.
-
-        Parameters
-        ----------
-        theta : float or array_like
-            Joint angle in rad.
-        p1, p2 : array_like
-            Chamber pressures in bar (gauge).
-        """
-        theta = np.asarray(theta, dtype=float)
+    def _stiffness(self, theta: np.ndarray, p1: ArrayLike, p2: ArrayLike) -> np.ndarray:
+        """−∂T/∂θ without friction, N·m/rad (see :meth:`joint_stiffness`)."""
         _, dg1 = self._lever(1, theta)
         _, dg2 = self._lever(2, theta)
         f1 = self._pressure_factor(1, np.asarray(p1, dtype=float))
@@ -346,32 +268,3 @@ def make_plant(cls: type[P], factory: str, overrides: dict[str, Any]) -> P:
         raise ConfigurationError(
             f"{factory}() got unknown parameter(s) {unknown}; known: {sorted(names)}")
     return cls(**overrides)
-
-
-def seal_friction(theta_dot: ArrayLike, p1: ArrayLike, p2: ArrayLike, coulomb: float,
-                  per_bar: float, velocity: float, slip: ArrayLike | None = None
-                  ) -> np.ndarray:
-    """Coulomb friction plus a part growing with the pressures on the seals or braid,
-    ``−s (F_c + F_p (p₁ + p₂))`` in N·m (θ̇ rad/s, p bar, F_c N·m, F_p N·m/bar, ω_ε rad/s)
-    with s the hysteresis state ``slip`` if given, else ``tanh(θ̇/ω_ε)``: the friction
-    model of both virtual plants."""
-    load = coulomb + per_bar * (np.asarray(p1, dtype=float) + np.asarray(p2, dtype=float))
-    if slip is None:
-        return -np.tanh(np.asarray(theta_dot, dtype=float) / velocity) * load
-    return -np.asarray(slip, dtype=float) * load
-
-
-def rig_reading(plant: Plant, chamber: int, theta: ArrayLike, pressure: ArrayLike,
-                theta_dot: ArrayLike = 0.0) -> np.ndarray:
-    """What the rig reads with only ``chamber`` pressurised and the other vented, in that
-    chamber's working direction (the CSV convention): chamber 2 the joint torque, chamber 1
-    its negation, N·m. Both thus hold the whole passive torque, with opposite signs."""
-    check_chamber(chamber)
-    if chamber == 2:
-        return plant.joint_torque(theta, 0.0, pressure, theta_dot)
-    return -plant.joint_torque(theta, pressure, 0.0, theta_dot)
-
-
-def check_chamber(chamber: int) -> None:
-    if chamber not in (1, 2):
-        raise ConfigurationError(f"chamber must be 1 or 2, got {chamber!r}")

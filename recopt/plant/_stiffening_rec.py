@@ -11,14 +11,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ConfigurationError
+from ._antagonistic_joint import AntagonisticJoint, check_chamber
 from ._hysteresis import MaxwellSlip
-from ._srec import check_chamber, check_finite, make_plant, rig_reading, seal_friction
+from ._srec import check_finite, make_plant
 
 __all__ = ["StiffeningREC", "stiffening_rec"]
 
 
 @dataclass(frozen=True)
-class StiffeningREC:
+class StiffeningREC(AntagonisticJoint):
     r"""Two rotary elastic chambers whose torque grows faster than linearly with pressure.
 
     **Chamber torque** (in its working direction, N·m)::
@@ -114,11 +115,6 @@ class StiffeningREC:
                                          f"torque grows with its pressure), got "
                                          f"{getattr(self, name)!r}")
 
-    @property
-    def theta_range(self) -> tuple[float, float]:
-        """Working range (low, high) in rad."""
-        return (self.theta_lo, self.theta_hi)
-
     def _levers(self, chamber: int, theta: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(g, dg/dθ, h, dh/dθ) of one chamber: N·m/bar, N·m/(bar·rad), N·m/bar², …"""
@@ -160,71 +156,10 @@ class StiffeningREC:
         x = np.asarray(theta, dtype=float) - self.theta_natural
         return self.k_linear + 3.0 * self.k_cubic * x * x
 
-    def friction_torque(self, theta_dot: ArrayLike, p1: ArrayLike = 0.0,
-                        p2: ArrayLike = 0.0, slip: ArrayLike | None = None) -> np.ndarray:
-        """Friction torque in N·m; broadcasting.
+    _passive_torque = passive_torque
 
-        Parameters
-        ----------
-        theta_dot : array_like
-            Angular velocity in rad/s (friction opposes it).
-        p1, p2 : array_like
-            Chamber pressures in bar (the friction grows with them).
-        slip : array_like, optional
-            The hysteresis state s ∈ [−1, 1]; given, it replaces the velocity's sign.
-        """
-        return seal_friction(theta_dot, p1, p2, self.friction_coulomb,
-                             self.friction_pressure, self.friction_velocity, slip)
-
-    def joint_torque(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike,
-                     theta_dot: ArrayLike = 0.0, slip: ArrayLike | None = None
-                     ) -> np.ndarray:
-        """Joint torque T(θ, p₁, p₂, θ̇) in N·m; broadcasting.
-
-        Parameters
-        ----------
-        theta : float or array_like
-            Joint angle in rad.
-        p1, p2 : array_like
-            Chamber pressures in bar (gauge).
-        theta_dot : array_like
-            Angular velocity in rad/s (friction opposes it).
-        slip : array_like, optional
-            The hysteresis element's state s ∈ [−1, 1]; default: the velocity's smoothed
-            sign.
-        """
-        return (self.active_torque(2, theta, p2) - self.active_torque(1, theta, p1)
-                + self.passive_torque(theta) + self.friction_torque(theta_dot, p1, p2, slip))
-
-    def chamber_torque(self, chamber: int, theta: ArrayLike, pressure: ArrayLike,
-                       theta_dot: ArrayLike = 0.0) -> np.ndarray:
-        """The rig's reading with only ``chamber`` pressurised and the other vented, in
-        that chamber's working direction, N·m (the CSV convention).
-
-        Parameters
-        ----------
-        chamber : {1, 2}
-            The pressurised chamber.
-        theta : float or array_like
-            Joint angle in rad.
-        pressure : array_like
-            That chamber's pressure in bar.
-        theta_dot : array_like
-            Angular velocity in rad/s (friction opposes it).
-        """
-        return rig_reading(self, chamber, theta, pressure, theta_dot)
-
-    def joint_stiffness(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray:
-        """True static joint stiffness K = −∂T/∂θ in N·m/rad (friction-free).
-
-        Parameters
-        ----------
-        theta : float or array_like
-            Joint angle in rad.
-        p1, p2 : array_like
-            Chamber pressures in bar (gauge).
-        """
-        th = np.asarray(theta, dtype=float)
+    def _stiffness(self, th: np.ndarray, p1: ArrayLike, p2: ArrayLike) -> np.ndarray:
+        """−∂T/∂θ without friction, N·m/rad (see :meth:`joint_stiffness`)."""
         _, dg1, _, dh1 = self._levers(1, th)
         _, dg2, _, dh2 = self._levers(2, th)
         a, b = np.asarray(p1, dtype=float), np.asarray(p2, dtype=float)
