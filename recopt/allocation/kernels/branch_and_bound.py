@@ -78,8 +78,8 @@ from .spline_eval import (
     value_range,
 )
 
-__all__ = ["BAND_ABS", "CERT_ABS", "CERT_REL", "EXCLUSION", "LIVE", "NODES", "POLISH", "certify",
-           "model_at", "solve", "solve_at"]
+__all__ = ["BAND_ABS", "CERT_ABS", "CERT_REL", "EXCLUDED", "EXCLUSION", "LIVE", "NODES", "POLISH",
+           "certify", "model_at", "solve", "solve_at"]
 
 #: The certificate's relative tolerance on the objective (and, with a priority, on the
 #: prioritised error's least value).
@@ -102,6 +102,9 @@ POLISH = 4
 #: The exclusion test is tried on a box whose hull with the incumbent is at most this many
 #: times its size along each side.
 EXCLUSION = 4.0
+#: ... and whose sides are at most this share of the allocation box's (on larger boxes the
+#: objective is rarely convex: the test would cost a bound for nothing).
+EXCLUDED = 0.25
 
 
 def _box_terms(cl, tp, cache, it: int, v: float, base_t: float, base_k: float,
@@ -443,7 +446,8 @@ def _visit(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, param
         x1, x2 = end[0], end[1]
         u1, w1 = min(a1, x1), max(b1, x1)
         u2, w2 = min(a2, x2), max(b2, x2)
-        if w1 - u1 <= EXCLUSION * (b1 - a1) and w2 - u2 <= EXCLUSION * (b2 - a2):
+        if (w1 - u1 <= EXCLUSION * (b1 - a1) and w2 - u2 <= EXCLUSION * (b2 - a2)
+                and b1 - a1 <= EXCLUDED * (hi1 - lo1) and b2 - a2 <= EXCLUDED * (hi2 - lo2)):
             if _convex(params, _box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d,
                                           u1, w1, u2, w2)):
                 lb = max(lb, end[2] - _defect(params, end, tau_d, k_d, lo1, hi1, lo2, hi2,
@@ -500,9 +504,14 @@ def certify(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, para
             floor = CERT_ABS * CERT_ABS * wt * scale_t * scale_t
     boxes = np.empty((LIVE, 6))
     inc_p = _prioritised(params, end[6], end[7], tau_d, k_d)
-    end, inc_p, polishes, n_live, full = _visit(
-        cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, band, floor, lo1, hi1, lo2,
-        hi2, lo1, hi1, lo2, hi2, end, inc_p, 0, boxes, 0)
+    polishes = 0
+    n_live = 0
+    full = False
+    # an incumbent within the tolerance of zero needs no box: no bound is below zero
+    if _cut(params, band, floor, end, inc_p) > 0.0:
+        end, inc_p, polishes, n_live, full = _visit(
+            cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, band, floor, lo1, hi1,
+            lo2, hi2, lo1, hi1, lo2, hi2, end, inc_p, 0, boxes, 0)
     nodes = 1
     certified = False
     while not full:
