@@ -86,6 +86,7 @@ def shared_constants(precision: str = "double") -> dict[str, int | float]:
         # its certificate (recopt.allocation.kernels.branch_and_bound)
         "NL_CERT_REL": branch_and_bound.CERT_REL,
         "NL_CERT_ABS": branch_and_bound.CERT_ABS,
+        "NL_BAND_REL": branch_and_bound.BAND_REL,
         "NL_BAND_ABS": branch_and_bound.BAND_ABS,
         "NL_NODES": branch_and_bound.NODES,
         "NL_LIVE": branch_and_bound.LIVE,

@@ -931,10 +931,10 @@ static int @P@_certify(@P@_demand *d, double base_t, double base_k, double tau_d
     {
         double least = @P@_least_prioritised(d, base_t, base_k, tau_d, k_d, box);
 #if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
-        band = least * (1.0 + @PU@_NL_CERT_REL) + @PU@_NL_BAND_ABS * scale_t;
+        band = least * (1.0 + @PU@_NL_BAND_REL) + @PU@_NL_BAND_ABS * scale_t;
         floor_ = @PU@_NL_CERT_ABS * @PU@_NL_CERT_ABS * @PU@_W_K * scale_k * scale_k;
 #else
-        band = least * (1.0 + @PU@_NL_CERT_REL) + @PU@_NL_BAND_ABS * scale_k;
+        band = least * (1.0 + @PU@_NL_BAND_REL) + @PU@_NL_BAND_ABS * scale_k;
         floor_ = @PU@_NL_CERT_ABS * @PU@_NL_CERT_ABS * @PU@_W_TAU * scale_t * scale_t;
 #endif
     }

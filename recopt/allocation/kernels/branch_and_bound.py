@@ -34,7 +34,7 @@ the optimiser, decides below it.
 
 **With a priority.** The least prioritised error over the box is exact: each chamber's
 range on its side (:func:`.spline_eval.value_range`) gives the range of the sum. The
-answer must have its prioritised error within the band: ``CERT_REL`` relative (plus
+answer must have its prioritised error within the band: ``BAND_REL`` relative (plus
 ``BAND_ABS`` · scale) of that least one; among such points the other error is minimised
 by the same branch and bound, a box's bound being the least of the other error's
 linearisation over the part of the box where the prioritised error's linearisation can
@@ -65,7 +65,7 @@ from .codes import (
     PRIORITY_TORQUE,
 )
 from .gauss_newton import descend, local_solve
-from .merit import better, merit
+from .merit import MERIT_TOL, better, merit
 from .spline_eval import (
     NO_MEMO,
     chamber,
@@ -78,8 +78,8 @@ from .spline_eval import (
     value_range,
 )
 
-__all__ = ["BAND_ABS", "CERT_ABS", "CERT_REL", "EXCLUDED", "EXCLUSION", "LIVE", "NODES", "POLISH",
-           "certify", "model_at", "solve", "solve_at"]
+__all__ = ["BAND_ABS", "BAND_REL", "CERT_ABS", "CERT_REL", "EXCLUDED", "EXCLUSION", "LIVE",
+           "NODES", "POLISH", "certify", "model_at", "solve", "solve_at"]
 
 #: The certificate's relative tolerance on the objective (and, with a priority, on the
 #: prioritised error's least value).
@@ -87,6 +87,11 @@ CERT_REL = 1e-9
 #: Its absolute floor, relative to the demand's torque and stiffness scales (module
 #: docstring); also what "met" means: each error within CERT_ABS of its scale.
 CERT_ABS = 1e-9
+#: With a priority, the band's relative part: how far above the least prioritised error
+#: the answer's may be — the local search's own tolerance for equal primaries
+#: (:data:`.merit.MERIT_TOL`), so a priority's answer never gives up more of the
+#: prioritised error than the descent would.
+BAND_REL = MERIT_TOL
 #: With a priority, the band's absolute part, relative to the prioritised error's scale:
 #: a point of the band may beat one on the level curve in the other error by this much
 #: times their sensitivity ratio, so it must stay below what the certificate resolves
@@ -497,10 +502,10 @@ def certify(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, para
         least = _least_prioritised(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d,
                                    lo1, hi1, lo2, hi2)
         if params[2] == PRIORITY_TORQUE:
-            band = least * (1.0 + CERT_REL) + BAND_ABS * scale_t
+            band = least * (1.0 + BAND_REL) + BAND_ABS * scale_t
             floor = CERT_ABS * CERT_ABS * wk * scale_k * scale_k
         else:
-            band = least * (1.0 + CERT_REL) + BAND_ABS * scale_k
+            band = least * (1.0 + BAND_REL) + BAND_ABS * scale_k
             floor = CERT_ABS * CERT_ABS * wt * scale_t * scale_t
     boxes = np.empty((LIVE, 6))
     inc_p = _prioritised(params, end[6], end[7], tau_d, k_d)
