@@ -149,15 +149,16 @@ def test_the_corpus_list_here_is_the_corpus():
 
 
 @pytest.mark.parametrize("name", CORPUS)
-@pytest.mark.parametrize("weights", [(1.0, 0.01), (1.0, 1.0), (1e-6, 1.0), (1.0, 1e-6)])
+@pytest.mark.parametrize("weights", [(1.0, 1.0), (1e-6, 1.0)])
 def test_on_every_actuator_the_weighted_optimum_is_the_dense_grid_optimum(
         corpus_models, name, weights):
-    """Every member of the corpus, the four weightings of the issue: never worse than the
+    """Every member of the corpus, an even and an extreme weighting: never worse than the
     polished dense grid by more than 1e-9 relative (+ 1e-9 absolute, the reference's own
-    stopping slack), and certified, on 40 demands each (benchmarks/results/nonlinear.md
-    has the 10,000-demand run)."""
+    stopping slack), and certified, on 30 demands each (``recopt bench --plant pam`` runs
+    all four weightings of the issue, both priorities, p_min 0 and a rate limit on 2,000
+    demands per member and setting: benchmarks/results/nonlinear.md)."""
     m = corpus_models[name]
-    th, tau, k = _demands(m, 40, seed=21)
+    th, tau, k = _demands(m, 30, seed=21)
     a = Allocator(m, method="nonlinear", weights=weights)
     b = a.allocate_batch(th, tau, k)
     _, _, f_ref = dense_grid_optimum(a, th, tau, k)
