@@ -35,6 +35,7 @@ kept: ``noatime``, ``relatime``).
 from __future__ import annotations
 
 import atexit
+import math
 import os
 import re
 import shutil
@@ -373,9 +374,10 @@ def evict(root: Path, limit: int | None = None, keep: Path | None = None) -> lis
 
     An entry is a library, or a numba index with its data files; its last use is the
     latest modification time of its files (see :func:`touch`). ``keep`` (the entry just
-    written) is never removed. Removing a library another process has loaded does not
-    disturb it (the mapping stays), and numba treats a missing index or data file as not
-    cached.
+    written) is never removed, nor any entry used after it (another process's newer use:
+    with two evicting at once, each would otherwise remove the other's). Removing a
+    library another process has loaded does not disturb it (the mapping stays), and numba
+    treats a missing index or data file as not cached.
 
     Parameters
     ----------
@@ -405,11 +407,17 @@ def evict(root: Path, limit: int | None = None, keep: Path | None = None) -> lis
     order = sorted(entries, key=lambda k: max(st.st_mtime for _, st in entries[k]))
     removed: list[Path] = []
     keep_key = None if keep is None else str(keep)
+    # an entry used after the one kept belongs to another process's newer use: removing it
+    # could leave none (two processes evicting at once, each keeping its own)
+    newest = (max(st.st_mtime for _, st in entries[keep_key]) if keep_key in entries
+              else math.inf)
     for key in order:
         if total <= limit:
             break
         if key == keep_key:
             continue
+        if max(st.st_mtime for _, st in entries[key]) > newest:
+            break
         for path, st in entries[key]:
             try:
                 os.unlink(path)
