@@ -871,9 +871,7 @@ static int @P@_visit(@P@_demand *d, double base_t, double base_k, double tau_d, 
         double u1 = @P@_min2(a1, x1), w1 = @P@_max2(b1, x1);
         double u2 = @P@_min2(a2, x2), w2 = @P@_max2(b2, x2);
         @P@_terms t;
-        if (w1 - u1 <= @PU@_NL_EXCLUSION * (b1 - a1) && w2 - u2 <= @PU@_NL_EXCLUSION * (b2 - a2) &&
-            b1 - a1 <= @PU@_NL_EXCLUDED * (box[1] - box[0]) &&
-            b2 - a2 <= @PU@_NL_EXCLUDED * (box[3] - box[2])) {
+        if (w1 - u1 <= @PU@_NL_EXCLUSION * (b1 - a1) && w2 - u2 <= @PU@_NL_EXCLUSION * (b2 - a2)) {
             @P@_box_terms(d, base_t, base_k, tau_d, k_d, u1, w1, u2, w2, &t);
             if (@P@_convex(&t)) {
                 lb = @P@_max2(lb, s->end.m0 - @P@_defect(&s->end, tau_d, k_d, box, w1 - u1,

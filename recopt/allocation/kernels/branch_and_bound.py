@@ -78,7 +78,7 @@ from .spline_eval import (
     value_range,
 )
 
-__all__ = ["BAND_ABS", "BAND_REL", "CERT_ABS", "CERT_REL", "EXCLUDED", "EXCLUSION", "LIVE",
+__all__ = ["BAND_ABS", "BAND_REL", "CERT_ABS", "CERT_REL", "EXCLUSION", "LIVE",
            "NODES", "POLISH", "certify", "model_at", "solve", "solve_at"]
 
 #: The certificate's relative tolerance on the objective (and, with a priority, on the
@@ -107,9 +107,6 @@ POLISH = 4
 #: The exclusion test is tried on a box whose hull with the incumbent is at most this many
 #: times its size along each side.
 EXCLUSION = 4.0
-#: ... and whose sides are at most this share of the allocation box's (on larger boxes the
-#: objective is rarely convex: the test would cost a bound for nothing).
-EXCLUDED = 0.25
 
 
 def _box_terms(cl, tp, cache, it: int, v: float, base_t: float, base_k: float,
@@ -451,8 +448,7 @@ def _visit(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, param
         x1, x2 = end[0], end[1]
         u1, w1 = min(a1, x1), max(b1, x1)
         u2, w2 = min(a2, x2), max(b2, x2)
-        if (w1 - u1 <= EXCLUSION * (b1 - a1) and w2 - u2 <= EXCLUSION * (b2 - a2)
-                and b1 - a1 <= EXCLUDED * (hi1 - lo1) and b2 - a2 <= EXCLUDED * (hi2 - lo2)):
+        if w1 - u1 <= EXCLUSION * (b1 - a1) and w2 - u2 <= EXCLUSION * (b2 - a2):
             if _convex(params, _box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d,
                                           u1, w1, u2, w2)):
                 lb = max(lb, end[2] - _defect(params, end, tau_d, k_d, lo1, hi1, lo2, hi2,
