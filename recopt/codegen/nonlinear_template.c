@@ -567,41 +567,43 @@ static int @P@_convex(const @P@_terms *t) {
  * normals and the directions to the vertices (branch_and_bound._distance) */
 static double @P@_distance(double cx, double cy, double g1x, double g1y, double g2x,
                            double g2y, double rx, double ry) {
-    double best = 0.0, nx, ny, norm, dd, s1, s2, s3, s4;
-    int k, j, b;
-    for (k = 0; k < 24; ++k) {
-        if (k < 8) {
-            j = k / 2;
-            if (j == 0) {
-                nx = -g1y;
-                ny = g1x;
-            } else if (j == 1) {
-                nx = -g2y;
-                ny = g2x;
-            } else if (j == 2) {
-                nx = 0.0;
-                ny = rx;
-            } else {
-                nx = -ry;
-                ny = 0.0;
-            }
-            if (k % 2 == 1) {
-                nx = -nx;
-                ny = -ny;
-            }
+    double best = 0.0, nx, ny, norm, dd, a, spread, s1, s2, s3, s4, vx, vy, vv;
+    int j, b;
+    for (j = 0; j < 4; ++j) { /* +- the normal of each generator, one norm for both */
+        if (j == 0) {
+            nx = -g1y;
+            ny = g1x;
+        } else if (j == 1) {
+            nx = -g2y;
+            ny = g2x;
+        } else if (j == 2) {
+            nx = 0.0;
+            ny = rx;
         } else {
-            b = k - 8;
-            s1 = (b & 1) ? 1.0 : -1.0;
-            s2 = (b & 2) ? 1.0 : -1.0;
-            s3 = (b & 4) ? 1.0 : -1.0;
-            s4 = (b & 8) ? 1.0 : -1.0;
-            nx = -(cx + s1 * g1x + s2 * g2x + s3 * rx);
-            ny = -(cy + s1 * g1y + s2 * g2y + s4 * ry);
+            nx = -ry;
+            ny = 0.0;
         }
         norm = sqrt(nx * nx + ny * ny);
         if (!(norm > 0.0)) continue;
         nx /= norm;
         ny /= norm;
+        a = -(nx * cx + ny * cy);
+        spread = fabs(nx * g1x + ny * g1y) + fabs(nx * g2x + ny * g2y) + fabs(nx * rx) +
+                 fabs(ny * ry);
+        best = @P@_max2(@P@_max2(best, a - spread), -a - spread);
+    }
+    for (b = 0; b < 16; ++b) { /* toward the origin from vertex c + sum +-g_i */
+        s1 = (b & 1) ? 1.0 : -1.0;
+        s2 = (b & 2) ? 1.0 : -1.0;
+        s3 = (b & 4) ? 1.0 : -1.0;
+        s4 = (b & 8) ? 1.0 : -1.0;
+        vx = cx + s1 * g1x + s2 * g2x + s3 * rx;
+        vy = cy + s1 * g1y + s2 * g2y + s4 * ry;
+        vv = vx * vx + vy * vy;
+        if (!(vv > best * best)) continue; /* its direction gives at most |v| <= best */
+        norm = sqrt(vv);
+        nx = -vx / norm;
+        ny = -vy / norm;
         dd = -(nx * cx + ny * cy) - (fabs(nx * g1x + ny * g1y) + fabs(nx * g2x + ny * g2y) +
                                      fabs(nx * rx) + fabs(ny * ry));
         best = @P@_max2(best, dd);

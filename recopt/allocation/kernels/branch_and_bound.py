@@ -268,32 +268,37 @@ def _distance(cx: float, cy: float, g1x: float, g1y: float, g2x: float, g2y: flo
     inequality's ‖ℓ‖ − ‖R‖, which loses the stiff error's whole remainder even where
     only the soft one is left."""
     best = 0.0
-    for k in range(24):
-        if k < 8:  # ± the normal of generator k // 2
-            j = k // 2
-            if j == 0:
-                nx, ny = -g1y, g1x
-            elif j == 1:
-                nx, ny = -g2y, g2x
-            elif j == 2:
-                nx, ny = 0.0, rx
-            else:
-                nx, ny = -ry, 0.0
-            if k % 2 == 1:
-                nx, ny = -nx, -ny
-        else:  # toward the origin from vertex c + Σ ±gᵢ (the signs: bits of k − 8)
-            b = k - 8
-            s1 = 1.0 if b & 1 else -1.0
-            s2 = 1.0 if b & 2 else -1.0
-            s3 = 1.0 if b & 4 else -1.0
-            s4 = 1.0 if b & 8 else -1.0
-            nx = -(cx + s1 * g1x + s2 * g2x + s3 * rx)
-            ny = -(cy + s1 * g1y + s2 * g2y + s4 * ry)
+    for j in range(4):  # ± the normal of each generator (one norm for both signs)
+        if j == 0:
+            nx, ny = -g1y, g1x
+        elif j == 1:
+            nx, ny = -g2y, g2x
+        elif j == 2:
+            nx, ny = 0.0, rx
+        else:
+            nx, ny = -ry, 0.0
         norm = math.sqrt(nx * nx + ny * ny)
         if not norm > 0.0:
             continue
         nx /= norm
         ny /= norm
+        a = -(nx * cx + ny * cy)
+        spread = (abs(nx * g1x + ny * g1y) + abs(nx * g2x + ny * g2y) + abs(nx * rx)
+                  + abs(ny * ry))
+        best = max(best, a - spread, -a - spread)
+    for b in range(16):  # toward the origin from vertex c + Σ ±gᵢ (signs: the bits of b)
+        s1 = 1.0 if b & 1 else -1.0
+        s2 = 1.0 if b & 2 else -1.0
+        s3 = 1.0 if b & 4 else -1.0
+        s4 = 1.0 if b & 8 else -1.0
+        vx = cx + s1 * g1x + s2 * g2x + s3 * rx
+        vy = cy + s1 * g1y + s2 * g2y + s4 * ry
+        vv = vx * vx + vy * vy
+        if not vv > best * best:
+            continue  # its direction cannot give more than its distance |v| ≤ best
+        norm = math.sqrt(vv)
+        nx = -vx / norm
+        ny = -vy / norm
         d = -(nx * cx + ny * cy) - (abs(nx * g1x + ny * g1y) + abs(nx * g2x + ny * g2y)
                                      + abs(nx * rx) + abs(ny * ry))
         best = max(best, d)
