@@ -97,6 +97,7 @@ static void @P@_piece(int j, double lo, double hi, double *u0, double *u1) {
     *u1 = b - @P@_tp[i];
 }
 
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
 /* bounds on |d2/dp2| of chamber c's value and of its d/dtheta over [lo, hi]
  * (spline_eval.curvature) */
 static void @P@_curvature(@P@_demand *d, int c, double lo, double hi, double *m_val,
@@ -116,6 +117,7 @@ static void @P@_curvature(@P@_demand *d, int c, double lo, double hi, double *m_
                          fabs(w[11] + 2.0 * w[10] * u1));
     }
 }
+#endif
 
 /* (least, most) widened by the range of f0 + f1 u + f2 u^2 + f3 u^3 over [u0, u1]: the
  * ends, then the roots of 3 f3 u^2 + 2 f2 u + f1 inside (spline_eval._cubic_range) */
@@ -174,11 +176,10 @@ static void @P@_remainder_range(@P@_demand *d, int c, int row, double lo, double
     }
 }
 
-#if @PU@_PRIORITY != @PU@_PRIORITY_NONE
-/* the least and greatest of chamber c's row (0: value, 4: d/dtheta) over [lo, hi], each
- * span's piece by cubic_range (spline_eval.value_range) */
-static void @P@_value_range(@P@_demand *d, int c, int row, double lo, double hi,
-                            double *least, double *most) {
+/* the least and greatest of a (chamber c's value) + b (its d/dtheta) over [lo, hi], each
+ * span's cubic by cubic_range (spline_eval.combination_range) */
+static void @P@_combination_range(@P@_demand *d, int c, double a, double b, double lo,
+                                  double hi, double *least, double *most) {
     int i, last = @P@_span_pressure(hi);
     double u0, u1;
     const double *w;
@@ -188,8 +189,20 @@ static void @P@_value_range(@P@_demand *d, int c, int row, double lo, double hi,
         @P@_piece(i - 3, lo, hi, &u0, &u1);
         if (u0 > u1) continue;
         w = @P@_cell(d, c, i - 3);
-        @P@_cubic_range(w[row], w[row + 1], w[row + 2], w[row + 3], u0, u1, least, most);
+        @P@_cubic_range(a * w[0] + b * w[4], a * w[1] + b * w[5], a * w[2] + b * w[6],
+                        a * w[3] + b * w[7], u0, u1, least, most);
     }
+}
+
+#if @PU@_PRIORITY != @PU@_PRIORITY_NONE
+/* the least and greatest of chamber c's row (0: value, 4: d/dtheta) over [lo, hi]
+ * (spline_eval.value_range) */
+static void @P@_value_range(@P@_demand *d, int c, int row, double lo, double hi,
+                            double *least, double *most) {
+    if (row == 0)
+        @P@_combination_range(d, c, 1.0, 0.0, lo, hi, least, most);
+    else
+        @P@_combination_range(d, c, 0.0, 1.0, lo, hi, least, most);
 }
 #endif
 
@@ -487,8 +500,12 @@ static void @P@_box_terms(@P@_demand *d, double base_t, double base_k, double ta
     @P@_chamber(d, 1, t->m2, c2);
     t->et = c2[0] - c1[0] - base_t - tau_d;
     t->ek = -(c2[2] - c1[2] - base_k) - k_d;
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE /* only the weighted tests read the curvature */
     @P@_curvature(d, 0, a1, b1, &t->cv1, &t->cd1);
     @P@_curvature(d, 1, a2, b2, &t->cv2, &t->cd2);
+#else
+    t->cv1 = t->cd1 = t->cv2 = t->cd2 = 0.0;
+#endif
     /* e_tau = c2 - c1 - ..., e_K = dc1/dtheta - dc2/dtheta + ...: each chamber's leftover
      * enters with its sign (branch_and_bound._box_terms) */
     @P@_remainder_range(d, 0, 0, a1, b1, t->m1, c1[0], c1[1], &v1_lo, &v1_hi);
@@ -541,26 +558,92 @@ static void @P@_gradient_range(const @P@_terms *t, double g[4]) {
     g[3] = @PU@_W_TAU * c_hi + @PU@_W_K * d_hi;
 }
 
-/* whether the weighted objective is convex on a box, by interval arithmetic on its Hessian
- * (branch_and_bound._convex) */
-static int @P@_convex(const @P@_terms *t) {
+/* bounds on half the weighted objective's Hessian over a box: lower bounds d1, d2 of its
+ * diagonal entries and the range [o_lo, o_hi] of its off-diagonal one
+ * (branch_and_bound._hessian) */
+static void @P@_hessian(const @P@_terms *t, double *d1, double *d2, double *o_lo,
+                        double *o_hi) {
     double h1 = t->h1, h2 = t->h2, cv1 = t->cv1, cd1 = t->cd1, cv2 = t->cv2, cd2 = t->cd2;
     double mt = fabs(t->et) + fabs(t->e11) * h1 + fabs(t->e12) * h2 +
                 0.5 * (cv1 * h1 * h1 + cv2 * h2 * h2);
     double mk = fabs(t->ek) + fabs(t->e21) * h1 + fabs(t->e22) * h2 +
                 0.5 * (cd1 * h1 * h1 + cd2 * h2 * h2);
-    double g11 = (@PU@_W_TAU * @P@_least_square(t->e11, cv1 * h1) +
-                  @PU@_W_K * @P@_least_square(t->e21, cd1 * h1) -
-                  (@PU@_W_TAU * mt * cv1 + @PU@_W_K * mk * cd1));
-    double g22 = (@PU@_W_TAU * @P@_least_square(t->e12, cv2 * h2) +
-                  @PU@_W_K * @P@_least_square(t->e22, cd2 * h2) -
-                  (@PU@_W_TAU * mt * cv2 + @PU@_W_K * mk * cd2));
-    double a_lo, a_hi, b_lo, b_hi, g12;
+    double a_lo, a_hi, b_lo, b_hi;
+    *d1 = (@PU@_W_TAU * @P@_least_square(t->e11, cv1 * h1) +
+           @PU@_W_K * @P@_least_square(t->e21, cd1 * h1) -
+           (@PU@_W_TAU * mt * cv1 + @PU@_W_K * mk * cd1));
+    *d2 = (@PU@_W_TAU * @P@_least_square(t->e12, cv2 * h2) +
+           @PU@_W_K * @P@_least_square(t->e22, cd2 * h2) -
+           (@PU@_W_TAU * mt * cv2 + @PU@_W_K * mk * cd2));
     @P@_product(t->e11, cv1 * h1, t->e12, cv2 * h2, &a_lo, &a_hi);
     @P@_product(t->e21, cd1 * h1, t->e22, cd2 * h2, &b_lo, &b_hi);
-    g12 = @P@_max2(fabs(@PU@_W_TAU * a_lo + @PU@_W_K * b_lo),
-                   fabs(@PU@_W_TAU * a_hi + @PU@_W_K * b_hi));
-    return g11 > 0.0 && g22 > 0.0 && g11 * g22 > g12 * g12;
+    *o_lo = @PU@_W_TAU * a_lo + @PU@_W_K * b_lo;
+    *o_hi = @PU@_W_TAU * a_hi + @PU@_W_K * b_hi;
+}
+
+/* the least of g1 x + g2 y + d1 x^2 + 2 o x y + d2 y^2 over [l1, u1] x [l2, u2]: the
+ * interior stationary point where positive definite, else the least over the four sides
+ * (branch_and_bound._quadratic_least) */
+static double @P@_quadratic_least(double g1, double g2, double d1, double d2, double o,
+                                  double l1, double u1, double l2, double u2) {
+    double least = HUGE_VAL, det = d1 * d2 - o * o, x, y, c, b, a, lo, hi, sv;
+    int k;
+    if (d1 > 0.0 && det > 0.0) {
+        x = (o * g2 - d2 * g1) / (2.0 * det);
+        y = (o * g1 - d1 * g2) / (2.0 * det);
+        if (l1 <= x && x <= u1 && l2 <= y && y <= u2)
+            return g1 * x + g2 * y + d1 * x * x + 2.0 * o * x * y + d2 * y * y;
+    }
+    for (k = 0; k < 4; ++k) { /* side k: c + b s + a s^2 in the free variable s */
+        if (k < 2) {
+            x = k == 0 ? l1 : u1;
+            c = g1 * x + d1 * x * x;
+            b = g2 + 2.0 * o * x;
+            a = d2;
+            lo = l2;
+            hi = u2;
+        } else {
+            y = k == 2 ? l2 : u2;
+            c = g2 * y + d2 * y * y;
+            b = g1 + 2.0 * o * y;
+            a = d1;
+            lo = l1;
+            hi = u1;
+        }
+        least = @P@_min2(least, @P@_min2(c + (b + a * lo) * lo, c + (b + a * hi) * hi));
+        if (a > 0.0) {
+            sv = -b / (2.0 * a);
+            if (lo < sv && sv < hi) least = @P@_min2(least, c + (b + a * sv) * sv);
+        }
+    }
+    return least;
+}
+
+/* a lower bound of the weighted objective on the box [u1, w1] x [u2, w2] that holds the
+ * incumbent (its terms t): Taylor's theorem about the incumbent, quadrant by quadrant
+ * (branch_and_bound._taylor) */
+static double @P@_taylor(const @P@_end *end, double tau_d, double k_d, const @P@_terms *t,
+                         double u1, double w1, double u2, double w2) {
+    double d1, d2, o_lo, o_hi, o, least = HUGE_VAL, a1, b1, a2, b2;
+    double et = @PU@_W_TAU * (end->m[0] - tau_d);
+    double ek = @PU@_W_K * (end->m[1] - k_d);
+    double g1 = 2.0 * (et * end->m[2] + ek * end->m[4]);
+    double g2 = 2.0 * (et * end->m[3] + ek * end->m[5]);
+    double l1 = u1 - end->p1, r1 = w1 - end->p1, l2 = u2 - end->p2, r2 = w2 - end->p2;
+    int q;
+    @P@_hessian(t, &d1, &d2, &o_lo, &o_hi);
+    for (q = 0; q < 4; ++q) {
+        a1 = (q & 1) == 0 ? l1 : 0.0;
+        b1 = (q & 1) == 0 ? 0.0 : r1;
+        a2 = (q & 2) == 0 ? l2 : 0.0;
+        b2 = (q & 2) == 0 ? 0.0 : r2;
+        if (a1 > b1 || a2 > b2) continue;
+        /* d1 d2 >= 0 in quadrants 0 and 3: the off-diagonal's least value; else its
+         * greatest */
+        o = (q == 0 || q == 3) ? o_lo : o_hi;
+        least = @P@_min2(least, @P@_quadratic_least(g1, g2, d1, d2, o, a1, b1, a2, b2));
+    }
+    return end->m0 + least;
 }
 /* a lower bound of the distance from the origin to the zonotope of centre c and
  * generators g1, g2, (rx, 0), (0, ry): the largest of -n.c - sum |n.g_i| over the edges'
@@ -649,12 +732,77 @@ static double @P@_band_bound(double p0, double g1, double g2, double rp, double 
 }
 #endif
 
-/* a lower bound of the merit on the box [a1, b1] x [a2, b2], the side to split and the
- * trial point (branch_and_bound._bound); weighted, the monotonicity test moves the box to
- * a face first (inf if that face is inside the allocation's box) */
+/* the least of nt e_tau + nk e_K over the box [a1, b1] x [a2, b2]: each chamber's least
+ * of its cubic combination on its side (branch_and_bound._least_combination) */
+static double @P@_least_combination(@P@_demand *d, double base_t, double base_k,
+                                    double tau_d, double k_d, double nt, double nk,
+                                    double a1, double b1, double a2, double b2) {
+    double l1, m1, l2, m2;
+    /* n.e = (-nt c1 + nk dc1/dtheta) + (nt c2 - nk dc2/dtheta) + nt (-base_t - tau_d)
+     *       + nk (base_k - K_d) */
+    @P@_combination_range(d, 0, -nt, nk, a1, b1, &l1, &m1);
+    @P@_combination_range(d, 1, nt, -nk, a2, b2, &l2, &m2);
+    return l1 + l2 + nt * (-base_t - tau_d) + nk * (base_k - k_d);
+}
+
+/* a lower bound of the merit on the box [a1, b1] x [a2, b2] from one linear combination of
+ * the errors, exact in the chambers' nonlinearity: weak Lagrangian duality with the
+ * incumbent's multiplier (branch_and_bound._dual) */
+static double @P@_dual(@P@_demand *d, double base_t, double base_k, double tau_d,
+                       double k_d, double band, const double box[4], const @P@_end *end,
+                       double a1, double b1, double a2, double b2) {
+    double et = end->m[0] - tau_d, ek = end->m[1] - k_d, m;
+    (void)et;
+    (void)ek;
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+    double nt = @PU@_W_TAU * et, nk = @PU@_W_K * ek;
+    (void)band;
+    (void)box;
+    m = @P@_least_combination(d, base_t, base_k, tau_d, k_d, nt, nk, a1, b1, a2, b2);
+    if (!(m > 0.0)) return 0.0;
+    return m * m / (nt * nt / @PU@_W_TAU + nk * nk / @PU@_W_K);
+#else
+    /* rows of E: grad e_tau = (E11, E12), grad e_K = (E21, E22) */
+#if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
+    double gp1 = end->m[2], gp2 = end->m[3], go1 = end->m[4], go2 = end->m[5];
+    double s = ek >= 0.0 ? 1.0 : -1.0;
+#else
+    double gp1 = end->m[4], gp2 = end->m[5], go1 = end->m[2], go2 = end->m[3];
+    double s = et >= 0.0 ? 1.0 : -1.0;
+#endif
+    int free1 = box[0] < end->p1 && end->p1 < box[1];
+    int free2 = box[2] < end->p2 && end->p2 < box[3];
+    double num, den, mu, nt, nk;
+    if (!(free1 || free2)) free1 = free2 = 1;
+    num = (free1 ? gp1 * go1 : 0.0) + (free2 ? gp2 * go2 : 0.0);
+    den = (free1 ? gp1 * gp1 : 0.0) + (free2 ? gp2 * gp2 : 0.0);
+    mu = den > 0.0 ? -s * num / den : 0.0;
+#if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
+    nt = mu;
+    nk = s;
+#else
+    nt = s;
+    nk = mu;
+#endif
+    m = @P@_least_combination(d, base_t, base_k, tau_d, k_d, nt, nk, a1, b1, a2, b2) -
+        fabs(mu) * band;
+    if (!(m > 0.0)) return 0.0;
+#if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
+    return @PU@_W_K * m * m;
+#else
+    return @PU@_W_TAU * m * m;
+#endif
+#endif
+}
+
+/* a lower bound of the merit on the box [a1, b1] x [a2, b2], the side to split, the trial
+ * point, the box it bounded (r: the face, after the monotonicity test) and that box's
+ * terms (branch_and_bound._bound); weighted, the monotonicity test moves the box to a face
+ * first (inf if that face is inside the allocation's box) */
 static double @P@_bound(@P@_demand *d, double base_t, double base_k, double tau_d,
                         double k_d, double band, const double box[4], double a1, double b1,
-                        double a2, double b2, int *side, double *c1, double *c2) {
+                        double a2, double b2, int *side, double *c1, double *c2,
+                        double r[4], @P@_terms *tp_) {
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
     double score1, score2, shift_t, shift_k, rt, rk, s1, s2, sbox[4], ee[4], lb;
     @P@_terms t;
@@ -677,6 +825,11 @@ static double @P@_bound(@P@_demand *d, double base_t, double base_k, double tau_
                 *side = 0;
                 *c1 = a1;
                 *c2 = a2;
+                r[0] = a1;
+                r[1] = b1;
+                r[2] = a2;
+                r[3] = b2;
+                *tp_ = t;
                 return HUGE_VAL;
             }
             if (g[0] > 0.0)
@@ -688,6 +841,11 @@ static double @P@_bound(@P@_demand *d, double base_t, double base_k, double tau_
                 *side = 0;
                 *c1 = a1;
                 *c2 = a2;
+                r[0] = a1;
+                r[1] = b1;
+                r[2] = a2;
+                r[3] = b2;
+                *tp_ = t;
                 return HUGE_VAL;
             }
             if (g[2] > 0.0)
@@ -714,6 +872,11 @@ static double @P@_bound(@P@_demand *d, double base_t, double base_k, double tau_
     (void)@P@_qp(ee, -t.et, -t.ek, sbox, &s1, &s2);
     *c1 = @P@_min2(@P@_max2(t.m1 + s1, a1), b1);
     *c2 = @P@_min2(@P@_max2(t.m2 + s2, a2), b2);
+    r[0] = a1;
+    r[1] = b1;
+    r[2] = a2;
+    r[3] = b2;
+    *tp_ = t;
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
     {
         double st = sqrt(@PU@_W_TAU), sk = sqrt(@PU@_W_K);
@@ -789,23 +952,6 @@ static double @P@_least_prioritised(@P@_demand *d, double base_t, double base_k,
 }
 #endif
 
-#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
-/* how far the incumbent is from stationary, times the distances w1, w2
- * (branch_and_bound._defect) */
-static double @P@_defect(const @P@_end *end, double tau_d, double k_d, const double box[4],
-                         double w1, double w2) {
-    double et = @PU@_W_TAU * (end->m[0] - tau_d);
-    double ek = @PU@_W_K * (end->m[1] - k_d);
-    double g1 = 2.0 * (et * end->m[2] + ek * end->m[4]);
-    double g2 = 2.0 * (et * end->m[3] + ek * end->m[5]);
-    double d1 = end->p1 <= box[0] ? @P@_max2(-g1, 0.0)
-                                  : (end->p1 >= box[1] ? @P@_max2(g1, 0.0) : fabs(g1));
-    double d2 = end->p2 <= box[2] ? @P@_max2(-g2, 0.0)
-                                  : (end->p2 >= box[3] ? @P@_max2(g2, 0.0) : fabs(g2));
-    return d1 * w1 + d2 * w2;
-}
-#endif
-
 /* the demand's torque and stiffness scales: the magnitudes of the terms of each error at
  * the box's centre (branch_and_bound._scales) */
 static void @P@_scales(@P@_demand *d, double base_t, double base_k, double tau_d,
@@ -860,26 +1006,28 @@ static int @P@_visit(@P@_demand *d, double base_t, double base_k, double tau_d, 
                      double band, double floor_, const double box[4], double a1, double b1,
                      double a2, double b2, @P@_search *s) {
     int side;
-    double lb, c1, c2, mc[6], f0, f1, cp, qp;
+    double lb, lb0, c1, c2, mc[6], f0, f1, cp, qp, r[4];
     @P@_end q;
-    lb = @P@_bound(d, base_t, base_k, tau_d, k_d, band, box, a1, b1, a2, b2, &side, &c1, &c2);
+    @P@_terms t;
+    lb0 = @P@_dual(d, base_t, base_k, tau_d, k_d, band, box, &s->end, a1, b1, a2, b2);
+    if (!(lb0 < @P@_cut(band, floor_, &s->end, s->inc_p))) return 0;
+    lb = @P@_bound(d, base_t, base_k, tau_d, k_d, band, box, a1, b1, a2, b2, &side, &c1, &c2,
+                   r, &t);
+    lb = @P@_max2(lb, lb0);
     if (!(lb < @P@_cut(band, floor_, &s->end, s->inc_p))) return 0;
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
-    if (s->end.converged) {
-        /* where the objective is convex on the box together with the incumbent, a
-         * stationary point, no point of the box is lower than the incumbent less its
-         * stationarity defect times the distance (the exclusion test) */
+    {
+        /* about the incumbent, Taylor's theorem bounds the objective on the hull of the box
+         * it bounded and the incumbent (branch_and_bound._taylor) */
         double x1 = s->end.p1, x2 = s->end.p2;
-        double u1 = @P@_min2(a1, x1), w1 = @P@_max2(b1, x1);
-        double u2 = @P@_min2(a2, x2), w2 = @P@_max2(b2, x2);
-        @P@_terms t;
-        if (w1 - u1 <= @PU@_NL_EXCLUSION * (b1 - a1) && w2 - u2 <= @PU@_NL_EXCLUSION * (b2 - a2)) {
-            @P@_box_terms(d, base_t, base_k, tau_d, k_d, u1, w1, u2, w2, &t);
-            if (@P@_convex(&t)) {
-                lb = @P@_max2(lb, s->end.m0 - @P@_defect(&s->end, tau_d, k_d, box, w1 - u1,
-                                                         w2 - u2));
-                if (!(lb < @P@_cut(band, floor_, &s->end, s->inc_p))) return 0;
-            }
+        double u1 = @P@_min2(r[0], x1), w1 = @P@_max2(r[1], x1);
+        double u2 = @P@_min2(r[2], x2), w2 = @P@_max2(r[3], x2);
+        if (w1 - u1 <= @PU@_NL_EXCLUSION * (r[1] - r[0]) &&
+            w2 - u2 <= @PU@_NL_EXCLUSION * (r[3] - r[2])) {
+            if (u1 != r[0] || w1 != r[1] || u2 != r[2] || w2 != r[3]) /* else its own */
+                @P@_box_terms(d, base_t, base_k, tau_d, k_d, u1, w1, u2, w2, &t);
+            lb = @P@_max2(lb, @P@_taylor(&s->end, tau_d, k_d, &t, u1, w1, u2, w2));
+            if (!(lb < @P@_cut(band, floor_, &s->end, s->inc_p))) return 0;
         }
     }
 #endif

@@ -16,34 +16,43 @@ leftovers' directions (a stiff error's leftover does not count where only the so
 is left: extreme weight ratios certify too), and zero leftover where a map is affine in
 its pressure (a slack muscle's flat stretch).
 
-**Weighted.** A box is dropped when its bound is within the tolerance of the incumbent's
-objective, when the objective's gradient range on it excludes zero in a pressure (the
-monotonicity test: its least value is on a face, held by the neighbouring box unless the
-face is the allocation box's own), or when the objective is convex on the hull of the box
-and the incumbent, a stationary point (the exclusion test, :func:`_convex` and
-:func:`_defect`; both from interval ranges with each chamber's exact curvature bound,
-:func:`.spline_eval.curvature`). The others are halved along the side that leaves the
-larger share of the leftover, best bound first. Each bounded box also offers the
-linearisation's minimiser as a trial point; one better than the incumbent is polished by
-Gauss–Newton (:func:`.gauss_newton.descend`) and becomes the incumbent. The result is
-certified when no box is left: objective f ≤ f_lower + ``CERT_REL`` · f + floor, the
-floor ``CERT_ABS`` squared times w_τ·T² + w_K·S², T and S the torque and stiffness scales
-of the demand (the sum of the magnitudes of τ_d, the passive torque and both chambers'
-values at the box's centre; likewise for the stiffness): rounding in those terms, not
-the optimiser, decides below it.
+**Weighted.** A box is dropped when a bound is within the tolerance of the incumbent's
+objective. Three bounds, cheapest first: the dual bound (:func:`_dual`: the least over
+the box of the errors' combination along the incumbent's gradient — each chamber's exact
+range of one cubic per span — weak Lagrangian duality, which on the whole box certifies
+the incumbent outright wherever the attainable errors lie beyond the objective's tangent
+there); then, where the objective's gradient range on the box excludes zero in a pressure
+(the monotonicity test), the box is dropped if its least value is on a face inside the
+allocation box (the neighbouring box holds it) and moved to that face otherwise; then the
+zonotope bound above; and about the incumbent the Taylor bound (:func:`_taylor`: f* plus
+the least over the hull of the box and the incumbent of the incumbent's gradient times
+the step plus the step's quadratic form in the Hessian's interval bounds, each chamber's
+exact curvature bound from :func:`.spline_eval.curvature`) — at a minimum on a bound of
+the allocation box the gradient's outward part pays for a negative curvature across it,
+so boxes far larger than a convexity test's are excluded there. The others are halved
+along the side that leaves the larger share of the leftover, best bound first. Each
+bounded box also offers the linearisation's minimiser as a trial point; one better than
+the incumbent is polished by Gauss–Newton (:func:`.gauss_newton.descend`) and becomes the
+incumbent. The result is certified when no box is left: objective f ≤ f_lower +
+``CERT_REL`` · f + floor, the floor ``CERT_ABS`` squared times w_τ·T² + w_K·S², T and S
+the torque and stiffness scales of the demand (the sum of the magnitudes of τ_d, the
+passive torque and both chambers' values at the box's centre; likewise for the
+stiffness): rounding in those terms, not the optimiser, decides below it.
 
 **With a priority.** The least prioritised error over the box is exact: each chamber's
 range on its side (:func:`.spline_eval.value_range`) gives the range of the sum. The
 answer must have its prioritised error within the band: ``BAND_REL`` relative (plus
 ``BAND_ABS`` · scale) of that least one; among such points the other error is minimised
-by the same branch and bound, a box's bound being the least of the other error's
-linearisation over the part of the box where the prioritised error's linearisation can
-still be within the band (a polygon: the least of a linear function is at a vertex,
-:func:`_band_bound`), less the leftover.
+by the same branch and bound, a box's bound being the larger of the dual bound (one
+combination of the two errors with the incumbent's multiplier, :func:`_dual`) and the
+least of the other error's linearisation over the part of the box where the prioritised
+error's linearisation can still be within the band (a polygon: the least of a linear
+function is at a vertex, :func:`_band_bound`), less the leftover.
 
-**Cost** is deterministic and bounded: at most ``NODES`` box bounds (each: two chamber
+**Cost** is deterministic and bounded: at most ``NODES`` box bounds (each: the dual
+bound's two ranges, then at most three times — the box and up to two faces — two chamber
 evaluations at the centre, the curvature and the leftovers' ranges over the spans the box
-touches, one box QP, and for the exclusion test as much again), ``POLISH`` descents, and
+touches, one box QP, and for the Taylor bound as much once more), ``POLISH`` descents, and
 with a priority the two chambers' ranges. A demand not settled within ``NODES`` boxes, or
 with more than ``LIVE`` boxes waiting, is flagged uncertified (code ITERATION_CAP): the
 best point found is returned.
@@ -69,6 +78,7 @@ from .merit import MERIT_TOL, better, merit
 from .spline_eval import (
     NO_MEMO,
     chamber,
+    combination_range,
     curvature,
     demand,
     evaluate,
@@ -110,9 +120,11 @@ EXCLUSION = 4.0
 
 
 def _box_terms(cl, tp, cache, it: int, v: float, base_t: float, base_k: float,
-               tau_d: float, k_d: float, a1: float, b1: float, a2: float, b2: float) -> tuple:
+               tau_d: float, k_d: float, weighted: bool, a1: float, b1: float, a2: float,
+               b2: float) -> tuple:
     """The box's centre and half-widths, the errors and E at the centre, each chamber's
-    curvature bounds on its side (:func:`.spline_eval.curvature`, for the tests), the
+    curvature bounds on its side (:func:`.spline_eval.curvature`, for the weighted tests;
+    zero with a priority, which reads none), the
     range of what the linearisation leaves of each error on the box
     (:func:`.spline_eval.remainder_range`) and each side's share of it (the squared
     weighted widths: the side to split)."""
@@ -124,8 +136,10 @@ def _box_terms(cl, tp, cache, it: int, v: float, base_t: float, base_k: float,
     v2, d2, t2, q2 = chamber(cl, tp, cache, it, v, 1, m2)
     et = v2 - v1 - base_t - tau_d
     ek = -(t2 - t1 - base_k) - k_d
-    cv1, cd1 = curvature(cl, tp, cache, it, v, 0, a1, b1)
-    cv2, cd2 = curvature(cl, tp, cache, it, v, 1, a2, b2)
+    cv1 = cd1 = cv2 = cd2 = 0.0
+    if weighted:  # only the weighted tests read the curvature
+        cv1, cd1 = curvature(cl, tp, cache, it, v, 0, a1, b1)
+        cv2, cd2 = curvature(cl, tp, cache, it, v, 1, a2, b2)
     # e_τ = c₂ − c₁ − …, e_K = ∂c₁/∂θ − ∂c₂/∂θ + …: each chamber's leftover enters with
     # its sign
     v1_lo, v1_hi = remainder_range(cl, tp, cache, it, v, 0, 0, a1, b1, m1, v1, d1)
@@ -140,6 +154,71 @@ def _box_terms(cl, tp, cache, it: int, v: float, base_t: float, base_k: float,
     share2 = (v2_hi - v2_lo) * (v2_hi - v2_lo), (k2_hi - k2_lo) * (k2_hi - k2_lo)
     return (m1, m2, h1, h2, et, ek, -d1, d2, q1, -q2, cv1, cd1, cv2, cd2, rt_lo, rt_hi,
             rk_lo, rk_hi, share1[0], share1[1], share2[0], share2[1])
+
+
+def _least_combination(cl, tp, cache, it: int, v: float, base_t: float, base_k: float,
+                       tau_d: float, k_d: float, nt: float, nk: float, a1: float, b1: float,
+                       a2: float, b2: float) -> float:
+    """The least of n_τ e_τ + n_K e_K over the box [a1, b1] × [a2, b2], exactly (to
+    rounding): the errors are sums of one-pressure terms, so it is the sum of each
+    chamber's least of its cubic combination on its side
+    (:func:`.spline_eval.combination_range`)."""
+    # n·e = (−n_τ c₁ + n_K ∂c₁/∂θ) + (n_τ c₂ − n_K ∂c₂/∂θ) + n_τ(−base_t − τ_d)
+    #       + n_K(base_k − K_d)
+    return (combination_range(cl, tp, cache, it, v, 0, -nt, nk, a1, b1)[0]
+            + combination_range(cl, tp, cache, it, v, 1, nt, -nk, a2, b2)[0]
+            + nt * (-base_t - tau_d) + nk * (base_k - k_d))
+
+
+def _dual(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, params,
+          tau_d: float, k_d: float, band: float, lo1: float, hi1: float, lo2: float,
+          hi2: float, end: tuple, a1: float, b1: float, a2: float, b2: float) -> float:
+    """A lower bound of the merit on the box [a1, b1] × [a2, b2] (as :func:`_bound`'s)
+    from one linear combination of the errors, whose least over the box is exact
+    (:func:`_least_combination`): weak Lagrangian duality with the incumbent's multiplier.
+    Exact in the chambers' nonlinearity, where the linearisation's bound
+    (:func:`_distance`) is only second order in the box's size; on the whole box it proves
+    the incumbent optimal whenever the attainable errors lie beyond the objective's
+    tangent there.
+
+    Weighted: n = W e*, the objective's gradient direction at the incumbent; where the
+    least m of n·e is positive every error of the box lies beyond the line n·e = m, whose
+    nearest point to the origin in the weighted norm is at m²/(nᵀW⁻¹n) (Cauchy–Schwarz).
+
+    With a priority: s·e_o + μ·e_p, e_p the prioritised error, e_o the other, s the sign
+    of the incumbent's e_o and μ its multiplier (the least-squares fit of −s∇e_o by
+    μ∇e_p over the pressures not at a bound of the allocation box: any μ gives a bound,
+    that one makes it tight at the incumbent). On the band |e_p| ≤ band, |e_o| ≥ m − |μ|·band,
+    so w_o·(m − |μ|·band)² bounds the other error's term there."""
+    wt, wk = params[0], params[1]
+    et = end[6] - tau_d
+    ek = end[7] - k_d
+    if params[2] == PRIORITY_NONE:
+        nt = wt * et
+        nk = wk * ek
+        m = _least_combination(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, nt, nk,
+                               a1, b1, a2, b2)
+        if not m > 0.0:
+            return 0.0
+        return m * m / (nt * nt / wt + nk * nk / wk)
+    torque = params[2] == PRIORITY_TORQUE
+    # rows of E: ∇e_τ = (E₁₁, E₁₂), ∇e_K = (E₂₁, E₂₂)
+    gp1, gp2, go1, go2 = ((end[8], end[9], end[10], end[11]) if torque
+                          else (end[10], end[11], end[8], end[9]))
+    s = 1.0 if (ek if torque else et) >= 0.0 else -1.0
+    free1 = lo1 < end[0] < hi1
+    free2 = lo2 < end[1] < hi2
+    if not (free1 or free2):
+        free1 = free2 = True
+    num = (gp1 * go1 if free1 else 0.0) + (gp2 * go2 if free2 else 0.0)
+    den = (gp1 * gp1 if free1 else 0.0) + (gp2 * gp2 if free2 else 0.0)
+    mu = -s * num / den if den > 0.0 else 0.0
+    nt, nk = (mu, s) if torque else (s, mu)
+    m = _least_combination(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, nt, nk, a1,
+                           b1, a2, b2) - abs(mu) * band
+    if not m > 0.0:
+        return 0.0
+    return (wk if torque else wt) * m * m
 
 
 def _product(x: float, r: float, y: float, s: float) -> tuple[float, float]:
@@ -173,23 +252,84 @@ def _gradient_range(params, t: tuple) -> tuple[float, float, float, float]:
             wt * c_hi + wk * d_hi)
 
 
-def _convex(params, t: tuple) -> bool:
-    """Whether the weighted objective is convex on a box (:func:`_box_terms` ``t``): its
-    Hessian, 2(JᵀWJ + w_τ e_τ diag(∂²e_τ/∂pᵢ²) + w_K e_K diag(∂²e_K/∂pᵢ²)) — diagonal second
-    derivatives, each error being a sum of one-pressure terms — positive definite at every
-    point, by interval arithmetic (diagonal lower bounds, off-diagonal magnitude)."""
+def _hessian(params, t: tuple) -> tuple[float, float, float, float]:
+    """Bounds on half the weighted objective's Hessian over a box (:func:`_box_terms`
+    ``t``): lower bounds of its diagonal entries and the range of its off-diagonal one.
+    Half the Hessian is JᵀWJ + w_τ e_τ diag(∂²e_τ/∂pᵢ²) + w_K e_K diag(∂²e_K/∂pᵢ²) —
+    diagonal second derivatives, each error being a sum of one-pressure terms — each
+    entry bounded in interval arithmetic from the errors', E's and the curvatures'
+    ranges."""
     (_, _, h1, h2, et, ek, e11, e12, e21, e22, cv1, cd1, cv2, cd2) = t[:14]
     wt, wk = params[0], params[1]
     mt = abs(et) + abs(e11) * h1 + abs(e12) * h2 + 0.5 * (cv1 * h1 * h1 + cv2 * h2 * h2)
     mk = abs(ek) + abs(e21) * h1 + abs(e22) * h2 + 0.5 * (cd1 * h1 * h1 + cd2 * h2 * h2)
-    g11 = (wt * _least_square(e11, cv1 * h1) + wk * _least_square(e21, cd1 * h1)
-           - (wt * mt * cv1 + wk * mk * cd1))
-    g22 = (wt * _least_square(e12, cv2 * h2) + wk * _least_square(e22, cd2 * h2)
-           - (wt * mt * cv2 + wk * mk * cd2))
+    d1 = (wt * _least_square(e11, cv1 * h1) + wk * _least_square(e21, cd1 * h1)
+          - (wt * mt * cv1 + wk * mk * cd1))
+    d2 = (wt * _least_square(e12, cv2 * h2) + wk * _least_square(e22, cd2 * h2)
+          - (wt * mt * cv2 + wk * mk * cd2))
     a_lo, a_hi = _product(e11, cv1 * h1, e12, cv2 * h2)
     b_lo, b_hi = _product(e21, cd1 * h1, e22, cd2 * h2)
-    g12 = max(abs(wt * a_lo + wk * b_lo), abs(wt * a_hi + wk * b_hi))
-    return g11 > 0.0 and g22 > 0.0 and g11 * g22 > g12 * g12
+    return d1, d2, wt * a_lo + wk * b_lo, wt * a_hi + wk * b_hi
+
+
+def _quadratic_least(g1: float, g2: float, d1: float, d2: float, o: float, l1: float,
+                     u1: float, l2: float, u2: float) -> float:
+    """The least of g₁x + g₂y + d₁x² + 2oxy + d₂y² over [l1, u1] × [l2, u2], exactly (to
+    rounding): its interior stationary point where the form is positive definite, else the
+    least over the four sides (each a quadratic in one variable: its ends and, where
+    convex, its vertex)."""
+    least = math.inf
+    det = d1 * d2 - o * o
+    if d1 > 0.0 and det > 0.0:
+        x = (o * g2 - d2 * g1) / (2.0 * det)
+        y = (o * g1 - d1 * g2) / (2.0 * det)
+        if l1 <= x <= u1 and l2 <= y <= u2:
+            return g1 * x + g2 * y + d1 * x * x + 2.0 * o * x * y + d2 * y * y
+    for k in range(4):
+        # side k: x fixed at l1 or u1 (k < 2), or y fixed at l2 or u2; c + b·s + a·s² in
+        # the free variable s ∈ [lo, hi]
+        if k < 2:
+            x = l1 if k == 0 else u1
+            c, b, a, lo, hi = g1 * x + d1 * x * x, g2 + 2.0 * o * x, d2, l2, u2
+        else:
+            y = l2 if k == 2 else u2
+            c, b, a, lo, hi = g2 * y + d2 * y * y, g1 + 2.0 * o * y, d1, l1, u1
+        least = min(least, c + (b + a * lo) * lo, c + (b + a * hi) * hi)
+        if a > 0.0:
+            s = -b / (2.0 * a)
+            if lo < s < hi:
+                least = min(least, c + (b + a * s) * s)
+    return least
+
+
+def _taylor(params, end: tuple, tau_d: float, k_d: float, t: tuple, u1: float, w1: float,
+            u2: float, w2: float) -> float:
+    """A lower bound of the weighted objective on the box [u1, w1] × [u2, w2] that holds
+    the incumbent ``end`` (its terms ``t``, :func:`_box_terms`): Taylor's theorem about
+    the incumbent, f(x* + δ) = f* + ∇f*·δ + ½δᵀ∇²f(ξ)δ with ξ between (in the box), so
+    f ≥ f* + the least over the box of ∇f*·δ + δᵀ[½∇²f]δ, [½∇²f] the Hessian's bounds
+    there (:func:`_hessian`). The off-diagonal entry's worst value depends on the sign of
+    δ₁δ₂: the box is split at the incumbent into its quadrants, each with its own
+    (:func:`_quadratic_least`). At a constrained minimum the gradient points out of the
+    allocation box and the bound holds over boxes far larger than a convexity test's
+    (the multiplier pays for a negative curvature across the bound)."""
+    d1, d2, o_lo, o_hi = _hessian(params, t)
+    et = params[0] * (end[6] - tau_d)
+    ek = params[1] * (end[7] - k_d)
+    g1 = 2.0 * (et * end[8] + ek * end[10])
+    g2 = 2.0 * (et * end[9] + ek * end[11])
+    x1, x2 = end[0], end[1]
+    l1, r1, l2, r2 = u1 - x1, w1 - x1, u2 - x2, w2 - x2
+    least = math.inf
+    for q in range(4):
+        a1, b1 = (l1, 0.0) if q & 1 == 0 else (0.0, r1)
+        a2, b2 = (l2, 0.0) if q & 2 == 0 else (0.0, r2)
+        if a1 > b1 or a2 > b2:
+            continue
+        # δ₁δ₂ ≥ 0 in quadrants 0 and 3: the off-diagonal's least value; else its greatest
+        o = o_lo if q == 0 or q == 3 else o_hi
+        least = min(least, _quadratic_least(g1, g2, d1, d2, o, a1, b1, a2, b2))
+    return end[2] + least
 
 
 def _bound(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, params,
@@ -198,33 +338,37 @@ def _bound(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, param
     """A lower bound of the merit on the box [a1, b1] × [a2, b2] (weighted: of the
     objective; with a priority: of the other error's term, over the part of the box where
     the prioritised error can be within ``band``; inf if nowhere), the side to split
-    (0 or 1) and the trial point (the linearisation's box minimiser).
+    (0 or 1), the trial point (the linearisation's box minimiser), the box it bounded
+    (the face, after the monotonicity test) and that box's :func:`_box_terms`.
 
     Weighted, where the objective is monotone in a pressure over the box (the gradient's
     range excludes 0: the monotonicity test of interval branch and bound), its least value
     lies on one face: inf if that face is inside the allocation's box [lo1, hi1] ×
     [lo2, hi2] (the neighbouring box holds it), else the bound of that face."""
-    t = _box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, a1, b1, a2, b2)
-    if params[2] == PRIORITY_NONE:
+    weighted = params[2] == PRIORITY_NONE
+    t = _box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, weighted, a1, b1, a2,
+                   b2)
+    if weighted:
         for _ in range(2):
             g1_lo, g1_hi, g2_lo, g2_hi = _gradient_range(params, t)
             if a1 < b1 and (g1_lo > 0.0 or g1_hi < 0.0):
                 if (a1 > lo1) if g1_lo > 0.0 else (b1 < hi1):
-                    return math.inf, 0, a1, a2
+                    return math.inf, 0, a1, a2, a1, b1, a2, b2, t
                 if g1_lo > 0.0:
                     b1 = a1
                 else:
                     a1 = b1
             elif a2 < b2 and (g2_lo > 0.0 or g2_hi < 0.0):
                 if (a2 > lo2) if g2_lo > 0.0 else (b2 < hi2):
-                    return math.inf, 0, a1, a2
+                    return math.inf, 0, a1, a2, a1, b1, a2, b2, t
                 if g2_lo > 0.0:
                     b2 = a2
                 else:
                     a2 = b2
             else:
                 break
-            t = _box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, a1, b1, a2, b2)
+            t = _box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, True, a1, b1,
+                           a2, b2)
     (m1, m2, h1, h2, et, ek, e11, e12, e21, e22) = t[:10]
     rt_lo, rt_hi, rk_lo, rk_hi = t[14], t[15], t[16], t[17]
     wt, wk = params[0], params[1]
@@ -247,12 +391,12 @@ def _bound(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, param
         sk = math.sqrt(wk)
         lb = _distance(st * (et + st_), sk * (ek + sk_), st * e11 * h1, sk * e21 * h1,
                        st * e12 * h2, sk * e22 * h2, st * rt, sk * rk)
-        return lb * lb, side, c1, c2
+        return lb * lb, side, c1, c2, a1, b1, a2, b2, t
     if params[2] == PRIORITY_TORQUE:
         lb = _band_bound(et + st_, e11, e12, rt, ek + sk_, e21, e22, rk, band, h1, h2)
-        return wk * lb, side, c1, c2
+        return wk * lb, side, c1, c2, a1, b1, a2, b2, t
     lb = _band_bound(ek + sk_, e21, e22, rk, et + st_, e11, e12, rt, band, h1, h2)
-    return wt * lb, side, c1, c2
+    return wt * lb, side, c1, c2, a1, b1, a2, b2, t
 
 
 def _distance(cx: float, cy: float, g1x: float, g1y: float, g2x: float, g2y: float,
@@ -389,20 +533,6 @@ def _least_prioritised(cl, tp, cache, it: int, v: float, base_t: float, base_k: 
     return lo if lo > 0.0 else (-hi if hi < 0.0 else 0.0)
 
 
-def _defect(params, end: tuple, tau_d: float, k_d: float, lo1: float, hi1: float,
-            lo2: float, hi2: float, w1: float, w2: float) -> float:
-    """How far the incumbent is from stationary, times the distances w1, w2: the
-    first-order decrease the objective could have toward a point that far (its gradient's
-    components that point into the box; at a bound, only into it)."""
-    et = params[0] * (end[6] - tau_d)
-    ek = params[1] * (end[7] - k_d)
-    g1 = 2.0 * (et * end[8] + ek * end[10])
-    g2 = 2.0 * (et * end[9] + ek * end[11])
-    d1 = max(-g1, 0.0) if end[0] <= lo1 else (max(g1, 0.0) if end[0] >= hi1 else abs(g1))
-    d2 = max(-g2, 0.0) if end[1] <= lo2 else (max(g2, 0.0) if end[1] >= hi2 else abs(g2))
-    return d1 * w1 + d2 * w2
-
-
 def _scales(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, tau_d: float,
             k_d: float, lo1: float, hi1: float, lo2: float, hi2: float) -> tuple[float, float]:
     """The demand's torque and stiffness scales (N·m, N·m/rad): the magnitudes of the
@@ -442,24 +572,30 @@ def _visit(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, param
     times in all) and, if it still may, add it to the waiting boxes. Returns (end, inc_p,
     polishes, n_live, full): the incumbent, its prioritised error, the polishes so far, the
     waiting boxes' count, and whether a box had to be added to a full list."""
-    lb, side, c1, c2 = _bound(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, band,
-                              lo1, hi1, lo2, hi2, a1, b1, a2, b2)
+    lb0 = _dual(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, band, lo1, hi1,
+                lo2, hi2, end, a1, b1, a2, b2)
+    if not lb0 < _cut(params, band, floor, end, inc_p):
+        return end, inc_p, polishes, n_live, False
+    lb, side, c1, c2, r1, s1, r2, s2, t = _bound(cl, tp, cache, it, v, base_t, base_k, params,
+                                                 tau_d, k_d, band, lo1, hi1, lo2, hi2, a1,
+                                                 b1, a2, b2)
+    lb = max(lb, lb0)
     if not lb < _cut(params, band, floor, end, inc_p):
         return end, inc_p, polishes, n_live, False
-    if params[2] == PRIORITY_NONE and end[5]:
-        # where the objective is convex on the box together with the incumbent, a
-        # stationary point, no point of the box is lower than the incumbent less its
-        # stationarity defect times the distance (the exclusion test)
+    if params[2] == PRIORITY_NONE:
+        # about the incumbent, Taylor's theorem bounds the objective on the hull of the
+        # box it bounded (the face, after the monotonicity test) and the incumbent
+        # (:func:`_taylor`)
         x1, x2 = end[0], end[1]
-        u1, w1 = min(a1, x1), max(b1, x1)
-        u2, w2 = min(a2, x2), max(b2, x2)
-        if w1 - u1 <= EXCLUSION * (b1 - a1) and w2 - u2 <= EXCLUSION * (b2 - a2):
-            if _convex(params, _box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d,
-                                          u1, w1, u2, w2)):
-                lb = max(lb, end[2] - _defect(params, end, tau_d, k_d, lo1, hi1, lo2, hi2,
-                                              w1 - u1, w2 - u2))
-                if not lb < _cut(params, band, floor, end, inc_p):
-                    return end, inc_p, polishes, n_live, False
+        u1, w1 = min(r1, x1), max(s1, x1)
+        u2, w2 = min(r2, x2), max(s2, x2)
+        if w1 - u1 <= EXCLUSION * (s1 - r1) and w2 - u2 <= EXCLUSION * (s2 - r2):
+            if u1 != r1 or w1 != s1 or u2 != r2 or w2 != s2:  # else that box's own terms
+                t = _box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, True, u1,
+                               w1, u2, w2)
+            lb = max(lb, _taylor(params, end, tau_d, k_d, t, u1, w1, u2, w2))
+            if not lb < _cut(params, band, floor, end, inc_p):
+                return end, inc_p, polishes, n_live, False
     t_c, k_c = model(cl, tp, cache, it, v, base_t, base_k, c1, c2)[:2]
     f0, f1 = merit(params, t_c, k_c, tau_d, k_d)
     cp = _prioritised(params, t_c, k_c, tau_d, k_d)

@@ -14,9 +14,9 @@ import math
 
 import numpy as np
 
-__all__ = ["NO_MEMO", "cell", "cells", "chamber", "chamber_grid", "curvature", "demand",
-           "evaluate", "fixed", "fixed_pressures", "fixed_slopes", "fixed_value",
-           "grid_pressure", "linearisation", "model", "objective", "pair",
+__all__ = ["NO_MEMO", "cell", "cells", "chamber", "chamber_grid", "combination_range",
+           "curvature", "demand", "evaluate", "fixed", "fixed_pressures", "fixed_slopes",
+           "fixed_value", "grid_pressure", "linearisation", "model", "objective", "pair",
            "passive", "remainder_range", "span", "value_range"]
 
 
@@ -231,7 +231,17 @@ def value_range(cl, tp, cache, it: int, v: float, c: int, row: int, lo: float,
                 hi: float) -> tuple[float, float]:
     """The least and the greatest of chamber c's value (``row`` 0, N·m) or of its ∂/∂θ
     (``row`` 4, N·m/rad) over pressures [lo, hi] at the demand's angle, exactly (to
-    rounding): each span's piece by :func:`_cubic_range`."""
+    rounding): :func:`combination_range` with weights (1, 0) or (0, 1)."""
+    if row == 0:
+        return combination_range(cl, tp, cache, it, v, c, 1.0, 0.0, lo, hi)
+    return combination_range(cl, tp, cache, it, v, c, 0.0, 1.0, lo, hi)
+
+
+def combination_range(cl, tp, cache, it: int, v: float, c: int, a: float, b: float,
+                      lo: float, hi: float) -> tuple[float, float]:
+    """The least and the greatest of a·(chamber c's value) + b·(its ∂/∂θ) over pressures
+    [lo, hi] at the demand's angle (N·m times a's unit), exactly (to rounding): on each
+    span the combination is a cubic, its range by :func:`_cubic_range`."""
     n_basis = tp.shape[0] - 4
     least = math.inf
     most = -math.inf
@@ -240,7 +250,8 @@ def value_range(cl, tp, cache, it: int, v: float, c: int, row: int, lo: float,
         if u0 > u1:
             continue
         w = cell(cl, cache, it, v, c, i - 3)
-        least, most = _cubic_range(w[row], w[row + 1], w[row + 2], w[row + 3], u0, u1,
+        least, most = _cubic_range(a * w[0] + b * w[4], a * w[1] + b * w[5],
+                                   a * w[2] + b * w[6], a * w[3] + b * w[7], u0, u1,
                                    least, most)
     return least, most
 
