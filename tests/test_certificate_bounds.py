@@ -127,7 +127,7 @@ def test_the_weighted_bounds_are_below_every_point_of_the_box(corpus_models, wei
 
 
 @pytest.mark.parametrize("priority", ["torque", "stiffness"])
-def test_the_priority_dual_bound_is_below_every_point_of_the_band(corpus_models, priority):
+def test_the_priority_bounds_are_below_every_point_of_the_band(corpus_models, priority):
     code = PRIORITY_TORQUE if priority == "torque" else PRIORITY_STIFFNESS
     inside = 0
     for j, model in enumerate(corpus_models.values()):
@@ -147,11 +147,17 @@ def test_the_priority_dual_bound_is_below_every_point_of_the_band(corpus_models,
             band = float(np.quantile(np.abs(ep), 0.2))  # a band some samples are in
             dual = bb._dual(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, band,
                             P_MIN, P_MAX, P_MIN, P_MAX, end, a1, b1, a2, b2)
+            anchored = bb._anchored(cl, tp, cache, it, v, base_t, base_k, params, band,
+                                    end, tau_d, k_d, a1, b1, a2, b2)
             mask = np.abs(ep) <= band
             inside += int(mask.any())
             if mask.any():
                 least = float((wo * eo[mask] ** 2).min())
-                assert dual <= least + 1e-9 * (least + wo * float((eo ** 2).max()))
+                tol = 1e-9 * (least + wo * float((eo ** 2).max()))
+                assert dual <= least + tol
+                assert anchored <= least + tol
+            else:
+                assert anchored >= 0.0
     assert inside >= 6 * len(corpus_models)
 
 
@@ -220,3 +226,56 @@ def test_the_dual_bound_certifies_an_optimum_beyond_which_the_box_curves_away(
         tight += dual >= end[2] * (1.0 - bb.CERT_REL)
     assert PRIORITY_NONE == params[2]
     assert 5 <= tight < 40  # some optima are certified outright, not all
+
+
+@pytest.mark.parametrize("priority", ["torque", "stiffness"])
+def test_along_the_band_the_least_is_on_a_side_the_monotonicity_test_leaves_open(
+        corpus_models, priority):
+    """The sides the test says the band's level curves can leave the box by — found by
+    making one side at a time an edge of the allocation box (answer: that side, or −1
+    if the curves cannot reach it) — hold the least of |e_o| over the band's part of the
+    box: their samples reach the interior samples' least. The argument holds for any band,
+    so a wide one (a quantile of the box's |e_p|) makes it testable by sampling."""
+    decided = 0
+    for j, model in enumerate(corpus_models.values()):
+        params, tables, rng = _setup(model, (1.0, 0.01), priority, seed=30 + j)
+        cl, _, tp, _ = tables
+        for _ in range(40):
+            state = _state(model, tables, params, rng)
+            cache, it, v, base_t, base_k = state
+            tau_d, k_d = _demand(model, rng, state, tables, params)
+            a1, b1, a2, b2 = _box(rng)
+            if not (a1 < b1 and a2 < b2):
+                continue
+            t = bb._box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, False, a1,
+                              b1, a2, b2)
+            open_sides = []
+            for k in range(4):  # only side k on the allocation box's edge
+                edge = [a1 - 1.0, b1 + 1.0, a2 - 1.0, b2 + 1.0]
+                edge[k] = (a1, b1, a2, b2)[k]
+                r = bb._band_monotone(cl, tp, cache, it, v, params, t, *edge, a1, b1, a2,
+                                      b2)
+                assert r in (k, -1, 4)
+                if r == 4:
+                    break
+                if r == k:
+                    open_sides.append(k)
+            else:
+                decided += 1
+                assert open_sides  # a level curve leaves the box somewhere
+                p1 = np.linspace(a1, b1, 201)
+                p2 = np.linspace(a2, b2, 201)
+                et, ek = _errors(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, p1, p2)
+                ep, eo = (et, ek) if priority == "torque" else (ek, et)
+                band = float(np.quantile(np.abs(ep), 0.3))
+                inside = np.abs(ep) <= band
+                sides = {0: (0, slice(None)), 1: (-1, slice(None)), 2: (slice(None), 0),
+                         3: (slice(None), -1)}
+                on = [np.abs(eo[sides[k]][inside[sides[k]]]) for k in open_sides]
+                least_sides = min((float(x.min()) for x in on if x.size), default=np.inf)
+                least_all = float(np.abs(eo[inside]).min())
+                # a side's samples miss at most one grid step of a curve's end there
+                step = float(np.abs(np.diff(eo, axis=0)).max()
+                             + np.abs(np.diff(eo, axis=1)).max())
+                assert least_sides <= least_all + step, (open_sides, least_sides, least_all)
+    assert decided >= 20

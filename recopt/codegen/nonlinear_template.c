@@ -195,6 +195,25 @@ static void @P@_combination_range(@P@_demand *d, int c, double a, double b, doub
 }
 
 #if @PU@_PRIORITY != @PU@_PRIORITY_NONE
+/* the least and greatest of d/dp of chamber c's row (0: value, 4: d/dtheta) over
+ * [lo, hi]: a quadratic per span (spline_eval.slope_range) */
+static void @P@_slope_range(@P@_demand *d, int c, int row, double lo, double hi,
+                            double *least, double *most) {
+    int i, last = @P@_span_pressure(hi), k = row == 0 ? 8 : 10;
+    double u0, u1;
+    const double *w;
+    *least = HUGE_VAL;
+    *most = -HUGE_VAL;
+    for (i = @P@_span_pressure(lo); i < last + 1; ++i) {
+        @P@_piece(i - 3, lo, hi, &u0, &u1);
+        if (u0 > u1) continue;
+        w = @P@_cell(d, c, i - 3);
+        @P@_cubic_range(w[row + 1], w[k + 1], w[k], 0.0, u0, u1, least, most);
+    }
+}
+#endif
+
+#if @PU@_PRIORITY != @PU@_PRIORITY_NONE
 /* the least and greatest of chamber c's row (0: value, 4: d/dtheta) over [lo, hi]
  * (spline_eval.value_range) */
 static void @P@_value_range(@P@_demand *d, int c, int row, double lo, double hi,
@@ -795,6 +814,189 @@ static double @P@_dual(@P@_demand *d, double base_t, double base_k, double tau_d
 #endif
 }
 
+#if @PU@_PRIORITY != @PU@_PRIORITY_NONE
+/* the exact ranges over [lo, hi] of chamber c of the prioritised error's and the other
+ * error's d/dp_i: g[0..3] = gp_lo, gp_hi, go_lo, go_hi (branch_and_bound._side_slopes) */
+static void @P@_side_slopes(@P@_demand *d, int c, double lo, double hi, double g[4]) {
+    double v_lo, v_hi, k_lo, k_hi, t_lo, t_hi, q_lo, q_hi;
+    @P@_slope_range(d, c, 0, lo, hi, &v_lo, &v_hi);
+    @P@_slope_range(d, c, 4, lo, hi, &k_lo, &k_hi);
+    if (c == 0) {
+        t_lo = -v_hi;
+        t_hi = -v_lo;
+        q_lo = k_lo;
+        q_hi = k_hi;
+    } else {
+        t_lo = v_lo;
+        t_hi = v_hi;
+        q_lo = -k_hi;
+        q_hi = -k_lo;
+    }
+#if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
+    g[0] = t_lo;
+    g[1] = t_hi;
+    g[2] = q_lo;
+    g[3] = q_hi;
+#else
+    g[0] = q_lo;
+    g[1] = q_hi;
+    g[2] = t_lo;
+    g[3] = t_hi;
+#endif
+}
+
+/* the range of [x_lo, x_hi] times [y_lo, y_hi] (branch_and_bound._interval_product) */
+static void @P@_interval_product(double x_lo, double x_hi, double y_lo, double y_hi,
+                                 double *lo, double *hi) {
+    double a = x_lo * y_lo, b = x_lo * y_hi, c = x_hi * y_lo, e = x_hi * y_hi;
+    *lo = @P@_min2(@P@_min2(a, b), @P@_min2(c, e));
+    *hi = @P@_max2(@P@_max2(a, b), @P@_max2(c, e));
+}
+
+/* the monotonicity test along the band: -1 to drop the box, 0..3 for the one side (a1,
+ * b1, a2, b2) on the allocation box's edge the band's level curves can leave by, 4 if no
+ * conclusion (branch_and_bound._band_monotone) */
+static int @P@_band_monotone(@P@_demand *d, const @P@_terms *t, const double box[4],
+                             double a1, double b1, double a2, double b2) {
+    double c, f1, f2, r_lo, r_hi, spread, s, g1[4], g2[4], x_lo, x_hi, y_lo, y_hi, d_lo,
+        d_hi, sigma, d1_lo, d1_hi, d2_lo, d2_hi, lo_, hi_;
+    int found = -1, count = 0, k, edge;
+    if (!(a1 < b1 && a2 < b2)) return 4;
+#if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE /* e_o = e_K: its centre value, E's row, leftover */
+    c = t->ek;
+    f1 = t->e21;
+    f2 = t->e22;
+    r_lo = t->rk_lo;
+    r_hi = t->rk_hi;
+#else
+    c = t->et;
+    f1 = t->e11;
+    f2 = t->e12;
+    r_lo = t->rt_lo;
+    r_hi = t->rt_hi;
+#endif
+    spread = fabs(f1) * t->h1 + fabs(f2) * t->h2;
+    if (c - spread + r_lo > 0.0)
+        s = 1.0;
+    else if (c + spread + r_hi < 0.0)
+        s = -1.0;
+    else
+        return 4; /* e_o may vanish in the box */
+    @P@_side_slopes(d, 0, a1, b1, g1);
+    @P@_side_slopes(d, 1, a2, b2, g2);
+    @P@_interval_product(g1[0], g1[1], g2[2], g2[3], &x_lo, &x_hi);
+    @P@_interval_product(g2[0], g2[1], g1[2], g1[3], &y_lo, &y_hi);
+    d_lo = x_lo - y_hi;
+    d_hi = x_hi - y_lo;
+    /* s e_o falls along (gp2, -gp1) where s D > 0: sigma = s sign(D) */
+    if (d_lo > 0.0)
+        sigma = s;
+    else if (d_hi < 0.0)
+        sigma = -s;
+    else
+        return 4;
+    if (sigma > 0.0) {
+        d1_lo = g2[0];
+        d1_hi = g2[1];
+        d2_lo = -g1[1];
+        d2_hi = -g1[0];
+    } else {
+        d1_lo = -g2[1];
+        d1_hi = -g2[0];
+        d2_lo = g1[0];
+        d2_hi = g1[1];
+    }
+    for (k = 0; k < 4; ++k) {
+        lo_ = k < 2 ? d1_lo : d2_lo;
+        hi_ = k < 2 ? d1_hi : d2_hi;
+        if (k % 2 == 0) { /* side a: reachable where d may be negative */
+            if (!(lo_ < 0.0)) continue;
+            edge = k == 0 ? a1 <= box[0] : a2 <= box[2];
+        } else {
+            if (!(hi_ > 0.0)) continue;
+            edge = k == 1 ? b1 >= box[1] : b2 >= box[3];
+        }
+        if (edge) {
+            count += 1;
+            found = k;
+        }
+    }
+    if (count == 0) return -1;
+    return count == 1 ? found : 4;
+}
+
+/* with a priority, a lower bound of the other error's term over the band's part of the
+ * box, first order in the band's width, about the incumbent's projection onto the box
+ * (branch_and_bound._anchored) */
+static double @P@_anchored(@P@_demand *d, double base_t, double base_k, double band,
+                           const @P@_end *end, double tau_d, double k_d, double a1,
+                           double b1, double a2, double b2) {
+    double x1 = @P@_min2(@P@_max2(end->p1, a1), b1);
+    double x2 = @P@_min2(@P@_max2(end->p2, a2), b2);
+    double mc[6], ep, eo, least = HUGE_VAL, lo1, hi1, lo2, hi2, sigma, spread, lo, hi, g[4],
+        sgn, g_min, si, eta;
+    int q, c, ok, up;
+    @P@_model(d, base_t, base_k, x1, x2, mc);
+#if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
+    ep = mc[0] - tau_d;
+    eo = fabs(mc[1] - k_d);
+#else
+    ep = mc[1] - k_d;
+    eo = fabs(mc[0] - tau_d);
+#endif
+    for (q = 0; q < 4; ++q) {
+        lo1 = (q & 1) == 0 ? a1 : x1;
+        hi1 = (q & 1) == 0 ? x1 : b1;
+        lo2 = (q & 2) == 0 ? a2 : x2;
+        hi2 = (q & 2) == 0 ? x2 : b2;
+        if ((lo1 == hi1 && (q & 1) == 1) || (lo2 == hi2 && (q & 2) == 2)) continue;
+        if ((lo1 == hi1 && a1 < b1) || (lo2 == hi2 && a2 < b2)) continue;
+        sigma = 0.0;
+        spread = 0.0;
+        ok = 1;
+        for (c = 0; c < 2; ++c) {
+            lo = c == 0 ? lo1 : lo2;
+            hi = c == 0 ? hi1 : hi2;
+            if (lo == hi) continue;
+            @P@_side_slopes(d, c, lo, hi, g);
+            if (g[0] > 0.0) {
+                sgn = 1.0;
+                g_min = g[0];
+            } else if (g[1] < 0.0) {
+                sgn = -1.0;
+                g_min = -g[1];
+            } else {
+                ok = 0;
+                break;
+            }
+            up = lo == (c == 0 ? x1 : x2); /* the side runs up from the anchor */
+            si = up ? sgn : -sgn;
+            if (sigma != 0.0 && si != sigma) {
+                ok = 0;
+                break;
+            }
+            sigma = si;
+            spread += @P@_max2(fabs(g[2]), fabs(g[3])) / g_min;
+        }
+        if (!ok) return 0.0;
+        if (sigma == 0.0) { /* the anchor alone */
+            if (fabs(ep) <= band) least = @P@_min2(least, eo);
+            continue;
+        }
+        eta = band - sigma * ep;
+        if (eta < 0.0) continue; /* no band point in the quadrant */
+        least = @P@_min2(least, eo - spread * eta);
+    }
+    if (least == HUGE_VAL) return HUGE_VAL;
+    if (!(least > 0.0)) return 0.0;
+#if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
+    return @PU@_W_K * least * least;
+#else
+    return @PU@_W_TAU * least * least;
+#endif
+}
+#endif
+
 /* a lower bound of the merit on the box [a1, b1] x [a2, b2], the side to split, the trial
  * point, the box it bounded (r: the face, after the monotonicity test) and that box's
  * terms (branch_and_bound._bound); weighted, the monotonicity test moves the box to a face
@@ -856,6 +1058,32 @@ static double @P@_bound(@P@_demand *d, double base_t, double base_k, double tau_
             break;
         }
         @P@_box_terms(d, base_t, base_k, tau_d, k_d, a1, b1, a2, b2, &t);
+    }
+#else
+    {
+        int k = @P@_band_monotone(d, &t, box, a1, b1, a2, b2);
+        if (k == -1) {
+            *side = 0;
+            *c1 = a1;
+            *c2 = a2;
+            r[0] = a1;
+            r[1] = b1;
+            r[2] = a2;
+            r[3] = b2;
+            *tp_ = t;
+            return HUGE_VAL;
+        }
+        if (k < 4) {
+            if (k == 0)
+                b1 = a1;
+            else if (k == 1)
+                a1 = b1;
+            else if (k == 2)
+                b2 = a2;
+            else
+                a2 = b2;
+            @P@_box_terms(d, base_t, base_k, tau_d, k_d, a1, b1, a2, b2, &t);
+        }
     }
 #endif
     score1 = @PU@_W_TAU * t.share1[0] + @PU@_W_K * t.share1[1];
@@ -989,6 +1217,36 @@ static double @P@_cut(double band, double floor_, const @P@_end *end, double inc
     return ub - (@PU@_NL_CERT_REL * ub + floor_);
 }
 
+#if @PU@_PRIORITY != @PU@_PRIORITY_NONE
+/* with a priority, one Newton step of the incumbent onto the band, toward +-least along
+ * the prioritised error's gradient in the pressures not at a bound, clipped to the box;
+ * kept if better (branch_and_bound._onto_band) */
+static void @P@_onto_band(@P@_demand *d, double base_t, double base_k, double tau_d,
+                          double k_d, double band, double least, const double box[4],
+                          @P@_end *end, double *inc_p) {
+#if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
+    double ep = end->m[0] - tau_d, g1 = end->m[2], g2 = end->m[3];
+#else
+    double ep = end->m[1] - k_d, g1 = end->m[4], g2 = end->m[5];
+#endif
+    double gg, step, p1, p2, mc[6], f0, f1, cp;
+    if (!(box[0] < end->p1 && end->p1 < box[1])) g1 = 0.0;
+    if (!(box[2] < end->p2 && end->p2 < box[3])) g2 = 0.0;
+    gg = g1 * g1 + g2 * g2;
+    if (!(gg > 0.0)) return;
+    step = (copysign(least, ep) - ep) / gg;
+    p1 = @P@_min2(@P@_max2(end->p1 + step * g1, box[0]), box[1]);
+    p2 = @P@_min2(@P@_max2(end->p2 + step * g2, box[2]), box[3]);
+    @P@_model(d, base_t, base_k, p1, p2, mc);
+    @P@_merit(mc[0], mc[1], tau_d, k_d, &f0, &f1);
+    cp = @P@_prioritised(mc[0], mc[1], tau_d, k_d);
+    if (@P@_improves(band, f0, f1, cp, end->m0, end->m1, *inc_p)) {
+        @P@_end_at(d, base_t, base_k, p1, p2, f0, f1, end);
+        *inc_p = cp;
+    }
+}
+#endif
+
 /* the branch and bound's state: the incumbent, its prioritised error, the polishes so far
  * and the waiting boxes (a1, b1, a2, b2, bound, side each) */
 typedef struct {
@@ -1015,7 +1273,13 @@ static int @P@_visit(@P@_demand *d, double base_t, double base_k, double tau_d, 
                    r, &t);
     lb = @P@_max2(lb, lb0);
     if (!(lb < @P@_cut(band, floor_, &s->end, s->inc_p))) return 0;
-#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+#if @PU@_PRIORITY != @PU@_PRIORITY_NONE
+    /* about the incumbent's projection, first order in the band's width
+     * (branch_and_bound._anchored) */
+    lb = @P@_max2(lb, @P@_anchored(d, base_t, base_k, band, &s->end, tau_d, k_d, r[0], r[1],
+                                   r[2], r[3]));
+    if (!(lb < @P@_cut(band, floor_, &s->end, s->inc_p))) return 0;
+#else
     {
         /* about the incumbent, Taylor's theorem bounds the objective on the hull of the box
          * it bounded and the incumbent (branch_and_bound._taylor) */
@@ -1067,6 +1331,9 @@ static int @P@_visit(@P@_demand *d, double base_t, double base_k, double tau_d, 
 static int @P@_certify(@P@_demand *d, double base_t, double base_k, double tau_d,
                        double k_d, const double box[4], @P@_end *end, int *met) {
     double scale_t, scale_k, band, floor_, cut, best_lb, a1, b1, a2, b2, split, mid;
+#if @PU@_PRIORITY != @PU@_PRIORITY_NONE
+    double least;
+#endif
     double h[4];
     int full, nodes, certified = 0, best, i, j, half;
     @P@_search s;
@@ -1076,8 +1343,8 @@ static int @P@_certify(@P@_demand *d, double base_t, double base_k, double tau_d
     floor_ = @PU@_NL_CERT_ABS * @PU@_NL_CERT_ABS *
              (@PU@_W_TAU * scale_t * scale_t + @PU@_W_K * scale_k * scale_k);
 #else
+    least = @P@_least_prioritised(d, base_t, base_k, tau_d, k_d, box);
     {
-        double least = @P@_least_prioritised(d, base_t, base_k, tau_d, k_d, box);
 #if @PU@_PRIORITY == @PU@_PRIORITY_TORQUE
         band = least * (1.0 + @PU@_NL_BAND_REL) + @PU@_NL_BAND_ABS * scale_t;
         floor_ = @PU@_NL_CERT_ABS * @PU@_NL_CERT_ABS * @PU@_W_K * scale_k * scale_k;
@@ -1089,6 +1356,10 @@ static int @P@_certify(@P@_demand *d, double base_t, double base_k, double tau_d
 #endif
     s.end = *end;
     s.inc_p = @P@_prioritised(end->m[0], end->m[1], tau_d, k_d);
+#if @PU@_PRIORITY != @PU@_PRIORITY_NONE
+    for (i = 0; i < @PU@_NL_ONTO_BAND && !(s.inc_p <= band); ++i)
+        @P@_onto_band(d, base_t, base_k, tau_d, k_d, band, least, box, &s.end, &s.inc_p);
+#endif
     s.polishes = 0;
     s.n_live = 0;
     full = 0;

@@ -42,18 +42,33 @@ stiffness): rounding in those terms, not the optimiser, decides below it.
 **With a priority.** The least prioritised error over the box is exact: each chamber's
 range on its side (:func:`.spline_eval.value_range`) gives the range of the sum. The
 answer must have its prioritised error within the band: ``BAND_REL`` relative (plus
-``BAND_ABS`` · scale) of that least one; among such points the other error is minimised
-by the same branch and bound, a box's bound being the larger of the dual bound (one
-combination of the two errors with the incumbent's multiplier, :func:`_dual`) and the
-least of the other error's linearisation over the part of the box where the prioritised
-error's linearisation can still be within the band (a polygon: the least of a linear
-function is at a vertex, :func:`_band_bound`), less the leftover.
+``BAND_ABS`` · scale) of that least one; the incumbent is first moved onto the band by up
+to ``ONTO_BAND`` Newton steps (:func:`_onto_band`: the local search stops within its own
+tolerance of the level curve, which may be just outside it). Among the band's points the
+other error is minimised by the same branch and bound. A box's bound is the largest of
+the dual bound (one combination of the two errors with the incumbent's multiplier,
+:func:`_dual`), the least of the other error's linearisation over the part of the box
+where the prioritised error's linearisation can still be within the band (a polygon: the
+least of a linear function is at a vertex, :func:`_band_bound`) less the leftover, and
+the anchored bound (:func:`_anchored`: where the prioritised error moves one way from the
+incumbent's projection in both pressures, the band's points lie within the band's width
+over its slope of that point — first order in the band's width, which certifies a
+minimum where the band meets an edge of the allocation box, or shrinks to a corner, at
+any box size). Before that, the monotonicity test along the band (:func:`_band_monotone`,
+from the derivatives' exact ranges, :func:`.spline_eval.slope_range`): where the other
+error keeps its sign and the Jacobian's determinant keeps its sign on the box, the other
+error falls strictly along every level curve of the prioritised one in one direction, so
+its least over the band is on a side those curves can leave by: the box is dropped where
+every such side is inside the allocation box, moved to the one that is not otherwise.
 
 **Cost** is deterministic and bounded: at most ``NODES`` box bounds (each: the dual
 bound's two ranges, then at most three times — the box and up to two faces — two chamber
 evaluations at the centre, the curvature and the leftovers' ranges over the spans the box
-touches, one box QP, and for the Taylor bound as much once more), ``POLISH`` descents, and
-with a priority the two chambers' ranges. A demand not settled within ``NODES`` boxes, or
+touches, one box QP, and for the Taylor bound as much once more; with a priority, the
+derivatives' ranges instead of the curvature, and for the anchored bound one model
+evaluation and at most four quadrants' derivative ranges), ``POLISH`` descents, and
+with a priority the two chambers' ranges and ``ONTO_BAND`` model evaluations. A demand
+not settled within ``NODES`` boxes, or
 with more than ``LIVE`` boxes waiting, is flagged uncertified (code ITERATION_CAP): the
 best point found is returned.
 """
@@ -85,11 +100,12 @@ from .spline_eval import (
     model,
     passive,
     remainder_range,
+    slope_range,
     value_range,
 )
 
 __all__ = ["BAND_ABS", "BAND_REL", "CERT_ABS", "CERT_REL", "EXCLUSION", "LIVE",
-           "NODES", "POLISH", "certify", "model_at", "solve", "solve_at"]
+           "NODES", "ONTO_BAND", "POLISH", "certify", "model_at", "solve", "solve_at"]
 
 #: The certificate's relative tolerance on the objective (and, with a priority, on the
 #: prioritised error's least value).
@@ -114,6 +130,8 @@ NODES = 800
 LIVE = 96
 #: Most Gauss–Newton polishes of better points the search finds.
 POLISH = 4
+#: With a priority, most Newton steps of the incumbent onto the band before the search.
+ONTO_BAND = 2
 #: The exclusion test is tried on a box whose hull with the incumbent is at most this many
 #: times its size along each side.
 EXCLUSION = 4.0
@@ -332,6 +350,168 @@ def _taylor(params, end: tuple, tau_d: float, k_d: float, t: tuple, u1: float, w
     return end[2] + least
 
 
+def _band_monotone(cl, tp, cache, it: int, v: float, params, t: tuple, lo1: float,
+                   hi1: float, lo2: float, hi2: float, a1: float, b1: float, a2: float,
+                   b2: float) -> int:
+    """The monotonicity test along the band, with a priority: where the other error e_o
+    keeps its sign over the box and the Jacobian's determinant gp₁go₂ − gp₂go₁ keeps its
+    sign (so ∇e_p ≠ 0), |e_o| falls strictly along every level curve of the prioritised
+    error in one direction, d = σ(gp₂, −gp₁); each such curve leaves the box (none closes
+    inside it: ∇e_p ≠ 0 on a convex box), so the least of |e_o| over the band's part of
+    the box lies on a side the curves can leave by — the sides d's components' signs
+    allow. Returns −1 if every such side is inside the allocation box (the neighbouring
+    boxes hold them: drop the box), 0, 1, 2, 3 for the one such side on its edge (a₁, b₁,
+    a₂, b₂: move to that face), 4 if no conclusion."""
+    if not (a1 < b1 and a2 < b2):
+        return 4
+    h1, h2 = t[2], t[3]
+    if params[2] == PRIORITY_TORQUE:  # e_o = e_K: its centre value, E's row, leftover
+        c, f1, f2, r_lo, r_hi = t[5], t[8], t[9], t[16], t[17]
+    else:
+        c, f1, f2, r_lo, r_hi = t[4], t[6], t[7], t[14], t[15]
+    spread = abs(f1) * h1 + abs(f2) * h2
+    if c - spread + r_lo > 0.0:
+        s = 1.0
+    elif c + spread + r_hi < 0.0:
+        s = -1.0
+    else:
+        return 4  # e_o may vanish in the box
+    p1_lo, p1_hi, o1_lo, o1_hi = _side_slopes(cl, tp, cache, it, v, params, 0, a1, b1)
+    p2_lo, p2_hi, o2_lo, o2_hi = _side_slopes(cl, tp, cache, it, v, params, 1, a2, b2)
+    x_lo, x_hi = _interval_product(p1_lo, p1_hi, o2_lo, o2_hi)
+    y_lo, y_hi = _interval_product(p2_lo, p2_hi, o1_lo, o1_hi)
+    d_lo, d_hi = x_lo - y_hi, x_hi - y_lo
+    # along the level curves' tangent (−gp₂, gp₁), s·e_o changes at the rate s·D: it
+    # falls along (gp₂, −gp₁) where s·D > 0, so σ = s·sign(D)
+    if d_lo > 0.0:
+        sigma = s
+    elif d_hi < 0.0:
+        sigma = -s
+    else:
+        return 4
+    # d₁ = σ·gp₂, d₂ = −σ·gp₁: the sides the curves can leave by
+    if sigma > 0.0:
+        d1_lo, d1_hi, d2_lo, d2_hi = p2_lo, p2_hi, -p1_hi, -p1_lo
+    else:
+        d1_lo, d1_hi, d2_lo, d2_hi = -p2_hi, -p2_lo, p1_lo, p1_hi
+    found = -1
+    count = 0
+    for k in range(4):
+        lo_, hi_ = (d1_lo, d1_hi) if k < 2 else (d2_lo, d2_hi)
+        if k % 2 == 0:  # side a: reachable where d may be negative
+            if not lo_ < 0.0:
+                continue
+            edge = (a1 <= lo1) if k == 0 else (a2 <= lo2)
+        else:
+            if not hi_ > 0.0:
+                continue
+            edge = (b1 >= hi1) if k == 1 else (b2 >= hi2)
+        if edge:
+            count += 1
+            found = k
+    if count == 0:
+        return -1
+    return found if count == 1 else 4
+
+
+def _interval_product(x_lo: float, x_hi: float, y_lo: float,
+                      y_hi: float) -> tuple[float, float]:
+    """The range of the product of intervals [x_lo, x_hi] and [y_lo, y_hi]."""
+    a = x_lo * y_lo
+    b = x_lo * y_hi
+    c = x_hi * y_lo
+    d = x_hi * y_hi
+    return min(min(a, b), min(c, d)), max(max(a, b), max(c, d))
+
+
+def _side_slopes(cl, tp, cache, it: int, v: float, params, c: int, lo: float,
+                 hi: float) -> tuple[float, float, float, float]:
+    """The exact ranges over pressures [lo, hi] of chamber c of the prioritised error's
+    and the other error's ∂/∂pᵢ (:func:`.spline_eval.slope_range`): (gp_lo, gp_hi, go_lo,
+    go_hi). e_τ = c₂ − c₁ − …, e_K = ∂c₁/∂θ − ∂c₂/∂θ + …: chamber 1 enters e_τ with a
+    minus sign, chamber 2 e_K."""
+    v_lo, v_hi = slope_range(cl, tp, cache, it, v, c, 0, lo, hi)
+    k_lo, k_hi = slope_range(cl, tp, cache, it, v, c, 4, lo, hi)
+    if c == 0:
+        t_lo, t_hi, q_lo, q_hi = -v_hi, -v_lo, k_lo, k_hi
+    else:
+        t_lo, t_hi, q_lo, q_hi = v_lo, v_hi, -k_hi, -k_lo
+    if params[2] == PRIORITY_TORQUE:
+        return t_lo, t_hi, q_lo, q_hi
+    return q_lo, q_hi, t_lo, t_hi
+
+
+def _anchored(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, params,
+              band: float, end: tuple, tau_d: float, k_d: float, a1: float, b1: float,
+              a2: float, b2: float) -> float:
+    """With a priority, a lower bound of the other error's term over the band's part of
+    the box, first order in the band's width: about the anchor a — the incumbent's
+    projection onto the box — in each quadrant of the box about a (a at a corner) where
+    the prioritised error's slope in each pressure keeps its sign, e_p(p) − e_p(a) is a
+    sum of one-pressure terms ΔAᵢ of one sign σ (a at the end of each side from which
+    e_p moves the same way), so a band point's terms obey |ΔAᵢ| ≤ η = band − σe_p(a)
+    (none if η < 0), its pressures lie within η/gᵢ,min of a's, and its other error within
+    Σ G_o,ᵢ·η/gᵢ,min of e_o(a). This is where the optimum is a vertex: the band meets an
+    edge of the allocation box (a face about the incumbent), or the prioritised error is
+    unreachable and the band shrinks to a corner, both certified at any box size, where a
+    bound second order in the box's size needs boxes of 1e-5 bar. 0 where a quadrant's
+    slopes change sign or its signs differ (the band crosses it)."""
+    torque = params[2] == PRIORITY_TORQUE
+    x1 = min(max(end[0], a1), b1)
+    x2 = min(max(end[1], a2), b2)
+    tau, k = model(cl, tp, cache, it, v, base_t, base_k, x1, x2)[:2]
+    ep = tau - tau_d if torque else k - k_d
+    eo = abs(k - k_d) if torque else abs(tau - tau_d)
+    least = math.inf
+    for q in range(4):
+        # the quadrant's sides: below or above the anchor (the whole side if it has no
+        # length), skipping a side of no length where the other has some
+        lo1, hi1 = (a1, x1) if q & 1 == 0 else (x1, b1)
+        lo2, hi2 = (a2, x2) if q & 2 == 0 else (x2, b2)
+        if (lo1 == hi1 and q & 1 == 1) or (lo2 == hi2 and q & 2 == 2):
+            continue
+        if (lo1 == hi1 and a1 < b1) or (lo2 == hi2 and a2 < b2):
+            continue
+        sigma = 0.0
+        spread = 0.0  # Σ G_o,ᵢ / gᵢ,min
+        ok = True
+        for c in range(2):
+            lo, hi = (lo1, hi1) if c == 0 else (lo2, hi2)
+            if lo == hi:
+                continue
+            gp_lo, gp_hi, go_lo, go_hi = _side_slopes(cl, tp, cache, it, v, params, c, lo,
+                                                      hi)
+            if gp_lo > 0.0:
+                sgn, g_min = 1.0, gp_lo
+            elif gp_hi < 0.0:
+                sgn, g_min = -1.0, -gp_hi
+            else:
+                ok = False
+                break
+            up = (lo == (x1 if c == 0 else x2))  # the side runs up from the anchor
+            si = sgn if up else -sgn
+            if sigma != 0.0 and si != sigma:
+                ok = False
+                break
+            sigma = si
+            spread += max(abs(go_lo), abs(go_hi)) / g_min
+        if not ok:
+            return 0.0
+        if sigma == 0.0:  # the anchor alone
+            if abs(ep) <= band:
+                least = min(least, eo)
+            continue
+        eta = band - sigma * ep
+        if eta < 0.0:
+            continue  # no band point in the quadrant
+        least = min(least, eo - spread * eta)
+    if least == math.inf:
+        return math.inf
+    if not least > 0.0:
+        return 0.0
+    return (params[1] if torque else params[0]) * least * least
+
+
 def _bound(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, params,
            tau_d: float, k_d: float, band: float, lo1: float, hi1: float, lo2: float,
            hi2: float, a1: float, b1: float, a2: float, b2: float) -> tuple:
@@ -344,7 +524,8 @@ def _bound(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, param
     Weighted, where the objective is monotone in a pressure over the box (the gradient's
     range excludes 0: the monotonicity test of interval branch and bound), its least value
     lies on one face: inf if that face is inside the allocation's box [lo1, hi1] ×
-    [lo2, hi2] (the neighbouring box holds it), else the bound of that face."""
+    [lo2, hi2] (the neighbouring box holds it), else the bound of that face. With a
+    priority, the same along the band (:func:`_band_monotone`)."""
     weighted = params[2] == PRIORITY_NONE
     t = _box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, weighted, a1, b1, a2,
                    b2)
@@ -368,6 +549,22 @@ def _bound(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, param
             else:
                 break
             t = _box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, True, a1, b1,
+                           a2, b2)
+    else:
+        k = _band_monotone(cl, tp, cache, it, v, params, t, lo1, hi1, lo2, hi2, a1, b1, a2,
+                           b2)
+        if k == -1:
+            return math.inf, 0, a1, a2, a1, b1, a2, b2, t
+        if k < 4:
+            if k == 0:
+                b1 = a1
+            elif k == 1:
+                a1 = b1
+            elif k == 2:
+                b2 = a2
+            else:
+                a2 = b2
+            t = _box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, False, a1, b1,
                            a2, b2)
     (m1, m2, h1, h2, et, ek, e11, e12, e21, e22) = t[:10]
     rt_lo, rt_hi, rk_lo, rk_hi = t[14], t[15], t[16], t[17]
@@ -582,10 +779,17 @@ def _visit(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, param
     lb = max(lb, lb0)
     if not lb < _cut(params, band, floor, end, inc_p):
         return end, inc_p, polishes, n_live, False
-    if params[2] == PRIORITY_NONE:
+    if params[2] != PRIORITY_NONE:
+        # about the incumbent's projection, first order in the band's width
+        # (:func:`_anchored`)
+        lb = max(lb, _anchored(cl, tp, cache, it, v, base_t, base_k, params, band, end,
+                               tau_d, k_d, r1, s1, r2, s2))
+        if not lb < _cut(params, band, floor, end, inc_p):
+            return end, inc_p, polishes, n_live, False
+    else:
         # about the incumbent, Taylor's theorem bounds the objective on the hull of the
         # box it bounded (the face, after the monotonicity test) and the incumbent
-        # (:func:`_taylor`)
+        # (:func:`_taylor`), where that hull is at most EXCLUSION times the box
         x1, x2 = end[0], end[1]
         u1, w1 = min(r1, x1), max(s1, x1)
         u2, w2 = min(r2, x2), max(s2, x2)
@@ -622,6 +826,36 @@ def _visit(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, param
     return end, inc_p, polishes, n_live + 1, False
 
 
+def _onto_band(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, params,
+               tau_d: float, k_d: float, band: float, least: float, lo1: float,
+               hi1: float, lo2: float, hi2: float, end: tuple, inc_p: float) -> tuple:
+    """With a priority, one Newton step of the incumbent onto the band: toward the
+    prioritised error's least value over the box (±``least``, the incumbent's sign) along
+    its gradient in the pressures not at a bound, clipped to the box; the point replaces
+    the incumbent if better (:func:`_improves`). The local search ends within its own
+    tolerance of the level curve, which may be outside the band (1e-13 of the error's
+    scale); an incumbent outside it can drop no box. Returns (end, inc_p)."""
+    torque = params[2] == PRIORITY_TORQUE
+    ep = end[6] - tau_d if torque else end[7] - k_d
+    g1, g2 = (end[8], end[9]) if torque else (end[10], end[11])
+    if not lo1 < end[0] < hi1:
+        g1 = 0.0
+    if not lo2 < end[1] < hi2:
+        g2 = 0.0
+    gg = g1 * g1 + g2 * g2
+    if not gg > 0.0:
+        return end, inc_p
+    step = (math.copysign(least, ep) - ep) / gg
+    p1 = min(max(end[0] + step * g1, lo1), hi1)
+    p2 = min(max(end[1] + step * g2, lo2), hi2)
+    tau, k = model(cl, tp, cache, it, v, base_t, base_k, p1, p2)[:2]
+    f0, f1 = merit(params, tau, k, tau_d, k_d)
+    cp = _prioritised(params, tau, k, tau_d, k_d)
+    if _improves(params, band, f0, f1, cp, end[2], end[3], inc_p):
+        return _end_at(cl, tp, cache, it, v, base_t, base_k, p1, p2, f0, f1), cp
+    return end, inc_p
+
+
 def certify(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, params,
             tau_d: float, k_d: float, lo1: float, hi1: float, lo2: float, hi2: float,
             end: tuple) -> tuple:
@@ -632,6 +866,7 @@ def certify(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, para
     scale_t, scale_k = _scales(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, lo1, hi1,
                                lo2, hi2)
     wt, wk = params[0], params[1]
+    least = 0.0
     if params[2] == PRIORITY_NONE:
         band = 0.0
         floor = CERT_ABS * CERT_ABS * (wt * scale_t * scale_t + wk * scale_k * scale_k)
@@ -646,6 +881,12 @@ def certify(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, para
             floor = CERT_ABS * CERT_ABS * wt * scale_t * scale_t
     boxes = np.empty((LIVE, 6))
     inc_p = _prioritised(params, end[6], end[7], tau_d, k_d)
+    if params[2] != PRIORITY_NONE:
+        for _ in range(ONTO_BAND):
+            if inc_p <= band:
+                break
+            end, inc_p = _onto_band(cl, tp, cache, it, v, base_t, base_k, params, tau_d,
+                                    k_d, band, least, lo1, hi1, lo2, hi2, end, inc_p)
     polishes = 0
     n_live = 0
     full = False

@@ -3,8 +3,11 @@ tensor-product B-spline as one polynomial per knot cell (:func:`cells`), its val
 start grid's fixed pressures as cubics in the angle (:func:`fixed`), and the evaluation of
 a chamber — a knot span (a count of knots, no search), a cubic in the pressure and, once
 per cell and demand, cubics in the angle for that cell's coefficients (:func:`chamber`).
-Also what the global search bounds with: each chamber's curvature in its pressure over an
-interval (:func:`curvature`) and its exact range there (:func:`value_range`). Plain floats
+Also what the global search bounds with, each over a pressure interval at the demand's
+angle: each chamber's curvature in its pressure (:func:`curvature`), the exact range of
+its value, its ∂/∂θ or any combination of the two (:func:`combination_range`), of their
+∂/∂p (:func:`slope_range`) and of what a linearisation leaves of them
+(:func:`remainder_range`). Plain floats
 (numba compiles this source; the C export ports it line by line).
 """
 
@@ -17,7 +20,7 @@ import numpy as np
 __all__ = ["NO_MEMO", "cell", "cells", "chamber", "chamber_grid", "combination_range",
            "curvature", "demand", "evaluate", "fixed", "fixed_pressures", "fixed_slopes",
            "fixed_value", "grid_pressure", "linearisation", "model", "objective", "pair",
-           "passive", "remainder_range", "span", "value_range"]
+           "passive", "remainder_range", "slope_range", "span", "value_range"]
 
 
 def cells(coef, tt, tp) -> np.ndarray:
@@ -253,6 +256,25 @@ def combination_range(cl, tp, cache, it: int, v: float, c: int, a: float, b: flo
         least, most = _cubic_range(a * w[0] + b * w[4], a * w[1] + b * w[5],
                                    a * w[2] + b * w[6], a * w[3] + b * w[7], u0, u1,
                                    least, most)
+    return least, most
+
+
+def slope_range(cl, tp, cache, it: int, v: float, c: int, row: int, lo: float,
+                hi: float) -> tuple[float, float]:
+    """The least and the greatest of ∂/∂p of chamber c's value (``row`` 0, N·m/bar) or of
+    its ∂/∂θ (``row`` 4, N·m/(rad·bar)) over pressures [lo, hi] at the demand's angle,
+    exactly (to rounding): on each span a quadratic (:func:`_cubic_range` of the
+    derivative's coefficients, :func:`cell`'s ``w[8:12]``)."""
+    n_basis = tp.shape[0] - 4
+    least = math.inf
+    most = -math.inf
+    k = 8 if row == 0 else 10
+    for i in range(span(tp, n_basis, lo), span(tp, n_basis, hi) + 1):
+        u0, u1 = _piece(tp, n_basis, i - 3, lo, hi)
+        if u0 > u1:
+            continue
+        w = cell(cl, cache, it, v, c, i - 3)
+        least, most = _cubic_range(w[row + 1], w[k + 1], w[k], 0.0, u0, u1, least, most)
     return least, most
 
 
