@@ -113,8 +113,9 @@ def test_the_weighted_bounds_are_below_every_point_of_the_box(corpus_models, wei
             # the Taylor bound on the hull of the box and the incumbent
             u1, w1 = min(a1, end[0]), max(b1, end[0])
             u2, w2 = min(a2, end[1]), max(b2, end[1])
-            taylor = bb._taylor(cl, tp, cache, it, v, params, end, tau_d, k_d, u1, w1, u2,
-                                w2)
+            t = bb._box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, True, u1, w1,
+                              u2, w2)
+            taylor = bb._taylor(params, end, tau_d, k_d, t, u1, w1, u2, w2)
             h1 = np.linspace(u1, w1, SAMPLES)
             h2 = np.linspace(u2, w2, SAMPLES)
             et, ek = _errors(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, h1, h2)
@@ -278,32 +279,3 @@ def test_along_the_band_the_least_is_on_a_side_the_monotonicity_test_leaves_open
                              + np.abs(np.diff(eo, axis=1)).max())
                 assert least_sides <= least_all + step, (open_sides, least_sides, least_all)
     assert decided >= 20
-
-
-def _combination(cl, tp, cache, it, v, c, a, b, pressures):
-    """a·(chamber c's value) + b·(its ∂/∂θ) at each pressure."""
-    out = np.array([se.chamber(cl, tp, cache, it, v, c, y) for y in pressures])
-    return a * out[:, 0] + b * out[:, 2]
-
-
-def test_the_combinations_least_curvature_is_exact(corpus_models):
-    """Against central second differences of the combination (step 1e-3 bar: its error is
-    h²/12 times the fourth derivative, zero for a cubic inside a span; pieces across a
-    knot are skipped by comparing only the samples' least, which a span's end attains)."""
-    for j, model in enumerate(corpus_models.values()):
-        params, tables, rng = _setup(model, (1.0, 1.0), seed=40 + j)
-        cl, _, tp, _ = tables
-        for _ in range(10):
-            state = _state(model, tables, params, rng)
-            cache, it, v = state[:3]
-            c = int(rng.integers(2))
-            a, b = rng.normal(size=2)
-            lo, hi = np.sort(rng.uniform(P_MIN, P_MAX, 2))
-            least = se.combination_curvature(cl, tp, cache, it, v, c, a, b, lo, hi)
-            h = 1e-3
-            p = np.linspace(lo + h, hi - h, 301)
-            values = [_combination(cl, tp, cache, it, v, c, a, b, x) for x in (p + h, p, p - h)]
-            second = (values[0] - 2.0 * values[1] + values[2]) / (h * h)
-            scale = float(np.abs(second).max()) + 1.0
-            assert least <= second.min() + 1e-4 * scale
-            assert least >= second.min() - 0.05 * scale  # the samples' ends are h inside

@@ -194,6 +194,7 @@ static void @P@_combination_range(@P@_demand *d, int c, double a, double b, doub
     }
 }
 
+#if @PU@_PRIORITY != @PU@_PRIORITY_NONE
 /* the least and greatest of d/dp of chamber c's row (0: value, 4: d/dtheta) over
  * [lo, hi]: a quadratic per span (spline_eval.slope_range) */
 static void @P@_slope_range(@P@_demand *d, int c, int row, double lo, double hi,
@@ -210,53 +211,9 @@ static void @P@_slope_range(@P@_demand *d, int c, int row, double lo, double hi,
         @P@_cubic_range(w[row + 1], w[k + 1], w[k], 0.0, u0, u1, least, most);
     }
 }
-
-#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
-/* the least over [lo, hi] of d2/dp2 of a (chamber c's value) + b (its d/dtheta): linear
- * per span, its least at an end of the piece (spline_eval.combination_curvature) */
-static double @P@_combination_curvature(@P@_demand *d, int c, double a, double b, double lo,
-                                        double hi) {
-    int i, last = @P@_span_pressure(hi);
-    double u0, u1, f0, f1, least = HUGE_VAL;
-    const double *w;
-    for (i = @P@_span_pressure(lo); i < last + 1; ++i) {
-        @P@_piece(i - 3, lo, hi, &u0, &u1);
-        if (u0 > u1) continue;
-        w = @P@_cell(d, c, i - 3);
-        f0 = a * w[9] + b * w[11];
-        f1 = 2.0 * (a * w[8] + b * w[10]);
-        least = @P@_min2(least, @P@_min2(f0 + f1 * u0, f0 + f1 * u1));
-    }
-    return least;
-}
 #endif
 
-/* the exact ranges over [lo, hi] of chamber c's part of de_tau/dp_i and de_K/dp_i:
- * g[0..3] = tau_lo, tau_hi, K_lo, K_hi (branch_and_bound._error_slopes) */
-static void @P@_error_slopes(@P@_demand *d, int c, double lo, double hi, double g[4]) {
-    double v_lo, v_hi, k_lo, k_hi;
-    @P@_slope_range(d, c, 0, lo, hi, &v_lo, &v_hi);
-    @P@_slope_range(d, c, 4, lo, hi, &k_lo, &k_hi);
-    if (c == 0) {
-        g[0] = -v_hi;
-        g[1] = -v_lo;
-        g[2] = k_lo;
-        g[3] = k_hi;
-    } else {
-        g[0] = v_lo;
-        g[1] = v_hi;
-        g[2] = -k_hi;
-        g[3] = -k_lo;
-    }
-}
 
-/* the range of [x_lo, x_hi] times [y_lo, y_hi] (branch_and_bound._interval_product) */
-static void @P@_interval_product(double x_lo, double x_hi, double y_lo, double y_hi,
-                                 double *lo, double *hi) {
-    double a = x_lo * y_lo, b = x_lo * y_hi, c = x_hi * y_lo, e = x_hi * y_hi;
-    *lo = @P@_min2(@P@_min2(a, b), @P@_min2(c, e));
-    *hi = @P@_max2(@P@_max2(a, b), @P@_max2(c, e));
-}
 
 #if @PU@_PRIORITY != @PU@_PRIORITY_NONE
 /* the least and greatest of chamber c's row (0: value, 4: d/dtheta) over [lo, hi]
@@ -616,11 +573,10 @@ static void @P@_gradient_range(const @P@_terms *t, double g[4]) {
     g[3] = @PU@_W_TAU * c_hi + @PU@_W_K * d_hi;
 }
 
-/* the least square of [lo, hi] (branch_and_bound._least_square_of) */
-static double @P@_least_square_of(double lo, double hi) {
-    if (lo > 0.0) return lo * lo;
-    if (hi < 0.0) return hi * hi;
-    return 0.0;
+/* the least square of [x - r, x + r] (branch_and_bound._least_square) */
+static double @P@_least_square(double x, double r) {
+    double g = fabs(x) - r;
+    return g > 0.0 ? g * g : 0.0;
 }
 
 /* the least of g1 x + g2 y + d1 x^2 + 2 o x y + d2 y^2 over [l1, u1] x [l2, u2]: the
@@ -662,32 +618,29 @@ static double @P@_quadratic_least(double g1, double g2, double d1, double d2, do
 }
 
 /* a lower bound of the weighted objective on the box [u1, w1] x [u2, w2] that holds the
- * incumbent, second order about it: f - f* = 2 n.D + |D|^2_W, the first part by each
- * chamber's exact least curvature of its combination, the second a quadratic form in the
- * step with the slopes' exact ranges; quadrant by quadrant (branch_and_bound._taylor) */
-static double @P@_taylor(@P@_demand *d, const @P@_end *end, double tau_d, double k_d,
+ * incumbent (its terms t), second order about it: f - f* = 2 n.D + |D|^2_W, the first part
+ * from the incumbent's errors times the box's curvature bounds, the second a quadratic
+ * form in the step; quadrant by quadrant (branch_and_bound._taylor) */
+static double @P@_taylor(const @P@_end *end, double tau_d, double k_d, const @P@_terms *t,
                          double u1, double w1, double u2, double w2) {
+    double h1 = t->h1, h2 = t->h2, cv1 = t->cv1, cd1 = t->cd1, cv2 = t->cv2, cd2 = t->cd2;
     double nt = @PU@_W_TAU * (end->m[0] - tau_d);
     double nk = @PU@_W_K * (end->m[1] - k_d);
     double g1 = 2.0 * (nt * end->m[2] + nk * end->m[4]);
     double g2 = 2.0 * (nt * end->m[3] + nk * end->m[5]);
-    double k1, k2, ga[4], gb[4], d1, d2, pt_lo, pt_hi, pk_lo, pk_hi, o_lo, o_hi, o,
-        least = HUGE_VAL, a1, b1, a2, b2;
+    double d1 = (@PU@_W_TAU * @P@_least_square(t->e11, cv1 * h1) +
+                 @PU@_W_K * @P@_least_square(t->e21, cd1 * h1) -
+                 (fabs(nt) * cv1 + fabs(nk) * cd1));
+    double d2 = (@PU@_W_TAU * @P@_least_square(t->e12, cv2 * h2) +
+                 @PU@_W_K * @P@_least_square(t->e22, cd2 * h2) -
+                 (fabs(nt) * cv2 + fabs(nk) * cd2));
+    double a_lo, a_hi, b_lo, b_hi, o_lo, o_hi, o, least = HUGE_VAL, a1, b1, a2, b2;
     double l1 = u1 - end->p1, r1 = w1 - end->p1, l2 = u2 - end->p2, r2 = w2 - end->p2;
     int q;
-    /* phi1 = -nt c1 + nk dc1/dtheta, phi2 = nt c2 - nk dc2/dtheta (least_combination) */
-    k1 = @P@_combination_curvature(d, 0, -nt, nk, u1, w1);
-    k2 = @P@_combination_curvature(d, 1, nt, -nk, u2, w2);
-    @P@_error_slopes(d, 0, u1, w1, ga);
-    @P@_error_slopes(d, 1, u2, w2, gb);
-    d1 = k1 + @PU@_W_TAU * @P@_least_square_of(ga[0], ga[1]) +
-         @PU@_W_K * @P@_least_square_of(ga[2], ga[3]);
-    d2 = k2 + @PU@_W_TAU * @P@_least_square_of(gb[0], gb[1]) +
-         @PU@_W_K * @P@_least_square_of(gb[2], gb[3]);
-    @P@_interval_product(ga[0], ga[1], gb[0], gb[1], &pt_lo, &pt_hi);
-    @P@_interval_product(ga[2], ga[3], gb[2], gb[3], &pk_lo, &pk_hi);
-    o_lo = @PU@_W_TAU * pt_lo + @PU@_W_K * pk_lo;
-    o_hi = @PU@_W_TAU * pt_hi + @PU@_W_K * pk_hi;
+    @P@_product(t->e11, cv1 * h1, t->e12, cv2 * h2, &a_lo, &a_hi);
+    @P@_product(t->e21, cd1 * h1, t->e22, cd2 * h2, &b_lo, &b_hi);
+    o_lo = @PU@_W_TAU * a_lo + @PU@_W_K * b_lo;
+    o_hi = @PU@_W_TAU * a_hi + @PU@_W_K * b_hi;
     for (q = 0; q < 4; ++q) {
         a1 = (q & 1) == 0 ? l1 : 0.0;
         b1 = (q & 1) == 0 ? 0.0 : r1;
@@ -852,6 +805,33 @@ static double @P@_dual(@P@_demand *d, double base_t, double base_k, double tau_d
 }
 
 #if @PU@_PRIORITY != @PU@_PRIORITY_NONE
+/* the exact ranges over [lo, hi] of chamber c's part of de_tau/dp_i and de_K/dp_i:
+ * g[0..3] = tau_lo, tau_hi, K_lo, K_hi (branch_and_bound._error_slopes) */
+static void @P@_error_slopes(@P@_demand *d, int c, double lo, double hi, double g[4]) {
+    double v_lo, v_hi, k_lo, k_hi;
+    @P@_slope_range(d, c, 0, lo, hi, &v_lo, &v_hi);
+    @P@_slope_range(d, c, 4, lo, hi, &k_lo, &k_hi);
+    if (c == 0) {
+        g[0] = -v_hi;
+        g[1] = -v_lo;
+        g[2] = k_lo;
+        g[3] = k_hi;
+    } else {
+        g[0] = v_lo;
+        g[1] = v_hi;
+        g[2] = -k_hi;
+        g[3] = -k_lo;
+    }
+}
+
+/* the range of [x_lo, x_hi] times [y_lo, y_hi] (branch_and_bound._interval_product) */
+static void @P@_interval_product(double x_lo, double x_hi, double y_lo, double y_hi,
+                                 double *lo, double *hi) {
+    double a = x_lo * y_lo, b = x_lo * y_hi, c = x_hi * y_lo, e = x_hi * y_hi;
+    *lo = @P@_min2(@P@_min2(a, b), @P@_min2(c, e));
+    *hi = @P@_max2(@P@_max2(a, b), @P@_max2(c, e));
+}
+
 /* :error_slopes as the prioritised error's and the other error's: g[0..3] = gp_lo, gp_hi,
  * go_lo, go_hi (branch_and_bound._side_slopes) */
 static void @P@_side_slopes(@P@_demand *d, int c, double lo, double hi, double g[4]) {
@@ -1015,13 +995,13 @@ static double @P@_anchored(@P@_demand *d, double base_t, double base_k, double b
 #endif
 
 /* a lower bound of the merit on the box [a1, b1] x [a2, b2], the side to split, the trial
- * point and the box it bounded (r: the face, after the monotonicity test)
- * (branch_and_bound._bound); weighted, the monotonicity test moves the box to a face
+ * point, the box it bounded (r: the face, after the monotonicity test) and that box's
+ * terms (branch_and_bound._bound); weighted, the monotonicity test moves the box to a face
  * first (inf if that face is inside the allocation's box) */
 static double @P@_bound(@P@_demand *d, double base_t, double base_k, double tau_d,
                         double k_d, double band, const double box[4], double a1, double b1,
                         double a2, double b2, int *side, double *c1, double *c2,
-                        double r[4]) {
+                        double r[4], @P@_terms *terms) {
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
     double score1, score2, shift_t, shift_k, rt, rk, s1, s2, sbox[4], ee[4], lb;
     @P@_terms t;
@@ -1048,6 +1028,7 @@ static double @P@_bound(@P@_demand *d, double base_t, double base_k, double tau_
                 r[1] = b1;
                 r[2] = a2;
                 r[3] = b2;
+                *terms = t;
                 return HUGE_VAL;
             }
             if (g[0] > 0.0)
@@ -1063,6 +1044,7 @@ static double @P@_bound(@P@_demand *d, double base_t, double base_k, double tau_
                 r[1] = b1;
                 r[2] = a2;
                 r[3] = b2;
+                *terms = t;
                 return HUGE_VAL;
             }
             if (g[2] > 0.0)
@@ -1085,6 +1067,7 @@ static double @P@_bound(@P@_demand *d, double base_t, double base_k, double tau_
             r[1] = b1;
             r[2] = a2;
             r[3] = b2;
+            *terms = t;
             return HUGE_VAL;
         }
         if (k < 4) {
@@ -1118,6 +1101,7 @@ static double @P@_bound(@P@_demand *d, double base_t, double base_k, double tau_
     r[1] = b1;
     r[2] = a2;
     r[3] = b2;
+    *terms = t;
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
     {
         double st = sqrt(@PU@_W_TAU), sk = sqrt(@PU@_W_K);
@@ -1279,10 +1263,11 @@ static int @P@_visit(@P@_demand *d, double base_t, double base_k, double tau_d, 
     int side;
     double lb, lb0, c1, c2, mc[6], f0, f1, cp, qp, r[4];
     @P@_end q;
+    @P@_terms t;
     lb0 = @P@_dual(d, base_t, base_k, tau_d, k_d, band, box, &s->end, a1, b1, a2, b2);
     if (!(lb0 < @P@_cut(band, floor_, &s->end, s->inc_p))) return 0;
     lb = @P@_bound(d, base_t, base_k, tau_d, k_d, band, box, a1, b1, a2, b2, &side, &c1, &c2,
-                   r);
+                   r, &t);
     lb = @P@_max2(lb, lb0);
     if (!(lb < @P@_cut(band, floor_, &s->end, s->inc_p))) return 0;
 #if @PU@_PRIORITY != @PU@_PRIORITY_NONE
@@ -1300,7 +1285,9 @@ static int @P@_visit(@P@_demand *d, double base_t, double base_k, double tau_d, 
         double u2 = @P@_min2(r[2], x2), w2 = @P@_max2(r[3], x2);
         if (w1 - u1 <= @PU@_NL_EXCLUSION * (r[1] - r[0]) &&
             w2 - u2 <= @PU@_NL_EXCLUSION * (r[3] - r[2])) {
-            lb = @P@_max2(lb, @P@_taylor(d, &s->end, tau_d, k_d, u1, w1, u2, w2));
+            if (u1 != r[0] || w1 != r[1] || u2 != r[2] || w2 != r[3]) /* else its own */
+                @P@_box_terms(d, base_t, base_k, tau_d, k_d, u1, w1, u2, w2, &t);
+            lb = @P@_max2(lb, @P@_taylor(&s->end, tau_d, k_d, &t, u1, w1, u2, w2));
             if (!(lb < @P@_cut(band, floor_, &s->end, s->inc_p))) return 0;
         }
     }

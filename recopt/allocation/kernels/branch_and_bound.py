@@ -93,7 +93,6 @@ from .merit import MERIT_TOL, better, merit
 from .spline_eval import (
     NO_MEMO,
     chamber,
-    combination_curvature,
     combination_range,
     curvature,
     demand,
@@ -265,13 +264,10 @@ def _gradient_range(params, t: tuple) -> tuple[float, float, float, float]:
             wt * c_hi + wk * d_hi)
 
 
-def _least_square_of(lo: float, hi: float) -> float:
-    """The least square of [lo, hi]."""
-    if lo > 0.0:
-        return lo * lo
-    if hi < 0.0:
-        return hi * hi
-    return 0.0
+def _least_square(x: float, r: float) -> float:
+    """The least square of [x − r, x + r]."""
+    g = abs(x) - r
+    return g * g if g > 0.0 else 0.0
 
 
 def _quadratic_least(g1: float, g2: float, d1: float, d2: float, o: float, l1: float,
@@ -304,41 +300,40 @@ def _quadratic_least(g1: float, g2: float, d1: float, d2: float, o: float, l1: f
     return least
 
 
-def _taylor(cl, tp, cache, it: int, v: float, params, end: tuple, tau_d: float,
-            k_d: float, u1: float, w1: float, u2: float, w2: float) -> float:
+def _taylor(params, end: tuple, tau_d: float, k_d: float, t: tuple, u1: float, w1: float,
+            u2: float, w2: float) -> float:
     """A lower bound of the weighted objective on the box [u1, w1] × [u2, w2] that holds
-    the incumbent ``end``, second order about it. With e = e* + Δ and n = W e*,
-    f − f* = 2n·Δ + ‖Δ‖²_W exactly, and both parts split by chamber, Δ = Δa(p₁) + Δb(p₂):
+    the incumbent ``end`` (its terms ``t``, :func:`_box_terms`), second order about it.
+    With e = e* + Δ and n = W e*, f − f* = 2n·Δ + ‖Δ‖²_W exactly, and both parts split
+    by chamber, Δ = Δa(p₁) + Δb(p₂):
 
-    - 2n·Δa = 2(φ(p₁) − φ(x₁)), φ = n·a a piecewise cubic (C², simple interior knots):
-      by Taylor ≥ g₁δ₁ + κ₁δ₁², g the gradient at the incumbent and κ₁ the least of φ''
-      on the side (:func:`.spline_eval.combination_curvature`, exact) — the incumbent's
-      own errors times the chambers' curvature, not the box's largest errors;
-    - ‖Δa + Δb‖²_W with Δa's components δ₁ times a slope in its exact range on the side
-      (:func:`_error_slopes`, the mean value theorem per component): a quadratic form in δ
-      with interval coefficients.
+    - 2n·Δa = 2(φ(p₁) − φ(x₁)), φ = n·a a piecewise cubic (C²: simple interior knots):
+      by Taylor ≥ g₁δ₁ − C₁δ₁², g the gradient at the incumbent and C₁ = |n_τ|·(the
+      chamber's largest |∂²c/∂p²| on the side) + |n_K|·(that of ∂c/∂θ) — the incumbent's
+      own errors times the curvature, not the box's largest errors;
+    - ‖Δa + Δb‖²_W with Δa's components δ₁ times a slope within the box's curvature
+      bound of E's at its centre (the mean value theorem per component): a quadratic
+      form in δ with interval coefficients.
 
     So f ≥ f* + the least over the box of g·δ + d₁δ₁² + 2oδ₁δ₂ + d₂δ₂², the off-diagonal
     o at its worst for the sign of δ₁δ₂: the box is split at the incumbent into its
     quadrants (:func:`_quadratic_least`). At a constrained minimum the gradient points
     out of the allocation box and the bound holds over boxes far larger than a convexity
     test's (the multiplier pays for a negative curvature across the bound)."""
+    (_, _, h1, h2, _, _, e11, e12, e21, e22, cv1, cd1, cv2, cd2) = t[:14]
     wt, wk = params[0], params[1]
     nt = wt * (end[6] - tau_d)
     nk = wk * (end[7] - k_d)
     g1 = 2.0 * (nt * end[8] + nk * end[10])
     g2 = 2.0 * (nt * end[9] + nk * end[11])
-    # φ₁ = −n_τ c₁ + n_K ∂c₁/∂θ, φ₂ = n_τ c₂ − n_K ∂c₂/∂θ (as in _least_combination)
-    k1 = combination_curvature(cl, tp, cache, it, v, 0, -nt, nk, u1, w1)
-    k2 = combination_curvature(cl, tp, cache, it, v, 1, nt, -nk, u2, w2)
-    at_lo, at_hi, ak_lo, ak_hi = _error_slopes(cl, tp, cache, it, v, 0, u1, w1)
-    bt_lo, bt_hi, bk_lo, bk_hi = _error_slopes(cl, tp, cache, it, v, 1, u2, w2)
-    d1 = k1 + wt * _least_square_of(at_lo, at_hi) + wk * _least_square_of(ak_lo, ak_hi)
-    d2 = k2 + wt * _least_square_of(bt_lo, bt_hi) + wk * _least_square_of(bk_lo, bk_hi)
-    pt_lo, pt_hi = _interval_product(at_lo, at_hi, bt_lo, bt_hi)
-    pk_lo, pk_hi = _interval_product(ak_lo, ak_hi, bk_lo, bk_hi)
-    o_lo = wt * pt_lo + wk * pk_lo
-    o_hi = wt * pt_hi + wk * pk_hi
+    d1 = (wt * _least_square(e11, cv1 * h1) + wk * _least_square(e21, cd1 * h1)
+          - (abs(nt) * cv1 + abs(nk) * cd1))
+    d2 = (wt * _least_square(e12, cv2 * h2) + wk * _least_square(e22, cd2 * h2)
+          - (abs(nt) * cv2 + abs(nk) * cd2))
+    a_lo, a_hi = _product(e11, cv1 * h1, e12, cv2 * h2)
+    b_lo, b_hi = _product(e21, cd1 * h1, e22, cd2 * h2)
+    o_lo = wt * a_lo + wk * b_lo
+    o_hi = wt * a_hi + wk * b_hi
     x1, x2 = end[0], end[1]
     l1, r1, l2, r2 = u1 - x1, w1 - x1, u2 - x2, w2 - x2
     least = math.inf
@@ -542,14 +537,14 @@ def _bound(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, param
             g1_lo, g1_hi, g2_lo, g2_hi = _gradient_range(params, t)
             if a1 < b1 and (g1_lo > 0.0 or g1_hi < 0.0):
                 if (a1 > lo1) if g1_lo > 0.0 else (b1 < hi1):
-                    return math.inf, 0, a1, a2, a1, b1, a2, b2
+                    return math.inf, 0, a1, a2, a1, b1, a2, b2, t
                 if g1_lo > 0.0:
                     b1 = a1
                 else:
                     a1 = b1
             elif a2 < b2 and (g2_lo > 0.0 or g2_hi < 0.0):
                 if (a2 > lo2) if g2_lo > 0.0 else (b2 < hi2):
-                    return math.inf, 0, a1, a2, a1, b1, a2, b2
+                    return math.inf, 0, a1, a2, a1, b1, a2, b2, t
                 if g2_lo > 0.0:
                     b2 = a2
                 else:
@@ -562,7 +557,7 @@ def _bound(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, param
         k = _band_monotone(cl, tp, cache, it, v, params, t, lo1, hi1, lo2, hi2, a1, b1, a2,
                            b2)
         if k == -1:
-            return math.inf, 0, a1, a2, a1, b1, a2, b2
+            return math.inf, 0, a1, a2, a1, b1, a2, b2, t
         if k < 4:
             if k == 0:
                 b1 = a1
@@ -596,12 +591,12 @@ def _bound(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, param
         sk = math.sqrt(wk)
         lb = _distance(st * (et + st_), sk * (ek + sk_), st * e11 * h1, sk * e21 * h1,
                        st * e12 * h2, sk * e22 * h2, st * rt, sk * rk)
-        return lb * lb, side, c1, c2, a1, b1, a2, b2
+        return lb * lb, side, c1, c2, a1, b1, a2, b2, t
     if params[2] == PRIORITY_TORQUE:
         lb = _band_bound(et + st_, e11, e12, rt, ek + sk_, e21, e22, rk, band, h1, h2)
-        return wk * lb, side, c1, c2, a1, b1, a2, b2
+        return wk * lb, side, c1, c2, a1, b1, a2, b2, t
     lb = _band_bound(ek + sk_, e21, e22, rk, et + st_, e11, e12, rt, band, h1, h2)
-    return wt * lb, side, c1, c2, a1, b1, a2, b2
+    return wt * lb, side, c1, c2, a1, b1, a2, b2, t
 
 
 def _distance(cx: float, cy: float, g1x: float, g1y: float, g2x: float, g2y: float,
@@ -781,9 +776,9 @@ def _visit(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, param
                 lo2, hi2, end, a1, b1, a2, b2)
     if not lb0 < _cut(params, band, floor, end, inc_p):
         return end, inc_p, polishes, n_live, False
-    lb, side, c1, c2, r1, s1, r2, s2 = _bound(cl, tp, cache, it, v, base_t, base_k, params,
-                                              tau_d, k_d, band, lo1, hi1, lo2, hi2, a1, b1,
-                                              a2, b2)
+    lb, side, c1, c2, r1, s1, r2, s2, t = _bound(cl, tp, cache, it, v, base_t, base_k, params,
+                                                 tau_d, k_d, band, lo1, hi1, lo2, hi2, a1,
+                                                 b1, a2, b2)
     lb = max(lb, lb0)
     if not lb < _cut(params, band, floor, end, inc_p):
         return end, inc_p, polishes, n_live, False
@@ -802,8 +797,10 @@ def _visit(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, param
         u1, w1 = min(r1, x1), max(s1, x1)
         u2, w2 = min(r2, x2), max(s2, x2)
         if w1 - u1 <= EXCLUSION * (s1 - r1) and w2 - u2 <= EXCLUSION * (s2 - r2):
-            lb = max(lb, _taylor(cl, tp, cache, it, v, params, end, tau_d, k_d, u1, w1, u2,
-                                 w2))
+            if u1 != r1 or w1 != s1 or u2 != r2 or w2 != s2:  # else that box's own terms
+                t = _box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, True, u1,
+                               w1, u2, w2)
+            lb = max(lb, _taylor(params, end, tau_d, k_d, t, u1, w1, u2, w2))
             if not lb < _cut(params, band, floor, end, inc_p):
                 return end, inc_p, polishes, n_live, False
     t_c, k_c = model(cl, tp, cache, it, v, base_t, base_k, c1, c2)[:2]

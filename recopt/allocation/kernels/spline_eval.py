@@ -17,8 +17,8 @@ import math
 
 import numpy as np
 
-__all__ = ["NO_MEMO", "cell", "cells", "chamber", "chamber_grid", "combination_curvature",
-           "combination_range", "curvature", "demand", "evaluate", "fixed",
+__all__ = ["NO_MEMO", "cell", "cells", "chamber", "chamber_grid", "combination_range",
+           "curvature", "demand", "evaluate", "fixed",
            "fixed_pressures", "fixed_slopes", "fixed_value", "grid_pressure",
            "linearisation", "model", "objective", "pair", "passive", "remainder_range",
            "slope_range", "span", "value_range"]
@@ -258,25 +258,6 @@ def combination_range(cl, tp, cache, it: int, v: float, c: int, a: float, b: flo
                                    a * w[2] + b * w[6], a * w[3] + b * w[7], u0, u1,
                                    least, most)
     return least, most
-
-
-def combination_curvature(cl, tp, cache, it: int, v: float, c: int, a: float, b: float,
-                          lo: float, hi: float) -> float:
-    """The least over pressures [lo, hi] of ∂²/∂p² of a·(chamber c's value) + b·(its
-    ∂/∂θ) at the demand's angle, exactly (to rounding): on each span the second
-    derivative of a cubic is linear, its least at one end of the piece (:func:`cell`'s
-    ``w[8:12]``: 2w₂ + 6w₃u = w₉ + 2w₈u)."""
-    n_basis = tp.shape[0] - 4
-    least = math.inf
-    for i in range(span(tp, n_basis, lo), span(tp, n_basis, hi) + 1):
-        u0, u1 = _piece(tp, n_basis, i - 3, lo, hi)
-        if u0 > u1:
-            continue
-        w = cell(cl, cache, it, v, c, i - 3)
-        f0 = a * w[9] + b * w[11]
-        f1 = 2.0 * (a * w[8] + b * w[10])
-        least = min(least, f0 + f1 * u0, f0 + f1 * u1)
-    return least
 
 
 def slope_range(cl, tp, cache, it: int, v: float, c: int, row: int, lo: float,
