@@ -97,82 +97,68 @@ static void @P@_piece(int j, double lo, double hi, double *u0, double *u1) {
     *u1 = b - @P@_tp[i];
 }
 
-#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
-/* bounds on |d2/dp2| of chamber c's value and of its d/dtheta over [lo, hi]
- * (spline_eval.curvature) */
-static void @P@_curvature(@P@_demand *d, int c, double lo, double hi, double *m_val,
-                          double *m_dt) {
-    int i, last = @P@_span_pressure(hi);
-    double u0, u1;
-    const double *w;
-    *m_val = 0.0;
-    *m_dt = 0.0;
-    for (i = @P@_span_pressure(lo); i < last + 1; ++i) {
-        @P@_piece(i - 3, lo, hi, &u0, &u1);
-        if (u0 > u1) continue;
-        w = @P@_cell(d, c, i - 3);
-        *m_val = @P@_max2(@P@_max2(*m_val, fabs(w[9] + 2.0 * w[8] * u0)),
-                          fabs(w[9] + 2.0 * w[8] * u1));
-        *m_dt = @P@_max2(@P@_max2(*m_dt, fabs(w[11] + 2.0 * w[10] * u0)),
-                         fabs(w[11] + 2.0 * w[10] * u1));
-    }
-}
-#endif
 
 /* (least, most) widened by the range of f0 + f1 u + f2 u^2 + f3 u^3 over [u0, u1]: the
- * ends, then the roots of 3 f3 u^2 + 2 f2 u + f1 inside (spline_eval._cubic_range) */
+ * ends, then the roots of 3 f3 u^2 + 2 f2 u + f1 inside, found once: the one of larger
+ * magnitude first (no cancellation), the other from the roots' product
+ * (spline_eval._cubic_range) */
 static void @P@_cubic_range(double f0, double f1, double f2, double f3, double u0, double u1,
                             double *least, double *most) {
-    int k;
-    double u = 0.0, a2, a1, a0, disc, q, val;
-    for (k = 0; k < 4; ++k) {
-        if (k == 0) {
-            u = u0;
-        } else if (k == 1) {
-            u = u1;
-        } else {
-            a2 = 3.0 * f3;
-            a1 = 2.0 * f2;
-            a0 = f1;
-            if (a2 == 0.0) {
-                if (k == 3 || a1 == 0.0) continue;
-                u = -a0 / a1;
-            } else {
-                disc = a1 * a1 - 4.0 * a2 * a0;
-                if (disc < 0.0) continue;
-                /* the root of larger magnitude first (no cancellation), the other from the
-                 * product of the roots */
-                q = -0.5 * (a1 + copysign(sqrt(disc), a1));
-                if (k == 2)
-                    u = q / a2;
-                else if (q != 0.0)
-                    u = a0 / q;
-                else
-                    continue;
-            }
-            if (!(u0 < u && u < u1)) continue;
+    double v0 = ((f3 * u0 + f2) * u0 + f1) * u0 + f0;
+    double v1 = ((f3 * u1 + f2) * u1 + f1) * u1 + f0;
+    double a2 = 3.0 * f3, a1 = 2.0 * f2, a0 = f1, r1 = NAN, r2 = NAN, disc, q, val;
+    *least = @P@_min2(*least, @P@_min2(v0, v1));
+    *most = @P@_max2(*most, @P@_max2(v0, v1));
+    if (a2 == 0.0) {
+        if (a1 != 0.0) r1 = -a0 / a1;
+    } else {
+        disc = a1 * a1 - 4.0 * a2 * a0;
+        if (disc >= 0.0) {
+            q = -0.5 * (a1 + copysign(sqrt(disc), a1));
+            r1 = q / a2;
+            if (q != 0.0) r2 = a0 / q;
         }
-        val = ((f3 * u + f2) * u + f1) * u + f0;
+    }
+    if (u0 < r1 && r1 < u1) {
+        val = ((f3 * r1 + f2) * r1 + f1) * r1 + f0;
+        *least = @P@_min2(*least, val);
+        *most = @P@_max2(*most, val);
+    }
+    if (u0 < r2 && r2 < u1) {
+        val = ((f3 * r2 + f2) * r2 + f1) * r2 + f0;
         *least = @P@_min2(*least, val);
         *most = @P@_max2(*most, val);
     }
 }
 
-/* the range over [lo, hi] of what the linearisation at m leaves of chamber c's row (0:
- * value, 4: d/dtheta), f(p) - fm - dm (p - m) (spline_eval.remainder_range) */
-static void @P@_remainder_range(@P@_demand *d, int c, int row, double lo, double hi, double m,
-                                double fm, double dm, double *least, double *most) {
+/* what the linearisation at m leaves of chamber c over [lo, hi], one pass over the spans:
+ * out[0..1] the range of its value's leftover (fm, dm: value and d/dp at m), out[2..3] of
+ * its d/dtheta's (gm, qm), out[4..5] where curved the bounds on |d2/dp2| of both
+ * (spline_eval.leftovers) */
+static void @P@_leftovers(@P@_demand *d, int c, double lo, double hi, double m, double fm,
+                          double dm, double gm, double qm, int curved, double out[6]) {
     int i, last = @P@_span_pressure(hi);
-    double u0, u1;
+    double u0, u1, du;
     const double *w;
-    *least = HUGE_VAL;
-    *most = -HUGE_VAL;
+    out[0] = HUGE_VAL;
+    out[1] = -HUGE_VAL;
+    out[2] = HUGE_VAL;
+    out[3] = -HUGE_VAL;
+    out[4] = 0.0;
+    out[5] = 0.0;
     for (i = @P@_span_pressure(lo); i < last + 1; ++i) {
         @P@_piece(i - 3, lo, hi, &u0, &u1);
         if (u0 > u1) continue;
         w = @P@_cell(d, c, i - 3);
-        @P@_cubic_range(w[row] - fm - dm * (@P@_tp[i] - m), w[row + 1] - dm, w[row + 2],
-                        w[row + 3], u0, u1, least, most);
+        if (curved) {
+            out[4] = @P@_max2(@P@_max2(out[4], fabs(w[9] + 2.0 * w[8] * u0)),
+                              fabs(w[9] + 2.0 * w[8] * u1));
+            out[5] = @P@_max2(@P@_max2(out[5], fabs(w[11] + 2.0 * w[10] * u0)),
+                              fabs(w[11] + 2.0 * w[10] * u1));
+        }
+        du = @P@_tp[i] - m;
+        @P@_cubic_range(w[0] - fm - dm * du, w[1] - dm, w[2], w[3], u0, u1, &out[0], &out[1]);
+        @P@_cubic_range(w[4] - gm - qm * du, w[5] - qm, w[6], w[7], u0, u1, &out[2], &out[3]);
     }
 }
 
@@ -512,7 +498,7 @@ typedef struct {
 static void @P@_box_terms(@P@_demand *d, double base_t, double base_k, double tau_d,
                           double k_d, double a1, double b1, double a2, double b2,
                           @P@_terms *t) {
-    double c1[4], c2[4], v1_lo, v1_hi, v2_lo, v2_hi, k1_lo, k1_hi, k2_lo, k2_hi;
+    double c1[4], c2[4], l1[6], l2[6], v1_lo, v1_hi, v2_lo, v2_hi, k1_lo, k1_hi, k2_lo, k2_hi;
     t->m1 = 0.5 * (a1 + b1);
     t->m2 = 0.5 * (a2 + b2);
     t->h1 = 0.5 * (b1 - a1);
@@ -521,18 +507,25 @@ static void @P@_box_terms(@P@_demand *d, double base_t, double base_k, double ta
     @P@_chamber(d, 1, t->m2, c2);
     t->et = c2[0] - c1[0] - base_t - tau_d;
     t->ek = -(c2[2] - c1[2] - base_k) - k_d;
-#if @PU@_PRIORITY == @PU@_PRIORITY_NONE /* only the weighted tests read the curvature */
-    @P@_curvature(d, 0, a1, b1, &t->cv1, &t->cd1);
-    @P@_curvature(d, 1, a2, b2, &t->cv2, &t->cd2);
-#else
-    t->cv1 = t->cd1 = t->cv2 = t->cd2 = 0.0;
-#endif
     /* e_tau = c2 - c1 - ..., e_K = dc1/dtheta - dc2/dtheta + ...: each chamber's leftover
-     * enters with its sign (branch_and_bound._box_terms) */
-    @P@_remainder_range(d, 0, 0, a1, b1, t->m1, c1[0], c1[1], &v1_lo, &v1_hi);
-    @P@_remainder_range(d, 1, 0, a2, b2, t->m2, c2[0], c2[1], &v2_lo, &v2_hi);
-    @P@_remainder_range(d, 0, 4, a1, b1, t->m1, c1[2], c1[3], &k1_lo, &k1_hi);
-    @P@_remainder_range(d, 1, 4, a2, b2, t->m2, c2[2], c2[3], &k2_lo, &k2_hi);
+     * enters with its sign (branch_and_bound._box_terms); the curvature only where the
+     * weighted tests read it */
+    @P@_leftovers(d, 0, a1, b1, t->m1, c1[0], c1[1], c1[2], c1[3],
+                  @PU@_PRIORITY == @PU@_PRIORITY_NONE, l1);
+    @P@_leftovers(d, 1, a2, b2, t->m2, c2[0], c2[1], c2[2], c2[3],
+                  @PU@_PRIORITY == @PU@_PRIORITY_NONE, l2);
+    v1_lo = l1[0];
+    v1_hi = l1[1];
+    k1_lo = l1[2];
+    k1_hi = l1[3];
+    v2_lo = l2[0];
+    v2_hi = l2[1];
+    k2_lo = l2[2];
+    k2_hi = l2[3];
+    t->cv1 = l1[4];
+    t->cd1 = l1[5];
+    t->cv2 = l2[4];
+    t->cd2 = l2[5];
     t->rt_lo = v2_lo - v1_hi;
     t->rt_hi = v2_hi - v1_lo;
     t->rk_lo = k1_lo - k2_hi;

@@ -7,7 +7,7 @@ one and polishes it. Plain floats (numba-compiled; the C export ports it line by
 K = k₁(p₁) + k₂(p₂) + passive, each tᵢ, kᵢ a piecewise cubic in its own pressure. On a box
 B around its centre m, each error is its linearisation there plus what the linearisation
 leaves of each chamber, a cubic per knot span whose exact range on B's side is cheap
-(:func:`.spline_eval.remainder_range`): [e_τ, e_K](p) ∈ e(m) + E(m)(p − m) + [R_τ] × [R_K].
+(:func:`.spline_eval.leftovers`): [e_τ, e_K](p) ∈ e(m) + E(m)(p − m) + [R_τ] × [R_K].
 So the errors B can reach lie in a zonotope — the linearisation's image of B (a
 parallelogram) widened by the leftovers' rectangle — and the distance from the origin to
 it in the weighted norm (:func:`_distance`) bounds the objective on B from below: second
@@ -27,7 +27,7 @@ allocation box (the neighbouring box holds it) and moved to that face otherwise;
 zonotope bound above; and about the incumbent the Taylor bound (:func:`_taylor`: f* plus
 the least over the hull of the box and the incumbent of the incumbent's gradient times
 the step plus the step's quadratic form in the Hessian's interval bounds, each chamber's
-exact curvature bound from :func:`.spline_eval.curvature`) — at a minimum on a bound of
+exact curvature bound from :func:`.spline_eval.leftovers`) — at a minimum on a bound of
 the allocation box the gradient's outward part pays for a negative curvature across it,
 so boxes far larger than a convexity test's are excluded there. The others are halved
 along the side that leaves the larger share of the leftover, best bound first. Each
@@ -94,12 +94,11 @@ from .spline_eval import (
     NO_MEMO,
     chamber,
     combination_range,
-    curvature,
     demand,
     evaluate,
+    leftovers,
     model,
     passive,
-    remainder_range,
     slope_range,
     value_range,
 )
@@ -141,11 +140,10 @@ def _box_terms(cl, tp, cache, it: int, v: float, base_t: float, base_k: float,
                tau_d: float, k_d: float, weighted: bool, a1: float, b1: float, a2: float,
                b2: float) -> tuple:
     """The box's centre and half-widths, the errors and E at the centre, each chamber's
-    curvature bounds on its side (:func:`.spline_eval.curvature`, for the weighted tests;
-    zero with a priority, which reads none), the
-    range of what the linearisation leaves of each error on the box
-    (:func:`.spline_eval.remainder_range`) and each side's share of it (the squared
-    weighted widths: the side to split)."""
+    curvature bounds on its side (for the weighted tests; zero with a priority, which
+    reads none), the range of what the linearisation leaves of each error on the box
+    (:func:`.spline_eval.leftovers`, one pass per chamber) and each side's share of it
+    (the squared weighted widths: the side to split)."""
     m1 = 0.5 * (a1 + b1)
     m2 = 0.5 * (a2 + b2)
     h1 = 0.5 * (b1 - a1)
@@ -154,16 +152,12 @@ def _box_terms(cl, tp, cache, it: int, v: float, base_t: float, base_k: float,
     v2, d2, t2, q2 = chamber(cl, tp, cache, it, v, 1, m2)
     et = v2 - v1 - base_t - tau_d
     ek = -(t2 - t1 - base_k) - k_d
-    cv1 = cd1 = cv2 = cd2 = 0.0
-    if weighted:  # only the weighted tests read the curvature
-        cv1, cd1 = curvature(cl, tp, cache, it, v, 0, a1, b1)
-        cv2, cd2 = curvature(cl, tp, cache, it, v, 1, a2, b2)
     # e_τ = c₂ − c₁ − …, e_K = ∂c₁/∂θ − ∂c₂/∂θ + …: each chamber's leftover enters with
     # its sign
-    v1_lo, v1_hi = remainder_range(cl, tp, cache, it, v, 0, 0, a1, b1, m1, v1, d1)
-    v2_lo, v2_hi = remainder_range(cl, tp, cache, it, v, 1, 0, a2, b2, m2, v2, d2)
-    k1_lo, k1_hi = remainder_range(cl, tp, cache, it, v, 0, 4, a1, b1, m1, t1, q1)
-    k2_lo, k2_hi = remainder_range(cl, tp, cache, it, v, 1, 4, a2, b2, m2, t2, q2)
+    v1_lo, v1_hi, k1_lo, k1_hi, cv1, cd1 = leftovers(cl, tp, cache, it, v, 0, a1, b1, m1, v1,
+                                                     d1, t1, q1, weighted)
+    v2_lo, v2_hi, k2_lo, k2_hi, cv2, cd2 = leftovers(cl, tp, cache, it, v, 1, a2, b2, m2, v2,
+                                                     d2, t2, q2, weighted)
     rt_lo = v2_lo - v1_hi
     rt_hi = v2_hi - v1_lo
     rk_lo = k1_lo - k2_hi

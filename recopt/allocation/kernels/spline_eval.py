@@ -4,10 +4,9 @@ start grid's fixed pressures as cubics in the angle (:func:`fixed`), and the eva
 a chamber — a knot span (a count of knots, no search), a cubic in the pressure and, once
 per cell and demand, cubics in the angle for that cell's coefficients (:func:`chamber`).
 Also what the global search bounds with, each over a pressure interval at the demand's
-angle: each chamber's curvature in its pressure (:func:`curvature`), the exact range of
-its value, its ∂/∂θ or any combination of the two (:func:`combination_range`), of their
-∂/∂p (:func:`slope_range`) and of what a linearisation leaves of them
-(:func:`remainder_range`). Plain floats
+angle: the exact range of a chamber's value, its ∂/∂θ or any combination of the two
+(:func:`combination_range`), of their ∂/∂p (:func:`slope_range`), and of what a
+linearisation leaves of them with their curvature (:func:`leftovers`). Plain floats
 (numba compiles this source; the C export ports it line by line).
 """
 
@@ -18,9 +17,9 @@ import math
 import numpy as np
 
 __all__ = ["NO_MEMO", "cell", "cells", "chamber", "chamber_grid", "combination_range",
-           "curvature", "demand", "evaluate", "fixed",
+           "demand", "evaluate", "fixed",
            "fixed_pressures", "fixed_slopes", "fixed_value", "grid_pressure",
-           "linearisation", "model", "objective", "pair", "passive", "remainder_range",
+           "leftovers", "linearisation", "model", "objective", "pair", "passive",
            "slope_range", "span", "value_range"]
 
 
@@ -176,56 +175,35 @@ def _piece(tp, n_basis: int, j: int, lo: float, hi: float) -> tuple[float, float
     return a - tp[i], b - tp[i]
 
 
-def curvature(cl, tp, cache, it: int, v: float, c: int, lo: float,
-              hi: float) -> tuple[float, float]:
-    """Bounds on the magnitude of ∂²/∂p² of chamber c's value (N·m/bar²) and of its ∂/∂θ
-    (N·m/(rad·bar²)) over pressures [lo, hi] at the demand's angle: on each span the
-    second derivative of a cubic is linear in u, so its largest magnitude on a piece is
-    at one of the piece's ends — exact, not an estimate (to rounding)."""
-    n_basis = tp.shape[0] - 4
-    m_val = 0.0
-    m_dt = 0.0
-    for i in range(span(tp, n_basis, lo), span(tp, n_basis, hi) + 1):
-        u0, u1 = _piece(tp, n_basis, i - 3, lo, hi)
-        if u0 > u1:
-            continue
-        w = cell(cl, cache, it, v, c, i - 3)
-        m_val = max(m_val, abs(w[9] + 2.0 * w[8] * u0), abs(w[9] + 2.0 * w[8] * u1))
-        m_dt = max(m_dt, abs(w[11] + 2.0 * w[10] * u0), abs(w[11] + 2.0 * w[10] * u1))
-    return m_val, m_dt
-
-
 def _cubic_range(f0: float, f1: float, f2: float, f3: float, u0: float, u1: float,
                  least: float, most: float) -> tuple[float, float]:
     """(least, most) widened by the range of f₀ + f₁u + f₂u² + f₃u³ over [u0, u1]: the
-    cubic at the ends and where its derivative, a quadratic, vanishes inside."""
-    for k in range(4):
-        if k == 0:
-            u = u0
-        elif k == 1:
-            u = u1
-        else:
-            a2, a1, a0 = 3.0 * f3, 2.0 * f2, f1
-            if a2 == 0.0:
-                if k == 3 or a1 == 0.0:
-                    continue
-                u = -a0 / a1
-            else:
-                disc = a1 * a1 - 4.0 * a2 * a0
-                if disc < 0.0:
-                    continue
-                # the root of larger magnitude first (no cancellation), the other from
-                # the product of the roots
-                q = -0.5 * (a1 + math.copysign(math.sqrt(disc), a1))
-                if k == 2:
-                    u = q / a2
-                elif q != 0.0:
-                    u = a0 / q
-                else:
-                    continue
-            if not u0 < u < u1:
-                continue
-        val = ((f3 * u + f2) * u + f1) * u + f0
+    cubic at the ends and where its derivative, a quadratic, vanishes inside (its roots
+    found once: the one of larger magnitude first, no cancellation, the other from the
+    roots' product)."""
+    v0 = ((f3 * u0 + f2) * u0 + f1) * u0 + f0
+    v1 = ((f3 * u1 + f2) * u1 + f1) * u1 + f0
+    least = min(least, v0, v1)
+    most = max(most, v0, v1)
+    a2, a1, a0 = 3.0 * f3, 2.0 * f2, f1
+    r1 = math.nan
+    r2 = math.nan
+    if a2 == 0.0:
+        if a1 != 0.0:
+            r1 = -a0 / a1
+    else:
+        disc = a1 * a1 - 4.0 * a2 * a0
+        if disc >= 0.0:
+            q = -0.5 * (a1 + math.copysign(math.sqrt(disc), a1))
+            r1 = q / a2
+            if q != 0.0:
+                r2 = a0 / q
+    if u0 < r1 < u1:
+        val = ((f3 * r1 + f2) * r1 + f1) * r1 + f0
+        least = min(least, val)
+        most = max(most, val)
+    if u0 < r2 < u1:
+        val = ((f3 * r2 + f2) * r2 + f1) * r2 + f0
         least = min(least, val)
         most = max(most, val)
     return least, most
@@ -279,24 +257,37 @@ def slope_range(cl, tp, cache, it: int, v: float, c: int, row: int, lo: float,
     return least, most
 
 
-def remainder_range(cl, tp, cache, it: int, v: float, c: int, row: int, lo: float,
-                    hi: float, m: float, fm: float, dm: float) -> tuple[float, float]:
-    """The range over pressures [lo, hi] of what the linearisation at m leaves of chamber
-    c's value (``row`` 0) or ∂/∂θ (``row`` 4): f(p) − fm − dm·(p − m), fm and dm its value
-    and ∂/∂p at m. Exactly (to rounding): on each span the difference is a cubic
-    (:func:`_cubic_range`) — tighter than any curvature bound, and zero where the map is
-    affine in p (a slack muscle's flat stretch leaves only its own ripple)."""
+def leftovers(cl, tp, cache, it: int, v: float, c: int, lo: float, hi: float, m: float,
+              fm: float, dm: float, gm: float, qm: float, curved: bool) -> tuple:
+    """What the linearisation at m leaves of chamber c over pressures [lo, hi] at the
+    demand's angle, in one pass over the spans: the range of f(p) − fm − dm·(p − m) of its
+    value (fm, dm: value and ∂/∂p at m) and of its ∂/∂θ (gm, qm), exactly (to rounding: on
+    each span a cubic, :func:`_cubic_range`) — tighter than any curvature bound, and zero
+    where the map is affine in p (a slack muscle's flat stretch leaves only its own
+    ripple); and where ``curved``, bounds on the magnitude of ∂²/∂p² of both (N·m/bar²,
+    N·m/(rad·bar²)): on each span linear in u, largest at one of the piece's ends, exact.
+    Returns (value lo, hi, ∂/∂θ lo, hi, curvature of the value, of the ∂/∂θ)."""
     n_basis = tp.shape[0] - 4
-    least = math.inf
-    most = -math.inf
+    v_lo = math.inf
+    v_hi = -math.inf
+    k_lo = math.inf
+    k_hi = -math.inf
+    m_val = 0.0
+    m_dt = 0.0
     for i in range(span(tp, n_basis, lo), span(tp, n_basis, hi) + 1):
         u0, u1 = _piece(tp, n_basis, i - 3, lo, hi)
         if u0 > u1:
             continue
         w = cell(cl, cache, it, v, c, i - 3)
-        least, most = _cubic_range(w[row] - fm - dm * (tp[i] - m), w[row + 1] - dm,
-                                   w[row + 2], w[row + 3], u0, u1, least, most)
-    return least, most
+        if curved:
+            m_val = max(m_val, abs(w[9] + 2.0 * w[8] * u0), abs(w[9] + 2.0 * w[8] * u1))
+            m_dt = max(m_dt, abs(w[11] + 2.0 * w[10] * u0), abs(w[11] + 2.0 * w[10] * u1))
+        du = tp[i] - m
+        v_lo, v_hi = _cubic_range(w[0] - fm - dm * du, w[1] - dm, w[2], w[3], u0, u1, v_lo,
+                                  v_hi)
+        k_lo, k_hi = _cubic_range(w[4] - gm - qm * du, w[5] - qm, w[6], w[7], u0, u1, k_lo,
+                                  k_hi)
+    return v_lo, v_hi, k_lo, k_hi, m_val, m_dt
 
 
 def model(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, p1: float,
