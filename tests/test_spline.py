@@ -353,9 +353,9 @@ def test_the_c_export_of_a_spline_model_is_the_python_allocator_bit_for_bit(
 def test_the_c_export_is_bit_for_bit_where_the_branch_and_bound_works(
         spline_model, tmp_path, settings):
     """Unattainable demands over a box down to 0 bar (the slack region): the branch and
-    bound moves the local end on some of these (measured on 300 of them: 9, 11 and 206
-    for these settings) and searches hundreds of boxes on others; the C port follows it
-    there too, ITERATION_LIMIT included where it occurs."""
+    bound moves the local end on some of these (measured on 300 of them: 4, 6 and 46 for
+    these settings, 2026-12-20) and searches up to 100–170 boxes on others; the C port
+    follows it there too, ITERATION_LIMIT included where it occurs."""
     py = Allocator(spline_model, p_min=0.0, **settings)
     c = Allocator(spline_model, p_min=0.0, method="compiled",
                   options={"cache_dir": str(tmp_path)}, **settings)
