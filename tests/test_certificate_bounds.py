@@ -86,43 +86,53 @@ def _demand(model, rng, theta_state, tables, params):
     return tau + rng.normal(0.0, 6.0), k + rng.normal(0.0, 8.0)
 
 
-@pytest.mark.parametrize("weights", [(1.0, 0.01), (1.0, 1.0), (1e-6, 1.0)])
-def test_the_weighted_bounds_are_below_every_point_of_the_box(corpus_models, weights):
-    checked = 0
+def _cases(corpus_models, weights, priority, seed, per_model):
+    """Random cases on every corpus model: (params, kernel state, demand, incumbent, box,
+    and the errors sampled on the box's SAMPLES × SAMPLES grid)."""
     for j, model in enumerate(corpus_models.values()):
-        params, tables, rng = _setup(model, weights, seed=j)
+        params, tables, rng = _setup(model, weights, priority, seed=seed + j)
         cl, _, tp, _ = tables
-        for _ in range(12):
+        for _ in range(per_model):
             state = _state(model, tables, params, rng)
             cache, it, v, base_t, base_k = state
             tau_d, k_d = _demand(model, rng, state, tables, params)
             end = _incumbent(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, rng)
-            a1, b1, a2, b2 = _box(rng)
-            p1 = np.linspace(a1, b1, SAMPLES)
-            p2 = np.linspace(a2, b2, SAMPLES)
+            box = _box(rng)
+            p1 = np.linspace(box[0], box[1], SAMPLES)
+            p2 = np.linspace(box[2], box[3], SAMPLES)
             et, ek = _errors(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, p1, p2)
-            f = weights[0] * et * et + weights[1] * ek * ek
-            scale = float(f.max()) + end[2]
-            dual = bb._dual(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, 0.0,
-                            P_MIN, P_MAX, P_MIN, P_MAX, end, a1, b1, a2, b2)
-            assert dual <= f.min() + 1e-9 * scale, (model, dual, f.min())
-            lb = bb._bound(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, 0.0,
-                           P_MIN, P_MAX, P_MIN, P_MAX, a1, b1, a2, b2)[0]
-            if math.isfinite(lb):  # inf: the least is on a face inside the allocation box
-                assert lb <= f.min() + 1e-9 * scale
-            # the Taylor bound on the hull of the box and the incumbent
-            u1, w1 = min(a1, end[0]), max(b1, end[0])
-            u2, w2 = min(a2, end[1]), max(b2, end[1])
-            t = bb._box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, True, u1, w1,
-                              u2, w2)
-            taylor = bb._taylor(params, end, tau_d, k_d, t, u1, w1, u2, w2)
-            h1 = np.linspace(u1, w1, SAMPLES)
-            h2 = np.linspace(u2, w2, SAMPLES)
-            et, ek = _errors(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, h1, h2)
-            fh = weights[0] * et * et + weights[1] * ek * ek
-            assert taylor <= fh.min() + 1e-9 * (float(fh.max()) + end[2])
-            assert taylor <= end[2] * (1.0 + 1e-12) + 1e-12  # the incumbent is in the hull
-            checked += 1
+            yield params, (cl, tp, cache, it, v, base_t, base_k), (tau_d, k_d), end, box, (
+                et, ek)
+
+
+@pytest.mark.parametrize("weights", [(1.0, 0.01), (1.0, 1.0), (1e-6, 1.0)])
+def test_the_weighted_bounds_are_below_every_point_of_the_box(corpus_models, weights):
+    checked = 0
+    for params, kernel, demand, end, box, errors in _cases(corpus_models, weights, None, 0, 12):
+        cl, tp, cache, it, v, base_t, base_k = kernel
+        (tau_d, k_d), (a1, b1, a2, b2), (et, ek) = demand, box, errors
+        f = weights[0] * et * et + weights[1] * ek * ek
+        scale = float(f.max()) + end[2]
+        dual = bb._dual(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, 0.0,
+                        P_MIN, P_MAX, P_MIN, P_MAX, end, a1, b1, a2, b2)
+        assert dual <= f.min() + 1e-9 * scale, (dual, f.min())
+        lb = bb._bound(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, 0.0,
+                       P_MIN, P_MAX, P_MIN, P_MAX, a1, b1, a2, b2)[0]
+        if math.isfinite(lb):  # inf: the least is on a face inside the allocation box
+            assert lb <= f.min() + 1e-9 * scale
+        # the Taylor bound on the hull of the box and the incumbent
+        u1, w1 = min(a1, end[0]), max(b1, end[0])
+        u2, w2 = min(a2, end[1]), max(b2, end[1])
+        t = bb._box_terms(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, True, u1, w1,
+                          u2, w2)
+        taylor = bb._taylor(params, end, tau_d, k_d, t, u1, w1, u2, w2)
+        h1 = np.linspace(u1, w1, SAMPLES)
+        h2 = np.linspace(u2, w2, SAMPLES)
+        et, ek = _errors(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, h1, h2)
+        fh = weights[0] * et * et + weights[1] * ek * ek
+        assert taylor <= fh.min() + 1e-9 * (float(fh.max()) + end[2])
+        assert taylor <= end[2] * (1.0 + 1e-12) + 1e-12  # the incumbent is in the hull
+        checked += 1
     assert checked == 12 * len(corpus_models)
 
 
@@ -130,34 +140,26 @@ def test_the_weighted_bounds_are_below_every_point_of_the_box(corpus_models, wei
 def test_the_priority_bounds_are_below_every_point_of_the_band(corpus_models, priority):
     code = PRIORITY_TORQUE if priority == "torque" else PRIORITY_STIFFNESS
     inside = 0
-    for j, model in enumerate(corpus_models.values()):
-        params, tables, rng = _setup(model, (1.0, 0.01), priority, seed=10 + j)
+    for params, kernel, demand, end, box, errors in _cases(corpus_models, (1.0, 0.01),
+                                                           priority, 10, 12):
         assert params[2] == code
-        cl, _, tp, _ = tables
-        for _ in range(12):
-            state = _state(model, tables, params, rng)
-            cache, it, v, base_t, base_k = state
-            tau_d, k_d = _demand(model, rng, state, tables, params)
-            end = _incumbent(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, rng)
-            a1, b1, a2, b2 = _box(rng)
-            p1 = np.linspace(a1, b1, SAMPLES)
-            p2 = np.linspace(a2, b2, SAMPLES)
-            et, ek = _errors(cl, tp, cache, it, v, base_t, base_k, tau_d, k_d, p1, p2)
-            ep, eo, wo = (et, ek, 0.01) if priority == "torque" else (ek, et, 1.0)
-            band = float(np.quantile(np.abs(ep), 0.2))  # a band some samples are in
-            dual = bb._dual(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, band,
-                            P_MIN, P_MAX, P_MIN, P_MAX, end, a1, b1, a2, b2)
-            anchored = bb._anchored(cl, tp, cache, it, v, base_t, base_k, params, band,
-                                    end, tau_d, k_d, a1, b1, a2, b2)
-            mask = np.abs(ep) <= band
-            inside += int(mask.any())
-            if mask.any():
-                least = float((wo * eo[mask] ** 2).min())
-                tol = 1e-9 * (least + wo * float((eo ** 2).max()))
-                assert dual <= least + tol
-                assert anchored <= least + tol
-            else:
-                assert anchored >= 0.0
+        cl, tp, cache, it, v, base_t, base_k = kernel
+        (tau_d, k_d), (a1, b1, a2, b2), (et, ek) = demand, box, errors
+        ep, eo, wo = (et, ek, 0.01) if priority == "torque" else (ek, et, 1.0)
+        band = float(np.quantile(np.abs(ep), 0.2))  # a band some samples are in
+        dual = bb._dual(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, band,
+                        P_MIN, P_MAX, P_MIN, P_MAX, end, a1, b1, a2, b2)
+        anchored = bb._anchored(cl, tp, cache, it, v, base_t, base_k, params, band,
+                                end, tau_d, k_d, a1, b1, a2, b2)
+        mask = np.abs(ep) <= band
+        inside += int(mask.any())
+        if mask.any():
+            least = float((wo * eo[mask] ** 2).min())
+            tol = 1e-9 * (least + wo * float((eo ** 2).max()))
+            assert dual <= least + tol
+            assert anchored <= least + tol
+        else:
+            assert anchored >= 0.0
     assert inside >= 6 * len(corpus_models)
 
 
