@@ -93,6 +93,7 @@ def shared_constants(precision: str = "double") -> dict[str, int | float]:
         "NL_POLISH": branch_and_bound.POLISH,
         "NL_EXCLUSION": branch_and_bound.EXCLUSION,
         "NL_ONTO_BAND": branch_and_bound.ONTO_BAND,
+        "NL_TRIAL_NEAR": branch_and_bound.TRIAL_NEAR,
     }
     if precision == "single":
         constants.update(SINGLE_PRECISION_TOLERANCES)

@@ -1288,6 +1288,24 @@ static int @P@_visit(@P@_demand *d, double base_t, double base_k, double tau_d, 
     @P@_model(d, base_t, base_k, c1, c2, mc);
     @P@_merit(mc[0], mc[1], tau_d, k_d, &f0, &f1);
     cp = @P@_prioritised(mc[0], mc[1], tau_d, k_d);
+#if @PU@_PRIORITY == @PU@_PRIORITY_NONE
+    if (r[0] == a1 && r[1] == b1 && r[2] == a2 && r[3] == b2 &&
+        f0 < s->end.m0 * (1.0 + @PU@_NL_TRIAL_NEAR)) {
+        /* a trial point about as good as the incumbent: Taylor's theorem about it, on the
+         * box (branch_and_bound._visit) */
+        @P@_end trial;
+        int j;
+        trial.p1 = c1;
+        trial.p2 = c2;
+        trial.m0 = f0;
+        trial.m1 = f1;
+        trial.code = @PU@_CODE_SATURATED;
+        trial.converged = 1;
+        for (j = 0; j < 6; ++j) trial.m[j] = mc[j];
+        lb = @P@_max2(lb, @P@_taylor(&trial, tau_d, k_d, &t, a1, b1, a2, b2));
+        if (!(lb < @P@_cut(band, floor_, &s->end, s->inc_p))) return 0;
+    }
+#endif
     if (@P@_improves(band, f0, f1, cp, s->end.m0, s->end.m1, s->inc_p)) {
         @P@_end_at(d, base_t, base_k, c1, c2, f0, f1, &s->end);
         s->inc_p = cp;

@@ -29,7 +29,10 @@ the least over the hull of the box and the incumbent of the incumbent's gradient
 the step plus the step's quadratic form in the Hessian's interval bounds, each chamber's
 exact curvature bound from :func:`.spline_eval.leftovers`) — at a minimum on a bound of
 the allocation box the gradient's outward part pays for a negative curvature across it,
-so boxes far larger than a convexity test's are excluded there. The others are halved
+so boxes far larger than a convexity test's are excluded there; the same bound about a
+box's trial point where that point is within ``TRIAL_NEAR`` of the incumbent (where the
+optimum is not unique — a slack chamber free along its flat stretch — the incumbent's
+neighbourhood is not the only one to certify). The others are halved
 along the side that leaves the larger share of the leftover, best bound first. Each
 bounded box also offers the linearisation's minimiser as a trial point; one better than
 the incumbent is polished by Gauss–Newton (:func:`.gauss_newton.descend`) and becomes the
@@ -104,7 +107,8 @@ from .spline_eval import (
 )
 
 __all__ = ["BAND_ABS", "BAND_REL", "CERT_ABS", "CERT_REL", "EXCLUSION", "LIVE",
-           "NODES", "ONTO_BAND", "POLISH", "certify", "model_at", "solve", "solve_at"]
+           "NODES", "ONTO_BAND", "POLISH", "TRIAL_NEAR", "certify", "model_at", "solve",
+           "solve_at"]
 
 #: The certificate's relative tolerance on the objective (and, with a priority, on the
 #: prioritised error's least value).
@@ -131,6 +135,9 @@ LIVE = 96
 POLISH = 4
 #: With a priority, most Newton steps of the incumbent onto the band before the search.
 ONTO_BAND = 2
+#: The Taylor bound about a box's trial point is tried where that point's objective is
+#: within this relative distance of the incumbent's.
+TRIAL_NEAR = 1e-6
 #: The exclusion test is tried on a box whose hull with the incumbent is at most this many
 #: times its size along each side.
 EXCLUSION = 4.0
@@ -797,9 +804,18 @@ def _visit(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, param
             lb = max(lb, _taylor(params, end, tau_d, k_d, t, u1, w1, u2, w2))
             if not lb < _cut(params, band, floor, end, inc_p):
                 return end, inc_p, polishes, n_live, False
-    t_c, k_c = model(cl, tp, cache, it, v, base_t, base_k, c1, c2)[:2]
+    t_c, k_c, c11, c12, c21, c22 = model(cl, tp, cache, it, v, base_t, base_k, c1, c2)
     f0, f1 = merit(params, t_c, k_c, tau_d, k_d)
     cp = _prioritised(params, t_c, k_c, tau_d, k_d)
+    if (params[2] == PRIORITY_NONE and r1 == a1 and s1 == b1 and r2 == a2 and s2 == b2
+            and f0 < end[2] * (1.0 + TRIAL_NEAR)):
+        # a trial point about as good as the incumbent: Taylor's theorem about it, on the
+        # box (where the optimum is not unique, the incumbent's neighbourhood is not the
+        # only one to certify)
+        trial = (c1, c2, f0, f1, CODE_SATURATED, True, t_c, k_c, c11, c12, c21, c22)
+        lb = max(lb, _taylor(params, trial, tau_d, k_d, t, a1, b1, a2, b2))
+        if not lb < _cut(params, band, floor, end, inc_p):
+            return end, inc_p, polishes, n_live, False
     if _improves(params, band, f0, f1, cp, end[2], end[3], inc_p):
         end = _end_at(cl, tp, cache, it, v, base_t, base_k, c1, c2, f0, f1)
         inc_p = cp
