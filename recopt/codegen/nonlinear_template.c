@@ -540,13 +540,18 @@ static void @P@_box_terms(@P@_demand *d, double base_t, double base_k, double ta
     t->e22 = -c2[3];
 }
 
+/* the range of [x_lo, x_hi] times [y_lo, y_hi] (branch_and_bound._interval_product) */
+static void @P@_interval_product(double x_lo, double x_hi, double y_lo, double y_hi,
+                                 double *lo, double *hi) {
+    double a = x_lo * y_lo, b = x_lo * y_hi, c = x_hi * y_lo, e = x_hi * y_hi;
+    *lo = @P@_min2(@P@_min2(a, b), @P@_min2(c, e));
+    *hi = @P@_max2(@P@_max2(a, b), @P@_max2(c, e));
+}
+
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
 /* the range of [x - r, x + r] times [y - s, y + s] (branch_and_bound._product) */
 static void @P@_product(double x, double r, double y, double s, double *lo, double *hi) {
-    double a = (x - r) * (y - s), b = (x - r) * (y + s), c = (x + r) * (y - s),
-           d = (x + r) * (y + s);
-    *lo = @P@_min2(@P@_min2(a, b), @P@_min2(c, d));
-    *hi = @P@_max2(@P@_max2(a, b), @P@_max2(c, d));
+    @P@_interval_product(x - r, x + r, y - s, y + s, lo, hi);
 }
 
 /* the range of half the weighted objective's gradient on a box, g[0..3] = lo, hi of
@@ -815,14 +820,6 @@ static void @P@_error_slopes(@P@_demand *d, int c, double lo, double hi, double 
         g[2] = -k_hi;
         g[3] = -k_lo;
     }
-}
-
-/* the range of [x_lo, x_hi] times [y_lo, y_hi] (branch_and_bound._interval_product) */
-static void @P@_interval_product(double x_lo, double x_hi, double y_lo, double y_hi,
-                                 double *lo, double *hi) {
-    double a = x_lo * y_lo, b = x_lo * y_hi, c = x_hi * y_lo, e = x_hi * y_hi;
-    *lo = @P@_min2(@P@_min2(a, b), @P@_min2(c, e));
-    *hi = @P@_max2(@P@_max2(a, b), @P@_max2(c, e));
 }
 
 /* :error_slopes as the prioritised error's and the other error's: g[0..3] = gp_lo, gp_hi,

@@ -240,13 +240,19 @@ def _dual(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, params
     return (wk if torque else wt) * m * m
 
 
+def _interval_product(x_lo: float, x_hi: float, y_lo: float,
+                      y_hi: float) -> tuple[float, float]:
+    """The range of the product of intervals [x_lo, x_hi] and [y_lo, y_hi]."""
+    a = x_lo * y_lo
+    b = x_lo * y_hi
+    c = x_hi * y_lo
+    d = x_hi * y_hi
+    return min(min(a, b), min(c, d)), max(max(a, b), max(c, d))
+
+
 def _product(x: float, r: float, y: float, s: float) -> tuple[float, float]:
     """The range of the product of [x − r, x + r] and [y − s, y + s] (r, s ≥ 0)."""
-    a = (x - r) * (y - s)
-    b = (x - r) * (y + s)
-    c = (x + r) * (y - s)
-    d = (x + r) * (y + s)
-    return min(min(a, b), min(c, d)), max(max(a, b), max(c, d))
+    return _interval_product(x - r, x + r, y - s, y + s)
 
 
 def _gradient_range(params, t: tuple) -> tuple[float, float, float, float]:
@@ -411,16 +417,6 @@ def _band_monotone(cl, tp, cache, it: int, v: float, params, t: tuple, lo1: floa
     if count == 0:
         return -1
     return found if count == 1 else 4
-
-
-def _interval_product(x_lo: float, x_hi: float, y_lo: float,
-                      y_hi: float) -> tuple[float, float]:
-    """The range of the product of intervals [x_lo, x_hi] and [y_lo, y_hi]."""
-    a = x_lo * y_lo
-    b = x_lo * y_hi
-    c = x_hi * y_lo
-    d = x_hi * y_hi
-    return min(min(a, b), min(c, d)), max(max(a, b), max(c, d))
 
 
 def _error_slopes(cl, tp, cache, it: int, v: float, c: int, lo: float,
