@@ -1,8 +1,11 @@
-"""Plants: the virtual sREC (the embedded ground truth), the virtual pneumatic-muscle pair,
-the actuator corpus (muscle pairs from published models and a measured force map, a cam
-transmission, a stiffening REC) and the virtual test rig."""
+"""Plants: what recopt needs of an actuator (:class:`Plant`, :class:`RigPlant`), the virtual
+sREC (the embedded ground truth), the virtual pneumatic-muscle pair, the actuator corpus
+(muscle pairs from published models and a measured force map, a cam transmission, a
+stiffening REC), the virtual test rig, and :func:`as_plant`, which makes your own fitted
+model or torque function a plant for the simulator."""
 
 from ._actuator_corpus import CorpusMember, actuator_corpus, corpus_member
+from ._adapter import FunctionPlant, ModelPlant, as_plant
 from ._hysteresis import MaxwellSlip, SlipState
 from ._muscle_models import (
     FESTO_DMSP20_FORCE_TABLE,
@@ -16,8 +19,9 @@ from ._muscle_models import (
 )
 from ._pam import VirtualMusclePair, pam_rig_protocol, virtual_muscle_pair
 from ._plant_draws import draw_plant, plant_uncertainty
+from ._protocol import Plant, RigPlant
 from ._rig import JointMeasurement, ReversalMeasurement, RigMeasurement, RigProtocol, VirtualRig
-from ._srec import UNCALIBRATED_SREC, Plant, VirtualSREC, uncalibrated_srec, virtual_srec
+from ._srec import UNCALIBRATED_SREC, VirtualSREC, uncalibrated_srec, virtual_srec
 from ._stiffening_rec import StiffeningREC, stiffening_rec
 
 __all__ = [
@@ -27,12 +31,15 @@ __all__ = [
     "CamTransmission",
     "ChouHannafordMuscle",
     "CorpusMember",
+    "FunctionPlant",
     "JointMeasurement",
     "MaxwellSlip",
+    "ModelPlant",
     "Muscle",
     "Plant",
     "ReversalMeasurement",
     "RigMeasurement",
+    "RigPlant",
     "RigProtocol",
     "SlipState",
     "StiffeningREC",
@@ -42,6 +49,7 @@ __all__ = [
     "VirtualRig",
     "VirtualSREC",
     "actuator_corpus",
+    "as_plant",
     "corpus_member",
     "draw_plant",
     "festo_dmsp20_muscle",

@@ -17,8 +17,8 @@ from ._muscle_models import (
     festo_dmsp20_muscle,
 )
 from ._pam import pam_rig_protocol
+from ._protocol import RigPlant
 from ._rig import RigProtocol
-from ._srec import Plant
 from ._stiffening_rec import stiffening_rec
 
 __all__ = ["CorpusMember", "actuator_corpus", "corpus_member"]
@@ -42,7 +42,7 @@ class CorpusMember:
         One line on what it is.
     source : str
         The published model or measurement it is built from.
-    plant : Plant
+    plant : RigPlant
         The virtual actuator (``joint_torque``, ``chamber_torque``, ``joint_stiffness``).
     protocol : RigProtocol
         The rig protocol that measures it: angle range and step, pressures 0 to
@@ -52,7 +52,7 @@ class CorpusMember:
     name: str
     description: str
     source: str
-    plant: Plant
+    plant: RigPlant
     protocol: RigProtocol
 
     @property

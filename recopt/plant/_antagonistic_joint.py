@@ -9,7 +9,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import ConfigurationError
 
-__all__ = ["AntagonisticJoint", "check_chamber", "seal_friction"]
+__all__ = ["AntagonisticJoint", "check_chamber", "friction_sign", "seal_friction"]
 
 
 class AntagonisticJoint:
@@ -133,9 +133,17 @@ def seal_friction(theta_dot: ArrayLike, p1: ArrayLike, p2: ArrayLike, coulomb: f
     with s the hysteresis state ``slip`` if given, else ``tanh(θ̇/ω_ε)``: the friction
     model of the virtual plants."""
     load = coulomb + per_bar * (np.asarray(p1, dtype=float) + np.asarray(p2, dtype=float))
+    return -friction_sign(theta_dot, velocity, slip) * load
+
+
+def friction_sign(theta_dot: ArrayLike, velocity: float,
+                  slip: ArrayLike | None = None) -> np.ndarray:
+    """The friction's direction s ∈ [−1, 1] (the torque is −s times the load): the
+    hysteresis state ``slip`` if given, else ``tanh(θ̇/ω_ε)`` in steady sliding (θ̇ and
+    ω_ε = ``velocity`` in rad/s)."""
     if slip is None:
-        return -np.tanh(np.asarray(theta_dot, dtype=float) / velocity) * load
-    return -np.asarray(slip, dtype=float) * load
+        return np.tanh(np.asarray(theta_dot, dtype=float) / velocity)
+    return np.asarray(slip, dtype=float)
 
 
 def check_chamber(chamber: int) -> None:

@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 from ..data import TorqueMap
 from ..errors import ConfigurationError
 from ..pneumatics import MassFlowValve, ProportionalValve, ValveState
-from ._srec import Plant
+from ._protocol import RigPlant
 
 __all__ = ["JointMeasurement", "ReversalMeasurement", "RigMeasurement", "RigProtocol",
            "VirtualRig"]
@@ -213,7 +213,7 @@ class VirtualRig:
 
     Parameters
     ----------
-    plant : Plant
+    plant : RigPlant
         The actuator, e.g. :func:`recopt.virtual_srec`.
     protocol : RigProtocol, optional
         Measurement settings; defaults to the seed's (2.5°, 1 bar, 0–6 bar).
@@ -223,7 +223,8 @@ class VirtualRig:
         things in the same order return the same data.
     """
 
-    def __init__(self, plant: Plant, protocol: RigProtocol | None = None, seed: int = 0) -> None:
+    def __init__(self, plant: RigPlant, protocol: RigProtocol | None = None,
+                 seed: int = 0) -> None:
         self.plant = plant
         self.protocol = protocol or RigProtocol()
         self.seed = seed

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from typing import Any, ClassVar, Protocol, TypeVar, runtime_checkable
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -13,58 +13,11 @@ from ..errors import ConfigurationError
 from ._antagonistic_joint import AntagonisticJoint, check_chamber
 from ._hysteresis import MaxwellSlip
 
-__all__ = ["UNCALIBRATED_SREC", "Plant", "VirtualSREC", "uncalibrated_srec", "virtual_srec"]
+__all__ = ["UNCALIBRATED_SREC", "VirtualSREC", "uncalibrated_srec", "virtual_srec"]
 
 P = TypeVar("P")
 #: The pressures the virtual sREC is built for, 0 to this, bar (the seed's 0–6 bar).
 PRESSURE_RANGE = 6.0
-
-
-@runtime_checkable
-class Plant(Protocol):
-    """What recopt needs of an actuator, real or simulated.
-
-    Angles in rad, angular velocity in rad/s, pressures in bar (gauge), torque in N·m.
-    """
-
-    @property
-    def theta_range(self) -> tuple[float, float]:
-        """Working range (low, high) of the joint angle in rad."""
-        ...
-
-    def joint_torque(
-        self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike, theta_dot: ArrayLike = 0.0
-    ) -> np.ndarray:
-        """Joint torque τ = τ₂ − τ₁ (+ passive, + friction) in N·m; broadcasting.
-
-        Parameters
-        ----------
-        theta : float or array_like
-            Joint angle in rad.
-        p1, p2 : array_like
-            Chamber pressures in bar (gauge).
-        theta_dot : array_like
-            Angular velocity in rad/s (friction opposes it).
-        """
-        ...
-
-    def chamber_torque(
-        self, chamber: int, theta: ArrayLike, pressure: ArrayLike, theta_dot: ArrayLike = 0.0
-    ) -> np.ndarray:
-        """What a rig reads with only ``chamber`` pressurised, in that chamber's direction, N·m.
-
-        Parameters
-        ----------
-        chamber : {1, 2}
-            The pressurised chamber.
-        theta : float or array_like
-            Joint angle in rad.
-        pressure : array_like
-            That chamber's pressure in bar.
-        theta_dot : array_like
-            Angular velocity in rad/s (friction opposes it).
-        """
-        ...
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,8 @@ import numpy as np
 
 from ..allocation import Allocator
 from ..allocation.observer import HysteresisObserver
+from ..plant import Plant
+from ..plant._protocol import check_plant_call, require_plant
 from ..pneumatics import MassFlowValve, ProportionalValve, ValveState
 from ._components import DrivenLoad, FixedLoad, FreeLoad
 
@@ -49,7 +51,7 @@ class Trace:
                 "branch": self.branch, "slip": self.slip}
 
 
-def simulate(plant: Any, allocator: Allocator, load: FixedLoad | DrivenLoad | FreeLoad,
+def simulate(plant: Plant, allocator: Allocator, load: FixedLoad | DrivenLoad | FreeLoad,
              demand: Demand, duration: float, rate: float = 1000.0,
              valve: ProportionalValve | MassFlowValve | None = None, seed: int = 0,
              p_start: tuple[float, float] = (0.4, 0.4),
@@ -65,10 +67,17 @@ def simulate(plant: Any, allocator: Allocator, load: FixedLoad | DrivenLoad | Fr
     of the true angle; ``slip`` records it. ``stiffness`` is the plant's true static
     stiffness at the actual pressures and angle. Deterministic for a given ``seed``.
 
+    The plant is checked before the first period: it must be a
+    :class:`~recopt.plant.Plant` (``theta_range``, ``joint_torque``, ``joint_stiffness``;
+    with a ``hysteresis`` element a ``joint_torque`` that takes ``slip``), and one call of
+    each method at the starting state must return a finite number.
+
     Parameters
     ----------
     plant : Plant
-        E.g. :func:`recopt.virtual_srec`; needs ``joint_torque`` and ``joint_stiffness``.
+        The actuator: a built-in one (:func:`recopt.virtual_srec`,
+        :func:`recopt.virtual_muscle_pair`, …) or your own fitted model or torque function
+        made a plant by :func:`recopt.as_plant`.
     allocator : Allocator
         Any method; called once per period with the measured angle.
     load : FixedLoad, DrivenLoad or FreeLoad
@@ -90,13 +99,25 @@ def simulate(plant: Any, allocator: Allocator, load: FixedLoad | DrivenLoad | Fr
         Hysteresis compensation: its branch (recorded as ``branch``) goes to every
         allocation; without it the allocator gets the centre model (branch 0). It is reset
         at the start of the run.
+
+    Raises
+    ------
+    ArgumentTypeError
+        ``plant`` is not a Plant (the message names what it lacks and, for a fitted model
+        or a function, says to use :func:`recopt.as_plant`), or a call of it at the
+        starting state fails on its arguments.
+    ConfigurationError
+        The plant's ``theta_range`` is not two angles low < high, or its torque or
+        stiffness at the starting state is not finite.
     """
+    require_plant(plant, "simulate")
     valve = valve or ProportionalValve()
     rng = np.random.default_rng(seed)
     dt = 1.0 / rate
     n = round(duration * rate)
     record = _Record(n)
     state = _initial_state(plant, load, p_start, valve)
+    check_plant_call(plant, state.theta, state.p1, state.p2, state.slip, "simulate")
     if observer is not None:
         observer.reset()
     angle_noise = getattr(load, "angle_noise", 0.0)
@@ -142,7 +163,7 @@ class _State:
     v2: ValveState
 
 
-def _initial_state(plant: Any, load: FixedLoad | DrivenLoad | FreeLoad,
+def _initial_state(plant: Plant, load: FixedLoad | DrivenLoad | FreeLoad,
                    p_start: tuple[float, float],
                    valve: ProportionalValve | MassFlowValve) -> _State:
     """At rest at the load's starting angle, the friction relaxed there, each valve at rest
@@ -170,7 +191,7 @@ def _read_sensors(rng: np.random.Generator, state: _State, angle_noise: float,
     return theta_meas, p_meas
 
 
-def _advance_free(plant: Any, load: FreeLoad, valve: ProportionalValve | MassFlowValve,
+def _advance_free(plant: Plant, load: FreeLoad, valve: ProportionalValve | MassFlowValve,
                   state: _State, p1_cmd: float, p2_cmd: float, t: float, dt: float) -> None:
     """One period of a free joint: valves and joint dynamics in ``load.substeps`` explicit
     steps, the joint stopped at the plant's mechanical end stops."""
@@ -242,10 +263,10 @@ class _Record:
                      meta=meta)
 
 
-def _torque(plant: Any, theta: float, p1: float, p2: float, omega: float,
+def _torque(plant: Plant, theta: float, p1: float, p2: float, omega: float,
             slip: float | None) -> float:
     """The plant's joint torque, with its friction state if it has one (a plant without a
     ``hysteresis`` element is called with the Plant protocol's arguments only)."""
     if slip is None:
         return float(plant.joint_torque(theta, p1, p2, omega))
-    return float(plant.joint_torque(theta, p1, p2, omega, slip=slip))
+    return float(plant.joint_torque(theta, p1, p2, omega, slip=slip))  # type: ignore[call-arg]
