@@ -19,7 +19,7 @@ from ._muscle_models import (
 )
 from ._pam import VirtualMusclePair, pam_rig_protocol, virtual_muscle_pair
 from ._plant_draws import draw_plant, plant_uncertainty
-from ._protocol import Plant, RigPlant
+from ._protocol import Plant, RigPlant, require_plant
 from ._rig import JointMeasurement, ReversalMeasurement, RigMeasurement, RigProtocol, VirtualRig
 from ._srec import UNCALIBRATED_SREC, VirtualSREC, uncalibrated_srec, virtual_srec
 from ._stiffening_rec import StiffeningREC, stiffening_rec
@@ -55,6 +55,7 @@ __all__ = [
     "festo_dmsp20_muscle",
     "pam_rig_protocol",
     "plant_uncertainty",
+    "require_plant",
     "stiffening_rec",
     "uncalibrated_srec",
     "virtual_muscle_pair",
