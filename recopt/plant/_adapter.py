@@ -36,8 +36,45 @@ _MODEL_MEMBERS = ("theta_range", "torque", "stiffness")
 TorqueFunction = Callable[[Any, Any, Any], Any]
 
 
+class _AdaptedPlant:
+    """What both adapters share: the joint torque with the friction's direction s (a
+    subclass says whether it has friction and what its torque is at s)."""
+
+    hysteresis: MaxwellSlip | None
+    friction_velocity: float
+
+    def _has_friction(self) -> bool:
+        raise NotImplementedError
+
+    def _torque_at(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike,
+                   s: np.ndarray | None) -> np.ndarray:
+        raise NotImplementedError
+
+    def joint_torque(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike,
+                     theta_dot: ArrayLike = 0.0, slip: ArrayLike | None = None
+                     ) -> np.ndarray:
+        """Joint torque in N·m, with friction in direction s (see the class notes).
+
+        Parameters
+        ----------
+        theta : float or array_like
+            Joint angle in rad.
+        p1, p2 : float or array_like
+            Chamber pressures in bar (gauge).
+        theta_dot : float or array_like
+            Angular velocity in rad/s (friction opposes it: s = tanh(θ̇/ω_ε) where no
+            ``slip`` is given).
+        slip : float or array_like, optional
+            The hysteresis state s ∈ [−1, 1].
+        """
+        if not self._has_friction():
+            return self._torque_at(theta, p1, p2, None)
+        return self._torque_at(theta, p1, p2,
+                               friction_sign(theta_dot, self.friction_velocity, slip))
+
+
 @dataclass(frozen=True, eq=False)
-class ModelPlant:
+class ModelPlant(_AdaptedPlant):
     r"""A fitted model as a plant: the simulator's joint is exactly the model.
 
     Torque and stiffness are the model's, in its own passive-torque convention (its
@@ -108,25 +145,13 @@ class ModelPlant:
         lo, hi = self.model.theta_range
         return (float(lo), float(hi))
 
-    def joint_torque(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike,
-                     theta_dot: ArrayLike = 0.0, slip: ArrayLike | None = None
-                     ) -> np.ndarray:
-        """Joint torque in N·m: the model's torque on branch s (see the class notes).
+    def _has_friction(self) -> bool:
+        return self.has_band
 
-        Parameters
-        ----------
-        theta : float or array_like
-            Joint angle in rad.
-        p1, p2 : float or array_like
-            Chamber pressures in bar (gauge).
-        theta_dot : float or array_like
-            Angular velocity in rad/s (sets the branch where no ``slip`` is given).
-        slip : float or array_like, optional
-            The hysteresis state s ∈ [−1, 1], the branch.
-        """
-        if not self.has_band:
+    def _torque_at(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike,
+                   s: np.ndarray | None) -> np.ndarray:
+        if s is None:
             return np.asarray(self.model.torque(theta, p1, p2), dtype=float)
-        s = friction_sign(theta_dot, self.friction_velocity, slip)
         return np.asarray(self.model.torque(theta, p1, p2, branch=s),  # type: ignore[call-arg]
                           dtype=float)
 
@@ -144,7 +169,7 @@ class ModelPlant:
 
 
 @dataclass(frozen=True, eq=False)
-class FunctionPlant:
+class FunctionPlant(_AdaptedPlant):
     r"""A plant from your own functions of angle and pressures.
 
     ::
@@ -227,26 +252,14 @@ class FunctionPlant:
                         self.band is not None, "give the friction band it scales: "
                         "band=H(theta, p1, p2) in N·m")
 
-    def joint_torque(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike,
-                     theta_dot: ArrayLike = 0.0, slip: ArrayLike | None = None
-                     ) -> np.ndarray:
-        """Joint torque τ − s·H in N·m (see the class notes).
+    def _has_friction(self) -> bool:
+        return self.band is not None
 
-        Parameters
-        ----------
-        theta : float or array_like
-            Joint angle in rad.
-        p1, p2 : float or array_like
-            Chamber pressures in bar (gauge).
-        theta_dot : float or array_like
-            Angular velocity in rad/s (friction opposes it).
-        slip : float or array_like, optional
-            The hysteresis state s ∈ [−1, 1]; default: tanh(θ̇/ω_ε).
-        """
+    def _torque_at(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike,
+                   s: np.ndarray | None) -> np.ndarray:
         tau = np.asarray(self.torque(theta, p1, p2), dtype=float)
-        if self.band is None:
+        if s is None or self.band is None:
             return tau
-        s = friction_sign(theta_dot, self.friction_velocity, slip)
         return tau - s * np.asarray(self.band(theta, p1, p2), dtype=float)
 
     def joint_stiffness(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> np.ndarray:
