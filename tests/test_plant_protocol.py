@@ -449,3 +449,15 @@ class _BandWithoutBranch:
 def test_the_adapters_refuse_with_what_is_wrong(make, error, message, model, spline_model):
     with pytest.raises(error, match="^" + re.escape(message)):
         make(model, spline_model)
+
+
+def test_the_rig_refuses_a_plant_it_cannot_measure(model):
+    """An adapted model is a plant for the simulator, not one the rig can read chamber by
+    chamber."""
+    with pytest.raises(ArgumentTypeError, match=re.escape(
+            "VirtualRig needs a plant it can measure chamber by chamber, with "
+            "chamber_torque(chamber, theta, pressure, theta_dot) (recopt.plant.RigPlant); "
+            "ModelPlant has no 'chamber_torque'")):
+        recopt.VirtualRig(as_plant(model))
+    with pytest.raises(ArgumentTypeError, match=r"^VirtualRig needs a plant with theta_range"):
+        recopt.VirtualRig(model)

@@ -103,13 +103,14 @@ PLANT_MEMBERS: tuple[str, ...] = ("theta_range", "joint_torque", "joint_stiffnes
 _MISSING = object()
 
 
-def require_plant(plant: object, where: str = "simulate") -> None:
-    """Refuse an object that is not a :class:`Plant`, naming what it lacks.
+def require_plant(plant: object, where: str = "simulate", rig: bool = False) -> None:
+    """Refuse an object that is not a :class:`Plant` (or :class:`RigPlant`), naming what it
+    lacks.
 
     Checked without calling the plant: the members of :class:`Plant` are there (and the
     two methods callable), ``theta_range`` is two finite angles low < high, and a
     ``hysteresis`` element, if the plant has one that is not None, has a ``state`` method
-    and ``joint_torque`` takes ``slip``.
+    and ``joint_torque`` takes ``slip``; with ``rig`` also a callable ``chamber_torque``.
 
     Parameters
     ----------
@@ -117,6 +118,8 @@ def require_plant(plant: object, where: str = "simulate") -> None:
         The candidate.
     where : str
         Who asks (opens the message).
+    rig : bool
+        Also require what the virtual rig reads, ``chamber_torque`` (a :class:`RigPlant`).
 
     Raises
     ------
@@ -134,6 +137,11 @@ def require_plant(plant: object, where: str = "simulate") -> None:
             f"{where} needs a plant with theta_range, joint_torque(theta, p1, p2, "
             f"theta_dot) and joint_stiffness(theta, p1, p2) (recopt.plant.Plant); {name} "
             f"has no {', '.join(repr(m) for m in missing)}{_hint(plant)}")
+    if rig and not callable(getattr(plant, "chamber_torque", None)):
+        raise ArgumentTypeError(
+            f"{where} needs a plant it can measure chamber by chamber, with "
+            f"chamber_torque(chamber, theta, pressure, theta_dot) (recopt.plant.RigPlant); "
+            f"{name} has no 'chamber_torque'")
     for m in ("joint_torque", "joint_stiffness"):
         if not callable(getattr(plant, m)):
             raise ArgumentTypeError(f"{where} needs plant.{m} to be a method; {name}.{m} is "

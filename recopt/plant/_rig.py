@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 from ..data import TorqueMap
 from ..errors import ConfigurationError
 from ..pneumatics import MassFlowValve, ProportionalValve, ValveState
-from ._protocol import RigPlant
+from ._protocol import RigPlant, require_plant
 
 __all__ = ["JointMeasurement", "ReversalMeasurement", "RigMeasurement", "RigProtocol",
            "VirtualRig"]
@@ -225,6 +225,7 @@ class VirtualRig:
 
     def __init__(self, plant: RigPlant, protocol: RigProtocol | None = None,
                  seed: int = 0) -> None:
+        require_plant(plant, "VirtualRig", rig=True)
         self.plant = plant
         self.protocol = protocol or RigProtocol()
         self.seed = seed
