@@ -31,16 +31,16 @@ def _setup(model, weights, priority=None, seed=0):
     settings = types.SimpleNamespace(weights=weights, priority=priority, p_min=P_MIN,
                                      p_max=P_MAX)
     params = spline_params(settings, model)
-    cl, tt, tp, fx = spline_tables(model, params)
-    return params, (cl, tt, tp, fx), np.random.default_rng(seed)
+    cl, tt, tp, fx, bcl, bfx = spline_tables(model, params)
+    return params, (cl, tt, tp, fx, bfx), np.random.default_rng(seed)
 
 
 def _state(model, tables, params, rng):
-    cl, tt, _, fx = tables
+    cl, tt, _, fx, bfx = tables
     lo, hi = model.theta_range
     theta = rng.uniform(lo, hi)
     cache, it, v = se.demand(cl, tt, theta)
-    base_t, base_k = se.passive(fx, it, v, params)
+    base_t, base_k = se.passive(fx, bfx, 0.0, it, v, params)
     return cache, it, v, base_t, base_k
 
 
@@ -79,7 +79,7 @@ def _incumbent(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d, rng):
 
 
 def _demand(model, rng, theta_state, tables, params):
-    cl, _, tp, _ = tables
+    cl, _, tp, _, _ = tables
     cache, it, v, base_t, base_k = theta_state
     q1, q2 = rng.uniform(P_MIN, P_MAX, 2)
     tau, k = se.model(cl, tp, cache, it, v, base_t, base_k, q1, q2)[:2]
@@ -91,7 +91,7 @@ def _cases(corpus_models, weights, priority, seed, per_model):
     and the errors sampled on the box's SAMPLES × SAMPLES grid)."""
     for j, model in enumerate(corpus_models.values()):
         params, tables, rng = _setup(model, weights, priority, seed=seed + j)
-        cl, _, tp, _ = tables
+        cl, _, tp, _, _ = tables
         for _ in range(per_model):
             state = _state(model, tables, params, rng)
             cache, it, v, base_t, base_k = state
@@ -166,7 +166,7 @@ def test_the_priority_bounds_are_below_every_point_of_the_band(corpus_models, pr
 def test_the_least_combination_is_the_least_over_the_box_exactly(corpus_models):
     for j, model in enumerate(corpus_models.values()):
         params, tables, rng = _setup(model, (1.0, 1.0), seed=20 + j)
-        cl, _, tp, _ = tables
+        cl, _, tp, _, _ = tables
         for _ in range(10):
             state = _state(model, tables, params, rng)
             cache, it, v, base_t, base_k = state
@@ -209,7 +209,7 @@ def test_the_dual_bound_certifies_an_optimum_beyond_which_the_box_curves_away(
     optima of the corpus (the branch and bound's certified ends), not constructed."""
     model = corpus_models["chou-hannaford"]
     params, tables, rng = _setup(model, (1.0, 0.01), seed=5)
-    cl, _, tp, fx = tables
+    cl, _, tp, fx, bfx = tables
     from recopt.allocation.kernels.gauss_newton import local_solve
 
     tight = 0
@@ -217,8 +217,8 @@ def test_the_dual_bound_certifies_an_optimum_beyond_which_the_box_curves_away(
         state = _state(model, tables, params, rng)
         cache, it, v, base_t, base_k = state
         tau_d, k_d = _demand(model, rng, state, tables, params)
-        end = local_solve(cl, tp, fx, cache, it, v, base_t, base_k, params, tau_d, k_d,
-                          P_MIN, P_MAX, P_MIN, P_MAX)
+        end = local_solve(cl, tp, fx, bfx, 0.0, cache, it, v, base_t, base_k, params, tau_d,
+                          k_d, P_MIN, P_MAX, P_MIN, P_MAX)
         certified, _, end = bb.certify(cl, tp, cache, it, v, base_t, base_k, params, tau_d,
                                        k_d, P_MIN, P_MAX, P_MIN, P_MAX, end)
         assert certified
@@ -241,7 +241,7 @@ def test_along_the_band_the_least_is_on_a_side_the_monotonicity_test_leaves_open
     decided = 0
     for j, model in enumerate(corpus_models.values()):
         params, tables, rng = _setup(model, (1.0, 0.01), priority, seed=30 + j)
-        cl, _, tp, _ = tables
+        cl, _, tp, _, _ = tables
         for _ in range(40):
             state = _state(model, tables, params, rng)
             cache, it, v, base_t, base_k = state

@@ -115,7 +115,7 @@ def test_the_allocators_polynomial_cells_are_the_models_spline(spline_model):
     m = spline_model
     alloc = Allocator(m)
     params = spline_params(alloc.settings, m)
-    cl, tt, tp, fx = spline_tables(m, params)
+    cl, tt, tp, fx, bcl, bfx = spline_tables(m, params)
     assert cl.shape == (2, tt.size - 7, tp.size - 7, 6, 4)
     # the ∂/∂θ cubic's rows: 3 f₃ and 2 f₂ of the value's, exactly
     np.testing.assert_array_equal(cl[..., 4, :], 3.0 * cl[..., 3, :])
@@ -129,8 +129,8 @@ def test_the_allocators_polynomial_cells_are_the_models_spline(spline_model):
     E, _ = m.matrices(th, p1, p2)
     tau, k = m.torque(th, p1, p2), m.stiffness(th, p1, p2)
     for i in range(th.size):
-        t_i, k_i, e11, e12, e21, e22 = nl.linearisation(cl, tt, tp, fx, params, th[i], p1[i],
-                                                        p2[i])
+        t_i, k_i, e11, e12, e21, e22 = nl.linearisation(cl, tt, tp, fx, bcl, bfx, params,
+                                                        th[i], 0.0, p1[i], p2[i])
         assert t_i == pytest.approx(tau[i], abs=1e-11)
         assert k_i == pytest.approx(k[i], abs=1e-11)
         np.testing.assert_allclose([[e11, e12], [e21, e22]], E[i], atol=1e-11)

@@ -110,16 +110,25 @@ def linear_tables(model: Any, params: np.ndarray, compiled: bool = True) -> Any:
 
 
 def spline_tables(model: Any, params: np.ndarray, compiled: bool = True
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(cells, tt, tp, fixed): what :mod:`~recopt.allocation.kernels.gauss_newton` reads of
-    a spline model — its polynomial cells (:func:`~.gauss_newton.cells`), its two knot
-    vectors and the cells at the fixed pressures of the box and grid in ``params``
-    (:func:`~.gauss_newton.fixed`). The same arrays either way."""
+                  ) -> tuple[np.ndarray, ...]:
+    """(cells, tt, tp, fixed, band cells, band fixed): what
+    :mod:`~recopt.allocation.kernels.gauss_newton` reads of a spline model — its polynomial
+    cells (:func:`~.spline_eval.cells`), its two knot vectors, the cells at the fixed
+    pressures of the box and grid in ``params`` (:func:`~.spline_eval.fixed`), and the same
+    two of its hysteresis band (chamber 1's h₁, chamber 2's −h₂: the branch's chamber maps
+    are c₁ + z·h₁ and c₂ − z·h₂; empty arrays without a band). The same arrays either
+    way."""
     tt = np.ascontiguousarray(model.knots_theta, dtype=float)
     tp = np.ascontiguousarray(model.knots_pressure, dtype=float)
+    p_min, p_max, grid = float(params[6]), float(params[7]), int(params[4])
     cl = spline_eval.cells(np.asarray(model.coefficients, dtype=float), tt, tp)
-    fx = spline_eval.fixed(cl, tt, tp, float(params[6]), float(params[7]), int(params[4]))
-    return cl, tt, tp, fx
+    fx = spline_eval.fixed(cl, tt, tp, p_min, p_max, grid)
+    band = getattr(model, "band", None)
+    if band is None:
+        return cl, tt, tp, fx, np.zeros((0, *cl.shape[1:])), np.zeros((0, *fx.shape[1:]))
+    h = np.asarray(band, dtype=float)
+    bcl = spline_eval.cells(np.stack([h[0], -h[1]]), tt, tp)
+    return cl, tt, tp, fx, bcl, spline_eval.fixed(bcl, tt, tp, p_min, p_max, grid)
 
 
 def spline_params(settings: Any, model: Any, grid: int = gauss_newton.GRID,

@@ -13,7 +13,8 @@ __all__ = ["dense_grid_optimum"]
 
 
 def dense_grid_optimum(allocator: Any, theta: np.ndarray, tau_d: np.ndarray,
-                       k_d: np.ndarray, n: int = 201) -> tuple[np.ndarray, ...]:
+                       k_d: np.ndarray, n: int = 201, branch: float = 0.0
+                       ) -> tuple[np.ndarray, ...]:
     """The global optimum of a (weighted) nonlinear allocation, by brute force.
 
     For each demand: the objective on an n × n grid over the box (both ends included),
@@ -33,6 +34,8 @@ def dense_grid_optimum(allocator: Any, theta: np.ndarray, tau_d: np.ndarray,
         Desired stiffnesses in N·m/rad.
     n : int
         Grid points per axis.
+    branch : float
+        Hysteresis branch z in [−1, 1] of every demand (a model with a band; 0 the centre).
 
     Returns
     -------
@@ -55,21 +58,22 @@ def dense_grid_optimum(allocator: Any, theta: np.ndarray, tau_d: np.ndarray,
     wt, wk = s.weights
     g = np.linspace(s.p_min, s.p_max, n)
     once = params[3] > 0.5
+    z = float(branch)
     zero = np.zeros(1)
     out = np.empty((2, n))
     base = np.empty((2, 1))
     p1, p2, f = (np.empty(theta.size) for _ in range(3))
     for i in range(theta.size):
         th = float(theta[i])
-        grid_values(*tables, th, 0, g, out)
+        grid_values(*tables, params, th, z, 0, g, out)
         c1, d1 = out[0].copy(), out[1].copy()
-        grid_values(*tables, th, 1, g, out)
+        grid_values(*tables, params, th, z, 1, g, out)
         c2, d2 = out[0], out[1]
         bt = bk = 0.0
         if once:
-            grid_values(*tables, th, 0, zero, base)
+            grid_values(*tables, params, th, z, 0, zero, base)
             a0, a1 = base[0, 0], base[1, 0]
-            grid_values(*tables, th, 1, zero, base)
+            grid_values(*tables, params, th, z, 1, zero, base)
             bt, bk = 0.5 * (base[0, 0] - a0), 0.5 * (base[1, 0] - a1)
         tau = c2[None, :] - c1[:, None] - bt
         k = -(d2[None, :] - d1[:, None] - bk)
@@ -77,7 +81,7 @@ def dense_grid_optimum(allocator: Any, theta: np.ndarray, tau_d: np.ndarray,
         a, b = np.unravel_index(int(np.argmin(obj)), obj.shape)
 
         def fun(x: np.ndarray, th: float = th, i: int = i) -> tuple[float, np.ndarray]:
-            v, g1, g2 = objective(*tables, params, th, tau_d[i], k_d[i], x[0], x[1])
+            v, g1, g2 = objective(*tables, params, th, z, tau_d[i], k_d[i], x[0], x[1])
             return v, np.array([g1, g2])
 
         res = minimize(fun, np.array([g[a], g[b]]), jac=True, method="L-BFGS-B",

@@ -441,7 +441,8 @@ def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
     pu = prefix.upper()
     grid = int(settings.options.get("grid", gauss_newton.GRID))
     max_iter = int(settings.options.get("max_iter", gauss_newton.MAX_ITER))
-    cl, tt, tp, fx = spline_tables(model, spline_params(settings, model, grid, max_iter))
+    cl, tt, tp, fx, bcl, bfx = spline_tables(model,
+                                             spline_params(settings, model, grid, max_iter))
     n_t, n_p = len(tt) - 4, len(tp) - 4
 
     def nested(a: Any, where: str, indent: str = "    ") -> str:
@@ -454,6 +455,16 @@ def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
 
     cells_c = nested(cl, f"{prefix}_cells", "")
     fixed_c = nested(fx, f"{prefix}_fixed", "")
+    band_c = ""
+    if bcl.shape[0]:
+        band_cells = nested(bcl, f"{prefix}_band_cells", "")
+        band_fixed = nested(bfx, f"{prefix}_band_fixed", "")
+        band_c = f"""/* the hysteresis band's cells and fixed cubics, the same layouts: chamber 1's h_1 and
+ * chamber 2's -h_2 (branch z's chamber maps are c_1 + z h_1 and c_2 - z h_2,
+ * recopt.allocation.families.spline_tables) */
+static const double {prefix}_band_cells[2][{n_t - 3}][{n_p - 3}][6][4] = {band_cells};
+static const double {prefix}_band_fixed[{n_t - 3}][2][12][{grid + 1}] = {band_fixed};
+"""
     return f"""/* ---- the model: each chamber's cubic tensor-product B-spline c_i(theta, p)
  * (SplineModel.coefficients on the knots tt, rad, and tp, bar; the CasADi expressions of
  * SplineModel.expressions are bspline nodes on the same tables) as one polynomial per
@@ -465,6 +476,7 @@ def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
 #define {pu}_GRID {grid}
 #define {pu}_MAX_ITER {max_iter}
 #define {pu}_PASSIVE_ONCE {int(model.passive == "once")}
+#define {pu}_BAND {int(bcl.shape[0] > 0)}
 static const double {prefix}_tt[{n_t + 4}] = {nested(tt, f"{prefix}_tt")};
 static const double {prefix}_tp[{n_p + 4}] = {nested(tp, f"{prefix}_tp")};
 static const double {prefix}_cells[2][{n_t - 3}][{n_p - 3}][6][4] = {cells_c};
@@ -472,7 +484,7 @@ static const double {prefix}_cells[2][{n_t - 3}][{n_p - 3}][6][4] = {cells_c};
  * box [P_MIN, P_MAX] and, last, 0 bar, as cubics in v and those cubics' 3 f3, 2 f2:
  * fixed[s][i][m][a] (recopt.allocation.kernels.gauss_newton.fixed) */
 static const double {prefix}_fixed[{n_t - 3}][2][12][{grid + 1}] = {fixed_c};
-"""
+{band_c}"""
 
 
 def _model_functions(model: Any, prefix: str, precision: str) -> str:

@@ -31,11 +31,12 @@ static int @P@_span_pressure(double p) {
     return i;
 }
 
-/* a demand's evaluation state (spline_eval.demand): the angle's span and offset, and the
- * cells' cubics in u at that angle, each computed on its first use (filled) */
+/* a demand's evaluation state (spline_eval.demand): the angle's span and offset, the
+ * hysteresis branch z (0: the centre; nonzero only with a band), and the cells' cubics in
+ * u at that angle, each computed on its first use (filled) */
 typedef struct {
     int it;
-    double v;
+    double v, z;
     int filled[2][@PU@_NP - 3];
     double w[2][@PU@_NP - 3][12];
 } @P@_demand;
@@ -44,6 +45,7 @@ static void @P@_start(double theta, @P@_demand *d) {
     int c, j;
     d->it = @P@_span(@P@_tt, @PU@_NT, theta);
     d->v = theta - @P@_tt[d->it];
+    d->z = 0.0;
     for (c = 0; c < 2; ++c)
         for (j = 0; j < @PU@_NP - 3; ++j) d->filled[c][j] = 0;
 }
@@ -69,6 +71,29 @@ static const double *@P@_cell(@P@_demand *d, int c, int j) {
     }
     return w;
 }
+
+#if @PU@_BAND
+/* the demand on hysteresis branch z != 0 (spline_eval.branch_demand): every cell of the
+ * angle's span filled at once, the model's cubics plus z times the band's */
+static void @P@_branch_cells(@P@_demand *d, double z) {
+    int c, j, n;
+    double v = d->v, v2 = v * v, *w;
+    d->z = z;
+    for (c = 0; c < 2; ++c)
+        for (j = 0; j < @PU@_NP - 3; ++j) {
+            const double (*a)[4] = @P@_band_cells[c][d->it - 3][j];
+            w = (double *)@P@_cell(d, c, j);
+            for (n = 0; n < 4; ++n) {
+                w[n] = w[n] + z * ((a[3][n] * v + a[2][n]) * v2 + (a[1][n] * v + a[0][n]));
+                w[4 + n] = w[4 + n] + z * (a[4][n] * v2 + (a[5][n] * v + a[1][n]));
+            }
+            w[8] = 3.0 * w[3];
+            w[9] = 2.0 * w[2];
+            w[10] = 3.0 * w[7];
+            w[11] = 2.0 * w[6];
+        }
+}
+#endif
 
 /* chamber c's value, d/dp, d/dtheta and d2/dtheta dp at p (spline_eval.chamber) */
 static void @P@_chamber(@P@_demand *d, int c, double p, double out[4]) {
@@ -232,6 +257,18 @@ static void @P@_fixed_all(const @P@_demand *d, double (*restrict fv)[@PU@_GRID +
             fd[c][a] = (f[4][a] * v + f[5][a]) * v + f[1][a];
         }
     }
+#if @PU@_BAND
+    if (d->z != 0.0) { /* on a branch: plus z times the band's (spline_eval.fixed_value) */
+        double z = d->z;
+        for (c = 0; c < 2; ++c) {
+            const double (*b)[@PU@_GRID + 1] = @P@_band_fixed[d->it - 3][c];
+            for (a = 0; a < @PU@_GRID + 1; ++a) {
+                fv[c][a] = fv[c][a] + z * (((b[3][a] * v + b[2][a]) * v + b[1][a]) * v + b[0][a]);
+                fd[c][a] = fd[c][a] + z * ((b[4][a] * v + b[5][a]) * v + b[1][a]);
+            }
+        }
+    }
+#endif
 }
 
 /* chamber c's d/dp and d2/dtheta dp at the a-th fixed pressure (spline_eval.fixed_slopes) */
@@ -240,6 +277,13 @@ static void @P@_fixed_slopes(const @P@_demand *d, int c, int a, double *dp, doub
     double v = d->v;
     *dp = ((f[9][a] * v + f[8][a]) * v + f[7][a]) * v + f[6][a];
     *dtp = (f[10][a] * v + f[11][a]) * v + f[7][a];
+#if @PU@_BAND
+    if (d->z != 0.0) {
+        const double (*b)[@PU@_GRID + 1] = @P@_band_fixed[d->it - 3][c];
+        *dp = *dp + d->z * (((b[9][a] * v + b[8][a]) * v + b[7][a]) * v + b[6][a]);
+        *dtp = *dtp + d->z * ((b[10][a] * v + b[11][a]) * v + b[7][a]);
+    }
+#endif
 }
 
 /* the passive terms counted once (spline_eval.passive): the chambers at 0 bar, the last
@@ -1525,8 +1569,13 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
     int certified, met, code;
     @P@_demand d;
     @P@_end g;
-    (void)z; /* a spline model has no hysteresis branches */
     @P@_start(theta, &d);
+#if @PU@_BAND
+    z = @P@_clip(z, -1.0, 1.0); /* the branch (branch_and_bound.solve_at) */
+    if (z != 0.0) @P@_branch_cells(&d, z);
+#else
+    (void)z; /* no hysteresis band: every branch is the centre model */
+#endif
     @P@_fixed_all(&d, fv, fd);
     @P@_passive((const double (*)[@PU@_GRID + 1])fv, (const double (*)[@PU@_GRID + 1])fd,
                 &base_t, &base_k);

@@ -7,7 +7,8 @@ the package root ``recopt``, which imports this package:
 
 1. ``_limits`` (the modes and bounds every model obeys), ``_protocol`` (:class:`ModelLike`),
    ``_robust`` (the robust least squares both fits share), ``_map_checks`` (what a torque
-   map must pass before either fit) — none imports another module of the package;
+   map must pass before either fit), ``_band`` (what both families' hysteresis bands
+   share) — none imports another module of the package;
    ``_spline_limits`` (a spline model's knot vectors and the bounds on its derivatives)
    imports only ``_limits``.
 2. ``_schema``: the model files of both families. The classes' ``save`` and ``load`` call
@@ -28,7 +29,8 @@ from pathlib import Path
 
 from ._fit import fit
 from ._limits import EXTRAPOLATION_MODES, MAX_COEFFICIENTS, MAX_TABLE_VALUE, PASSIVE_MODES
-from ._linear_fit import BandFit, ChamberFit, FitReport
+from ._band import BandFit
+from ._linear_fit import ChamberFit, FitReport
 from ._map_checks import check_map_semantics
 from ._model import RECModel
 from ._protocol import ModelLike

@@ -110,12 +110,13 @@ def fit(
         ``"spline"`` only: impose that a chamber's torque does not fall with its own
         pressure.
     hysteresis : bool
-        ``"linear"`` only: also fit each chamber's hysteresis band, half the gap between
-        its down and up sweeps, as ``hᵢ = aᵢ(x) pᵢ + bᵢ(x)`` by least squares (the model's
-        branches, see :class:`RECModel`). Needs both sweeps at every captured angle and
+        Also fit each chamber's hysteresis band, half the gap between its down and up
+        sweeps: ``hᵢ = aᵢ(x) pᵢ + bᵢ(x)`` by least squares for ``"linear"`` (the model's
+        branches, see :class:`RECModel`), a spline on the model's knots for ``"spline"``
+        (see :class:`SplineModel`). Needs both sweeps at every captured angle and
         pressure. The centre model is the same as without it, bit for bit.
     band_degrees : (int, int)
-        Degrees of aᵢ and bᵢ of the band (default 2 and 2: friction changes slowly with
+        ``"linear"`` only: degrees of aᵢ and bᵢ of the band (default 2 and 2: friction changes slowly with
         angle; the fit report's band RMSE says whether that holds).
     check_semantics : bool
         Refuse maps whose physics is implausible (a chamber's torque falling with its own
@@ -143,10 +144,11 @@ def fit(
     """
     torque_map = _checked_shared_arguments(torque_map, robust)
     if pressure_model == "spline":
-        _refuse_linear_only_arguments(alpha_degree, beta_degree, hysteresis)
+        _refuse_linear_only_arguments(alpha_degree, beta_degree, band_degrees)
         return fit_spline_family(torque_map, knots, passive, monotone=monotone,
                                  extrapolation=extrapolation, source_name=source_name,
-                                 check_semantics=check_semantics, robust=robust)
+                                 check_semantics=check_semantics, robust=robust,
+                                 hysteresis=hysteresis)
     if pressure_model != "linear":
         raise ModelError(f"pressure_model must be 'linear' or 'spline', got "
                          f"{pressure_model!r}")
@@ -172,12 +174,12 @@ def _checked_shared_arguments(torque_map: TorqueMap | str | os.PathLike[str],
 
 
 def _refuse_linear_only_arguments(alpha_degree: int, beta_degree: int,
-                                  hysteresis: bool) -> None:
-    """A spline fit refuses the linear family's degrees (other than the defaults) and its
-    hysteresis band."""
-    if hysteresis:
-        raise ModelError("hysteresis=True fits a band to the linear model; a spline model "
-                         "has no hysteresis band yet (use pressure_model='linear')")
+                                  band_degrees: tuple[int, int]) -> None:
+    """A spline fit refuses the linear family's degrees (other than the defaults), its
+    band's among them."""
+    if tuple(band_degrees) != (2, 2):
+        raise ModelError("band_degrees belong to the linear model's band; a spline model's "
+                         "band is a spline on the model's own knots (set by knots=)")
     if (alpha_degree, beta_degree) != (4, 5):
         raise ModelError("alpha_degree and beta_degree belong to the linear model; a "
                          "spline model's resolution is set by knots=(n_theta, n_p)")

@@ -1,13 +1,18 @@
 """The settings a model of either family may take and the bounds it must stay within.
 
 The model classes, the file reader and the fits all read these, so they sit in a module
-that imports nothing of the package.
+that imports nothing of the package (but ``recopt.errors``).
 """
 
 from __future__ import annotations
 
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import ModelError
+
 __all__ = ["DEGREE", "EXTRAPOLATION_MODES", "MAX_BASIS", "MAX_COEFFICIENTS", "MAX_KNOT",
-           "MAX_TABLE_VALUE", "PASSIVE_MODES"]
+           "MAX_TABLE_VALUE", "PASSIVE_MODES", "checked_branch"]
 
 #: How the passive material torque enters the joint torque (see :class:`RECModel`).
 PASSIVE_MODES: tuple[str, ...] = ("once", "paper")
@@ -38,3 +43,23 @@ DEGREE = 3
 #: Most basis functions per direction of a spline model (a fitted model has ≤ 16; the cap
 #: bounds what a model file can make a load or an allocation cost).
 MAX_BASIS = 64
+
+
+def checked_branch(branch: ArrayLike) -> np.ndarray:
+    """The hysteresis branch z as an array, checked: a number in [−1, 1] (−1 the
+    decreasing-angle branch, +1 the increasing one, 0 the centre).
+
+    Raises
+    ------
+    ModelError
+        For anything else, with the first offending value.
+    """
+    try:
+        z = np.asarray(branch, dtype=float)
+    except (TypeError, ValueError):
+        raise ModelError(f"branch must be a number in [-1, 1], got {branch!r}") from None
+    if not np.all((z >= -1.0) & (z <= 1.0)):
+        bad = z[~((z >= -1.0) & (z <= 1.0))].flat[0] if z.ndim else float(z)
+        raise ModelError(f"branch must lie in [-1, 1] (-1 decreasing angle, +1 increasing, "
+                         f"0 the centre), got {float(bad)!r}")
+    return z

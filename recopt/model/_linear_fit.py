@@ -14,6 +14,7 @@ import numpy as np
 from .._version import __version__
 from ..errors import FitWarning, ModelError, TorqueMapError
 from ._limits import MAX_COEFFICIENTS, PASSIVE_MODES
+from ._band import BandFit, check_sweeps
 from ._map_checks import check_map
 from ._model import RECModel
 from ._robust import Downweighted, fit_quality, reweighted, robust_scale
@@ -22,7 +23,7 @@ from ._schema import saveable_text
 if TYPE_CHECKING:
     from ..data import TorqueMap
 
-__all__ = ["CONDITION_WARN", "OUTLIER_Z", "R2_WARN", "BandFit", "ChamberFit", "FitReport",
+__all__ = ["CONDITION_WARN", "OUTLIER_Z", "R2_WARN", "ChamberFit", "FitReport",
            "design_matrix", "fit_linear_family"]
 
 #: A chamber's R² below this gives a FitWarning: far below what a sound map fits to (see
@@ -87,35 +88,6 @@ class ChamberFit(Downweighted):
     condition_deg: float
     weights: np.ndarray | None = None
     robust_sigma: float = math.nan
-
-
-@dataclass(frozen=True)
-class BandFit:
-    """How well one chamber's hysteresis band ``h = a(x) p + b(x)`` fits the half gaps
-    between its down and up sweeps (``TorqueMap.hysteresis``).
-
-    Attributes
-    ----------
-    chamber : int
-        1 or 2.
-    n_points : int
-        Points measured in both sweeps.
-    rmse, max_error : float
-        Root-mean-square and largest absolute residual, N·m.
-    mean_half_gap : float
-        Mean measured half gap, N·m (the band's typical amplitude).
-    theta, pressure, residual : ndarray
-        Angle (rad), pressure (bar) and residual measured − fitted half gap (N·m).
-    """
-
-    chamber: int
-    n_points: int
-    rmse: float
-    max_error: float
-    mean_half_gap: float
-    theta: np.ndarray
-    pressure: np.ndarray
-    residual: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -353,24 +325,7 @@ def _fit_band(tm: TorqueMap, name: str, center: float, scale: float,
                          f"{degrees!r}") from None
     if not (0 <= da < MAX_COEFFICIENTS and 0 <= db < MAX_COEFFICIENTS):
         raise ModelError(f"band_degrees must lie in 0..{MAX_COEFFICIENTS - 1}, got {degrees!r}")
-    if not tm.has_sweeps:
-        raise TorqueMapError(f"{name}: hysteresis=True needs both an 'up' and a 'down' sweep "
-                             "(the 'sweep' column); this map has no sweep column or one "
-                             "direction only")
-    sweep = np.asarray(tm.sweep)
-    for c in (1, 2):
-        rows = tm.chamber == c
-        points = {s: {(float(t), float(p)) for t, p in zip(tm.theta[rows & (sweep == s)],
-                                                           tm.pressure[rows & (sweep == s)])}
-                  for s in ("up", "down")}
-        for have, lack in (("up", "down"), ("down", "up")):
-            missing = sorted(points[have] - points[lack])
-            if missing:
-                t, p = missing[0]
-                raise TorqueMapError(
-                    f"{name}: hysteresis=True needs both sweeps at every point; chamber {c} "
-                    f"has {len(missing)} point(s) measured '{have}' but not '{lack}', the "
-                    f"first at theta = {math.degrees(t):g} deg, pressure = {p:g} bar")
+    check_sweeps(tm, name)
     est = tm.hysteresis()
     coef: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     fits = []

@@ -14,7 +14,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ExtrapolationWarning, ModelError, ModelFileError, OutOfRangeError
-from ._limits import EXTRAPOLATION_MODES, MAX_COEFFICIENTS, MAX_TABLE_VALUE, PASSIVE_MODES
+from ._limits import (
+    EXTRAPOLATION_MODES,
+    MAX_COEFFICIENTS,
+    MAX_TABLE_VALUE,
+    PASSIVE_MODES,
+    checked_branch,
+)
 from ._schema import FORMAT, dump_model, load_model, register_model_class
 
 if TYPE_CHECKING:
@@ -355,7 +361,7 @@ class RECModel:
     # -- fast NumPy evaluators ---------------------------------------------------------------
     def _entries(self, theta: ArrayLike, branch: ArrayLike = 0.0) -> np.ndarray:
         x = self._angle(theta)
-        z = _branch(branch)
+        z = checked_branch(branch)
         if self.band is None or (z.ndim == 0 and z == 0.0):
             return _horner_rows(self.matrix_coefficients, x)  # the centre model, exactly
         x, z = np.broadcast_arrays(x, z)
@@ -566,19 +572,6 @@ def _horner_rows(c: np.ndarray, x: np.ndarray) -> np.ndarray:
     for k in range(c.shape[1] - 2, -1, -1):
         acc = acc * x + c[:, k].reshape((c.shape[0],) + (1,) * x.ndim)
     return acc
-
-
-def _branch(branch: ArrayLike) -> np.ndarray:
-    """The branch z as an array, checked: finite and in [−1, 1]."""
-    try:
-        z = np.asarray(branch, dtype=float)
-    except (TypeError, ValueError):
-        raise ModelError(f"branch must be a number in [-1, 1], got {branch!r}") from None
-    if not np.all((z >= -1.0) & (z <= 1.0)):
-        bad = z[~((z >= -1.0) & (z <= 1.0))].flat[0] if z.ndim else float(z)
-        raise ModelError(f"branch must lie in [-1, 1] (-1 decreasing angle, +1 increasing, "
-                         f"0 the centre), got {float(bad)!r}")
-    return z
 
 
 def _pad(c: np.ndarray, n: int) -> np.ndarray:

@@ -14,6 +14,7 @@ import numpy as np
 from .._version import __version__
 from ..errors import ModelError, TorqueMapError
 from ._limits import DEGREE, PASSIVE_MODES
+from ._band import BandFit, check_sweeps
 from ._map_checks import check_map, check_plausible
 from ._robust import Downweighted, fit_quality, reweighted, robust_scale
 from ._schema import saveable_text
@@ -68,18 +69,25 @@ class SplineChamberFit(Downweighted):
 
 @dataclass(frozen=True)
 class SplineFitReport:
-    """Fit quality of both chambers of a spline model; ``chambers[0]`` is chamber 1."""
+    """Fit quality of both chambers of a spline model; ``chambers[0]`` is chamber 1;
+    ``band`` the hysteresis band's fits (``hysteresis=True``) or None."""
 
     chambers: tuple[SplineChamberFit, SplineChamberFit]
     interior_knots: tuple[int, int]
     monotone: bool
+    band: tuple[BandFit, BandFit] | None = None
 
     def summary(self) -> dict[str, dict[str, float]]:
-        """Per chamber: points, coefficients, RMSE (N·m), max error (N·m), R²."""
-        return {f"chamber{c.chamber}": {"n_points": c.n_points,
-                                        "n_coefficients": c.n_coefficients,
-                                        "rmse_nm": c.rmse, "max_error_nm": c.max_error,
-                                        "r2": c.r2} for c in self.chambers}
+        """Per chamber: points, coefficients, RMSE (N·m), max error (N·m), R² (and the
+        band's RMSE, max error and mean half gap, N·m)."""
+        out: dict[str, dict[str, float]] = {
+            f"chamber{c.chamber}": {"n_points": c.n_points, "n_coefficients": c.n_coefficients,
+                                    "rmse_nm": c.rmse, "max_error_nm": c.max_error, "r2": c.r2}
+            for c in self.chambers}
+        for b in self.band or ():
+            out[f"chamber{b.chamber}"].update(band_rmse_nm=b.rmse, band_max_error_nm=b.max_error,
+                                               band_mean_half_gap_nm=b.mean_half_gap)
+        return out
 
 
 #: Weight of the smoothness penalty: SMOOTHING · n · ‖D C‖² with D the second differences
@@ -91,7 +99,8 @@ SMOOTHING = 1e-4
 
 def fit_spline_family(torque_map: TorqueMap, knots: tuple[int, int] | None, passive: str, *,
                       monotone: bool, extrapolation: str, source_name: str | None,
-                      check_semantics: bool, robust: bool) -> SplineModel:
+                      check_semantics: bool, robust: bool,
+                      hysteresis: bool = False) -> SplineModel:
     """The spline family's fit, as :func:`recopt.fit` runs it (see there for the
     parameters): the map checked, then :func:`fit_spline`.
 
@@ -110,14 +119,14 @@ def fit_spline_family(torque_map: TorqueMap, knots: tuple[int, int] | None, pass
     check_map(torque_map, torque_map.source or "torque map", check_semantics)
     return fit_spline(torque_map, knots, passive, monotone=monotone,
                       extrapolation=extrapolation, source_name=source_name,
-                      robust=bool(robust))
+                      robust=bool(robust), hysteresis=hysteresis)
 
 
 def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
                passive: str = "once", *, monotone: bool = True,
                extrapolation: str = "raise", source_name: str | None = None,
                knot_vectors: tuple[Sequence[float], Sequence[float]] | None = None,
-               robust: bool = True) -> SplineModel:
+               robust: bool = True, hysteresis: bool = False) -> SplineModel:
     r"""Fit each chamber's map as a cubic tensor-product B-spline in (θ, p).
 
     Up and down sweeps are averaged first, as for the linear model. Knots: by default
@@ -155,6 +164,13 @@ def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
         median residual (Huber weights by iteratively reweighted least squares, the same
         rule as the linear fit, :func:`recopt.fit`); a map without such captures is fitted
         exactly as with False.
+    hysteresis : bool
+        Also fit each chamber's hysteresis band, half the gap between its down and up
+        sweeps (``TorqueMap.hysteresis``), as a spline on the same knots by the same
+        penalised least squares (not monotone: friction need not grow with pressure),
+        robustly if ``robust``. Needs both sweeps at every captured point and
+        ``passive="once"``. The centre model is the same as without it, bit for bit
+        (see :class:`SplineModel` for the branches).
 
     Returns
     -------
@@ -183,9 +199,13 @@ def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
         coefs.append(C)
         reports.append(chamber_fit)
     nb_t, nb_p = tt.size - DEGREE - 1, tp.size - DEGREE - 1
+    band = band_fits = None
+    if hysteresis:
+        band, band_fits = _fit_band(torque_map, name, passive, tt, tp, (lo, hi), p_top,
+                                    robust)
     report = SplineFitReport((reports[0], reports[1]), (nb_t - DEGREE - 1, nb_p - DEGREE - 1),
-                             monotone)
-    model = SplineModel(tt, tp, coefs[0], coefs[1], passive=passive,
+                             monotone, band_fits)
+    model = SplineModel(tt, tp, coefs[0], coefs[1], passive=passive, band=band,
                         extrapolation=extrapolation, metadata={
                             "source": saveable_text(source_name or name),
                             "fit_date": _dt.datetime.now(_dt.timezone.utc).isoformat(
@@ -294,6 +314,37 @@ def _fit_chamber(avg: TorqueMap, c: int, name: str, tt: np.ndarray, tp: np.ndarr
     rmse, r2, _ = fit_quality(y, resid, weights)
     return C, SplineChamberFit(c, int(theta.size), n_coef, rmse, float(np.max(np.abs(resid))),
                                r2, theta, p, resid, weights, robust_scale(resid)[1])
+
+
+def _fit_band(tm: TorqueMap, name: str, passive: str, tt: np.ndarray, tp: np.ndarray,
+              theta_range: tuple[float, float], p_top: float, robust: bool
+              ) -> tuple[np.ndarray, tuple[BandFit, BandFit]]:
+    """Each chamber's half gap as a spline on the model's knots, by the penalised least
+    squares of the chamber fit (unconstrained); (the band (2, n_θ, n_p), the fits)."""
+    if passive != "once":
+        raise ModelError(f"hysteresis=True needs passive='once' for a spline model (the "
+                         f"unpressurised friction is counted once), got passive={passive!r}")
+    check_sweeps(tm, name)
+    est = tm.hysteresis()
+    nb_t, nb_p = tt.size - DEGREE - 1, tp.size - DEGREE - 1
+    band, fits = [], []
+    for c in (1, 2):
+        sel = est.chamber == c
+        theta, p, h = est.theta[sel], est.pressure[sel], est.half_width[sel]
+        if h.size <= nb_t * nb_p:
+            raise TorqueMapError(
+                f"{name}: chamber {c} has {h.size} points in both sweeps for the band's "
+                f"{nb_t * nb_p} spline coefficients ({nb_t}×{nb_p}); measure both sweeps at "
+                "more points or use fewer knots")
+        A = _design_matrix(theta, p, tt, tp, theta_range, p_top)
+        solve = _penalised_solver(A, h, _smoothness_rows(nb_t, nb_p, h.size), nb_t, nb_p,
+                                  False)
+        flat, _ = reweighted(solve, A, h, robust)
+        resid = h - A @ flat
+        band.append(flat.reshape(nb_t, nb_p))
+        fits.append(BandFit(c, int(h.size), float(np.sqrt(np.mean(resid**2))),
+                            float(np.max(np.abs(resid))), float(np.mean(h)), theta, p, resid))
+    return np.stack(band), (fits[0], fits[1])
 
 
 def _design_matrix(theta: np.ndarray, p: np.ndarray, tt: np.ndarray, tp: np.ndarray,

@@ -33,7 +33,8 @@ from numpy.typing import ArrayLike
 from ..errors import ModelError
 from ._limits import DEGREE, MAX_BASIS, MAX_KNOT, MAX_TABLE_VALUE
 
-__all__ = ["CONSTRUCTOR_FIELDS", "MIN_KNOT_GAP", "SplineFields", "checked_knot_vector",
+__all__ = ["CONSTRUCTOR_FIELDS", "MIN_KNOT_GAP", "SplineFields", "band_bound_problem",
+           "checked_knot_vector",
            "derivative_bounds", "derivative_coefficients", "spline_bound_problem"]
 
 #: Shortest knot interval relative to the span (the derivatives themselves are bounded
@@ -238,6 +239,44 @@ def spline_bound_problem(knots_theta: ArrayLike, knots_pressure: ArrayLike,
             for i, b in enumerate(bounds):
                 if not b[m, n] <= MAX_TABLE_VALUE:
                     return _message(fields, tt, tp, coef[i], i, m, n, b[m, n])
+    return None
+
+
+def band_bound_problem(knots_theta: ArrayLike, knots_pressure: ArrayLike,
+                       coefficients: ArrayLike, band: ArrayLike, passive: str,
+                       fields: SplineFields = CONSTRUCTOR_FIELDS) -> str | None:
+    """Why a spline model with a hysteresis band can exceed :data:`MAX_TABLE_VALUE` on a
+    branch, or None: :func:`spline_bound_problem` of the extreme branches z = ±1, whose
+    chamber maps are C₁ ± H₁ and C₂ ∓ H₂ (every branch between is a convex combination of
+    the two, its bounds within theirs). A band needs ``passive="once"``: then a branch is
+    exactly the spline model of those coefficients (see :class:`recopt.model.SplineModel`).
+
+    Parameters
+    ----------
+    knots_theta, knots_pressure : array_like
+        Full cubic knot vectors in θ (rad) and p (bar).
+    coefficients, band : array_like
+        Both chambers' coefficients and band coefficients, each shape (2, n_θ, n_p), N·m.
+    passive : str
+        ``"once"`` or ``"paper"``.
+    fields : SplineFields
+        What the message calls the numbers.
+
+    Returns
+    -------
+    str or None
+        The reason, or None.
+    """
+    if passive != "once":
+        return (f"a hysteresis band needs passive='once' (the unpressurised friction counted "
+                f"once, as the passive torque), got passive={passive!r}")
+    coef = np.asarray(coefficients, dtype=float)
+    h = np.asarray(band, dtype=float)
+    for z in (1.0, -1.0):
+        branch = np.stack([coef[0] + z * h[0], coef[1] - z * h[1]])
+        problem = spline_bound_problem(knots_theta, knots_pressure, branch, passive, fields)
+        if problem is not None:
+            return f"on the hysteresis branch z = {z:+g} (coefficients ± band): {problem}"
     return None
 
 

@@ -97,11 +97,10 @@ from .spline_eval import (
     NO_MEMO,
     chamber,
     combination_range,
-    demand,
     evaluate,
     leftovers,
     model,
-    passive,
+    on_branch,
     slope_range,
     value_range,
 )
@@ -941,13 +940,14 @@ def certify(cl, tp, cache, it: int, v: float, base_t: float, base_k: float, para
     return certified, met, end
 
 
-def solve(cl, tt, tp, fx, params, theta: float, tau_d: float, k_d: float,
-          lo1: float, hi1: float, lo2: float, hi2: float) -> tuple:
+def solve(cl, tt, tp, fx, bcl, bfx, params, theta: float, z: float, tau_d: float,
+          k_d: float, lo1: float, hi1: float, lo2: float, hi2: float) -> tuple:
     """The nonlinear allocation at one angle: the local search, then its certificate.
 
     ``cl``: the chambers' polynomial cells (:func:`.spline_eval.cells`, N·m); ``tt``,
     ``tp``: knot vectors (rad, bar); ``fx``: the fixed-pressure cubics
-    (:func:`.spline_eval.fixed`); ``params``: w_τ, w_K, priority code, passive (1: counted
+    (:func:`.spline_eval.fixed`); ``bcl``, ``bfx``: the hysteresis band's (empty without
+    one) and ``z`` the branch in [−1, 1] (0 the centre; read only with a band); ``params``: w_τ, w_K, priority code, passive (1: counted
     once), grid points, iteration cap, and the box ``fx`` was built for, p_min, p_max
     (bar). Returns (p1, p2, code, e11, e12, e21, e22, r1, r2): the pressures, the result
     code and the linearisation at them ([τ, K] = E·p + r there). The code describes the
@@ -955,10 +955,9 @@ def solve(cl, tt, tp, fx, params, theta: float, tau_d: float, k_d: float,
     scale); else, if certified, CODE_NOT_UNIQUE where its linearisation is singular and
     CODE_SATURATED elsewhere; CODE_ITERATION_CAP if not certified.
     """
-    cache, it, v = demand(cl, tt, theta)
-    base_t, base_k = passive(fx, it, v, params)
-    end = local_solve(cl, tp, fx, cache, it, v, base_t, base_k, params, tau_d, k_d, lo1,
-                      hi1, lo2, hi2)
+    cache, it, v, z, base_t, base_k = on_branch(cl, tt, fx, bcl, bfx, params, theta, z)
+    end = local_solve(cl, tp, fx, bfx, z, cache, it, v, base_t, base_k, params, tau_d, k_d,
+                      lo1, hi1, lo2, hi2)
     certified, met, end = certify(cl, tp, cache, it, v, base_t, base_k, params, tau_d, k_d,
                                   lo1, hi1, lo2, hi2, end)
     p1, p2 = end[0], end[1]
@@ -979,15 +978,16 @@ def solve(cl, tt, tp, fx, params, theta: float, tau_d: float, k_d: float,
 def model_at(tables, params, th: float, z: float, p1: float, p2: float) -> tuple[float,
                                                                                  float]:
     """The pipeline's hook: torque (N·m) and stiffness (N·m/rad) at (p1, p2) bar, angle
-    ``th``; ``tables`` = (cells, tt, tp, fixed). The family has no hysteresis band: z is
-    not read."""
-    cl, tt, tp, fx = tables
-    return evaluate(cl, tt, tp, fx, params, th, p1, p2)
+    ``th``, on hysteresis branch z (clipped to [−1, 1]); ``tables`` = (cells, tt, tp,
+    fixed, band cells, band fixed)."""
+    cl, tt, tp, fx, bcl, bfx = tables
+    return evaluate(cl, tt, tp, fx, bcl, bfx, params, th, min(max(z, -1.0), 1.0), p1, p2)
 
 
 def solve_at(tables, params, th: float, z: float, tau_d: float, k_d: float, lo1: float,
              hi1: float, lo2: float, hi2: float) -> tuple:
-    """The pipeline's hook: :func:`solve` at angle ``th`` (z is not read). Returns (p1, p2,
-    code, E₁₁, E₁₂, E₂₁, E₂₂, r₁, r₂)."""
-    cl, tt, tp, fx = tables
-    return solve(cl, tt, tp, fx, params, th, tau_d, k_d, lo1, hi1, lo2, hi2)
+    """The pipeline's hook: :func:`solve` at angle ``th`` on hysteresis branch z (clipped
+    to [−1, 1]). Returns (p1, p2, code, E₁₁, E₁₂, E₂₁, E₂₂, r₁, r₂)."""
+    cl, tt, tp, fx, bcl, bfx = tables
+    return solve(cl, tt, tp, fx, bcl, bfx, params, th, min(max(z, -1.0), 1.0), tau_d, k_d,
+                 lo1, hi1, lo2, hi2)

@@ -96,15 +96,16 @@ def no_gain(params, e11: float, e12: float, e21: float, e22: float, d1: float, d
     return not better(f0, 0.0, m0, 0.0)
 
 
-def local_solve(cl, tp, fx, cache, it: int, v: float, base_t: float, base_k: float,
-                params, tau_d: float, k_d: float, lo1: float, hi1: float, lo2: float,
-                hi2: float) -> tuple:
+def local_solve(cl, tp, fx, bfx, z: float, cache, it: int, v: float, base_t: float,
+                base_k: float, params, tau_d: float, k_d: float, lo1: float, hi1: float,
+                lo2: float, hi2: float) -> tuple:
     """The local allocation at one angle: the best point of the start grid, Gauss–Newton
     from it, and the slack restart (steps 1–3 of the module docstring).
 
     ``cl``, ``tp``, ``fx``: the tables (:func:`.spline_eval.cells`, the pressure knots,
-    :func:`.spline_eval.fixed`); ``cache``, ``it``, ``v``: the demand's evaluation state
-    (:func:`.spline_eval.demand`); ``base_t``, ``base_k``: its passive terms; ``params``:
+    :func:`.spline_eval.fixed`); ``bfx``, ``z``: the band's fixed table and the branch
+    (z = 0: the centre); ``cache``, ``it``, ``v``: the demand's evaluation state
+    (:func:`.spline_eval.on_branch`); ``base_t``, ``base_k``: its passive terms; ``params``:
     w_τ, w_K, priority code, passive (1: counted once), grid points, iteration cap, and
     the box ``fx`` was built for, p_min, p_max (bar). Returns the end of :func:`descend`:
     (p1, p2, m0, m1, code, converged, τ, K, E₁₁, E₁₂, E₂₁, E₂₂).
@@ -123,7 +124,7 @@ def local_solve(cl, tp, fx, cache, it: int, v: float, base_t: float, base_k: flo
         lo, hi = (lo1, hi1) if c == 0 else (lo2, hi2)
         for a in range(grid):
             if full1 if c == 0 else full2:  # the slopes only at the start (below)
-                vals[4 * c, a], vals[4 * c + 1, a] = fixed_value(fx, it, v, c, a)
+                vals[4 * c, a], vals[4 * c + 1, a] = fixed_value(fx, bfx, z, it, v, c, a)
             else:
                 (vals[4 * c, a], vals[4 * c + 2, a], vals[4 * c + 1, a],
                  vals[4 * c + 3, a]) = chamber(cl, tp, cache, it, v, c,
@@ -158,9 +159,9 @@ def local_solve(cl, tp, fx, cache, it: int, v: float, base_t: float, base_k: flo
     # the start's linearisation from the same values, a chamber's slopes on a full side
     # from the fixed tables (its cells are often not needed again)
     if full1:
-        vals[2, ja], vals[3, ja] = fixed_slopes(fx, it, v, 0, ja)
+        vals[2, ja], vals[3, ja] = fixed_slopes(fx, bfx, z, it, v, 0, ja)
     if full2:
-        vals[6, jb], vals[7, jb] = fixed_slopes(fx, it, v, 1, jb)
+        vals[6, jb], vals[7, jb] = fixed_slopes(fx, bfx, z, it, v, 1, jb)
     n1 = (p1, vals[0, ja], vals[2, ja], vals[1, ja], vals[3, ja])
     n2 = (p2, vals[4, jb], vals[6, jb], vals[5, jb], vals[7, jb])
     # 2. Gauss–Newton with the exact box QP as the step

@@ -16,10 +16,10 @@ import math
 
 import numpy as np
 
-__all__ = ["NO_MEMO", "cell", "cells", "chamber", "chamber_grid", "combination_range",
-           "demand", "evaluate", "fixed",
+__all__ = ["NO_MEMO", "branch_demand", "cell", "cells", "chamber", "chamber_grid",
+           "combination_range", "demand", "evaluate", "fixed",
            "fixed_pressures", "fixed_slopes", "fixed_value", "grid_pressure",
-           "leftovers", "linearisation", "model", "objective", "pair", "passive",
+           "leftovers", "linearisation", "model", "objective", "on_branch", "pair", "passive",
            "slope_range", "span", "value_range"]
 
 
@@ -101,28 +101,62 @@ def demand(cl, tt, theta: float) -> tuple:
     return np.zeros((2, cl.shape[2], 13)), it, theta - tt[it]
 
 
-def fixed_value(fx, it: int, v: float, c: int, a: int) -> tuple[float, float]:
+def branch_demand(cl, bcl, tt, theta: float, z: float) -> tuple:
+    """:func:`demand` on hysteresis branch z (z ≠ 0, ``bcl`` the band's :func:`cells`,
+    chamber 1's h₁ and chamber 2's −h₂): every cell of the angle's span filled at once,
+    each cubic's coefficients the model's plus z times the band's — the cells of the
+    branch's chamber maps c₁ + z·h₁ and c₂ − z·h₂ (see :class:`recopt.model.SplineModel`).
+    Nothing else reads the cells, so the rest of the evaluation is the centre model's."""
+    cache, it, v = demand(cl, tt, theta)
+    v2 = v * v
+    for c in range(2):
+        for j in range(cl.shape[2]):
+            w = cell(cl, cache, it, v, c, j)
+            a = bcl[c, it - 3, j]
+            for n in range(4):
+                w[n] = w[n] + z * ((a[3, n] * v + a[2, n]) * v2 + (a[1, n] * v + a[0, n]))
+                w[4 + n] = w[4 + n] + z * (a[4, n] * v2 + (a[5, n] * v + a[1, n]))
+            w[8] = 3.0 * w[3]
+            w[9] = 2.0 * w[2]
+            w[10] = 3.0 * w[7]
+            w[11] = 2.0 * w[6]
+    return cache, it, v
+
+
+def fixed_value(fx, bfx, z: float, it: int, v: float, c: int, a: int) -> tuple[float, float]:
     """Chamber c's value and ∂/∂θ at the a-th of the :func:`fixed` pressures and the
-    demand's angle (span ``it``, offset v): Horner in v."""
+    demand's angle (span ``it``, offset v): Horner in v; on branch z ≠ 0 plus z times the
+    band's (``bfx``, the band's :func:`fixed`)."""
     f = fx[it - 3, c]
-    return (((f[3, a] * v + f[2, a]) * v + f[1, a]) * v + f[0, a],
-            (f[4, a] * v + f[5, a]) * v + f[1, a])
+    val = ((f[3, a] * v + f[2, a]) * v + f[1, a]) * v + f[0, a]
+    dt = (f[4, a] * v + f[5, a]) * v + f[1, a]
+    if z != 0.0:
+        b = bfx[it - 3, c]
+        val = val + z * (((b[3, a] * v + b[2, a]) * v + b[1, a]) * v + b[0, a])
+        dt = dt + z * ((b[4, a] * v + b[5, a]) * v + b[1, a])
+    return val, dt
 
 
-def fixed_slopes(fx, it: int, v: float, c: int, a: int) -> tuple[float, float]:
+def fixed_slopes(fx, bfx, z: float, it: int, v: float, c: int, a: int
+                 ) -> tuple[float, float]:
     """:func:`fixed_value` for chamber c's ∂/∂p: its ∂/∂p and ∂²/∂θ∂p there."""
     f = fx[it - 3, c]
-    return (((f[9, a] * v + f[8, a]) * v + f[7, a]) * v + f[6, a],
-            (f[10, a] * v + f[11, a]) * v + f[7, a])
+    dp = ((f[9, a] * v + f[8, a]) * v + f[7, a]) * v + f[6, a]
+    dtp = (f[10, a] * v + f[11, a]) * v + f[7, a]
+    if z != 0.0:
+        b = bfx[it - 3, c]
+        dp = dp + z * (((b[9, a] * v + b[8, a]) * v + b[7, a]) * v + b[6, a])
+        dtp = dtp + z * ((b[10, a] * v + b[11, a]) * v + b[7, a])
+    return dp, dtp
 
 
-def passive(fx, it: int, v: float, params) -> tuple[float, float]:
+def passive(fx, bfx, z: float, it: int, v: float, params) -> tuple[float, float]:
     """The passive terms counted once: half of c₂ − c₁ and of their ∂/∂θ at 0 bar (the
-    last :func:`fixed` pressure; zero with ``passive="paper"``)."""
+    last :func:`fixed` pressure; zero with ``passive="paper"``), of branch z."""
     if params[3] > 0.5:
         a = fx.shape[3] - 1
-        w1, d1 = fixed_value(fx, it, v, 0, a)
-        w2, d2 = fixed_value(fx, it, v, 1, a)
+        w1, d1 = fixed_value(fx, bfx, z, it, v, 0, a)
+        w2, d2 = fixed_value(fx, bfx, z, it, v, 1, a)
         return 0.5 * (w2 - w1), 0.5 * (d2 - d1)
     return 0.0, 0.0
 
@@ -327,34 +361,52 @@ def grid_pressure(lo: float, hi: float, a: int, grid: int) -> float:
     return lo + (hi - lo) * (a / (grid - 1))
 
 
-def linearisation(cl, tt, tp, fx, params, theta: float, p1: float, p2: float) -> tuple:
-    """(τ, K, E₁₁, E₁₂, E₂₁, E₂₂) of the tables at one point (θ in the valid range)."""
-    cache, it, v = demand(cl, tt, theta)
-    base_t, base_k = passive(fx, it, v, params)
+def on_branch(cl, tt, fx, bcl, bfx, params, theta: float, z: float) -> tuple:
+    """The evaluation state of a demand at angle ``theta`` on hysteresis branch z (0: the
+    centre; z is read only if the model has a band, ``bcl`` not empty): (cache, it, v,
+    z used, the passive terms base_t, base_k)."""
+    if bcl.shape[0] == 0:
+        z = 0.0
+    if z != 0.0:
+        cache, it, v = branch_demand(cl, bcl, tt, theta, z)
+    else:
+        cache, it, v = demand(cl, tt, theta)
+    base_t, base_k = passive(fx, bfx, z, it, v, params)
+    return cache, it, v, z, base_t, base_k
+
+
+def linearisation(cl, tt, tp, fx, bcl, bfx, params, theta: float, z: float, p1: float,
+                  p2: float) -> tuple:
+    """(τ, K, E₁₁, E₁₂, E₂₁, E₂₂) of the tables at one point (θ in the valid range) of
+    branch z."""
+    cache, it, v, _, base_t, base_k = on_branch(cl, tt, fx, bcl, bfx, params, theta, z)
     return model(cl, tp, cache, it, v, base_t, base_k, p1, p2)
 
 
-def evaluate(cl, tt, tp, fx, params, theta: float, p1: float, p2: float) -> tuple:
-    """(τ, K) of the tables at one point (θ in the valid range)."""
-    m = linearisation(cl, tt, tp, fx, params, theta, p1, p2)
+def evaluate(cl, tt, tp, fx, bcl, bfx, params, theta: float, z: float, p1: float,
+             p2: float) -> tuple:
+    """(τ, K) of the tables at one point (θ in the valid range) of branch z."""
+    m = linearisation(cl, tt, tp, fx, bcl, bfx, params, theta, z, p1, p2)
     return m[0], m[1]
 
 
-def objective(cl, tt, tp, fx, params, theta: float, tau_d: float, k_d: float,
-              p1: float, p2: float) -> tuple:
-    """The weighted objective w_τ(τ − τ_d)² + w_K(K − K_d)² at (p1, p2) and its gradient
-    (for references and cross-checks; not on the hot path)."""
-    tau, k, e11, e12, e21, e22 = linearisation(cl, tt, tp, fx, params, theta, p1, p2)
+def objective(cl, tt, tp, fx, bcl, bfx, params, theta: float, z: float, tau_d: float,
+              k_d: float, p1: float, p2: float) -> tuple:
+    """The weighted objective w_τ(τ − τ_d)² + w_K(K − K_d)² at (p1, p2) of branch z and
+    its gradient (for references and cross-checks; not on the hot path)."""
+    tau, k, e11, e12, e21, e22 = linearisation(cl, tt, tp, fx, bcl, bfx, params, theta, z,
+                                               p1, p2)
     et = params[0] * (tau - tau_d)
     ek = params[1] * (k - k_d)
     f = et * (tau - tau_d) + ek * (k - k_d)
     return f, 2.0 * (et * e11 + ek * e21), 2.0 * (et * e12 + ek * e22)
 
 
-def chamber_grid(cl, tt, tp, fx, theta: float, which: int, pressures, out) -> None:
-    """Chamber ``which`` (0 or 1) at ``theta`` and each of ``pressures``: value into
-    ``out[0]``, ∂/∂θ into ``out[1]`` (for the dense-grid reference)."""
-    cache, it, v = demand(cl, tt, theta)
+def chamber_grid(cl, tt, tp, fx, bcl, bfx, params, theta: float, z: float, which: int,
+                 pressures, out) -> None:
+    """Chamber ``which`` (0 or 1) at ``theta`` and each of ``pressures`` on branch z: value
+    into ``out[0]``, ∂/∂θ into ``out[1]`` (for the dense-grid reference)."""
+    cache, it, v, _, _, _ = on_branch(cl, tt, fx, bcl, bfx, params, theta, z)
     for i in range(pressures.shape[0]):
         a, _, dt, _ = chamber(cl, tp, cache, it, v, which, pressures[i])
         out[0, i] = a

@@ -47,9 +47,10 @@ class IpoptSolve:
 
         f = model.functions
         p = ca.MX.sym("p", 2)
-        par = ca.MX.sym("par", 3)  # theta, tau_d, k_d
-        tau = f["torque"](par[0], p[0], p[1])
-        k = f["stiffness"](par[0], p[0], p[1])
+        par = ca.MX.sym("par", 4)  # theta, tau_d, k_d, the hysteresis branch z
+        band, band_slope = f["band"](par[0], p[0], p[1])
+        tau = f["torque"](par[0], p[0], p[1]) - par[3] * band
+        k = f["stiffness"](par[0], p[0], p[1]) + par[3] * band_slope
         wt, wk = settings.weights
         obj = wt * (tau - par[1]) ** 2 + wk * (k - par[2]) ** 2
         opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
@@ -62,11 +63,11 @@ class IpoptSolve:
         self._lock = threading.Lock()
         self.model = model
 
-    def _solve(self, th: float, tau_d: float, k_d: float, lo1: float, hi1: float, lo2: float,
-               hi2: float) -> tuple[float, float, bool]:
+    def _solve(self, th: float, z: float, tau_d: float, k_d: float, lo1: float, hi1: float,
+               lo2: float, hi2: float) -> tuple[float, float, bool]:
         try:
             with self._lock:
-                sol = self.solver(p=[th, tau_d, k_d], lbx=[lo1, lo2], ubx=[hi1, hi2],
+                sol = self.solver(p=[th, tau_d, k_d, z], lbx=[lo1, lo2], ubx=[hi1, hi2],
                                   x0=[0.5 * (lo1 + hi1), 0.5 * (lo2 + hi2)])
                 ok = bool(self.solver.stats().get("success", False))
         except RuntimeError:
@@ -79,13 +80,15 @@ class IpoptSolve:
     def solve_at(self, tables: Any, params: Any, th: float, z: float, tau_d: float,
                  k_d: float, lo1: float, hi1: float, lo2: float, hi2: float) -> tuple:
         """The pipeline's hook: IPOPT's answer in the box, met if both errors are below
-        :data:`MET_TOL` relative, and the model's linearisation there."""
-        p1, p2, ok = self._solve(th, tau_d, k_d, lo1, hi1, lo2, hi2)
+        :data:`MET_TOL` relative, and the model's linearisation there, on branch z (clipped
+        to [−1, 1]; the centre for a model without a band)."""
+        z = min(max(z, -1.0), 1.0) if getattr(self.model, "band", None) is not None else 0.0
+        p1, p2, ok = self._solve(th, z, tau_d, k_d, lo1, hi1, lo2, hi2)
         if not ok:
             return math.nan, math.nan, CODE_FAILED, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         p1 = min(max(p1, lo1), hi1)
         p2 = min(max(p2, lo2), hi2)
-        E, r = self.model.matrices(th, p1, p2)
+        E, r = self.model.matrices(th, p1, p2, branch=z)
         e = (float(E[0, 0]), float(E[0, 1]), float(E[1, 0]), float(E[1, 1]), float(r[0]),
              float(r[1]))
         tau = e[0] * p1 + e[1] * p2 + e[4]
