@@ -31,7 +31,7 @@ def _setup(model, weights, priority=None, seed=0):
     settings = types.SimpleNamespace(weights=weights, priority=priority, p_min=P_MIN,
                                      p_max=P_MAX)
     params = spline_params(settings, model)
-    cl, tt, tp, fx, bcl, bfx = spline_tables(model, params)
+    cl, tt, tp, fx, _, bfx = spline_tables(model, params)
     return params, (cl, tt, tp, fx, bfx), np.random.default_rng(seed)
 
 

@@ -183,8 +183,16 @@ def test_hysteresis_fit_errors_name_what_is_missing(torque_map):
     with pytest.raises(TorqueMapError, match=rf"chamber 2 has 1 point\(s\) measured 'up' but "
                        rf"not 'down', the first at theta = {th:g} deg, pressure = {p:g} bar"):
         fit(partial, hysteresis=True)
-    with pytest.raises(ModelError, match="a spline model has no hysteresis band"):
-        fit(torque_map, pressure_model="spline", hysteresis=True)
+    # the spline family's band: the same sweep checks, and its own refusals
+    with pytest.raises(TorqueMapError, match="needs both an 'up' and a 'down' sweep"):
+        fit(up_only, pressure_model="spline", hysteresis=True)
+    with pytest.raises(TorqueMapError, match=rf"chamber 2 has 1 point\(s\) measured 'up' but "
+                       rf"not 'down', the first at theta = {th:g} deg"):
+        fit(partial, pressure_model="spline", hysteresis=True)
+    with pytest.raises(ModelError, match="band_degrees belong to the linear model's band"):
+        fit(torque_map, pressure_model="spline", hysteresis=True, band_degrees=(1, 1))
+    with pytest.raises(ModelError, match="hysteresis=True needs passive='once' for a spline"):
+        fit(torque_map, passive="paper", pressure_model="spline", hysteresis=True)
     with pytest.raises(ModelError, match="band_degrees must be two non-negative integers"):
         fit(torque_map, hysteresis=True, band_degrees=(2.5, 1))
     with pytest.raises(ModelError, match="band_degrees must lie in 0..20"):

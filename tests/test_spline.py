@@ -140,9 +140,10 @@ def test_the_allocators_polynomial_cells_are_the_models_spline(spline_model):
     for t in th[:50]:
         _, it, v = nl.demand(cl, tt, t)
         for c in range(2):
-            nl.chamber_grid(cl, tt, tp, fx, t, c, g, out)
-            np.testing.assert_allclose([nl.fixed_value(fx, it, v, c, a) for a in range(g.size)],
-                                       out.T, rtol=0, atol=1e-11)
+            nl.chamber_grid(cl, tt, tp, fx, bcl, bfx, params, t, 0.0, c, g, out)
+            np.testing.assert_allclose(
+                [nl.fixed_value(fx, bfx, 0.0, it, v, c, a) for a in range(g.size)], out.T,
+                rtol=0, atol=1e-11)
 
 
 def test_the_fit_imposes_that_more_air_never_pulls_back(spline_model, pam_measurement):

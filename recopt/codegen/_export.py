@@ -459,8 +459,8 @@ def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
     if bcl.shape[0]:
         band_cells = nested(bcl, f"{prefix}_band_cells", "")
         band_fixed = nested(bfx, f"{prefix}_band_fixed", "")
-        band_c = f"""/* the hysteresis band's cells and fixed cubics, the same layouts: chamber 1's h_1 and
- * chamber 2's -h_2 (branch z's chamber maps are c_1 + z h_1 and c_2 - z h_2,
+        band_c = f"""/* the hysteresis band's cells and fixed cubics, the same layouts: chamber 1's
+ * h_1 and chamber 2's -h_2 (branch z's chamber maps are c_1 + z h_1 and c_2 - z h_2,
  * recopt.allocation.families.spline_tables) */
 static const double {prefix}_band_cells[2][{n_t - 3}][{n_p - 3}][6][4] = {band_cells};
 static const double {prefix}_band_fixed[{n_t - 3}][2][12][{grid + 1}] = {band_fixed};

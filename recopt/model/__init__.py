@@ -27,9 +27,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from ._band import BandFit
 from ._fit import fit
 from ._limits import EXTRAPOLATION_MODES, MAX_COEFFICIENTS, MAX_TABLE_VALUE, PASSIVE_MODES
-from ._band import BandFit
 from ._linear_fit import ChamberFit, FitReport
 from ._map_checks import check_map_semantics
 from ._model import RECModel

@@ -116,8 +116,8 @@ def fit(
         (see :class:`SplineModel`). Needs both sweeps at every captured angle and
         pressure. The centre model is the same as without it, bit for bit.
     band_degrees : (int, int)
-        ``"linear"`` only: degrees of aᵢ and bᵢ of the band (default 2 and 2: friction changes slowly with
-        angle; the fit report's band RMSE says whether that holds).
+        ``"linear"`` only: degrees of aᵢ and bᵢ of the band (default 2 and 2: friction
+        changes slowly with angle; the fit report's band RMSE says whether that holds).
     check_semantics : bool
         Refuse maps whose physics is implausible (a chamber's torque falling with its own
         pressure: the sign-convention mistake; swapped chambers), see

@@ -13,8 +13,8 @@ import numpy as np
 
 from .._version import __version__
 from ..errors import FitWarning, ModelError, TorqueMapError
-from ._limits import MAX_COEFFICIENTS, PASSIVE_MODES
 from ._band import BandFit, check_sweeps
+from ._limits import MAX_COEFFICIENTS, PASSIVE_MODES
 from ._map_checks import check_map
 from ._model import RECModel
 from ._robust import Downweighted, fit_quality, reweighted, robust_scale

@@ -30,7 +30,12 @@ from typing import TYPE_CHECKING, Any
 from .._atomic import write_bytes
 from ..errors import ModelError, ModelFileError
 from ._limits import DEGREE, MAX_BASIS, MAX_COEFFICIENTS
-from ._spline_limits import SplineFields, checked_knot_vector, spline_bound_problem
+from ._spline_limits import (
+    SplineFields,
+    band_bound_problem,
+    checked_knot_vector,
+    spline_bound_problem,
+)
 
 if TYPE_CHECKING:
     from ._model import RECModel
@@ -58,12 +63,20 @@ VERSION = 2
 VERSIONS = (1, 2)
 #: The spline family's files (see :class:`recopt.model.SplineModel`).
 SPLINE_FORMAT = "recopt.SplineModel"
-SPLINE_VERSION = 1
+#: A spline model with a hysteresis band is written as version 2 (``chambers.N.band``);
+#: one without as version 1, which every recopt reads.
+SPLINE_VERSION = 2
+#: The spline versions this recopt reads.
+SPLINE_VERSIONS = (1, 2)
 _SPLINE_FIELDS = ("format", "version", "units", "degree", "knots_theta_rad",
                   "knots_pressure_bar", "passive", "extrapolation", "chambers", "metadata")
 #: What messages about a spline file's numbers call them: its fields.
 _SPLINE_FILE_FIELDS = SplineFields("knots_theta_rad", "knots_pressure_bar",
                                    ("chambers.1.coefficients", "chambers.2.coefficients"))
+#: The same for a branch's numbers (coefficients ± band).
+_BAND_FILE_FIELDS = SplineFields("knots_theta_rad", "knots_pressure_bar",
+                                 ("chambers.1.coefficients ± chambers.1.band",
+                                  "chambers.2.coefficients ∓ chambers.2.band"))
 _SPLINE_UNITS = {
     "theta": "rad",
     "pressure": "bar (gauge)",
@@ -71,6 +84,9 @@ _SPLINE_UNITS = {
     "stiffness": "N·m/rad",
     "coefficients": "N·m, [angle basis][pressure basis] of cubic B-splines on the knots",
 }
+#: A version-2 spline file's units: also the band's.
+_SPLINE_BAND_UNITS = {**_SPLINE_UNITS, "band": "N·m, half the gap between the down and up "
+                      "sweeps, on the coefficients' basis"}
 #: Largest model file read, bytes (a fitted model is ≈ 3 KiB).
 MAX_FILE_BYTES = 1 << 20
 #: Deepest nesting of JSON objects and lists (a fitted model's is 4).
@@ -141,16 +157,18 @@ def model_to_dict(model: RECModel) -> dict[str, Any]:
 
 def spline_to_dict(model: SplineModel) -> dict[str, Any]:
     """The JSON document of a spline model (plain Python types)."""
+    band = model.band
     return {
         "format": SPLINE_FORMAT,
-        "version": SPLINE_VERSION,
-        "units": dict(_SPLINE_UNITS),
+        "version": SPLINE_VERSION if band is not None else 1,
+        "units": dict(_SPLINE_BAND_UNITS if band is not None else _SPLINE_UNITS),
         "degree": DEGREE,
         "knots_theta_rad": model.knots_theta.tolist(),
         "knots_pressure_bar": model.knots_pressure.tolist(),
         "passive": model.passive,
         "extrapolation": model.extrapolation,
-        "chambers": {str(i + 1): {"coefficients": model.coefficients[i].tolist()}
+        "chambers": {str(i + 1): {"coefficients": model.coefficients[i].tolist(),
+                                  **({"band": band[i].tolist()} if band is not None else {})}
                      for i in range(2)},
         "metadata": model.metadata,
     }
@@ -246,16 +264,17 @@ def load_model(path: Path) -> RECModel | SplineModel:
 
 def _load_spline(doc: dict[str, Any], name: str) -> SplineModel:
     version = doc.get("version")
-    if isinstance(version, bool) or not isinstance(version, int) or version != SPLINE_VERSION:
+    if (isinstance(version, bool) or not isinstance(version, int)
+            or version not in SPLINE_VERSIONS):
         raise ModelFileError(
             f"{name}: spline model file version {_show(version)} is not supported by this "
-            f"recopt (it reads version {SPLINE_VERSION})")
+            f"recopt (it reads versions {', '.join(map(str, SPLINE_VERSIONS))})")
     unknown = sorted(set(doc) - set(_SPLINE_FIELDS))
     if unknown:
         raise ModelFileError(f"{name}: unknown field(s) {[k[:40] for k in unknown]}; a "
                              f"spline model file has {list(_SPLINE_FIELDS)}")
     f = _Fields(name, doc)
-    units = _units(name, f, _SPLINE_UNITS)
+    units = _units(name, f, _SPLINE_BAND_UNITS if version == 2 else _SPLINE_UNITS)
     for key in _PHYSICAL_UNITS:
         if units.get(key) != _SPLINE_UNITS[key]:
             raise ModelFileError(
@@ -271,19 +290,22 @@ def _load_spline(doc: dict[str, Any], name: str) -> SplineModel:
     tp = f.numbers("knots_pressure_bar", most=most)
     chambers = _Fields(name, f.object("chambers"), "chambers.")
     chambers.only(("1", "2"))
-    coef = []
+    coef: list[list[list[float]]] = []
+    band: list[list[list[float]]] = []
+    tables = ("coefficients", "band") if version == 2 else ("coefficients",)
     for c in ("1", "2"):
         if c not in chambers.obj:
             raise ModelFileError(f"{name}: field 'chambers' has no chamber {c!r}")
         ch = _Fields(name, chambers.object(c), f"chambers.{c}.")
-        ch.only(("coefficients",))
-        rows = ch._get("coefficients")
-        where = f"chambers.{c}.coefficients"
-        if not isinstance(rows, list) or not 0 < len(rows) <= MAX_BASIS:
-            raise ModelFileError(f"{name}: field {where!r} must be a list of 1 to "
-                                 f"{MAX_BASIS} rows")
-        coef.append([_Fields(name, {f"[{i}]": r}, where).numbers(f"[{i}]", most=MAX_BASIS)
-                     for i, r in enumerate(rows)])
+        ch.only(tables)
+        for table, out in zip(tables, (coef, band)):
+            rows = ch._get(table)
+            where = f"chambers.{c}.{table}"
+            if not isinstance(rows, list) or not 0 < len(rows) <= MAX_BASIS:
+                raise ModelFileError(f"{name}: field {where!r} must be a list of 1 to "
+                                     f"{MAX_BASIS} rows")
+            out.append([_Fields(name, {f"[{i}]": r}, where).numbers(f"[{i}]", most=MAX_BASIS)
+                        for i, r in enumerate(rows)])
     metadata = _metadata(doc, name)
     passive = f.string("passive")
     # the model refuses the same numbers; here its reasons name the file's fields
@@ -293,12 +315,15 @@ def _load_spline(doc: dict[str, Any], name: str) -> SplineModel:
     except ModelError as e:
         raise ModelFileError(f"{name}: {e}") from e
     problem = spline_bound_problem(tt, tp, coef, passive, _SPLINE_FILE_FIELDS)
+    if problem is None and band:
+        problem = band_bound_problem(tt, tp, coef, band, passive, _BAND_FILE_FIELDS)
     if problem is not None:
         raise ModelFileError(f"{name}: {problem}")
     model_class = _MODEL_CLASSES[SPLINE_FORMAT]
     try:
         return model_class(tt, tp, coef[0], coef[1], passive=passive,
-                           extrapolation=f.string("extrapolation"), metadata=metadata)
+                           extrapolation=f.string("extrapolation"), metadata=metadata,
+                           band=band or None)
     except (ModelError, ValueError) as e:
         raise ModelFileError(f"{name}: {e}") from e
 

@@ -270,8 +270,13 @@ def band_bound_problem(knots_theta: ArrayLike, knots_pressure: ArrayLike,
     if passive != "once":
         return (f"a hysteresis band needs passive='once' (the unpressurised friction counted "
                 f"once, as the passive torque), got passive={passive!r}")
-    coef = np.asarray(coefficients, dtype=float)
-    h = np.asarray(band, dtype=float)
+    try:
+        coef = np.asarray(coefficients, dtype=float)
+        h = np.asarray(band, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    if coef.ndim != 3 or h.shape != coef.shape:
+        return None  # the model's own checks say why
     for z in (1.0, -1.0):
         branch = np.stack([coef[0] + z * h[0], coef[1] - z * h[1]])
         problem = spline_bound_problem(knots_theta, knots_pressure, branch, passive, fields)

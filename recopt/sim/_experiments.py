@@ -34,9 +34,12 @@ CONFIGS: tuple[tuple[str, str], ...] = (("exact", "once"), ("exact", "paper"),
 #: Every metric skips the start-up transient, the first second (half a run shorter than
 #: 2 s): the valves start from 0.4 bar.
 SETTLE = 1.0
+#: What a configuration's name ends with when it allocates on the model's branch from a
+#: HysteresisObserver (the same allocator as the configuration without it).
+COMPENSATED_SUFFIX = "+hysteresis"
 #: The hysteresis-compensated configuration (the exact QP on the model's branch from a
 #: HysteresisObserver), run beside CONFIGS where a spec asks for it and the model has a band.
-COMPENSATED = "exact/once+hysteresis"
+COMPENSATED = "exact/once" + COMPENSATED_SUFFIX
 #: Angle sensor noise of the hysteresis experiments' rig encoder, rad (standard deviation).
 ANGLE_NOISE = 0.02 * math.pi / 180
 #: The observer's deadband: 4 standard deviations of the angle noise.
@@ -182,6 +185,43 @@ def _pam_setup(seed: int) -> tuple[Any, dict[str, Allocator]]:
     linear.extrapolation = spline.extrapolation = paper.extrapolation = "clamp"
     return plant, {"exact/linear": Allocator(linear), "nonlinear/spline": Allocator(spline),
                    SEED_METHOD: Allocator(paper, method="inverse_clip")}
+
+
+def _moves(start: float, rests: tuple[tuple[float, float], ...], speed: float
+           ) -> tuple[tuple[float, float], ...]:
+    """(time s, angle deg) waypoints: 2 s at ``start`` deg, then to each (angle deg, rest s)
+    at ``speed`` deg/s and held there for the rest."""
+    t, a = 2.0, start
+    out = [(0.0, start), (t, start)]
+    for angle, rest in rests:
+        t += abs(angle - a) / speed
+        a = angle
+        out += [(t, a), (t + rest, a)]
+        t += rest
+    return tuple(out)
+
+
+#: pam-reversals: −15° → 15° → −5° → 10° → −15° at 2 deg/s (the seed's HRI speed, §4.3)
+#: with 2.5–3 s rests (the muscle pair's range is ±30°).
+PAM_REVERSALS_SPEED = 2.0
+_PAM_REVERSALS = _moves(-15.0, ((15.0, 3.0), (-5.0, 3.0), (10.0, 3.0), (-15.0, 2.5)),
+                        PAM_REVERSALS_SPEED)
+
+
+def _pam_band_setup(seed: int) -> tuple[Any, dict[str, Allocator]]:
+    """The virtual muscle pair, measured on the rig in both sweeps, its spline model fitted
+    with the hysteresis band; the nonlinear allocator on it, without and with the
+    observer's branch."""
+    from ..model import fit
+    from ..plant import VirtualRig, pam_rig_protocol, virtual_muscle_pair
+
+    plant = virtual_muscle_pair()
+    tm = VirtualRig(plant, pam_rig_protocol(), seed=seed).measure().torque_map
+    spline = fit(tm, pressure_model="spline", hysteresis=True)
+    spline.extrapolation = "clamp"
+    alloc = Allocator(spline)
+    return plant, {"nonlinear/spline": alloc,
+                   "nonlinear/spline" + COMPENSATED_SUFFIX: alloc}
 
 
 #: fig8-delta-pressure: the seed's constant Δp and offset p₀ (§3.1, Fig. 8, Eq. 2), bar.
@@ -357,6 +397,15 @@ EXPERIMENTS: dict[str, _Spec] = {
         10.0, lambda plant: FixedLoad(15 * DEG),
         _const_demand(_sine(8.0, 8.0, 0.2), _sine(25.0, 8.0, 0.3)),
         setup=_pam_setup),
+    "pam-reversals": _Spec(
+        "the virtual pneumatic-muscle pair (Maxwell-slip friction growing with the "
+        f"pressures), the rig motor driving −15° → 15° → −5° → 10° → −15° at "
+        f"{PAM_REVERSALS_SPEED:g} deg/s with rests of 2.5–3 s, τ_d = 5 N·m, K_d = 25 N·m/rad, a "
+        "noisy angle sensor (0.02°): the nonlinear allocator on the spline model, with and "
+        "without hysteresis compensation (the model's band and the observer's branch)",
+        _PAM_REVERSALS[-1][0],
+        lambda plant: DrivenLoad(_waypoints(_PAM_REVERSALS), angle_noise=ANGLE_NOISE),
+        _const_demand(lambda t: 5.0, lambda t: 25.0), setup=_pam_band_setup, loops=True),
 }
 
 
@@ -468,7 +517,8 @@ def run_experiment(name: str, model: RECModel | None, plant: Any, out_dir: str |
         One of :data:`EXPERIMENTS`.
     model : RECModel
         The fitted model (``passive="once"``; the ``paper`` variant is derived from it).
-        Not used by an experiment with its own plant and models (``pam-torque-stiffness``).
+        Not used by an experiment with its own plant and models (``pam-torque-stiffness``,
+        ``pam-reversals``).
     plant : Plant
         The simulated actuator (likewise).
     out_dir : path, optional
@@ -518,10 +568,11 @@ def run_experiment(name: str, model: RECModel | None, plant: Any, out_dir: str |
             progress(f"simulating {key} ({i + 1}/{len(allocators)}, {duration:g} s at 1 kHz)")
         load = spec.load(plant)
         theta0 = load.theta0 if isinstance(load, FreeLoad) else 0.0
-        if key == COMPENSATED and model is not None:
-            observer = _observer(model, plant, seed)
+        compensated = key.endswith(COMPENSATED_SUFFIX)
+        if compensated:
+            observer = _observer(alloc.model, plant, seed)
         tr = simulate(plant, alloc, load, spec.demand(alloc.method, plant, alloc.model),
-                      duration, seed=seed, observer=observer if key == COMPENSATED else None,
+                      duration, seed=seed, observer=observer if compensated else None,
                       valve=valve)
         traces[key] = tr
         metrics[key] = _metrics(tr, spec.free, alloc.settings.p_min, alloc.settings.p_max,
@@ -541,13 +592,16 @@ def run_experiment(name: str, model: RECModel | None, plant: Any, out_dir: str |
     return result
 
 
-def _observer(model: RECModel, plant: Any, seed: int) -> HysteresisObserver:
+def _observer(model: Any, plant: Any, seed: int) -> HysteresisObserver:
     """The compensated configuration's observer: its width fitted to a reversal the rig
-    measures mid-range at 2 bar in both chambers, its deadband 4σ of the angle noise."""
-    from ..plant import VirtualRig
+    (sweeping the plant's range) measures mid-range at 2 bar in both chambers, its deadband
+    4σ of the angle noise."""
+    from ..plant import RigProtocol, VirtualRig
 
     lo, hi = model.theta_range
-    rev = VirtualRig(plant, seed=seed).measure_reversal(0.5 * (lo + hi) - 0.03, 2.0, 2.0)
+    a, b = plant.theta_range  # the seed's rig for the sREC (0–45°), the plant's range else
+    rig = VirtualRig(plant, RigProtocol(theta_start=a, theta_stop=b), seed=seed)
+    rev = rig.measure_reversal(0.5 * (lo + hi) - 0.03, 2.0, 2.0)
     return HysteresisObserver.fit(model, rev, deadband=DEADBAND)
 
 

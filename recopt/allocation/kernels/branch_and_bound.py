@@ -947,13 +947,14 @@ def solve(cl, tt, tp, fx, bcl, bfx, params, theta: float, z: float, tau_d: float
     ``cl``: the chambers' polynomial cells (:func:`.spline_eval.cells`, N·m); ``tt``,
     ``tp``: knot vectors (rad, bar); ``fx``: the fixed-pressure cubics
     (:func:`.spline_eval.fixed`); ``bcl``, ``bfx``: the hysteresis band's (empty without
-    one) and ``z`` the branch in [−1, 1] (0 the centre; read only with a band); ``params``: w_τ, w_K, priority code, passive (1: counted
-    once), grid points, iteration cap, and the box ``fx`` was built for, p_min, p_max
-    (bar). Returns (p1, p2, code, e11, e12, e21, e22, r1, r2): the pressures, the result
-    code and the linearisation at them ([τ, K] = E·p + r there). The code describes the
-    answer: CODE_MET if it meets the demand (each error within ``CERT_ABS`` of its
-    scale); else, if certified, CODE_NOT_UNIQUE where its linearisation is singular and
-    CODE_SATURATED elsewhere; CODE_ITERATION_CAP if not certified.
+    one) and ``z`` the branch in [−1, 1] (0 the centre; read only with a band); ``params``:
+    w_τ, w_K, priority code, passive (1: counted once), grid points, iteration cap, and the
+    box ``fx`` was built for, p_min, p_max (bar). Returns (p1, p2, code, e11, e12, e21, e22,
+    r1, r2): the pressures, the result code and the linearisation at them ([τ, K] = E·p + r
+    there). The code describes the answer: CODE_MET if it meets the demand (each error
+    within ``CERT_ABS`` of its scale); else, if certified, CODE_NOT_UNIQUE where its
+    linearisation is singular and CODE_SATURATED elsewhere; CODE_ITERATION_CAP if not
+    certified.
     """
     cache, it, v, z, base_t, base_k = on_branch(cl, tt, fx, bcl, bfx, params, theta, z)
     end = local_solve(cl, tp, fx, bfx, z, cache, it, v, base_t, base_k, params, tau_d, k_d,
