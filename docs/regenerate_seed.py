@@ -28,6 +28,7 @@ _QP = ("exact/once", "exact/once+hysteresis")
 COLUMNS: dict[str, tuple[str, ...]] = {
     "fig8-delta-pressure": ("delta_pressure/fixed", "model/once", "model/paper"),
     "pam-torque-stiffness": ("inverse_clip/paper", "exact/linear", "nonlinear/spline"),
+    "pam-reversals": ("nonlinear/spline", "nonlinear/spline+hysteresis"),
 }
 #: Metrics tabulated without a paper's number (emergent), in this order, where present.
 OTHER_METRICS = (
