@@ -439,11 +439,14 @@ def test_envelopes_and_trajectory_checks_follow_for_a_nonlinear_model(spline_mod
 
 
 def test_what_still_needs_a_parallelogram_says_so(spline_model):
-    with pytest.raises(ConfigurationError, match="one angle at a time"):
-        recopt.feasible_region(spline_model, [0.1, 0.2])
+    many = recopt.feasibility.feasible_regions(spline_model, [0.1, 0.2])
+    assert many.shape == (2,)
+    with pytest.raises(ConfigurationError, match="boundary curves are drawn one angle at a "
+                       "time"):
+        _ = many.boundary
     with pytest.raises(ConfigurationError, match="this study needs a model linear in "
-                       "pressure"):
-        recopt.feasibility.feasible_regions(spline_model, [0.1, 0.2])
+                       "pressure .*use feasible_region, which takes either family"):
+        recopt.feasibility.linear_region(spline_model, [0.1, 0.2])
 
 
 # -- issue 24, item 4: the derivatives a spline model can reach, bounded at construction ------

@@ -192,17 +192,18 @@ def feasible_region(model: ModelLike, theta: ArrayLike, p_min: float = 0.4,
     model : ModelLike
         The model (an RECModel, a SplineModel, or any ``recopt.model.ModelLike``).
     theta : float or array_like
-        Angle(s) in rad; an array gives all regions at once (vectorised; a model
-        nonlinear in pressure takes one angle).
+        Angle(s) in rad; an array gives all regions at once (vectorised, for either
+        family).
     p_min, p_max : float
         Pressure box in bar (0.4 bar floor, supply pressure).
 
     Returns
     -------
     FeasibleRegion or NonlinearRegion
-        The parallelogram of a linear model; for a nonlinear one its boundary curves
+        The parallelogram of a linear model; for a nonlinear one its sampled boundary
         (images of the box edges and of the critical set) with the same ``contains``,
-        ``distance``, ``project``, ``torque_range`` and ``stiffness_range``.
+        ``distance``, ``project``, ``torque_range``, ``stiffness_range`` and ``area``,
+        batched over the angles.
     """
     return family_of(model).load("feasible_region")(model, theta, p_min, p_max)
 
@@ -224,7 +225,7 @@ def linear_region(model: ModelLike, theta: ArrayLike, p_min: float = 0.4,
     if not family.linear_in_pressure:
         raise ConfigurationError(
             f"this study needs a model linear in pressure (its region is a parallelogram); "
-            f"this model is {family.name!r}: use feasible_region one angle at a time")
+            f"this model is {family.name!r}: use feasible_region, which takes either family")
     if not (math.isfinite(p_min) and math.isfinite(p_max) and 0 <= p_min < p_max):
         raise ConfigurationError(f"need 0 <= p_min < p_max (bar), got {p_min!r}, {p_max!r}")
     th = np.asarray(theta, dtype=float)
@@ -241,9 +242,9 @@ def linear_region(model: ModelLike, theta: ArrayLike, p_min: float = 0.4,
 
 
 def feasible_regions(model: ModelLike, thetas: ArrayLike, p_min: float = 0.4,
-                     p_max: float = 6.0) -> FeasibleRegion:
-    """All regions along an array of angles at once (same as :func:`feasible_region`;
-    linear models).
+                     p_max: float = 6.0) -> FeasibleRegion | NonlinearRegion:
+    """All regions along an array of angles at once (:func:`feasible_region` of a 1-D
+    array of angles), for either family.
 
     Parameters
     ----------
@@ -254,7 +255,7 @@ def feasible_regions(model: ModelLike, thetas: ArrayLike, p_min: float = 0.4,
     p_min, p_max : float
         The pressure box in bar.
     """
-    return linear_region(model, np.atleast_1d(np.asarray(thetas, float)), p_min, p_max)
+    return feasible_region(model, np.atleast_1d(np.asarray(thetas, float)), p_min, p_max)
 
 
 # -- polygon geometry (convex, counter-clockwise) ----------------------------------------------

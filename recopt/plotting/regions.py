@@ -249,10 +249,10 @@ def plot_regions_along_theta(model: RECModel, n: int = 10, p_min: float = 0.4,
     from matplotlib import colormaps
     from matplotlib.patches import Polygon
 
-    from ..feasibility import feasible_regions
+    from ..feasibility import linear_region
 
     th = np.linspace(*model.theta_range, n)
-    regs = feasible_regions(model, th, p_min, p_max)
+    regs = linear_region(model, th, p_min, p_max)
     fig, axes = new_figure(ncols=1, width=7.5, height=5.6)
     ax = axes[0]
     cmap = colormaps["plasma"]
