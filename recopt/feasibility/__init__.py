@@ -6,7 +6,13 @@ model; envelopes, trajectory checks, supply sensitivity, fit uncertainty and lar
 build on it, for both families, batched over angles.
 """
 
-from ._curved_region import BoundarySamples, NonlinearRegion, nonlinear_region, region_areas
+from ._curved_region import (
+    BoundarySamples,
+    NonlinearRegion,
+    boundary_samples,
+    nonlinear_region,
+    region_areas,
+)
 from ._region import CORNERS, FeasibleRegion, feasible_region, feasible_regions, linear_region
 from ._studies import (
     Envelopes,
@@ -30,6 +36,7 @@ __all__ = [
     "NonlinearRegion",
     "SweepSummary",
     "TrajectoryCheck",
+    "boundary_samples",
     "check_trajectory",
     "envelope_levels",
     "envelopes",

@@ -444,8 +444,8 @@ def _run(grid: _Grid, fn: Callable[..., Any], args: tuple[Any, ...], client: Any
             return
         from distributed import as_completed
 
-        models = client.scatter(grid.models, broadcast=True)
-        shared = client.scatter(list(args), broadcast=True)
+        models = client.scatter(grid.models, broadcast=True, hash=False)
+        shared = client.scatter(list(args), broadcast=True, hash=False)
         tasks = grid.tasks()
         window = max(4, 4 * len(client.nthreads()))
         pending: dict[Any, tuple[int, int, slice]] = {}
