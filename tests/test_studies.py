@@ -222,7 +222,7 @@ def test_a_sweep_that_cannot_fit_is_refused_before_any_work(model, monkeypatch):
     with pytest.raises(ConfigurationError, match=r"sweep: the result .* needs 1.16 TiB"):
         sweep(model, big, big, 0.0)  # this machine's memory
     with pytest.raises(ConfigurationError, match=r"sweep_summary: one chunk \(1 angle\(s\) × "
-                       r"400,000 demands\) needs about 391 MiB of working memory, more than "
+                       r"400,000 demands\) needs about 1.53 GiB of working memory, more than "
                        r"the 95.4 MiB available; split the demands"):
         sweep_summary(model, big, big, 0.0, memory_limit=10 ** 8)
     with pytest.raises(ConfigurationError, match=r"sweep: need 0 <= p_min < every supply "

@@ -338,8 +338,9 @@ def _linear_vertex_jacobian(model: Any, th: np.ndarray, corners: np.ndarray
 
 
 #: Working memory of one margin while a chunk is evaluated, bytes: above the peak that
-#: tests/test_studies.py measures (tracemalloc) for either family.
-WORK_BYTES_PER_MARGIN = 1024
+#: tests/test_studies.py measures (tracemalloc; 20 angles × 500 demands, measured 657 for
+#: the sREC's linear model and 1,100 for the muscle pair's spline model).
+WORK_BYTES_PER_MARGIN = 4096
 
 
 def _available_memory() -> int:
