@@ -583,12 +583,30 @@ def sweep_summary(model: ModelLike | Sequence[ModelLike], theta: ArrayLike,
 
     Parameters
     ----------
-    model, theta, torque, stiffness, supply, p_min, weights, chunk_size, progress, client
-        As for :func:`sweep`.
+    model : ModelLike or sequence of ModelLike
+        One or several models (either family, mixed).
+    theta : array_like
+        Angles in rad.
+    torque : array_like
+        Demanded torques in N·m (broadcast with ``stiffness``).
+    stiffness : array_like
+        Demanded stiffnesses in N·m/rad.
+    supply : array_like
+        Supply pressures in bar.
+    p_min : float
+        The floor in bar.
+    weights : (float, float)
+        ``(w_τ, w_K)`` in 1/(N·m)² and 1/(N·m/rad)², the metric of the margins.
     quantiles : array_like
         Probabilities in [0, 1] of the margin quantiles.
     tol : float
         A demand counts as reachable when its margin is at least −tol (N·m-equivalent).
+    chunk_size : int
+        About this many margins per chunk (whole angles).
+    progress : bool, optional
+        A tqdm progress bar (None: when there are more than 20 chunks).
+    client : dask.distributed.Client, optional
+        Compute and reduce the chunks on its cluster.
     memory_limit : int, optional
         Bytes the summary and one chunk's work may take (default: the memory available).
 
