@@ -6,14 +6,16 @@ side by side in one process (issue 26, item 3).
 
 For each family (the sREC's linear model, the muscle pair's spline model): envelopes
 (torque ranges at 4 stiffness levels and stiffness ranges at 3 torque levels per angle),
-margins of 25 demands per angle (``sweep``), and the vertex covariance, each once batched
-and once as ``for θ in grid: feasible_region(model, θ)...``; the two answers are checked
-equal before a time is reported. Writes ``benchmarks/results/studies.md``.
+margins of 25 demands per angle (``sweep``), and the vertex covariance, each batched and
+as ``for θ in grid: feasible_region(model, θ)...``, each timed as its least of 3 runs after
+an untimed one (first-call costs on neither side); the two answers are checked equal before
+a time is reported. Writes ``benchmarks/results/studies.md``.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import sys
@@ -29,10 +31,17 @@ from recopt.feasibility import envelopes, feasible_region, sweep, vertex_covaria
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
-def _timed(fn):
-    start = time.perf_counter()
+def _timed(fn, repeats: int = 3):
+    """``fn()``'s result and its least wall-clock time over ``repeats`` runs after one
+    untimed run (first-call costs — imports, compilation, caches — counted on neither
+    side)."""
     out = fn()
-    return out, time.perf_counter() - start
+    best = math.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return out, best
 
 
 def _models() -> dict[str, object]:
