@@ -172,6 +172,27 @@ class SplineModel:
                            passive=self.passive, extrapolation=self.extrapolation,
                            metadata=self.metadata)
 
+    def with_passive(self, passive: str) -> SplineModel:
+        """The same maps with the passive torque entering as ``passive`` (see the module
+        docstring), the band kept.
+
+        Parameters
+        ----------
+        passive : {"once", "paper"}
+            How the passive torque enters the joint torque.
+
+        Raises
+        ------
+        ModelError
+            For an unknown mode, or ``"paper"`` for a model with a hysteresis band (a band
+            counts the unpressurised friction once).
+        """
+        m = SplineModel(self.knots_theta, self.knots_pressure, *self.coefficients,
+                        passive=passive, extrapolation=self.extrapolation,
+                        metadata=self.metadata, band=self.band)
+        m.fit_report = self.fit_report
+        return m
+
     @cached_property
     def _splines(self) -> tuple[Any, ...]:
         """scipy splines of c₁, c₂ and, with a band, h₁, h₂."""

@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ModelError
-from ._model import RECModel
+from ._protocol import ModelLike
 
 __all__ = ["Validation", "validate"]
 
@@ -44,7 +44,7 @@ class Validation:
 
 
 def validate(
-    model: RECModel,
+    model: ModelLike,
     theta: ArrayLike,
     p1: ArrayLike,
     p2: ArrayLike,
@@ -55,8 +55,8 @@ def validate(
 
     Parameters
     ----------
-    model : RECModel
-        The model to check.
+    model : ModelLike
+        The model to check (either family: its ``torque`` and ``stiffness``).
     theta : array_like
         Joint angles in rad.
     p1, p2 : array_like
