@@ -14,8 +14,8 @@ from pathlib import Path
 
 from .outputs import IS_A_FOLDER, NOT_A_FOLDER, nearest_existing
 
-__all__ = ["figure_path", "finite_float", "nonnegative_int", "output_dir", "output_file",
-           "positive_int", "time_scale"]
+__all__ = ["figure_path", "finite_float", "knot_counts", "nonnegative_int", "output_dir",
+           "output_file", "positive_int", "time_scale"]
 
 
 def nonnegative_int(text: str) -> int:
@@ -35,6 +35,19 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {value}")
     return value
+
+
+def knot_counts(text: str) -> tuple[int, int]:
+    """Two whole numbers >= 0, ``NT,NP``: a spline's interior knots in angle and pressure."""
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"expected two whole numbers NT,NP (interior knots "
+                                         f"in angle and in pressure, e.g. 8,6), got {text!r}")
+    try:
+        return nonnegative_int(parts[0].strip()), nonnegative_int(parts[1].strip())
+    except argparse.ArgumentTypeError as e:
+        raise argparse.ArgumentTypeError(f"{e} in {text!r} (NT,NP: interior knots in angle "
+                                         "and in pressure)") from None
 
 
 def finite_float(text: str) -> float:

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import argparse
 import math
+import textwrap
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .arg_types import output_dir, output_file
+from .arg_types import knot_counts, nonnegative_int, output_dir, output_file
 from .options import add_force, add_quiet
 from .outputs import OutputPlan
-from .text import FIT_HEADER, fit_rows, progress, table
+from .text import FIT_HEADER, SPLINE_FIT_HEADER, fit_rows, progress, spline_fit_rows, table
 
 if TYPE_CHECKING:
     from .parser import Commands
@@ -25,8 +26,10 @@ REPORT_FILES = ("torque_map.png", "fit.png", "residuals.png", "stiffness.png",
 def add_parser(commands: Commands) -> None:
     """Add ``fit`` to the ``recopt`` parser's ``commands``."""
     f = commands.add_parser("fit", help="fit a model to a torque-map CSV",
-                            description="Fit τᵢ = αᵢ(θ)pᵢ + βᵢ(θ) to a torque-map CSV (columns "
-                            "chamber, theta_deg, pressure_bar, torque_nm[, sweep]).")
+                            description="Fit τᵢ = αᵢ(θ)pᵢ + βᵢ(θ) (--pressure-model linear, "
+                            "the default) or a cubic spline in angle and pressure per chamber "
+                            "(--pressure-model spline) to a torque-map CSV (columns chamber, "
+                            "theta_deg, pressure_bar, torque_nm[, sweep]).")
     f.add_argument("csv", help="torque-map CSV file")
     add_force(f)
     add_quiet(f)
@@ -34,8 +37,17 @@ def add_parser(commands: Commands) -> None:
                    help="model JSON file to write")
     f.add_argument("--report", metavar="DIR", type=output_dir,
                    help="also write figures into DIR")
-    f.add_argument("--alpha-degree", type=int, default=4, help="degree of α (default: 4)")
-    f.add_argument("--beta-degree", type=int, default=5, help="degree of β (default: 5)")
+    f.add_argument("--pressure-model", choices=("linear", "spline"), default="linear",
+                   help="the model family: linear in each chamber's pressure (the seed's, "
+                   "default) or a spline in angle and pressure (pneumatic muscles; the linear "
+                   "fit's report suggests it when its residuals show structure in pressure)")
+    f.add_argument("--knots", type=knot_counts, metavar="NT,NP",
+                   help="--pressure-model spline: interior knots in angle and in pressure "
+                   "(default: chosen by the fit from the data; its report says how)")
+    f.add_argument("--alpha-degree", type=nonnegative_int, default=None,
+                   help="--pressure-model linear: degree of α (default: 4)")
+    f.add_argument("--beta-degree", type=nonnegative_int, default=None,
+                   help="--pressure-model linear: degree of β (default: 5)")
     f.add_argument("--passive", choices=("once", "paper"), default="once",
                    help="count the passive torque once (default) or as seed Eq. 8")
     f.add_argument("--extrapolation", choices=("raise", "warn", "clamp"), default="raise",
@@ -69,23 +81,82 @@ def run(args: argparse.Namespace) -> int:
     from ..data import TorqueMap
     from ..model import fit
 
+    family = _family_arguments(args)
     tm = TorqueMap.from_csv(args.csv)
-    model = fit(tm, alpha_degree=args.alpha_degree, beta_degree=args.beta_degree,
-                passive=args.passive, hysteresis=args.hysteresis,
+    model = fit(tm, passive=args.passive, hysteresis=args.hysteresis,
                 check_semantics=not args.no_semantic_checks,
-                extrapolation=args.extrapolation)
+                extrapolation=args.extrapolation, pressure_model=args.pressure_model,
+                **family)
     path = model.save(args.output)
     lo, hi = (math.degrees(v) for v in model.theta_range)
     print(f"recopt fit: {len(tm)} rows from {args.csv}, valid {lo:g}..{hi:g} deg, "
-          f"passive={model.passive!r}")
-    print(table(fit_rows(model.fit_report), FIT_HEADER))
-    for b in model.fit_report.band or ():
-        print(f"  hysteresis band, chamber {b.chamber}: mean half gap {b.mean_half_gap:.3g} "
-              f"N·m, RMSE {b.rmse:.3g} N·m, max {b.max_error:.3g} N·m ({b.n_points} points)")
+          f"passive={model.passive!r}, pressure model {args.pressure_model}")
+    report = model.fit_report
+    if args.pressure_model == "spline":
+        print(table(spline_fit_rows(report), SPLINE_FIT_HEADER))
+        for line in _spline_report_lines(report):
+            print(f"  {line}")
+    else:
+        print(table(fit_rows(report), FIT_HEADER))
+        for b in report.band or ():
+            print(f"  hysteresis band, chamber {b.chamber}: mean half gap "
+                  f"{b.mean_half_gap:.3g} N·m, RMSE {b.rmse:.3g} N·m, max {b.max_error:.3g} "
+                  f"N·m ({b.n_points} points)")
+        hint = report.pressure_structure_hint
+        if hint is not None:
+            print(textwrap.fill(f"note: {hint}", 96, initial_indent="  ",
+                                subsequent_indent="    "))
     print(f"  model written to {path}")
     if args.report:
         _write_report(args, tm, model)
     return 0
+
+
+def _family_arguments(args: argparse.Namespace) -> dict[str, Any]:
+    """The family's own options as :func:`recopt.fit` keywords; the other family's refused
+    in the command's words."""
+    from ..errors import ConfigurationError
+
+    if args.pressure_model == "spline":
+        given = [o for o, v in (("--alpha-degree", args.alpha_degree),
+                                ("--beta-degree", args.beta_degree)) if v is not None]
+        if given:
+            verb = "sets" if len(given) == 1 else "set"
+            raise ConfigurationError(f"{' and '.join(given)} {verb} the linear model's "
+                                     "polynomials; a spline model's resolution is set by "
+                                     "--knots NT,NP (or drop --pressure-model spline)")
+        if args.hysteresis:
+            raise ConfigurationError("--hysteresis fits a band to the linear model; it is not "
+                                     "available with --pressure-model spline")
+        return {"knots": args.knots}
+    if args.knots is not None:
+        raise ConfigurationError("--knots sets a spline model's resolution; add "
+                                 "--pressure-model spline, or set the linear model's with "
+                                 "--alpha-degree and --beta-degree")
+    return {"alpha_degree": 4 if args.alpha_degree is None else args.alpha_degree,
+            "beta_degree": 5 if args.beta_degree is None else args.beta_degree}
+
+
+def _spline_report_lines(report: Any) -> list[str]:
+    """What a spline fit's report holds beside its per-chamber table: each of its other
+    fields (the knots, how they were chosen and what that choice validated to, ...) as
+    ``name: value``, whatever the report type carries."""
+    import dataclasses
+
+    lines = []
+    for f in dataclasses.fields(report):
+        if f.name == "chambers":
+            continue
+        value = getattr(report, f.name)
+        if isinstance(value, float):
+            value = f"{value:.4g}"
+        elif isinstance(value, (tuple, list)) and all(isinstance(v, (int, float))
+                                                      for v in value):
+            value = ", ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in value)
+        elif not isinstance(value, (str, int, bool)) and value is not None:
+            continue  # arrays and nested records: in the model file's metadata
+        lines.append(f"{f.name.replace('_', ' ')}: {value}")
+    return lines
 
 
 def _write_report(args: argparse.Namespace, tm: Any, model: Any) -> None:

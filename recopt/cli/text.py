@@ -8,10 +8,13 @@ import sys
 from collections.abc import Callable, Sequence
 from typing import Any
 
-__all__ = ["FIT_HEADER", "fit_rows", "json_safe", "one_line", "progress", "table"]
+__all__ = ["FIT_HEADER", "SPLINE_FIT_HEADER", "fit_rows", "json_safe", "one_line", "progress",
+           "spline_fit_rows", "table"]
 
 #: The columns of :func:`fit_rows`.
 FIT_HEADER = ["chamber", "points", "RMSE [N·m]", "max [N·m]", "R²", "cond(scaled)"]
+#: The columns of :func:`spline_fit_rows`.
+SPLINE_FIT_HEADER = ["chamber", "points", "coefficients", "RMSE [N·m]", "max [N·m]", "R²"]
 
 
 def table(rows: Sequence[Sequence[object]], header: Sequence[str]) -> str:
@@ -27,6 +30,13 @@ def fit_rows(report: Any) -> list[list[str]]:
     """One :func:`table` row per chamber of a fit report (columns :data:`FIT_HEADER`)."""
     return [[c.chamber, c.n_points, f"{c.rmse:.3f}", f"{c.max_error:.3f}", f"{c.r2:.5f}",
              f"{c.condition_scaled:.3g}"] for c in report.chambers]
+
+
+def spline_fit_rows(report: Any) -> list[list[str]]:
+    """One :func:`table` row per chamber of a spline fit report (columns
+    :data:`SPLINE_FIT_HEADER`)."""
+    return [[c.chamber, c.n_points, c.n_coefficients, f"{c.rmse:.3f}", f"{c.max_error:.3f}",
+             f"{c.r2:.5f}"] for c in report.chambers]
 
 
 def json_safe(value: Any) -> Any:

@@ -22,8 +22,9 @@ from ._schema import saveable_text
 if TYPE_CHECKING:
     from ..data import TorqueMap
 
-__all__ = ["CONDITION_WARN", "OUTLIER_Z", "R2_WARN", "BandFit", "ChamberFit", "FitReport",
-           "design_matrix", "fit_linear_family"]
+__all__ = ["CONDITION_WARN", "OUTLIER_Z", "PRESSURE_STRUCTURE_P", "PRESSURE_STRUCTURE_WARN",
+           "R2_WARN", "BandFit", "ChamberFit", "FitReport", "design_matrix",
+           "fit_linear_family", "pressure_structure"]
 
 #: A chamber's R² below this gives a FitWarning: far below what a sound map fits to (see
 #: docs/model.md), what a sign, unit or data mistake leaves.
@@ -34,6 +35,21 @@ OUTLIER_Z = 8.0
 #: A condition number of the scaled design matrix above this gives a FitWarning: the
 #: coefficients then lose ≥ 8 of their 16 digits to round-off and noise.
 CONDITION_WARN = 1e8
+#: The pressure-structure test (:func:`pressure_structure`) adds terms ``x^j·u^m`` to a
+#: chamber's linear model, u = p / p_top, for j ≤ PRESSURE_TERMS_ANGLE_DEGREE and m in
+#: PRESSURE_TERMS_POWERS: smooth, and outside the seed's model, which is affine in pressure.
+PRESSURE_TERMS_ANGLE_DEGREE = 2
+PRESSURE_TERMS_POWERS = (2, 3)
+#: A chamber's residuals show structure in pressure when the part those terms explain has
+#: an RMS of at least this fraction of the chamber torque's standard deviation (and the
+#: F-test is significant, :data:`PRESSURE_STRUCTURE_P`). Calibrated on the virtual rig
+#: (benchmarks/calibrate_pressure_structure.py, its numbers in
+#: benchmarks/results/pressure_structure.md): every muscle map of the actuator corpus and
+#: the virtual muscle pair lie above it, the virtual sREC (the seed's REC) measured with
+#: sensor noise below it.
+PRESSURE_STRUCTURE_WARN = 0.01
+#: The F-test's p-value below which the pressure terms' improvement is not chance.
+PRESSURE_STRUCTURE_P = 1e-3
 #: The fit's FitWarnings name the line that called :func:`recopt.fit`: the warning's own
 #: helper, the family's fit and the dispatcher lie between.
 _CALLER = 4
@@ -69,6 +85,14 @@ class ChamberFit(Downweighted):
         fit); ``rmse`` and ``r2`` are weighted by them, ``max_error`` is over all points.
     robust_sigma : float
         Robust standard deviation of the residuals (:func:`robust_scale`), N·m.
+    pressure_structure : float
+        RMS of the part of the residuals that terms nonlinear in pressure explain, as a
+        fraction of the torque's standard deviation (:func:`pressure_structure`; NaN
+        where the map cannot tell, e.g. two pressure levels).
+    pressure_structure_share : float
+        The share of the residuals' variance those terms explain, in [0, 1].
+    pressure_structure_pvalue : float
+        The F-test's p-value of those terms over the fitted model.
     """
 
     chamber: int
@@ -87,6 +111,17 @@ class ChamberFit(Downweighted):
     condition_deg: float
     weights: np.ndarray | None = None
     robust_sigma: float = math.nan
+    pressure_structure: float = math.nan
+    pressure_structure_share: float = math.nan
+    pressure_structure_pvalue: float = math.nan
+
+    @property
+    def shows_pressure_structure(self) -> bool:
+        """Whether the residuals show structure in pressure: the pressure terms' part at
+        least :data:`PRESSURE_STRUCTURE_WARN` of the torque's spread, and significant
+        (p-value below :data:`PRESSURE_STRUCTURE_P`)."""
+        return bool(self.pressure_structure >= PRESSURE_STRUCTURE_WARN
+                    and self.pressure_structure_pvalue < PRESSURE_STRUCTURE_P)
 
 
 @dataclass(frozen=True)
@@ -128,6 +163,23 @@ class FitReport:
     beta_degree: int
     band: tuple[BandFit, BandFit] | None = None
     band_degrees: tuple[int, int] | None = None
+
+    @property
+    def pressure_structure_hint(self) -> str | None:
+        """One sentence when a chamber's residuals show structure in pressure
+        (:attr:`ChamberFit.shows_pressure_structure`): the numbers that show it and the
+        suggestion to fit the spline family; None otherwise."""
+        shown = [c for c in self.chambers if c.shows_pressure_structure]
+        if not shown:
+            return None
+        parts = [f"chamber {c.chamber}: {100 * c.pressure_structure:.1f} % of its torque's "
+                 f"spread, {100 * c.pressure_structure_share:.0f} % of its residual variance "
+                 f"(F-test p = {c.pressure_structure_pvalue:.1e})" for c in shown]
+        return ("the residuals show structure in pressure — terms nonlinear in pressure "
+                "explain " + "; ".join(parts) + f" (the threshold: "
+                f"{100 * PRESSURE_STRUCTURE_WARN:g} % of the spread): the torque is not "
+                "linear in pressure; fit pressure_model='spline' (recopt fit "
+                "--pressure-model spline)")
 
     def summary(self) -> dict[str, dict[str, float]]:
         """Per chamber RMSE, max error (N·m), R² and condition numbers (and the band's
@@ -306,6 +358,7 @@ def _fit_chamber(avg: TorqueMap, c: int, name: str, center: float, scale: float,
     rmse, r2, rss = fit_quality(y, resid, weights)
     cov = _covariance(A, weights, rss / (n - k))
     stderr = np.sqrt(np.diag(cov))
+    structure, share, pvalue = pressure_structure(A, x, p, y, resid, weights)
     chamber_fit = ChamberFit(
         chamber=c,
         n_points=n,
@@ -325,8 +378,68 @@ def _fit_chamber(avg: TorqueMap, c: int, name: str, center: float, scale: float,
                                                          alpha_degree, beta_degree))),
         weights=weights,
         robust_sigma=robust_scale(resid)[1],
+        pressure_structure=structure,
+        pressure_structure_share=share,
+        pressure_structure_pvalue=pvalue,
     )
     return (sol[: alpha_degree + 1], sol[alpha_degree + 1:]), chamber_fit
+
+
+def pressure_structure(A: np.ndarray, x: np.ndarray, p: np.ndarray, y: np.ndarray,
+                       resid: np.ndarray,
+                       weights: np.ndarray | None) -> tuple[float, float, float]:
+    """How much of a chamber's residuals a smooth function nonlinear in pressure explains.
+
+    The fitted model (columns ``A``) is extended by the terms ``x^j·u^m`` (u = p/p_top,
+    j ≤ :data:`PRESSURE_TERMS_ANGLE_DEGREE`, m in :data:`PRESSURE_TERMS_POWERS`) and
+    refitted to the residuals with the fit's weights: the weighted residual sum of squares
+    falls from RSS₀ to RSS₁. A nested least-squares comparison, so the F-test applies.
+
+    Parameters
+    ----------
+    A : ndarray
+        The fit's design matrix (n, k).
+    x : ndarray
+        Scaled angle of each point, in [−1, 1].
+    p : ndarray
+        Pressure of each point, bar.
+    y : ndarray
+        Measured torque of each point, N·m.
+    resid : ndarray
+        Residual measured − fitted of each point, N·m.
+    weights : ndarray or None
+        The fit's weights (None: all 1).
+
+    Returns
+    -------
+    structure : float
+        √((RSS₀ − RSS₁)/TSS), TSS the weighted sum of squares of ``y`` about its mean: the
+        RMS of what the pressure terms explain as a fraction of the torque's spread.
+    share : float
+        (RSS₀ − RSS₁)/RSS₀, the share of the residual variance they explain.
+    pvalue : float
+        The F-test's p-value of the added terms. All three NaN where the terms add no
+        rank (fewer than three pressure levels) or no degrees of freedom are left.
+    """
+    import scipy.linalg
+    import scipy.stats
+
+    w = np.ones_like(y) if weights is None else weights
+    sw = np.sqrt(w)
+    u = p / max(float(np.max(np.abs(p))), 1e-300)
+    va = np.vander(x, PRESSURE_TERMS_ANGLE_DEGREE + 1, increasing=True)
+    X = np.hstack([A, *(va * (u**m)[:, None] for m in PRESSURE_TERMS_POWERS)])
+    sol, _, rank, _ = scipy.linalg.lstsq(X * sw[:, None], resid * sw, lapack_driver="gelsd")
+    q, dof = rank - A.shape[1], y.size - rank
+    rss0 = float(np.sum(w * resid**2))
+    rss1 = float(np.sum(w * (resid - X @ sol) ** 2))
+    mean = float(np.sum(w * y) / np.sum(w))
+    tss = float(np.sum(w * (y - mean) ** 2))
+    if q <= 0 or dof <= 0 or not rss0 > 0.0 or not tss > 0.0:
+        return math.nan, math.nan, math.nan
+    gain = max(rss0 - rss1, 0.0)
+    f = (gain / q) / (rss1 / dof) if rss1 > 0.0 else math.inf
+    return (math.sqrt(gain / tss), gain / rss0, float(scipy.stats.f.sf(f, q, dof)))
 
 
 def _covariance(A: np.ndarray, weights: np.ndarray, sigma2: float) -> np.ndarray:

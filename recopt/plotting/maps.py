@@ -22,7 +22,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from ..data import TorqueMap
-    from ..model import FitReport, RECModel, Validation
+    from ..model import FitReport, ModelLike, Validation
 
 __all__ = ["MAX_PRESSURE_LEVELS", "plot_fit", "plot_hysteresis", "plot_pressure_fits",
            "plot_residuals", "plot_torque_map", "plot_validation"]
@@ -123,7 +123,16 @@ def plot_torque_map(torque_map: TorqueMap, title: str | None = None) -> Figure:
     return fig
 
 
-def plot_fit(model: RECModel, torque_map: TorqueMap) -> Figure:
+def _fit_title(model: ModelLike, c: int) -> str:
+    """The title of chamber ``c``'s panel of :func:`plot_fit`: the model's form."""
+    if hasattr(model, "alpha"):
+        return (f"chamber {c}: α{c}(θ)·p + β{c}(θ), degrees "
+                f"{model.alpha[c - 1].size - 1}/{model.beta[c - 1].size - 1}")
+    n_t, n_p = (int(k.size) - 8 for k in (model.knots_theta, model.knots_pressure))
+    return f"chamber {c}: cubic spline in (θ, p), {n_t}×{n_p} interior knots"
+
+
+def plot_fit(model: ModelLike, torque_map: TorqueMap) -> Figure:
     """Fitted chamber polynomials over the averaged measurements (seed Fig. 9)."""
     from matplotlib import colormaps
 
@@ -152,8 +161,7 @@ def plot_fit(model: RECModel, torque_map: TorqueMap) -> Figure:
                         color=colors[p])
                 ax.plot(th * DEG_PER_RAD, model.chamber_torque(c, th, p), lw=1.6,
                         color=colors[p], label=f"{p:g} bar")
-            ax.set_title(f"chamber {c}: α{c}(θ)·p + β{c}(θ), degrees "
-                         f"{model.alpha[c - 1].size - 1}/{model.beta[c - 1].size - 1}")
+            ax.set_title(_fit_title(model, c))
         ax.set_xlabel("joint angle θ [deg]")
         ax.set_ylabel(f"torque τ{c} [N·m]")
         ax.grid(alpha=0.3)
