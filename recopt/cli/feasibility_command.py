@@ -16,7 +16,7 @@ from .outputs import OutputPlan
 from .text import table
 
 if TYPE_CHECKING:
-    from ..model import RECModel
+    from ..model import ModelLike, RECModel
     from .parser import Commands
 
 __all__ = ["MAX_LEVELS", "add_parser"]
@@ -59,10 +59,11 @@ def plan(args: argparse.Namespace) -> OutputPlan:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``feasibility``: the set at ``--theta-deg``, else the envelopes."""
-    from ..model import RECModel
+    """Run ``feasibility``: the set at ``--theta-deg``, else the envelopes (either model
+    family)."""
+    from ..model import load
 
-    model = RECModel.load(args.model)
+    model = load(args.model)
     if args.p_max <= args.p_min:
         print(f"recopt feasibility: error: --p-max ({args.p_max:g} bar) must exceed "
               f"--p-min ({args.p_min:g} bar)", file=sys.stderr)
@@ -76,6 +77,10 @@ def run(args: argparse.Namespace) -> int:
               "envelopes over the range; with --theta-deg the whole set at that angle is "
               "shown: drop one or the other", file=sys.stderr)
         return 2
+    from ..allocation import family_of
+
+    if not family_of(model).linear_in_pressure:
+        return _curved_set_at_angle(args, model)
     return _set_at_angle(args, model)
 
 
@@ -120,7 +125,45 @@ def _set_at_angle(args: argparse.Namespace, model: RECModel) -> int:
     return 0
 
 
-def _envelopes(args: argparse.Namespace, model: RECModel, k_levels: Any,
+def _curved_set_at_angle(args: argparse.Namespace, model: ModelLike) -> int:
+    """The attainable set at ``--theta-deg`` of a model nonlinear in pressure: the images
+    of the box's corners, the set's ranges and its figure."""
+    import numpy as np
+
+    from ..feasibility import feasible_region
+
+    theta = angle_in_range(args, model, "the set shown is the one at")
+    lo, hi = model.theta_range
+    theta = min(max(theta, lo), hi)
+    reg = feasible_region(model, theta, args.p_min, args.p_max)
+    print(f"recopt feasibility: attainable set at θ = {math.degrees(theta):g}° for "
+          f"{args.p_min:g}–{args.p_max:g} bar (nonlinear in pressure: a curved set, bounded "
+          f"by the images of the box's edges and of {len(reg.boundary) - 4} critical "
+          "curve(s))")
+    corners = [(args.p_min, args.p_min), (args.p_max, args.p_min), (args.p_max, args.p_max),
+               (args.p_min, args.p_max)]
+    rows = []
+    for c1, c2 in corners:
+        tau, k = float(model.torque(theta, c1, c2)), float(model.stiffness(theta, c1, c2))
+        rows.append([f"({c1:g}, {c2:g})", f"{tau:.3f}", f"{k:.3f}", f"{math.radians(k):.4f}"])
+    print(table(rows, ["p1, p2 [bar]", "τ [N·m]", "K [N·m/rad]", "K [N·m/deg]"]))
+    points = np.concatenate(reg.boundary)
+    tmin, tmax = float(points[:, 0].min()), float(points[:, 0].max())
+    kmin, kmax = float(points[:, 1].min()), float(points[:, 1].max())
+    print(f"  torque {tmin:.2f} … {tmax:.2f} N·m; stiffness {kmin:.2f} … {kmax:.2f} N·m/rad "
+          f"({math.radians(kmin):.3f} … {math.radians(kmax):.3f} N·m/deg)")
+    if args.plot:
+        from .. import plotting
+        from .._atomic import save_figure
+
+        save_figure(plotting.plot_region(model, theta, p_min=args.p_min,
+                                         supplies=[args.p_max] if args.p_max != 6.0 else []),
+                    args.plot, dpi=110)
+        print(f"  figure written to {args.plot}")
+    return 0
+
+
+def _envelopes(args: argparse.Namespace, model: ModelLike, k_levels: Any,
                t_levels: Any) -> int:
     """The envelopes over the working range, at the given or the model's own levels."""
     import textwrap

@@ -16,7 +16,7 @@ from .style import DEG_PER_RAD, add_rad_axis, new_figure, number_text
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from ..model import RECModel
+    from ..model import ModelLike, RECModel
     from ..plant import VirtualSREC
 
 __all__ = ["plot_envelopes", "plot_region", "plot_regions_along_theta",
@@ -122,10 +122,21 @@ def plot_region(
     Each demand (τ N·m, K N·m/rad) is drawn with the bounded QP's answer (its weighted
     projection) and the clipped inversion's. ``supplies`` adds the regions for other supply
     pressures; ``uncertainty`` draws 2σ ellipses of the vertices from the fit covariance.
+    For a model nonlinear in pressure the set is curved: it is drawn as the image of the
+    pressure box, without demands or ellipses.
     """
     from matplotlib.patches import Ellipse, Polygon
 
-    from ..allocation import Allocator
+    from ..allocation import Allocator, family_of
+
+    if not family_of(model).linear_in_pressure:
+        if demands or uncertainty:
+            from ..errors import ConfigurationError
+
+            raise ConfigurationError("plot_region draws demands and fit uncertainty for a "
+                                     "model linear in pressure only; for this curved set, "
+                                     "call it without demands= and uncertainty=")
+        return _plot_curved_region(model, theta, p_min, (*supplies, 6.0))
     from ..feasibility import linear_region as feasible_region
     from ..feasibility import vertex_covariance
 
@@ -181,6 +192,79 @@ def plot_region(
     ax.grid(alpha=0.3)
     # below the axes: demands outside the set would hide under a legend inside it
     ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncols=3)
+    return fig
+
+
+#: Cells per side of the pressure grid whose image fills a curved attainable set.
+CURVED_GRID = 48
+
+
+def _plot_curved_region(model: ModelLike, theta: float, p_min: float = 0.4,
+                       supplies: Sequence[float] = (6.0,)) -> Figure:
+    """The attainable (τ, K) set at one angle of a model nonlinear in pressure.
+
+    The set is the image of the pressure box, folded where the model's E is singular (a
+    muscle's slack region): it is filled as the image of a ``CURVED_GRID``² grid of
+    pressure cells, outlined by the images of the box's edges and of the critical curves
+    (:func:`recopt.feasibility.feasible_region`), with the box's corners marked. The last
+    of ``supplies`` (bar) is filled; the others are outlined.
+
+    Parameters
+    ----------
+    model : ModelLike
+        A model nonlinear in pressure.
+    theta : float
+        Angle in rad.
+    p_min : float
+        Pressure floor in bar.
+    supplies : sequence of float
+        Supply pressures in bar (the box's upper end), each drawn.
+    """
+    from matplotlib.collections import PolyCollection
+
+    from ..feasibility import feasible_region
+
+    fig, axes = new_figure(ncols=1, width=7.5, height=5.6)
+    ax = axes[0]
+    supplies = list(dict.fromkeys(float(s) for s in supplies))
+    for i, supply in enumerate(supplies):
+        main = i == len(supplies) - 1
+        reg = feasible_region(model, theta, p_min, supply)
+        label = f"attainable, {p_min:g}–{supply:g} bar"
+        if main:
+            g = np.linspace(p_min, supply, CURVED_GRID + 1)
+            P1, P2 = np.meshgrid(g, g, indexing="ij")
+            tau = np.asarray(model.torque(theta, P1, P2))
+            k = np.asarray(model.stiffness(theta, P1, P2)) / DEG_PER_RAD
+            quads = np.stack([np.stack([tau[:-1, :-1], tau[1:, :-1], tau[1:, 1:], tau[:-1, 1:]],
+                                       -1),
+                              np.stack([k[:-1, :-1], k[1:, :-1], k[1:, 1:], k[:-1, 1:]], -1)],
+                             -1).reshape(-1, 4, 2)
+            ax.add_collection(PolyCollection(quads, fc="#92c5de", ec="none", alpha=0.5,
+                                             label=label))
+        for j, curve in enumerate(reg.boundary):
+            edge = j < 4  # the box's four edges come first, then the critical curves
+            ax.plot(curve[:, 0], curve[:, 1] / DEG_PER_RAD, "-" if main else "--",
+                    color="#2166ac" if edge else "#b2182b", lw=(2 if main else 1) if edge else 1,
+                    label=(label if not main and j == 0 else
+                           None if not main or j not in (0, 4) else
+                           "image of the box's edges" if edge else
+                           "image of the critical set (det E = 0)"))
+        if main:
+            for c1, c2 in ((p_min, p_min), (supply, p_min), (supply, supply), (p_min, supply)):
+                t = float(model.torque(theta, c1, c2))
+                kk = float(model.stiffness(theta, c1, c2)) / DEG_PER_RAD
+                ax.plot(t, kk, "o", color="#2166ac", ms=4)
+                ax.annotate(f"p = ({number_text(c1)}, {number_text(c2)})", (t, kk), fontsize=7,
+                            textcoords="offset points", xytext=(4, 4))
+    ax.autoscale_view()
+    ax.set_xlabel("joint torque τ [N·m]")
+    ax.set_ylabel("joint stiffness K [N·m/deg]")
+    add_rad_axis(ax)
+    ax.set_title("Attainable torque–stiffness set at θ = "
+                 f"{number_text(math.degrees(theta), '.1f')}° (model nonlinear in pressure)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncols=2)
     return fig
 
 
