@@ -8,7 +8,7 @@ import math
 import os
 import re
 import unicodedata
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike
 from ..errors import TorqueMapError
 
 __all__ = ["MAX_COLUMNS", "MAX_CSV_BYTES", "MAX_FIELD_CHARS", "REQUIRED_COLUMNS", "SWEEPS",
-           "HysteresisEstimate", "TorqueMap"]
+           "CsvSchema", "HysteresisEstimate", "TorqueMap", "read_columns"]
 
 #: Columns every torque-map CSV must have, in the order :meth:`TorqueMap.to_csv` writes them.
 REQUIRED_COLUMNS: tuple[str, ...] = ("chamber", "theta_deg", "pressure_bar", "torque_nm")
@@ -320,22 +320,7 @@ class TorqueMap:
         """
         path = Path(path)
         name = str(path)
-        data = _read_bytes(path, name)
-        start = len(_BOM) if data.startswith(_BOM) else 0
-        if _NONBLANK.search(data, start) is None:
-            raise TorqueMapError(f"{name}: the file is empty; expected a header line with "
-                                 f"columns {', '.join(REQUIRED_COLUMNS)}")
-        # a file without quotes (every rig's) is parsed vectorised; quoting needs the csv
-        # module's state machine, row by row
-        parsed = _parse_fast(data, start, name) if len(data) >= _FAST_BYTES else None
-        if parsed is None:
-            parse = _parse_plain if data.find(b'"', start) < 0 else _parse_quoted
-            _, cols = parse(data, start, name)
-            del data
-            parsed = cols.finish()
-        else:
-            del data
-        numeric, texts, lines = parsed
+        numeric, texts, lines = read_columns(path, TORQUE_MAP_CSV)
         where = _Where(name, lines)
         extra = {h: v for h, v in texts.items() if h not in _OPTIONAL}
         theta = numeric["theta_deg"]
@@ -375,6 +360,61 @@ class TorqueMap:
 
 
 # -- the CSV parser --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class CsvSchema:
+    """What the CSV parser reads a file as: a torque map, or another table of numbers
+    under the same rules (UTF-8, :data:`MAX_CSV_BYTES`, :data:`MAX_FIELD_CHARS`,
+    :data:`MAX_COLUMNS`, the number grammar, non-finite values refused, file, line,
+    column and value in every error).
+
+    Attributes
+    ----------
+    what : str
+        What such a file is, for messages ("torque-map CSV").
+    expected : str
+        The header it needs, for the message of an empty file.
+    numeric : callable
+        ``numeric(header, name)``: the header checked (raising TorqueMapError naming
+        ``name``, line 1), returns the numeric columns in the order they are returned;
+        every other column is read as text.
+    """
+
+    what: str
+    expected: str
+    numeric: Callable[[list[str], str], tuple[str, ...]]
+
+
+def read_columns(path: Path, schema: CsvSchema) -> tuple[
+        dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray]:
+    """The columns of the CSV file ``path`` by ``schema``: (numeric column → float array,
+    text column → object array of str, file line of each data row).
+
+    Raises
+    ------
+    TorqueMapError
+        Whatever makes the file unreadable by the schema, naming the file, the line, the
+        column and the value.
+    OSError
+        If the file cannot be read.
+    """
+    name = str(path)
+    data = _read_bytes(path, name, schema.what)
+    start = len(_BOM) if data.startswith(_BOM) else 0
+    if _NONBLANK.search(data, start) is None:
+        raise TorqueMapError(f"{name}: the file is empty; expected a header line with "
+                             f"{schema.expected}")
+    # a file without quotes (every rig's) is parsed vectorised; quoting needs the csv
+    # module's state machine, row by row
+    parsed = _parse_fast(data, start, name, schema) if len(data) >= _FAST_BYTES else None
+    if parsed is None:
+        parse = _parse_plain if data.find(b'"', start) < 0 else _parse_quoted
+        _, cols = parse(data, start, name, schema)
+        del data
+        parsed = cols.finish()
+    else:
+        del data
+    return parsed
+
 #: Bytes a block of the file is parsed in (extended to the end of its last line): the
 #: parser's scratch memory is a few dozen times this, independent of the file's size.
 _BLOCK_BYTES = 1 << 18
@@ -684,11 +724,12 @@ def _check_duplicates(
 class _Columns:
     """Per-column accumulators of the parsed data rows, block by block."""
 
-    def __init__(self, header: list[str], name: str) -> None:
+    def __init__(self, header: list[str], name: str, numeric: tuple[str, ...]) -> None:
         self.header = header
         self.name = name
-        self.numeric_index = [header.index(c) for c in ("chamber", *_NUMERIC)]
-        self.text_index = [j for j, h in enumerate(header) if h not in REQUIRED_COLUMNS]
+        self.numeric_names = numeric
+        self.numeric_index = [header.index(c) for c in numeric]
+        self.text_index = [j for j, h in enumerate(header) if h not in numeric]
         self.numbers: list[list[np.ndarray]] = [[] for _ in self.numeric_index]
         self.texts: dict[int, list[np.ndarray]] = {j: [] for j in self.text_index}
         # one string object for all equal short cells: a cell of 2 or 3 bytes of file would
@@ -721,7 +762,7 @@ class _Columns:
         if self.n == 0:
             raise TorqueMapError(f"{self.name}: the file has a header but no data rows")
         lines = np.concatenate(self.lines)
-        for k, col in enumerate(("chamber", *_NUMERIC)):
+        for k, col in enumerate(self.numeric_names):
             if k in self.bad:
                 row, _, cell = self.bad[k]
                 where = _Where(self.name, lines)
@@ -730,7 +771,7 @@ class _Columns:
                            "1.5, -2 or 3e-4)")
                 raise TorqueMapError(where.cell(row, col, cell, problem))
         numeric = {}
-        for k, col in enumerate(("chamber", *_NUMERIC)):
+        for k, col in enumerate(self.numeric_names):
             numeric[col] = np.concatenate(self.numbers[k])
             self.numbers[k] = []
         texts = {}
@@ -740,19 +781,35 @@ class _Columns:
         return numeric, texts, lines
 
 
-def _check_header(header: list[str], name: str) -> None:
+def check_header_limits(header: list[str], name: str) -> None:
+    """Refuse a header of more than :data:`MAX_COLUMNS` columns or with a column twice."""
     if len(header) > MAX_COLUMNS:
         raise TorqueMapError(f"{name}, line 1 (header): {len(header)} "
                              f"columns; at most {MAX_COLUMNS} are allowed")
+    dupes = sorted({h for h in header if header.count(h) > 1})
+    if dupes:
+        raise TorqueMapError(f"{name}, line 1 (header): duplicate column(s) {dupes}")
+
+
+def _torque_map_header(header: list[str], name: str) -> tuple[str, ...]:
+    """A torque map's header: the required columns present (in the order of the checks
+    before the parser took a schema: the column count, the required columns, the
+    duplicates); its numeric columns."""
+    if len(header) > MAX_COLUMNS:
+        check_header_limits(header, name)
     missing = [c for c in REQUIRED_COLUMNS if c not in header]
     if missing:
         raise TorqueMapError(
             f"{name}, line 1 (header): missing required column(s) "
             f"{', '.join(repr(m) for m in missing)}; found {header}"
         )
-    dupes = sorted({h for h in header if header.count(h) > 1})
-    if dupes:
-        raise TorqueMapError(f"{name}, line 1 (header): duplicate column(s) {dupes}")
+    check_header_limits(header, name)
+    return ("chamber", *_NUMERIC)
+
+
+#: The torque-map CSV (:meth:`TorqueMap.from_csv`).
+TORQUE_MAP_CSV = CsvSchema("torque-map CSV", f"columns {', '.join(REQUIRED_COLUMNS)}",
+                           _torque_map_header)
 
 
 def _long_cell(name: str, line: int, field: int, chars: int) -> TorqueMapError:
@@ -768,13 +825,13 @@ def _char_count(u: np.ndarray, a: int, b: int) -> int:
     return int(np.count_nonzero((u[a:b] & 0xC0) != 0x80))
 
 
-def _parse_plain(data: bytes, start: int, name: str) -> tuple[list[str], _Columns]:
+def _parse_plain(data: bytes, start: int, name: str,
+                 schema: CsvSchema) -> tuple[list[str], _Columns]:
     """Parse a file without any '"' (no quoting: a cell is what lies between commas),
     vectorised over blocks of lines."""
     u = np.frombuffer(data, np.uint8)
     header, pos = _plain_header(data, start, name)
-    _check_header(header, name)
-    cols = _Columns(header, name)
+    cols = _Columns(header, name, schema.numeric(header, name))
     ncols = len(header)
     line0 = 1  # physical lines before the block
     while pos < len(data):
@@ -922,7 +979,8 @@ def _plain_block(data: bytes, whole: np.ndarray, pos: int, end: int, line0: int,
     return int(line_no[-1]) if line_no.size else line0
 
 
-def _parse_quoted(data: bytes, start: int, name: str) -> tuple[list[str], _Columns]:
+def _parse_quoted(data: bytes, start: int, name: str,
+                  schema: CsvSchema) -> tuple[list[str], _Columns]:
     """Parse a file with '"' by the csv module, a block of rows at a time."""
     def lines() -> Iterator[str]:
         pos = start
@@ -940,8 +998,7 @@ def _parse_quoted(data: bytes, start: int, name: str) -> tuple[list[str], _Colum
     except StopIteration:
         header = []
     header = [h.strip(_BLANKS) for h in header]
-    _check_header(header, name)
-    cols = _Columns(header, name)
+    cols = _Columns(header, name, schema.numeric(header, name))
     ncols = len(header)
     chunk: list[list[str]] = []
     chunk_lines: list[int] = []
@@ -1003,7 +1060,7 @@ _FAST_BYTES = 1 << 20
 _DFA_C = np.ascontiguousarray(_DFA, np.int8)
 
 
-def _parse_fast(data: bytes, start: int, name: str) -> tuple[
+def _parse_fast(data: bytes, start: int, name: str, schema: CsvSchema) -> tuple[
         dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray] | None:
     """The columns of a file by the C scanner, or None where the reference parsers must
     judge it (they then give the reader's result or error)."""
@@ -1020,9 +1077,8 @@ def _parse_fast(data: bytes, start: int, name: str) -> tuple[
         header, pos = found
     else:
         header, pos = _plain_header(data, start, name)
-    _check_header(header, name)
-    numeric = ("chamber", *_NUMERIC)
-    text_names = [h for h in header if h not in REQUIRED_COLUMNS]
+    numeric = schema.numeric(header, name)
+    text_names = [h for h in header if h not in numeric]
     kinds = np.array([numeric.index(h) if h in numeric else -1 - text_names.index(h)
                       for h in header], np.int64)
     # rows: at most one a line and one per ncols - 1 commas (the arrays below are sized
@@ -1103,14 +1159,14 @@ def _split_cells(buf: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     return out
 
 
-def _read_bytes(path: Path, name: str) -> bytes:
+def _read_bytes(path: Path, name: str, what: str = "torque-map CSV") -> bytes:
     """The file's bytes, checked to be UTF-8 text (a byte-order mark is allowed) of at most
-    MAX_CSV_BYTES."""
+    MAX_CSV_BYTES; ``what`` the file is, for the messages."""
     with path.open("rb") as fh:
         data = fh.read(MAX_CSV_BYTES + 1)
     if len(data) > MAX_CSV_BYTES:
         raise TorqueMapError(f"{name}: larger than {MAX_CSV_BYTES} bytes, the limit for a "
-                             "torque-map CSV")
+                             f"{what}")
     if data.startswith((b"\xff\xfe", b"\xfe\xff")):
         raise TorqueMapError(f"{name}: the file is UTF-16 (it starts with a UTF-16 byte-order "
                              "mark); save it as UTF-8")
@@ -1118,7 +1174,7 @@ def _read_bytes(path: Path, name: str) -> bytes:
     if nul >= 0:
         line = _line_and_byte(data, nul)[0]
         raise TorqueMapError(f"{name}, line {line}: the file contains NUL bytes (UTF-16 "
-                             "without a byte-order mark, or not a text file); a torque map "
+                             f"without a byte-order mark, or not a text file); a {what} "
                              "is UTF-8 text")
     # validated a block at a time (decoding it whole would hold up to 4 bytes per byte);
     # a block ends before an ASCII byte, which is never inside a character
