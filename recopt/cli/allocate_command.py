@@ -34,9 +34,10 @@ def add_parser(commands: Commands) -> None:
                    help="desired stiffness in N·m/deg (the seed's unit)")
     a.add_argument("--method", default=None, choices=sorted(METHODS), metavar="METHOD",
                    help="allocation method, one of: " + ", ".join(sorted(METHODS))
-                   + " (default for a model linear in pressure: compiled — the exact QP's C "
-                   "port, the same answers as exact in a third of its start-up — where a C "
-                   "compiler is found, else exact; nonlinear for a spline model)")
+                   + " (default: compiled — the C port of the family's own method, exact "
+                   "for a model linear in pressure, nonlinear for a spline model, with the "
+                   "same answers in a fraction of the start-up — where a C compiler builds "
+                   "it, else that method)")
     a.add_argument("--strict", action="store_true",
                    help=f"exit with status {EXIT_NOT_FEASIBLE} when the allocation is not "
                    "FEASIBLE (saturated, singular, out of range, invalid; the JSON is printed "
@@ -114,13 +115,14 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _allocator(args: argparse.Namespace, model: Any, options: dict[str, Any] | None) -> Any:
-    """The allocator of ``--method``; without it, for a model linear in pressure, the
-    compiled one where a C compiler builds it."""
-    from ..allocation import Allocator, family_of
+    """The allocator of ``--method``; without it the compiled one where a C compiler
+    builds it (either family), else the family's default method."""
+    from ..allocation import Allocator
 
-    if args.method is None and family_of(model).linear_in_pressure:
-        # a one-shot process: the exact QP's C port (compiled once into a cached library)
-        # needs no JIT compilation at start-up and gives the same answers (start-up times in
+    if args.method is None:
+        # a one-shot process: the C port of the family's method (compiled once into a
+        # cached library, found again without generating it) needs no JIT compilation at
+        # start-up and gives the same answers (start-up times in
         # benchmarks/results/startup.md)
         from ..codegen import find_c_compiler
 
