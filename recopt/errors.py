@@ -12,6 +12,7 @@ __all__ = [
     "BackendUnavailableError",
     "CacheWarning",
     "ConfigurationError",
+    "DemandFileError",
     "ExtrapolationWarning",
     "FitWarning",
     "InvalidDemandError",
@@ -68,6 +69,11 @@ class ExtrapolationWarning(RecoptWarning):
 
 class InvalidDemandError(RecoptError, ValueError):
     """An allocation input is NaN, infinite or absurd and ``on_invalid="raise"`` was set."""
+
+
+class DemandFileError(RecoptError, ValueError):
+    """A demand-trajectory CSV file is malformed (the message names the file, line,
+    column and value)."""
 
 
 class FitWarning(RecoptWarning):

@@ -12,17 +12,17 @@ from ._machine_info import machine_info
 __all__ = ["run_startup_benchmark"]
 
 
-#: What a fresh process runs for :func:`run_startup_benchmark`: load a model file, build an
-#: Allocator with the method given as argv[1], allocate once; it prints the seconds from
-#: interpreter start to the first allocation.
+#: What a fresh process runs for :func:`run_startup_benchmark`: load the model file argv[2]
+#: (either family), build an Allocator with the method argv[1], allocate once at the angle
+#: argv[3] (rad); it prints the seconds from interpreter start to the first allocation.
 _STARTUP_SCRIPT = """
 import sys
 import time
 t0 = time.perf_counter()
 import recopt
-m = recopt.RECModel.load({path!r})
+m = recopt.model.load(sys.argv[2])
 a = recopt.Allocator(m, method=sys.argv[1])
-r = a.allocate(0.3, 5.0, 20.0)
+r = a.allocate(float(sys.argv[3]), 5.0, 20.0)
 t1 = time.perf_counter()
 print(t1 - t0, r.status.name)
 """
@@ -33,7 +33,10 @@ def run_startup_benchmark(runs: int = 5) -> str:
     the compiled pipeline (warm: after one run on the machine) and without it
     (``RECOPT_NUMBA_CACHE=0``); with ``method="compiled"`` (the exported C, compiled ahead
     of time into a cached shared library: no numba in the process); and ``recopt
-    allocate`` for one demand, wall clock.
+    allocate`` for one demand, wall clock. Then the same for a spline model (the virtual
+    muscle pair's): ``nonlinear`` with numba's cache warm, ``compiled``, and ``recopt
+    allocate`` (its default, ``compiled``, found again in the cache without generating
+    the C) and with ``--method nonlinear``.
 
     Parameters
     ----------
@@ -53,7 +56,7 @@ def run_startup_benchmark(runs: int = 5) -> str:
 
     from ..codegen import find_c_compiler
     from ..model import fit
-    from ..plant import VirtualRig, virtual_srec
+    from ..plant import VirtualRig, pam_rig_protocol, virtual_muscle_pair, virtual_srec
 
     def median_range(values: list[float]) -> str:
         v = sorted(values)
@@ -62,11 +65,15 @@ def run_startup_benchmark(runs: int = 5) -> str:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "model.json"
         fit(VirtualRig(virtual_srec(), seed=0).measure().torque_map).save(path)
-        script = _STARTUP_SCRIPT.format(path=str(path))
+        spline = Path(tmp) / "spline.json"
+        fit(VirtualRig(virtual_muscle_pair(), pam_rig_protocol(), seed=0).measure().torque_map,
+            pressure_model="spline").save(spline)
 
-        def first_allocation(env: dict[str, str], method: str = "exact") -> float:
-            out = subprocess.run([sys.executable, "-c", script, method], capture_output=True,
-                                 text=True, check=True, env=env).stdout.split()
+        def first_allocation(env: dict[str, str], method: str = "exact",
+                             model: Path = path, theta: str = "0.3") -> float:
+            out = subprocess.run([sys.executable, "-c", _STARTUP_SCRIPT, method, str(model),
+                                  theta], capture_output=True, text=True, check=True,
+                                 env=env).stdout.split()
             return float(out[0])
 
         base = dict(os.environ)
@@ -79,16 +86,27 @@ def run_startup_benchmark(runs: int = 5) -> str:
             first_allocation(base, "compiled")  # builds and caches the shared library
             aot = [first_allocation(base, "compiled") for _ in range(runs)]
 
-        def cli_wall(*extra: str) -> float:
+        def cli_wall(*extra: str, model: Path = path, theta: str = "20") -> float:
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "recopt.cli", "allocate", str(path),
-                            "--theta-deg", "20", "--torque", "5",
+            subprocess.run([sys.executable, "-m", "recopt.cli", "allocate", str(model),
+                            "--theta-deg", theta, "--torque", "5",
                             "--stiffness-nm-per-deg", "0.3", *extra], capture_output=True,
                            check=True)
             return time.perf_counter() - t0
 
         cli = [cli_wall() for _ in range(runs)]
         cli_exact = [cli_wall("--method", "exact") for _ in range(runs)]
+        # the muscle pair's spline model: its angle range is ±30°
+        first_allocation(base, "nonlinear", spline, "0.1")  # numba's cache of its kernels
+        s_numba = [first_allocation(base, "nonlinear", spline, "0.1") for _ in range(runs)]
+        s_aot: list[float] = []
+        s_cli: list[float] = []
+        if find_c_compiler() is not None:
+            first_allocation(base, "compiled", spline, "0.1")  # builds and caches the library
+            s_aot = [first_allocation(base, "compiled", spline, "0.1") for _ in range(runs)]
+            s_cli = [cli_wall(model=spline, theta="5") for _ in range(runs)]
+        s_cli_numba = [cli_wall("--method", "nonlinear", model=spline, theta="5")
+                       for _ in range(runs)]
     m = machine_info()
     return "\n".join([
         "# Start-up: a fresh process to its first allocation", "",
@@ -105,6 +123,16 @@ def run_startup_benchmark(runs: int = 5) -> str:
         f"| `recopt allocate` for one demand, wall clock (its default: `compiled` where a C "
         f"compiler is found) | {median_range(cli)} |",
         f"| the same with `--method exact` (numba, cache warm) | {median_range(cli_exact)} |",
+        f"| spline model (the muscle pair's): import, load, `Allocator(model, "
+        f"method=\"nonlinear\")`, first `allocate` — numba's cache warm | "
+        f"{median_range(s_numba)} |",
+        "| the same with `method=\"compiled\"` (the nonlinear method's C, found in the cache "
+        "by a hash of its inputs: no C generated) | "
+        + (median_range(s_aot) if s_aot else "no C compiler here") + " |",
+        "| `recopt allocate` on the spline model, wall clock (its default: `compiled`) | "
+        + (median_range(s_cli) if s_cli else "no C compiler here") + " |",
+        f"| the same with `--method nonlinear` (numba, cache warm) | "
+        f"{median_range(s_cli_numba)} |",
         "", "Most of the warm time with numba is importing and initialising numba itself "
         "(≈ 0.25 s import, its typing registries on the first dispatch); `compiled` "
         "computes what `exact` computes (to ≤ 3e-15 bar: the allocation benchmark's max "
