@@ -10,8 +10,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..errors import RecoptError
-from .exit_status import EXIT_NOT_FEASIBLE
 from .arg_types import output_file
+from .exit_status import EXIT_NOT_FEASIBLE
 from .options import (
     add_allocator_arguments,
     add_extrapolation,
