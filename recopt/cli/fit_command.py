@@ -78,6 +78,7 @@ def plan(args: argparse.Namespace) -> OutputPlan:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``fit``: write the model, print its fit report, draw the report figures."""
+    from ..allocation import family_of
     from ..data import TorqueMap
     from ..model import fit
 
@@ -92,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"recopt fit: {len(tm)} rows from {args.csv}, valid {lo:g}..{hi:g} deg, "
           f"passive={model.passive!r}, pressure model {args.pressure_model}")
     report = model.fit_report
-    if args.pressure_model == "spline":
+    if not family_of(model).linear_in_pressure:
         print(table(spline_fit_rows(report), SPLINE_FIT_HEADER))
         for line in _spline_report_lines(report):
             print(f"  {line}")
@@ -115,9 +116,10 @@ def run(args: argparse.Namespace) -> int:
 def _family_arguments(args: argparse.Namespace) -> dict[str, Any]:
     """The family's own options as :func:`recopt.fit` keywords; the other family's refused
     in the command's words."""
+    from ..allocation import FAMILIES
     from ..errors import ConfigurationError
 
-    if args.pressure_model == "spline":
+    if not FAMILIES[args.pressure_model].linear_in_pressure:
         given = [o for o, v in (("--alpha-degree", args.alpha_degree),
                                 ("--beta-degree", args.beta_degree)) if v is not None]
         if given:

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DemandFileError, TorqueMapError
-from ._torque_map import CsvSchema, _Where, check_header_limits, read_columns
+from ._torque_map import CsvSchema, cell_message, check_header_limits, read_columns
 
 __all__ = ["DEMAND_COLUMNS", "MAX_DEMANDS", "DemandTrajectory", "read_demands"]
 
@@ -79,8 +79,8 @@ class DemandTrajectory:
         str
         """
         column = self.columns[quantity]
-        return _Where(self.source, self.lines).cell(i, column, float(self.written[column][i]),
-                                                    problem)
+        return cell_message(self.source, self.lines, i, column,
+                            float(self.written[column][i]), problem)
 
 
 def _demand_header(header: list[str], name: str) -> tuple[str, ...]:
@@ -156,8 +156,8 @@ def read_demands(path: str | os.PathLike[str]) -> DemandTrajectory:
             values[quantity] = numeric[column] * names[column]
         bad = np.flatnonzero(~np.isfinite(values[quantity]))
         if bad.size:  # finite as written, beyond a float in SI (1e308 N·m/deg)
-            raise DemandFileError(_Where(name, lines).cell(
-                int(bad[0]), column, float(numeric[column][bad[0]]),
+            raise DemandFileError(cell_message(
+                name, lines, int(bad[0]), column, float(numeric[column][bad[0]]),
                 f"is too large to convert to {'rad' if quantity == 'angle' else 'N·m/rad'}"))
     return DemandTrajectory(values["angle"], values["torque"], values["stiffness"], columns,
                             numeric, lines, name)

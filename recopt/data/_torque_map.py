@@ -620,6 +620,33 @@ class _Where:
         return f"{self.name}, {self.row(i)}, column {column!r}: value {value!r} {problem}"
 
 
+def cell_message(name: str, lines: np.ndarray, i: int, column: str, value: object,
+                 problem: str) -> str:
+    """The reader's message on one cell: ``name``, the file line and data row of row ``i``
+    (0-based; ``lines`` the file line of each row), the column, the value and ``problem``.
+
+    Parameters
+    ----------
+    name : str
+        The file.
+    lines : ndarray
+        File line of each data row.
+    i : int
+        The row, 0-based.
+    column : str
+        The column as the file names it.
+    value : object
+        The value as the file wrote it.
+    problem : str
+        What is wrong with it ("is not finite").
+
+    Returns
+    -------
+    str
+    """
+    return _Where(name, lines).cell(i, column, value, problem)
+
+
 def _as_1d(values: ArrayLike, name: str, where: _Where, dtype: type) -> np.ndarray:
     try:
         arr: np.ndarray = np.array(values, dtype=dtype)
