@@ -25,7 +25,8 @@ is no cache (numba compiles in every process; libraries are built in the private
 folder), silently. recopt creates its folders with mode 0700 and its files 0600.
 
 **Size.** The root is capped at :func:`max_bytes` (``$RECOPT_CACHE_MAX_BYTES``, default
-256 MiB) of the entries recopt knows — ``<prefix>_<key>.so`` libraries and numba's
+256 MiB) of the entries recopt knows — ``<prefix>_<key>.so`` libraries (each with the
+``<prefix>_<key>.inputs`` files that find it by the inputs of its C) and numba's
 ``numba/*/<name>.nbi`` index with its ``.nbc`` data files, one entry — and the least
 recently used entries are removed first (:func:`evict`). "Used" is the file's
 modification time, which recopt sets when it loads an entry (access times are often not
@@ -49,8 +50,8 @@ from pathlib import Path
 from .errors import CacheWarning, ConfigurationError
 
 __all__ = ["UntrustedCacheError", "cache_root", "check_file", "check_tree", "evict",
-           "is_private", "max_bytes", "numba_dir", "private_dir", "touch", "trusted_root",
-           "warn_once"]
+           "is_private", "library_of_index", "max_bytes", "numba_dir", "private_dir", "touch",
+           "trusted_root", "warn_once"]
 
 #: Default cap of the cache root, bytes (``$RECOPT_CACHE_MAX_BYTES`` overrides it).
 DEFAULT_MAX_BYTES = 256 * 2**20
@@ -58,6 +59,10 @@ DEFAULT_MAX_BYTES = 256 * 2**20
 STALE_SECONDS = 3600.0
 
 _LIBRARY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*_[0-9a-f]{32}\.so$")
+#: An index of a library by the inputs its C is generated from (``<prefix>_<key>.inputs``,
+#: holding the library's file name; :mod:`recopt.codegen._compile_library`): part of that
+#: library's entry, removed with it; an index whose library is gone is stale.
+_INPUTS = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*_[0-9a-f]{32}\.inputs$")
 _NUMBA_INDEX = re.compile(r"^(?P<base>.+)\.nbi$")
 _NUMBA_DATA = re.compile(r"^(?P<base>.+)\.\d+\.nbc$")
 _NUMBA_TEMP = re.compile(r"\.nb[ic]\.tmp\.[0-9a-f]+$")
@@ -322,10 +327,12 @@ def touch(path: Path | int) -> None:
         pass
 
 
-def _entries(root: Path) -> tuple[dict[str, list[tuple[str, os.stat_result]]], list[str]]:
-    """recopt's cache entries under ``root`` (key → files) and stale temporaries (plain
-    strings: a cache at its cap holds thousands of files, and pathlib would triple the
-    time of a scan)."""
+def _entries(root: Path) -> tuple[dict[str, list[tuple[str, os.stat_result]]], list[str],
+                                  dict[str, list[str]]]:
+    """recopt's cache entries under ``root`` (key → files), stale temporaries and inputs
+    indexes whose library is gone, and the inputs indexes of each library (library →
+    index files: removed with it, their few bytes not counted; plain strings: a cache at
+    its cap holds thousands of files, and pathlib would triple the time of a scan)."""
     now = time.time()
     entries: dict[str, list[tuple[str, os.stat_result]]] = {}
     stale: list[str] = []
@@ -352,12 +359,19 @@ def _entries(root: Path) -> tuple[dict[str, list[tuple[str, os.stat_result]]], l
                 continue
             if not numba_sub:
                 if _LIBRARY.match(name):
-                    entries[e.path] = [(e.path, st)]
+                    entries.setdefault(e.path, []).append((e.path, st))
+                elif _INPUTS.match(name):
+                    target = library_of_index(Path(e.path))
+                    if target is None or not os.path.isfile(os.path.join(d, target)):
+                        stale.append(e.path)
+                    else:
+                        indexes.setdefault(os.path.join(d, target), []).append(e.path)
                 continue
             m = _NUMBA_INDEX.match(name) or _NUMBA_DATA.match(name)
             if m:
                 entries.setdefault(os.path.join(d, m.group("base")), []).append((e.path, st))
 
+    indexes: dict[str, list[str]] = {}
     scan(str(root), False)
     try:
         subs = [e.path for e in os.scandir(root / "numba") if e.is_dir(follow_symlinks=False)]
@@ -365,14 +379,26 @@ def _entries(root: Path) -> tuple[dict[str, list[tuple[str, os.stat_result]]], l
         subs = []
     for sub in subs:
         scan(sub, True)
-    return entries, stale
+    return entries, stale, indexes
+
+
+def library_of_index(path: Path) -> str | None:
+    """The library file name an inputs index (``<prefix>_<key>.inputs``) holds, or None
+    if it holds no library name (cut short, or not recopt's)."""
+    try:
+        with open(path, encoding="ascii") as f:
+            name = f.read(300).strip()
+    except (OSError, UnicodeDecodeError):
+        return None
+    return name if _LIBRARY.match(name) else None
 
 
 def evict(root: Path, limit: int | None = None, keep: Path | None = None) -> list[Path]:
     """Remove the least recently used entries of the cache ``root`` until its entries
     total at most ``limit`` bytes (default :func:`max_bytes`), and stale temporaries.
 
-    An entry is a library, or a numba index with its data files; its last use is the
+    An entry is a library (its inputs indexes are removed with it), or a numba index with
+    its data files; its last use is the
     latest modification time of its files (see :func:`touch`). ``keep`` (the entry just
     written) is never removed, nor any entry used after it (another process's newer use:
     with two evicting at once, each would otherwise remove the other's). Removing a
@@ -394,7 +420,7 @@ def evict(root: Path, limit: int | None = None, keep: Path | None = None) -> lis
         The files removed, oldest entry first.
     """
     limit = max_bytes() if limit is None else limit
-    entries, stale = _entries(root)
+    entries, stale, indexes = _entries(root)
     for path in stale:
         if os.path.isdir(path) and not os.path.islink(path):
             shutil.rmtree(path, ignore_errors=True)
@@ -424,5 +450,11 @@ def evict(root: Path, limit: int | None = None, keep: Path | None = None) -> lis
             except OSError:
                 continue
             total -= st.st_size
+            removed.append(Path(path))
+        for path in indexes.get(key, ()):  # what found the library by its inputs
+            try:
+                os.unlink(path)
+            except OSError:
+                continue
             removed.append(Path(path))
     return removed

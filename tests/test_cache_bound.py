@@ -37,6 +37,8 @@ def _numba_entry(root: Path, name: str, size: int) -> list[Path]:
 @needs_cc
 def test_the_cache_is_capped_and_the_least_recently_used_go_first(model, tmp_path,
                                                                   monkeypatch):
+    from recopt.codegen._compile_library import input_name
+
     root = tmp_path / "cache"
     a, b, c = (Allocator(model, p_max=p) for p in (6.0, 5.0, 4.5))
     lib_a = compile_library(a, cache_dir=root)
@@ -55,9 +57,13 @@ def test_the_cache_is_capped_and_the_least_recently_used_go_first(model, tmp_pat
     # oldest) and library b (older than a's use) go when c is written
     monkeypatch.setenv("RECOPT_CACHE_MAX_BYTES", str(3 * size - size // 2))
     lib_c = compile_library(c, cache_dir=root)
+    # each library with the index that finds it by its inputs (codegen._compile_library):
+    # b's went with it
+    indexes = [input_name(x, None, "recopt", ("-O2",), "double") for x in (a, c)]
     assert sorted(p.name for p in root.iterdir() if p.is_file()) == sorted(
-        [lib_a.path.name, lib_c.path.name, "notes.txt"])
+        [lib_a.path.name, lib_c.path.name, "notes.txt", *indexes])
     assert not any(f.exists() for f in old_numba) and not stale.exists()
+    assert not (root / input_name(b, None, "recopt", ("-O2",), "double")).exists()
     # the evicted library is still loaded and works (the mapping outlives the file): the
     # C agrees with the Python allocator bit for bit
     res = b.allocate(0.3, 5.0, 20.0)

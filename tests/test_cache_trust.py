@@ -282,10 +282,15 @@ def test_numba_is_pointed_at_a_private_folder_if_its_cache_is_not_the_users_own(
 # -- what recopt creates ------------------------------------------------------------------
 @needs_cc
 def test_recopt_creates_its_folders_0700_and_its_files_0600(model, tmp_path):
+    from recopt.codegen._compile_library import input_name
+
     root = tmp_path / "a" / "b" / "cache"
     lib = compile_library(Allocator(model), cache_dir=root)
     assert [_mode(d) for d in (tmp_path / "a", tmp_path / "a" / "b", root)] == [0o700] * 3
-    assert _mode(lib.path) == 0o600 and os.listdir(root) == [lib.path.name]
+    # the library and the index that finds it by its inputs (codegen._compile_library)
+    index = input_name(Allocator(model), None, "recopt", ("-O2",), "double")
+    assert sorted(os.listdir(root)) == sorted([lib.path.name, index])
+    assert _mode(lib.path) == 0o600 and _mode(root / index) == 0o600
     # numba's cache in this session's root, written by this process or an earlier one
     Allocator(model).allocate(0.3, 5.0, 20.0)
     numba = recopt._cache.cache_root() / "numba"

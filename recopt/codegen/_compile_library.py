@@ -3,11 +3,13 @@ compiler and cache layer of :mod:`._build`.
 
 A library is cached under a hash of its C text; generating that text takes a spline model
 longer than everything else a fresh process does before its first allocation (the knot
-cells by scipy, ≈ 0.7 s with scipy's import). So a built library is also linked under a
-second name, a hash of what the text is generated from (:func:`input_name`: the model's
-file document, the settings, the prefix, precision and flags, the compiler and the source
-of the packages that generate and define the C); a later process with the same inputs
-loads that file without generating anything.
+cells by scipy, ≈ 0.7 s with scipy's import). So a built library is also found by a hash
+of what the text is generated from (:func:`input_name`: the model's file document, the
+settings, the prefix, precision and flags, the compiler and the source of the packages
+that generate and define the C): an index file ``<prefix>_<that hash>.inputs`` beside the
+library holds its name, and a later process with the same inputs loads the library
+without generating anything. The index belongs to its library's cache entry (trusted,
+marked as used and evicted with it, :mod:`recopt._cache`).
 """
 
 from __future__ import annotations
@@ -73,24 +75,24 @@ def compile_library(model: Any, settings: Any = None, prefix: str = "recopt",
     """
     model_ = getattr(model, "model", model)  # an Allocator carries its model
     nonlinear = not family_of(model_).linear_in_pressure
-    alias = input_name(model, settings, prefix, extra_flags, precision)
-    if alias is not None:
-        found = _load_alias(alias, cache_dir, prefix, precision, nonlinear)
+    index = input_name(model, settings, prefix, extra_flags, precision)
+    if index is not None:
+        found = _load_indexed(index, cache_dir, prefix, precision, nonlinear)
         if found is not None:
             return found
     header, source = generate_c(model, settings, prefix, precision=precision)
     library = compiled_library(header, source, prefix, cache_dir, extra_flags, precision,
                                nonlinear)
-    if alias is not None:
-        _link_alias(library.path, alias)
+    if index is not None and not _cache.is_private(library.path.parent):
+        _write_index(library.path, index)
     return library
 
 
 def input_name(model: Any, settings: Any, prefix: str, extra_flags: tuple[str, ...],
                precision: str) -> str | None:
-    """The second cache name of the library these inputs generate (see the module), or
-    None where they have no stable text: a model that is not one of recopt's classes, or
-    no C compiler.
+    """The name of the index file of the library these inputs generate (see the module),
+    or None where they have no stable text: a model that is not one of recopt's classes,
+    or no C compiler.
 
     Parameters
     ----------
@@ -104,7 +106,7 @@ def input_name(model: Any, settings: Any, prefix: str, extra_flags: tuple[str, .
     Returns
     -------
     str or None
-        ``<prefix>_<32 hex digits>.so``.
+        ``<prefix>_<32 hex digits>.inputs``.
     """
     from ..model._schema import model_to_dict, spline_to_dict
     from ._compiler import SINGLE_FLAGS, STRICT_FLAGS, compiler_identity, find_c_compiler
@@ -131,7 +133,7 @@ def input_name(model: Any, settings: Any, prefix: str, extra_flags: tuple[str, .
     except (TypeError, ValueError):
         return None
     key = hashlib.sha256(text.encode()).hexdigest()[:32]
-    return f"{prefix}_{key}.so"
+    return f"{prefix}_{key}.inputs"
 
 
 def _settings_document(settings: Any) -> Any:
@@ -157,37 +159,43 @@ def _source_fingerprint() -> str:
     return h.hexdigest()
 
 
-def _load_alias(alias: str, cache_dir: str | os.PathLike[str] | None, prefix: str,
-                precision: str, nonlinear: bool) -> CompiledLibrary | None:
-    """The library cached under ``alias``, loaded, or None (not there, not the user's,
-    or not loadable: it is then generated and built as without it)."""
+def _load_indexed(index: str, cache_dir: str | os.PathLike[str] | None, prefix: str,
+                  precision: str, nonlinear: bool) -> CompiledLibrary | None:
+    """The library the index file ``index`` names, loaded, or None (no index, no such
+    library, either not the user's, or not loadable: the library is then generated and
+    built as without an index)."""
     root = _cache.trusted_root(cache_dir)
     if root is None:
         return None
-    path = root / alias
+    path = root / index
     try:
         if _cache.check_file(path) is None:
+            return None
+        name = _cache.library_of_index(path)
+        if name is None or _cache.check_file(root / name) is None:
             return None
     except _cache.UntrustedCacheError:
         return None  # the full path warns about it and builds in the private cache
     try:
-        library = CompiledLibrary(path, prefix, precision, nonlinear)
+        library = CompiledLibrary(root / name, prefix, precision, nonlinear)
     except (OSError, AttributeError):
         return None
+    _cache.touch(root / name)
     _cache.touch(path)
     return library
 
 
-def _link_alias(library: Path, alias: str) -> None:
-    """Link ``library`` under the name ``alias`` beside it (replacing an older link); no
-    link where the file system refuses one (the next process then generates again)."""
-    target = library.parent / alias
-    if target == library:
-        return
-    temp = library.parent / f"{_cache.TEMP_PREFIX}{alias}.{os.getpid()}"
+def _write_index(library: Path, index: str) -> None:
+    """Write the index file ``index`` beside ``library``, holding its name (mode 0600,
+    atomically: a reader sees the old index or the new one); nothing where it cannot be
+    written (the next process then generates the C again)."""
+    target = library.parent / index
+    temp = library.parent / f"{_cache.TEMP_PREFIX}{index}.{os.getpid()}"
     try:
-        os.link(library, temp)
-        os.replace(temp, target)  # atomic: another process sees the old link or the new
+        fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        with os.fdopen(fd, "w", encoding="ascii") as f:
+            f.write(library.name + "\n")
+        os.replace(temp, target)
     except OSError:
         try:
             os.unlink(temp)
