@@ -65,6 +65,20 @@ def test_fit_a_spline_model_with_knots_and_its_report(files, tmp_path):
         assert (tmp_path / "rep" / name).read_bytes()[:4] == b"\x89PNG"
 
 
+def test_fit_a_spline_model_with_its_hysteresis_band(files, tmp_path):
+    out = tmp_path / "s.json"
+    proc = _run("fit", files["csv"], "-o", str(out), "--pressure-model", "spline",
+                "--hysteresis")
+    assert proc.returncode == 0, proc.stderr
+    model = recopt.model.load(out)
+    assert model.pressure_model == "spline" and model.has_band
+    summary = model.metadata["fit"]
+    for c in (1, 2):  # the band's lines are the report's numbers
+        assert (f"hysteresis band, chamber {c}: mean half gap "
+                f"{summary[f'chamber{c}']['band_mean_half_gap_nm']:.3g} N·m, RMSE "
+                f"{summary[f'chamber{c}']['band_rmse_nm']:.3g} N·m") in proc.stdout
+
+
 def test_fit_spline_default_knots_are_the_fits_own(files, tmp_path, spline_model):
     proc = _run("fit", files["csv"], "-o", str(tmp_path / "s.json"), "--pressure-model",
                 "spline")
@@ -98,8 +112,6 @@ def test_a_linear_fit_of_the_srec_makes_no_suggestion(tmp_path, torque_map):
      "model's polynomials; a spline model's resolution is set by --knots NT,NP"),
     (["--pressure-model", "spline", "--alpha-degree", "3", "--beta-degree", "4"],
      "--alpha-degree and --beta-degree set the linear model's polynomials"),
-    (["--pressure-model", "spline", "--hysteresis"], "--hysteresis fits a band to the linear "
-     "model; it is not available with --pressure-model spline"),
 ])
 def test_fit_refuses_the_other_familys_options(files, tmp_path, extra, expected):
     out = tmp_path / "x.json"

@@ -93,16 +93,18 @@ def run(args: argparse.Namespace) -> int:
     print(f"recopt fit: {len(tm)} rows from {args.csv}, valid {lo:g}..{hi:g} deg, "
           f"passive={model.passive!r}, pressure model {args.pressure_model}")
     report = model.fit_report
-    if not family_of(model).linear_in_pressure:
+    linear = family_of(model).linear_in_pressure
+    if linear:
+        print(table(fit_rows(report), FIT_HEADER))
+    else:
         print(table(spline_fit_rows(report), SPLINE_FIT_HEADER))
         for line in _spline_report_lines(report):
             print(f"  {line}")
-    else:
-        print(table(fit_rows(report), FIT_HEADER))
-        for b in report.band or ():
-            print(f"  hysteresis band, chamber {b.chamber}: mean half gap "
-                  f"{b.mean_half_gap:.3g} N·m, RMSE {b.rmse:.3g} N·m, max {b.max_error:.3g} "
-                  f"N·m ({b.n_points} points)")
+    for b in report.band or ():
+        print(f"  hysteresis band, chamber {b.chamber}: mean half gap "
+              f"{b.mean_half_gap:.3g} N·m, RMSE {b.rmse:.3g} N·m, max {b.max_error:.3g} "
+              f"N·m ({b.n_points} points)")
+    if linear:
         hint = report.pressure_structure_hint
         if hint is not None:
             print(textwrap.fill(f"note: {hint}", 96, initial_indent="  ",
@@ -127,9 +129,6 @@ def _family_arguments(args: argparse.Namespace) -> dict[str, Any]:
             raise ConfigurationError(f"{' and '.join(given)} {verb} the linear model's "
                                      "polynomials; a spline model's resolution is set by "
                                      "--knots NT,NP (or drop --pressure-model spline)")
-        if args.hysteresis:
-            raise ConfigurationError("--hysteresis fits a band to the linear model; it is not "
-                                     "available with --pressure-model spline")
         return {"knots": args.knots}
     if args.knots is not None:
         raise ConfigurationError("--knots sets a spline model's resolution; add "
