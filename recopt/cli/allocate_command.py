@@ -78,7 +78,7 @@ def add_parser(commands: Commands) -> None:
 
 
 def plan(args: argparse.Namespace) -> OutputPlan:
-    """What ``allocate`` reads (it writes nothing but stdout)."""
+    """What ``allocate`` reads and writes (stdout; with ``--demands`` the ``--out`` file)."""
     result = OutputPlan(inputs=[Path(args.model)])
     if args.torque_map is not None:
         result.inputs.append(Path(args.torque_map))
@@ -90,8 +90,9 @@ def plan(args: argparse.Namespace) -> OutputPlan:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``allocate``: print the allocation as JSON; with ``--strict``, exit
-    :data:`~.exit_status.EXIT_NOT_FEASIBLE` when it is not FEASIBLE."""
+    """Run ``allocate``: print the allocation as JSON (with ``--demands``: write the
+    file's allocations to ``--out``); with ``--strict``, exit
+    :data:`~.exit_status.EXIT_NOT_FEASIBLE` when it (any of them) is not FEASIBLE."""
     import json
 
     from ..errors import ConfigurationError
@@ -115,9 +116,7 @@ def run(args: argparse.Namespace) -> int:
     theta = angle_in_range(args, model, "allocated at")
     alloc = _allocator(args, model, options)
     k = math.degrees(args.stiffness_nm_per_deg)  # N·m/deg → N·m/rad
-    if args.branch != 0.0 and not getattr(model, "has_band", False):
-        print(f"recopt allocate: warning: {args.model} has no hysteresis band (fit it with "
-              "--hysteresis); --branch is ignored, the centre model is used", file=sys.stderr)
+    _warn_without_band(args, model)
     res = alloc.allocate(theta, args.torque, k, branch=args.branch)
     out = {
         "method": res.method,
@@ -143,6 +142,13 @@ def run(args: argparse.Namespace) -> int:
     if args.strict and res.status.name != "FEASIBLE":
         return EXIT_NOT_FEASIBLE
     return 0
+
+
+def _warn_without_band(args: argparse.Namespace, model: Any) -> None:
+    """A warning that ``--branch`` is ignored by a model without a hysteresis band."""
+    if args.branch != 0.0 and not getattr(model, "has_band", False):
+        print(f"recopt allocate: warning: {args.model} has no hysteresis band (fit it with "
+              "--hysteresis); --branch is ignored, the centre model is used", file=sys.stderr)
 
 
 def _check_demand_arguments(args: argparse.Namespace) -> None:
@@ -201,9 +207,7 @@ def _run_trajectory(args: argparse.Namespace, model: Any) -> int:
         warnings.warn(f"{outside.size:,} demand(s) outside the model's valid range are "
                       f"allocated at its nearest end, status out_of_range; the first: "
                       f"{where}", stacklevel=2)
-    if args.branch != 0.0 and not getattr(model, "has_band", False):
-        print(f"recopt allocate: warning: {args.model} has no hysteresis band (fit it with "
-              "--hysteresis); --branch is ignored, the centre model is used", file=sys.stderr)
+    _warn_without_band(args, model)
     alloc = _allocator(args, model, None)
     t0 = time.perf_counter()
     batch = alloc.allocate_batch(demands.theta, demands.torque, demands.stiffness,
