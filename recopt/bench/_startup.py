@@ -3,6 +3,8 @@ allocation."""
 
 from __future__ import annotations
 
+import math
+import os
 import time
 
 import numpy as np
@@ -48,7 +50,6 @@ def run_startup_benchmark(runs: int = 5) -> str:
     str
         The report in Markdown.
     """
-    import os
     import subprocess
     import sys
     import tempfile
@@ -62,6 +63,7 @@ def run_startup_benchmark(runs: int = 5) -> str:
         v = sorted(values)
         return f"{float(np.median(v)):.2f} s ({v[0]:.2f}–{v[-1]:.2f})"
 
+    load_before = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "model.json"
         fit(VirtualRig(virtual_srec(), seed=0).measure().torque_map).save(path)
@@ -81,10 +83,7 @@ def run_startup_benchmark(runs: int = 5) -> str:
         first_allocation(base)  # the first run on the machine fills the cache
         warm = [first_allocation(base) for _ in range(runs)]
         uncached = [first_allocation(cold) for _ in range(max(2, runs // 2))]
-        aot: list[float] = []
-        if find_c_compiler() is not None:
-            first_allocation(base, "compiled")  # builds and caches the shared library
-            aot = [first_allocation(base, "compiled") for _ in range(runs)]
+        have_cc = find_c_compiler() is not None
 
         def cli_wall(*extra: str, model: Path = path, theta: str = "20") -> float:
             t0 = time.perf_counter()
@@ -94,25 +93,38 @@ def run_startup_benchmark(runs: int = 5) -> str:
                            check=True)
             return time.perf_counter() - t0
 
-        cli = [cli_wall() for _ in range(runs)]
-        cli_exact = [cli_wall("--method", "exact") for _ in range(runs)]
-        # the muscle pair's spline model: its angle range is ±30°
-        first_allocation(base, "nonlinear", spline, "0.1")  # numba's cache of its kernels
-        s_numba = [first_allocation(base, "nonlinear", spline, "0.1") for _ in range(runs)]
-        s_aot: list[float] = []
-        s_cli: list[float] = []
-        if find_c_compiler() is not None:
-            first_allocation(base, "compiled", spline, "0.1")  # builds and caches the library
-            s_aot = [first_allocation(base, "compiled", spline, "0.1") for _ in range(runs)]
-            s_cli = [cli_wall(model=spline, theta="5") for _ in range(runs)]
-        s_cli_numba = [cli_wall("--method", "nonlinear", model=spline, theta="5")
-                       for _ in range(runs)]
+        # the muscle pair's spline model (its angle range is ±30°) beside the linear one,
+        # run by run, so that the machine's drift falls on both alike
+        spline_at = {"model": spline, "theta": "0.1"}
+        first_allocation(base, "nonlinear", **spline_at)  # numba's cache of its kernels
+        if have_cc:  # build and cache both libraries (and the spline one's inputs index)
+            first_allocation(base, "compiled")
+            first_allocation(base, "compiled", **spline_at)
+        rows: dict[str, list[float]] = {k: [] for k in (
+            "aot", "cli", "cli_exact", "s_numba", "s_aot", "s_cli", "s_cli_numba")}
+        for _ in range(runs):
+            if have_cc:
+                rows["aot"].append(first_allocation(base, "compiled"))
+                rows["s_aot"].append(first_allocation(base, "compiled", **spline_at))
+            rows["cli"].append(cli_wall())
+            if have_cc:
+                rows["s_cli"].append(cli_wall(model=spline, theta="5"))
+            rows["cli_exact"].append(cli_wall("--method", "exact"))
+            rows["s_cli_numba"].append(cli_wall("--method", "nonlinear", model=spline,
+                                                theta="5"))
+            rows["s_numba"].append(first_allocation(base, "nonlinear", **spline_at))
+        aot, cli, cli_exact = rows["aot"], rows["cli"], rows["cli_exact"]
+        s_numba, s_aot, s_cli = rows["s_numba"], rows["s_aot"], rows["s_cli"]
+        s_cli_numba = rows["s_cli_numba"]
+    load_after = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
     m = machine_info()
     return "\n".join([
         "# Start-up: a fresh process to its first allocation", "",
-        f"`recopt bench --startup`, {runs} fresh processes per row (median, range). "
+        f"`recopt bench --startup`, {runs} fresh processes per row (median, range; the "
+        "rows after the first two run in turn, one process of each per round). "
         f"Machine: {m.get('cpu', '?')}, Python {m.get('python', '?')}, numba "
-        f"{m.get('numba', '?')}.", "",
+        f"{m.get('numba', '?')}; load average (1 min) {load_before:.1f} at the start, "
+        f"{load_after:.1f} at the end, on {os.cpu_count()} logical CPUs.", "",
         "| | time |", "|---|---:|",
         f"| import, load the model, `Allocator(model)`, first `allocate` — numba's cache "
         f"warm | {median_range(warm)} |",
