@@ -66,7 +66,6 @@ def report(seeds: int) -> str:
                         f"{c.pressure_structure_pvalue:.1e} | "
                         f"{'fires' if c.shows_pressure_structure else '—'} |")
     m = machine_info()
-    lo, hi = min(fire), max(quiet)
     return "\n".join([
         "# The linear fit's pressure-structure test, calibrated", "",
         f"`python benchmarks/calibrate_pressure_structure.py --seeds {seeds}`. Machine: "
@@ -80,13 +79,26 @@ def report(seeds: int) -> str:
         "| map | chamber | nonlinear in p | linear RMSE [N·m] | structure / spread | "
         "share of residual variance | F-test p | test |",
         "|---|---:|---|---:|---:|---:|---:|---|",
-        *rows, "",
-        f"Smallest statistic of a map nonlinear in pressure: {100 * lo:.2f} % "
-        f"({lo / PRESSURE_STRUCTURE_WARN:.1f} × the threshold); largest of the sREC: "
-        f"{100 * hi:.2f} % ({PRESSURE_STRUCTURE_WARN / hi:.1f} × below it). The share of "
-        "the residual variance alone, or the F-test alone, does not separate them: the "
-        "sREC's residuals are mostly pressure structure too (significant at its number of "
-        "captures), but a small one against its torque's spread.", ""])
+        *rows, "", _margins(fire, quiet), ""])
+
+
+def _margins(fire: list[float], quiet: list[float]) -> str:
+    """The sentence on how far each group lies from the threshold."""
+    parts = []
+    if fire:
+        lo = min(fire)
+        parts.append(f"Smallest statistic of a map nonlinear in pressure: {100 * lo:.2f} % "
+                     f"({lo / PRESSURE_STRUCTURE_WARN:.1f} × the threshold).")
+    if quiet:
+        hi = max(quiet)
+        parts.append(f"Largest of the sREC: {100 * hi:.2f} % "
+                     f"({PRESSURE_STRUCTURE_WARN / hi:.1f} × below it).")
+    if fire and quiet:
+        parts.append("The share of the residual variance alone, or the F-test alone, does "
+                     "not separate them: the sREC's residuals are mostly pressure structure "
+                     "too (significant at its number of captures), but a small one against "
+                     "its torque's spread.")
+    return " ".join(parts)
 
 
 def main() -> None:

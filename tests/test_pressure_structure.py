@@ -101,3 +101,19 @@ def test_two_pressure_levels_cannot_tell():
     for c in report.chambers:
         assert math.isnan(c.pressure_structure) and not c.shows_pressure_structure
     assert report.pressure_structure_hint is None
+
+
+def test_the_calibration_script_runs_and_separates_the_groups():
+    """benchmarks/calibrate_pressure_structure.py on its smallest size (no sREC seed: the
+    maps nonlinear in pressure only), so that it cannot rot."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "benchmarks" / "calibrate_pressure_structure.py"
+    spec = importlib.util.spec_from_file_location("calibrate_pressure_structure", path)
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    text = script.report(0)
+    rows = [line for line in text.splitlines() if line.startswith("| ") and "| yes |" in line]
+    assert len(rows) == 2 * (len(recopt.plant.actuator_corpus()) + 1)
+    assert all(row.endswith("| fires |") for row in rows)
