@@ -368,7 +368,9 @@ def test_one_name_per_concept_and_both_model_families(tmp_path, capsys, torque_m
     spath = fit(tm, pressure_model="spline").save(tmp_path / "s.json")
     assert main(["allocate", str(spath), "--theta-deg", "5", "--torque", "3",
                  "--stiffness-nm-per-deg", "0.4"]) == 0
-    assert json.loads(capsys.readouterr().out)["method"] == "nonlinear"
+    # the nonlinear method's C port where a C compiler builds it (tests/test_cli_spline.py)
+    assert json.loads(capsys.readouterr().out)["method"] == ("compiled" if find_c_compiler()
+                                                             else "nonlinear")
     if find_c_compiler() is not None:
         assert main(["export-c", str(spath), "--out", str(tmp_path / "c")]) == 0
         assert (tmp_path / "c" / "recopt.c").exists()
