@@ -152,7 +152,7 @@ def fit(
     if pressure_model != "linear":
         raise ModelError(f"pressure_model must be 'linear' or 'spline', got "
                          f"{pressure_model!r}")
-    _refuse_spline_only_arguments(knots)
+    _refuse_spline_only_arguments(knots, monotone)
     return fit_linear_family(torque_map, alpha_degree, beta_degree, passive,
                              extrapolation=extrapolation, source_name=source_name,
                              hysteresis=hysteresis, band_degrees=band_degrees,
@@ -185,8 +185,13 @@ def _refuse_linear_only_arguments(alpha_degree: int, beta_degree: int,
                          "spline model's resolution is set by knots=(n_theta, n_p)")
 
 
-def _refuse_spline_only_arguments(knots: tuple[int, int] | None) -> None:
-    """A linear fit refuses the spline family's knots."""
+def _refuse_spline_only_arguments(knots: tuple[int, int] | None, monotone: bool) -> None:
+    """A linear fit refuses the spline family's knots and its monotonicity constraint."""
     if knots is not None:
         raise ModelError("knots belong to pressure_model='spline'; the linear model's "
                          "resolution is set by alpha_degree and beta_degree")
+    if not monotone:
+        raise ModelError("monotone belongs to pressure_model='spline' (the spline fit's "
+                         "constraint that a chamber's torque does not fall with its own "
+                         "pressure); a linear fit checks that sign on the map instead "
+                         "(check_semantics)")
