@@ -370,7 +370,7 @@ def test_the_c_export_is_bit_for_bit_where_the_branch_and_bound_works(
     assert np.sum(a.status == Status.SATURATED) > 400  # demands the search must work on
 
 
-def test_the_spline_header_and_what_the_export_refuses(spline_model):
+def test_the_spline_header_in_both_precisions(spline_model):
     from recopt.codegen import generate_c
 
     header, source = generate_c(spline_model, Allocator(spline_model).settings)
@@ -378,9 +378,12 @@ def test_the_spline_header_and_what_the_export_refuses(spline_model):
             "r[2]);") in header
     assert "#define RECOPT_STATUS_ITERATION_LIMIT 6" in header
     assert "#define RECOPT_NONLINEAR 1" in source and "recopt_chamber(" in source
-    with pytest.raises(ConfigurationError, match="a spline model is exported in double "
-                       "precision only"):
-        generate_c(spline_model, Allocator(spline_model).settings, precision="single")
+    assert "#define RECOPT_CERTIFY 1" in source  # double: the certified search
+    header, source = generate_c(spline_model, Allocator(spline_model).settings,
+                                precision="single")
+    assert ("void recopt_matrices(float theta, float p1, float p2, float E[4], float "
+            "r[2]);") in header
+    assert "#define RECOPT_CERTIFY 0" in source  # single: the bounded local search
 
 
 # -- feasibility ----------------------------------------------------------------------------

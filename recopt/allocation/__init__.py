@@ -25,7 +25,7 @@ from ._settings import (
     weights_for_deflection,
 )
 from ._types import Allocation, AllocationBatch, Bound, Status
-from .c_constants import SINGLE_PRECISION_TOLERANCES, shared_constants
+from .c_constants import SINGLE_PRECISION_SEARCH, SINGLE_PRECISION_TOLERANCES, shared_constants
 from .families import FAMILIES, Family, family_of
 from .observer import HysteresisObserver
 
@@ -34,6 +34,7 @@ __all__ = [
     "DEFAULT_WEIGHTS",
     "FAMILIES",
     "METHODS",
+    "SINGLE_PRECISION_SEARCH",
     "SINGLE_PRECISION_TOLERANCES",
     "WEIGHT_RATIO_MIN",
     "Allocation",

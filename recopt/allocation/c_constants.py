@@ -10,7 +10,7 @@ from ..errors import ConfigurationError
 from .kernels import box_qp, branch_and_bound, gauss_newton, merit, pipeline
 from .kernels.codes import Code, Priority
 
-__all__ = ["SINGLE_PRECISION_TOLERANCES", "shared_constants"]
+__all__ = ["SINGLE_PRECISION_SEARCH", "SINGLE_PRECISION_TOLERANCES", "shared_constants"]
 
 #: The tolerances of a single-precision (``float``) C export, in place of the double ones.
 #: Each is a small multiple of what float rounding can produce (ε_f = 2⁻²³ ≈ 1.19e-7, the
@@ -36,7 +36,21 @@ SINGLE_PRECISION_TOLERANCES: dict[str, float] = {
     "SEGMENT_TOL": 1e-5,
     "BOUND_TOL": 1e-5,
     "RANGE_SLACK": 1e-6,
+    # the spline family's local search
+    "NL_STEP_TOL": 1e-6,
+    "NL_MERIT_TOL": 1e-6,
+    "NL_MERIT_FLOOR": 1e-30,
+    "NL_CERT_ABS": 1e-5,
 }
+
+#: The spline family's search in a single-precision export, sized for a Cortex-M4F's
+#: budget (docs/c-export.md): the start grid's points per axis and the most Gauss–Newton
+#: iterations (``options`` ``grid`` and ``max_iter`` of the allocator override them), the
+#: most halvings and damped steps per iteration, the cells each chamber keeps; no
+#: certificate.
+SINGLE_PRECISION_SEARCH: dict[str, int] = {"grid": 5, "max_iter": 50, "halvings": 4,
+                                           "dampings": 2, "cell_slots": 1, "evals": 16,
+                                           "evals_priority": 10}
 
 
 def shared_constants(precision: str = "double") -> dict[str, int | float]:
@@ -97,4 +111,6 @@ def shared_constants(precision: str = "double") -> dict[str, int | float]:
     }
     if precision == "single":
         constants.update(SINGLE_PRECISION_TOLERANCES)
+        constants["NL_HALVINGS"] = SINGLE_PRECISION_SEARCH["halvings"]
+        constants["NL_DAMPINGS"] = SINGLE_PRECISION_SEARCH["dampings"]
     return constants

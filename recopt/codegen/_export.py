@@ -62,7 +62,7 @@ _COMMENT = re.compile(r"(/\*.*?\*/)", re.DOTALL)
 _LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][-+]?\d+)?|\d+[eE][-+]?\d+)(?![\w.])")
 #: The template is written in double; single precision renames these.
 _SINGLE_NAMES = {"double": "float", "fabs": "fabsf", "sqrt": "sqrtf", "exp": "expf",
-                 "HUGE_VAL": "HUGE_VALF"}
+                 "copysign": "copysignf", "HUGE_VAL": "HUGE_VALF"}
 _NAME = re.compile(r"\b(" + "|".join(_SINGLE_NAMES) + r")\b")
 
 
@@ -251,9 +251,6 @@ def _check_export(model: Any, s: Any, prefix: str, precision: str) -> bool:
     if s.method not in methods:
         raise ConfigurationError(f"export_c exports the {methods[0]!r} method; this allocator "
                                  f"uses {s.method!r}")
-    if nonlinear and precision == "single":
-        raise ConfigurationError("a spline model is exported in double precision only (its "
-                                 "iteration's tolerances are not scaled to float yet)")
     check_prefix(prefix)
     if precision not in PRECISIONS:
         raise ConfigurationError(f"precision must be 'double' or 'single', got {precision!r}")
@@ -397,7 +394,8 @@ def spline_model_c(model: Any, prefix: str, settings: Any, precision: str) -> Fa
                    f"2x2) * [p1, p2] + r\n * there (a spline model's E depends on p) */\n"
                    f"void {prefix}_matrices(double theta, double p1, double p2, "
                    "double E[4], double r[2]);",
-                   _spline_tables(model, prefix, settings), "nonlinear_template.c")
+                   _spline_tables(model, prefix, settings, precision),
+                   "nonlinear_template.c")
 
 
 #: How each precision rounds, in the source's opening note (its first line is common).
@@ -431,23 +429,31 @@ def _source_file(comment: str, prefix: str, precision: str, body: str) -> str:
             + body)
 
 
-def _spline_tables(model: Any, prefix: str, settings: Any) -> str:
+def _spline_tables(model: Any, prefix: str, settings: Any, precision: str) -> str:
     """A spline model's knots and polynomial cells in C, as
     :mod:`recopt.allocation.kernels.gauss_newton` reads them (the same tables, from the
-    same function), with the iteration's settings."""
+    same function), with the iteration's settings: in single precision the tables are
+    rounded to float, and the iteration is the bounded local search of
+    :data:`recopt.allocation.SINGLE_PRECISION_SEARCH` without the certificate."""
+    from ..allocation import SINGLE_PRECISION_SEARCH
     from ..allocation.families import spline_params, spline_tables
     from ..allocation.kernels import gauss_newton
 
     pu = prefix.upper()
-    grid = int(settings.options.get("grid", gauss_newton.GRID))
-    max_iter = int(settings.options.get("max_iter", gauss_newton.MAX_ITER))
+    certify = precision == "double"
+    defaults = ({"grid": gauss_newton.GRID, "max_iter": gauss_newton.MAX_ITER} if certify
+                else SINGLE_PRECISION_SEARCH)
+    evals = SINGLE_PRECISION_SEARCH["evals" if settings.priority is None else
+                                    "evals_priority"]
+    grid = int(settings.options.get("grid", defaults["grid"]))
+    max_iter = int(settings.options.get("max_iter", defaults["max_iter"]))
     cl, tt, tp, fx, bcl, bfx = spline_tables(model,
                                              spline_params(settings, model, grid, max_iter))
     n_t, n_p = len(tt) - 4, len(tp) - 4
 
     def nested(a: Any, where: str, indent: str = "    ") -> str:
         if a.ndim == 1:
-            return "{" + ", ".join(_number(v, "double", f"{where}[{j}]")
+            return "{" + ", ".join(_number(v, precision, f"{where}[{j}]")
                                    for j, v in enumerate(a)) + "}"
         inner = indent + "    "
         return ("{\n" + ",\n".join(inner + nested(x, f"{where}[{j}]", inner)
@@ -477,6 +483,12 @@ static const double {prefix}_band_fixed[{n_t - 3}][2][12][{grid + 1}] = {band_fi
 #define {pu}_MAX_ITER {max_iter}
 #define {pu}_PASSIVE_ONCE {int(model.passive == "once")}
 #define {pu}_BAND {int(bcl.shape[0] > 0)}
+/* 1: the local end is certified by the branch and bound (double); 0: it is not (single,
+ * whose demand keeps the last CELL_SLOTS cells of each chamber) */
+#define {pu}_CERTIFY {int(certify)}
+#define {pu}_CELL_SLOTS {int(SINGLE_PRECISION_SEARCH["cell_slots"])}
+/* the single-precision build's most trial points per demand (its cost's bound) */
+#define {pu}_NL_EVALS {evals}
 static const double {prefix}_tt[{n_t + 4}] = {nested(tt, f"{prefix}_tt")};
 static const double {prefix}_tp[{n_p + 4}] = {nested(tp, f"{prefix}_tp")};
 static const double {prefix}_cells[2][{n_t - 3}][{n_p - 3}][6][4] = {cells_c};

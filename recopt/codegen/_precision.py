@@ -6,6 +6,12 @@ The float build solves a problem whose matrices are rounded to float (relative e
 and a demand whose optimum lies within that distance of a bound can be FEASIBLE in one
 precision and SATURATED in the other: a *borderline* demand, defined here so that it can
 be counted and tested.
+
+A spline model's float build runs a bounded local search without the double build's
+certificate (:data:`recopt.allocation.SINGLE_PRECISION_SEARCH`), so besides the rounding
+borderlines it can end in another local minimum than the certified one: a *search miss*,
+counted apart (its objective is worse than the double's by more than rounding). The
+comparison linearises a spline model at the double's pressures.
 """
 
 from __future__ import annotations
@@ -19,7 +25,14 @@ from ..allocation import SINGLE_PRECISION_TOLERANCES, Status
 from ._arguments import model_and_settings
 from ._compile_library import compile_library
 
-__all__ = ["EPS_SINGLE", "PRESSURE_FACTOR", "PrecisionComparison", "compare_precisions"]
+__all__ = [
+    "EPS_SINGLE",
+    "OUTPUT_FACTOR",
+    "PRESSURE_FACTOR",
+    "SEARCH_MISS_GAP",
+    "PrecisionComparison",
+    "compare_precisions",
+]
 
 #: Float's relative rounding unit ε_f = 2⁻²³ (the spacing of floats at 1).
 EPS_SINGLE = 2.0 ** -23
@@ -30,6 +43,15 @@ EPS_SINGLE = 2.0 ** -23
 #: solve with float-rounded data (far-off demands have large x and lose more digits on
 #: the box edge); 8 covers the Horner evaluation and the solve's own roundings.
 PRESSURE_FACTOR = 8.0
+#: The stated agreement of torque and stiffness: |τ_single − τ_double| ≤ |E₁₁||Δp₁| +
+#: |E₁₂||Δp₂| + OUTPUT_FACTOR · ε_f · scale_τ (and K alike, row 2 of E), scale_τ the sum
+#: of the magnitudes of the terms the torque is formed from (|τ_d| and each chamber's
+#: |τᵢ| at the double's pressures, the passive torque): the model's float tables and
+#: their evaluation round each term by a few ε_f.
+OUTPUT_FACTOR = 64.0
+#: A float end whose objective exceeds the double's by more than this (relative, as
+#: :attr:`PrecisionComparison.objective_gap`) is a search miss: another local minimum.
+SEARCH_MISS_GAP = 1e-4
 
 
 @dataclass(frozen=True)
@@ -53,6 +75,14 @@ class PrecisionComparison:
         relative where f is large, in units of a 1 N·m error where the demand is met.
     borderline : ndarray of bool
         Demands whose status float rounding may decide (see :func:`compare_precisions`).
+    output_error, output_bound : ndarray
+        ``max(|Δτ| / bound_τ, |ΔK| / bound_K)``: torque (N·m) and stiffness (N·m/rad)
+        differences over their stated bounds (:data:`OUTPUT_FACTOR`), and that ratio's
+        limit 1 (NaN where invalid).
+    search_miss : ndarray of bool
+        Where the float end's objective is worse than the double's by more than
+        :data:`SEARCH_MISS_GAP` (a local search that found another local minimum; none
+        for the linear family's exact solve).
     """
 
     double: dict[str, np.ndarray]
@@ -61,6 +91,8 @@ class PrecisionComparison:
     bound: np.ndarray
     objective_gap: np.ndarray
     borderline: np.ndarray
+    output_error: np.ndarray
+    search_miss: np.ndarray
 
     @property
     def status_differs(self) -> np.ndarray:
@@ -68,24 +100,35 @@ class PrecisionComparison:
         return np.asarray(self.double["status"] != self.single["status"])
 
     def summary(self) -> dict[str, float]:
-        """Counts and extremes: demands, status differences (all and not borderline),
-        borderline demands, pressure error (median, 99.9th percentile, max, and the
-        largest ratio to its bound off and on borderline demands), objective gap (max)."""
+        """Counts and extremes: demands, status differences (all, not borderline, and
+        neither borderline nor a search miss), borderline demands, search misses,
+        pressure error (median, 99.9th percentile, max, and the largest ratio to its bound
+        off and on borderline demands, both without search misses), torque and stiffness
+        error over their bound (max, same demands), objective gap (max)."""
         ok = np.isfinite(self.pressure_error)
         err = self.pressure_error[ok]
         ratio = self.pressure_error / self.bound
-        inner, edge = ok & ~self.borderline, ok & self.borderline
+        inner = ok & ~self.borderline & ~self.search_miss
+        edge = ok & self.borderline & ~self.search_miss
+        differs = self.status_differs
         return {
             "demands": float(self.pressure_error.size),
             "status_differs": float(self.status_differs.sum()),
             "status_differs_not_borderline": float((self.status_differs
                                                     & ~self.borderline).sum()),
+            "status_differs_rounding": float((differs & ~self.borderline
+                                              & ~self.search_miss).sum()),
             "borderline": float(self.borderline.sum()),
+            "search_miss": float(self.search_miss.sum()),
+            "status_differs_search_miss": float((differs & self.search_miss).sum()),
+            "status_differs_borderline": float((differs & self.borderline
+                                                & ~self.search_miss).sum()),
             "pressure_error_median": float(np.median(err)),
             "pressure_error_p999": float(np.percentile(err, 99.9)),
             "pressure_error_max": float(err.max()),
             "pressure_error_over_bound_max": float(ratio[inner].max(initial=0.0)),
             "pressure_error_over_bound_max_borderline": float(ratio[edge].max(initial=0.0)),
+            "output_error_over_bound_max": float(self.output_error[inner].max(initial=0.0)),
             "objective_gap_max": float(np.nanmax(self.objective_gap)),
         }
 

@@ -31,6 +31,7 @@ static int @P@_span_pressure(double p) {
     return i;
 }
 
+#if @PU@_CERTIFY
 /* a demand's evaluation state (spline_eval.demand): the angle's span and offset, the
  * hysteresis branch z (0: the centre; nonzero only with a band), and the cells' cubics in
  * u at that angle, each computed on its first use (filled) */
@@ -94,6 +95,64 @@ static void @P@_branch_cells(@P@_demand *d, double z) {
         }
 }
 #endif
+#else
+/* the single-precision build's demand: the same cubics, but each chamber keeps only the
+ * last @PU@_CELL_SLOTS cells it used (the stack budget), refilled on a miss, a branch's
+ * band added as a cell is filled */
+typedef struct {
+    int it, next[2], evals; /* evals: the trial points evaluated so far (NL_EVALS) */
+    double v, z;
+    int span[2][@PU@_CELL_SLOTS];
+    double w[2][@PU@_CELL_SLOTS][12];
+} @P@_demand;
+
+static void @P@_start(double theta, @P@_demand *d) {
+    int c, s;
+    d->it = @P@_span(@P@_tt, @PU@_NT, theta);
+    d->v = theta - @P@_tt[d->it];
+    d->z = 0.0;
+    d->evals = 0;
+    for (c = 0; c < 2; ++c) {
+        d->next[c] = 0;
+        for (s = 0; s < @PU@_CELL_SLOTS; ++s) d->span[c][s] = -1;
+    }
+}
+
+static const double *@P@_cell(@P@_demand *d, int c, int j) {
+    int n, s;
+    double *w, v = d->v, v2 = v * v;
+    const double (*a)[4] = @P@_cells[c][d->it - 3][j];
+    for (s = 0; s < @PU@_CELL_SLOTS; ++s)
+        if (d->span[c][s] == j) return d->w[c][s];
+    s = d->next[c];
+    d->next[c] = (s + 1) % @PU@_CELL_SLOTS;
+    d->span[c][s] = j;
+    w = d->w[c][s];
+    for (n = 0; n < 4; ++n) {
+        w[n] = (a[3][n] * v + a[2][n]) * v2 + (a[1][n] * v + a[0][n]);
+        w[4 + n] = a[4][n] * v2 + (a[5][n] * v + a[1][n]);
+    }
+#if @PU@_BAND
+    if (d->z < 0.0 || d->z > 0.0) {
+        const double (*b)[4] = @P@_band_cells[c][d->it - 3][j];
+        for (n = 0; n < 4; ++n) {
+            w[n] = w[n] + d->z * ((b[3][n] * v + b[2][n]) * v2 + (b[1][n] * v + b[0][n]));
+            w[4 + n] = w[4 + n] + d->z * (b[4][n] * v2 + (b[5][n] * v + b[1][n]));
+        }
+    }
+#endif
+    w[8] = 3.0 * w[3];
+    w[9] = 2.0 * w[2];
+    w[10] = 3.0 * w[7];
+    w[11] = 2.0 * w[6];
+    return w;
+}
+
+#if @PU@_BAND
+/* the demand on hysteresis branch z != 0: its cells take the band as they are filled */
+static void @P@_branch_cells(@P@_demand *d, double z) { d->z = z; }
+#endif
+#endif
 
 /* chamber c's value, d/dp, d/dtheta and d2/dtheta dp at p (spline_eval.chamber) */
 static void @P@_chamber(@P@_demand *d, int c, double p, double out[4]) {
@@ -107,11 +166,12 @@ static void @P@_chamber(@P@_demand *d, int c, double p, double out[4]) {
     out[3] = w[10] * u2 + (w[11] * u + w[5]);
 }
 
+
+#if @PU@_CERTIFY /* the ranges over intervals: the certificate's only */
 /* Python's min and max of two: the first unless the second is below (above) it, so NaN
  * and equal values pick as there */
 static double @P@_min2(double a, double b) { return b < a ? b : a; }
 static double @P@_max2(double a, double b) { return b > a ? b : a; }
-
 /* the part of [lo, hi] that pressure span j + 3 evaluates, as offsets from its knot, end
  * spans extended; empty (u0 > u1) where they do not meet (spline_eval._piece) */
 static void @P@_piece(int j, double lo, double hi, double *u0, double *u1) {
@@ -238,6 +298,8 @@ static void @P@_value_range(@P@_demand *d, int c, int row, double lo, double hi,
 }
 #endif
 
+#endif /* @PU@_CERTIFY */
+
 /* the a-th start-grid pressure from lo to hi (spline_eval.grid_pressure) */
 static double @P@_grid_pressure(double lo, double hi, int a) {
     return lo + (hi - lo) * ((double)a / (@PU@_GRID - 1));
@@ -258,7 +320,7 @@ static void @P@_fixed_all(const @P@_demand *d, double (*restrict fv)[@PU@_GRID +
         }
     }
 #if @PU@_BAND
-    if (d->z != 0.0) { /* on a branch: plus z times the band's (spline_eval.fixed_value) */
+    if ((d->z < 0.0 || d->z > 0.0)) { /* on a branch: plus z times the band's (spline_eval.fixed_value) */
         double z = d->z;
         for (c = 0; c < 2; ++c) {
             const double (*b)[@PU@_GRID + 1] = @P@_band_fixed[d->it - 3][c];
@@ -278,7 +340,7 @@ static void @P@_fixed_slopes(const @P@_demand *d, int c, int a, double *dp, doub
     *dp = ((f[9][a] * v + f[8][a]) * v + f[7][a]) * v + f[6][a];
     *dtp = (f[10][a] * v + f[11][a]) * v + f[7][a];
 #if @PU@_BAND
-    if (d->z != 0.0) {
+    if ((d->z < 0.0 || d->z > 0.0)) {
         const double (*b)[@PU@_GRID + 1] = @P@_band_fixed[d->it - 3][c];
         *dp = *dp + d->z * (((b[9][a] * v + b[8][a]) * v + b[7][a]) * v + b[6][a]);
         *dtp = *dtp + d->z * ((b[10][a] * v + b[11][a]) * v + b[7][a]);
@@ -316,11 +378,11 @@ static void @P@_model(@P@_demand *d, double base_t, double base_k, double p1, do
  * value, d/dp, d/dtheta, d2/dtheta dp) */
 static void @P@_pair(@P@_demand *d, double base_t, double base_k, double p1, double p2,
                      double n1[5], double n2[5], double m[6]) {
-    if (!(p1 == n1[0])) {
+    if (!(p1 <= n1[0] && p1 >= n1[0])) { /* not equal (also when the memo is NaN) */
         @P@_chamber(d, 0, p1, n1 + 1);
         n1[0] = p1;
     }
-    if (!(p2 == n2[0])) {
+    if (!(p2 <= n2[0] && p2 >= n2[0])) {
         @P@_chamber(d, 1, p2, n2 + 1);
         n2[0] = p2;
     }
@@ -416,7 +478,7 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
                         double k_d, const double box[4], double p1, double p2, double m0,
                         double m1, const double n1_start[5], const double n2_start[5],
                         @P@_end *out) {
-    int a, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted;
+    int a, iter, h, code = @PU@_CODE_SATURATED, converged = 0, accepted, spent = 0;
     double m[6], mc[6], ee[4], sbox[4], f0, f1, s1, s2, t1, t2, c1, c2, d1, d2;
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
     double lam;
@@ -474,6 +536,14 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
                 break;
 #endif
             }
+#if !@PU@_CERTIFY
+            /* the single-precision build: at most NL_EVALS trial points per demand */
+            if (d->evals >= @PU@_NL_EVALS) {
+                spent = 1;
+                break;
+            }
+            d->evals += 1;
+#endif
             @P@_pair(d, base_t, base_k, c1, c2, n1, n2, mc);
 #if @PU@_PRIORITY != @PU@_PRIORITY_NONE
             {
@@ -483,7 +553,12 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
                 double g1 = mc[4], g2 = mc[5], err = mc[1] - k_d;
 #endif
                 double gg = g1 * g1 + g2 * g2;
+#if !@PU@_CERTIFY
+                if (gg > 0.0 && d->evals < @PU@_NL_EVALS) { /* the correction counts too */
+                    d->evals += 1;
+#else
                 if (gg > 0.0) {
+#endif
                     c1 = @P@_clip(c1 - err * g1 / gg, lo1, hi1);
                     c2 = @P@_clip(c2 - err * g2 / gg, lo2, hi2);
                     @P@_pair(d, base_t, base_k, c1, c2, n1, n2, mc);
@@ -502,7 +577,7 @@ static void @P@_descend(@P@_demand *d, double base_t, double base_k, double tau_
             }
         }
         if (!accepted) {
-            converged = code != @PU@_CODE_MET;
+            converged = code != @PU@_CODE_MET && !spent;
             break;
         }
     }
@@ -529,6 +604,18 @@ static double @P@_grid_above(double lo, double hi, double p) {
     return NAN;
 }
 
+/* the demand's torque and stiffness scales: the magnitudes of the terms of each error at
+ * the box's centre (branch_and_bound._scales) */
+static void @P@_scales(@P@_demand *d, double base_t, double base_k, double tau_d,
+                       double k_d, const double box[4], double *scale_t, double *scale_k) {
+    double c1[4], c2[4];
+    @P@_chamber(d, 0, 0.5 * (box[0] + box[1]), c1);
+    @P@_chamber(d, 1, 0.5 * (box[2] + box[3]), c2);
+    *scale_t = fabs(tau_d) + fabs(base_t) + fabs(c1[0]) + fabs(c2[0]);
+    *scale_k = fabs(k_d) + fabs(base_k) + fabs(c1[2]) + fabs(c2[2]);
+}
+
+#if @PU@_CERTIFY /* the certificate (not in a single-precision build) */
 /* ---- the global search: a line-by-line port of
  * recopt/allocation/kernels/branch_and_bound.py ---- */
 
@@ -1211,17 +1298,6 @@ static double @P@_least_prioritised(@P@_demand *d, double base_t, double base_k,
 }
 #endif
 
-/* the demand's torque and stiffness scales: the magnitudes of the terms of each error at
- * the box's centre (branch_and_bound._scales) */
-static void @P@_scales(@P@_demand *d, double base_t, double base_k, double tau_d,
-                       double k_d, const double box[4], double *scale_t, double *scale_k) {
-    double c1[4], c2[4];
-    @P@_chamber(d, 0, 0.5 * (box[0] + box[1]), c1);
-    @P@_chamber(d, 1, 0.5 * (box[2] + box[3]), c2);
-    *scale_t = fabs(tau_d) + fabs(base_t) + fabs(c1[0]) + fabs(c2[0]);
-    *scale_k = fabs(k_d) + fabs(base_k) + fabs(c1[2]) + fabs(c2[2]);
-}
-
 /* a point as an end of _descend: code SATURATED, converged (branch_and_bound._end_at) */
 static void @P@_end_at(@P@_demand *d, double base_t, double base_k, double p1, double p2,
                        double f0, double f1, @P@_end *out) {
@@ -1463,6 +1539,7 @@ static int @P@_certify(@P@_demand *d, double base_t, double base_k, double tau_d
     *end = s.end;
     return certified;
 }
+#endif /* @PU@_CERTIFY */
 
 /* gauss_newton.local_solve: the best point of the start grid, Gauss-Newton from it and
  * the slack restart; fv, fd: both chambers at the fixed pressures (@P@_fixed_all) */
@@ -1473,14 +1550,15 @@ static void @P@_local_solve(@P@_demand *d, double fv[2][@PU@_GRID + 1],
     /* chamber c's d/dp fp and d2/dtheta dp fq at each grid pressure */
     double fp[2][@PU@_GRID], fq[2][@PU@_GRID], c[4], n[2][5];
     double lo1 = box[0], hi1 = box[1], lo2 = box[2], hi2 = box[3];
-    double g0[@PU@_GRID * @PU@_GRID], g1[@PU@_GRID * @PU@_GRID], row[@PU@_GRID];
+    double g0[@PU@_GRID * @PU@_GRID]; /* the primaries (the secondaries are recomputed) */
     double p1, p2, m0, m1, f0, f1, below, upto;
     @P@_end q;
     /* the start grid, each chamber on its side of the box: on the full side (no rate limit
      * this call) the fixed pressures' values, else the chamber at the side's own grid */
     for (ch = 0; ch < 2; ++ch) {
         double lo = box[2 * ch], hi = box[2 * ch + 1];
-        full[ch] = lo == @PU@_P_MIN && hi == @PU@_P_MAX;
+        full[ch] = lo <= @PU@_P_MIN && lo >= @PU@_P_MIN && hi <= @PU@_P_MAX &&
+                   hi >= @PU@_P_MAX; /* equal to the full box, without == (float-equal) */
         if (full[ch]) continue; /* the slopes only at the start (below) */
         for (a = 0; a < @PU@_GRID; ++a) {
             @P@_chamber(d, ch, @P@_grid_pressure(lo, hi, a), c);
@@ -1493,17 +1571,16 @@ static void @P@_local_solve(@P@_demand *d, double fv[2][@PU@_GRID + 1],
     /* the start (ja, jb): of the grid points whose primary merit is the least one to the
      * merit tolerance, the one with the least secondary, the first of equals
      * (gauss_newton.local_solve); the least primary row by row, in parallel chains without branches */
+    m0 = HUGE_VAL;
     for (a = 0; a < @PU@_GRID; ++a) {
         double xa = fv[0][a] + base_t + tau_d, ya = fd[0][a] + base_k - k_d, least = HUGE_VAL;
         for (b = 0; b < @PU@_GRID; ++b) {
             j = a * @PU@_GRID + b;
-            @P@_merit_of(fv[1][b] - xa, ya - fd[1][b], &g0[j], &g1[j]);
+            @P@_merit_of(fv[1][b] - xa, ya - fd[1][b], &g0[j], &f1);
             least = g0[j] < least ? g0[j] : least;
         }
-        row[a] = least;
+        m0 = least < m0 ? least : m0;
     }
-    m0 = row[0];
-    for (a = 1; a < @PU@_GRID; ++a) m0 = row[a] < m0 ? row[a] : m0;
     @P@_limits(m0, &below, &upto);
 #if @PU@_PRIORITY == @PU@_PRIORITY_NONE
     m1 = 0.0; /* every secondary is 0: the first point within the tolerance */
@@ -1512,11 +1589,17 @@ static void @P@_local_solve(@P@_demand *d, double fv[2][@PU@_GRID + 1],
     best = j;
 #else
     m1 = HUGE_VAL;
-    for (j = 0; j < @PU@_GRID * @PU@_GRID; ++j)
-        if (g0[j] <= upto && g1[j] < m1) {
+    for (j = 0; j < @PU@_GRID * @PU@_GRID; ++j) {
+        if (!(g0[j] <= upto)) continue;
+        a = j / @PU@_GRID; /* the secondary as the first pass computed it */
+        b = j % @PU@_GRID;
+        @P@_merit_of(fv[1][b] - (fv[0][a] + base_t + tau_d), (fd[0][a] + base_k - k_d) -
+                     fd[1][b], &f0, &f1);
+        if (f1 < m1) {
             best = j;
-            m1 = g1[j];
+            m1 = f1;
         }
+    }
 #endif
     ja = best / @PU@_GRID;
     jb = best % @PU@_GRID;
@@ -1550,7 +1633,7 @@ static void @P@_local_solve(@P@_demand *d, double fv[2][@PU@_GRID + 1],
             s1 = out->p1;
             s2 = up;
         }
-        if (up == up) {
+        if (up >= up) { /* not NaN */
             @P@_model(d, base_t, base_k, s1, s2, ms);
             @P@_merit(ms[0], ms[1], tau_d, k_d, &f0, &f1);
             @P@_descend(d, base_t, base_k, tau_d, k_d, box, s1, s2, f0, f1, @P@_no_memo,
@@ -1572,7 +1655,7 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
     @P@_start(theta, &d);
 #if @PU@_BAND
     z = @P@_clip(z, -1.0, 1.0); /* the branch (branch_and_bound.solve_at) */
-    if (z != 0.0) @P@_branch_cells(&d, z);
+    if (z < 0.0 || z > 0.0) @P@_branch_cells(&d, z);
 #else
     (void)z; /* no hysteresis band: every branch is the centre model */
 #endif
@@ -1580,7 +1663,20 @@ static int @P@_solve_at(double theta, double z, double tau_d, double k_d,
     @P@_passive((const double (*)[@PU@_GRID + 1])fv, (const double (*)[@PU@_GRID + 1])fd,
                 &base_t, &base_k);
     @P@_local_solve(&d, fv, fd, base_t, base_k, tau_d, k_d, box, &g);
+#if @PU@_CERTIFY
     certified = @P@_certify(&d, base_t, base_k, tau_d, k_d, box, &g, &met);
+#else
+    {
+        /* no certificate (the single-precision build): the local end as it is. Met: both
+         * errors within NL_CERT_ABS of their scales (as certify decides it); an end the
+         * iteration cap stopped while it still moved is uncertified (ITERATION_LIMIT) */
+        double scale_t, scale_k;
+        @P@_scales(&d, base_t, base_k, tau_d, k_d, box, &scale_t, &scale_k);
+        met = fabs(g.m[0] - tau_d) <= @PU@_NL_CERT_ABS * scale_t &&
+              fabs(g.m[1] - k_d) <= @PU@_NL_CERT_ABS * scale_k;
+        certified = met || g.converged;
+    }
+#endif
     p1 = g.p1;
     p2 = g.p2;
     if (!certified)
