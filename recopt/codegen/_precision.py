@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ..allocation import SINGLE_PRECISION_TOLERANCES, Status
+from ..allocation import SINGLE_PRECISION_TOLERANCES, Status, family_of
 from ._arguments import model_and_settings
 from ._compile_library import compile_library
 
@@ -81,8 +81,9 @@ class PrecisionComparison:
         limit 1 (NaN where invalid).
     search_miss : ndarray of bool
         Where the float end's objective is worse than the double's by more than
-        :data:`SEARCH_MISS_GAP` (a local search that found another local minimum; none
-        for the linear family's exact solve).
+        :data:`SEARCH_MISS_GAP` (a local search that found another local minimum), or its
+        trial budget ran out before it converged (ITERATION_LIMIT where the double is
+        certified); none for the linear family's exact solve.
     """
 
     double: dict[str, np.ndarray]
@@ -146,7 +147,11 @@ def compare_precisions(model: Any, settings: Any, theta: np.ndarray, torque_d: n
     an end of the valid range; or (d) with a priority, the prioritised row g of E is zero
     for float's test, ``‖g‖ ≤ 2 · ZERO_TOL_single · (1 + |d|)`` with d that row's demand less
     r (a row scaled down as a whole — a turning point of both αᵢ — leaves det E relative to
-    its scale far from zero, so (b) misses it).
+    its scale far from zero, so (b) misses it). For a spline model E and r are its
+    linearisation at the double's pressures, and two more: (e) the double's search is
+    itself uncertified (ITERATION_LIMIT), or (f) the double misses the demand by less than
+    twice the float build's test of "met" (``NL_CERT_ABS`` of single precision times the
+    error's scale), which rounding may pass.
 
     Parameters
     ----------
@@ -184,7 +189,13 @@ def compare_precisions(model: Any, settings: Any, theta: np.ndarray, torque_d: n
     lo, hi = model.theta_range
     with np.errstate(invalid="ignore"):
         th = np.clip(np.where(np.abs(theta) <= 1e9, theta, lo), lo, hi)
-    E, r = model.matrices(th)
+    valid = (rd["status"] != Status.INVALID) & (rs["status"] != Status.INVALID)
+    linear = family_of(model).linear_in_pressure
+    if linear:
+        E, r = model.matrices(th)
+    else:  # the linearisation at the double's pressures
+        E, r = model.matrices(th, np.where(valid, rd["p1"], settings.p_min),
+                              np.where(valid, rd["p2"], settings.p_min))
     wt, wk = settings.weights
     with np.errstate(divide="ignore", invalid="ignore"):
         cond = np.linalg.cond(E)
@@ -197,7 +208,6 @@ def compare_precisions(model: Any, settings: Any, theta: np.ndarray, torque_d: n
                        np.abs(E[:, 0, 0] * e2 - E[:, 1, 0] * e1)) / np.abs(det)
         bound = PRESSURE_FACTOR * cond * EPS_SINGLE * (1.0 + x / box)
     bound = np.where(np.isnan(bound), np.inf, bound)
-    valid = (rd["status"] != Status.INVALID) & (rs["status"] != Status.INVALID)
     with np.errstate(invalid="ignore"):
         err = np.maximum(np.abs(rs["p1"] - rd["p1"]), np.abs(rs["p2"] - rd["p2"])) / box
     err = np.where(valid, err, np.nan)
@@ -215,6 +225,24 @@ def compare_precisions(model: Any, settings: Any, theta: np.ndarray, torque_d: n
     with np.errstate(invalid="ignore", over="ignore"):
         fd, fs = objective(rd), objective(rs)
         gap = np.where(valid, (fs - fd) / (fd + wt + wk), np.nan)
+
+    # torque and stiffness against their bound (OUTPUT_FACTOR)
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        d1, d2 = np.abs(rs["p1"] - rd["p1"]), np.abs(rs["p2"] - rd["p2"])
+        ratios = []
+        for row, demand, key in ((0, torque_d, "torque"), (1, stiffness_d, "stiffness")):
+            scale = (np.abs(demand) + np.abs(E[:, row, 0] * rd["p1"])
+                     + np.abs(E[:, row, 1] * rd["p2"]) + np.abs(r[:, row]))
+            limit = (np.abs(E[:, row, 0]) * d1 + np.abs(E[:, row, 1]) * d2
+                     + OUTPUT_FACTOR * EPS_SINGLE * scale)
+            ratios.append(np.abs(rs[key] - rd[key]) / limit)
+        out_err = np.where(valid, np.maximum(*ratios), np.nan)
+        # a search miss: a worse local end, or the float's trial budget spent before it
+        # converged (ITERATION_LIMIT where the double's is certified)
+        miss = (valid & ((gap > SEARCH_MISS_GAP)
+                         | ((rs["status"] == Status.ITERATION_LIMIT)
+                            & (rd["status"] != Status.ITERATION_LIMIT)))
+                if not linear else np.zeros(theta.size, bool))
 
     # (a) the double status moves when the optimum is shifted by ±δ in one pressure
     delta = np.where(np.isfinite(bound), bound * box, np.inf)
@@ -239,4 +267,16 @@ def compare_precisions(model: Any, settings: Any, theta: np.ndarray, torque_d: n
         with np.errstate(invalid="ignore"):
             borderline |= (np.hypot(E[:, row, 0], E[:, row, 1])
                            <= 2 * SINGLE_PRECISION_TOLERANCES["ZERO_TOL"] * (1 + np.abs(dev)))
-    return PrecisionComparison(rd, rs, err, bound, gap, borderline)
+    if not linear:
+        # (e) the double is itself uncertified; (f) it misses the demand by less than
+        # twice what the float build counts as met
+        borderline |= rd["status"] == Status.ITERATION_LIMIT
+        cert = 2 * SINGLE_PRECISION_TOLERANCES["NL_CERT_ABS"]
+        with np.errstate(invalid="ignore"):
+            near = np.ones(theta.size, dtype=bool)
+            for row, demand, key in ((0, torque_d, "torque"), (1, stiffness_d, "stiffness")):
+                scale = (np.abs(demand) + np.abs(E[:, row, 0] * rd["p1"])
+                         + np.abs(E[:, row, 1] * rd["p2"]) + np.abs(r[:, row]))
+                near &= np.abs(rd[key] - demand) <= cert * scale
+        borderline |= near & (rd["status"] != Status.FEASIBLE)
+    return PrecisionComparison(rd, rs, err, bound, gap, borderline, out_err, miss)
