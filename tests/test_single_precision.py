@@ -174,3 +174,31 @@ def test_singular_cases_agree_in_single(model, tmp_path, weights):
     assert s["status_differs_not_borderline"] == 0, s
     assert s["status_differs"] <= 0.001 * s["demands"], s
     assert s["pressure_error_over_bound_max"] <= 1.0, s
+
+
+@needs_cc
+def test_a_spline_model_in_single_precision(spline_model, tmp_path):
+    """The float export of a spline model (bounded local search, no certificate) against
+    the double's certified search on 5,000 benchmark demands, weighted: no status differs
+    through rounding off the borderline demands; every difference is a search miss (a
+    worse local end, or the trial budget spent: ITERATION_LIMIT), measured 1.1 % of 10⁵;
+    torque and stiffness within their stated bound where the search agrees."""
+    settings = Allocator(spline_model).settings
+    th, tq, kk, _ = demand_set(spline_model, 5000, seed=5)
+    c = compare_precisions(spline_model, settings, th, tq, kk, cache_dir=tmp_path)
+    s = c.summary()
+    assert s["status_differs_rounding"] == 0, s
+    assert s["status_differs"] == s["status_differs_search_miss"] + s[
+        "status_differs_borderline"], s
+    assert 0 < s["search_miss"] <= 0.02 * s["demands"], s
+    assert s["output_error_over_bound_max"] <= 1.0, s
+    met = c.double["status"] == Status.FEASIBLE
+    assert np.mean(c.single["status"][met] == Status.FEASIBLE) >= 0.97
+
+
+def test_a_spline_single_source_is_float_throughout(spline_model):
+    _, source = generate_c(spline_model, Allocator(spline_model).settings,
+                           precision="single")
+    code = "".join(_COMMENT.split(source)[::2])
+    assert not re.search(r"\bdouble\b|\bfabs\(|\bsqrt\(|\bcopysign\(|\bHUGE_VAL\b", code)
+    assert "#define RECOPT_CERTIFY 0" in code and "#define RECOPT_NL_EVALS 16" in code
