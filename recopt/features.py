@@ -389,9 +389,9 @@ def _export_rows() -> list[Feature]:
     return rows
 
 
-#: Which families the single-precision export refuses, and why.
-_SINGLE_REFUSAL: dict[str, str] = {
-    "spline": "a spline model is exported in double precision only"}
+#: Which families the single-precision export refuses, and why (none: a spline model's
+#: float export is a bounded local search without the certificate, docs/c-export.md).
+_SINGLE_REFUSAL: dict[str, str] = {}
 
 
 def _simulation_rows() -> list[Feature]:
