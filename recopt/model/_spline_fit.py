@@ -13,11 +13,19 @@ import numpy as np
 
 from .._version import __version__
 from ..errors import ModelError, TorqueMapError
+from ._knot_choice import KnotChoice, choose_knots, given_knots
 from ._limits import DEGREE, PASSIVE_MODES
 from ._map_checks import check_map, check_plausible
 from ._robust import Downweighted, fit_quality, reweighted, robust_scale
 from ._schema import saveable_text
-from ._spline import SplineModel, checked_knot_vector
+from ._spline import SplineModel
+from ._spline_basis import (
+    SMOOTHING,
+    design_matrix,
+    full_knot_vectors,
+    quantile_knots,
+    smoothness_rows,
+)
 
 if TYPE_CHECKING:
     from ..data import TorqueMap
@@ -68,11 +76,26 @@ class SplineChamberFit(Downweighted):
 
 @dataclass(frozen=True)
 class SplineFitReport:
-    """Fit quality of both chambers of a spline model; ``chambers[0]`` is chamber 1."""
+    """Fit quality of both chambers of a spline model; ``chambers[0]`` is chamber 1.
+
+    Attributes
+    ----------
+    chambers : (SplineChamberFit, SplineChamberFit)
+        Each chamber's fit.
+    interior_knots : (int, int)
+        Interior knots of the model in angle and in pressure.
+    monotone : bool
+        Whether ∂cᵢ/∂p ≥ 0 was imposed.
+    knot_choice : KnotChoice
+        How the knots came about: cross-validated (the default; the candidates tried and
+        the chosen one's validation error, N·m) or given (``knots=``, ``knot_vectors=``;
+        their validation error all the same).
+    """
 
     chambers: tuple[SplineChamberFit, SplineChamberFit]
     interior_knots: tuple[int, int]
     monotone: bool
+    knot_choice: KnotChoice | None = None
 
     def summary(self) -> dict[str, dict[str, float]]:
         """Per chamber: points, coefficients, RMSE (N·m), max error (N·m), R²."""
@@ -81,12 +104,6 @@ class SplineFitReport:
                                         "rmse_nm": c.rmse, "max_error_nm": c.max_error,
                                         "r2": c.r2} for c in self.chambers}
 
-
-#: Weight of the smoothness penalty: SMOOTHING · n · ‖D C‖² with D the second differences
-#: of the coefficients along θ and along p (N·m², n the captures). It decides the
-#: coefficients the data leave free (basis functions with no capture under them), keeping
-#: them smooth instead of arbitrary, and barely touches the rest.
-SMOOTHING = 1e-4
 
 
 def fit_spline_family(torque_map: TorqueMap, knots: tuple[int, int] | None, passive: str, *,
@@ -121,10 +138,15 @@ def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
     r"""Fit each chamber's map as a cubic tensor-product B-spline in (θ, p).
 
     Up and down sweeps are averaged first, as for the linear model. Knots: by default
-    ``min(8, n_θ // 3)`` interior knots in angle and ``min(6, n_p // 2)`` in pressure, at
-    quantiles of the distinct measured values (n the counts of distinct angles and
-    pressures), so the spline has fewer coefficients than captures; settable by count
-    (``knots``) or as full vectors (``knot_vectors``).
+    their counts in angle and in pressure are chosen by cross-validation over the
+    measurement (:func:`recopt.model._knot_choice.choose_knots`): each angle's pressure
+    staircase is held out in turn and predicted from the rest, and the counts with the
+    least held-out torque error are kept (walked coordinate by coordinate from
+    ``min(8, n_θ // 3)`` and ``min(6, n_p // 2)``, at most as many basis functions per
+    direction as distinct angles or pressures, and at most 16). The knots sit at quantiles
+    of the distinct measured values. Settable by count (``knots``) or as full vectors
+    (``knot_vectors``); the report's ``knot_choice`` says which, with the validation
+    error either way.
 
     What is imposed, with ``monotone=True`` (default): a chamber's torque does not
     decrease with its own pressure (more air never pulls the other way), by making the
@@ -139,7 +161,7 @@ def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
     torque_map : TorqueMap
         Measured single-chamber maps of both chambers, including 0 bar (vented).
     knots : (int, int), optional
-        Interior knots in θ and in p.
+        Interior knots in θ and in p (default: cross-validated, see above).
     passive : {"once", "paper"}
         How the passive torque enters the joint torque.
     monotone : bool
@@ -175,16 +197,24 @@ def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
     lo, hi = _shared_angle_range(torque_map, name)
     p_lo, p_hi = _pressure_range_from_vented(avg, name)
     n_th, n_p = _fewest_distinct_values(avg, name)
-    inner_t, inner_p = _interior_knots(avg, knots, knot_vectors, n_th, n_p)
-    tt, tp, p_top = _full_knot_vectors(inner_t, inner_p, lo, hi, p_lo, p_hi)
+    choice = None
+    if knots is None and knot_vectors is None:
+        choice = choose_knots(avg, (lo, hi), (p_lo, p_hi), n_th, n_p, robust=robust)
+        knots = choice.interior_knots
+    inner_t, inner_p = _interior_knots(avg, knots, knot_vectors)
+    tt, tp, p_top = full_knot_vectors(inner_t, inner_p, lo, hi, p_lo, p_hi)
     coefs, reports = [], []
     for c in (1, 2):
         C, chamber_fit = _fit_chamber(avg, c, name, tt, tp, (lo, hi), p_top, monotone, robust)
         coefs.append(C)
         reports.append(chamber_fit)
+    if choice is None:
+        choice = given_knots(avg, (lo, hi), (p_lo, p_hi), (tt, tp, p_top),
+                             "given vectors" if knot_vectors is not None else "given counts",
+                             robust=robust)
     nb_t, nb_p = tt.size - DEGREE - 1, tp.size - DEGREE - 1
     report = SplineFitReport((reports[0], reports[1]), (nb_t - DEGREE - 1, nb_p - DEGREE - 1),
-                             monotone)
+                             monotone, choice)
     model = SplineModel(tt, tp, coefs[0], coefs[1], passive=passive,
                         extrapolation=extrapolation, metadata={
                             "source": saveable_text(source_name or name),
@@ -237,40 +267,20 @@ def _fewest_distinct_values(avg: TorqueMap, name: str) -> tuple[int, int]:
 
 def _interior_knots(avg: TorqueMap, knots: tuple[int, int] | None,
                     knot_vectors: tuple[Sequence[float], Sequence[float]] | None,
-                    n_th: int, n_p: int) -> tuple[np.ndarray, np.ndarray]:
+                    ) -> tuple[np.ndarray, np.ndarray]:
     """The interior knots in θ (rad) and p (bar): ``knot_vectors`` sorted, or ``knots``
-    counts (default from the distinct counts) at quantiles of the measured values."""
+    counts at quantiles of the measured values."""
     if knot_vectors is not None:
         return (np.sort(np.asarray(knot_vectors[0], float)),
                 np.sort(np.asarray(knot_vectors[1], float)))
     all_theta = np.concatenate([avg.theta[avg.rows(c)] for c in (1, 2)])
     all_p = np.concatenate([avg.pressure[avg.rows(c)] for c in (1, 2)])
-    k_t, k_p = knots if knots is not None else (min(8, n_th // 3), min(6, n_p // 2))
+    k_t, k_p = knots  # type: ignore[misc]  # None only with knot_vectors
     for label, k in (("angle", k_t), ("pressure", k_p)):
         if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
             raise ModelError(f"knots: the {label} count must be a non-negative integer, "
                              f"got {k!r}")
-    return _quantile_knots(all_theta, int(k_t)), _quantile_knots(all_p, int(k_p))
-
-
-def _quantile_knots(values: np.ndarray, n: int) -> np.ndarray:
-    """``n`` interior knots at quantiles of the distinct ``values``."""
-    if n <= 0:
-        return np.zeros(0)
-    q = np.quantile(np.unique(values), np.linspace(0, 1, n + 2)[1:-1])
-    return np.unique(q)
-
-
-def _full_knot_vectors(inner_t: np.ndarray, inner_p: np.ndarray, lo: float, hi: float,
-                       p_lo: float, p_hi: float) -> tuple[np.ndarray, np.ndarray, float]:
-    """The full knot vectors in θ on [lo, hi] and in p on [0, p_top] (``DEGREE + 1``
-    repeated end knots, the interior knots inside), checked, and p_top (bar)."""
-    tt = np.r_[[lo] * (DEGREE + 1), inner_t[(inner_t > lo) & (inner_t < hi)],
-               [hi] * (DEGREE + 1)]
-    p_top = max(p_hi, p_lo + 1e-9)
-    tp = np.r_[[0.0] * (DEGREE + 1), inner_p[(inner_p > 0.0) & (inner_p < p_top)],
-               [p_top] * (DEGREE + 1)]
-    return checked_knot_vector(tt, "knots_theta"), checked_knot_vector(tp, "knots_pressure"), p_top
+    return quantile_knots(all_theta, int(k_t)), quantile_knots(all_p, int(k_p))
 
 
 def _fit_chamber(avg: TorqueMap, c: int, name: str, tt: np.ndarray, tp: np.ndarray,
@@ -285,8 +295,8 @@ def _fit_chamber(avg: TorqueMap, c: int, name: str, tt: np.ndarray, tp: np.ndarr
         raise TorqueMapError(
             f"{name}: chamber {c} has {theta.size} averaged captures for {n_coef} spline "
             f"coefficients ({nb_t}×{nb_p}); use fewer knots or measure more points")
-    A = _design_matrix(theta, p, tt, tp, theta_range, p_top)
-    solve = _penalised_solver(A, y, _smoothness_rows(nb_t, nb_p, theta.size),
+    A = design_matrix(theta, p, tt, tp, theta_range, p_top)
+    solve = _penalised_solver(A, y, smoothness_rows(nb_t, nb_p, theta.size),
                               nb_t, nb_p, monotone)
     flat, weights = reweighted(solve, A, y, robust)
     C = flat.reshape(nb_t, nb_p)
@@ -296,25 +306,8 @@ def _fit_chamber(avg: TorqueMap, c: int, name: str, tt: np.ndarray, tp: np.ndarr
                                r2, theta, p, resid, weights, robust_scale(resid)[1])
 
 
-def _design_matrix(theta: np.ndarray, p: np.ndarray, tt: np.ndarray, tp: np.ndarray,
-                   theta_range: tuple[float, float], p_top: float) -> np.ndarray:
-    """Rows Bⱼ(θ)·Nₖ(p) over all (j, k), k fastest: the tensor-product basis at the
-    captures (clamped into the knots' span)."""
-    from scipy.interpolate import BSpline
-
-    lo, hi = theta_range
-    bt = BSpline.design_matrix(np.clip(theta, lo, hi), tt, DEGREE).toarray()
-    bp = BSpline.design_matrix(np.clip(p, 0.0, p_top), tp, DEGREE).toarray()
-    return np.asarray((bt[:, :, None] * bp[:, None, :]).reshape(theta.size, -1))
 
 
-def _smoothness_rows(nb_t: int, nb_p: int, n_points: int) -> np.ndarray:
-    """The smoothness penalty's rows: second differences of the coefficients along θ and
-    along p, weighted by √(SMOOTHING · n_points)."""
-    d_t = np.diff(np.eye(nb_t), 2, axis=0)
-    d_p = np.diff(np.eye(nb_p), 2, axis=0)
-    pen = np.vstack([np.kron(d_t, np.eye(nb_p)), np.kron(np.eye(nb_t), d_p)])
-    return math.sqrt(SMOOTHING * n_points) * pen
 
 
 def _penalised_solver(A: np.ndarray, y: np.ndarray, pen_rows: np.ndarray, nb_t: int,

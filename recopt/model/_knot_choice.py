@@ -1,0 +1,334 @@
+"""The spline fit's default knots, chosen by cross-validation over the measurement: leave
+one angle's pressure staircase out, predict it from the rest, and keep the knot counts
+whose held-out torque error is least.
+
+Why one angle out. At each angle of a sweep the rig steps one chamber through its
+pressure staircase (:class:`recopt.VirtualRig`); the averaged map is a grid of angles ×
+pressures per chamber. Holding out one angle's staircase asks the spline to predict a
+whole column of the grid from its neighbours, which is what the angle knots decide and
+where the allocator uses the model (between the measured angles). Holding out one
+pressure level instead doubles the pressure gap around that level, and a muscle's knee
+(the slack threshold) then falls into a gap the full map does not have: that choice
+wants far too few pressure knots (on recopt's own muscle pair 2 × 2, whose torque error
+against the plant is 2.6 × the best; benchmarks/results/knots.md). Leaving one sweep (up
+or down) out is no test at all: both sweeps capture the same points, and they differ by
+the friction band, which no knot count can fit.
+
+How it is cheap. The spline fit is (robustly reweighted, monotone-constrained) linear
+least squares in the coefficients. For the cross-validation the constraint is dropped
+and the robust weights are held fixed, so each candidate is one penalised least-squares
+problem: with G = AᵀWA + λPᵀP factored once, a held-out set S's prediction residuals are
+(I − H_SS)⁻¹ r_S, H_SS = A_S G⁻¹ A_Sᵀ (all in the √W-weighted rows), exact for that
+problem and a small solve per fold instead of a refit. The candidates are walked
+coordinate by coordinate downhill from the former default (``min(8, n_θ // 3)``,
+``min(6, n_p // 2)``), so a default fit tries 10–20 of them, not the whole grid.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ._limits import DEGREE
+from ._robust import reweighted
+from ._spline_basis import SMOOTHING, design_matrix, full_knot_vectors, quantile_knots
+
+if TYPE_CHECKING:
+    from ..data import TorqueMap
+
+__all__ = ["KNOT_CHOICES", "KNOT_GAIN", "MAX_FITTED_BASIS", "KnotCandidate", "KnotChoice",
+           "choose_knots", "given_knots", "knot_bounds", "validation_error"]
+
+#: How a spline fit's knots came about: chosen by cross-validation (the default), or
+#: given as counts (``knots=``) or as vectors (``knot_vectors=``).
+KNOT_CHOICES: tuple[str, ...] = ("cross-validated", "given counts", "given vectors")
+#: Most basis functions per direction the cross-validation tries (the model files allow
+#: ``MAX_BASIS``; more than 16 would make the allocator's tables larger without a map
+#: with more than 16 distinct angles or pressures to support them).
+MAX_FITTED_BASIS = 16
+#: A knot more is kept only if it lowers the validation error by more than this share:
+#: among knot counts the data cannot tell apart, the smaller model (smaller C tables,
+#: fewer cells for the allocator to search).
+KNOT_GAIN = 0.01
+
+
+@dataclass(frozen=True)
+class KnotCandidate:
+    """One knot count the cross-validation tried.
+
+    Attributes
+    ----------
+    interior_knots : (int, int)
+        Interior knots in angle and in pressure.
+    validation_rmse : float
+        Root-mean-square torque error at the held-out captures, N·m (weighted by the
+        robust fit's weights; inf where the counts need more coefficients than the map
+        has captures).
+    """
+
+    interior_knots: tuple[int, int]
+    validation_rmse: float
+
+
+@dataclass(frozen=True)
+class KnotChoice:
+    """How a spline fit's knots were chosen, for its :class:`SplineFitReport`.
+
+    Attributes
+    ----------
+    source : str
+        One of :data:`KNOT_CHOICES`.
+    interior_knots : (int, int)
+        The interior knots in angle and pressure the model has.
+    validation_rmse : float
+        The held-out torque error of those knots (leave one angle out), N·m; also for
+        given knots, so that a choice can be compared with the default's.
+    candidates : tuple of KnotCandidate
+        Every count tried, in the order tried (for given knots only those).
+    folds : int
+        Number of staircases held out in turn (interior angles of both chambers).
+    """
+
+    source: str
+    interior_knots: tuple[int, int]
+    validation_rmse: float
+    candidates: tuple[KnotCandidate, ...]
+    folds: int
+
+
+def knot_bounds(n_theta: int, n_pressure: int) -> tuple[int, int]:
+    """The most interior knots in angle and in pressure the cross-validation tries: as
+    many basis functions as distinct values (at most :data:`MAX_FITTED_BASIS`), so that
+    every coefficient has captures under it.
+
+    Parameters
+    ----------
+    n_theta, n_pressure : int
+        Fewest distinct angles and pressures of a chamber.
+    """
+    return (min(n_theta, MAX_FITTED_BASIS) - DEGREE - 1,
+            min(n_pressure, MAX_FITTED_BASIS) - DEGREE - 1)
+
+
+@dataclass(frozen=True)
+class _Chamber:
+    """One chamber's averaged captures, their fixed robust weights' square roots and the
+    row indices of each held-out staircase."""
+
+    theta: np.ndarray
+    pressure: np.ndarray
+    torque: np.ndarray
+    sqrt_w: np.ndarray
+    folds: tuple[np.ndarray, ...]
+
+
+class _Data:
+    """What every candidate is scored on: both chambers, the ranges, the knots' sites."""
+
+    def __init__(self, avg: TorqueMap, theta_range: tuple[float, float],
+                 pressure_range: tuple[float, float]) -> None:
+        self.avg = avg
+        self.theta_range = theta_range
+        self.pressure_range = pressure_range
+        self.all_theta = np.concatenate([avg.theta[avg.rows(c)] for c in (1, 2)])
+        self.all_p = np.concatenate([avg.pressure[avg.rows(c)] for c in (1, 2)])
+        self.chambers: list[_Chamber] = []
+        lo, hi = theta_range
+        for c in (1, 2):
+            idx = avg.rows(c)
+            th = avg.theta[idx]
+            angles = np.unique(th)
+            folds = tuple(np.flatnonzero(th == a) for a in angles if lo < a < hi)
+            self.chambers.append(_Chamber(th, avg.pressure[idx], avg.torque[idx],
+                                          np.ones(th.size), folds))
+
+    def knots(self, counts: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, float]:
+        """Full knot vectors for interior counts at quantiles (as the fit places them)."""
+        lo, hi = self.theta_range
+        return full_knot_vectors(quantile_knots(self.all_theta, counts[0]),
+                                 quantile_knots(self.all_p, counts[1]), lo, hi,
+                                 *self.pressure_range)
+
+
+def _penalty_gram(nb_t: int, nb_p: int, n_points: int) -> np.ndarray:
+    """PᵀP of the fit's smoothness rows (:func:`smoothness_rows`), formed from the
+    one-direction second-difference Grams instead of the rows."""
+    d_t = np.diff(np.eye(nb_t), 2, axis=0)
+    d_p = np.diff(np.eye(nb_p), 2, axis=0)
+    return SMOOTHING * n_points * (np.kron(d_t.T @ d_t, np.eye(nb_p))
+                                   + np.kron(np.eye(nb_t), d_p.T @ d_p))
+
+
+def _fold_windows(ch: _Chamber, tt: np.ndarray, nb_p: int
+                  ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The held-out staircases in batches of equal size: per batch the rows (F × s) and
+    the columns of A they touch (F × 4·nb_p; one angle meets at most DEGREE + 1 basis
+    functions in θ, the window starting at the first of them)."""
+    nb_t = tt.size - DEGREE - 1
+    by_size: dict[int, list[np.ndarray]] = {}
+    for rows in ch.folds:
+        by_size.setdefault(rows.size, []).append(rows)
+    out = []
+    width = np.arange((DEGREE + 1) * nb_p)
+    for group in by_size.values():
+        rows = np.array(group)
+        angle = ch.theta[rows[:, 0]]
+        first = np.clip(np.searchsorted(tt, angle, side="right") - DEGREE - 1, 0,
+                        nb_t - DEGREE - 1)
+        out.append((rows, first[:, None] * nb_p + width))
+    return out
+
+
+def _chamber_error(ch: _Chamber, tt: np.ndarray, tp: np.ndarray,
+                   theta_range: tuple[float, float], p_top: float) -> tuple[float, float]:
+    """Σ w·e² (N·m²) of one chamber's held-out residuals over its folds, and Σ w."""
+    import scipy.linalg as sl
+
+    nb_t, nb_p = tt.size - DEGREE - 1, tp.size - DEGREE - 1
+    A = design_matrix(ch.theta, ch.pressure, tt, tp, theta_range, p_top) * ch.sqrt_w[:, None]
+    G = A.T @ A + _penalty_gram(nb_t, nb_p, ch.theta.size)
+    factor = sl.cho_factor(G)
+    r = ch.sqrt_w * ch.torque
+    r = r - A @ sl.cho_solve(factor, A.T @ r)
+    g_inv = sl.cho_solve(factor, np.eye(G.shape[0]))
+    sq = w = 0.0
+    for rows, cols in _fold_windows(ch, tt, nb_p):
+        a_s = A[rows[:, :, None], cols[:, None, :]]  # F × s × c
+        h = a_s @ g_inv[cols[:, :, None], cols[:, None, :]] @ a_s.transpose(0, 2, 1)
+        e = np.linalg.solve(np.eye(rows.shape[1]) - h, r[rows][:, :, None])
+        sq += float(np.sum(e * e))
+        w += float(np.sum(ch.sqrt_w[rows] ** 2))
+    return sq, w
+
+
+def validation_error(data: _Data, counts: tuple[int, int] | None = None, *,
+                     vectors: tuple[np.ndarray, np.ndarray, float] | None = None) -> float:
+    """Leave-one-angle-out RMS torque error (N·m) over both chambers of the penalised
+    spline fit with these knots (``counts`` at quantiles, or full ``vectors``
+    ``(tt, tp, p_top)``); inf if a chamber has no more captures than coefficients."""
+    tt, tp, p_top = vectors if vectors is not None else data.knots(counts or (0, 0))
+    n_coef = (tt.size - DEGREE - 1) * (tp.size - DEGREE - 1)
+    if any(ch.theta.size <= n_coef for ch in data.chambers):
+        return math.inf
+    sq = w = 0.0
+    for ch in data.chambers:
+        s, v = _chamber_error(ch, tt, tp, data.theta_range, p_top)
+        sq, w = sq + s, w + v
+    return math.sqrt(sq / w) if w > 0 else math.inf
+
+
+def _fix_robust_weights(data: _Data, vectors: tuple[np.ndarray, np.ndarray, float]) -> None:
+    """Fix each chamber's weights to the robust fit's (Huber, :func:`reweighted`) of the
+    unconstrained penalised fit with these knots ``(tt, tp, p_top)``: a spike then weighs
+    as little in every candidate's fit and error as in the model's."""
+    import scipy.linalg as sl
+
+    tt, tp, p_top = vectors
+    nb_t, nb_p = tt.size - DEGREE - 1, tp.size - DEGREE - 1
+    for i, ch in enumerate(data.chambers):
+        if ch.theta.size <= nb_t * nb_p:
+            continue  # the fit refuses these knots, with its own message
+        A = design_matrix(ch.theta, ch.pressure, tt, tp, data.theta_range, p_top)
+        pen = _penalty_gram(nb_t, nb_p, ch.theta.size)
+        y = ch.torque
+
+        def solve(w: np.ndarray | None, A: np.ndarray = A, pen: np.ndarray = pen,
+                  y: np.ndarray = y) -> np.ndarray:
+            aw = A if w is None else A * w[:, None]
+            return np.asarray(sl.solve(aw.T @ A + pen, aw.T @ y, assume_a="pos"))
+
+        _, w = reweighted(solve, A, y, True)
+        data.chambers[i] = _Chamber(ch.theta, ch.pressure, ch.torque, np.sqrt(w), ch.folds)
+
+
+def _walk(score: Callable[[tuple[int, int]], float], start: tuple[int, int],
+          top: tuple[int, int]) -> tuple[int, int]:
+    """Coordinate descent over integer counts in [0, top]: along pressure, then angle,
+    step by one knot more while the score falls by more than :data:`KNOT_GAIN`, or one
+    fewer while it stays within :data:`KNOT_GAIN` of the least seen, until neither
+    coordinate moves (never back to counts already kept, so it ends)."""
+    best = start
+    kept = {start}
+    least = score(start)
+    moved = True
+    while moved:
+        moved = False
+        for axis in (1, 0):
+            for step in (1, -1):
+                while True:
+                    k = list(best)
+                    k[axis] += step
+                    cand = (k[0], k[1])
+                    if not 0 <= k[axis] <= top[axis] or cand in kept:
+                        break
+                    s = score(cand)
+                    if not (s < score(best) * (1.0 - KNOT_GAIN) if step > 0
+                            else s <= least * (1.0 + KNOT_GAIN)):
+                        break
+                    best, least, moved = cand, min(least, s), True
+                    kept.add(cand)
+    return best
+
+
+def choose_knots(avg: TorqueMap, theta_range: tuple[float, float],
+                 pressure_range: tuple[float, float], n_theta: int, n_pressure: int, *,
+                 robust: bool) -> KnotChoice:
+    """The interior knot counts of a default spline fit, by leave-one-angle-out
+    cross-validation (see the module's docstring).
+
+    Parameters
+    ----------
+    avg : TorqueMap
+        The sweep-averaged map of both chambers.
+    theta_range : (float, float)
+        The angle range both chambers were measured on, rad.
+    pressure_range : (float, float)
+        Lowest and highest measured pressure, bar.
+    n_theta, n_pressure : int
+        Fewest distinct angles and pressures of a chamber.
+    robust : bool
+        Weight the captures as the robust fit does (weights fixed from a first fit with
+        the starting counts).
+
+    Returns
+    -------
+    KnotChoice
+        ``source="cross-validated"``, every candidate tried and the least error.
+    """
+    data = _Data(avg, theta_range, pressure_range)
+    top = knot_bounds(n_theta, n_pressure)
+    start = (min(8, n_theta // 3, top[0]), min(6, n_pressure // 2, top[1]))
+    if robust:
+        _fix_robust_weights(data, data.knots(start))
+    tried: dict[tuple[int, int], float] = {}
+
+    def score(counts: tuple[int, int]) -> float:
+        if counts not in tried:
+            tried[counts] = validation_error(data, counts)
+        return tried[counts]
+
+    best = _walk(score, start, top)
+    return KnotChoice("cross-validated", best, tried[best],
+                      tuple(KnotCandidate(k, v) for k, v in tried.items()),
+                      sum(len(ch.folds) for ch in data.chambers))
+
+
+def given_knots(avg: TorqueMap, theta_range: tuple[float, float],
+                pressure_range: tuple[float, float],
+                vectors: tuple[np.ndarray, np.ndarray, float], source: str, *,
+                robust: bool) -> KnotChoice:
+    """The :class:`KnotChoice` of knots the caller gave (``source`` "given counts" or
+    "given vectors"), with their validation error (as :func:`choose_knots` scores a
+    candidate; the robust weights fixed from a fit with these knots)."""
+    data = _Data(avg, theta_range, pressure_range)
+    tt, tp, _ = vectors
+    counts = (tt.size - 2 * (DEGREE + 1), tp.size - 2 * (DEGREE + 1))
+    if robust:
+        _fix_robust_weights(data, vectors)
+    err = validation_error(data, vectors=vectors)
+    return KnotChoice(source, counts, err, (KnotCandidate(counts, err),),
+                      sum(len(ch.folds) for ch in data.chambers))
