@@ -19,19 +19,23 @@ least squares in the coefficients. For the cross-validation the constraint is dr
 and the robust weights are held fixed, so each candidate is one penalised least-squares
 problem: with G = AᵀWA + λPᵀP factored once, a held-out set S's prediction residuals are
 (I − H_SS)⁻¹ r_S, H_SS = A_S G⁻¹ A_Sᵀ (all in the √W-weighted rows), exact for that
-problem and a small solve per fold instead of a refit. The candidates are walked
-coordinate by coordinate downhill from the former default (``min(8, n_θ // 3)``,
-``min(6, n_p // 2)``), so a default fit tries 10–20 of them, not the whole grid.
+problem and a small solve per fold instead of a refit; each direction's B-splines at the
+map's distinct angles and pressures are evaluated once per count. The candidates are
+searched line by line from the former default (``min(8, n_θ // 3)``, ``min(6, n_p // 2)``):
+all pressure counts at one angle count, then all angle counts at the pressure count kept,
+until the choice repeats — 20–45 candidates on the corpus' maps, not the whole grid.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from ._limits import DEGREE
 from ._robust import reweighted
@@ -116,89 +120,136 @@ def knot_bounds(n_theta: int, n_pressure: int) -> tuple[int, int]:
 
 @dataclass(frozen=True)
 class _Chamber:
-    """One chamber's averaged captures, their fixed robust weights' square roots and the
+    """One chamber's averaged captures, their fixed robust weights' square roots, the
+    index of each capture's angle and pressure among the map's distinct ones, and the
     row indices of each held-out staircase."""
 
     theta: np.ndarray
     pressure: np.ndarray
     torque: np.ndarray
     sqrt_w: np.ndarray
+    theta_index: np.ndarray
+    pressure_index: np.ndarray
     folds: tuple[np.ndarray, ...]
 
 
+#: A candidate's basis: the full knot vectors in θ and p, p_top (bar), and each
+#: direction's B-splines at the map's distinct angles and pressures.
+_Basis = tuple[np.ndarray, np.ndarray, float, np.ndarray, np.ndarray]
+
+
 class _Data:
-    """What every candidate is scored on: both chambers, the ranges, the knots' sites."""
+    """What every candidate is scored on: both chambers, the ranges, the distinct angles
+    and pressures, and each direction's basis per knot count (a line scan holds one
+    count fixed, so its basis is evaluated once)."""
 
     def __init__(self, avg: TorqueMap, theta_range: tuple[float, float],
                  pressure_range: tuple[float, float]) -> None:
-        self.avg = avg
+        lo, hi = theta_range
         self.theta_range = theta_range
         self.pressure_range = pressure_range
         self.all_theta = np.concatenate([avg.theta[avg.rows(c)] for c in (1, 2)])
         self.all_p = np.concatenate([avg.pressure[avg.rows(c)] for c in (1, 2)])
+        self.theta_sites, t_index = np.unique(np.clip(self.all_theta, lo, hi),
+                                              return_inverse=True)
+        self.p_sites, p_index = np.unique(np.maximum(self.all_p, 0.0), return_inverse=True)
         self.chambers: list[_Chamber] = []
-        lo, hi = theta_range
+        start = 0
         for c in (1, 2):
             idx = avg.rows(c)
             th = avg.theta[idx]
-            angles = np.unique(th)
-            folds = tuple(np.flatnonzero(th == a) for a in angles if lo < a < hi)
+            folds = tuple(np.flatnonzero(th == a) for a in np.unique(th) if lo < a < hi)
+            end = start + idx.size
             self.chambers.append(_Chamber(th, avg.pressure[idx], avg.torque[idx],
-                                          np.ones(th.size), folds))
+                                          np.ones(th.size), t_index[start:end],
+                                          p_index[start:end], folds))
+            start = end
+        self._theta_basis: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._p_basis: dict[int, tuple[np.ndarray, float, np.ndarray]] = {}
 
-    def knots(self, counts: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, float]:
-        """Full knot vectors for interior counts at quantiles (as the fit places them)."""
+    def _vectors(self, counts: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, float]:
         lo, hi = self.theta_range
         return full_knot_vectors(quantile_knots(self.all_theta, counts[0]),
                                  quantile_knots(self.all_p, counts[1]), lo, hi,
                                  *self.pressure_range)
 
+    def basis(self, counts: tuple[int, int]) -> _Basis:
+        """The basis of interior knot counts at quantiles (as the fit places them)."""
+        from scipy.interpolate import BSpline
 
-def _penalty_gram(nb_t: int, nb_p: int, n_points: int) -> np.ndarray:
-    """PᵀP of the fit's smoothness rows (:func:`smoothness_rows`), formed from the
-    one-direction second-difference Grams instead of the rows."""
+        k_t, k_p = counts
+        if k_t not in self._theta_basis:
+            tt = self._vectors((k_t, 0))[0]
+            self._theta_basis[k_t] = (tt, BSpline.design_matrix(
+                self.theta_sites, tt, DEGREE).toarray())
+        if k_p not in self._p_basis:
+            _, tp, p_top = self._vectors((0, k_p))
+            self._p_basis[k_p] = (tp, p_top, BSpline.design_matrix(
+                np.minimum(self.p_sites, p_top), tp, DEGREE).toarray())
+        tt, bt = self._theta_basis[k_t]
+        tp, p_top, bp = self._p_basis[k_p]
+        return tt, tp, p_top, bt, bp
+
+    def basis_of(self, vectors: tuple[np.ndarray, np.ndarray, float]) -> _Basis:
+        """The basis of full knot vectors ``(tt, tp, p_top)``."""
+        from scipy.interpolate import BSpline
+
+        tt, tp, p_top = vectors
+        return (tt, tp, p_top, BSpline.design_matrix(self.theta_sites, tt, DEGREE).toarray(),
+                BSpline.design_matrix(np.minimum(self.p_sites, p_top), tp, DEGREE).toarray())
+
+
+@functools.lru_cache(maxsize=64)
+def _penalty_gram(nb_t: int, nb_p: int) -> np.ndarray:
+    """PᵀP of the fit's smoothness rows (:func:`smoothness_rows`) over SMOOTHING · n,
+    formed from the one-direction second-difference Grams instead of the rows."""
     d_t = np.diff(np.eye(nb_t), 2, axis=0)
     d_p = np.diff(np.eye(nb_p), 2, axis=0)
-    return SMOOTHING * n_points * (np.kron(d_t.T @ d_t, np.eye(nb_p))
-                                   + np.kron(np.eye(nb_t), d_p.T @ d_p))
+    gram = np.kron(d_t.T @ d_t, np.eye(nb_p)) + np.kron(np.eye(nb_t), d_p.T @ d_p)
+    gram.flags.writeable = False
+    return gram
 
 
 def _fold_windows(ch: _Chamber, tt: np.ndarray, nb_p: int
                   ) -> list[tuple[np.ndarray, np.ndarray]]:
     """The held-out staircases in batches of equal size: per batch the rows (F × s) and
-    the columns of A they touch (F × 4·nb_p; one angle meets at most DEGREE + 1 basis
-    functions in θ, the window starting at the first of them)."""
+    the first column of A they touch (F): one angle meets at most DEGREE + 1 basis
+    functions in θ, so its rows of A are zero outside the 4·nb_p columns from there."""
     nb_t = tt.size - DEGREE - 1
     by_size: dict[int, list[np.ndarray]] = {}
     for rows in ch.folds:
         by_size.setdefault(rows.size, []).append(rows)
     out = []
-    width = np.arange((DEGREE + 1) * nb_p)
     for group in by_size.values():
         rows = np.array(group)
         angle = ch.theta[rows[:, 0]]
         first = np.clip(np.searchsorted(tt, angle, side="right") - DEGREE - 1, 0,
                         nb_t - DEGREE - 1)
-        out.append((rows, first[:, None] * nb_p + width))
+        out.append((rows, first * nb_p))
     return out
 
 
-def _chamber_error(ch: _Chamber, tt: np.ndarray, tp: np.ndarray,
-                   theta_range: tuple[float, float], p_top: float) -> tuple[float, float]:
+def _chamber_error(ch: _Chamber, basis: _Basis) -> tuple[float, float]:
     """Σ w·e² (N·m²) of one chamber's held-out residuals over its folds, and Σ w."""
-    import scipy.linalg as sl
+    from scipy.linalg import lapack
 
+    tt, tp, _, bt, bp = basis
     nb_t, nb_p = tt.size - DEGREE - 1, tp.size - DEGREE - 1
-    A = design_matrix(ch.theta, ch.pressure, tt, tp, theta_range, p_top) * ch.sqrt_w[:, None]
-    G = A.T @ A + _penalty_gram(nb_t, nb_p, ch.theta.size)
-    factor = sl.cho_factor(G)
+    A = (bt[ch.theta_index][:, :, None] * bp[ch.pressure_index][:, None, :]).reshape(
+        ch.theta.size, -1) * ch.sqrt_w[:, None]
+    G = A.T @ A + (SMOOTHING * ch.theta.size) * _penalty_gram(nb_t, nb_p)
+    chol, info = lapack.dpotrf(G, lower=True)
+    if info != 0:
+        return math.inf, 1.0
     r = ch.sqrt_w * ch.torque
-    r = r - A @ sl.cho_solve(factor, A.T @ r)
-    g_inv = sl.cho_solve(factor, np.eye(G.shape[0]))
+    r = r - A @ lapack.dpotrs(chol, A.T @ r, lower=True)[0]
+    g_inv = lapack.dpotrs(chol, np.eye(G.shape[0]), lower=True)[0]
     sq = w = 0.0
-    for rows, cols in _fold_windows(ch, tt, nb_p):
-        a_s = A[rows[:, :, None], cols[:, None, :]]  # F × s × c
-        h = a_s @ g_inv[cols[:, :, None], cols[:, None, :]] @ a_s.transpose(0, 2, 1)
+    for rows, first in _fold_windows(ch, tt, nb_p):
+        width = (DEGREE + 1) * nb_p
+        a_s = sliding_window_view(A, width, axis=1)[rows, first[:, None]]  # F × s × c
+        g_s = sliding_window_view(g_inv, (width, width))[first, first]  # F × c × c
+        h = a_s @ g_s @ a_s.transpose(0, 2, 1)
         e = np.linalg.solve(np.eye(rows.shape[1]) - h, r[rows][:, :, None])
         sq += float(np.sum(e * e))
         w += float(np.sum(ch.sqrt_w[rows] ** 2))
@@ -210,13 +261,13 @@ def validation_error(data: _Data, counts: tuple[int, int] | None = None, *,
     """Leave-one-angle-out RMS torque error (N·m) over both chambers of the penalised
     spline fit with these knots (``counts`` at quantiles, or full ``vectors``
     ``(tt, tp, p_top)``); inf if a chamber has no more captures than coefficients."""
-    tt, tp, p_top = vectors if vectors is not None else data.knots(counts or (0, 0))
-    n_coef = (tt.size - DEGREE - 1) * (tp.size - DEGREE - 1)
+    basis = data.basis_of(vectors) if vectors is not None else data.basis(counts or (0, 0))
+    n_coef = (basis[0].size - DEGREE - 1) * (basis[1].size - DEGREE - 1)
     if any(ch.theta.size <= n_coef for ch in data.chambers):
         return math.inf
     sq = w = 0.0
     for ch in data.chambers:
-        s, v = _chamber_error(ch, tt, tp, data.theta_range, p_top)
+        s, v = _chamber_error(ch, basis)
         sq, w = sq + s, w + v
     return math.sqrt(sq / w) if w > 0 else math.inf
 
@@ -233,7 +284,7 @@ def _fix_robust_weights(data: _Data, vectors: tuple[np.ndarray, np.ndarray, floa
         if ch.theta.size <= nb_t * nb_p:
             continue  # the fit refuses these knots, with its own message
         A = design_matrix(ch.theta, ch.pressure, tt, tp, data.theta_range, p_top)
-        pen = _penalty_gram(nb_t, nb_p, ch.theta.size)
+        pen = (SMOOTHING * ch.theta.size) * _penalty_gram(nb_t, nb_p)
         y = ch.torque
 
         def solve(w: np.ndarray | None, A: np.ndarray = A, pen: np.ndarray = pen,
@@ -242,36 +293,28 @@ def _fix_robust_weights(data: _Data, vectors: tuple[np.ndarray, np.ndarray, floa
             return np.asarray(sl.solve(aw.T @ A + pen, aw.T @ y, assume_a="pos"))
 
         _, w = reweighted(solve, A, y, True)
-        data.chambers[i] = _Chamber(ch.theta, ch.pressure, ch.torque, np.sqrt(w), ch.folds)
+        data.chambers[i] = _Chamber(ch.theta, ch.pressure, ch.torque, np.sqrt(w),
+                                    ch.theta_index, ch.pressure_index, ch.folds)
 
 
-def _walk(score: Callable[[tuple[int, int]], float], start: tuple[int, int],
-          top: tuple[int, int]) -> tuple[int, int]:
-    """Coordinate descent over integer counts in [0, top]: along pressure, then angle,
-    step by one knot more while the score falls by more than :data:`KNOT_GAIN`, or one
-    fewer while it stays within :data:`KNOT_GAIN` of the least seen, until neither
-    coordinate moves (never back to counts already kept, so it ends)."""
+def _line_scans(score: Callable[[tuple[int, int]], float], start: tuple[int, int],
+                top: tuple[int, int]) -> tuple[int, int]:
+    """Coordinate search over integer counts in [0, top]: every pressure count at the
+    current angle count, then every angle count at the pressure count kept, and so on
+    until the counts repeat; on each line the fewest knots whose score is within
+    :data:`KNOT_GAIN` of the line's least. (The score is not unimodal along a line: on
+    the muscle pairs no interior angle knot at all beats 1–2 and ties with 3–4.)"""
     best = start
-    kept = {start}
-    least = score(start)
-    moved = True
-    while moved:
-        moved = False
+    seen = {start}
+    while True:
         for axis in (1, 0):
-            for step in (1, -1):
-                while True:
-                    k = list(best)
-                    k[axis] += step
-                    cand = (k[0], k[1])
-                    if not 0 <= k[axis] <= top[axis] or cand in kept:
-                        break
-                    s = score(cand)
-                    if not (s < score(best) * (1.0 - KNOT_GAIN) if step > 0
-                            else s <= least * (1.0 + KNOT_GAIN)):
-                        break
-                    best, least, moved = cand, min(least, s), True
-                    kept.add(cand)
-    return best
+            line = [(best[0], j) if axis else (j, best[1]) for j in range(top[axis] + 1)]
+            scores = [score(k) for k in line]
+            least = min(scores)
+            best = next(k for k, v in zip(line, scores) if v <= least * (1.0 + KNOT_GAIN))
+        if best in seen:
+            return best
+        seen.add(best)
 
 
 def choose_knots(avg: TorqueMap, theta_range: tuple[float, float],
@@ -303,7 +346,7 @@ def choose_knots(avg: TorqueMap, theta_range: tuple[float, float],
     top = knot_bounds(n_theta, n_pressure)
     start = (min(8, n_theta // 3, top[0]), min(6, n_pressure // 2, top[1]))
     if robust:
-        _fix_robust_weights(data, data.knots(start))
+        _fix_robust_weights(data, data._vectors(start))
     tried: dict[tuple[int, int], float] = {}
 
     def score(counts: tuple[int, int]) -> float:
@@ -311,7 +354,7 @@ def choose_knots(avg: TorqueMap, theta_range: tuple[float, float],
             tried[counts] = validation_error(data, counts)
         return tried[counts]
 
-    best = _walk(score, start, top)
+    best = _line_scans(score, start, top)
     return KnotChoice("cross-validated", best, tried[best],
                       tuple(KnotCandidate(k, v) for k, v in tried.items()),
                       sum(len(ch.folds) for ch in data.chambers))
