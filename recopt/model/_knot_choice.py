@@ -22,8 +22,10 @@ problem: with G = AᵀWA + λPᵀP factored once, a held-out set S's prediction 
 problem and a small solve per fold instead of a refit; each direction's B-splines at the
 map's distinct angles and pressures are evaluated once per count. The candidates are
 searched line by line from the former default (``min(8, n_θ // 3)``, ``min(6, n_p // 2)``):
-all pressure counts at one angle count, then all angle counts at the pressure count kept,
-until the choice repeats — 20–45 candidates on the corpus' maps, not the whole grid.
+all pressure counts at that angle count, then all angle counts at the pressure count kept,
+then neighbours while one is better — 22–27 candidates on the corpus' maps, not the
+whole grid of 130. On a rig's map (every angle × pressure once, no capture
+down-weighted) AᵀA is the Kronecker product of the two directions' Grams.
 """
 
 from __future__ import annotations
@@ -39,7 +41,13 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from ._limits import DEGREE
 from ._robust import reweighted
-from ._spline_basis import SMOOTHING, design_matrix, full_knot_vectors, quantile_knots
+from ._spline_basis import (
+    SMOOTHING,
+    design_matrix,
+    full_knot_vector,
+    full_knot_vectors,
+    quantile_knots,
+)
 
 if TYPE_CHECKING:
     from ..data import TorqueMap
@@ -132,6 +140,17 @@ class _Chamber:
     pressure_index: np.ndarray
     folds: tuple[np.ndarray, ...]
 
+    @functools.cached_property
+    def grid(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The chamber's distinct angle and pressure indices if its captures are every
+        (angle, pressure) pair once with weight 1 (the rig's map): then AᵀA is the
+        Kronecker product of the two directions' Grams."""
+        ti, pi = np.unique(self.theta_index), np.unique(self.pressure_index)
+        pairs = np.unique(self.theta_index * (pi.max() + 1) + self.pressure_index)
+        if pairs.size == self.theta.size == ti.size * pi.size and np.all(self.sqrt_w == 1.0):
+            return ti, pi
+        return None
+
 
 #: A candidate's basis: the full knot vectors in θ and p, p_top (bar), and each
 #: direction's B-splines at the map's distinct angles and pressures.
@@ -179,11 +198,14 @@ class _Data:
 
         k_t, k_p = counts
         if k_t not in self._theta_basis:
-            tt = self._vectors((k_t, 0))[0]
+            tt = full_knot_vector(quantile_knots(self.all_theta, k_t), *self.theta_range,
+                                  "knots_theta")
             self._theta_basis[k_t] = (tt, BSpline.design_matrix(
                 self.theta_sites, tt, DEGREE).toarray())
         if k_p not in self._p_basis:
-            _, tp, p_top = self._vectors((0, k_p))
+            p_top = max(self.pressure_range[1], self.pressure_range[0] + 1e-9)
+            tp = full_knot_vector(quantile_knots(self.all_p, k_p), 0.0, p_top,
+                                  "knots_pressure")
             self._p_basis[k_p] = (tp, p_top, BSpline.design_matrix(
                 np.minimum(self.p_sites, p_top), tp, DEGREE).toarray())
         tt, bt = self._theta_basis[k_t]
@@ -237,7 +259,12 @@ def _chamber_error(ch: _Chamber, basis: _Basis) -> tuple[float, float]:
     nb_t, nb_p = tt.size - DEGREE - 1, tp.size - DEGREE - 1
     A = (bt[ch.theta_index][:, :, None] * bp[ch.pressure_index][:, None, :]).reshape(
         ch.theta.size, -1) * ch.sqrt_w[:, None]
-    G = A.T @ A + (SMOOTHING * ch.theta.size) * _penalty_gram(nb_t, nb_p)
+    if ch.grid is not None:
+        b_t, b_p = bt[ch.grid[0]], bp[ch.grid[1]]
+        G = np.kron(b_t.T @ b_t, b_p.T @ b_p)
+    else:
+        G = A.T @ A
+    G += (SMOOTHING * ch.theta.size) * _penalty_gram(nb_t, nb_p)
     chol, info = lapack.dpotrf(G, lower=True)
     if info != 0:
         return math.inf, 1.0
@@ -297,24 +324,27 @@ def _fix_robust_weights(data: _Data, vectors: tuple[np.ndarray, np.ndarray, floa
                                     ch.theta_index, ch.pressure_index, ch.folds)
 
 
-def _line_scans(score: Callable[[tuple[int, int]], float], start: tuple[int, int],
-                top: tuple[int, int]) -> tuple[int, int]:
-    """Coordinate search over integer counts in [0, top]: every pressure count at the
-    current angle count, then every angle count at the pressure count kept, and so on
-    until the counts repeat; on each line the fewest knots whose score is within
-    :data:`KNOT_GAIN` of the line's least. (The score is not unimodal along a line: on
-    the muscle pairs no interior angle knot at all beats 1–2 and ties with 3–4.)"""
+def _search(score: Callable[[tuple[int, int]], float], start: tuple[int, int],
+            top: tuple[int, int]) -> tuple[int, int]:
+    """Counts in [0, top]: every pressure count at the starting angle count, then every
+    angle count at the pressure count kept (on each line the fewest knots whose score is
+    within :data:`KNOT_GAIN` of the line's least), then steps to a neighbour (one knot
+    more or fewer in either direction) while one scores better by more than
+    :data:`KNOT_GAIN`. Whole lines, because the score is not unimodal along one: on the
+    muscle pairs no interior angle knot at all beats 1–2 and ties with 3–4."""
     best = start
-    seen = {start}
+    for axis in (1, 0):
+        line = [(best[0], j) if axis else (j, best[1]) for j in range(top[axis] + 1)]
+        scores = [score(k) for k in line]
+        least = min(scores)
+        best = next(k for k, v in zip(line, scores) if v <= least * (1.0 + KNOT_GAIN))
     while True:
-        for axis in (1, 0):
-            line = [(best[0], j) if axis else (j, best[1]) for j in range(top[axis] + 1)]
-            scores = [score(k) for k in line]
-            least = min(scores)
-            best = next(k for k, v in zip(line, scores) if v <= least * (1.0 + KNOT_GAIN))
-        if best in seen:
+        near = [(best[0] + a, best[1] + b) for a, b in ((0, 1), (0, -1), (1, 0), (-1, 0))
+                if 0 <= best[0] + a <= top[0] and 0 <= best[1] + b <= top[1]]
+        step = min(near, key=score)
+        if not score(step) < score(best) * (1.0 - KNOT_GAIN):
             return best
-        seen.add(best)
+        best = step
 
 
 def choose_knots(avg: TorqueMap, theta_range: tuple[float, float],
@@ -354,7 +384,7 @@ def choose_knots(avg: TorqueMap, theta_range: tuple[float, float],
             tried[counts] = validation_error(data, counts)
         return tried[counts]
 
-    best = _line_scans(score, start, top)
+    best = _search(score, start, top)
     return KnotChoice("cross-validated", best, tried[best],
                       tuple(KnotCandidate(k, v) for k, v in tried.items()),
                       sum(len(ch.folds) for ch in data.chambers))

@@ -11,7 +11,8 @@ import numpy as np
 from ._limits import DEGREE
 from ._spline import checked_knot_vector
 
-__all__ = ["SMOOTHING", "design_matrix", "full_knot_vectors", "quantile_knots",
+__all__ = ["SMOOTHING", "design_matrix", "full_knot_vector", "full_knot_vectors",
+           "quantile_knots",
            "smoothness_rows"]
 
 #: Weight of the smoothness penalty: SMOOTHING · n · ‖D C‖² with D the second differences
@@ -33,12 +34,16 @@ def full_knot_vectors(inner_t: np.ndarray, inner_p: np.ndarray, lo: float, hi: f
                       p_lo: float, p_hi: float) -> tuple[np.ndarray, np.ndarray, float]:
     """The full knot vectors in θ on [lo, hi] and in p on [0, p_top] (``DEGREE + 1``
     repeated end knots, the interior knots inside), checked, and p_top (bar)."""
-    tt = np.r_[[lo] * (DEGREE + 1), inner_t[(inner_t > lo) & (inner_t < hi)],
-               [hi] * (DEGREE + 1)]
     p_top = max(p_hi, p_lo + 1e-9)
-    tp = np.r_[[0.0] * (DEGREE + 1), inner_p[(inner_p > 0.0) & (inner_p < p_top)],
-               [p_top] * (DEGREE + 1)]
-    return checked_knot_vector(tt, "knots_theta"), checked_knot_vector(tp, "knots_pressure"), p_top
+    return (full_knot_vector(inner_t, lo, hi, "knots_theta"),
+            full_knot_vector(inner_p, 0.0, p_top, "knots_pressure"), p_top)
+
+
+def full_knot_vector(inner: np.ndarray, lo: float, hi: float, name: str) -> np.ndarray:
+    """One direction's full knot vector on [lo, hi]: ``DEGREE + 1`` repeated end knots
+    and the interior knots strictly inside, checked (``name`` for the message)."""
+    return checked_knot_vector(np.r_[[lo] * (DEGREE + 1), inner[(inner > lo) & (inner < hi)],
+                                     [hi] * (DEGREE + 1)], name)
 
 
 def design_matrix(theta: np.ndarray, p: np.ndarray, tt: np.ndarray, tp: np.ndarray,
