@@ -174,8 +174,9 @@ def test_spline_files_round_trip_and_are_checked(spline_model, tmp_path):
     rows = doc["chambers"]["1"]["coefficients"]
     doc["chambers"]["1"]["coefficients"] = rows[:-1]
     (tmp_path / "shape.json").write_text(json.dumps(doc))
-    with pytest.raises(ModelFileError, match=r"shape.json: coefficients1 has shape \(11, 10\); "
-                       r"the knots need \(12, 10\)"):
+    nb_t, nb_p = spline_model.coefficients.shape[1:]
+    with pytest.raises(ModelFileError, match=rf"shape.json: coefficients1 has shape "
+                       rf"\({nb_t - 1}, {nb_p}\); the knots need \({nb_t}, {nb_p}\)"):
         recopt.model.load(tmp_path / "shape.json")
     (tmp_path / "junk.json").write_text('{"format": "recopt.SplineModel", "version": 1,')
     with pytest.raises(ModelFileError, match="junk.json: not valid JSON"):
