@@ -60,9 +60,9 @@ def test_the_spline_model_serves_the_muscle_pair_and_the_linear_does_not(pam, sp
     """The issue's figures, judged by the plant on demands from its own attainable set."""
     spline = plant_tracking(pam, spline_model, n=4000)
     linear = plant_tracking(pam, recopt.fit(pam_measurement.torque_map), n=4000)
-    assert spline["torque_rms"] <= 0.3 and spline["torque_p95"] <= 0.6  # measured 0.16, 0.36
-    assert spline["stiffness_rms_pct"] <= 5.0  # measured 1.2 %
-    assert linear["torque_rms"] > 3 * spline["torque_rms"]  # measured 0.86 N·m
+    assert spline["torque_rms"] <= 0.3 and spline["torque_p95"] <= 0.6  # measured 0.12, 0.26
+    assert spline["stiffness_rms_pct"] <= 5.0  # measured 1.1 %
+    assert linear["torque_rms"] > 3 * spline["torque_rms"]  # measured 0.89 N·m
 
 
 def test_on_the_srec_the_spline_is_at_least_as_good_and_linear_is_the_default(
@@ -154,7 +154,7 @@ def test_the_fit_imposes_that_more_air_never_pulls_back(spline_model, pam_measur
         assert d.min() >= -1e-9
     free = recopt.fit(pam_measurement.torque_map, pressure_model="spline", monotone=False)
     assert free.fit_report.chambers[0].rmse <= spline_model.fit_report.chambers[0].rmse
-    assert spline_model.fit_report.chambers[0].rmse < 0.25  # N·m, measured 0.14
+    assert spline_model.fit_report.chambers[0].rmse < 0.25  # N·m, measured 0.08
 
 
 def test_spline_files_round_trip_and_are_checked(spline_model, tmp_path):
@@ -494,8 +494,8 @@ def test_the_derivative_bounds_hold_and_are_close(spline_model):
 def test_recopts_own_fits_are_far_inside_the_derivative_cap(spline_model, pam_measurement,
                                                             torque_map):
     """The bound must not refuse real models: the muscle pair's fit, one with finer knots
-    and the sREC's spline fit reach at most 1e6 (N·m/(rad³·bar²); measured 6.3e3, 2.1e5 and
-    3.3e3), six orders of magnitude under MAX_TABLE_VALUE. They were built by the
+    and the sREC's spline fit reach at most 1e6 (measured 92 N·m/(rad²·bar³), 2.0e5
+    N·m/(rad³·bar³) and 1.1e3 N·m/rad³ with the default knots), six orders of magnitude under MAX_TABLE_VALUE. They were built by the
     constructor that checks the bound, so that they exist already says they pass."""
     from recopt.model import MAX_TABLE_VALUE
     from recopt.model._spline_limits import derivative_bounds
@@ -530,8 +530,10 @@ def test_knots_too_close_for_the_derivatives_are_refused_at_construction(spline_
     with pytest.raises(ModelError) as info:
         SplineModel(tt, spline_model.knots_pressure, *spline_model.coefficients)
     msg = str(info.value)
+    spread = np.ptp(spline_model.coefficients[0])
     match = re.fullmatch(
-        r"field 'coefficients1' \(coefficients spread over 43.8 N·m\) on the knots of field "
+        rf"field 'coefficients1' \(coefficients spread over {spread:.3g} N·m\) on the knots "
+        r"of field "
         rf"'knots_theta', {gap:.3g} rad apart at the closest: c₁'s ∂/∂θ \(its share of the "
         r"stiffness\) can reach (\S+) N·m/rad, beyond 1e\+12 \(MAX_TABLE_VALUE, the cap of "
         r"the linear family's E and r; the allocator's tables hold every derivative up to "
@@ -546,27 +548,32 @@ def test_knots_too_close_for_the_derivatives_are_refused_at_construction(spline_
     assert slope <= float(match.group(1)) <= 1.6 * slope  # (1e120 and more: > the cap)
 
 
-def test_the_cap_is_the_linear_familys_to_the_digit(spline_model):
+def test_the_cap_is_the_linear_familys_to_the_digit(pam_measurement):
     """Scaled so that its largest derivative bound sits just under MAX_TABLE_VALUE, the
     fitted model loads; just over, it is refused naming that derivative (the bound scales
-    with the coefficients: an independent check of where the cap lies)."""
+    with the coefficients: an independent check of where the cap lies). Fitted with 8 × 6
+    interior knots, where a derivative's bound is far above the joint torque's (with the
+    default's knots the torque reaches the cap first)."""
     from recopt.model import MAX_TABLE_VALUE
     from recopt.model._spline_limits import derivative_bounds
 
-    m = spline_model
+    m = recopt.fit(pam_measurement.torque_map, pressure_model="spline", knots=(8, 6))
     bounds = np.array([derivative_bounds(m.knots_theta, m.knots_pressure, c)
                        for c in m.coefficients])
     c, a, b = np.unravel_index(np.argmax(bounds), bounds.shape)
-    assert a == 3 and b >= 2  # a third derivative in θ (the tables' largest, as measured)
+    # a mixed derivative of second order or more in both is the tables' largest (then the
+    # message names it by its orders, with both directions' knots)
+    assert a >= 2 and b >= 2
     worst = bounds[c, a, b]
     SplineModel(m.knots_theta, m.knots_pressure,
                 *(m.coefficients * (0.999 * MAX_TABLE_VALUE / worst)))
     sup = "⁰¹²³"
+    gap_t, gap_p = (np.min(np.diff(np.unique(t))) for t in (m.knots_theta, m.knots_pressure))
     with pytest.raises(ModelError, match=rf"field 'coefficients{c + 1}' .*on the knots of "
-                       r"field 'knots_theta', 0.116 rad apart at the closest and of field "
-                       rf"'knots_pressure', 0.857 bar apart at the closest: ∂θ³∂p{sup[b]} "
-                       rf"c{'₁₂'[c]} can reach 1e\+12 N·m/\(rad³·bar{sup[b]}\), beyond "
-                       r"1e\+12"):
+                       rf"field 'knots_theta', {gap_t:.3g} rad apart at the closest and of "
+                       rf"field 'knots_pressure', {gap_p:.3g} bar apart at the closest: "
+                       rf"∂θ{sup[a]}∂p{sup[b]} c{'₁₂'[c]} can reach 1e\+12 "
+                       rf"N·m/\(rad{sup[a]}·bar{sup[b]}\), beyond 1e\+12"):
         SplineModel(m.knots_theta, m.knots_pressure,
                     *(m.coefficients * (1.001 * MAX_TABLE_VALUE / worst)))
 

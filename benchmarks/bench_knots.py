@@ -1,0 +1,296 @@
+"""The spline fit's cross-validated knots, judged by each corpus plant's truth, and what
+choosing them costs.
+
+    python benchmarks/bench_knots.py            # every member × every count (~3 min)
+    python benchmarks/bench_knots.py --quick    # two members, fewer counts (~40 s)
+
+Per member of ``recopt.plant.actuator_corpus()`` (measured by ``VirtualRig(plant,
+protocol, seed=0)``):
+
+1. the default fit (knots by leave-one-angle-out cross-validation) and the fit with every
+   fixed count it may choose from (``knot_bounds``), each judged by the plant's own torque
+   and stiffness on a dense grid (41 angles × 25 × 25 pressures over the protocol's box);
+2. what the other held-out sets would have chosen, by the same hat-matrix formula on the
+   plain penalised fit (every count): one pressure level out, and one sweep out (fit on the
+   up sweep, predict the down sweep, and back);
+3. the reported validation error against refitting the real (monotone, robust) fit with
+   each staircase left out, at the chosen knots;
+4. the default fit's CPU time against the fit before this change (``main``'s merge base,
+   exported by ``git archive``, timed in child processes with one BLAS thread,
+   alternating), on every member and on ``virtual_muscle_pair()`` with
+   ``pam_rig_protocol()``.
+
+Writes ``benchmarks/results/knots.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: see tests/corpus.py
+
+import numpy as np
+
+import recopt
+from recopt._atomic import write_text
+from recopt.bench import machine_info
+from recopt.bench._knots import KnotCheck, check_knots
+from recopt.model._knot_choice import knot_bounds
+from recopt.model._spline_basis import (
+    SMOOTHING,
+    design_matrix,
+    full_knot_vectors,
+    quantile_knots,
+    smoothness_rows,
+)
+from recopt.plant import actuator_corpus
+
+RESULTS = Path(__file__).resolve().parent / "results"
+REPO = Path(__file__).resolve().parent.parent
+#: Timing: child processes per checkout (alternating) and fits per process.
+ROUNDS, REPEATS = 3, 5
+
+_TIMER = r"""
+import sys, time, recopt
+paths = sys.argv[1:]
+for path in paths:
+    tm = recopt.TorqueMap.from_csv(path)
+    recopt.fit(tm, pressure_model="spline")
+    cpu = []
+    for _ in range(REPEATS):
+        c = time.process_time()
+        recopt.fit(tm, pressure_model="spline")
+        cpu.append(time.process_time() - c)
+    print(path, min(cpu), sorted(cpu)[len(cpu) // 2])
+"""
+
+
+def _maps(names: list[str] | None) -> dict[str, tuple[object, recopt.TorqueMap]]:
+    out = {}
+    for m in actuator_corpus():
+        if names is None or m.name in names:
+            out[m.name] = (m, recopt.VirtualRig(m.plant, m.protocol, seed=0).measure()
+                           .torque_map)
+    return out
+
+
+def _counts(tm: recopt.TorqueMap) -> tuple[int, int]:
+    avg = tm.averaged()
+    return (min(avg.distinct(c)[0].size for c in (1, 2)),
+            min(avg.distinct(c)[1].size for c in (1, 2)))
+
+
+# -- the other held-out sets, by the hat-matrix formula on the plain penalised fit --------
+def _other_scores(tm: recopt.TorqueMap, counts: list[tuple[int, int]]
+                  ) -> dict[str, dict[tuple[int, int], float]]:
+    """Per scheme ("pressure level", "sweep"), the RMS held-out torque error (N·m) of the
+    plain penalised fit with each count."""
+    avg = tm.averaged()
+    lo, hi = tm.theta_range
+    p_hi = float(avg.pressure.max())
+    all_t = np.concatenate([avg.theta[avg.rows(c)] for c in (1, 2)])
+    all_p = np.concatenate([avg.pressure[avg.rows(c)] for c in (1, 2)])
+    out: dict[str, dict[tuple[int, int], float]] = {"pressure level": {}, "sweep": {}}
+    for k in counts:
+        tt, tp, p_top = full_knot_vectors(quantile_knots(all_t, k[0]),
+                                          quantile_knots(all_p, k[1]), lo, hi, 0.0, p_hi)
+        nb_t, nb_p = tt.size - 4, tp.size - 4
+        level_sq = level_n = sweep_sq = sweep_n = 0.0
+        for c in (1, 2):
+            rows = avg.rows(c)
+            th, p, y = avg.theta[rows], avg.pressure[rows], avg.torque[rows]
+            A = design_matrix(th, p, tt, tp, (lo, hi), p_top)
+            pen = smoothness_rows(nb_t, nb_p, th.size)
+            G = A.T @ A + pen.T @ pen
+            g_inv = np.linalg.inv(G)
+            r = y - A @ (g_inv @ (A.T @ y))
+            for lv in np.unique(p)[1:-1]:
+                s = np.flatnonzero(p == lv)
+                h = A[s] @ g_inv @ A[s].T
+                e = np.linalg.solve(np.eye(s.size) - h, r[s])
+                level_sq, level_n = level_sq + float(e @ e), level_n + s.size
+            # one sweep out: fit the up sweep's captures, predict the down sweep's
+            sel = tm.chamber == c
+            for train, test in (("up", "down"), ("down", "up")):
+                a = sel & (np.asarray(tm.sweep) == train)
+                b = sel & (np.asarray(tm.sweep) == test)
+                A_a = design_matrix(tm.theta[a], tm.pressure[a], tt, tp, (lo, hi), p_top)
+                pen_a = math.sqrt(SMOOTHING * int(a.sum())) * pen / math.sqrt(
+                    SMOOTHING * th.size)
+                coef = np.linalg.solve(A_a.T @ A_a + pen_a.T @ pen_a, A_a.T @ tm.torque[a])
+                e = tm.torque[b] - design_matrix(tm.theta[b], tm.pressure[b], tt, tp,
+                                                 (lo, hi), p_top) @ coef
+                sweep_sq, sweep_n = sweep_sq + float(e @ e), sweep_n + e.size
+        out["pressure level"][k] = math.sqrt(level_sq / level_n)
+        out["sweep"][k] = math.sqrt(sweep_sq / sweep_n)
+    return out
+
+
+# -- the real fit refitted without each staircase ----------------------------------------
+def _refit_error(tm: recopt.TorqueMap, model: recopt.SplineModel) -> float:
+    """Leave-one-angle-out RMS torque error (N·m) of ``recopt.fit_spline`` itself
+    (monotone, robust) with the model's knots, each staircase of each chamber left out."""
+    from recopt.model import fit_spline
+
+    tt, tp = model.knots_theta, model.knots_pressure
+    vectors = (tt[4:-4], tp[4:-4])
+    lo, hi = tt[0], tt[-1]
+    sq = n = 0.0
+    for a in np.unique(tm.theta):
+        if not lo < a < hi:
+            continue
+        out = np.isclose(tm.theta, a, rtol=0, atol=1e-12)
+        keep = ~out
+        sub = recopt.TorqueMap(tm.chamber[keep], tm.theta[keep], tm.pressure[keep],
+                               tm.torque[keep], np.asarray(tm.sweep)[keep])
+        refit = fit_spline(sub, knot_vectors=vectors)
+        held = recopt.TorqueMap(tm.chamber[out], tm.theta[out], tm.pressure[out],
+                                tm.torque[out], np.asarray(tm.sweep)[out]).averaged()
+        for c in (1, 2):
+            rows = held.rows(c)
+            e = held.torque[rows] - refit.chamber_torque(c, held.theta[rows],
+                                                         held.pressure[rows])
+            sq, n = sq + float(e @ e), n + rows.size
+    return math.sqrt(sq / n)
+
+
+# -- timing ---------------------------------------------------------------------------------
+def _time_fits(maps: dict[str, recopt.TorqueMap]) -> dict[str, dict[str, float]]:
+    """CPU ms of the default spline fit per map, ``before`` (main's merge base) and
+    ``after`` (this checkout): the least over ROUNDS child processes × REPEATS fits."""
+    base = subprocess.run(["git", "merge-base", "HEAD", "main"], cwd=REPO, text=True,
+                          capture_output=True, check=True).stdout.strip()
+    out: dict[str, dict[str, float]] = {name: {} for name in maps}
+    with tempfile.TemporaryDirectory(prefix="recopt-knots-") as tmp:
+        old = Path(tmp) / "before"
+        old.mkdir()
+        archive = subprocess.run(["git", "archive", base, "recopt"], cwd=REPO,
+                                 capture_output=True, check=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(old)], input=archive, check=True)
+        paths = {}
+        for name, tm in maps.items():
+            paths[str(tm.to_csv(Path(tmp) / f"{name}.csv"))] = name
+        env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
+                   MKL_NUM_THREADS="1")
+        code = _TIMER.replace("REPEATS", str(REPEATS))
+        for _ in range(ROUNDS):
+            for label, where in (("before", old), ("after", REPO)):
+                run = subprocess.run([sys.executable, "-c", code, *paths],
+                                     env=dict(env, PYTHONPATH=str(where)), text=True,
+                                     capture_output=True, check=True)
+                for line in run.stdout.splitlines():
+                    path, best, _median = line.rsplit(" ", 2)
+                    name = paths[path]
+                    ms = 1e3 * float(best)
+                    out[name][label] = min(out[name].get(label, math.inf), ms)
+    out["_base"] = {"commit": base}  # type: ignore[dict-item]
+    return out
+
+
+def _row(check: KnotCheck, other: dict[str, dict[tuple[int, int], float]]) -> str:
+    (bt, et), (bk, ek) = check.best(0), check.best(1)
+    t, k = check.default_errors
+    ft, fk = check.fixed[check.former]
+    picks = []
+    for scheme in ("pressure level", "sweep"):
+        pick = min(other[scheme], key=other[scheme].get)
+        picks.append(f"{pick}: {check.fixed[pick][0] / et:.2f}×")
+    return (f"| `{check.name}` | {check.chosen} | {check.validation_rmse:.4f} | "
+            f"{check.candidates} | {t:.4f} | {bt}: {et:.4f} | **{t / et:.3f}** | {k:.3f} | "
+            f"{bk}: {ek:.3f} | {k / ek:.2f} | {check.former}: {ft:.4f} / {fk:.3f} | "
+            f"{picks[0]} | {picks[1]} |")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true",
+                        help="two members, every other angle count")
+    parser.add_argument("--out", type=Path, default=RESULTS, help="results folder")
+    args = parser.parse_args(argv)
+    names = ["recopt-pam", "festo-dmsp20"] if args.quick else None
+    start = time.perf_counter()
+    maps = _maps(names)
+    rows, cross, worst = [], [], 0.0
+    for name, (member, tm) in maps.items():
+        top = knot_bounds(*_counts(tm))
+        n_th, n_p = _counts(tm)
+        counts = sorted({(a, b) for a in range(0, top[0] + 1, 2 if args.quick else 1)
+                         for b in range(top[1] + 1)} | {(min(8, n_th // 3), min(6, n_p // 2))})
+        check = check_knots(member, tm, counts)
+        rows.append(_row(check, _other_scores(tm, counts)))
+        worst = max(worst, check.ratio(0))
+        model = recopt.fit(tm, pressure_model="spline")
+        refit = _refit_error(tm, model)
+        cross.append(f"| `{name}` | {check.chosen} | "
+                     f"{model.fit_report.knot_choice.validation_rmse:.4f} | {refit:.4f} | "
+                     f"{model.fit_report.knot_choice.validation_rmse / refit:.3f} |")
+        print(rows[-1], flush=True)
+    pam = recopt.VirtualRig(recopt.virtual_muscle_pair(), recopt.pam_rig_protocol(),
+                            seed=0).measure().torque_map
+    timing = _time_fits({**{n: tm for n, (_, tm) in maps.items()}, "virtual-pam": pam})
+    base = timing.pop("_base")["commit"]
+    t_rows = [f"| `{n}` | {v['before']:.0f} | {v['after']:.0f} | {v['after'] / v['before']:.2f}× |"
+              for n, v in timing.items()]
+    ratios = [v["after"] / v["before"] for v in timing.values()]
+    info = machine_info()
+    load = os.getloadavg()
+    text = "\n".join([
+        "# Spline knots chosen by cross-validation, judged by the plants",
+        "",
+        f"`python benchmarks/bench_knots.py{' --quick' if args.quick else ''}` "
+        f"({time.perf_counter() - start:.0f} s). Machine: {info['cpu']}, {info['cores']} "
+        f"cores, Python {info['python']}, numpy {info['numpy']}, {info['date']}; load "
+        f"average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} at the end (shared).",
+        "",
+        "Each member measured by `VirtualRig(plant, protocol, seed=0)`. The default fit "
+        "(`recopt.fit(tm, pressure_model=\"spline\")`) chooses its interior knot counts "
+        "(angle, pressure) by leave-one-angle-out cross-validation; each fixed count "
+        "(`knots=(k_θ, k_p)`, every count the cross-validation may choose: "
+        + ("every other angle count, " if args.quick else "")
+        + "up to as many basis functions per direction as distinct values, at most 16) "
+        "is fitted and judged the same way: torque RMS (N·m) and stiffness RMS (N·m/rad) "
+        "against the plant's own `joint_torque` and `joint_stiffness` on a dense grid "
+        "(41 angles × 25 × 25 pressures, 0 to supply, over the protocol's angles).",
+        "",
+        "| member | chosen | validation RMS, N·m | counts tried | τ RMS | best fixed τ "
+        "| **τ / best** | K RMS | best fixed K | K / best | former default τ / K "
+        "| pressure-level-out's pick: τ / best | sweep-out's pick: τ / best |",
+        "|---|---|---:|---:|---:|---|---:|---:|---|---:|---|---|---|",
+        *rows,
+        "",
+        f"Worst torque ratio to the best fixed count: **{worst:.3f}**.",
+        "",
+        "**The validation error against refitting.** The reported error is computed on "
+        "the plain penalised fit (no monotonicity, the robust weights held) by the "
+        "hat-matrix formula; refitting `fit_spline` itself (monotone, robust) with each "
+        "staircase left out, at the chosen knots:",
+        "",
+        "| member | chosen | reported, N·m | refitted, N·m | ratio |",
+        "|---|---|---:|---:|---:|",
+        *cross,
+        "",
+        f"**Cost of a default fit** (CPU ms, the least of {ROUNDS} child processes × "
+        f"{REPEATS} fits, before = `main`'s merge base {base[:10]}, alternating):",
+        "",
+        "| map | before, ms | after, ms | ratio |",
+        "|---|---:|---:|---:|",
+        *t_rows,
+        "",
+        f"Ratio {min(ratios):.2f}–{max(ratios):.2f}×.",
+        "",
+    ])
+    args.out.mkdir(parents=True, exist_ok=True)
+    write_text(args.out / "knots.md", text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
