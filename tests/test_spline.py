@@ -254,7 +254,7 @@ def test_finer_knots_a_slack_chamber_and_a_misleading_linearisation(pam_measurem
     next grid pressure and the Levenberg–Marquardt steps reach what the dense grid finds:
     on these 500 benchmark demands 27 ended worse than it before them, 3 now (two start in
     the wrong basin, one ends at the iteration cap 8e-4 short)."""
-    # (the monotone fit with these knots, 2.5e5, is built in test_finer_knots_...; the
+    # (the monotone fit with these knots, 2.2e5, is built in test_finer_knots_...; the
     # unconstrained one costs a sixth)
     fine = recopt.fit(pam_measurement.torque_map, pressure_model="spline", knots=(14, 12),
                       monotone=False)
@@ -500,7 +500,7 @@ def test_recopts_own_fits_are_far_inside_the_derivative_cap(spline_model, pam_me
     from recopt.model import MAX_TABLE_VALUE
     from recopt.model._spline_limits import derivative_bounds
 
-    # (the monotone fit with these knots, 2.5e5, is built in test_finer_knots_...; the
+    # (the monotone fit with these knots, 2.2e5, is built in test_finer_knots_...; the
     # unconstrained one costs a sixth)
     fine = recopt.fit(pam_measurement.torque_map, pressure_model="spline", knots=(14, 12),
                       monotone=False)
