@@ -13,8 +13,8 @@ protocol, seed=0)``):
 2. what the other held-out sets would have chosen, by the same hat-matrix formula on the
    plain penalised fit (every count): one pressure level out, and one sweep out (fit on the
    up sweep, predict the down sweep, and back);
-3. the reported validation error against refitting the real (monotone, robust) fit with
-   each staircase left out, at the chosen knots;
+3. the reported validation error (the model's own, its active set held) against refitting
+   the real (monotone, robust) fit with each staircase left out, at the chosen knots;
 4. the default fit's CPU time against the fit before this change (``main``'s merge base,
    exported by ``git archive``, timed in child processes with one BLAS thread,
    alternating), on every member and on ``virtual_muscle_pair()`` with
@@ -41,7 +41,7 @@ import numpy as np
 import recopt
 from recopt._atomic import write_text
 from recopt.bench import machine_info
-from recopt.bench._knots import KnotCheck, check_knots
+from recopt.bench._knots import KnotCheck, check_knots, refitted_validation_error
 from recopt.model._knot_choice import knot_bounds
 from recopt.model._spline_basis import (
     SMOOTHING,
@@ -59,6 +59,7 @@ ROUNDS, REPEATS = 3, 5
 
 _TIMER = r"""
 import sys, time, recopt
+print(recopt.__file__)
 paths = sys.argv[1:]
 for path in paths:
     tm = recopt.TorqueMap.from_csv(path)
@@ -133,34 +134,6 @@ def _other_scores(tm: recopt.TorqueMap, counts: list[tuple[int, int]]
     return out
 
 
-# -- the real fit refitted without each staircase ----------------------------------------
-def _refit_error(tm: recopt.TorqueMap, model: recopt.SplineModel) -> float:
-    """Leave-one-angle-out RMS torque error (N·m) of ``recopt.fit_spline`` itself
-    (monotone, robust) with the model's knots, each staircase of each chamber left out."""
-    from recopt.model import fit_spline
-
-    tt, tp = model.knots_theta, model.knots_pressure
-    vectors = (tt[4:-4], tp[4:-4])
-    lo, hi = tt[0], tt[-1]
-    sq = n = 0.0
-    for a in np.unique(tm.theta):
-        if not lo < a < hi:
-            continue
-        out = np.isclose(tm.theta, a, rtol=0, atol=1e-12)
-        keep = ~out
-        sub = recopt.TorqueMap(tm.chamber[keep], tm.theta[keep], tm.pressure[keep],
-                               tm.torque[keep], np.asarray(tm.sweep)[keep])
-        refit = fit_spline(sub, knot_vectors=vectors)
-        held = recopt.TorqueMap(tm.chamber[out], tm.theta[out], tm.pressure[out],
-                                tm.torque[out], np.asarray(tm.sweep)[out]).averaged()
-        for c in (1, 2):
-            rows = held.rows(c)
-            e = held.torque[rows] - refit.chamber_torque(c, held.theta[rows],
-                                                         held.pressure[rows])
-            sq, n = sq + float(e @ e), n + rows.size
-    return math.sqrt(sq / n)
-
-
 # -- timing ---------------------------------------------------------------------------------
 def _time_fits(maps: dict[str, recopt.TorqueMap]) -> dict[str, dict[str, float]]:
     """CPU ms of the default spline fit per map, ``before`` (main's merge base) and
@@ -182,10 +155,16 @@ def _time_fits(maps: dict[str, recopt.TorqueMap]) -> dict[str, dict[str, float]]
         code = _TIMER.replace("REPEATS", str(REPEATS))
         for _ in range(ROUNDS):
             for label, where in (("before", old), ("after", REPO)):
+                # run in the temporary folder: with ``-c`` the working folder comes first
+                # on sys.path, before PYTHONPATH
                 run = subprocess.run([sys.executable, "-c", code, *paths],
                                      env=dict(env, PYTHONPATH=str(where)), text=True,
-                                     capture_output=True, check=True)
-                for line in run.stdout.splitlines():
+                                     capture_output=True, check=True, cwd=tmp)
+                imported, *lines = run.stdout.splitlines()
+                if not Path(imported).is_relative_to(where):
+                    raise RuntimeError(f"the {label} timing imported {imported}, not the "
+                                       f"code in {where}")
+                for line in lines:
                     path, best, _median = line.rsplit(" ", 2)
                     name = paths[path]
                     ms = 1e3 * float(best)
@@ -202,7 +181,7 @@ def _row(check: KnotCheck, other: dict[str, dict[tuple[int, int], float]]) -> st
     for scheme in ("pressure level", "sweep"):
         pick = min(other[scheme], key=other[scheme].get)
         picks.append(f"{pick}: {check.fixed[pick][0] / et:.2f}×")
-    return (f"| `{check.name}` | {check.chosen} | {check.validation_rmse:.4f} | "
+    return (f"| `{check.name}` | {check.chosen} | {check.selection_rmse:.4f} | "
             f"{check.candidates} | {t:.4f} | {bt}: {et:.4f} | **{t / et:.3f}** | {k:.3f} | "
             f"{bk}: {ek:.3f} | {k / ek:.2f} | {check.former}: {ft:.4f} / {fk:.3f} | "
             f"{picks[0]} | {picks[1]} |")
@@ -227,10 +206,10 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(_row(check, _other_scores(tm, counts)))
         worst = max(worst, check.ratio(0))
         model = recopt.fit(tm, pressure_model="spline")
-        refit = _refit_error(tm, model)
-        cross.append(f"| `{name}` | {check.chosen} | "
-                     f"{model.fit_report.knot_choice.validation_rmse:.4f} | {refit:.4f} | "
-                     f"{model.fit_report.knot_choice.validation_rmse / refit:.3f} |")
+        refit = refitted_validation_error(tm, model)
+        own = model.fit_report.knot_choice.validation_rmse
+        cross.append(f"| `{name}` | {check.chosen} | {check.validation_rmse:.4f} | "
+                     f"{own:.4f} | {refit:.4f} | {own / refit:.3f} |")
         print(rows[-1], flush=True)
     pam = recopt.VirtualRig(recopt.virtual_muscle_pair(), recopt.pam_rig_protocol(),
                             seed=0).measure().torque_map
@@ -259,21 +238,24 @@ def main(argv: list[str] | None = None) -> int:
         "against the plant's own `joint_torque` and `joint_stiffness` on a dense grid "
         "(41 angles × 25 × 25 pressures, 0 to supply, over the protocol's angles).",
         "",
-        "| member | chosen | validation RMS, N·m | counts tried | τ RMS | best fixed τ "
-        "| **τ / best** | K RMS | best fixed K | K / best | former default τ / K "
+        "| member | chosen | plain fit's validation RMS, N·m | counts tried | τ RMS "
+        "| best fixed τ | **τ / best** | K RMS | best fixed K | K / best | former default τ / K "
         "| pressure-level-out's pick: τ / best | sweep-out's pick: τ / best |",
         "|---|---|---:|---:|---:|---|---:|---:|---|---:|---|---|---|",
         *rows,
         "",
         f"Worst torque ratio to the best fixed count: **{worst:.3f}**.",
         "",
-        "**The validation error against refitting.** The reported error is computed on "
-        "the plain penalised fit (no monotonicity, the robust weights held) by the "
-        "hat-matrix formula; refitting `fit_spline` itself (monotone, robust) with each "
-        "staircase left out, at the chosen knots:",
+        "**The validation error against refitting.** The choice compares candidates by "
+        "the plain penalised fit's error (no monotonicity, the robust weights held; the "
+        "table's validation column); the report's `validation_rmse` is the fitted model's "
+        "own, with the steps along p its monotone fit holds at 0 held, both by the "
+        "hat-matrix formula. Against refitting `fit_spline` itself (monotone, robust) with "
+        "each staircase left out, at the chosen knots:",
         "",
-        "| member | chosen | reported, N·m | refitted, N·m | ratio |",
-        "|---|---|---:|---:|---:|",
+        "| member | chosen | plain fit's, N·m | model's (reported), N·m | refitted, N·m "
+        "| reported / refitted |",
+        "|---|---|---:|---:|---:|---:|",
         *cross,
         "",
         f"**Cost of a default fit** (CPU ms, the least of {ROUNDS} child processes × "

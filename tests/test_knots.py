@@ -13,7 +13,7 @@ from corpus import fitted_corpus
 from scipy.interpolate import BSpline
 
 import recopt
-from recopt.bench._knots import check_knots, truth_errors, truth_grid
+from recopt.bench._knots import check_knots, refitted_validation_error, truth_errors, truth_grid
 from recopt.model import fit_spline
 from recopt.model._knot_choice import KNOT_GAIN, MAX_FITTED_BASIS
 from recopt.model._spline_basis import SMOOTHING
@@ -53,26 +53,59 @@ def _refit_error(tm: recopt.TorqueMap, model: recopt.SplineModel) -> float:
     return math.sqrt(sq / n)
 
 
+def _knots_of(tm: recopt.TorqueMap, counts: tuple[int, int]) -> recopt.SplineModel:
+    """The plain penalised fit (not monotone, not robust) with these counts: its knots
+    are the default fit's for the same counts, and its own validation error is the plain
+    fit's."""
+    return recopt.fit(tm, pressure_model="spline", knots=counts, monotone=False,
+                      robust=False)
+
+
 @pytest.mark.parametrize("knots", [(3, 4), (0, 9)])
-def test_the_validation_error_is_what_refitting_without_each_staircase_gives(
+def test_the_plain_fits_validation_error_is_what_refitting_without_each_staircase_gives(
         pam_measurement, knots):
     tm = pam_measurement.torque_map
-    model = recopt.fit(tm, pressure_model="spline", knots=knots, robust=False)
+    model = _knots_of(tm, knots)
     choice = model.fit_report.knot_choice
     assert choice.source == "given counts" and choice.interior_knots == knots
+    assert choice.candidates == ()
     assert choice.validation_rmse == pytest.approx(_refit_error(tm, model), rel=1e-9)
+
+
+def test_the_candidates_scores_are_the_plain_fits_validation_errors(spline_model,
+                                                                    pam_measurement):
+    """What the cross-validation compares (its candidates' scores, the Gram of a complete
+    grid formed as a Kronecker product) is the plain penalised fit's error, refitted."""
+    tm = pam_measurement.torque_map
+    scores = {c.interior_knots: c.validation_rmse
+              for c in spline_model.fit_report.knot_choice.candidates}
+    for counts in [(8, 4), (0, 9)]:
+        assert scores[counts] == pytest.approx(_refit_error(tm, _knots_of(tm, counts)),
+                                               rel=1e-9)
 
 
 def test_an_incomplete_map_is_validated_without_the_grids_shortcut(pam_measurement):
     """Captures missing from one chamber (not every angle × pressure): the Gram is formed
-    from the captures, and still agrees with the refits."""
+    from the captures, and the scores still agree with the refits."""
     tm = pam_measurement.torque_map
     keep = ~((tm.chamber == 2) & (tm.pressure == 2.0) & (tm.theta > 0.1))
     sub = recopt.TorqueMap(tm.chamber[keep], tm.theta[keep], tm.pressure[keep],
                            tm.torque[keep], None if tm.sweep is None else tm.sweep[keep])
-    model = recopt.fit(sub, pressure_model="spline", knots=(4, 5), robust=False)
-    assert model.fit_report.knot_choice.validation_rmse == pytest.approx(
-        _refit_error(sub, model), rel=1e-9)
+    model = recopt.fit(sub, pressure_model="spline", robust=False)
+    choice = model.fit_report.knot_choice
+    scores = {c.interior_knots: c.validation_rmse for c in choice.candidates}
+    assert scores[choice.interior_knots] == pytest.approx(
+        _refit_error(sub, _knots_of(sub, choice.interior_knots)), rel=1e-9)
+
+
+def test_the_monotone_models_validation_error_is_close_to_refitting_it(pam_measurement):
+    """The model's own error holds the steps along p its monotone fit keeps at 0; refitting
+    without each staircase may hold others. Measured 0.4 % apart on this map (3 % or less
+    on the corpus, benchmarks/results/knots.md)."""
+    tm = pam_measurement.torque_map
+    model = recopt.fit(tm, pressure_model="spline", knots=(3, 6), robust=False)
+    refit = refitted_validation_error(tm, model, robust=False)
+    assert model.fit_report.knot_choice.validation_rmse == pytest.approx(refit, rel=0.03)
 
 
 def test_the_default_reports_its_choice_and_the_candidates_it_tried(spline_model,
@@ -81,22 +114,20 @@ def test_the_default_reports_its_choice_and_the_candidates_it_tried(spline_model
     assert choice.source == "cross-validated"
     assert choice.interior_knots == spline_model.fit_report.interior_knots
     tried = {c.interior_knots: c.validation_rmse for c in choice.candidates}
-    assert tried[choice.interior_knots] == choice.validation_rmse
     # no count tried beats the choice by more than the gain a knot must bring
-    assert choice.validation_rmse <= min(tried.values()) * (1 + KNOT_GAIN)
+    assert tried[choice.interior_knots] <= min(tried.values()) * (1 + KNOT_GAIN)
     # within the bounds: at most as many basis functions per direction as distinct values
     avg = pam_measurement.torque_map.averaged()
     n_th, n_p = (min(avg.distinct(c)[i].size for c in (1, 2)) for i in (0, 1))
     for k_t, k_p in tried:
         assert k_t + DEGREE + 1 <= min(n_th, MAX_FITTED_BASIS)
         assert k_p + DEGREE + 1 <= min(n_p, MAX_FITTED_BASIS)
-    # the same counts given: the same model, reported as given, with the same error
+    # the same counts given: the same model, reported as given, with the same own error
     given = recopt.fit(pam_measurement.torque_map, pressure_model="spline",
                        knots=choice.interior_knots)
     assert np.array_equal(given.coefficients, spline_model.coefficients)
     assert given.fit_report.knot_choice.source == "given counts"
-    assert given.fit_report.knot_choice.validation_rmse == pytest.approx(
-        choice.validation_rmse, rel=1e-12)
+    assert given.fit_report.knot_choice.validation_rmse == choice.validation_rmse
 
 
 def test_given_knot_vectors_are_reported_as_given(pam_measurement):
@@ -105,7 +136,7 @@ def test_given_knot_vectors_are_reported_as_given(pam_measurement):
     model = fit_spline(tm, knot_vectors=(np.linspace(lo, hi, 5)[1:-1], [0.5, 1.0, 3.0]))
     choice = model.fit_report.knot_choice
     assert choice.source == "given vectors" and choice.interior_knots == (3, 3)
-    assert len(choice.candidates) == 1 and choice.validation_rmse > 0
+    assert choice.candidates == () and choice.validation_rmse > 0
     assert choice.folds == 2 * (np.unique(tm.theta).size - 2)
 
 

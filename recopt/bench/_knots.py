@@ -15,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["KnotCheck", "check_knots", "truth_errors", "truth_grid"]
+__all__ = ["KnotCheck", "check_knots", "refitted_validation_error", "truth_errors",
+           "truth_grid"]
 
 #: Points of the dense grid per axis: angle × chamber-1 pressure × chamber-2 pressure.
 GRID = (41, 25, 25)
@@ -32,7 +33,9 @@ class KnotCheck:
     chosen : (int, int)
         The interior knots the cross-validation chose (angle, pressure).
     validation_rmse : float
-        Its leave-one-angle-out torque error, N·m.
+        The default model's own leave-one-angle-out torque error (the report's), N·m.
+    selection_rmse : float
+        The plain penalised fit's with the chosen counts, which the choice compared, N·m.
     candidates : int
         How many counts it tried.
     default_errors : (float, float)
@@ -46,6 +49,7 @@ class KnotCheck:
     name: str
     chosen: tuple[int, int]
     validation_rmse: float
+    selection_rmse: float
     candidates: int
     default_errors: tuple[float, float]
     fixed: dict[tuple[int, int], tuple[float, float]]
@@ -118,6 +122,52 @@ def check_knots(member: Any, torque_map: Any,
     fixed = {}
     for k in counts:
         fixed[k] = truth_errors(fit(torque_map, pressure_model="spline", knots=k), grid)
+    scores = {c.interior_knots: c.validation_rmse for c in choice.candidates}
     return KnotCheck(member.name, choice.interior_knots, choice.validation_rmse,
-                     len(choice.candidates), truth_errors(model, grid), fixed,
+                     scores[choice.interior_knots], len(choice.candidates),
+                     truth_errors(model, grid), fixed,
                      (min(8, n_th // 3), min(6, n_p // 2)))
+
+
+def refitted_validation_error(torque_map: Any, model: Any, *, monotone: bool = True,
+                              robust: bool = True) -> float:
+    """Leave-one-angle-out RMS torque error (N·m) of :func:`recopt.model.fit_spline`
+    itself with the model's knots, the slow way: each interior angle's captures (both
+    chambers, both sweeps) left out, the map refitted, their sweep averages predicted.
+
+    Parameters
+    ----------
+    torque_map : TorqueMap
+        The measured map the model was fitted to.
+    model : SplineModel
+        Its knots are kept for every refit.
+    monotone, robust : bool
+        The refits' options (as :func:`recopt.model.fit_spline`).
+    """
+    from ..data import TorqueMap
+    from ..model import fit_spline
+
+    tt, tp = model.knots_theta, model.knots_pressure
+    vectors = (tt[4:-4], tp[4:-4])
+    lo, hi = tt[0], tt[-1]
+    sweep = None if torque_map.sweep is None else np.asarray(torque_map.sweep)
+    sq = n = 0.0
+    for a in np.unique(torque_map.theta):
+        if not lo < a < hi:
+            continue
+        out = torque_map.theta == a
+
+        def part(rows: np.ndarray) -> TorqueMap:
+            return TorqueMap(torque_map.chamber[rows], torque_map.theta[rows],
+                             torque_map.pressure[rows], torque_map.torque[rows],
+                             None if sweep is None else sweep[rows])
+
+        refit = fit_spline(part(~out), knot_vectors=vectors, monotone=monotone,
+                           robust=robust)
+        held = part(out).averaged()
+        for c in (1, 2):
+            rows = held.rows(c)
+            e = held.torque[rows] - refit.chamber_torque(c, held.theta[rows],
+                                                         held.pressure[rows])
+            sq, n = sq + float(e @ e), n + rows.size
+    return math.sqrt(sq / n)

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -53,7 +53,8 @@ if TYPE_CHECKING:
     from ..data import TorqueMap
 
 __all__ = ["KNOT_CHOICES", "KNOT_GAIN", "MAX_FITTED_BASIS", "KnotCandidate", "KnotChoice",
-           "choose_knots", "given_knots", "knot_bounds", "validation_error"]
+           "choose_knots", "knot_bounds", "model_validation_error",
+           "validation_error"]
 
 #: How a spline fit's knots came about: chosen by cross-validation (the default), or
 #: given as counts (``knots=``) or as vectors (``knot_vectors=``).
@@ -390,18 +391,62 @@ def choose_knots(avg: TorqueMap, theta_range: tuple[float, float],
                       sum(len(ch.folds) for ch in data.chambers))
 
 
-def given_knots(avg: TorqueMap, theta_range: tuple[float, float],
-                pressure_range: tuple[float, float],
-                vectors: tuple[np.ndarray, np.ndarray, float], source: str, *,
-                robust: bool) -> KnotChoice:
-    """The :class:`KnotChoice` of knots the caller gave (``source`` "given counts" or
-    "given vectors"), with their validation error (as :func:`choose_knots` scores a
-    candidate; the robust weights fixed from a fit with these knots)."""
-    data = _Data(avg, theta_range, pressure_range)
-    tt, tp, _ = vectors
-    counts = (tt.size - 2 * (DEGREE + 1), tp.size - 2 * (DEGREE + 1))
-    if robust:
-        _fix_robust_weights(data, vectors)
-    err = validation_error(data, vectors=vectors)
-    return KnotChoice(source, counts, err, (KnotCandidate(counts, err),),
-                      sum(len(ch.folds) for ch in data.chambers))
+def model_validation_error(avg: TorqueMap, theta_range: tuple[float, float],
+                           vectors: tuple[np.ndarray, np.ndarray, float],
+                           coefficients: Sequence[np.ndarray], weights: Sequence[np.ndarray],
+                           monotone: bool) -> tuple[float, int]:
+    """The fitted model's own leave-one-angle-out RMS torque error (N·m), and the number of
+    staircases held out.
+
+    The fit is penalised least squares in the coefficients, with its robust ``weights``
+    and, if ``monotone``, the steps of the coefficients along p that the bound-constrained
+    solution holds at 0 (the active set): with those held, the model is the plain
+    least-squares solution in the free steps (the optimality conditions of the bounded
+    problem), and each staircase's held-out residuals follow from the hat matrix as for
+    the candidates. What refitting would change beyond that is which steps are held
+    (benchmarks/results/knots.md compares it with refitting).
+
+    Parameters
+    ----------
+    avg : TorqueMap
+        The sweep-averaged map the model was fitted to.
+    theta_range : (float, float)
+        Its angle range, rad.
+    vectors : (ndarray, ndarray, float)
+        The model's full knot vectors in θ (rad) and p (bar), and p_top (bar).
+    coefficients : sequence of ndarray
+        Each chamber's coefficient table C[j, k], N·m.
+    weights : sequence of ndarray
+        Each chamber's robust weights, one per averaged capture.
+    monotone : bool
+        Whether the fit held the steps along p non-negative.
+    """
+    from scipy.linalg import lapack
+
+    tt, tp, p_top = vectors
+    nb_t, nb_p = tt.size - DEGREE - 1, tp.size - DEGREE - 1
+    data = _Data(avg, theta_range, (0.0, p_top))
+    cumulative = np.kron(np.eye(nb_t), np.tril(np.ones((nb_p, nb_p))))
+    sq = w = 0.0
+    for ch, coef, wts in zip(data.chambers, coefficients, weights):
+        free = np.ones((nb_t, nb_p), dtype=bool)
+        if monotone:
+            free[:, 1:] = np.diff(coef, axis=1) > 1e-12 * max(1.0, float(np.max(np.abs(coef))))
+        basis = cumulative[:, free.ravel()] if monotone else np.eye(nb_t * nb_p)
+        sqrt_w = np.sqrt(wts)
+        A = design_matrix(ch.theta, ch.pressure, tt, tp, theta_range, p_top) @ basis
+        A *= sqrt_w[:, None]
+        G = A.T @ A + (SMOOTHING * ch.theta.size) * (basis.T @ _penalty_gram(nb_t, nb_p)
+                                                     @ basis)
+        chol, info = lapack.dpotrf(G, lower=True)
+        if info != 0:
+            return math.inf, 0
+        r = sqrt_w * ch.torque
+        r = r - A @ lapack.dpotrs(chol, A.T @ r, lower=True)[0]
+        g_inv = lapack.dpotrs(chol, np.eye(G.shape[0]), lower=True)[0]
+        for rows in ch.folds:
+            a_s = A[rows]
+            e = np.linalg.solve(np.eye(rows.size) - a_s @ g_inv @ a_s.T, r[rows])
+            sq += float(e @ e)
+            w += float(np.sum(wts[rows]))
+    return (math.sqrt(sq / w) if w > 0 else math.inf), sum(len(c.folds) for c in data.chambers)

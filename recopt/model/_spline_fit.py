@@ -3,6 +3,7 @@ and pressure, by (bound-constrained) penalised least squares."""
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import math
 from collections.abc import Callable, Sequence
@@ -13,7 +14,7 @@ import numpy as np
 
 from .._version import __version__
 from ..errors import ModelError, TorqueMapError
-from ._knot_choice import KnotChoice, choose_knots, given_knots
+from ._knot_choice import KnotChoice, choose_knots, model_validation_error
 from ._limits import DEGREE, PASSIVE_MODES
 from ._map_checks import check_map, check_plausible
 from ._robust import Downweighted, fit_quality, reweighted, robust_scale
@@ -208,10 +209,14 @@ def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
         C, chamber_fit = _fit_chamber(avg, c, name, tt, tp, (lo, hi), p_top, monotone, robust)
         coefs.append(C)
         reports.append(chamber_fit)
+    error, folds = model_validation_error(avg, (lo, hi), (tt, tp, p_top), coefs,
+                                          [r.weights for r in reports], monotone)
     if choice is None:
-        choice = given_knots(avg, (lo, hi), (p_lo, p_hi), (tt, tp, p_top),
-                             "given vectors" if knot_vectors is not None else "given counts",
-                             robust=robust)
+        counts = (tt.size - 2 * (DEGREE + 1), tp.size - 2 * (DEGREE + 1))
+        choice = KnotChoice("given vectors" if knot_vectors is not None else "given counts",
+                            counts, error, (), folds)
+    else:
+        choice = dataclasses.replace(choice, validation_rmse=error)
     nb_t, nb_p = tt.size - DEGREE - 1, tp.size - DEGREE - 1
     report = SplineFitReport((reports[0], reports[1]), (nb_t - DEGREE - 1, nb_p - DEGREE - 1),
                              monotone, choice)
