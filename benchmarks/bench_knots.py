@@ -63,13 +63,17 @@ print(recopt.__file__)
 paths = sys.argv[1:]
 for path in paths:
     tm = recopt.TorqueMap.from_csv(path)
-    recopt.fit(tm, pressure_model="spline")
-    cpu = []
+    model = recopt.fit(tm, pressure_model="spline")
+    knots = model.fit_report.interior_knots
+    cpu, given = [], []
     for _ in range(REPEATS):
         c = time.process_time()
         recopt.fit(tm, pressure_model="spline")
         cpu.append(time.process_time() - c)
-    print(path, min(cpu), sorted(cpu)[len(cpu) // 2])
+        c = time.process_time()
+        recopt.fit(tm, pressure_model="spline", knots=knots)
+        given.append(time.process_time() - c)
+    print(path, min(cpu), min(given))
 """
 
 
@@ -134,10 +138,18 @@ def _other_scores(tm: recopt.TorqueMap, counts: list[tuple[int, int]]
     return out
 
 
+def _plain_score(tm: recopt.TorqueMap, counts: tuple[int, int]) -> float:
+    """The plain penalised fit's leave-one-angle-out error (N·m) with these counts, as the
+    cross-validation scores a candidate."""
+    model = recopt.fit(tm, pressure_model="spline", knots=counts, monotone=False)
+    return model.fit_report.knot_choice.validation_rmse
+
+
 # -- timing ---------------------------------------------------------------------------------
 def _time_fits(maps: dict[str, recopt.TorqueMap]) -> dict[str, dict[str, float]]:
     """CPU ms of the default spline fit per map, ``before`` (main's merge base) and
-    ``after`` (this checkout): the least over ROUNDS child processes × REPEATS fits."""
+    ``after`` (this checkout), and of the fit with its own knots given (``"... given"``):
+    the least over ROUNDS child processes × REPEATS fits."""
     base = subprocess.run(["git", "merge-base", "HEAD", "main"], cwd=REPO, text=True,
                           capture_output=True, check=True).stdout.strip()
     out: dict[str, dict[str, float]] = {name: {} for name in maps}
@@ -165,12 +177,23 @@ def _time_fits(maps: dict[str, recopt.TorqueMap]) -> dict[str, dict[str, float]]
                     raise RuntimeError(f"the {label} timing imported {imported}, not the "
                                        f"code in {where}")
                 for line in lines:
-                    path, best, _median = line.rsplit(" ", 2)
+                    path, best, given = line.rsplit(" ", 2)
                     name = paths[path]
-                    ms = 1e3 * float(best)
-                    out[name][label] = min(out[name].get(label, math.inf), ms)
+                    for key, value in ((label, best), (f"{label} given", given)):
+                        ms = 1e3 * float(value)
+                        out[name][key] = min(out[name].get(key, math.inf), ms)
     out["_base"] = {"commit": base}  # type: ignore[dict-item]
     return out
+
+
+def _level_offsets(member: object, tm: recopt.TorqueMap) -> str:
+    """Chamber 1's sweep-averaged captures minus the plant's chamber torque at the set
+    pressure, mean per pressure level (N·m): what the rig's regulator adds to the map."""
+    avg = tm.averaged()
+    rows = avg.rows(1)
+    th, p, y = avg.theta[rows], avg.pressure[rows], avg.torque[rows]
+    diff = y - member.plant.chamber_torque(1, th, p, 0.0)  # type: ignore[attr-defined]
+    return ", ".join(f"{lv:g}: {np.mean(diff[p == lv]):+.3f}" for lv in np.unique(p))
 
 
 def _row(check: KnotCheck, other: dict[str, dict[tuple[int, int], float]]) -> str:
@@ -196,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
     names = ["recopt-pam", "festo-dmsp20"] if args.quick else None
     start = time.perf_counter()
     maps = _maps(names)
-    rows, cross, worst = [], [], 0.0
+    rows, cross, worst, offsets = [], [], 0.0, []
     for name, (member, tm) in maps.items():
         top = knot_bounds(*_counts(tm))
         n_th, n_p = _counts(tm)
@@ -205,18 +228,25 @@ def main(argv: list[str] | None = None) -> int:
         check = check_knots(member, tm, counts)
         rows.append(_row(check, _other_scores(tm, counts)))
         worst = max(worst, check.ratio(0))
+        if check.ratio(0) > 1.1:
+            offsets.append(f"- `{name}`: {check.chosen} validates at "
+                           f"{check.selection_rmse:.4f} N·m, the best fixed count "
+                           f"{check.best(0)[0]} at {_plain_score(tm, check.best(0)[0]):.4f}; "
+                           f"the map minus the plant (chamber 1, sweep-averaged, mean per "
+                           f"level, bar: N·m): {_level_offsets(member, tm)}.")
         model = recopt.fit(tm, pressure_model="spline")
         refit = refitted_validation_error(tm, model)
         own = model.fit_report.knot_choice.validation_rmse
-        cross.append(f"| `{name}` | {check.chosen} | {check.validation_rmse:.4f} | "
+        cross.append(f"| `{name}` | {check.chosen} | {check.selection_rmse:.4f} | "
                      f"{own:.4f} | {refit:.4f} | {own / refit:.3f} |")
         print(rows[-1], flush=True)
     pam = recopt.VirtualRig(recopt.virtual_muscle_pair(), recopt.pam_rig_protocol(),
                             seed=0).measure().torque_map
     timing = _time_fits({**{n: tm for n, (_, tm) in maps.items()}, "virtual-pam": pam})
     base = timing.pop("_base")["commit"]
-    t_rows = [f"| `{n}` | {v['before']:.0f} | {v['after']:.0f} | {v['after'] / v['before']:.2f}× |"
-              for n, v in timing.items()]
+    t_rows = [f"| `{n}` | {v['before']:.0f} | {v['after']:.0f} | "
+              f"{v['after'] / v['before']:.2f}× | {v['after given']:.0f} | "
+              f"{v['after'] - v['after given']:.0f} |" for n, v in timing.items()]
     ratios = [v["after"] / v["before"] for v in timing.values()]
     info = machine_info()
     load = os.getloadavg()
@@ -244,7 +274,11 @@ def main(argv: list[str] | None = None) -> int:
         "|---|---|---:|---:|---:|---|---:|---:|---|---:|---|---|---|",
         *rows,
         "",
-        f"Worst torque ratio to the best fixed count: **{worst:.3f}**.",
+        f"Worst torque ratio to the best fixed count: **{worst:.3f}**. Where it is above "
+        "1.1, the held-out error of the best fixed count, and what the map holds beside "
+        "the plant:",
+        "",
+        *offsets,
         "",
         "**The validation error against refitting.** The choice compares candidates by "
         "the plain penalised fit's error (no monotonicity, the robust weights held; the "
@@ -261,11 +295,15 @@ def main(argv: list[str] | None = None) -> int:
         f"**Cost of a default fit** (CPU ms, the least of {ROUNDS} child processes × "
         f"{REPEATS} fits, before = `main`'s merge base {base[:10]}, alternating):",
         "",
-        "| map | before, ms | after, ms | ratio |",
-        "|---|---:|---:|---:|",
+        "| map | before, ms | after, ms | ratio | after, its knots given, ms "
+        "| the choice's share, ms |",
+        "|---|---:|---:|---:|---:|---:|",
         *t_rows,
         "",
-        f"Ratio {min(ratios):.2f}–{max(ratios):.2f}×.",
+        f"Ratio {min(ratios):.2f}–{max(ratios):.2f}×. The fit with the chosen knots given "
+        "(the same model, no cross-validation) is the rest: the chosen models have more "
+        "pressure knots than the former default, and the monotone fit (bounded least "
+        "squares) costs more with more coefficients.",
         "",
     ])
     args.out.mkdir(parents=True, exist_ok=True)

@@ -184,6 +184,11 @@ class _Data:
                                           np.ones(th.size), t_index[start:end],
                                           p_index[start:end], folds))
             start = end
+        one, two = self.chambers
+        #: Both chambers measured at the same points in the same order (a rig's map): one
+        #: design matrix and hat matrix serve both.
+        self.alike = (np.array_equal(one.theta, two.theta)
+                      and np.array_equal(one.pressure, two.pressure))
         self._theta_basis: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._p_basis: dict[int, tuple[np.ndarray, float, np.ndarray]] = {}
 
@@ -252,8 +257,11 @@ def _fold_windows(ch: _Chamber, tt: np.ndarray, nb_p: int
     return out
 
 
-def _chamber_error(ch: _Chamber, basis: _Basis) -> tuple[float, float]:
-    """Σ w·e² (N·m²) of one chamber's held-out residuals over its folds, and Σ w."""
+def _chamber_error(ch: _Chamber, basis: _Basis,
+                   torques: np.ndarray | None = None) -> tuple[float, float]:
+    """Σ w·e² (N·m²) of one chamber's held-out residuals over its folds, and Σ w; with
+    ``torques`` (n × k), of each column fitted on the chamber's captures and weights (both
+    chambers at once where they were measured at the same points alike)."""
     from scipy.linalg import lapack
 
     tt, tp, _, bt, bp = basis
@@ -269,7 +277,8 @@ def _chamber_error(ch: _Chamber, basis: _Basis) -> tuple[float, float]:
     chol, info = lapack.dpotrf(G, lower=True)
     if info != 0:
         return math.inf, 1.0
-    r = ch.sqrt_w * ch.torque
+    y = ch.torque[:, None] if torques is None else torques
+    r = ch.sqrt_w[:, None] * y
     r = r - A @ lapack.dpotrs(chol, A.T @ r, lower=True)[0]
     g_inv = lapack.dpotrs(chol, np.eye(G.shape[0]), lower=True)[0]
     sq = w = 0.0
@@ -278,9 +287,9 @@ def _chamber_error(ch: _Chamber, basis: _Basis) -> tuple[float, float]:
         a_s = sliding_window_view(A, width, axis=1)[rows, first[:, None]]  # F × s × c
         g_s = sliding_window_view(g_inv, (width, width))[first, first]  # F × c × c
         h = a_s @ g_s @ a_s.transpose(0, 2, 1)
-        e = np.linalg.solve(np.eye(rows.shape[1]) - h, r[rows][:, :, None])
+        e = np.linalg.solve(np.eye(rows.shape[1]) - h, r[rows])
         sq += float(np.sum(e * e))
-        w += float(np.sum(ch.sqrt_w[rows] ** 2))
+        w += float(np.sum(ch.sqrt_w[rows] ** 2)) * y.shape[1]
     return sq, w
 
 
@@ -293,10 +302,12 @@ def validation_error(data: _Data, counts: tuple[int, int] | None = None, *,
     n_coef = (basis[0].size - DEGREE - 1) * (basis[1].size - DEGREE - 1)
     if any(ch.theta.size <= n_coef for ch in data.chambers):
         return math.inf
-    sq = w = 0.0
-    for ch in data.chambers:
-        s, v = _chamber_error(ch, basis)
-        sq, w = sq + s, w + v
+    one, two = data.chambers
+    if data.alike and np.array_equal(one.sqrt_w, two.sqrt_w):
+        sq, w = _chamber_error(one, basis, np.stack([one.torque, two.torque], axis=1))
+    else:
+        (s1, w1), (s2, w2) = _chamber_error(one, basis), _chamber_error(two, basis)
+        sq, w = s1 + s2, w1 + w2
     return math.sqrt(sq / w) if w > 0 else math.inf
 
 
@@ -391,6 +402,13 @@ def choose_knots(avg: TorqueMap, theta_range: tuple[float, float],
                       sum(len(ch.folds) for ch in data.chambers))
 
 
+def _cumulative(x: np.ndarray, nb_p: int) -> np.ndarray:
+    """``x @ kron(I, tril(ones((nb_p, nb_p))))``: each block of ``nb_p`` columns summed
+    from the right (column k of a block becomes the sum of its columns k and after)."""
+    blocks = x.reshape(x.shape[0], -1, nb_p)
+    return np.asarray(blocks[..., ::-1].cumsum(axis=-1)[..., ::-1].reshape(x.shape))
+
+
 def model_validation_error(avg: TorqueMap, theta_range: tuple[float, float],
                            vectors: tuple[np.ndarray, np.ndarray, float],
                            coefficients: Sequence[np.ndarray], weights: Sequence[np.ndarray],
@@ -426,27 +444,31 @@ def model_validation_error(avg: TorqueMap, theta_range: tuple[float, float],
     tt, tp, p_top = vectors
     nb_t, nb_p = tt.size - DEGREE - 1, tp.size - DEGREE - 1
     data = _Data(avg, theta_range, (0.0, p_top))
-    cumulative = np.kron(np.eye(nb_t), np.tril(np.ones((nb_p, nb_p))))
+    pen = _penalty_gram(nb_t, nb_p)
+    if monotone:  # in the steps: C[j, k] = Σ_{m ≤ k} D[j, m], so X·T sums X's columns back
+        pen = _cumulative(_cumulative(pen, nb_p).T, nb_p)
     sq = w = 0.0
     for ch, coef, wts in zip(data.chambers, coefficients, weights):
         free = np.ones((nb_t, nb_p), dtype=bool)
         if monotone:
             free[:, 1:] = np.diff(coef, axis=1) > 1e-12 * max(1.0, float(np.max(np.abs(coef))))
-        basis = cumulative[:, free.ravel()] if monotone else np.eye(nb_t * nb_p)
+        free = free.ravel()
         sqrt_w = np.sqrt(wts)
-        A = design_matrix(ch.theta, ch.pressure, tt, tp, theta_range, p_top) @ basis
-        A *= sqrt_w[:, None]
-        G = A.T @ A + (SMOOTHING * ch.theta.size) * (basis.T @ _penalty_gram(nb_t, nb_p)
-                                                     @ basis)
+        A = design_matrix(ch.theta, ch.pressure, tt, tp, theta_range, p_top)
+        if monotone:
+            A = _cumulative(A, nb_p)
+        A = A[:, free] * sqrt_w[:, None]
+        G = A.T @ A + (SMOOTHING * ch.theta.size) * pen[np.ix_(free, free)]
         chol, info = lapack.dpotrf(G, lower=True)
         if info != 0:
             return math.inf, 0
         r = sqrt_w * ch.torque
         r = r - A @ lapack.dpotrs(chol, A.T @ r, lower=True)[0]
         g_inv = lapack.dpotrs(chol, np.eye(G.shape[0]), lower=True)[0]
-        for rows in ch.folds:
-            a_s = A[rows]
-            e = np.linalg.solve(np.eye(rows.size) - a_s @ g_inv @ a_s.T, r[rows])
-            sq += float(e @ e)
+        for rows, _ in _fold_windows(ch, tt, nb_p):
+            a_s = A[rows]  # F × s × free columns
+            h = a_s @ g_inv @ a_s.transpose(0, 2, 1)
+            e = np.linalg.solve(np.eye(rows.shape[1]) - h, r[rows][:, :, None])
+            sq += float(np.sum(e * e))
             w += float(np.sum(wts[rows]))
     return (math.sqrt(sq / w) if w > 0 else math.inf), sum(len(c.folds) for c in data.chambers)
