@@ -6,26 +6,32 @@ Why one angle out. At each angle of a sweep the rig steps one chamber through it
 pressure staircase (:class:`recopt.VirtualRig`); the averaged map is a grid of angles ×
 pressures per chamber. Holding out one angle's staircase asks the spline to predict a
 whole column of the grid from its neighbours, which is what the angle knots decide and
-where the allocator uses the model (between the measured angles). Holding out one
-pressure level instead doubles the pressure gap around that level, and a muscle's knee
-(the slack threshold) then falls into a gap the full map does not have: that choice
-wants far too few pressure knots (on recopt's own muscle pair 2 × 2, whose torque error
-against the plant is 2.6 × the best; benchmarks/results/knots.md). Leaving one sweep (up
-or down) out is no test at all: both sweeps capture the same points, and they differ by
-the friction band, which no knot count can fit.
+where the allocator uses the model (between the measured angles); it needs nothing but
+the map (no sweep column). Holding out one pressure level instead doubles the pressure
+gap around that level, and a muscle's knee (the slack threshold) then falls into a gap
+the full map does not have: that choice wants far too few pressure knots (on recopt's own
+muscle pair 0 × 2, whose torque error against the plant is 2.4 × the best fixed count's;
+benchmarks/results/knots.md). Holding out one sweep (fit the up sweep, predict the down
+one) picks about as well on the corpus, but it predicts the very points it was fitted on,
+so it sees the noise and not what lies between the measured angles, its error holds the
+friction band (no prediction error to report), and a map without both sweeps has none.
 
 How it is cheap. The spline fit is (robustly reweighted, monotone-constrained) linear
-least squares in the coefficients. For the cross-validation the constraint is dropped
-and the robust weights are held fixed, so each candidate is one penalised least-squares
-problem: with G = AᵀWA + λPᵀP factored once, a held-out set S's prediction residuals are
-(I − H_SS)⁻¹ r_S, H_SS = A_S G⁻¹ A_Sᵀ (all in the √W-weighted rows), exact for that
-problem and a small solve per fold instead of a refit; each direction's B-splines at the
-map's distinct angles and pressures are evaluated once per count. The candidates are
+least squares in the coefficients. For the choice the constraint is dropped and the
+robust weights are held fixed (from a first fit with the starting counts), so each
+candidate is one penalised least-squares problem: with G = AᵀWA + λPᵀP factored once, a
+held-out set S's prediction residuals are (I − H_SS)⁻¹ r_S, H_SS = A_S G⁻¹ A_Sᵀ (all in
+the √W-weighted rows), exact for that problem and a small solve per fold instead of a
+refit; each direction's B-splines at the map's distinct angles and pressures are
+evaluated once per count. The candidates are
 searched line by line from the former default (``min(8, n_θ // 3)``, ``min(6, n_p // 2)``):
 all pressure counts at that angle count, then all angle counts at the pressure count kept,
 then neighbours while one is better — 22–27 candidates on the corpus' maps, not the
 whole grid of 130. On a rig's map (every angle × pressure once, no capture
-down-weighted) AᵀA is the Kronecker product of the two directions' Grams.
+down-weighted) AᵀA is the Kronecker product of the two directions' Grams, and where both
+chambers were measured at the same points one hat matrix serves both. The chosen
+model's own error (:func:`model_validation_error`, the report's) holds the steps along p
+that its monotone fit keeps at 0, and so follows from the same formula.
 """
 
 from __future__ import annotations
