@@ -100,7 +100,7 @@ def test_an_incomplete_map_is_validated_without_the_grids_shortcut(pam_measureme
 
 def test_the_monotone_models_validation_error_is_close_to_refitting_it(pam_measurement):
     """The model's own error holds the steps along p its monotone fit keeps at 0; refitting
-    without each staircase may hold others. Measured 0.4 % apart on this map (3 % or less
+    without each staircase may hold others. Measured 0.4 % apart on this map (3.2 % or less
     on the corpus, benchmarks/results/knots.md)."""
     tm = pam_measurement.torque_map
     model = recopt.fit(tm, pressure_model="spline", knots=(3, 6), robust=False)

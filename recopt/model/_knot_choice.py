@@ -26,7 +26,7 @@ refit; each direction's B-splines at the map's distinct angles and pressures are
 evaluated once per count. The candidates are
 searched line by line from the former default (``min(8, n_θ // 3)``, ``min(6, n_p // 2)``):
 all pressure counts at that angle count, then all angle counts at the pressure count kept,
-then neighbours while one is better — 22–27 candidates on the corpus' maps, not the
+then neighbours while one is better — 22–29 candidates on the corpus' maps, not the
 whole grid of 130. On a rig's map (every angle × pressure once, no capture
 down-weighted) AᵀA is the Kronecker product of the two directions' Grams, and where both
 chambers were measured at the same points one hat matrix serves both. The chosen
