@@ -115,7 +115,7 @@ def test_the_allocators_polynomial_cells_are_the_models_spline(spline_model):
     m = spline_model
     alloc = Allocator(m)
     params = spline_params(alloc.settings, m)
-    cl, tt, tp, fx = spline_tables(m, params)
+    cl, tt, tp, fx, bcl, bfx = spline_tables(m, params)
     assert cl.shape == (2, tt.size - 7, tp.size - 7, 6, 4)
     # the ∂/∂θ cubic's rows: 3 f₃ and 2 f₂ of the value's, exactly
     np.testing.assert_array_equal(cl[..., 4, :], 3.0 * cl[..., 3, :])
@@ -129,8 +129,8 @@ def test_the_allocators_polynomial_cells_are_the_models_spline(spline_model):
     E, _ = m.matrices(th, p1, p2)
     tau, k = m.torque(th, p1, p2), m.stiffness(th, p1, p2)
     for i in range(th.size):
-        t_i, k_i, e11, e12, e21, e22 = nl.linearisation(cl, tt, tp, fx, params, th[i], p1[i],
-                                                        p2[i])
+        t_i, k_i, e11, e12, e21, e22 = nl.linearisation(cl, tt, tp, fx, bcl, bfx, params,
+                                                        th[i], 0.0, p1[i], p2[i])
         assert t_i == pytest.approx(tau[i], abs=1e-11)
         assert k_i == pytest.approx(k[i], abs=1e-11)
         np.testing.assert_allclose([[e11, e12], [e21, e22]], E[i], atol=1e-11)
@@ -140,9 +140,10 @@ def test_the_allocators_polynomial_cells_are_the_models_spline(spline_model):
     for t in th[:50]:
         _, it, v = nl.demand(cl, tt, t)
         for c in range(2):
-            nl.chamber_grid(cl, tt, tp, fx, t, c, g, out)
-            np.testing.assert_allclose([nl.fixed_value(fx, it, v, c, a) for a in range(g.size)],
-                                       out.T, rtol=0, atol=1e-11)
+            nl.chamber_grid(cl, tt, tp, fx, bcl, bfx, params, t, 0.0, c, g, out)
+            np.testing.assert_allclose(
+                [nl.fixed_value(fx, bfx, 0.0, it, v, c, a) for a in range(g.size)], out.T,
+                rtol=0, atol=1e-11)
 
 
 def test_the_fit_imposes_that_more_air_never_pulls_back(spline_model, pam_measurement):
@@ -440,11 +441,14 @@ def test_envelopes_and_trajectory_checks_follow_for_a_nonlinear_model(spline_mod
 
 
 def test_what_still_needs_a_parallelogram_says_so(spline_model):
-    with pytest.raises(ConfigurationError, match="one angle at a time"):
-        recopt.feasible_region(spline_model, [0.1, 0.2])
+    many = recopt.feasibility.feasible_regions(spline_model, [0.1, 0.2])
+    assert many.shape == (2,)
+    with pytest.raises(ConfigurationError, match="boundary curves are drawn one angle at a "
+                       "time"):
+        _ = many.boundary
     with pytest.raises(ConfigurationError, match="this study needs a model linear in "
-                       "pressure"):
-        recopt.feasibility.feasible_regions(spline_model, [0.1, 0.2])
+                       "pressure .*use feasible_region, which takes either family"):
+        recopt.feasibility.linear_region(spline_model, [0.1, 0.2])
 
 
 # -- issue 24, item 4: the derivatives a spline model can reach, bounded at construction ------
@@ -495,8 +499,9 @@ def test_recopts_own_fits_are_far_inside_the_derivative_cap(spline_model, pam_me
                                                             torque_map):
     """The bound must not refuse real models: the muscle pair's fit, one with finer knots
     and the sREC's spline fit reach at most 1e6 (measured 92 N·m/(rad²·bar³), 2.0e5
-    N·m/(rad³·bar³) and 1.1e3 N·m/rad³ with the default knots), six orders of magnitude under MAX_TABLE_VALUE. They were built by the
-    constructor that checks the bound, so that they exist already says they pass."""
+    N·m/(rad³·bar³) and 1.1e3 N·m/rad³ with the default knots), six orders of magnitude
+    under MAX_TABLE_VALUE. They were built by the constructor that checks the bound, so
+    that they exist already says they pass."""
     from recopt.model import MAX_TABLE_VALUE
     from recopt.model._spline_limits import derivative_bounds
 
