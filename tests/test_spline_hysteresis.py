@@ -34,13 +34,13 @@ def test_the_band_fit_leaves_the_centre_model_unchanged_and_matches_the_plants_b
     np.testing.assert_array_equal(band_model.coefficients, spline_model.coefficients)
     report = band_model.fit_report
     assert report.band is not None and [b.chamber for b in report.band] == [1, 2]
-    for b in report.band:  # measured 0.0012 of 0.48 N·m
+    for b in report.band:  # measured 0.0013 of 0.48 N·m
         assert b.rmse < 0.01 * b.mean_half_gap
     th, p1, p2 = _box_points(band_model, 4000, 1)
     truth = 0.5 * (pam.joint_torque(th, p1, p2, theta_dot=-1.0)
                    - pam.joint_torque(th, p1, p2, theta_dot=1.0))
     err = band_model.band_torque(th, p1, p2) - truth
-    assert np.sqrt(np.mean(err**2)) < 0.01 * np.mean(truth)  # measured 0.4 %
+    assert np.sqrt(np.mean(err**2)) < 0.01 * np.mean(truth)  # measured 0.45 %
     summary = band_model.fit_report.summary()["chamber1"]
     assert summary["band_mean_half_gap_nm"] == pytest.approx(report.band[0].mean_half_gap)
 
@@ -69,7 +69,7 @@ def test_the_branch_model_against_the_plant_in_steady_sliding(band_model, spline
     """The branch model's torque error against the plant sliding up (z = +1) and down
     (z = −1) is the centre model's own static error, nothing more (to 0.01 N·m RMS); on
     the muscles' engaged range (both ≥ 1 bar) it is below 0.25 × the band. Over the whole
-    box it is 0.31 × (0.21 N·m): the static map's error at the slack knee (0.5–1.1 bar),
+    box it is 0.22 × (0.15 N·m): the static map's error at the slack knee (0.5–1.1 bar),
     which the rig's 0.5-bar steps do not resolve — the centre model has it too."""
     for p_lo, bound in ((0.4, None), (1.0, 0.25)):
         th, p1, p2 = _box_points(band_model, 20000, 4, p_lo)
@@ -81,9 +81,9 @@ def test_the_branch_model_against_the_plant_in_steady_sliding(band_model, spline
             branch = np.sqrt(np.mean((band_model.torque(th, p1, p2, branch=z) - truth) ** 2))
             centre = np.sqrt(np.mean((spline_model.torque(th, p1, p2) - truth) ** 2))
             assert branch <= static + 0.01
-            assert branch < 0.5 * centre  # measured 0.29 ×
+            assert branch < 0.5 * centre  # measured 0.21 ×
             if bound is not None:
-                assert branch <= bound * band  # measured 0.18 ×
+                assert branch <= bound * band  # measured 0.11 ×
 
 
 def test_a_branchs_stiffness_and_linearisation_are_its_derivatives(band_model):
@@ -214,7 +214,9 @@ def test_a_band_model_file_round_trips_and_bad_bands_are_refused(band_model, spl
     def short(d):
         d["chambers"]["1"]["band"].pop()
 
-    refused(short, r"bad.json: band\[0\] has shape \(11, 10\); the knots need \(12, 10\)")
+    nb_t, nb_p = band_model.coefficients.shape[1:]
+    refused(short, rf"bad.json: band\[0\] has shape \({nb_t - 1}, {nb_p}\); the knots need "
+                   rf"\({nb_t}, {nb_p}\)")
 
     def version1(d):
         d["version"] = 1
