@@ -10,7 +10,10 @@ the package root ``recopt``, which imports this package:
    map must pass before either fit), ``_band`` (what both families' hysteresis bands
    share) — none imports another module of the package;
    ``_spline_limits`` (a spline model's knot vectors and the bounds on its derivatives)
-   imports only ``_limits``.
+   imports only ``_limits``; ``_spline_basis`` (the spline family's basis: knots at
+   quantiles, design matrix, smoothness penalty) only those two; ``_knot_choice`` (the
+   spline fit's knot counts by cross-validation, and a fitted model's validation error)
+   only those and ``_robust``.
 2. ``_schema``: the model files of both families. The classes' ``save`` and ``load`` call
    it, so it does not import them; each class's module registers the class its format is
    read into (``register_model_class``).

@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from ._limits import DEGREE
-from ._spline import checked_knot_vector
+from ._spline_limits import checked_knot_vector
 
 __all__ = ["SMOOTHING", "design_matrix", "full_knot_vector", "full_knot_vectors",
            "quantile_knots",
