@@ -219,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
     names = ["recopt-pam", "festo-dmsp20"] if args.quick else None
     start = time.perf_counter()
     maps = _maps(names)
-    rows, cross, worst, offsets = [], [], 0.0, []
+    rows, cross, worst, offsets, beyond = [], [], 0.0, [], []
     for name, (member, tm) in maps.items():
         top = knot_bounds(*_counts(tm))
         n_th, n_p = _counts(tm)
@@ -236,6 +236,14 @@ def main(argv: list[str] | None = None) -> int:
                            f"level, bar: N·m): {_level_offsets(member, tm)}.")
         model = recopt.fit(tm, pressure_model="spline")
         refit = refitted_validation_error(tm, model)
+        wider = [k for k in [(check.chosen[0], top[1] + j) for j in (1, 2, 3)] + [(14, 12)]
+                 if (k[0] + 4) * (k[1] + 4) < n_th * n_p]  # fewer coefficients than captures
+        errs = check_knots(member, tm, wider).fixed
+        beyond.append(f"| `{name}` | {check.chosen}: {check.default_errors[0]:.4f} / "
+                      f"{check.default_errors[1]:.3f} | " + " | ".join(
+                          f"{k}: {errs[k][0]:.4f} / {errs[k][1]:.3f}" if k in errs else "—"
+                          for k in [(check.chosen[0], top[1] + j) for j in (1, 2, 3)]
+                          + [(14, 12)]) + " |")
         own = model.fit_report.knot_choice.validation_rmse
         cross.append(f"| `{name}` | {check.chosen} | {check.selection_rmse:.4f} | "
                      f"{own:.4f} | {refit:.4f} | {own / refit:.3f} |")
@@ -291,6 +299,18 @@ def main(argv: list[str] | None = None) -> int:
         "| reported / refitted |",
         "|---|---|---:|---:|---:|---:|",
         *cross,
+        "",
+        "**Beyond the bound.** Along pressure the held-out staircases never test what lies "
+        "between the measured levels (the held-out captures sit at the same levels), so "
+        "their error keeps falling with more pressure knots, and the bound (as many basis "
+        "functions as levels) is what sets the pressure count on the muscle pairs. More "
+        "pressure knots than that (the coefficients between levels then decided by the "
+        "smoothness penalty), judged by the plant the same way (τ RMS N·m / K RMS N·m/rad):",
+        "",
+        "| member | chosen | pressure bound + 1 | + 2 | + 3 | (14, 12) (— : more "
+        "coefficients than captures) |",
+        "|---|---|---|---|---|---|",
+        *beyond,
         "",
         f"**Cost of a default fit** (CPU ms, the least of {ROUNDS} child processes × "
         f"{REPEATS} fits, before = `main`'s merge base {base[:10]}, alternating):",

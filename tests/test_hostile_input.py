@@ -613,13 +613,15 @@ def test_the_c_export_never_writes_a_non_finite_number(model, spline_model):
     from recopt.errors import ConfigurationError
 
     spoiled = copy.deepcopy(spline_model)
-    spoiled.coefficients[1, 5, 4] = math.nan
-    # B-spline (5, 4) is non-zero on angle spans 5..8 and pressure spans 4..7, i.e. the
-    # cells [2..5][1..4] (cell a is span a + 3): the first one written holding the NaN is
-    # chamber 2's cells[2][1], from its first entry on
-    with pytest.raises(ConfigurationError, match=r"cannot export "
-                       r"recopt_cells\[1\]\[2\]\[1\]\[0\]\[0\] = nan: the C code holds finite "
-                       r"numbers only"):
+    j, k = (min(i, n - 1) for i, n in zip((5, 4), spline_model.coefficients.shape[1:]))
+    spoiled.coefficients[1, j, k] = math.nan
+    # B-spline (j, k) is non-zero on angle spans j..j+3 and pressure spans k..k+3 of the
+    # full knot vectors, i.e. from the cells [j - 3][k - 3] on (cell a is span a + 3; the
+    # first cell where j < 3): the first one written holding the NaN is chamber 2's, from
+    # its first entry on
+    first = rf"\[{max(j - 3, 0)}\]\[{max(k - 3, 0)}\]"
+    with pytest.raises(ConfigurationError, match=rf"cannot export recopt_cells\[1\]{first}"
+                       r"\[0\]\[0\] = nan: the C code holds finite numbers only"):
         generate_c(Allocator(spoiled))
     table = np.array(model.matrix_coefficients)
     table[4, 2] = math.inf  # r₁'s x² coefficient
