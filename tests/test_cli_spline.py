@@ -60,7 +60,8 @@ def test_fit_a_spline_model_with_knots_and_its_report(files, tmp_path):
                    if line.strip().startswith(f"{c} "))
         assert row[2] == str(summary[f"chamber{c}"]["n_coefficients"]) == str(10 * 8)
         assert row[3] == f"{summary[f'chamber{c}']['rmse_nm']:.3f}"
-    assert "interior knots: 6, 4" in text
+    assert "interior knots: 6 in angle, 4 in pressure" in text
+    assert "given counts: held-out torque RMSE" in text
     for name in ("torque_map.png", "fit.png", "residuals.png", "stiffness.png"):
         assert (tmp_path / "rep" / name).read_bytes()[:4] == b"\x89PNG"
 
@@ -83,8 +84,13 @@ def test_fit_spline_default_knots_are_the_fits_own(files, tmp_path, spline_model
     proc = _run("fit", files["csv"], "-o", str(tmp_path / "s.json"), "--pressure-model",
                 "spline")
     assert proc.returncode == 0, proc.stderr
-    knots = spline_model.fit_report.interior_knots  # recopt.fit with knots=None
-    assert f"interior knots: {knots[0]}, {knots[1]}" in proc.stdout
+    report = spline_model.fit_report  # recopt.fit with knots=None
+    knots = report.interior_knots
+    assert f"interior knots: {knots[0]} in angle, {knots[1]} in pressure" in proc.stdout
+    text = " ".join(proc.stdout.split())
+    assert ("chosen by cross-validation ("
+            f"{len(report.knot_choice.candidates)} counts tried") in text
+    assert f"held-out torque RMSE {report.knot_choice.validation_rmse:.3g} N·m" in text
 
 
 def test_a_linear_fit_of_a_muscle_map_suggests_the_spline_family(files, tmp_path,

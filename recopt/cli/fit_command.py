@@ -139,25 +139,19 @@ def _family_arguments(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _spline_report_lines(report: Any) -> list[str]:
-    """What a spline fit's report holds beside its per-chamber table: each of its other
-    fields (the knots, how they were chosen and what that choice validated to, ...) as
-    ``name: value``, whatever the report type carries."""
-    import dataclasses
-
-    lines = []
-    for f in dataclasses.fields(report):
-        if f.name == "chambers":
-            continue
-        value = getattr(report, f.name)
-        if isinstance(value, float):
-            value = f"{value:.4g}"
-        elif isinstance(value, (tuple, list)) and all(isinstance(v, (int, float))
-                                                      for v in value):
-            value = ", ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in value)
-        elif not isinstance(value, (str, int, bool)) and value is not None:
-            continue  # arrays and nested records: in the model file's metadata
-        lines.append(f"{f.name.replace('_', ' ')}: {value}")
-    return lines
+    """What a spline fit's report holds beside its per-chamber table (the band's lines
+    follow for either family): the knots and how they came about, and the constraint."""
+    choice = report.knot_choice
+    n_t, n_p = report.interior_knots
+    lines = [f"interior knots: {n_t} in angle, {n_p} in pressure"]
+    if choice is not None and choice.source == "cross-validated":
+        lines.append(f"  chosen by cross-validation ({len(choice.candidates)} counts tried, "
+                     f"each angle's pressure staircase held out in turn; --knots "
+                     f"overrides): held-out torque RMSE {choice.validation_rmse:.3g} N·m")
+    elif choice is not None:
+        lines.append(f"  {choice.source}: held-out torque RMSE "
+                     f"{choice.validation_rmse:.3g} N·m")
+    return [*lines, f"monotone in each chamber's own pressure: {report.monotone}"]
 
 
 def _write_report(args: argparse.Namespace, tm: Any, model: Any) -> None:
