@@ -215,8 +215,16 @@ def test_a_band_model_file_round_trips_and_bad_bands_are_refused(band_model, spl
         d["chambers"]["1"]["band"].pop()
 
     nb_t, nb_p = band_model.coefficients.shape[1:]
-    refused(short, rf"bad.json: band\[0\] has shape \({nb_t - 1}, {nb_p}\); the knots need "
-                   rf"\({nb_t}, {nb_p}\)")
+    refused(short, rf"bad.json: field 'chambers.1.band' must have the shape of "
+                   rf"'chambers.1.coefficients' \({nb_t} rows of \[{nb_p}\] numbers\), got "
+                   rf"{nb_t - 1} rows of \[{nb_p}\]")
+
+    def ragged(d):
+        d["chambers"]["2"]["band"][1].pop()
+
+    refused(ragged, rf"bad.json: field 'chambers.2.band' must have the shape of "
+                    rf"'chambers.2.coefficients' \({nb_t} rows of \[{nb_p}\] numbers\), got "
+                    rf"{nb_t} rows of \[{nb_p - 1}, {nb_p}\]")
 
     def version1(d):
         d["version"] = 1
@@ -247,6 +255,33 @@ def test_band_constructor_errors_name_the_argument(spline_model):
         SplineModel(*args, passive="paper", band=np.zeros_like(m.coefficients))
     with pytest.raises(ModelError, match=r"branch must lie in \[-1, 1\].*got 1.5"):
         m.torque(0.0, 1.0, 1.0, branch=1.5)
+    with pytest.raises(ModelError, match=r"theta, p1, p2 and branch must broadcast to one "
+                                         r"shape, got \(4,\), \(\), \(\) and \(3,\)"):
+        m.torque(np.zeros(4), 1.0, 1.0, branch=np.zeros(3))
+
+
+def test_a_branch_shapes_the_result_with_a_band_or_without(band_model, spline_model):
+    """The result broadcasts the inputs with the branch, whether the model has a band or
+    not (the same values: without a band every branch is the centre)."""
+    for m in (band_model, spline_model):
+        out = m.torque(0.1, 1.0, 1.0, branch=[0.1, -0.2, 0.3])
+        assert np.shape(out) == (3,)
+        assert np.shape(m.stiffness(0.1, 1.0, 1.0, branch=np.zeros(3))) == (3,)
+        assert np.shape(m.matrices(0.1, 1.0, 1.0, branch=np.zeros(2))[0]) == (2, 2, 2)
+    np.testing.assert_array_equal(band_model.torque(0.1, 1.0, 1.0, branch=np.zeros(3)),
+                                  spline_model.torque(0.1, 1.0, 1.0, branch=np.zeros(3)))
+
+
+def test_band_torque_warns_once_outside_the_range(band_model):
+    import warnings
+
+    m = band_model.without_band().with_passive("once")
+    m = SplineModel(m.knots_theta, m.knots_pressure, *m.coefficients, band=band_model.band,
+                    extrapolation="warn")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        m.band_torque(m.theta_range[1] + 0.1, 1.0, 1.0)
+    assert len(caught) == 1 and "outside the model's valid range" in str(caught[0].message)
 
 
 def test_the_observer_fits_to_a_spline_models_band(band_model, pam):
@@ -270,7 +305,7 @@ def test_pam_reversals_compensation_cuts_the_torque_error_without_chatter():
     """The closed loop on the muscle pair (first 40 % of ``pam-reversals``: the first long
     move, its rest and the first reversal): with the band and the observer the torque error
     falls below half the uncompensated one, the rest ripple within 1.5 ×. (Full run,
-    docs/hysteresis.md: 0.39 × on the true torque, 0.42 × measured.)"""
+    docs/hysteresis.md: 0.40 × on the true torque, 0.43 × measured.)"""
     from recopt.sim import run_experiment
 
     m = run_experiment("pam-reversals", None, None, time_scale=0.4).metrics

@@ -306,6 +306,14 @@ def _load_spline(doc: dict[str, Any], name: str) -> SplineModel:
                                      f"{MAX_BASIS} rows")
             out.append([_Fields(name, {f"[{i}]": r}, where).numbers(f"[{i}]", most=MAX_BASIS)
                         for i, r in enumerate(rows)])
+        if len(tables) == 2:  # the band on the coefficients' basis, named by its field
+            shape = (len(coef[-1]), [len(r) for r in coef[-1]])
+            if (len(band[-1]), [len(r) for r in band[-1]]) != shape:
+                raise ModelFileError(
+                    f"{name}: field 'chambers.{c}.band' must have the shape of "
+                    f"'chambers.{c}.coefficients' ({len(coef[-1])} rows of "
+                    f"{sorted(set(shape[1]))} numbers), got {len(band[-1])} rows of "
+                    f"{sorted(set(len(r) for r in band[-1]))}")
     metadata = _metadata(doc, name)
     passive = f.string("passive")
     # the model refuses the same numbers; here its reasons name the file's fields

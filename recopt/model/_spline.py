@@ -238,6 +238,11 @@ class SplineModel:
         a = self._check(p1, self.pressure_range, "p1", "bar")
         b = self._check(p2, self.pressure_range, "p2", "bar")
         z = checked_branch(branch)
+        try:  # the result's shape: the inputs' and the branch's, with a band or without
+            shape = np.broadcast_shapes(th.shape, a.shape, b.shape, z.shape)
+        except ValueError:
+            raise ModelError(f"theta, p1, p2 and branch must broadcast to one shape, got "
+                             f"{th.shape}, {a.shape}, {b.shape} and {z.shape}") from None
         c1 = self._eval(1, th, a, (nu_theta, nu_p))
         c2 = self._eval(2, th, b, (nu_theta, nu_p))
         zero = np.zeros_like(th)
@@ -247,7 +252,9 @@ class SplineModel:
         else:
             base = np.zeros(np.broadcast(th, a, b).shape)
         if self.band is None or (z.ndim == 0 and z == 0.0):
-            return c1, c2, base  # the centre model, exactly
+            # the centre model, exactly
+            return (np.broadcast_to(c1, shape), np.broadcast_to(c2, shape),
+                    np.broadcast_to(base, shape))
         c1 = c1 + z * self._eval(3, th, a, (nu_theta, nu_p))
         c2 = c2 - z * self._eval(4, th, b, (nu_theta, nu_p))
         if nu_p == 0:
@@ -302,12 +309,11 @@ class SplineModel:
         p1, p2 : array_like
             Chamber pressures in bar (gauge).
         """
-        c1, c2, base = self._parts(theta, p1, p2, 0)
-        if self.band is None:
-            return _out(np.zeros(np.broadcast(c1, c2, base).shape))
         th = self._check(theta, self.theta_range, "theta", "rad")
         a = self._check(p1, self.pressure_range, "p1", "bar")
         b = self._check(p2, self.pressure_range, "p2", "bar")
+        if self.band is None:
+            return _out(np.zeros(np.broadcast_shapes(th.shape, a.shape, b.shape)))
         zero = np.zeros_like(th)
         return _out(self._eval(3, th, a, (0, 0)) + self._eval(4, th, b, (0, 0))
                     - 0.5 * (self._eval(3, th, zero, (0, 0)) + self._eval(4, th, zero, (0, 0))))
