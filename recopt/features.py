@@ -173,13 +173,15 @@ def _model_rows() -> list[Feature]:
 
     def evaluate(wb: Workbench, family: str) -> object:
         m = wb.models[family]
-        th = np.linspace(*m.theta_range, 7)
+        lo, hi = m.theta_range
+        th = np.linspace(lo, hi, 7)
         return (m.torque(th, 1.0, 2.0), m.stiffness(th, 1.0, 2.0), m.matrices(th, 1.0, 2.0),
                 m.passive_torque(th), m.chamber_torque(1, th, 2.0))
 
     def branch(wb: Workbench, family: str) -> object:
         m = wb.models[family]
-        th = np.linspace(*m.theta_range, 7)
+        lo, hi = m.theta_range
+        th = np.linspace(lo, hi, 7)
         return (m.torque(th, 1.0, 2.0, branch=0.5), m.stiffness(th, 1.0, 2.0, branch=-1.0),
                 m.matrices(th, 1.0, 2.0, branch=1.0), m.band_torque(th, 1.0, 2.0))
 
@@ -202,7 +204,8 @@ def _model_rows() -> list[Feature]:
     def validation(wb: Workbench, family: str) -> object:
         m, plant = wb.models[family], wb.plants[family]
         rng = np.random.default_rng(0)
-        th = rng.uniform(*m.theta_range, 50)
+        lo, hi = m.theta_range
+        th = rng.uniform(lo, hi, 50)
         p1, p2 = rng.uniform(0.4, 6.0, 50), rng.uniform(0.4, 6.0, 50)
         return validate(m, th, p1, p2, plant.joint_torque(th, p1, p2),
                         plant.joint_stiffness(th, p1, p2))
@@ -248,9 +251,10 @@ def _allocation_rows() -> list[Feature]:
 
         rows.append(Feature("allocation", f"method={name!r}", probe, refused))
     for priority in ("torque", "stiffness"):
-        rows.append(Feature("allocation", f"priority={priority!r}",
-                            lambda wb, family, p=priority: _demand_call(wb, family,
-                                                                        priority=p)))
+        def prioritised(wb: Workbench, family: str, priority: str = priority) -> object:
+            return _demand_call(wb, family, priority=priority)
+
+        rows.append(Feature("allocation", f"priority={priority!r}", prioritised))
     rows.append(Feature("allocation", "weights=(1, 0.01)",
                         lambda wb, family: _demand_call(wb, family, weights=(1.0, 0.01))))
     rows.append(Feature("allocation", "p_min=0 (vented floor)",
@@ -292,7 +296,8 @@ def _study_rows() -> list[Feature]:
 
     def at(wb: Workbench, family: str) -> tuple[Any, np.ndarray, float, float]:
         m = wb.models[family]
-        th = np.linspace(*m.theta_range, 5)
+        lo, hi = m.theta_range
+        th = np.linspace(lo, hi, 5)
         _, tq, k = wb.demands[family]
         return m, th, tq, k
 
@@ -420,12 +425,14 @@ def _simulation_rows() -> list[Feature]:
 
 # -- the CLI ----------------------------------------------------------------------------------
 
-def _cli(argv: list[str]) -> None:
+def _cli(argv: list[str]) -> int:
+    """``recopt argv`` in this process; its exit status, which must be 0."""
     from .cli.entry_point import main
 
     code = main(argv)
     if code != 0:
         raise RuntimeError(f"recopt {' '.join(argv)} exited with {code}")
+    return code
 
 
 def _cli_rows() -> list[Feature]:
@@ -470,7 +477,7 @@ def _cli_rows() -> list[Feature]:
     modelless = {"demo", "experiment", "bench"}
     parser = build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
-    commands = list(sub.choices)
+    commands = list(sub.choices or ())
     missing = sorted(set(commands) - set(probes) - modelless)
     if missing or len(commands) != len(COMMAND_MODULES):
         raise RuntimeError(f"recopt.features: no matrix row for the commands {missing}")

@@ -71,10 +71,10 @@ def truth_grid(member: Any) -> tuple[np.ndarray, ...]:
     chambers, :data:`GRID` points) and the plant's joint torque (N·m) and stiffness
     (N·m/rad) there: (θ, p₁, p₂, τ, K), flat arrays."""
     pr = member.protocol
-    th, p1, p2 = np.meshgrid(np.linspace(pr.theta_start, pr.theta_stop, GRID[0]),
-                             np.linspace(0.0, member.supply, GRID[1]),
-                             np.linspace(0.0, member.supply, GRID[2]), indexing="ij")
-    th, p1, p2 = th.ravel(), p1.ravel(), p2.ravel()
+    grid = np.meshgrid(np.linspace(pr.theta_start, pr.theta_stop, GRID[0]),
+                       np.linspace(0.0, member.supply, GRID[1]),
+                       np.linspace(0.0, member.supply, GRID[2]), indexing="ij")
+    th, p1, p2 = (g.ravel() for g in grid)
     return (th, p1, p2, member.plant.joint_torque(th, p1, p2),
             member.plant.joint_stiffness(th, p1, p2))
 

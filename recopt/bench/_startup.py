@@ -95,24 +95,23 @@ def run_startup_benchmark(runs: int = 5) -> str:
 
         # the muscle pair's spline model (its angle range is ±30°) beside the linear one,
         # run by run, so that the machine's drift falls on both alike
-        spline_at = {"model": spline, "theta": "0.1"}
-        first_allocation(base, "nonlinear", **spline_at)  # numba's cache of its kernels
+        first_allocation(base, "nonlinear", spline, "0.1")  # numba's cache of its kernels
         if have_cc:  # build and cache both libraries (and the spline one's inputs index)
             first_allocation(base, "compiled")
-            first_allocation(base, "compiled", **spline_at)
+            first_allocation(base, "compiled", spline, "0.1")
         rows: dict[str, list[float]] = {k: [] for k in (
             "aot", "cli", "cli_exact", "s_numba", "s_aot", "s_cli", "s_cli_numba")}
         for _ in range(runs):
             if have_cc:
                 rows["aot"].append(first_allocation(base, "compiled"))
-                rows["s_aot"].append(first_allocation(base, "compiled", **spline_at))
+                rows["s_aot"].append(first_allocation(base, "compiled", spline, "0.1"))
             rows["cli"].append(cli_wall())
             if have_cc:
                 rows["s_cli"].append(cli_wall(model=spline, theta="5"))
             rows["cli_exact"].append(cli_wall("--method", "exact"))
             rows["s_cli_numba"].append(cli_wall("--method", "nonlinear", model=spline,
                                                 theta="5"))
-            rows["s_numba"].append(first_allocation(base, "nonlinear", **spline_at))
+            rows["s_numba"].append(first_allocation(base, "nonlinear", spline, "0.1"))
         aot, cli, cli_exact = rows["aot"], rows["cli"], rows["cli_exact"]
         s_numba, s_aot, s_cli = rows["s_numba"], rows["s_aot"], rows["s_cli"]
         s_cli_numba = rows["s_cli_numba"]

@@ -16,7 +16,7 @@ from .outputs import OutputPlan
 from .text import table
 
 if TYPE_CHECKING:
-    from ..model import ModelLike, RECModel
+    from ..model import ModelLike
     from .parser import Commands
 
 __all__ = ["MAX_LEVELS", "add_parser"]
@@ -94,7 +94,7 @@ def _levels(values: Sequence[float] | None, option: str) -> Any:
     return values
 
 
-def _set_at_angle(args: argparse.Namespace, model: RECModel) -> int:
+def _set_at_angle(args: argparse.Namespace, model: ModelLike) -> int:
     """The attainable set at ``--theta-deg``: its corners, ranges and figure."""
     import numpy as np
 
@@ -119,7 +119,8 @@ def _set_at_angle(args: argparse.Namespace, model: RECModel) -> int:
 
         save_figure(plotting.plot_region(model, theta, p_min=args.p_min,
                                          supplies=[args.p_max] if args.p_max != 6.0 else [],
-                                         uncertainty=model.fit_report is not None),
+                                         uncertainty=getattr(model, "fit_report",
+                                                             None) is not None),
                     args.plot, dpi=110)
         print(f"  figure written to {args.plot}")
     return 0
@@ -130,12 +131,12 @@ def _curved_set_at_angle(args: argparse.Namespace, model: ModelLike) -> int:
     of the box's corners, the set's ranges and its figure."""
     import numpy as np
 
-    from ..feasibility import feasible_region
+    from ..feasibility import nonlinear_region
 
     theta = angle_in_range(args, model, "the set shown is the one at")
     lo, hi = model.theta_range
     theta = min(max(theta, lo), hi)
-    reg = feasible_region(model, theta, args.p_min, args.p_max)
+    reg = nonlinear_region(model, theta, args.p_min, args.p_max)
     print(f"recopt feasibility: attainable set at θ = {math.degrees(theta):g}° for "
           f"{args.p_min:g}–{args.p_max:g} bar (nonlinear in pressure: a curved set, bounded "
           f"by the images of the box's edges and of {len(reg.boundary) - 4} critical "

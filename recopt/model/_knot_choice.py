@@ -455,10 +455,10 @@ def model_validation_error(avg: TorqueMap, theta_range: tuple[float, float],
         pen = _cumulative(_cumulative(pen, nb_p).T, nb_p)
     sq = w = 0.0
     for ch, coef, wts in zip(data.chambers, coefficients, weights):
-        free = np.ones((nb_t, nb_p), dtype=bool)
+        grid = np.ones((nb_t, nb_p), dtype=bool)
         if monotone:
-            free[:, 1:] = np.diff(coef, axis=1) > 1e-12 * max(1.0, float(np.max(np.abs(coef))))
-        free = free.ravel()
+            grid[:, 1:] = np.diff(coef, axis=1) > 1e-12 * max(1.0, float(np.max(np.abs(coef))))
+        free = grid.ravel()
         sqrt_w = np.sqrt(wts)
         A = design_matrix(ch.theta, ch.pressure, tt, tp, theta_range, p_top)
         if monotone:

@@ -448,8 +448,7 @@ class SplineModel:
         return (np.array_equal(self.knots_theta, other.knots_theta)
                 and np.array_equal(self.knots_pressure, other.knots_pressure)
                 and np.array_equal(self.coefficients, other.coefficients)
-                and (self.band is None) == (other.band is None)
-                and (self.band is None or np.array_equal(self.band, other.band))
+                and _same_band(self.band, other.band)
                 and (self.passive, self.extrapolation) == (other.passive, other.extrapolation))
 
     __hash__ = None  # type: ignore[assignment]
@@ -465,6 +464,13 @@ class SplineModel:
 # the file reader builds a model from a file of this format; it sits below this module (the
 # class's save and load call it), so it learns the class here instead of importing it
 register_model_class(SPLINE_FORMAT, SplineModel)
+
+
+def _same_band(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    """Whether two models' bands are the same: both absent, or equal tables."""
+    if a is None or b is None:
+        return a is None and b is None
+    return bool(np.array_equal(a, b))
 
 
 def _table(values: ArrayLike, shape: tuple[int, int], what: str) -> np.ndarray:

@@ -227,7 +227,8 @@ def fit_spline(torque_map: TorqueMap, knots: tuple[int, int] | None = None,
         coefs.append(C)
         reports.append(chamber_fit)
     error, folds = model_validation_error(avg, (lo, hi), (tt, tp, p_top), coefs,
-                                          [r.weights for r in reports], monotone)
+                                          [np.ones(r.n_points) if r.weights is None
+                                           else r.weights for r in reports], monotone)
     if choice is None:
         counts = (tt.size - 2 * (DEGREE + 1), tp.size - 2 * (DEGREE + 1))
         choice = KnotChoice("given vectors" if knot_vectors is not None else "given counts",

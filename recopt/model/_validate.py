@@ -87,7 +87,7 @@ def validate(
         return float(np.sqrt(np.mean(e**2)))
 
     return Validation(
-        passive=model.passive,
+        passive=str(getattr(model, "passive", "once")),
         torque_rmse=rms(te),
         torque_max=float(np.max(np.abs(te))),
         stiffness_rmse=rms(ke),

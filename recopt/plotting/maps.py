@@ -22,7 +22,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from ..data import TorqueMap
-    from ..model import FitReport, ModelLike, Validation
+    from ..model import FitReport, ModelLike, RECModel, SplineModel, Validation
 
 __all__ = ["MAX_PRESSURE_LEVELS", "plot_fit", "plot_hysteresis", "plot_pressure_fits",
            "plot_residuals", "plot_torque_map", "plot_validation"]
@@ -125,14 +125,15 @@ def plot_torque_map(torque_map: TorqueMap, title: str | None = None) -> Figure:
 
 def _fit_title(model: ModelLike, c: int) -> str:
     """The title of chamber ``c``'s panel of :func:`plot_fit`: the model's form."""
-    if hasattr(model, "alpha"):
+    m: Any = model  # the family's own members
+    if hasattr(m, "alpha"):
         return (f"chamber {c}: α{c}(θ)·p + β{c}(θ), degrees "
-                f"{model.alpha[c - 1].size - 1}/{model.beta[c - 1].size - 1}")
-    n_t, n_p = (int(k.size) - 8 for k in (model.knots_theta, model.knots_pressure))
+                f"{m.alpha[c - 1].size - 1}/{m.beta[c - 1].size - 1}")
+    n_t, n_p = (int(k.size) - 8 for k in (m.knots_theta, m.knots_pressure))
     return f"chamber {c}: cubic spline in (θ, p), {n_t}×{n_p} interior knots"
 
 
-def plot_fit(model: ModelLike, torque_map: TorqueMap) -> Figure:
+def plot_fit(model: RECModel | SplineModel, torque_map: TorqueMap) -> Figure:
     """Fitted chamber polynomials over the averaged measurements (seed Fig. 9)."""
     from matplotlib import colormaps
 

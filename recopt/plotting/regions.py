@@ -110,7 +110,7 @@ def plot_required_pressures(
 
 
 def plot_region(
-    model: RECModel,
+    model: ModelLike,
     theta: float,
     demands: Sequence[tuple[float, float]] = (),
     p_min: float = 0.4,
@@ -222,14 +222,14 @@ def _plot_curved_region(model: ModelLike, theta: float, p_min: float = 0.4,
     """
     from matplotlib.collections import PolyCollection
 
-    from ..feasibility import feasible_region
+    from ..feasibility import nonlinear_region
 
     fig, axes = new_figure(ncols=1, width=7.5, height=5.6)
     ax = axes[0]
     supplies = list(dict.fromkeys(float(s) for s in supplies))
     for i, supply in enumerate(supplies):
         main = i == len(supplies) - 1
-        reg = feasible_region(model, theta, p_min, supply)
+        reg = nonlinear_region(model, theta, p_min, supply)
         label = f"attainable, {p_min:g}–{supply:g} bar"
         if main:
             g = np.linspace(p_min, supply, CURVED_GRID + 1)
@@ -240,7 +240,7 @@ def _plot_curved_region(model: ModelLike, theta: float, p_min: float = 0.4,
                                        -1),
                               np.stack([k[:-1, :-1], k[1:, :-1], k[1:, 1:], k[:-1, 1:]], -1)],
                              -1).reshape(-1, 4, 2)
-            ax.add_collection(PolyCollection(quads, fc="#92c5de", ec="none", alpha=0.5,
+            ax.add_collection(PolyCollection(list(quads), fc="#92c5de", ec="none", alpha=0.5,
                                              label=label))
         for j, curve in enumerate(reg.boundary):
             edge = j < 4  # the box's four edges come first, then the critical curves
@@ -268,7 +268,7 @@ def _plot_curved_region(model: ModelLike, theta: float, p_min: float = 0.4,
     return fig
 
 
-def plot_envelopes(model: RECModel, p_min: float = 0.4, p_max: float = 6.0,
+def plot_envelopes(model: ModelLike, p_min: float = 0.4, p_max: float = 6.0,
                    stiffness_levels: ArrayLike | None = None,
                    torque_levels: ArrayLike | None = None) -> Figure:
     """Torque limits at fixed stiffness and stiffness limits at fixed torque, over angle.
