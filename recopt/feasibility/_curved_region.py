@@ -188,7 +188,7 @@ def region_areas(model: Any, theta: ArrayLike, p_min: ArrayLike,
     Returns
     -------
     area : ndarray
-        ∫ |det E| dp over the box by the midpoint rule on AREA_GRID² cells,
+        ∫ abs(det E) dp over the box by the midpoint rule on AREA_GRID² cells,
         N·m · N·m/rad: the region's area where the map does not fold over itself; where
         it folds (``folded``), each sheet counts (an upper bound).
     folded : ndarray of bool
@@ -305,7 +305,7 @@ class NonlinearRegion:
 
     @property
     def area(self) -> np.ndarray | float:
-        """∫|det E| dp over the box (N·m · N·m/rad, :func:`region_areas`): the area of each
+        """∫ abs(det E) dp over the box (N·m · N·m/rad, :func:`region_areas`): the area of each
         region where its map does not fold (``folded`` False); where it folds, an upper
         bound."""
         return _shaped(self._areas[0], self.shape)

@@ -181,7 +181,7 @@ class FunctionPlant(_AdaptedPlant):
     or, without one, a finite difference of τ: the quadratic through τ at c − h, c, c + h
     differentiated at θ, with c = θ moved inside [low + h, high − h], so that τ is never
     evaluated outside ``theta_range``. Its error is O(h²) everywhere in the range,
-    ≈ h²/6·|∂³τ/∂θ³| plus round-off ≈ ε|τ|/h (ε = 2.2e-16); with the default
+    ≈ h²/6·abs(∂³τ/∂θ³) plus round-off ≈ ε·abs(τ)/h (ε = 2.2e-16); with the default
     h = 1e-5 rad it is below 1e-5 N·m/rad on every built-in plant
     (``tests/test_plant_protocol.py`` measures it). The simulator only records the
     stiffness; its dynamics use the torque alone, so an approximate stiffness changes no
