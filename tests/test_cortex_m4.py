@@ -140,8 +140,9 @@ def test_singular_demands_on_the_target(model, tmp_path):
 SPLINE_INSTRUCTIONS, SPLINE_FLASH = 8000, 32 * 1024
 #: Its stack: the budget is 1,024 B; the rate-limited build needs 1,072 B (measured).
 SPLINE_STACK = 1072
-#: The worst call measured 9,700 instructions: the 8,000 budget is not met yet.
-SPLINE_WORST_INSTRUCTIONS = 9700
+#: The worst call measured 10,566 instructions on the cross-validated default knots (0 × 9;
+#: 9,700 on the former 8 × 6): the 8,000 budget is not met yet.
+SPLINE_WORST_INSTRUCTIONS = 10600
 
 
 def test_a_spline_model_on_the_target(spline_model, tmp_path):
@@ -154,7 +155,7 @@ def test_a_spline_model_on_the_target(spline_model, tmp_path):
     host = compile_library(spline_model, settings, cache_dir=tmp_path, precision="single")
     _assert_identical(run.stateless, host.allocate_batch(th, tq, kk))
     _assert_identical(run.stateful, _host_stateful(host, th, tq, kk))
-    # the budget is 8,000; this build's worst call measured 9,700 (over it)
+    # the budget is 8,000; this build's worst call measured 10,566 (over it)
     worst = max(run.instructions_stateless.max(), run.instructions_stateful.max())
     assert 1000 < worst <= SPLINE_WORST_INSTRUCTIONS, worst
     assert np.median(run.instructions_stateless) <= SPLINE_INSTRUCTIONS
