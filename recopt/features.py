@@ -155,6 +155,9 @@ def _fit_rows() -> list[Feature]:
     from .model import fit
 
     names = [p for p in inspect.signature(fit).parameters if p != "torque_map"]
+    missing = sorted(set(names) - set(_FIT_ARGUMENTS))
+    if missing:
+        raise RuntimeError(f"recopt.features: no matrix row for the fit arguments {missing}")
     rows = []
     for name in names:
         kwargs, refused = _FIT_ARGUMENTS[name]
@@ -238,11 +241,9 @@ def _allocation_rows() -> list[Feature]:
 
     rows = []
     for name, info in METHODS.items():
-        refused = {f: f"method {name!r} allocates {info.families[0]} models"
+        # the Allocator's refusal: "method 'exact' allocates linear models; this model is …"
+        refused = {f: f"method {name!r} allocates {' and '.join(info.families)} models"
                    for f in FAMILIES if f not in info.families}
-        if len(info.families) > 1:
-            refused = {f: f"method {name!r} allocates" for f in FAMILIES
-                       if f not in info.families}
 
         def probe(wb: Workbench, family: str, name: str = name,
                   needs: tuple[str, ...] = info.needs) -> object:
