@@ -255,12 +255,22 @@ class SplineModel:
             # the centre model, exactly
             return (np.broadcast_to(c1, shape), np.broadcast_to(c2, shape),
                     np.broadcast_to(base, shape))
-        c1 = c1 + z * self._eval(3, th, a, (nu_theta, nu_p))
-        c2 = c2 - z * self._eval(4, th, b, (nu_theta, nu_p))
-        if nu_p == 0:
-            base = base - 0.5 * z * (self._eval(3, th, zero, (nu_theta, 0))
-                                     + self._eval(4, th, zero, (nu_theta, 0)))
-        return c1, c2, np.broadcast_to(base, np.broadcast(c1, c2, base).shape)
+        h1, h2, h0 = self._band_terms(th, a, b, nu_theta, nu_p)
+        return (np.broadcast_to(c1 + z * h1, shape), np.broadcast_to(c2 - z * h2, shape),
+                np.broadcast_to(base - z * h0, shape))
+
+    def _band_terms(self, th: np.ndarray, a: np.ndarray, b: np.ndarray, nu_theta: int,
+                    nu_p: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | float]:
+        """(∂ h₁(θ,p₁), ∂ h₂(θ,p₂), ∂ ½(h₁ + h₂)(θ, 0)) for the derivative orders asked (the
+        last 0 for a derivative in p): the band's parts of the joint band H and of a
+        branch (see the module docstring). Inputs already checked; a band model only."""
+        h1 = self._eval(3, th, a, (nu_theta, nu_p))
+        h2 = self._eval(4, th, b, (nu_theta, nu_p))
+        if nu_p:
+            return h1, h2, 0.0
+        zero = np.zeros_like(th)
+        return h1, h2, 0.5 * (self._eval(3, th, zero, (nu_theta, 0))
+                              + self._eval(4, th, zero, (nu_theta, 0)))
 
     def torque(self, theta: ArrayLike, p1: ArrayLike, p2: ArrayLike,
                branch: ArrayLike = 0.0) -> np.ndarray | float:
@@ -314,9 +324,8 @@ class SplineModel:
         b = self._check(p2, self.pressure_range, "p2", "bar")
         if self.band is None:
             return _out(np.zeros(np.broadcast_shapes(th.shape, a.shape, b.shape)))
-        zero = np.zeros_like(th)
-        return _out(self._eval(3, th, a, (0, 0)) + self._eval(4, th, b, (0, 0))
-                    - 0.5 * (self._eval(3, th, zero, (0, 0)) + self._eval(4, th, zero, (0, 0))))
+        h1, h2, h0 = self._band_terms(th, a, b, 0, 0)
+        return _out(h1 + h2 - h0)
 
     def chamber_torque(self, chamber: int, theta: ArrayLike,
                        pressure: ArrayLike) -> np.ndarray | float:
